@@ -1,0 +1,1 @@
+"""Shipped configuration files (robots, terrains, primitives, benchmark suites)."""

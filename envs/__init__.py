@@ -1,0 +1,1 @@
+"""MuJoCo Gymnasium environments (ladder climbing, flat-ground walking). Not built yet: see the environments issue."""

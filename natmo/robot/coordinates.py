@@ -1,0 +1,288 @@
+"""Operational-space coordinates eta chosen per contact mode (paper eqs. 2-5).
+
+Instead of all joint angles, a motion is described by the quantities that matter for it: the
+centre of gravity ``p_c``, the body orientation ``phi_b``, hand and foot poses ``xi`` or chosen
+joint angles ``q``. Each :class:`Coordinate` gives its value, its Jacobian ``J`` with respect to
+Pinocchio's configuration tangent (``eta_dot = J v``) and its bias ``Jdot v`` (so that
+``eta_ddot = J a + Jdot v``). A :class:`CoordinateSet` stacks them; together with the stance's
+contact constraint it forms the transformation ``T`` of eq. 4, and :meth:`CoordinateSet.split`
+separates the fixed part ``eta1`` from the optimized part ``eta2``.
+
+Orientations are roll-pitch-yaw angles ``(a, b, c)`` as in the paper (``R = Rz(c) Ry(b) Rx(a)``).
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pinocchio as pin
+
+from natmo.errors import FrameError
+from natmo.robot.config import GraspSpec
+
+if TYPE_CHECKING:
+    from natmo.robot.contacts import Stance
+    from natmo.robot.model import Robot
+
+__all__ = [
+    "Coordinate",
+    "CoM",
+    "FramePosition",
+    "FrameOrientation",
+    "Joints",
+    "CoordinateSet",
+    "coordinates_for",
+]
+
+_AXES = {"x": 0, "y": 1, "z": 2}
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+def _axes(axes: str) -> list[int]:
+    try:
+        return [_AXES[a] for a in axes]
+    except KeyError:
+        raise FrameError(f"axes must be letters of 'xyz', got {axes!r}") from None
+
+
+class Coordinate:
+    """One block of operational-space coordinates.
+
+    Subclasses read ``robot.data`` after :class:`CoordinateSet` ran the kinematics they need.
+
+    Attributes:
+        names: Names of the scalar coordinates (``com_z``, ``body_pitch``, ``RARM_JOINT3``...).
+    """
+
+    names: tuple[str, ...] = ()
+
+    @property
+    def dim(self) -> int:
+        return len(self.names)
+
+    def bind(self, robot: Robot) -> None:
+        """Resolve names against the robot (called once by the set)."""
+
+    def value(self, robot: Robot, q: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def jacobian(self, robot: Robot, q: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def bias(self, robot: Robot, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+
+class CoM(Coordinate):
+    """Centre of gravity position ``p_c`` (world frame)."""
+
+    def __init__(self, axes: str = "xyz"):
+        self._idx = _axes(axes)
+        self.names = tuple(f"com_{a}" for a in axes)
+
+    def value(self, robot, q):
+        return robot.data.com[0][self._idx]
+
+    def jacobian(self, robot, q):
+        return robot.data.Jcom[self._idx]
+
+    def bias(self, robot, q, v):
+        return robot.data.acom[0][self._idx]
+
+
+class FramePosition(Coordinate):
+    """Position of a robot frame in the world frame (e.g. ``p_rh``).
+
+    Args:
+        frame: Frame name.
+        label: Prefix of the coordinate names (``rh`` gives ``rh_x``...).
+        axes: Subset of ``"xyz"``.
+    """
+
+    def __init__(self, frame: str, label: str, axes: str = "xyz"):
+        self.frame, self._idx = frame, _axes(axes)
+        self.names = tuple(f"{label}_{a}" for a in axes)
+
+    def bind(self, robot):
+        self._fid = robot.frame_id(self.frame)
+
+    def value(self, robot, q):
+        return robot.data.oMf[self._fid].translation[self._idx]
+
+    def jacobian(self, robot, q):
+        return pin.getFrameJacobian(robot.model, robot.data, self._fid, _LWA)[:3][self._idx]
+
+    def bias(self, robot, q, v):
+        return pin.getFrameClassicalAcceleration(robot.model, robot.data, self._fid, _LWA).linear[self._idx]
+
+
+class FrameOrientation(Coordinate):
+    """Roll-pitch-yaw of a robot frame in the world frame (e.g. ``phi_b``, ``phi_rh``)."""
+
+    def __init__(self, frame: str, label: str):
+        self.frame = frame
+        self.names = (f"{label}_roll", f"{label}_pitch", f"{label}_yaw")
+
+    def bind(self, robot):
+        self._fid = robot.frame_id(self.frame)
+
+    def value(self, robot, q):
+        return pin.rpy.matrixToRpy(robot.data.oMf[self._fid].rotation)
+
+    def jacobian(self, robot, q):
+        rpy = self.value(robot, q)
+        j_inv = pin.rpy.computeRpyJacobianInverse(rpy, _LWA)
+        return j_inv @ pin.getFrameJacobian(robot.model, robot.data, self._fid, _LWA)[3:]
+
+    def bias(self, robot, q, v):
+        rpy = self.value(robot, q)
+        omega = pin.getFrameVelocity(robot.model, robot.data, self._fid, _LWA).angular
+        omega_dot = pin.getFrameAcceleration(robot.model, robot.data, self._fid, _LWA).angular
+        j_inv = pin.rpy.computeRpyJacobianInverse(rpy, _LWA)
+        rpy_dot = j_inv @ omega
+        j_dot = pin.rpy.computeRpyJacobianTimeDerivative(rpy, rpy_dot, _LWA)
+        return j_inv @ (omega_dot - j_dot @ rpy_dot)
+
+
+class Joints(Coordinate):
+    """Chosen joint angles (``q_b``, ``q_rh``...), by joint or group names."""
+
+    def __init__(self, joints):
+        self._spec = [joints] if isinstance(joints, str) else list(joints)
+
+    def bind(self, robot):
+        idx = np.concatenate([robot.joint_indices(j) for j in self._spec])
+        self._idx = idx
+        self.names = tuple(robot.joint_names[i] for i in idx)
+        self._sel = np.zeros((len(idx), robot.nv))
+        self._sel[np.arange(len(idx)), 6 + idx] = 1.0
+
+    def value(self, robot, q):
+        return q[7 + self._idx]
+
+    def jacobian(self, robot, q):
+        return self._sel
+
+    def bias(self, robot, q, v):
+        return np.zeros(len(self._idx))
+
+
+class CoordinateSet:
+    """Stacked operational-space coordinates ``eta`` with a split into fixed ``eta1`` and optimized ``eta2``.
+
+    Args:
+        robot: The robot.
+        items: The coordinate blocks.
+        fixed: Names of the coordinates held fixed (``eta1``); the rest is ``eta2``.
+
+    Raises:
+        FrameError: Unknown frame, joint or coordinate name; a coordinate named twice.
+    """
+
+    def __init__(self, robot: Robot, items, *, fixed=()):
+        self.robot = robot
+        self.items = tuple(items)
+        for it in self.items:
+            it.bind(robot)
+        self.names: tuple[str, ...] = tuple(n for it in self.items for n in it.names)
+        if len(set(self.names)) != len(self.names):
+            dup = sorted({n for n in self.names if self.names.count(n) > 1})
+            raise FrameError(f"coordinates named twice: {dup}")
+        self.dim = len(self.names)
+        self.eta1 = self.indices(fixed)
+        self.eta2 = np.array([i for i in range(self.dim) if i not in set(self.eta1.tolist())], dtype=int)
+
+    def indices(self, names) -> np.ndarray:
+        """Positions of the named coordinates in ``eta``.
+
+        Raises:
+            FrameError: A name not in the set.
+        """
+        pos = {n: i for i, n in enumerate(self.names)}
+        out = []
+        for n in names:
+            if n not in pos:
+                raise FrameError(f"unknown coordinate {n!r}; this set has {list(self.names)}")
+            out.append(pos[n])
+        return np.array(out, dtype=int)
+
+    def value(self, q) -> np.ndarray:
+        """``eta(q)``."""
+        robot = self.robot
+        q = robot.check_q(q)
+        pin.forwardKinematics(robot.model, robot.data, q)
+        pin.updateFramePlacements(robot.model, robot.data)
+        pin.centerOfMass(robot.model, robot.data, q)
+        return np.concatenate([it.value(robot, q) for it in self.items])
+
+    def jacobian(self, q) -> np.ndarray:
+        """``J(q)`` with ``eta_dot = J v``, shape ``(dim, nv)``."""
+        robot = self.robot
+        q = robot.check_q(q)
+        pin.jacobianCenterOfMass(robot.model, robot.data, q)
+        pin.computeJointJacobians(robot.model, robot.data, q)
+        pin.updateFramePlacements(robot.model, robot.data)
+        return np.vstack([it.jacobian(robot, q) for it in self.items])
+
+    def bias(self, q, v) -> np.ndarray:
+        """``Jdot(q, v) v``, so that ``eta_ddot = J a + Jdot v``."""
+        robot = self.robot
+        q, v = robot.check_q(q), robot.check_v(v)
+        zero = np.zeros(robot.nv)
+        pin.centerOfMass(robot.model, robot.data, q, v, zero)  # runs forward kinematics with (q, v, 0)
+        pin.updateFramePlacements(robot.model, robot.data)
+        return np.concatenate([it.bias(robot, q, v) for it in self.items])
+
+    def __repr__(self) -> str:
+        return f"CoordinateSet(dim={self.dim}, eta2={[self.names[i] for i in self.eta2]})"
+
+
+def coordinates_for(robot: Robot, stance: Stance, *, arms: str = "pose", fixed=()) -> CoordinateSet:
+    """The paper's coordinate choice for a contact mode.
+
+    ``eta = (p_c, phi_b, q_torso, q_head, q_grippers, ...)`` plus, for each hand not in the stance,
+    its pose ``xi`` (``arms="pose"``) or its arm's joint angles (``arms="joints"``), and for each
+    foot not in the stance its pose. Contacts in the stance are fixed by the constraint, so
+    ``dim + 6 len(stance) = nv`` for the shipped HRP-2 description (eq. 4's T is square).
+
+    Args:
+        robot: The robot; its description must name the groups ``torso``, ``head``,
+            ``*_gripper`` and ``*_arm`` and contacts ``*_hand``/``*_foot`` it uses.
+        stance: The contacts held.
+        arms: ``"pose"`` or ``"joints"`` for free hands.
+        fixed: Names of the coordinates in ``eta1``.
+    """
+    if arms not in ("pose", "joints"):
+        raise FrameError(f"arms must be 'pose' or 'joints', got {arms!r}")
+    items: list[Coordinate] = [CoM(), FrameOrientation(_base_frame(robot), "body")]
+    groups = robot.config.joint_groups
+    joint_groups = [g for g in ("torso", "head", "right_gripper", "left_gripper") if g in groups]
+    if joint_groups:
+        items.append(Joints(joint_groups))
+    for side, short in (("right", "r"), ("left", "l")):
+        hand = f"{side}_hand"
+        if hand in stance or hand not in robot.config.contacts:
+            continue
+        if arms == "pose":
+            frame = robot.contact_spec(hand).frame
+            items += [FramePosition(frame, f"{short}h"), FrameOrientation(frame, f"{short}h")]
+        else:
+            items.append(Joints(f"{side}_arm"))
+    for side, short in (("right", "r"), ("left", "l")):
+        foot = f"{side}_foot"
+        if foot in stance or foot not in robot.config.contacts:
+            continue
+        spec = robot.contact_spec(foot)
+        if isinstance(spec, GraspSpec):
+            continue
+        items += [FramePosition(spec.frame, f"{short}f"), FrameOrientation(spec.frame, f"{short}f")]
+    return CoordinateSet(robot, items, fixed=fixed)
+
+
+def _base_frame(robot: Robot) -> str:
+    """The body frame of the free-flyer's child body (HRP-2: ``WAIST``)."""
+    for f in robot.model.frames:
+        if f.type == pin.FrameType.BODY and f.parentJoint == 1:
+            return f.name
+    raise FrameError("the model has no body frame on its free-flyer")

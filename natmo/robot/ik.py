@@ -1,0 +1,123 @@
+"""Projection onto a stance: whole-body IK that puts the contact frames where the stance says.
+
+A damped Gauss-Newton (Levenberg-Marquardt) iteration on the stance's SE(3) errors
+``log6(T_target^-1 T(q))`` with Pinocchio Jacobians. Each step is the least-norm correction, so
+the result stays close to the starting configuration. Joint limits are kept by clamping; a joint
+held at its limit is frozen (its column dropped) while the step pushes it outward. Failure is a
+:class:`~natmo.errors.ProjectionError`: an unprojected configuration is never returned silently.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pinocchio as pin
+
+from natmo.errors import ConfigurationError, ProjectionError
+
+if TYPE_CHECKING:
+    from natmo.robot.contacts import Stance
+    from natmo.robot.coordinates import CoordinateSet
+    from natmo.robot.model import Robot
+
+__all__ = ["ProjectionResult", "project"]
+
+
+@dataclass(frozen=True)
+class ProjectionResult:
+    """A configuration on the stance.
+
+    Attributes:
+        q: The projected configuration (within joint limits).
+        iterations: Gauss-Newton iterations used.
+        error: Largest remaining contact error component [m or rad].
+    """
+
+    q: np.ndarray
+    iterations: int
+    error: float
+
+
+def project(
+    robot: Robot,
+    q0,
+    stance: Stance,
+    *,
+    tol: float = 1e-8,
+    max_iter: int = 60,
+    damping: float = 1e-8,
+    max_step: float = 0.5,
+    coordinates: CoordinateSet | None = None,
+    targets=None,
+) -> ProjectionResult:
+    """Project a configuration onto a stance.
+
+    Args:
+        robot: The robot.
+        q0: Starting configuration (nq,).
+        stance: The stance to satisfy.
+        tol: Convergence threshold on every error component [m, rad].
+        max_iter: Iteration limit.
+        damping: Levenberg-Marquardt damping added to ``J J^T`` (scaled by the squared error).
+        max_step: Largest step norm per iteration (trust region) [rad or m].
+        coordinates: Optional operational-space coordinates to bring to ``targets`` as well
+            (e.g. ``CoordinateSet(robot, [CoM("xy")])`` with the CoM's target); solved together
+            with the stance.
+        targets: Target values of ``coordinates`` (its ``dim`` entries).
+
+    Raises:
+        ConfigurationError: q0 of the wrong size or with NaN.
+        ProjectionError: Not converged (the stance is out of reach from q0 or unreachable).
+    """
+    model, data = robot.model, robot.data
+    q = robot.check_q(q0, "q0").copy()
+    lo, hi = robot.lower, robot.upper
+    q[7:] = np.clip(q[7:], lo, hi)
+    if coordinates is not None:
+        targets = np.asarray(targets, dtype=float)
+        if targets.shape != (coordinates.dim,):
+            raise ConfigurationError(f"targets: expected shape ({coordinates.dim},), got {targets.shape}")
+    best = np.inf
+    stall = 0
+    for it in range(max_iter + 1):
+        pin.computeJointJacobians(model, data, q)
+        e = stance.error(robot, q, kinematics=False)
+        if coordinates is not None:
+            e = np.concatenate([e, coordinates.value(q) - targets])
+        err = float(np.max(np.abs(e)))
+        if err < tol:
+            return ProjectionResult(q, it, err)
+        if it == max_iter:
+            break
+        if err < best * 0.999:
+            best, stall = err, 0
+        else:
+            stall += 1
+            if stall >= 8:
+                break
+        jac = stance.jacobian(robot, q, kinematics=False)
+        if coordinates is not None:
+            jac = np.vstack([jac, coordinates.jacobian(q)])
+        err_norm = float(e @ e)
+        free = np.ones(robot.nv, dtype=bool)
+        for _ in range(3):  # second pass with the joints blocked at their limits removed
+            jf = jac * free  # columns of blocked joints zeroed
+            dq = -jf.T @ np.linalg.solve(jf @ jf.T + (damping + 1e-3 * err_norm) * np.eye(len(e)), e)
+            pushing_out = np.zeros(robot.nv, dtype=bool)
+            pushing_out[6:] = ((q[7:] <= lo + 1e-12) & (dq[6:] < 0)) | ((q[7:] >= hi - 1e-12) & (dq[6:] > 0))
+            if not pushing_out.any():
+                break
+            free &= ~pushing_out
+        n = np.linalg.norm(dq)
+        if n > max_step:
+            dq *= max_step / n
+        q = pin.integrate(model, q, dq)
+        q[7:] = np.clip(q[7:], lo, hi)
+    raise ProjectionError(
+        f"projection onto {stance} did not converge: contact error {err:.3g} after {it} iterations "
+        f"(tolerance {tol:g}); the stance may be out of reach",
+        q=q,
+        error=err,
+    )

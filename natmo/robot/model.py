@@ -1,0 +1,424 @@
+"""The robot model: one MJCF file loaded by Pinocchio and MuJoCo, and the conversions between them.
+
+Pinocchio's configuration vector is canonical inside natmo. This module is the *only* place that
+converts to and from MuJoCo's ``qpos``/``qvel``/``qacc``/``qfrc``. For the free-flyer (measured
+to ~1e-13 on these machines with the same MJCF):
+
+* quaternion: Pinocchio stores ``xyzw``, MuJoCo ``wxyz``;
+* velocity: ``v_pin[:3] = R^T v_mj[:3]`` (MuJoCo's free-joint linear velocity is in the world
+  frame, its angular velocity in the local frame, as Pinocchio's);
+* acceleration: ``a_pin[:3] = R^T a_mj[:3] - omega x v_pin[:3]``;
+* generalized force: ``qfrc_mj[:3] = R tau_pin[:3]``.
+
+Joints are matched by name, so the two engines may order them differently.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+
+from natmo.errors import ConfigError, ConfigurationError, FrameError, ModelError
+from natmo.robot.config import FootSpec, GraspSpec, RobotConfig, resolve_robot_config
+
+__all__ = ["Robot", "RobotSummary"]
+
+
+@dataclass(frozen=True)
+class RobotSummary:
+    """What :meth:`Robot.summary` reports."""
+
+    name: str
+    mass: float
+    height: float
+    nq: int
+    nv: int
+    n_joints: int
+    contact_frames: dict[str, str]
+    joint_groups: dict[str, int]
+    model_hash: str
+
+    def __str__(self) -> str:
+        lines = [
+            f"robot {self.name} (model hash {self.model_hash})",
+            f"  mass {self.mass:.2f} kg, height {self.height:.3f} m (all joints at zero, soles to head)",
+            f"  {self.n_joints} joints on a free-floating base: nq = {self.nq}, nv = {self.nv}",
+            "  joint groups: " + ", ".join(f"{g} ({n})" for g, n in self.joint_groups.items()),
+            "  contact frames: " + ", ".join(f"{c} -> {f}" for c, f in self.contact_frames.items()),
+        ]
+        return "\n".join(lines)
+
+
+class Robot:
+    """A humanoid on a free-floating base, loaded into Pinocchio and MuJoCo from one MJCF file.
+
+    Attributes:
+        config: The parsed robot description.
+        model: Pinocchio model (free-flyer root; ``nq = 7 + n``, ``nv = 6 + n``).
+        data: A Pinocchio data for ``model`` (scratch space for natmo's own computations).
+        mj_model: MuJoCo model of the robot alone (no scene).
+        joint_names: Names of the actuated 1-DOF joints, in Pinocchio order.
+        lower, upper: Joint position limits [rad], shape ``(n,)``.
+        torque_limit: Joint torque limits [N m], shape ``(n,)``.
+        velocity_limit: Joint velocity limits [rad/s], shape ``(n,)``.
+        mass: Total mass [kg].
+        model_hash: Hex digest identifying the model and its description; files natmo writes carry
+            it and are refused for another robot.
+    """
+
+    def __init__(self, config: RobotConfig):
+        self.config = config
+        self._frame_cache: dict[str, int] = {}
+        path = config.model_path
+        try:
+            self.model: pin.Model = pin.buildModelFromMJCF(str(path))
+        except Exception as exc:  # Pinocchio raises bare ValueError/RuntimeError
+            raise ModelError(f"{path}: Pinocchio cannot load this MJCF: {exc}") from exc
+        try:
+            self.mj_model = mujoco.MjModel.from_xml_path(str(path))
+        except Exception as exc:
+            raise ModelError(f"{path}: MuJoCo cannot load this MJCF: {exc}") from exc
+        if self.model.nq < 7 or self.model.joints[1].shortname() != "JointModelFreeFlyer":
+            raise ModelError(f"{path}: the root body must have a <freejoint/>")
+        self.data = self.model.createData()
+        self.nq, self.nv = self.model.nq, self.model.nv
+        self.joint_names: tuple[str, ...] = tuple(self.model.names[i] for i in range(2, self.model.njoints))
+        for i in range(2, self.model.njoints):
+            if self.model.nvs[i] != 1:
+                raise ModelError(f"{path}: joint {self.model.names[i]!r} is not a 1-DOF joint")
+        self.n_joints = len(self.joint_names)
+        self._joint_index = {n: i for i, n in enumerate(self.joint_names)}
+        self.lower = self.model.lowerPositionLimit[7:].copy()
+        self.upper = self.model.upperPositionLimit[7:].copy()
+        self.torque_limit = self.model.effortLimit[6:].copy()
+        if not np.all(np.isfinite(self.torque_limit)):
+            bad = [n for n, t in zip(self.joint_names, self.torque_limit) if not np.isfinite(t)]
+            raise ModelError(f"{path}: joints without actuatorfrcrange (torque limit): {bad}")
+        self.mass = float(pin.computeTotalMass(self.model))
+        self._build_mujoco_maps()
+        self._check_groups()
+        self.velocity_limit = self._velocity_limits()
+        self.model_hash = self._hash()
+        for spec in config.contacts.values():  # fail at load time on unknown frames
+            self.frame_id(spec.frame)
+            if isinstance(spec, FootSpec):
+                for c in spec.corners:
+                    self.frame_id(c)
+
+    # ------------------------------------------------------------------ loading
+    @classmethod
+    def load(cls, name_or_path: str | Path = "hrp2") -> Robot:
+        """Load a shipped robot by name (``"hrp2"``) or a robot YAML file by path.
+
+        Raises:
+            ConfigError: Unknown robot or malformed description.
+            ModelError: The MJCF cannot be loaded or is not a free-floating tree of 1-DOF joints.
+        """
+        return cls(RobotConfig.from_file(resolve_robot_config(name_or_path)))
+
+    def _build_mujoco_maps(self) -> None:
+        m = self.mj_model
+        if m.njnt < 1 or m.jnt_type[0] != mujoco.mjtJoint.mjJNT_FREE:
+            raise ModelError(f"{self.config.model_path}: MuJoCo sees no free joint at the root")
+        qadr, vadr = [], []
+        for name in self.joint_names:
+            jid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)
+            if jid < 0:
+                raise ModelError(f"{self.config.model_path}: joint {name!r} is in Pinocchio's model but not MuJoCo's")
+            qadr.append(m.jnt_qposadr[jid])
+            vadr.append(m.jnt_dofadr[jid])
+        if m.nq != self.nq or m.nv != self.nv:
+            raise ModelError(f"{self.config.model_path}: MuJoCo has nq={m.nq}, nv={m.nv}; Pinocchio {self.nq}, {self.nv}")
+        self._mj_qadr = np.array(qadr, dtype=int)
+        self._mj_vadr = np.array(vadr, dtype=int)
+        self._mj_free_q = int(m.jnt_qposadr[0])
+        self._mj_free_v = int(m.jnt_dofadr[0])
+
+    def _check_groups(self) -> None:
+        for g, joints in self.config.joint_groups.items():
+            for j in joints:
+                if j not in self._joint_index:
+                    raise ConfigError(
+                        f"{self.config.path}: joint_groups.{g}: unknown joint {j!r}; the model has {list(self.joint_names)}"
+                    )
+
+    def _velocity_limits(self) -> np.ndarray:
+        vel = np.full(self.n_joints, self.config.velocity_limits["default"])
+        for g, limit in self.config.velocity_limits.items():
+            if g != "default":
+                vel[self.joint_indices(g)] = limit
+        return vel
+
+    def _hash(self) -> str:
+        h = hashlib.sha256()
+        h.update(self.config.model_path.read_bytes())
+        h.update(self.config.path.read_bytes())
+        return h.hexdigest()[:16]
+
+    # ------------------------------------------------------------------ names and indices
+    def frame_id(self, name: str) -> int:
+        """Pinocchio frame id of a frame (an MJCF site or body).
+
+        Raises:
+            FrameError: No such frame; the message lists the sites that exist.
+        """
+        fid = self._frame_cache.get(name)
+        if fid is not None:
+            return fid
+        if not self.model.existFrame(name):
+            sites = sorted(f.name for f in self.model.frames if f.type == pin.FrameType.OP_FRAME)
+            raise FrameError(f"unknown frame {name!r} in robot {self.config.name!r}; its sites are {sites}")
+        fid = self.model.getFrameId(name)
+        self._frame_cache[name] = fid
+        return fid
+
+    def joint_index(self, name: str) -> int:
+        """Index of a joint among the actuated joints (0-based; add 7 for q, 6 for v).
+
+        Raises:
+            FrameError: No such joint.
+        """
+        try:
+            return self._joint_index[name]
+        except KeyError:
+            raise FrameError(f"unknown joint {name!r} in robot {self.config.name!r}; joints are {list(self.joint_names)}") from None
+
+    def joint_indices(self, group_or_joints: str | list[str] | tuple[str, ...]) -> np.ndarray:
+        """Indices (among the actuated joints) of a joint group or a list of joint names.
+
+        Raises:
+            FrameError: Unknown group or joint.
+        """
+        if isinstance(group_or_joints, str):
+            if group_or_joints in self.config.joint_groups:
+                names = self.config.joint_groups[group_or_joints]
+            elif group_or_joints in self._joint_index:
+                names = (group_or_joints,)
+            else:
+                raise FrameError(
+                    f"unknown joint group {group_or_joints!r}; groups are {sorted(self.config.joint_groups)}"
+                )
+        else:
+            names = tuple(group_or_joints)
+        return np.array([self.joint_index(n) for n in names], dtype=int)
+
+    @property
+    def contact_names(self) -> tuple[str, ...]:
+        """Names of the contacts in the robot description (``left_foot``, ``right_hand``, ...)."""
+        return tuple(self.config.contacts)
+
+    def contact_spec(self, name: str) -> FootSpec | GraspSpec:
+        """The description of a named contact.
+
+        Raises:
+            FrameError: No such contact.
+        """
+        try:
+            return self.config.contacts[name]
+        except KeyError:
+            raise FrameError(f"unknown contact {name!r}; robot {self.config.name!r} has {list(self.config.contacts)}") from None
+
+    # ------------------------------------------------------------------ checking vectors
+    def check_q(self, q, name: str = "q") -> np.ndarray:
+        """Validate a Pinocchio configuration and return it as a float array (normalized quaternion).
+
+        Raises:
+            ConfigurationError: Wrong size, non-finite entries or a zero quaternion.
+        """
+        q = _vector(q, self.nq, name)
+        quat = q[3:7]
+        norm2 = float(quat @ quat)
+        if norm2 < 1e-18:
+            raise ConfigurationError(f"{name}: the base quaternion q[3:7] is zero")
+        if abs(norm2 - 1.0) > 1e-12:
+            q = q.copy()
+            q[3:7] /= np.sqrt(norm2)
+        return q
+
+    def check_v(self, v, name: str = "v") -> np.ndarray:
+        """Validate a velocity-like vector of size ``nv`` (v, a or a generalized force).
+
+        Raises:
+            ConfigurationError: Wrong size or non-finite entries.
+        """
+        return _vector(v, self.nv, name)
+
+    # ------------------------------------------------------------------ postures
+    def neutral(self) -> np.ndarray:
+        """All joints at zero, base at the origin."""
+        return pin.neutral(self.model)
+
+    def posture(self, name: str = "half_sitting") -> np.ndarray:
+        """A named posture from the description, its stance's soles flat on z = 0 about the origin.
+
+        Raises:
+            FrameError: Unknown posture or joint.
+        """
+        try:
+            spec = self.config.postures[name]
+        except KeyError:
+            raise FrameError(f"unknown posture {name!r}; robot {self.config.name!r} has {list(self.config.postures)}") from None
+        q = self.neutral()
+        for joint, angle in spec.joints.items():
+            q[7 + self.joint_index(joint)] = angle
+        if spec.stance:
+            pin.framesForwardKinematics(self.model, self.data, q)
+            soles = np.array([self.data.oMf[self.frame_id(self.contact_spec(c).frame)].translation for c in spec.stance])
+            q[0] -= soles[:, 0].mean()
+            q[1] -= soles[:, 1].mean()
+            q[2] -= soles[:, 2].mean()
+        return q
+
+    def random_configuration(self, rng: np.random.Generator, *, base_range: float = 1.0) -> np.ndarray:
+        """A configuration uniform within joint limits, base in a cube of half-size ``base_range`` [m]."""
+        q = np.empty(self.nq)
+        q[:3] = rng.uniform(-base_range, base_range, 3)
+        quat = rng.normal(size=4)
+        q[3:7] = quat / np.linalg.norm(quat)
+        q[7:] = rng.uniform(self.lower, self.upper)
+        return q
+
+    # ------------------------------------------------------------------ kinematics
+    def frame_placement(self, q, frame: str) -> pin.SE3:
+        """World placement of a frame at configuration q (runs forward kinematics)."""
+        q = self.check_q(q)
+        fid = self.frame_id(frame)
+        pin.forwardKinematics(self.model, self.data, q)
+        return pin.updateFramePlacement(self.model, self.data, fid).copy()
+
+    def com(self, q) -> np.ndarray:
+        """Centre of mass [m] in the world frame."""
+        return pin.centerOfMass(self.model, self.data, self.check_q(q)).copy()
+
+    def angular_momentum(self, q, v) -> np.ndarray:
+        """Angular momentum about the centre of mass [kg m^2/s], world axes (Pinocchio's ``hg``)."""
+        hg = pin.computeCentroidalMomentum(self.model, self.data, self.check_q(q), self.check_v(v))
+        return hg.angular.copy()
+
+    def summary(self) -> RobotSummary:
+        """Mass, size, degrees of freedom and contact frames."""
+        height = self._height(self.neutral())
+        return RobotSummary(
+            name=self.config.name,
+            mass=self.mass,
+            height=height,
+            nq=self.nq,
+            nv=self.nv,
+            n_joints=self.n_joints,
+            contact_frames={c: s.frame for c, s in self.config.contacts.items()},
+            joint_groups={g: len(j) for g, j in self.config.joint_groups.items()},
+            model_hash=self.model_hash,
+        )
+
+    def _height(self, q: np.ndarray) -> float:
+        """Top of the highest collision geom above the lowest [m] (MuJoCo's geom AABBs)."""
+        d = mujoco.MjData(self.mj_model)
+        self.to_mujoco(q, d)
+        mujoco.mj_kinematics(self.mj_model, d)
+        top = bottom = None
+        for g in range(self.mj_model.ngeom):
+            r = self.mj_model.geom_rbound[g]
+            aabb = self.mj_model.geom_aabb[g]
+            center = d.geom_xpos[g] + d.geom_xmat[g].reshape(3, 3) @ aabb[:3]
+            half = np.abs(d.geom_xmat[g].reshape(3, 3)) @ aabb[3:]
+            hz = min(half[2], r)
+            top = center[2] + hz if top is None else max(top, center[2] + hz)
+            bottom = center[2] - hz if bottom is None else min(bottom, center[2] - hz)
+        return float(top - bottom)
+
+    # ------------------------------------------------------------------ Pinocchio <-> MuJoCo
+    def q_to_mujoco(self, q) -> np.ndarray:
+        """Pinocchio q -> MuJoCo qpos."""
+        q = self.check_q(q)
+        qpos = np.zeros(self.nq)
+        f = self._mj_free_q
+        qpos[f : f + 3] = q[:3]
+        qpos[f + 3] = q[6]
+        qpos[f + 4 : f + 7] = q[3:6]
+        qpos[self._mj_qadr] = q[7:]
+        return qpos
+
+    def q_from_mujoco(self, qpos) -> np.ndarray:
+        """MuJoCo qpos -> Pinocchio q."""
+        qpos = _vector(qpos, self.nq, "qpos")
+        f = self._mj_free_q
+        q = np.empty(self.nq)
+        q[:3] = qpos[f : f + 3]
+        q[3:6] = qpos[f + 4 : f + 7]
+        q[6] = qpos[f + 3]
+        q[7:] = qpos[self._mj_qadr]
+        return self.check_q(q)
+
+    def _rotation(self, q: np.ndarray) -> np.ndarray:
+        return pin.Quaternion(q[6], q[3], q[4], q[5]).normalized().toRotationMatrix()
+
+    def v_to_mujoco(self, q, v) -> np.ndarray:
+        """Pinocchio v (at q) -> MuJoCo qvel."""
+        q, v = self.check_q(q), self.check_v(v)
+        out = np.zeros(self.nv)
+        f = self._mj_free_v
+        out[f : f + 3] = self._rotation(q) @ v[:3]
+        out[f + 3 : f + 6] = v[3:6]
+        out[self._mj_vadr] = v[6:]
+        return out
+
+    def v_from_mujoco(self, q, qvel) -> np.ndarray:
+        """MuJoCo qvel -> Pinocchio v (q is Pinocchio's configuration)."""
+        q, qvel = self.check_q(q), _vector(qvel, self.nv, "qvel")
+        f = self._mj_free_v
+        v = np.empty(self.nv)
+        v[:3] = self._rotation(q).T @ qvel[f : f + 3]
+        v[3:6] = qvel[f + 3 : f + 6]
+        v[6:] = qvel[self._mj_vadr]
+        return v
+
+    def a_to_mujoco(self, q, v, a) -> np.ndarray:
+        """Pinocchio a (at q, v) -> MuJoCo qacc."""
+        q, v, a = self.check_q(q), self.check_v(v), self.check_v(a, "a")
+        a_lin = a[:3] + np.cross(v[3:6], v[:3])
+        out = self.v_to_mujoco(q, np.concatenate([a_lin, a[3:]]))
+        return out
+
+    def a_from_mujoco(self, q, qvel, qacc) -> np.ndarray:
+        """MuJoCo qacc -> Pinocchio a."""
+        v = self.v_from_mujoco(q, qvel)
+        a = self.v_from_mujoco(q, _vector(qacc, self.nv, "qacc"))
+        a[:3] -= np.cross(v[3:6], v[:3])
+        return a
+
+    def tau_to_mujoco(self, q, tau) -> np.ndarray:
+        """Pinocchio generalized force (size nv) -> MuJoCo generalized force (qfrc_*)."""
+        return self.v_to_mujoco(q, self.check_v(tau, "tau"))
+
+    def tau_from_mujoco(self, q, qfrc) -> np.ndarray:
+        """MuJoCo generalized force -> Pinocchio generalized force."""
+        return self.v_from_mujoco(q, _vector(qfrc, self.nv, "qfrc"))
+
+    def to_mujoco(self, q, data: mujoco.MjData, v=None) -> None:
+        """Write a Pinocchio state into a MuJoCo data whose model starts with this robot's DOFs."""
+        n = self.nq
+        data.qpos[:n] = self.q_to_mujoco(q)
+        data.qvel[: self.nv] = 0.0 if v is None else self.v_to_mujoco(q, v)
+
+    def from_mujoco(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        """Read (q, v) in Pinocchio's convention from a MuJoCo data."""
+        q = self.q_from_mujoco(data.qpos[: self.nq])
+        return q, self.v_from_mujoco(q, data.qvel[: self.nv])
+
+
+def _vector(x, n: int, name: str) -> np.ndarray:
+    try:
+        arr = np.asarray(x, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ConfigurationError(f"{name}: not a numeric vector ({exc})") from None
+    if arr.shape != (n,):
+        raise ConfigurationError(f"{name}: expected shape ({n},), got {arr.shape}")
+    if not np.isfinite(arr).all():
+        bad = np.flatnonzero(~np.isfinite(arr)).tolist()
+        raise ConfigurationError(f"{name}: non-finite entries at indices {bad}")
+    return arr

@@ -1,0 +1,1 @@
+"""Offline optimization of motion primitives. Not built yet: see the primitives issue."""
