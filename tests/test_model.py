@@ -21,10 +21,21 @@ def test_hrp2_matches_published_figures(robot):
     assert s.mass == pytest.approx(58.0, abs=0.5)  # HRP-2: 58 kg
     assert s.height == pytest.approx(1.539, abs=0.03)  # HRP-2: 1.539 m
     assert {g: n for g, n in s.joint_groups.items()} == {
-        "torso": 2, "head": 2, "right_arm": 6, "left_arm": 6,
-        "right_gripper": 1, "left_gripper": 1, "right_leg": 6, "left_leg": 6,
+        "torso": 2,
+        "head": 2,
+        "right_arm": 6,
+        "left_arm": 6,
+        "right_gripper": 1,
+        "left_gripper": 1,
+        "right_leg": 6,
+        "left_leg": 6,
     }
-    assert s.contact_frames == {"right_foot": "r_sole", "left_foot": "l_sole", "right_hand": "r_grasp", "left_hand": "l_grasp"}
+    assert s.contact_frames == {
+        "right_foot": "r_sole",
+        "left_foot": "l_sole",
+        "right_hand": "r_grasp",
+        "left_hand": "l_grasp",
+    }
 
 
 def test_half_sitting_puts_soles_flat_on_the_ground(robot, q_half):
@@ -148,7 +159,9 @@ def test_bad_robot_descriptions_name_the_culprit(tmp_path):
     with pytest.raises(ConfigError, match=r"contacts.left_foot.friction must be > 0, got -0.5"):
         Robot.load(_write_config(tmp_path, contacts={"left_foot": dict(bad_contact["left_foot"], friction=-0.5)}))
     with pytest.raises(ConfigError, match=r"joint_groups.legs: unknown joint 'KNEE'"):
-        Robot.load(_write_config(tmp_path, joint_groups={"legs": ["KNEE"]}, velocity_limits={"default": 1.0}, postures={}))
+        Robot.load(
+            _write_config(tmp_path, joint_groups={"legs": ["KNEE"]}, velocity_limits={"default": 1.0}, postures={})
+        )
     (tmp_path / "broken.yaml").write_text("format: [1\n")
     with pytest.raises(ConfigError, match="not valid YAML"):
         Robot.load(tmp_path / "broken.yaml")

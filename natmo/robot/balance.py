@@ -11,7 +11,7 @@ farther from it. It is the LP ``max s`` (solved as a QP with a small regularizat
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -37,17 +37,21 @@ class EquilibriumResult:
         margin: Largest uniform slack of the force and torque constraints (see the module doc).
         forces: Contact force variables at the max-margin solution [N].
         tau: Joint torques at that solution [N m].
-        limiting: Description of the tightest constraint (``"friction left_foot corner 2"``...).
     """
 
     feasible: bool
     margin: float
     forces: np.ndarray
     tau: np.ndarray
-    limiting: str
+    test: Equilibrium = field(repr=False, compare=False)
 
     def __bool__(self) -> bool:
         return self.feasible
+
+    @property
+    def limiting(self) -> str:
+        """The tightest constraint (``"friction left_foot corner 2"``, ``"torque RLEG_JOINT3"``...)."""
+        return self.test._limiting(self.forces, self.tau)
 
 
 class Equilibrium:
@@ -75,7 +79,7 @@ class Equilibrium:
         # "(c f - l)/scale >= s"; with x = f / weight and y = (x, s) these are rows  A y >= lower.
         coefs, lower = [], []
         w = self.weight
-        for ci, li, ui, si in zip(c, lo, hi, self._row_scale):
+        for ci, li, ui, si in zip(c, lo, hi, self._row_scale, strict=True):
             if np.isfinite(ui):
                 coefs.append(np.append(-ci * w / si, -1.0))
                 lower.append(-ui / si)
@@ -83,18 +87,34 @@ class Equilibrium:
                 coefs.append(np.append(ci * w / si, -1.0))
                 lower.append(li / si)
         n = stance.n_force
-        n_torque = 2 * robot.n_joints if torque_limits else 0
+        # Only joints on a chain from the base to a contact feel the contact forces; the others'
+        # torque is their gravity torque alone, and they bound s through one row.
+        chains = set()
+        for ct in stance.contacts:
+            chains.update(robot.model.supports[robot.model.frames[ct.frame_id].parentJoint])
+        self._coupled = np.array(sorted(j - 2 for j in chains if j >= 2), dtype=int)
+        self._uncoupled = np.setdiff1d(np.arange(robot.n_joints), self._coupled)
+        n_torque = 2 * len(self._coupled) + 1 if torque_limits else 0
         self._qp = StructuredQP(
             np.eye(n + 1) * _REG,
             np.array(coefs),
             np.array(lower),
             np.full(len(coefs), np.inf),
             n_dynamic=6 + n_torque,
+            n_equality=6,
             solver=solver,
         )
         self._n = n
         self._cost = np.zeros(n + 1)
         self._cost[-1] = -1.0
+        # Dynamic rows, laid out once: 6 base-balance equalities, then +-tau/tl + s <= 1 for the
+        # coupled joints, then s <= s_max for the uncoupled ones.
+        self._rows = np.zeros((6 + n_torque, n + 1))
+        self._lo_dyn = np.full(6 + n_torque, -np.inf)
+        self._hi_dyn = np.zeros(6 + n_torque)
+        if torque_limits:
+            self._rows[6:, n] = 1.0
+            self._tl = robot.torque_limit[self._coupled]
 
     def _force_labels(self) -> list[str]:
         labels = []
@@ -118,23 +138,25 @@ class Equilibrium:
         pin.computeJointJacobians(robot.model, robot.data, q)
         jg = self.stance.frame_jacobians(robot).T @ self._g
         grav = pin.computeGeneralizedGravity(robot.model, robot.data, q)
-        n, w = self._n, self.weight
-        rows = [np.hstack([jg[:6], np.zeros((6, 1))])]
-        lo = [grav[:6] / w]
-        hi = [grav[:6] / w]
+        n, w, k = self._n, self.weight, len(self._coupled)
+        rows, lo, hi = self._rows, self._lo_dyn, self._hi_dyn
+        rows[:6, :n] = jg[:6]
+        lo[:6] = hi[:6] = grav[:6] / w
         if self.torque_limits:
-            tl = robot.torque_limit
-            b = jg[6:] * w / tl[:, None]  # tau/tl = grav/tl - b x
-            g_rel = grav[6:] / tl
-            ones = np.ones((robot.n_joints, 1))
-            rows += [np.hstack([-b, ones]), np.hstack([b, ones])]  # +-tau/tl + s <= 1
-            lo += [np.full(robot.n_joints, -np.inf)] * 2
-            hi += [1.0 - g_rel, 1.0 + g_rel]
-        y = self._qp.solve(np.vstack(rows), np.concatenate(lo), np.concatenate(hi), self._cost)
+            cj, tl = self._coupled, self._tl
+            b = jg[6 + cj] * (w / tl[:, None])  # tau/tl = grav/tl - b x on the coupled joints
+            rows[6 : 6 + k, :n] = -b
+            rows[6 + k : 6 + 2 * k, :n] = b
+            g_rel = grav[6 + cj] / tl
+            hi[6 : 6 + k] = 1.0 - g_rel
+            hi[6 + k : 6 + 2 * k] = 1.0 + g_rel
+            g_unc = grav[6 + self._uncoupled] / robot.torque_limit[self._uncoupled]
+            hi[-1] = 1.0 - np.abs(g_unc).max(initial=0.0)
+        y = self._qp.solve(rows, lo, hi, self._cost)
         x, s = y[:n], float(y[n])
         f = x * w
         tau = grav[6:] - jg[6:] @ f
-        return EquilibriumResult(s >= 0.0, s, f, tau, self._limiting(f, tau))
+        return EquilibriumResult(s >= 0.0, s, f, tau, self)
 
     def _limiting(self, f: np.ndarray, tau: np.ndarray) -> str:
         c, lo, hi = self._force_rows

@@ -142,7 +142,9 @@ class RobotConfig:
                     isinstance(corners, list) and len(corners) >= 3 and all(isinstance(c, str) for c in corners),
                     f"{key}.corners must list at least 3 site names",
                 )
-                contacts[cname] = FootSpec(cname, frame, tuple(corners), _positive(spec.get("friction"), f"{key}.friction"))
+                contacts[cname] = FootSpec(
+                    cname, frame, tuple(corners), _positive(spec.get("friction"), f"{key}.friction")
+                )
             elif kind == "grasp":
                 contacts[cname] = GraspSpec(
                     cname,
@@ -208,7 +210,10 @@ def _str(d: dict, key: str, where: str) -> str:
 
 
 def _number(value: Any, where: str) -> float:
-    _need(isinstance(value, int | float) and not isinstance(value, bool) and np.isfinite(value), f"{where} must be a number, got {value!r}")
+    _need(
+        isinstance(value, int | float) and not isinstance(value, bool) and np.isfinite(value),
+        f"{where} must be a number, got {value!r}",
+    )
     return float(value)
 
 
@@ -221,5 +226,7 @@ def _positive(value: Any, where: str) -> float:
 def _triple(value: Any, where: str) -> tuple[float, float, float]:
     if isinstance(value, int | float) and not isinstance(value, bool):
         value = [value] * 3
-    _need(isinstance(value, list) and len(value) == 3, f"{where} must be a number or a list of 3 numbers, got {value!r}")
+    _need(
+        isinstance(value, list) and len(value) == 3, f"{where} must be a number or a list of 3 numbers, got {value!r}"
+    )
     return tuple(_positive(v, f"{where}[{i}]") for i, v in enumerate(value))  # type: ignore[return-value]

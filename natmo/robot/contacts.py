@@ -145,7 +145,9 @@ def make_contact(robot: Robot, name: str, pose: pin.SE3 | None = None, *, q=None
             raise ContactError(f"contact {name!r}: give a pose or a configuration q")
         pose = robot.frame_placement(q, spec.frame)
     if isinstance(spec, FootSpec):
-        return FootContact(name, spec.frame, fid, pose.copy(), corners=_foot_corners(robot, spec), friction=spec.friction)
+        return FootContact(
+            name, spec.frame, fid, pose.copy(), corners=_foot_corners(robot, spec), friction=spec.friction
+        )
     return HandGrasp(
         name,
         spec.frame,
@@ -235,7 +237,7 @@ class Stance:
         rows = sum(b[0].shape[0] for b in blocks)
         mat = np.zeros((rows, self.n_force))
         r = col = 0
-        for (cm, _, _), c in zip(blocks, self.contacts):
+        for (cm, _, _), c in zip(blocks, self.contacts, strict=True):
             mat[r : r + cm.shape[0], col : col + c.n_force] = cm
             r += cm.shape[0]
             col += c.n_force

@@ -88,6 +88,7 @@ class ContactDynamics:
             lo / scale,
             hi / scale,
             n_dynamic=6,
+            n_equality=6,
             solver=solver,
         )
 
@@ -133,7 +134,9 @@ class ContactDynamics:
         return InverseDynamicsResult(rhs[6:] - gen[6:], f, self.stance, float(np.linalg.norm(rhs[:6] - gen[:6])))
 
 
-def torque_from_eta(dyn: ContactDynamics, coords: CoordinateSet, q, v, eta_ddot) -> tuple[np.ndarray, InverseDynamicsResult]:
+def torque_from_eta(
+    dyn: ContactDynamics, coords: CoordinateSet, q, v, eta_ddot
+) -> tuple[np.ndarray, InverseDynamicsResult]:
     """Eq. 6: joint torques as a function of the operational-space accelerations.
 
     The coordinate transformation of eq. 4 stacks the coordinates' Jacobian ``J_eta`` over the
@@ -164,7 +167,10 @@ def torque_from_eta(dyn: ContactDynamics, coords: CoordinateSet, q, v, eta_ddot)
     pin.computeJointJacobians(model, data, q)
     j_c = dyn.stance.frame_jacobians(robot)
     bias_c = np.concatenate(
-        [pin.getFrameAcceleration(model, data, c.frame_id, pin.ReferenceFrame.LOCAL).vector for c in dyn.stance.contacts]
+        [
+            pin.getFrameAcceleration(model, data, c.frame_id, pin.ReferenceFrame.LOCAL).vector
+            for c in dyn.stance.contacts
+        ]
     )
     t = np.vstack([j_eta, j_c])
     rhs = np.concatenate([eta_ddot - bias_eta, -bias_c])

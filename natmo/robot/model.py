@@ -97,7 +97,7 @@ class Robot:
         self.upper = self.model.upperPositionLimit[7:].copy()
         self.torque_limit = self.model.effortLimit[6:].copy()
         if not np.all(np.isfinite(self.torque_limit)):
-            bad = [n for n, t in zip(self.joint_names, self.torque_limit) if not np.isfinite(t)]
+            bad = [n for n, t in zip(self.joint_names, self.torque_limit, strict=True) if not np.isfinite(t)]
             raise ModelError(f"{path}: joints without actuatorfrcrange (torque limit): {bad}")
         self.mass = float(pin.computeTotalMass(self.model))
         self._build_mujoco_maps()
@@ -133,7 +133,9 @@ class Robot:
             qadr.append(m.jnt_qposadr[jid])
             vadr.append(m.jnt_dofadr[jid])
         if m.nq != self.nq or m.nv != self.nv:
-            raise ModelError(f"{self.config.model_path}: MuJoCo has nq={m.nq}, nv={m.nv}; Pinocchio {self.nq}, {self.nv}")
+            raise ModelError(
+                f"{self.config.model_path}: MuJoCo has nq={m.nq}, nv={m.nv}; Pinocchio {self.nq}, {self.nv}"
+            )
         self._mj_qadr = np.array(qadr, dtype=int)
         self._mj_vadr = np.array(vadr, dtype=int)
         self._mj_free_q = int(m.jnt_qposadr[0])
@@ -144,7 +146,8 @@ class Robot:
             for j in joints:
                 if j not in self._joint_index:
                     raise ConfigError(
-                        f"{self.config.path}: joint_groups.{g}: unknown joint {j!r}; the model has {list(self.joint_names)}"
+                        f"{self.config.path}: joint_groups.{g}: unknown joint {j!r}; "
+                        f"the model has {list(self.joint_names)}"
                     )
 
     def _velocity_limits(self) -> np.ndarray:
@@ -186,7 +189,9 @@ class Robot:
         try:
             return self._joint_index[name]
         except KeyError:
-            raise FrameError(f"unknown joint {name!r} in robot {self.config.name!r}; joints are {list(self.joint_names)}") from None
+            raise FrameError(
+                f"unknown joint {name!r} in robot {self.config.name!r}; joints are {list(self.joint_names)}"
+            ) from None
 
     def joint_indices(self, group_or_joints: str | list[str] | tuple[str, ...]) -> np.ndarray:
         """Indices (among the actuated joints) of a joint group or a list of joint names.
@@ -221,7 +226,9 @@ class Robot:
         try:
             return self.config.contacts[name]
         except KeyError:
-            raise FrameError(f"unknown contact {name!r}; robot {self.config.name!r} has {list(self.config.contacts)}") from None
+            raise FrameError(
+                f"unknown contact {name!r}; robot {self.config.name!r} has {list(self.config.contacts)}"
+            ) from None
 
     # ------------------------------------------------------------------ checking vectors
     def check_q(self, q, name: str = "q") -> np.ndarray:
@@ -262,13 +269,17 @@ class Robot:
         try:
             spec = self.config.postures[name]
         except KeyError:
-            raise FrameError(f"unknown posture {name!r}; robot {self.config.name!r} has {list(self.config.postures)}") from None
+            raise FrameError(
+                f"unknown posture {name!r}; robot {self.config.name!r} has {list(self.config.postures)}"
+            ) from None
         q = self.neutral()
         for joint, angle in spec.joints.items():
             q[7 + self.joint_index(joint)] = angle
         if spec.stance:
             pin.framesForwardKinematics(self.model, self.data, q)
-            soles = np.array([self.data.oMf[self.frame_id(self.contact_spec(c).frame)].translation for c in spec.stance])
+            soles = np.array(
+                [self.data.oMf[self.frame_id(self.contact_spec(c).frame)].translation for c in spec.stance]
+            )
             q[0] -= soles[:, 0].mean()
             q[1] -= soles[:, 1].mean()
             q[2] -= soles[:, 2].mean()

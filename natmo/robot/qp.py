@@ -10,8 +10,8 @@ Two back ends, chosen by name:
   numbers, warm-started and polished. Measured here this is ~10x faster than going through
   ``qpsolvers.solve_qp(..., solver="osqp")``, which converts to sparse and sets OSQP up on every
   call (see DESIGN.md).
-* ``"daqp"``: DAQP's own dense API (a dual active-set method, exact on these small problems),
-  warm-started from the previous call's active set.
+* ``"daqp"``: DAQP's own dense API (a dual active-set method, exact on these small problems).
+  Cold-started: warm-starting from the previous active set was measured slower here.
 * any other name: a solver known to ``qpsolvers`` (``"proxqp"``, ``"quadprog"``...), called
   through ``qpsolvers.solve_qp`` on the dense problem.
 """
@@ -42,6 +42,7 @@ class StructuredQP:
         static_rows: Constant constraint rows ``C`` (m_s, n).
         static_lower, static_upper: Their bounds (m_s,).
         n_dynamic: Number of dense constraint rows given at each :meth:`solve`.
+        n_equality: How many of the first dynamic rows are equalities (lower == upper).
         solver: ``"osqp"`` or a qpsolvers name.
         eps: Absolute/relative tolerance for OSQP.
 
@@ -49,7 +50,18 @@ class StructuredQP:
         ConfigError: Unknown solver name.
     """
 
-    def __init__(self, hessian, static_rows, static_lower, static_upper, *, n_dynamic: int, solver: str = "osqp", eps: float = 1e-8):
+    def __init__(
+        self,
+        hessian,
+        static_rows,
+        static_lower,
+        static_upper,
+        *,
+        n_dynamic: int,
+        n_equality: int = 0,
+        solver: str = "osqp",
+        eps: float = 1e-8,
+    ):
         if solver not in available_solvers():
             raise ConfigError(f"unknown QP solver {solver!r}; available: {available_solvers()}")
         self.solver = solver
@@ -61,7 +73,9 @@ class StructuredQP:
         self._cu = np.asarray(static_upper, dtype=float)
         self._osqp = None
         self._eps = eps
-        self._sense = None
+        self._sense = np.zeros(n_dynamic + len(self._cl), dtype=np.int32)
+        self._sense[:n_equality] = 5  # DAQP: equality constraint
+        self._daqp_a = None
         if solver == "osqp":
             self._setup_osqp()
 
@@ -131,23 +145,17 @@ class StructuredQP:
         import daqp
 
         nd = self.n_dynamic
-        if self._sense is None:
-            self._a = np.vstack([np.zeros((nd, self.n)), self._C])
-            self._lo = np.concatenate([np.zeros(nd), np.maximum(self._cl, -_INF)])
-            self._hi = np.concatenate([np.zeros(nd), np.minimum(self._cu, _INF)])
-            self._sense = np.zeros(len(self._lo), dtype=np.int32)
-        a, lo, hi = self._a, self._lo, self._hi
+        if self._daqp_a is None:  # buffers: the static rows are written once
+            self._daqp_a = np.vstack([np.zeros((nd, self.n)), self._C])
+            self._daqp_lo = np.concatenate([np.zeros(nd), np.maximum(self._cl, -_INF)])
+            self._daqp_hi = np.concatenate([np.zeros(nd), np.minimum(self._cu, _INF)])
+        a, lo, hi = self._daqp_a, self._daqp_lo, self._daqp_hi
         a[:nd] = dyn_rows
-        lo[:nd] = np.maximum(dyn_lower, -_INF)
-        hi[:nd] = np.minimum(dyn_upper, _INF)
-        eq = np.abs(hi - lo) < 1e-12
-        sense = np.where(eq, 5, self._sense).astype(np.int32)
-        x, _, flag, info = daqp.solve(self._P, cost, a, hi, lo, sense)
-        if flag < 1 or not np.all(np.isfinite(x)):
-            self._sense = None
+        np.maximum(dyn_lower, -_INF, out=lo[:nd])
+        np.minimum(dyn_upper, _INF, out=hi[:nd])
+        x, _, flag, _ = daqp.solve(self._P, cost, a, hi, lo, self._sense)
+        if flag < 1 or not np.isfinite(x).all():
             raise InfeasibleError(f"contact-force QP: DAQP exit flag {flag}")
-        lam = np.asarray(info["lam"])
-        self._sense = np.where((lam != 0) & ~eq, 1, 0).astype(np.int32)  # warm start: last active set
         return np.asarray(x, dtype=float)
 
     def _solve_qpsolvers(self, dyn_rows, dyn_lower, dyn_upper, cost) -> np.ndarray:
@@ -160,8 +168,13 @@ class StructuredQP:
         g = np.vstack([a[up], -a[dn]])
         h = np.concatenate([hi[up], -lo[dn]])
         x = qpsolvers.solve_qp(
-            self._P, cost, G=g if len(h) else None, h=h if len(h) else None,
-            A=a[eq] if eq.any() else None, b=lo[eq] if eq.any() else None, solver=self.solver,
+            self._P,
+            cost,
+            G=g if len(h) else None,
+            h=h if len(h) else None,
+            A=a[eq] if eq.any() else None,
+            b=lo[eq] if eq.any() else None,
+            solver=self.solver,
         )
         if x is None or not np.all(np.isfinite(x)):
             raise InfeasibleError(f"contact-force QP: {self.solver} found no solution")
