@@ -2,18 +2,25 @@
 
 Subcommands:
     natmo robot [--robot NAME|FILE] [--json]   load a robot and print its summary
+
+Each sub-package adds its own subcommands: a module ``natmo.<pkg>.cli`` with a function
+``register(subparsers)`` that adds parsers whose ``func(args) -> int`` runs the command.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import sys
 from dataclasses import asdict
 
 from natmo.errors import NatmoError
 
-__all__ = ["main"]
+__all__ = ["main", "build_parser"]
+
+# Sub-packages that add subcommands (module natmo.<pkg>.cli, function register(subparsers)).
+_PLUGINS = ("natmo.primitives.cli", "natmo.planner.cli", "natmo.envs.cli", "natmo.bench.cli")
 
 
 def _cmd_robot(args: argparse.Namespace) -> int:
@@ -36,6 +43,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--robot", default="hrp2", help="shipped robot name or path to a robot YAML file (default: hrp2)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=_cmd_robot)
+    for name in _PLUGINS:
+        try:
+            module = importlib.import_module(name)
+        except ModuleNotFoundError as exc:
+            if exc.name != name:  # the module exists but something it imports does not
+                raise
+            continue
+        module.register(sub)
     return parser
 
 

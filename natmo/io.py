@@ -1,0 +1,86 @@
+"""Files natmo writes: atomic, versioned, tied to the robot model they were made for.
+
+Every file is JSON with a header ``{"format": NAME, "version": N, "robot_hash": H, ...}``. It is
+written to a temporary file in the same folder and renamed over the target, so a reader never
+sees half a file. Reading checks the format name, the version and (when asked) the robot hash,
+and refuses a stale, corrupt or mismatched file with a :class:`~natmo.errors.LibraryError` that
+says which and why.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from natmo.errors import LibraryError
+
+__all__ = ["atomic_write_bytes", "write_versioned_json", "read_versioned_json", "to_jsonable"]
+
+
+def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically (temporary file in the same folder, fsync, rename)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def to_jsonable(obj: Any) -> Any:
+    """numpy arrays and scalars -> lists and Python numbers, recursively."""
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, dict):
+        return {str(k): to_jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [to_jsonable(v) for v in obj]
+    return obj
+
+
+def write_versioned_json(path: str | Path, *, fmt: str, version: int, robot_hash: str | None, body: dict) -> Path:
+    """Write ``body`` under a versioned header, atomically."""
+    doc = {"format": fmt, "version": version, "robot_hash": robot_hash, **to_jsonable(body)}
+    return atomic_write_bytes(path, json.dumps(doc, separators=(",", ":")).encode())
+
+
+def read_versioned_json(path: str | Path, *, fmt: str, version: int, robot_hash: str | None = None) -> dict:
+    """Read a file written by :func:`write_versioned_json`, checking format, version and robot.
+
+    Raises:
+        LibraryError: Missing, not JSON (corrupt or truncated), another format, another version,
+            or made for another robot model (``robot_hash`` given and different).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise LibraryError(f"{path}: file not found")
+    try:
+        doc = json.loads(path.read_bytes())
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise LibraryError(f"{path}: corrupt or truncated ({exc})") from None
+    if not isinstance(doc, dict) or doc.get("format") != fmt:
+        got = doc.get("format") if isinstance(doc, dict) else type(doc).__name__
+        raise LibraryError(f"{path}: not a {fmt} file (format {got!r})")
+    if doc.get("version") != version:
+        raise LibraryError(f"{path}: {fmt} version {doc.get('version')!r}, this natmo reads version {version}")
+    if robot_hash is not None and doc.get("robot_hash") != robot_hash:
+        raise LibraryError(
+            f"{path}: made for robot model {doc.get('robot_hash')!r}, not the loaded one ({robot_hash}); "
+            "it is stale: rebuild it"
+        )
+    return doc

@@ -1,0 +1,193 @@
+"""The Plan: what the step planner produces and the environments validate.
+
+A :class:`Plan` is a sequence of :class:`PlanStep` s. Each step holds the stance it moves in (the
+contacts that stay fixed, with their world placements), the contact that changes at its end
+(``("add", name, pose)`` or ``("remove", name, None)``), its joint trajectory ``q(t)`` in
+Pinocchio's convention, and statistics. A Plan is saved as a versioned JSON file (written
+atomically) that carries the robot model's hash and the terrain's fingerprint; loading it for
+another robot or terrain is refused.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pinocchio as pin
+
+from natmo.errors import LibraryError
+from natmo.io import read_versioned_json, write_versioned_json
+
+if TYPE_CHECKING:
+    from natmo.planner.terrain import Terrain
+
+    from natmo.robot.contacts import Stance
+    from natmo.robot.model import Robot
+
+__all__ = ["ContactChange", "PlanStep", "Plan", "PLAN_FORMAT", "PLAN_VERSION"]
+
+PLAN_FORMAT = "natmo-plan"
+PLAN_VERSION = 1
+
+
+def _se3_to_list(m: pin.SE3) -> list[float]:
+    return [*m.translation.tolist(), *pin.Quaternion(m.rotation).coeffs().tolist()]  # x y z qx qy qz qw
+
+
+def _se3_from_list(v) -> pin.SE3:
+    v = np.asarray(v, dtype=float)
+    return pin.SE3(pin.Quaternion(v[6], v[3], v[4], v[5]).normalized().toRotationMatrix(), v[:3])
+
+
+@dataclass(frozen=True)
+class ContactChange:
+    """The contact made or broken at the end of a step.
+
+    Attributes:
+        kind: ``"add"`` or ``"remove"``.
+        name: Contact name (``left_hand``...).
+        pose: World placement of the new contact (``"add"``), else None.
+        target: What the contact is on (``"rung 3"``, ``"ground"``), for reports.
+    """
+
+    kind: str
+    name: str
+    pose: pin.SE3 | None = None
+    target: str = ""
+
+
+@dataclass
+class PlanStep:
+    """One step: a motion within a fixed stance, ending with one contact change.
+
+    Attributes:
+        contacts: Contact name -> world placement of the contacts held during the step.
+        change: The contact change at the end of the step.
+        path: Joint trajectory, shape ``(N, nq)`` (Pinocchio q).
+        times: Time stamps of ``path`` [s], shape ``(N,)``, increasing from 0.
+        stats: Planner statistics (``time``, ``samples``, ``validity_checks``, ``nodes``...).
+    """
+
+    contacts: dict[str, pin.SE3]
+    change: ContactChange
+    path: np.ndarray
+    times: np.ndarray
+    stats: dict[str, Any] = field(default_factory=dict)
+
+    def stance(self, robot: Robot) -> Stance:
+        """The step's stance as a :class:`~natmo.robot.Stance`."""
+        from natmo.robot.contacts import Stance, make_contact
+
+        return Stance(make_contact(robot, n, pose) for n, pose in self.contacts.items())
+
+    @property
+    def duration(self) -> float:
+        return float(self.times[-1]) if len(self.times) else 0.0
+
+
+@dataclass
+class Plan:
+    """A planned contact sequence with its motions.
+
+    Attributes:
+        robot_hash: :attr:`Robot.model_hash` of the robot it was planned for.
+        terrain: :meth:`Terrain.to_dict` of the terrain it was planned on.
+        steps: The steps, in order.
+        sampler: Name of the sampler used (``primitive``, ``uniform``, ``fixed``...).
+        seed: The planner's seed.
+        stats: Whole-plan statistics.
+    """
+
+    robot_hash: str
+    terrain: dict
+    steps: list[PlanStep]
+    sampler: str = ""
+    seed: int | None = None
+    stats: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def terrain_fingerprint(self) -> str:
+        from natmo.planner.terrain import terrain_from_dict
+
+        return terrain_from_dict(self.terrain).fingerprint
+
+    def terrain_object(self) -> Terrain:
+        """The terrain, rebuilt from the stored description."""
+        from natmo.planner.terrain import terrain_from_dict
+
+        return terrain_from_dict(self.terrain)
+
+    @property
+    def duration(self) -> float:
+        return sum(s.duration for s in self.steps)
+
+    def save(self, path: str | Path) -> Path:
+        """Write the plan as a versioned JSON file, atomically."""
+        body = {
+            "terrain": self.terrain,
+            "terrain_fingerprint": self.terrain_fingerprint,
+            "sampler": self.sampler,
+            "seed": self.seed,
+            "stats": self.stats,
+            "steps": [
+                {
+                    "contacts": {n: _se3_to_list(m) for n, m in s.contacts.items()},
+                    "change": {
+                        "kind": s.change.kind,
+                        "name": s.change.name,
+                        "pose": None if s.change.pose is None else _se3_to_list(s.change.pose),
+                        "target": s.change.target,
+                    },
+                    "path": np.asarray(s.path),
+                    "times": np.asarray(s.times),
+                    "stats": s.stats,
+                }
+                for s in self.steps
+            ],
+        }
+        return write_versioned_json(path, fmt=PLAN_FORMAT, version=PLAN_VERSION, robot_hash=self.robot_hash, body=body)
+
+    @classmethod
+    def load(cls, path: str | Path, *, robot: Robot | None = None, terrain: Terrain | None = None) -> Plan:
+        """Read a plan file.
+
+        Args:
+            path: The file.
+            robot: If given, the plan must have been made for this robot model.
+            terrain: If given, the plan must have been made on this terrain (same fingerprint).
+
+        Raises:
+            LibraryError: Missing, corrupt, another version, another robot or another terrain.
+        """
+        doc = read_versioned_json(
+            path, fmt=PLAN_FORMAT, version=PLAN_VERSION, robot_hash=None if robot is None else robot.model_hash
+        )
+        try:
+            steps = [
+                PlanStep(
+                    contacts={n: _se3_from_list(v) for n, v in s["contacts"].items()},
+                    change=ContactChange(
+                        s["change"]["kind"],
+                        s["change"]["name"],
+                        None if s["change"]["pose"] is None else _se3_from_list(s["change"]["pose"]),
+                        s["change"].get("target", ""),
+                    ),
+                    path=np.asarray(s["path"], dtype=float),
+                    times=np.asarray(s["times"], dtype=float),
+                    stats=s.get("stats", {}),
+                )
+                for s in doc["steps"]
+            ]
+            plan = cls(
+                doc["robot_hash"], doc["terrain"], steps, doc.get("sampler", ""), doc.get("seed"), doc.get("stats", {})
+            )
+        except (KeyError, TypeError, ValueError, IndexError) as exc:
+            raise LibraryError(f"{path}: malformed plan ({type(exc).__name__}: {exc})") from None
+        if terrain is not None and doc.get("terrain_fingerprint") != terrain.fingerprint:
+            raise LibraryError(
+                f"{path}: planned on terrain {doc.get('terrain_fingerprint')!r}, not this one ({terrain.fingerprint}); "
+                "same config and seed give the same terrain"
+            )
+        return plan
