@@ -1,1 +1,51 @@
-"""MuJoCo Gymnasium environments (ladder climbing, flat-ground walking). Not built yet: see the environments issue."""
+"""MuJoCo Gymnasium environments (ladder climbing, flat-ground walking) and the validation of Plans.
+
+Importing this package registers (cheaply: no MuJoCo model is built until ``gymnasium.make``):
+
+* ``natmo/LadderClimb-v0`` (:class:`natmo.envs.ladder.LadderClimbEnv`, 1000 steps = 20 s),
+* ``natmo/FlatWalk-v0`` (:class:`natmo.envs.flat.FlatWalkEnv`, 1000 steps = 20 s),
+
+and the same without the namespace, so that ``gymnasium.make("natmo.envs:LadderClimb-v0")``
+works without importing natmo first. ``import natmo`` imports this module, so
+``gymnasium.make("natmo/LadderClimb-v0")`` works after it.
+
+``natmo.envs.validate(plan, ...)`` executes a planner Plan in physics (see :mod:`natmo.envs.validate`).
+"""
+
+from __future__ import annotations
+
+import gymnasium
+
+__all__ = ["LadderClimbEnv", "FlatWalkEnv", "HumanoidEnv", "validate", "ValidationReport", "register_envs"]
+
+ENV_IDS = {
+    "LadderClimb-v0": ("natmo.envs.ladder:LadderClimbEnv", 1000),
+    "FlatWalk-v0": ("natmo.envs.flat:FlatWalkEnv", 1000),
+}
+
+
+def register_envs() -> None:
+    """Register natmo's environments with Gymnasium (idempotent)."""
+    for name, (entry, steps) in ENV_IDS.items():
+        for env_id in (f"natmo/{name}", name):
+            if env_id not in gymnasium.registry:
+                gymnasium.register(id=env_id, entry_point=entry, max_episode_steps=steps)
+
+
+register_envs()
+
+_LAZY = {
+    "LadderClimbEnv": "natmo.envs.ladder",
+    "FlatWalkEnv": "natmo.envs.flat",
+    "HumanoidEnv": "natmo.envs.base",
+    "validate": "natmo.envs.validate",
+    "ValidationReport": "natmo.envs.validate",
+}
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module 'natmo.envs' has no attribute {name!r}")

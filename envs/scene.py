@@ -19,7 +19,7 @@ import numpy as np
 if TYPE_CHECKING:
     from natmo.robot.model import Robot
 
-__all__ = ["PDGains", "robot_spec", "flat_ground_scene"]
+__all__ = ["PDGains", "robot_spec", "flat_ground_scene", "terrain_scene", "SceneNames", "grasp_bodies", "RAIL_RADIUS"]
 
 
 @dataclass(frozen=True)
@@ -74,3 +74,221 @@ def flat_ground_scene(robot: Robot, *, friction: float = 0.8, gains: PDGains = P
     light.pos = [0.0, 0.0, 4.0]
     light.dir = [0.0, 0.0, -1.0]
     return spec.compile()
+
+
+# ---------------------------------------------------------------------------------------------
+# Terrain-aware scenes (ladder, flat ground with a goal region)
+# ---------------------------------------------------------------------------------------------
+
+RAIL_RADIUS = 0.025  # [m], radius of a ladder rail (the rails are visual and collision capsules)
+LADDER_BODY = "ladder"
+
+
+@dataclass(frozen=True)
+class SceneNames:
+    """Names of the elements :func:`terrain_scene` adds, for lookups in the compiled model.
+
+    Attributes:
+        floor: The ground plane geom.
+        rungs: Rung geoms, bottom first (``rung_0``...).
+        rails: Rail geoms.
+        goal: The flat-ground goal region (a visual-only geom) or None.
+        welds: Grasp contact name -> its weld equality constraint (inactive until a grasp).
+        cameras: Fixed cameras.
+    """
+
+    floor: str = "floor"
+    rungs: tuple[str, ...] = ()
+    rails: tuple[str, ...] = ()
+    goal: str | None = None
+    welds: dict[str, str] | None = None
+    cameras: tuple[str, ...] = ()
+
+
+def _look_at_quat(pos, target) -> list[float]:
+    """Quaternion (w, x, y, z) of a MuJoCo camera at ``pos`` looking at ``target`` with world z up."""
+    fwd = np.asarray(target, float) - np.asarray(pos, float)
+    fwd /= np.linalg.norm(fwd)
+    right = np.cross(fwd, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, fwd)
+    mat = np.column_stack([right, up, -fwd])  # camera looks along its -z, y up
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, mat.flatten())
+    return quat.tolist()
+
+
+def grasp_bodies(robot: Robot, grasp: str) -> tuple[str, ...]:
+    """Bodies of a hand: the body carrying the grasp frame's site and its descendants (MuJoCo names)."""
+    m = robot.mj_model
+    frame = robot.contact_spec(grasp).frame
+    sid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, frame)
+    root = int(m.site_bodyid[sid])
+    out = [root]
+    for b in range(root + 1, m.nbody):
+        if int(m.body_parentid[b]) in out:
+            out.append(b)
+    return tuple(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b) for b in out)
+
+
+def terrain_scene(
+    robot: Robot,
+    terrain,
+    *,
+    gains: PDGains = PDGains(),
+    ctrl_limited: bool = True,
+) -> tuple[mujoco.MjModel, SceneNames]:
+    """The robot in the scene of a planner :class:`~natmo.planner.terrain.Terrain`.
+
+    Built from the same ``Terrain`` value the planner uses, so both see identical geometry:
+
+    * the ground: an infinite plane at z = 0 with the terrain's ground friction;
+    * a ladder (``terrain.kind == "ladder"``): each rung a capsule along world y of the rung's
+      radius and length centred at ``Rung.center``, two rails (capsules of radius
+      :data:`RAIL_RADIUS`) just outside the rung ends, from the ground to ``Ladder.top`` along
+      ``Ladder.rail_x``; all in a static body ``"ladder"``. The hands do not collide with the
+      ladder (a grasp is a weld, see below), the rest of the robot does;
+    * flat ground: a visual-only disc marking the goal region (``goal_distance`` along +x,
+      radius ``goal_tolerance``);
+    * one inactive weld equality per hand grasp (``grasp_<contact>``: the hand body to the
+      world), switched on by the environment when the hand closes within tolerance of a rung;
+    * fixed cameras: ``side`` (from -y), ``oblique`` (front-left, above), ``back`` (behind the
+      robot) and ``track`` (follows the robot's centre of mass).
+
+    Args:
+        robot: The robot (its DOFs stay first in ``qpos``/``qvel``).
+        terrain: The terrain.
+        gains: Gains of the joints' position actuators.
+        ctrl_limited: Keep the actuators' control range (the joint range); the validator turns it
+            off because its controls carry a feed-forward offset.
+
+    Returns:
+        The compiled model and the names of what was added.
+    """
+    spec = robot_spec(robot, gains=gains)
+    if not ctrl_limited:
+        for act in spec.actuators:
+            act.ctrllimited = 0
+    spec.visual.global_.offwidth = 1280
+    spec.visual.global_.offheight = 960
+    tex = spec.add_texture()
+    tex.name = "grid"
+    tex.type = mujoco.mjtTexture.mjTEXTURE_2D
+    tex.builtin = mujoco.mjtBuiltin.mjBUILTIN_CHECKER
+    tex.rgb1 = [0.32, 0.34, 0.38]
+    tex.rgb2 = [0.26, 0.28, 0.32]
+    tex.width = 256
+    tex.height = 256
+    mat = spec.add_material()
+    mat.name = "grid"
+    mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "grid"
+    mat.texrepeat = [8.0, 8.0]
+    mat.reflectance = 0.0
+    floor = spec.worldbody.add_geom()
+    floor.name = "floor"
+    floor.type = mujoco.mjtGeom.mjGEOM_PLANE
+    floor.size = [0.0, 0.0, 0.05]
+    floor.contype = 1
+    floor.conaffinity = 1
+    floor.friction = [float(terrain.ground_friction), 0.02, 0.001]
+    floor.material = "grid"
+    for pos, diffuse in (([0.0, -2.0, 4.0], 0.6), ([2.0, 2.0, 4.0], 0.4)):
+        light = spec.worldbody.add_light()
+        light.pos = pos
+        light.dir = (-np.asarray(pos) / np.linalg.norm(pos)).tolist()
+        light.diffuse = [diffuse] * 3
+        light.castshadow = False
+    rungs: list[str] = []
+    rails: list[str] = []
+    goal = None
+    if terrain.kind == "ladder":
+        lad = terrain.ladder
+        body = spec.worldbody.add_body()
+        body.name = LADDER_BODY
+        for rung in lad.rungs:
+            g = body.add_geom()
+            g.name = f"rung_{rung.index}"
+            g.type = mujoco.mjtGeom.mjGEOM_CAPSULE
+            half = 0.5 * rung.length
+            c = np.asarray(rung.center, float)
+            g.fromto = [c[0], c[1] - half, c[2], c[0], c[1] + half, c[2]]
+            g.size = [rung.radius, 0.0, 0.0]
+            g.friction = [rung.friction, 0.02, 0.001]
+            g.contype = 1
+            g.conaffinity = 1
+            g.rgba = [0.78, 0.55, 0.28, 1.0]
+            rungs.append(g.name)
+        for side, sign in (("left", 1.0), ("right", -1.0)):
+            g = body.add_geom()
+            g.name = f"rail_{side}"
+            g.type = mujoco.mjtGeom.mjGEOM_CAPSULE
+            y = sign * (0.5 * lad.width + RAIL_RADIUS)
+            g.fromto = [lad.rail_x(0.0), y, 0.0, lad.rail_x(lad.top), y, lad.top]
+            g.size = [RAIL_RADIUS, 0.0, 0.0]
+            g.contype = 1
+            g.conaffinity = 1
+            g.rgba = [0.55, 0.38, 0.2, 1.0]
+            rails.append(g.name)
+        for grasp in _grasp_names(robot):
+            for b in grasp_bodies(robot, grasp):
+                ex = spec.add_exclude()
+                ex.bodyname1 = b
+                ex.bodyname2 = LADDER_BODY
+        mid = np.array([lad.rail_x(0.5 * lad.top), 0.0, 0.5 * lad.top])
+        views = {
+            "side": mid + np.array([-0.3, -3.2, 0.2]),
+            "oblique": mid + np.array([-2.2, 2.2, 0.9]),
+            "back": mid + np.array([-3.0, 0.0, 0.6]),
+        }
+        targets = {"side": mid + [-0.3, 0.0, 0.0], "oblique": mid + [-0.3, 0.0, 0.0], "back": mid}
+    else:
+        g = spec.worldbody.add_geom()
+        g.name = goal = "goal"
+        g.type = mujoco.mjtGeom.mjGEOM_CYLINDER
+        g.pos = [float(terrain.goal_distance), 0.0, 0.001]
+        g.size = [float(terrain.goal_tolerance), 0.001, 0.0]
+        g.contype = 0
+        g.conaffinity = 0
+        g.rgba = [0.2, 0.8, 0.3, 0.5]
+        mid = np.array([0.5 * terrain.goal_distance, 0.0, 0.7])
+        views = {
+            "side": mid + np.array([0.0, -3.5, 0.3]),
+            "oblique": mid + np.array([-2.2, 2.4, 1.0]),
+            "back": np.array([-2.5, 0.0, 1.2]),
+        }
+        targets = {"side": mid, "oblique": mid, "back": mid}
+    cameras = []
+    for name, pos in views.items():
+        cam = spec.worldbody.add_camera()
+        cam.name = name
+        cam.pos = pos.tolist()
+        cam.quat = _look_at_quat(pos, targets[name])
+        cam.fovy = 50.0
+        cameras.append(name)
+    track = spec.worldbody.add_camera()
+    track.name = "track"
+    track.mode = mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM
+    track.pos = [0.3, -3.0, 1.0]
+    track.quat = _look_at_quat([0.3, -3.0, 1.0], [0.3, 0.0, 0.8])
+    track.fovy = 45.0
+    cameras.append("track")
+    welds = {}
+    for grasp in _grasp_names(robot):
+        eq = spec.add_equality()
+        eq.name = f"grasp_{grasp}"
+        eq.type = mujoco.mjtEq.mjEQ_WELD
+        eq.objtype = mujoco.mjtObj.mjOBJ_BODY
+        eq.name1 = grasp_bodies(robot, grasp)[0]
+        eq.name2 = "world"
+        eq.active = False
+        welds[grasp] = eq.name
+    model = spec.compile()
+    return model, SceneNames(
+        floor="floor", rungs=tuple(rungs), rails=tuple(rails), goal=goal, welds=welds, cameras=tuple(cameras)
+    )
+
+
+def _grasp_names(robot: Robot) -> list[str]:
+    from natmo.robot.config import GraspSpec
+
+    return [n for n in robot.contact_names if isinstance(robot.contact_spec(n), GraspSpec)]

@@ -35,3 +35,7 @@ __all__ = [
     "ProjectionError",
     "__version__",
 ]
+
+# Register natmo's Gymnasium environments (cheap: imports gymnasium, builds nothing), so that
+# gymnasium.make("natmo/LadderClimb-v0") works after `import natmo`.
+import natmo.envs  # noqa: E402, F401

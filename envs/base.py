@@ -1,0 +1,489 @@
+"""The humanoid MuJoCo environment both tasks share (ladder climbing, flat-ground walking).
+
+Physics: MuJoCo at the MJCF's time step (0.002 s, implicit-fast integrator); one environment step
+is ``frame_skip`` physics steps (default 10: the policy acts at 50 Hz, ``dt = 0.02 s``).
+
+Action (``float32`` Box in [-1, 1], shape ``(n_joints + n_grasps,) = (32,)`` for HRP-2):
+
+* ``action[:n_joints]`` (joints in Pinocchio order, :attr:`natmo.robot.Robot.joint_names`): joint
+  position targets, piecewise linear about the nominal posture ``q_nom`` (half sitting):
+  ``a >= 0 -> q_nom + a (upper - q_nom)``, ``a < 0 -> q_nom + a (q_nom - lower)``, so 0 holds the
+  posture and +-1 reach the joint limits. The targets feed MuJoCo position actuators, a PD at the
+  physics rate: ``tau = kp (q_target - q) - kd q_dot`` clipped to the joint's torque limit, with
+  ``kp = torque_limit / 0.1 rad`` and ``kd = 2 sqrt(kp (armature + 0.5 kg m^2))``
+  (:class:`natmo.envs.scene.PDGains`; e.g. knee 3000 N m/rad and 98 N m s/rad).
+* ``action[n_joints:]``: one grasp command per hand (``right_hand``, ``left_hand``): ``> 0`` closes
+  the hand. A closing hand attaches to a rung -- a MuJoCo weld equality between the hand body and
+  the world, at the hand's current pose -- only if its grasp frame is within ``grasp_tolerance``
+  (default 0.03 m) of the rung's axis segment; otherwise nothing attaches (``info["grasp_refused"]``
+  names the hand). ``<= 0`` releases the weld.
+
+Actions must be finite and of the right shape (else :class:`~natmo.errors.ConfigurationError`,
+raised before anything is written into the simulation); finite values outside [-1, 1] are clipped.
+
+Observation (``float64`` Box), in this order:
+
+* base position (3, world) [m] and orientation (4, quaternion ``xyzw``);
+* joint positions (n_joints) [rad];
+* base linear (3) and angular (3) velocity in the base frame (Pinocchio's ``v[:6]``) [m/s, rad/s];
+* joint velocities (n_joints) [rad/s];
+* contact states (one per robot contact, in the robot description's order ``right_foot,
+  left_foot, right_hand, left_hand``): 1 if the sole touches the terrain / the grasp weld is on;
+* the next target contacts, each a position relative to the base, in the base frame [m] (ladder:
+  the ``n_target_rungs`` lowest rungs above the feet; flat ground: the goal's centre).
+
+Reward = progress + alive - torque cost - angular momentum cost (+ success bonus), each term in
+``info`` (``reward_progress``...): ``progress_weight * d(progress)/dt`` (ladder: base height;
+flat: distance to the goal, decreasing), ``alive_reward`` per step while not fallen,
+``torque_cost_weight * mean_j (tau_j / tau_max_j)^2`` (averaged over the physics steps),
+``angular_momentum_cost_weight * |L_G|^2`` with ``L_G`` the angular momentum about the centre of
+mass [kg m^2/s] (``Robot.angular_momentum``).
+
+Termination: a fall or success. A fall is any of: base (``WAIST``) below ``min_base_height`` above
+the ground; the base's z axis tilted more than ``max_tilt_deg`` from vertical; a robot geom other
+than a sole or a hand touching the floor; a non-finite state (diverged simulation). Success is the
+goal stance (task specific, see the subclasses).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+import pinocchio as pin
+from gymnasium import spaces
+from gymnasium.utils import EzPickle
+from natmo.envs.render import HumanViewer, OffscreenRenderer
+from natmo.envs.scene import PDGains, SceneNames, grasp_bodies, terrain_scene
+
+from natmo.errors import ConfigError, ConfigurationError
+from natmo.robot.config import FootSpec, GraspSpec
+from natmo.robot.model import Robot
+
+__all__ = ["HumanoidEnv"]
+
+
+def _segment_distance(p: np.ndarray, center: np.ndarray, half_length: float) -> float:
+    """Distance from point p to the segment along world y through ``center`` of half-length ``half_length``."""
+    d = p - center
+    y = min(max(d[1], -half_length), half_length)
+    return float(math.sqrt(d[0] ** 2 + (d[1] - y) ** 2 + d[2] ** 2))
+
+
+class HumanoidEnv(gym.Env, EzPickle):
+    """A humanoid (natmo's robot) in a MuJoCo scene built from a planner terrain.
+
+    Subclasses set the task: :meth:`_progress`, :meth:`_targets`, :meth:`_success`.
+
+    Args:
+        robot: Shipped robot name or robot YAML path (or a loaded :class:`~natmo.robot.Robot`).
+        terrain: Terrain config (shipped name, YAML path, mapping) or a planner ``Terrain`` value
+            (then fixed: its rungs are not redrawn at reset).
+        frame_skip: Physics steps per environment step.
+        gains: Joint PD gains.
+        posture: Name of the nominal posture (action 0) and the initial posture.
+        reset_noise_scale: Half-width of the uniform noise on the initial joint angles [rad].
+        grasp_tolerance: Largest distance from the grasp frame to a rung's axis at which a hand
+            attaches [m].
+        min_base_height: Fall criterion: lowest base height above the ground [m].
+        max_tilt_deg: Fall criterion: largest tilt of the base's z axis from vertical [deg].
+        progress_weight, alive_reward, torque_cost_weight, angular_momentum_cost_weight,
+        success_reward: Reward weights (see the module docstring).
+        render_mode: ``None``, ``"rgb_array"`` or ``"human"``.
+        width, height: Frame size for ``rgb_array`` [pixels].
+        camera: Camera for ``rgb_array``: ``side``, ``oblique``, ``back`` or ``track``.
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
+    _option_keys: frozenset[str] = frozenset({"q", "v"})
+
+    def __init__(
+        self,
+        *,
+        robot: str | Robot = "hrp2",
+        terrain: Any = "flat",
+        frame_skip: int = 10,
+        gains: PDGains | None = None,
+        posture: str = "half_sitting",
+        reset_noise_scale: float = 0.01,
+        grasp_tolerance: float = 0.03,
+        min_base_height: float = 0.35,
+        max_tilt_deg: float = 60.0,
+        progress_weight: float = 1.0,
+        alive_reward: float = 1.0,
+        torque_cost_weight: float = 0.1,
+        angular_momentum_cost_weight: float = 0.01,
+        success_reward: float = 100.0,
+        render_mode: str | None = None,
+        width: int = 640,
+        height: int = 480,
+        camera: str = "side",
+    ):
+        EzPickle.__init__(
+            self,
+            robot=robot,
+            terrain=terrain,
+            frame_skip=frame_skip,
+            gains=gains,
+            posture=posture,
+            reset_noise_scale=reset_noise_scale,
+            grasp_tolerance=grasp_tolerance,
+            min_base_height=min_base_height,
+            max_tilt_deg=max_tilt_deg,
+            progress_weight=progress_weight,
+            alive_reward=alive_reward,
+            torque_cost_weight=torque_cost_weight,
+            angular_momentum_cost_weight=angular_momentum_cost_weight,
+            success_reward=success_reward,
+            render_mode=render_mode,
+            width=width,
+            height=height,
+            camera=camera,
+        )
+        if not isinstance(frame_skip, int) or frame_skip < 1:
+            raise ConfigError(f"frame_skip must be an integer >= 1, got {frame_skip!r}")
+        for name, value in (
+            ("reset_noise_scale", reset_noise_scale),
+            ("grasp_tolerance", grasp_tolerance),
+            ("min_base_height", min_base_height),
+        ):
+            if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
+                raise ConfigError(f"{name} must be a finite number >= 0, got {value!r}")
+        if render_mode not in (None, "human", "rgb_array"):
+            raise ConfigError(f"render_mode must be None, 'human' or 'rgb_array', got {render_mode!r}")
+        self.robot = robot if isinstance(robot, Robot) else Robot.load(robot)
+        self.terrain_config = terrain
+        self.terrain = self._initial_terrain(terrain)
+        self.frame_skip = frame_skip
+        self.gains = gains if gains is not None else PDGains()
+        self.reset_noise_scale = float(reset_noise_scale)
+        self.grasp_tolerance = float(grasp_tolerance)
+        self.min_base_height = float(min_base_height)
+        self.max_tilt = math.radians(max_tilt_deg)
+        self.progress_weight = progress_weight
+        self.alive_reward = alive_reward
+        self.torque_cost_weight = torque_cost_weight
+        self.angular_momentum_cost_weight = angular_momentum_cost_weight
+        self.success_reward = success_reward
+        self.render_mode = render_mode
+        self.width, self.height, self.camera = width, height, camera
+
+        self.model, self.names = self._build_model()
+        self.data = mujoco.MjData(self.model)
+        self.dt = self.model.opt.timestep * frame_skip
+        self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.dt))}
+        self.q_nominal = self.robot.posture(posture)
+        self._index_model()
+
+        r = self.robot
+        self.n_joints = r.n_joints
+        self.grasps = tuple(n for n in r.contact_names if isinstance(r.contact_spec(n), GraspSpec))
+        self.feet = tuple(n for n in r.contact_names if isinstance(r.contact_spec(n), FootSpec))
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(r.n_joints + len(self.grasps),), dtype=np.float32)
+        obs_size = 7 + r.n_joints + 6 + r.n_joints + len(r.contact_names) + 3 * self.n_targets
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(obs_size,), dtype=np.float64)
+        self._renderer: OffscreenRenderer | None = None
+        self._viewer: HumanViewer | None = None
+        self._grasp_pose: dict[str, int | None] = {}
+        self._last_refused: list[str] = []
+        self._n_physics = 0  # counts resets and physics steps (cache key)
+        self._fc_key: tuple | None = None
+        self._fc_value: dict[str, set[int]] = {}
+
+    # ------------------------------------------------------------------ task hooks
+    n_targets: int = 1
+
+    def _initial_terrain(self, terrain):
+        from natmo.planner.terrain import Terrain, load_terrain
+
+        return terrain if isinstance(terrain, Terrain) else load_terrain(terrain)
+
+    def _reset_terrain(self, seed: int | None, options: dict) -> None:
+        """Draw the terrain for a new episode (ladder: the rungs' offsets)."""
+
+    def _progress(self) -> float:
+        raise NotImplementedError
+
+    def _targets(self, base: pin.SE3) -> np.ndarray:
+        raise NotImplementedError
+
+    def _success(self) -> bool:
+        raise NotImplementedError
+
+    # ------------------------------------------------------------------ model
+    def _build_model(self) -> tuple[mujoco.MjModel, SceneNames]:
+        return terrain_scene(self.robot, self.terrain, gains=self.gains)
+
+    def _index_model(self) -> None:
+        m, r = self.model, self.robot
+        gid = lambda n: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, n)  # noqa: E731
+        self._floor = gid(self.names.floor)
+        self._rung_geoms = np.array([gid(n) for n in self.names.rungs], dtype=int)
+        self._base_body = int(m.jnt_bodyid[0])  # the free joint's body: the floating base
+        n_robot_bodies = r.mj_model.nbody  # the robot's bodies come first (world = 0)
+        self._robot_geom = m.geom_bodyid < n_robot_bodies
+        self._robot_geom[m.geom_bodyid == 0] = False
+        self._sole_geoms: dict[str, np.ndarray] = {}
+        self._sole_site: dict[str, int] = {}
+        allowed = np.zeros(m.ngeom, dtype=bool)
+        for name in r.contact_names:
+            spec = r.contact_spec(name)
+            sid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, spec.frame)
+            self._sole_site[name] = sid
+            if isinstance(spec, FootSpec):
+                geoms = np.flatnonzero(m.geom_bodyid == m.site_bodyid[sid])
+                self._sole_geoms[name] = geoms
+                allowed[geoms] = True
+            else:
+                bodies = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, b) for b in grasp_bodies(r, name)]
+                allowed[np.isin(m.geom_bodyid, bodies)] = True
+        self._may_touch_floor = allowed
+        self._foot_of_geom = np.full(m.ngeom, -1, dtype=int)
+        feet = [n for n in r.contact_names if isinstance(r.contact_spec(n), FootSpec)]
+        for k, foot in enumerate(feet):
+            self._foot_of_geom[self._sole_geoms[foot]] = k
+        self._weld = {g: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_EQUALITY, w) for g, w in self.names.welds.items()}
+        self._weld_site = {g: self._sole_site[g] for g in self._weld}
+        self._limit = r.torque_limit
+        self._inv_limit = 1.0 / r.torque_limit
+        self._lower, self._upper = r.lower, r.upper
+        self._act_joint = np.arange(r.n_joints)  # actuators are added in joint order by robot_spec
+
+    # ------------------------------------------------------------------ state helpers
+    def state(self) -> tuple[np.ndarray, np.ndarray]:
+        """The robot's (q, v) in Pinocchio's convention."""
+        return self.robot.from_mujoco(self.data)
+
+    def base_pose(self) -> pin.SE3:
+        """World placement of the floating base (``WAIST``)."""
+        d = self.data
+        return pin.SE3(d.xmat[self._base_body].reshape(3, 3).copy(), d.xpos[self._base_body].copy())
+
+    def site_position(self, contact: str) -> np.ndarray:
+        """World position of a contact's frame (sole or grasp site) [m]."""
+        return self.data.site_xpos[self._sole_site[contact]].copy()
+
+    def foot_contacts(self) -> dict[str, set[int]]:
+        """Foot contact name -> ids of the terrain geoms its sole touches now."""
+        key = (id(self.data), self.data.time, self._n_physics)
+        if self._fc_key == key:
+            return self._fc_value
+        out: dict[str, set[int]] = {f: set() for f in self.feet}
+        self._fc_key, self._fc_value = key, out
+        n = self.data.ncon
+        if n == 0:
+            return out
+        pairs = self.data.contact.geom[:n]
+        for a, b in ((0, 1), (1, 0)):
+            foot = self._foot_of_geom[pairs[:, a]]
+            hit = (foot >= 0) & ~self._robot_geom[pairs[:, b]]
+            for k in np.flatnonzero(hit):
+                out[self.feet[foot[k]]].add(int(pairs[k, b]))
+        return out
+
+    def grasped(self) -> dict[str, bool]:
+        """Hand contact name -> whether its grasp weld is on."""
+        return {g: bool(self.data.eq_active[i]) for g, i in self._weld.items()}
+
+    def nearest_rung(self, hand: str) -> tuple[int, float]:
+        """(rung index, distance [m]) of the rung axis nearest a hand's grasp frame; (-1, inf) without rungs."""
+        if self.terrain.ladder is None:
+            return -1, math.inf
+        p = self.data.site_xpos[self._weld_site[hand]]
+        best, dist = -1, math.inf
+        for rung in self.terrain.ladder.rungs:
+            dd = _segment_distance(p, rung.center, 0.5 * rung.length)
+            if dd < dist:
+                best, dist = rung.index, dd
+        return best, dist
+
+    def set_grasp(self, hand: str, close: bool) -> bool:
+        """Close or open a hand; a closing hand attaches only within ``grasp_tolerance`` of a rung.
+
+        Returns:
+            Whether the hand is attached afterwards.
+        """
+        eq = self._weld[hand]
+        d, m = self.data, self.model
+        if not close:
+            d.eq_active[eq] = 0
+            return False
+        if d.eq_active[eq]:
+            return True
+        _, dist = self.nearest_rung(hand)
+        if dist > self.grasp_tolerance:
+            return False
+        body = int(m.eq_obj1id[eq])
+        sid = self._weld_site[hand]
+        # weld: the point eq_data[3:6] of body1 (the grasp site, body frame) is held at the world
+        # point eq_data[0:3]; body1's orientation times eq_data[6:10] is held at the identity.
+        m.eq_data[eq, 0:3] = d.site_xpos[sid]
+        m.eq_data[eq, 3:6] = m.site_pos[sid]
+        quat = np.empty(4)
+        mujoco.mju_negQuat(quat, d.xquat[body])
+        m.eq_data[eq, 6:10] = quat
+        m.eq_data[eq, 10] = 1.0
+        d.eq_active[eq] = 1
+        return True
+
+    def fall_reason(self) -> str | None:
+        """Why the robot counts as fallen now (None if it stands; see the module docstring)."""
+        d = self.data
+        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+            return "non-finite state (simulation diverged)"
+        z = d.xpos[self._base_body][2]
+        if z < self.min_base_height:
+            return f"base height {z:.3f} m < {self.min_base_height:g} m"
+        tilt = math.acos(max(-1.0, min(1.0, d.xmat[self._base_body][8])))
+        if tilt > self.max_tilt:
+            return f"base tilt {math.degrees(tilt):.1f} deg > {math.degrees(self.max_tilt):g} deg"
+        if d.ncon:
+            pairs = d.contact.geom[: d.ncon]
+            other = np.where(
+                pairs[:, 0] == self._floor, pairs[:, 1], np.where(pairs[:, 1] == self._floor, pairs[:, 0], -1)
+            )
+            other = other[other >= 0]
+            bad = other[self._robot_geom[other] & ~self._may_touch_floor[other]]
+            if len(bad):
+                return f"{mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_GEOM, int(bad[0]))} touches the floor"
+        return None
+
+    # ------------------------------------------------------------------ gymnasium API
+    def action_to_targets(self, action: np.ndarray) -> np.ndarray:
+        """Joint position targets [rad] of the joint part of a (clipped) normalized action."""
+        a = action[: self.n_joints].astype(float)
+        nom = self.q_nominal[7:]
+        return np.where(a >= 0, nom + a * (self._upper - nom), nom + a * (nom - self._lower))
+
+    def _check_action(self, action) -> np.ndarray:
+        try:
+            a = np.asarray(action, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise ConfigurationError(f"action: not a numeric array ({exc})") from None
+        if a.shape != self.action_space.shape:
+            raise ConfigurationError(f"action: expected shape {self.action_space.shape}, got {a.shape}")
+        if not np.all(np.isfinite(a)):
+            bad = np.flatnonzero(~np.isfinite(a)).tolist()
+            raise ConfigurationError(f"action: non-finite entries at indices {bad}; nothing was applied")
+        return np.clip(a, -1.0, 1.0)
+
+    def _observation(self) -> np.ndarray:
+        q, v = self.state()
+        contacts = self.foot_contacts()
+        grasped = self.grasped()
+        states = [
+            float(bool(contacts[n])) if n in contacts else float(grasped.get(n, False))
+            for n in self.robot.contact_names
+        ]
+        base = self.base_pose()
+        return np.concatenate([q, v, states, self._targets(base).ravel()])
+
+    def _check_options(self, options: dict | None) -> dict:
+        if options is None:
+            return {}
+        if not isinstance(options, dict):
+            raise ConfigError(f"options must be a dict, got {type(options).__name__}")
+        unknown = sorted(set(options) - self._option_keys)
+        if unknown:
+            raise ConfigError(
+                f"reset options: unknown key(s) {unknown}; this environment takes {sorted(self._option_keys)}"
+            )
+        return options
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        options = self._check_options(options)
+        super().reset(seed=seed)
+        self._reset_terrain(seed, options)
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        q = self.robot.check_q(options["q"], "options['q']") if "q" in options else self.q_nominal.copy()
+        v = self.robot.check_v(options["v"], "options['v']") if "v" in options else np.zeros(self.robot.nv)
+        if self.reset_noise_scale > 0 and "q" not in options:
+            noise = self.np_random.uniform(-self.reset_noise_scale, self.reset_noise_scale, self.n_joints)
+            q[7:] = np.clip(q[7:] + noise, self._lower, self._upper)
+        self.robot.to_mujoco(q, d, v)
+        d.ctrl[:] = q[7:]
+        mujoco.mj_forward(m, d)
+        self._n_physics += 1
+        self._progress_value = self._progress()
+        self._last_refused = []
+        if self.render_mode == "human":
+            self.render()
+        return self._observation(), self._info(fall=None, success=False)
+
+    def step(self, action):
+        a = self._check_action(action)
+        m, d = self.model, self.data
+        self._last_refused = []
+        for k, hand in enumerate(self.grasps):
+            close = a[self.n_joints + k] > 0.0
+            if not self.set_grasp(hand, close) and close:
+                self._last_refused.append(hand)
+        d.ctrl[:] = self.action_to_targets(a)
+        torque_cost = 0.0
+        for _ in range(self.frame_skip):
+            mujoco.mj_step(m, d)
+            self._n_physics += 1
+            torque_cost += float(np.dot(d.actuator_force * self._inv_limit, d.actuator_force * self._inv_limit))
+        torque_cost /= self.frame_skip * self.n_joints
+        fall = self.fall_reason()
+        q, v = self.state() if fall is None or "non-finite" not in fall else (None, None)
+        success = fall is None and self._success()
+        before, self._progress_value = self._progress_value, self._progress() if q is not None else self._progress_value
+        ang = 0.0 if q is None else float(np.sum(self.robot.angular_momentum(q, v) ** 2))
+        terms = {
+            "reward_progress": self.progress_weight * (self._progress_value - before) / self.dt,
+            "reward_alive": self.alive_reward if fall is None else 0.0,
+            "reward_torque": -self.torque_cost_weight * torque_cost,
+            "reward_angular_momentum": -self.angular_momentum_cost_weight * ang,
+            "reward_success": self.success_reward if success else 0.0,
+        }
+        reward = float(sum(terms.values()))
+        obs = self._observation() if q is not None else np.zeros(self.observation_space.shape)
+        info = self._info(fall=fall, success=success)
+        info.update(terms)
+        if self.render_mode == "human":
+            self.render()
+        return obs, reward, fall is not None or success, False, info
+
+    def _info(self, *, fall: str | None, success: bool) -> dict[str, Any]:
+        contacts = self.foot_contacts()
+        return {
+            "fallen": fall is not None,
+            "fall_reason": fall or "",
+            "success": bool(success),
+            "progress": float(self._progress_value),
+            "base_height": float(self.data.xpos[self._base_body][2]),
+            "foot_contacts": {f: sorted(g) for f, g in contacts.items()},
+            "grasped": self.grasped(),
+            "grasp_refused": list(self._last_refused),
+            "terrain_fingerprint": self._fingerprint(),
+        }
+
+    def _fingerprint(self) -> str:
+        cached = getattr(self, "_fp_cache", None)
+        if cached is None or cached[0] is not self.terrain:
+            self._fp_cache = cached = (self.terrain, self.terrain.fingerprint)
+        return cached[1]
+
+    def render(self):
+        if self.render_mode == "rgb_array":
+            if self._renderer is None:
+                self._renderer = OffscreenRenderer(self.model, width=self.width, height=self.height, camera=self.camera)
+            return self._renderer.render(self.data)
+        if self.render_mode == "human":
+            if self._viewer is None:
+                self._viewer = HumanViewer(self.model, self.data)
+            self._viewer.sync()
+        return None
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None

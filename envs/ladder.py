@@ -1,0 +1,94 @@
+"""``natmo/LadderClimb-v0``: climb an uneven ladder (scene from ``configs/terrain/ladder.yaml``).
+
+The ladder's per-rung height offsets are drawn at every ``reset``: ``reset(seed=s)`` gives the
+same rungs as the planner's ``load_terrain(config, seed=s)`` (the same fingerprint), a reset
+without a seed draws them from the environment's ``np_random``, and ``options={"offsets": [...]}``
+sets them explicitly. A planner ``Terrain`` value passed as ``terrain`` is used as it is.
+
+Task specifics (the rest is in :mod:`natmo.envs.base`): progress is the base height [m]; the next
+target contacts are the ``n_target_rungs`` lowest rungs whose axis is above the highest sole
+(padded with the top rung); success is both soles on rung ``climb_rungs`` (1-based, from the
+terrain's goal) with the robot not fallen.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+from natmo.envs.base import HumanoidEnv
+
+from natmo.errors import ConfigError
+
+__all__ = ["LadderClimbEnv"]
+
+
+class LadderClimbEnv(HumanoidEnv):
+    """Ladder climbing. Arguments as :class:`~natmo.envs.base.HumanoidEnv`, plus:
+
+    Args:
+        terrain: Ladder terrain config (default the shipped ``"ladder"``) or a ladder ``Terrain``.
+        n_target_rungs: How many upcoming rungs the observation carries.
+    """
+
+    _option_keys = frozenset({"q", "v", "offsets"})
+
+    def __init__(self, *, terrain: Any = "ladder", n_target_rungs: int = 3, **kwargs):
+        if not isinstance(n_target_rungs, int) or n_target_rungs < 1:
+            raise ConfigError(f"n_target_rungs must be an integer >= 1, got {n_target_rungs!r}")
+        self.n_targets = n_target_rungs
+        super().__init__(terrain=terrain, **kwargs)
+        self._ezpickle_kwargs["n_target_rungs"] = n_target_rungs  # EzPickle: keep every constructor argument
+        if self.terrain.kind != "ladder":
+            raise ConfigError(f"LadderClimbEnv needs a ladder terrain, got a {self.terrain.kind!r} terrain")
+
+    def _initial_terrain(self, terrain):
+        from natmo.planner.terrain import Terrain, load_terrain
+
+        self._fixed = isinstance(terrain, Terrain)
+        if self._fixed:
+            self._source = terrain.source
+            return terrain
+        self._source = terrain
+        return load_terrain(terrain, seed=0)
+
+    def _reset_terrain(self, seed: int | None, options: dict) -> None:
+        from natmo.planner.terrain import load_terrain
+
+        lad = self.terrain.ladder
+        uneven = float(self.terrain.source.get("ladder", {}).get("uneven", 0.0))
+        if "offsets" in options:
+            try:
+                self.terrain = load_terrain(self._source, offsets=options["offsets"])
+            except ConfigError as exc:
+                raise ConfigError(f"reset options['offsets']: {exc}") from None
+        elif not self._fixed:
+            offsets = self.np_random.uniform(-uneven, uneven, len(lad.rungs)) if uneven > 0 else None
+            if seed is not None:  # the same draw as the planner's load_terrain(config, seed=seed)
+                self.terrain = load_terrain(self._source, seed=seed)
+            else:
+                self.terrain = load_terrain(self._source, offsets=offsets)
+        for gid, rung in zip(self._rung_geoms, self.terrain.ladder.rungs, strict=True):
+            self.model.geom_pos[gid] = rung.center
+
+    def _progress(self) -> float:
+        return float(self.data.xpos[self._base_body][2])
+
+    def _targets(self, base: pin.SE3) -> np.ndarray:
+        rungs = self.terrain.ladder.rungs
+        top = max(self.data.site_xpos[self._sole_site[f]][2] for f in self.feet)
+        above = [r for r in rungs if r.center[2] - r.radius > top + 0.02]
+        if not above:
+            above = [rungs[-1]]
+        chosen = (above + [above[-1]] * self.n_targets)[: self.n_targets]
+        return np.array([base.actInv(np.asarray(r.center, float)) for r in chosen])
+
+    def goal_rung(self) -> int:
+        """0-based index of the rung both feet must stand on."""
+        return self.terrain.climb_rungs - 1
+
+    def _success(self) -> bool:
+        gid = int(self._rung_geoms[self.goal_rung()])
+        contacts = self.foot_contacts()
+        return all(gid in contacts[f] for f in self.feet)

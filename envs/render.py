@@ -1,0 +1,154 @@
+"""Rendering: headless offscreen frames (EGL, falling back to OSMesa) and MuJoCo's interactive viewer.
+
+MuJoCo picks its OpenGL backend from ``MUJOCO_GL`` when it is first imported. Where that
+variable was not set and there is no display, :func:`select_gl_backend` chooses one the first
+time a frame is asked for: it tries EGL (Debian: ``libegl1 libegl-mesa0 libgl1-mesa-dri``) and then
+OSMesa (``libosmesa6``), each in a short probe subprocess (so that a failing backend does not
+leave this process half-initialized), and re-imports MuJoCo's GL context module with the one that
+works. Without any GL library, asking for a frame raises :class:`RenderError` with a message
+saying what to install; nothing else breaks.
+"""
+
+from __future__ import annotations
+
+import functools
+import importlib
+import os
+import subprocess
+import sys
+
+import mujoco
+import numpy as np
+
+from natmo.errors import NatmoError
+
+__all__ = ["RenderError", "select_gl_backend", "OffscreenRenderer", "HumanViewer", "rendering_available"]
+
+_PROBE = (
+    "import os, sys; os.environ['MUJOCO_GL'] = sys.argv[1]; os.environ['PYOPENGL_PLATFORM'] = sys.argv[1];"
+    "import mujoco; m = mujoco.MjModel.from_xml_string('<mujoco><worldbody><geom size=\"1\"/></worldbody></mujoco>');"
+    "r = mujoco.Renderer(m, 8, 8); d = mujoco.MjData(m); r.update_scene(d); r.render()"
+)
+
+
+class RenderError(NatmoError, RuntimeError):
+    """No OpenGL backend can render here (or the viewer cannot open a window)."""
+
+
+def _gl_module():
+    return importlib.import_module("mujoco.rendering.classic.gl_context")
+
+
+@functools.lru_cache(maxsize=1)
+def select_gl_backend() -> str:
+    """The OpenGL backend MuJoCo renders with in this process, chosen on first use.
+
+    Returns:
+        ``"egl"``, ``"osmesa"``, ``"glfw"``... (the value of ``MUJOCO_GL`` in effect).
+
+    Raises:
+        RenderError: No backend works; the message lists what was tried and the Debian packages.
+    """
+    current = os.environ.get("MUJOCO_GL", "").strip().lower()
+    if current or os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"):
+        return current or "glfw"
+    errors = []
+    for backend in ("egl", "osmesa"):
+        try:
+            res = subprocess.run(
+                [sys.executable, "-c", _PROBE, backend], capture_output=True, text=True, timeout=60, check=False
+            )
+        except (OSError, subprocess.TimeoutExpired) as exc:
+            errors.append(f"{backend}: {exc}")
+            continue
+        if res.returncode == 0:
+            os.environ["MUJOCO_GL"] = backend
+            os.environ["PYOPENGL_PLATFORM"] = backend
+            importlib.reload(_gl_module())
+            return backend
+        last = (res.stderr.strip().splitlines() or ["failed"])[-1]
+        errors.append(f"{backend}: {last}")
+    raise RenderError(
+        "no headless OpenGL backend works here (" + "; ".join(errors) + "). Install Debian's "
+        "libegl1 libegl-mesa0 libgl1-mesa-dri (EGL) or libosmesa6 (OSMesa), or set MUJOCO_GL"
+    )
+
+
+def rendering_available() -> tuple[bool, str]:
+    """Whether offscreen frames can be rendered here, and the backend or the reason why not."""
+    try:
+        return True, select_gl_backend()
+    except RenderError as exc:
+        return False, str(exc)
+
+
+class OffscreenRenderer:
+    """RGB frames of a model from one of its cameras, headless.
+
+    Args:
+        model: The compiled MuJoCo model.
+        width, height: Frame size [pixels] (at most the model's offscreen buffer, 1280 x 960 in natmo scenes).
+        camera: Camera name or id.
+
+    Raises:
+        RenderError: No GL backend, or an unknown camera.
+    """
+
+    def __init__(self, model: mujoco.MjModel, *, width: int = 640, height: int = 480, camera: str | int = "side"):
+        select_gl_backend()
+        if isinstance(camera, str):
+            cam = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
+            if cam < 0:
+                names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_CAMERA, i) for i in range(model.ncam)]
+                raise RenderError(f"unknown camera {camera!r}; the scene has {names}")
+        else:
+            cam = int(camera)
+        self.camera = cam
+        try:
+            self._renderer = mujoco.Renderer(model, height, width)
+        except Exception as exc:  # GL errors surface as ImportError/RuntimeError/mujoco.FatalError
+            backend = os.environ.get("MUJOCO_GL")
+            raise RenderError(f"cannot create an offscreen renderer (MUJOCO_GL={backend}): {exc}") from exc
+        opt = self._renderer.scene.flags
+        opt[mujoco.mjtRndFlag.mjRND_SHADOW] = False
+        opt[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
+
+    def render(self, data: mujoco.MjData) -> np.ndarray:
+        """The current frame, ``uint8`` array of shape ``(height, width, 3)``."""
+        self._renderer.update_scene(data, camera=self.camera)
+        return self._renderer.render().copy()
+
+    def close(self) -> None:
+        """Free the GL context."""
+        r, self._renderer = getattr(self, "_renderer", None), None
+        if r is not None:
+            r.close()
+
+
+class HumanViewer:
+    """MuJoCo's interactive viewer (``mujoco.viewer.launch_passive``), synced after each step.
+
+    Raises:
+        RenderError: The viewer cannot open a window (no display).
+    """
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData):
+        if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")) and sys.platform.startswith("linux"):
+            raise RenderError('render_mode="human" needs a display (DISPLAY is unset); use render_mode="rgb_array"')
+        import mujoco.viewer
+
+        try:
+            self._viewer = mujoco.viewer.launch_passive(model, data)
+        except Exception as exc:
+            raise RenderError(f"cannot open MuJoCo's viewer: {exc}") from exc
+
+    def sync(self) -> None:
+        """Show the current state."""
+        if self._viewer is not None and self._viewer.is_running():
+            self._viewer.sync()
+
+    def close(self) -> None:
+        """Close the window."""
+        v, self._viewer = getattr(self, "_viewer", None), None
+        if v is not None:
+            v.close()
