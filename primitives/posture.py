@@ -1,0 +1,444 @@
+"""Instantaneous posture optimization (paper eqs. 10-11, section IV-B).
+
+A primitive computed this way is a sequence of *via points* ``t_0 .. t_m``. At each via point the
+robot holds a :class:`~natmo.robot.Stance` and is described by the operational-space coordinates
+``eta`` of that contact mode (:func:`natmo.robot.coordinates_for`); ``eta`` together with the
+stance determines the configuration ``q`` (found with :func:`natmo.robot.project`). Every
+coordinate is prescribed by the schedule (:class:`ViaPoint.targets`: the CoM's horizontal path,
+the swing foot's or free hand's path, the body yaw...) except two *variable sets* chosen by the
+caller:
+
+* ``torque_vars`` (the paper: ``z_c``) minimize ``tau^T tau`` (eq. 10). ``tau`` is the **static**
+  joint torque, ``ContactDynamics(robot, stance).inverse_dynamics(q, 0, 0).tau`` (gravity held by
+  the least-norm admissible contact forces): the torque a posture costs to hold, which is what
+  the paper's ``z_c`` choice acts on (Table I), and which does not depend on the neighbours.
+* ``momentum_vars`` (the paper: body roll and pitch, waist yaw, shoulder pitch and elbow of both
+  arms) minimize ``L^T L`` (eq. 11), ``L = robot.angular_momentum(q_k, v_k)`` the angular
+  momentum about the CoG with the **backward** finite difference
+  ``v_k = log(q_{k-1}^{-1} q_k) / (t_k - t_{k-1})`` (``pin.difference``) with the previous via
+  point; ``L_0`` is zero (the primitive starts at rest).
+
+The exact procedure (one **sequential pass** over ``k = 0 .. m``, no further passes): at via point
+``k`` the variables start from the previous via point's optimized offsets from their nominal values
+(warm start; via point 0 starts at nominal), then
+
+1. ``torque_vars`` are optimized with the momentum variables held: one variable by bounded Brent
+   (``scipy.optimize.minimize_scalar(method="bounded")``), several by L-BFGS-B; a target the
+   projection cannot reach costs a large penalty, so the optimum stays reachable;
+2. ``momentum_vars`` are optimized with the torque variables held: without a balance constraint by
+   bounded nonlinear least squares (``scipy.optimize.least_squares``, trust-region reflective) on
+   the residual ``(L, sqrt(reg) (x - x_nominal))`` with its Gauss-Newton Jacobian
+   ``A_g(q) / dt * dq/dx`` (``A_g`` Pinocchio's centroidal momentum matrix, ``dq/dx`` the columns of
+   ``T^-1`` of eq. 4, the coordinates' Jacobian stacked over the stance's); with
+   ``equilibrium=True`` (climbing) by SLSQP with the same gradient and the constraint
+   ``Equilibrium(robot, stance).check(q).margin >= 0`` (friction pyramids, grasp bounds, torque
+   limits), whose gradient SLSQP estimates by forward differences.
+
+Because each via point's problem involves only itself and the already-final previous via point,
+one sequential pass solves the chain of problems exactly; a second pass would change nothing.
+A via point whose projection or solve fails marks the result failed with the reason
+(:attr:`PostureResult.failures`); nothing is silently dropped.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pinocchio as pin
+from scipy.optimize import least_squares, minimize, minimize_scalar
+
+from natmo.errors import ConfigError, ProjectionError
+from natmo.robot import ContactDynamics, CoordinateSet, Equilibrium, Stance, project
+
+if TYPE_CHECKING:
+    from natmo.robot import Robot
+
+__all__ = ["ViaPoint", "ViaPointStats", "PostureResult", "optimize_postures", "finite_difference_velocities"]
+
+_PENALTY = 1e12
+
+
+@dataclass(frozen=True)
+class ViaPoint:
+    """One via point of an instantaneous posture optimization.
+
+    Attributes:
+        time: Time of the via point [s].
+        stance: Contacts held at this instant.
+        coords: Coordinates ``eta`` of the contact mode (with the stance, they determine ``q``).
+        targets: Values of every coordinate [m, rad], shape ``(coords.dim,)``: prescribed values,
+            and the nominal (initial) values of the optimized ones.
+        phase: Label of the phase (``"double_support_1"``, ``"single_support"``...).
+    """
+
+    time: float
+    stance: Stance
+    coords: CoordinateSet
+    targets: np.ndarray
+    phase: str = ""
+
+
+@dataclass(frozen=True)
+class ViaPointStats:
+    """Solver statistics of one via point.
+
+    Attributes:
+        nfev: Objective evaluations (each one projection onto the stance).
+        torque_status: ``"ok"``, ``"skipped"`` or the solver's message on failure.
+        momentum_status: Same for the momentum solve.
+    """
+
+    nfev: int
+    torque_status: str
+    momentum_status: str
+
+
+@dataclass
+class PostureResult:
+    """Outcome of :func:`optimize_postures`.
+
+    Attributes:
+        q: Configurations at the via points, shape ``(K, nq)`` (Pinocchio convention).
+        times: Via-point times [s], shape ``(K,)``.
+        eta: Coordinate values reached, one array per via point.
+        tau_sq: ``tau^T tau`` (static torque) per via point [N^2 m^2].
+        momentum: ``L`` per via point [kg m^2/s], shape ``(K, 3)`` (backward differences).
+        margin: Equilibrium margin per via point (NaN where not computed).
+        stats: Per-via-point solver statistics.
+        failures: ``(via point index, reason)`` for every via point whose solve failed.
+        wall_time: Seconds spent.
+    """
+
+    q: np.ndarray
+    times: np.ndarray
+    eta: list[np.ndarray]
+    tau_sq: np.ndarray
+    momentum: np.ndarray
+    margin: np.ndarray
+    stats: list[ViaPointStats]
+    failures: list[tuple[int, str]] = field(default_factory=list)
+    wall_time: float = 0.0
+
+    @property
+    def success(self) -> bool:
+        return not self.failures
+
+    @property
+    def nfev(self) -> int:
+        return sum(s.nfev for s in self.stats)
+
+    @property
+    def torque_integral(self) -> float:
+        """``integral of tau^T tau dt`` by the trapezoid rule [N^2 m^2 s]."""
+        return float(np.trapezoid(self.tau_sq, self.times))
+
+
+def finite_difference_velocities(robot: Robot, q: np.ndarray, times: np.ndarray) -> np.ndarray:
+    """Backward-difference velocities ``v_k = log(q_{k-1}^-1 q_k) / dt`` (``v_0 = 0``), shape ``(K, nv)``."""
+    v = np.zeros((len(q), robot.nv))
+    for k in range(1, len(q)):
+        v[k] = pin.difference(robot.model, q[k - 1], q[k]) / (times[k] - times[k - 1])
+    return v
+
+
+class _ViaSolver:
+    """Evaluations at one via point: projection from eta, torque, momentum, their gradients."""
+
+    def __init__(self, opt: _Optimizer, vp: ViaPoint, q_prev: np.ndarray | None, dt: float, q_start: np.ndarray):
+        self.opt, self.vp, self.q_prev, self.dt = opt, vp, q_prev, dt
+        self.q_last = q_start.copy()
+        self.q_fallback = opt.q_init
+        self.nfev = 0
+        self.eta = vp.targets.copy()
+        self._cache: tuple[bytes, np.ndarray | None] | None = None
+
+    def q_of(self, eta: np.ndarray) -> np.ndarray | None:
+        key = eta.tobytes()
+        if self._cache is not None and self._cache[0] == key:
+            return self._cache[1]
+        self.nfev += 1
+        q = None
+        for start in (self.q_last, self.q_fallback):  # the fallback: the primitive's initial configuration
+            try:
+                q = project(
+                    self.opt.robot, start, self.vp.stance, coordinates=self.vp.coords, targets=eta, max_iter=30
+                ).q
+                self.q_last = q
+                break
+            except ProjectionError:
+                continue
+        self._cache = (key, q)
+        return q
+
+    def with_vars(self, idx: np.ndarray, x: np.ndarray) -> np.ndarray:
+        eta = self.eta.copy()
+        eta[idx] = x
+        return eta
+
+    def tau_sq(self, q: np.ndarray) -> float:
+        tau = self.opt.dynamics(self.vp.stance).inverse_dynamics(q, self.opt.zero, self.opt.zero).tau
+        return float(tau @ tau)
+
+    def momentum(self, q: np.ndarray) -> np.ndarray:
+        if self.q_prev is None:
+            return np.zeros(3)
+        v = pin.difference(self.opt.robot.model, self.q_prev, q) / self.dt
+        return self.opt.robot.angular_momentum(q, v)
+
+    def dq_dx(self, q: np.ndarray, idx: np.ndarray) -> np.ndarray:
+        """Columns of T^-1 (eq. 4) for the coordinates ``idx``: tangent directions of q, shape (nv, len(idx))."""
+        robot, vp = self.opt.robot, self.vp
+        t = np.vstack([vp.coords.jacobian(q), vp.stance.jacobian(robot, q)])
+        rhs = np.zeros((robot.nv, len(idx)))
+        rhs[idx, np.arange(len(idx))] = 1.0
+        return np.linalg.lstsq(t, rhs, rcond=None)[0]
+
+    def momentum_jacobian(self, q: np.ndarray, idx: np.ndarray) -> np.ndarray:
+        """Gauss-Newton Jacobian of L with respect to the coordinates ``idx``: ``A_g(q)/dt dq/dx``."""
+        robot = self.opt.robot
+        pin.computeCentroidalMap(robot.model, robot.data, q)
+        return robot.data.Ag[3:] / self.dt @ self.dq_dx(q, idx)
+
+
+class _Optimizer:
+    def __init__(self, robot: Robot):
+        self.robot = robot
+        self.zero = np.zeros(robot.nv)
+        self._dyn: dict[int, ContactDynamics] = {}
+        self._eq: dict[int, Equilibrium] = {}
+
+    def dynamics(self, stance: Stance) -> ContactDynamics:
+        if id(stance) not in self._dyn:
+            self._dyn[id(stance)] = ContactDynamics(self.robot, stance)
+        return self._dyn[id(stance)]
+
+    def equilibrium(self, stance: Stance) -> Equilibrium:
+        if id(stance) not in self._eq:
+            self._eq[id(stance)] = Equilibrium(self.robot, stance)
+        return self._eq[id(stance)]
+
+
+def _resolve(robot: Robot, vp: ViaPoint, names, bounds, what: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Indices of the named coordinates and absolute bounds at this via point (joint limits included)."""
+    missing = [n for n in names if n not in vp.coords.names]
+    if missing:
+        raise ConfigError(f"{what}: unknown coordinate(s) {missing}; the via point's set has {list(vp.coords.names)}")
+    idx = vp.coords.indices(names)
+    lo = np.empty(len(idx))
+    hi = np.empty(len(idx))
+    for j, n in enumerate(names):
+        b = bounds.get(n, (-np.inf, np.inf))
+        lo[j] = vp.targets[idx[j]] + b[0]
+        hi[j] = vp.targets[idx[j]] + b[1]
+        if n in robot.joint_names:
+            i = robot.joint_index(n)
+            lo[j], hi[j] = max(lo[j], robot.lower[i]), min(hi[j], robot.upper[i])
+    return idx, lo, hi
+
+
+def optimize_postures(
+    robot: Robot,
+    via_points: list[ViaPoint],
+    *,
+    q_init: np.ndarray,
+    torque_vars=(),
+    momentum_vars=(),
+    bounds: dict[str, tuple[float, float]] | None = None,
+    equilibrium: bool = False,
+    regularization: float = 1e-3,
+    max_iter: int = 30,
+) -> PostureResult:
+    """Instantaneous posture optimization over a sequence of via points (see the module doc).
+
+    Args:
+        robot: The robot.
+        via_points: The via points, in time order (at least one).
+        q_init: A configuration near the first via point's posture (projection starts there).
+        torque_vars: Coordinate names whose values minimize ``tau^T tau`` (eq. 10).
+        momentum_vars: Coordinate names whose values minimize ``L^T L`` (eq. 11).
+        bounds: Coordinate name -> ``(low, high)`` offsets from the nominal value [m or rad] for
+            the optimized coordinates (default unbounded; joint limits are kept by projection).
+        equilibrium: Constrain the momentum solve to static equilibrium (margin >= 0) and record
+            the margin at every via point.
+        regularization: Weight of ``|x - x_nominal|^2`` beside ``L^T L`` (keeps the
+            under-determined least-squares problem well posed) [(kg m^2/s)^2 per unit^2].
+        max_iter: Iteration limit of each solver call.
+
+    Returns:
+        The optimized via-point configurations with costs and statistics; ``success`` is False
+        (and ``failures`` says why) where a via point could not be solved.
+
+    Raises:
+        ConfigError: No via points, a name not among a via point's coordinates, or non-increasing times.
+    """
+    if len(via_points) < 1:
+        raise ConfigError("via_points: at least one via point is needed")
+    times = np.array([vp.time for vp in via_points], dtype=float)
+    if np.any(np.diff(times) <= 0):
+        raise ConfigError("via_points: times must increase strictly")
+    torque_vars, momentum_vars = list(torque_vars), list(momentum_vars)
+    both = set(torque_vars) & set(momentum_vars)
+    if both:
+        raise ConfigError(f"coordinates in both variable sets: {sorted(both)}")
+    bounds = dict(bounds or {})
+    opt = _Optimizer(robot)
+    opt.q_init = robot.check_q(q_init, "q_init").copy()
+    t0 = time.perf_counter()
+    qs, etas, stats, failures = [], [], [], []
+    tau_sq, mom, margin = [], [], []
+    q_prev: np.ndarray | None = None
+    q_start = robot.check_q(q_init, "q_init").copy()
+    prev_offset: dict[str, float] = {}
+    for k, vp in enumerate(via_points):
+        dt = times[k] - times[k - 1] if k else 1.0
+        s = _ViaSolver(opt, vp, q_prev, dt, q_start)
+        it_idx, it_lo, it_hi = _resolve(robot, vp, torque_vars, bounds, "torque_vars")
+        im_idx, im_lo, im_hi = _resolve(robot, vp, momentum_vars, bounds, "momentum_vars")
+        for n, i in zip(torque_vars + momentum_vars, np.concatenate([it_idx, im_idx]).astype(int), strict=True):
+            s.eta[i] = vp.targets[i] + prev_offset.get(n, 0.0)
+        s.eta[it_idx] = np.clip(s.eta[it_idx], it_lo, it_hi)
+        s.eta[im_idx] = np.clip(s.eta[im_idx], im_lo, im_hi)
+        if s.q_of(s.eta) is None:  # the warm start is out of reach: fall back to nominal
+            s.eta = vp.targets.copy()
+            if s.q_of(s.eta) is None:
+                failures.append((k, f"via point {k} ({vp.phase}): its prescribed coordinates are out of reach"))
+                break
+        t_status = _solve_torque(s, it_idx, it_lo, it_hi, max_iter) if len(it_idx) else "skipped"
+        if k == 0 or not len(im_idx):
+            m_status = "skipped"
+        elif equilibrium:
+            m_status = _solve_momentum_balanced(s, im_idx, im_lo, im_hi, regularization, max_iter)
+        else:
+            m_status = _solve_momentum(s, im_idx, im_lo, im_hi, regularization, max_iter)
+        q = s.q_of(s.eta)
+        if q is None:
+            failures.append((k, f"via point {k} ({vp.phase}): final posture out of reach"))
+            break
+        for status, what in ((t_status, "torque"), (m_status, "momentum")):
+            if not status.startswith(("ok", "skipped")):
+                failures.append((k, f"via point {k} ({vp.phase}): {what} solve failed: {status}"))
+        mg = opt.equilibrium(vp.stance).check(q).margin if equilibrium else np.nan
+        if equilibrium and mg < 0:
+            failures.append((k, f"via point {k} ({vp.phase}): not in static equilibrium (margin {mg:.3g})"))
+        qs.append(q.copy())
+        etas.append(vp.coords.value(q))
+        tau_sq.append(s.tau_sq(q))
+        mom.append(s.momentum(q))
+        margin.append(mg)
+        stats.append(ViaPointStats(s.nfev, t_status, m_status))
+        prev_offset = {n: float(s.eta[i] - vp.targets[i]) for n, i in zip(torque_vars, it_idx, strict=True)}
+        prev_offset.update({n: float(s.eta[i] - vp.targets[i]) for n, i in zip(momentum_vars, im_idx, strict=True)})
+        q_prev, q_start = q, q
+    return PostureResult(
+        np.array(qs) if qs else np.zeros((0, robot.nq)),
+        times[: len(qs)],
+        etas,
+        np.array(tau_sq),
+        np.array(mom).reshape(-1, 3),
+        np.array(margin),
+        stats,
+        failures,
+        time.perf_counter() - t0,
+    )
+
+
+def _solve_torque(s: _ViaSolver, idx, lo, hi, max_iter: int) -> str:
+    def f(x) -> float:
+        q = s.q_of(s.with_vars(idx, np.atleast_1d(x)))
+        return _PENALTY if q is None else s.tau_sq(q)
+
+    if len(idx) == 1:
+        a, b = float(lo[0]), float(hi[0])
+        if not (np.isfinite(a) and np.isfinite(b)):
+            raise ConfigError("torque_vars: a single torque variable needs finite bounds")
+        res = minimize_scalar(f, bounds=(a, b), method="bounded", options={"xatol": 2e-4, "maxiter": max_iter})
+        x = np.array([res.x])
+        ok = bool(res.success) or res.status == 1  # status 1: iteration limit, still a bracketed point
+    else:
+        res = minimize(
+            f, s.eta[idx], method="L-BFGS-B", bounds=list(zip(lo, hi, strict=True)), options={"maxiter": max_iter}
+        )
+        x, ok = res.x, bool(res.success) or res.nit >= max_iter
+    if f(x) >= _PENALTY:
+        return f"no reachable value of {list(s.vp.coords.names[i] for i in idx)} ({res.message})"
+    if f(x) <= f(s.eta[idx]):
+        s.eta[idx] = x
+    return "ok" if ok else str(res.message)
+
+
+def _solve_momentum(s: _ViaSolver, idx, lo, hi, reg: float, max_iter: int) -> str:
+    x_nom = s.vp.targets[idx]
+    w = np.sqrt(reg)
+    fallback = np.full(3 + len(idx), 1e6)
+
+    def residual(x):
+        q = s.q_of(s.with_vars(idx, x))
+        if q is None:
+            return fallback
+        return np.concatenate([s.momentum(q), w * (x - x_nom)])
+
+    def jac(x):
+        q = s.q_of(s.with_vars(idx, x))
+        if q is None:
+            return np.zeros((3 + len(idx), len(idx)))
+        return np.vstack([s.momentum_jacobian(q, idx), w * np.eye(len(idx))])
+
+    x0 = np.clip(s.eta[idx], lo + 1e-12, hi - 1e-12) if np.all(np.isfinite(lo)) else s.eta[idx]
+    res = least_squares(residual, x0, jac=jac, bounds=(lo, hi), method="trf", max_nfev=max_iter, xtol=1e-6)
+    if s.q_of(s.with_vars(idx, res.x)) is None:
+        return f"least_squares ended out of reach ({res.message})"
+    s.eta[idx] = res.x
+    return "ok" if res.status >= 0 else str(res.message)
+
+
+def _solve_momentum_balanced(s: _ViaSolver, idx, lo, hi, reg: float, max_iter: int) -> str:
+    eq = s.opt.equilibrium(s.vp.stance)
+
+    def margin(x):
+        q = s.q_of(s.with_vars(idx, x))
+        return -1.0 if q is None else eq.check(q).margin
+
+    x0 = s.eta[idx].copy()
+    # The unconstrained least-squares optimum, when balanced, is also the constrained one.
+    status = _solve_momentum(s, idx, lo, hi, reg, max_iter)
+    x_ls = s.eta[idx].copy()
+    if status == "ok" and margin(x_ls) >= 0:
+        return "ok"
+    x_nom = s.vp.targets[idx]
+
+    def cost(x):
+        q = s.q_of(s.with_vars(idx, x))
+        if q is None:
+            return _PENALTY
+        lm = s.momentum(q)
+        return float(lm @ lm + reg * (x - x_nom) @ (x - x_nom))
+
+    def grad(x):
+        q = s.q_of(s.with_vars(idx, x))
+        if q is None:
+            return np.zeros(len(idx))
+        return 2.0 * s.momentum(q) @ s.momentum_jacobian(q, idx) + 2.0 * reg * (x - x_nom)
+
+    start = x0 if margin(x0) >= 0 else x_ls
+    res = minimize(
+        cost,
+        start,
+        jac=grad,
+        method="SLSQP",
+        bounds=list(zip(lo, hi, strict=True)),
+        constraints=[{"type": "ineq", "fun": margin}],
+        options={"maxiter": max_iter, "ftol": 1e-8},
+    )
+    candidates = [res.x, x0, x_ls]
+    balanced = [x for x in candidates if margin(x) >= 0]
+    if balanced:
+        best = min(balanced, key=cost)
+        s.eta[idx] = best
+        return "ok" if (res.success and best is res.x) else f"ok (SLSQP: {res.message}; kept the best balanced iterate)"
+    # None balanced: keep the least unbalanced and report it.
+    best = max(candidates, key=margin)
+    s.eta[idx] = best
+    return f"SLSQP found no balanced posture ({res.message}; margin {margin(best):.3g})"

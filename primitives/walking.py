@@ -1,0 +1,285 @@
+"""One flat-ground walking step by instantaneous posture optimization (paper Fig. 7).
+
+The step: the stance foot stays at its half-sitting place, the swing foot moves ``stride`` forward
+along +x (from ``stride/2`` behind to ``stride/2`` ahead of the stance foot: a periodic step, so a
+left step and a right step chain), lifting ``step_height`` on the way. Three phases with their own
+:class:`~natmo.robot.Stance`: double support (both feet where they start), single support (the
+stance foot; the swing foot's pose is a coordinate of the mode) and double support (both feet
+where they end).
+
+Prescribed coordinates (``eta1``):
+
+* CoM horizontal path: ``x_c`` a minimum-jerk (quintic) blend over the whole step from the middle
+  of the initial feet to the middle of the final feet; ``y_c`` a quintic blend from between the
+  feet to over the stance foot's centre during the first double support, held there during single
+  support, and back between the feet during the second double support. The CoM stays over the
+  stance sole through single support: a quasi-static step, statically balanced at every via point.
+* Swing foot (single support): ``x`` a quintic from start to end, ``z`` the smooth bump
+  ``16 h s^2 (1-s)^2``, ``y`` and orientation held (sole flat).
+* Body yaw 0, torso pitch, head, grippers and the arm joints not optimized at their half-sitting
+  values.
+
+Optimized (``eta2``), per via point by :func:`natmo.primitives.posture.optimize_postures`:
+``torque_vars`` (default ``com_z``, eq. 10) and ``momentum_vars`` (default body roll and pitch,
+``CHEST_JOINT0``, both shoulder pitches and elbows, eq. 11). The *baseline* step
+(``optimize=False``) holds them at their nominal values (``com_z`` at the half-sitting height).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+import pinocchio as pin
+from natmo.primitives.posture import PostureResult, ViaPoint, optimize_postures
+
+from natmo.errors import ConfigError
+from natmo.robot import Robot, Stance, coordinates_for, make_contact, project
+
+__all__ = [
+    "WalkingParams",
+    "WalkingStep",
+    "DEFAULT_TORQUE_VARS",
+    "DEFAULT_MOMENTUM_VARS",
+    "walking_via_points",
+    "walking_step",
+    "walking_metrics",
+]
+
+DEFAULT_TORQUE_VARS = ("com_z",)
+DEFAULT_MOMENTUM_VARS = (
+    "body_roll",
+    "body_pitch",
+    "CHEST_JOINT0",
+    "RARM_JOINT0",
+    "RARM_JOINT3",
+    "LARM_JOINT0",
+    "LARM_JOINT3",
+)
+DEFAULT_BOUNDS = {
+    "com_z": (-0.02, 0.05),
+    "body_roll": (-0.2, 0.2),
+    "body_pitch": (-0.2, 0.2),
+    "CHEST_JOINT0": (-0.5, 0.5),
+    "RARM_JOINT0": (-1.0, 1.0),
+    "LARM_JOINT0": (-1.0, 1.0),
+    "RARM_JOINT3": (-1.0, 1.0),
+    "LARM_JOINT3": (-1.0, 1.0),
+}
+
+
+@dataclass(frozen=True)
+class WalkingParams:
+    """Parameters of a walking step.
+
+    Attributes:
+        stride: Distance the swing foot moves forward [m].
+        step_height: Peak lift of the swing foot [m].
+        double_support: Duration of each double-support phase [s].
+        single_support: Duration of the single-support phase [s].
+        via_points: Number of via points (evenly spaced over the step).
+        com_shift: Fraction of the way from between the feet to over the stance foot's centre
+            that the CoM moves sideways.
+        torque_vars: Coordinates minimizing ``tau^T tau``.
+        momentum_vars: Coordinates minimizing ``L^T L``.
+        bounds: Offsets ``(low, high)`` from nominal for the optimized coordinates [m, rad].
+        regularization: See :func:`~natmo.primitives.posture.optimize_postures`.
+    """
+
+    stride: float = 0.25
+    step_height: float = 0.05
+    double_support: float = 0.25
+    single_support: float = 0.8
+    via_points: int = 70
+    com_shift: float = 1.0
+    torque_vars: tuple[str, ...] = DEFAULT_TORQUE_VARS
+    momentum_vars: tuple[str, ...] = DEFAULT_MOMENTUM_VARS
+    bounds: tuple[tuple[str, float, float], ...] = tuple((k, *v) for k, v in DEFAULT_BOUNDS.items())
+    regularization: float = 1e-3
+
+    def __post_init__(self):
+        for name in ("stride", "double_support", "single_support"):
+            if not getattr(self, name) > 0:
+                raise ConfigError(f"walking: {name} must be > 0, got {getattr(self, name)!r}")
+        if self.step_height < 0:
+            raise ConfigError(f"walking: step_height must be >= 0, got {self.step_height!r}")
+        if not isinstance(self.via_points, int) or self.via_points < 3:
+            raise ConfigError(f"walking: via_points must be an integer >= 3, got {self.via_points!r}")
+
+    @property
+    def duration(self) -> float:
+        return 2 * self.double_support + self.single_support
+
+
+@dataclass
+class WalkingStep:
+    """A computed walking step.
+
+    Attributes:
+        side: ``"left"`` or ``"right"``: the swing foot.
+        result: The posture optimization's result (``q``, costs, statistics).
+        via_points: The schedule it was computed for.
+        stance_foot, swing_foot: Contact names.
+        anchor_pose: Placement of the stance foot (held throughout).
+        optimized: Whether the objectives were optimized (False: the baseline).
+    """
+
+    side: str
+    result: PostureResult
+    via_points: list[ViaPoint]
+    stance_foot: str
+    swing_foot: str
+    anchor_pose: pin.SE3
+    optimized: bool
+
+    def phases(self) -> list[dict]:
+        """The contact schedule: ``[{"phase", "t_start", "t_end", "contacts"}]``."""
+        out: list[dict] = []
+        for vp in self.via_points:
+            if not out or out[-1]["phase"] != vp.phase:
+                out.append({"phase": vp.phase, "t_start": vp.time, "t_end": vp.time, "contacts": list(vp.stance.names)})
+            out[-1]["t_end"] = vp.time
+        return out
+
+
+def _quintic(s):
+    s = np.clip(s, 0.0, 1.0)
+    return s**3 * (10 - 15 * s + 6 * s**2)
+
+
+def walking_via_points(robot: Robot, *, side: str, params: WalkingParams) -> tuple[list[ViaPoint], np.ndarray, pin.SE3]:
+    """The via points of a step (prescribed and nominal coordinates per via point).
+
+    Args:
+        robot: The robot (needs the ``half_sitting`` posture and ``*_foot`` contacts).
+        side: Swing foot, ``"left"`` or ``"right"``.
+        params: Step parameters.
+
+    Returns:
+        The via points, the initial configuration (half sitting with the swing foot
+        ``stride/2`` behind) and the stance foot's placement.
+
+    Raises:
+        ConfigError: Bad side.
+        ProjectionError: The initial stance is out of reach.
+    """
+    if side not in ("left", "right"):
+        raise ConfigError(f"walking: side must be 'left' or 'right', got {side!r}")
+    other = "right" if side == "left" else "left"
+    swing, support = f"{side}_foot", f"{other}_foot"
+    q_half = robot.posture("half_sitting")
+    z_half = float(robot.com(q_half)[2])
+    support_c = make_contact(robot, support, q=q_half)
+    swing_half = make_contact(robot, swing, q=q_half).pose
+    p = params
+    start = pin.SE3(swing_half.rotation, swing_half.translation + np.array([-p.stride / 2, 0.0, 0.0]))
+    end = pin.SE3(swing_half.rotation, swing_half.translation + np.array([p.stride / 2, 0.0, 0.0]))
+    ds1 = Stance([support_c, make_contact(robot, swing, start)])
+    ss = Stance([support_c])
+    ds2 = Stance([support_c, make_contact(robot, swing, end)])
+    sets = {id(st): coordinates_for(robot, st, arms="joints") for st in (ds1, ss, ds2)}
+    # initial configuration: half sitting projected onto ds1 with the CoM between the feet
+    c0 = sets[id(ds1)]
+    mid0 = 0.5 * (support_c.pose.translation + start.translation)
+    eta0 = c0.value(q_half)
+    eta0[c0.indices(["com_x", "com_y", "com_z"])] = [mid0[0], mid0[1], z_half]
+    eta0[c0.indices(["body_roll", "body_pitch", "body_yaw"])] = 0.0
+    q0 = project(robot, q_half, ds1, coordinates=c0, targets=eta0).q
+    mid1 = 0.5 * (support_c.pose.translation + end.translation)
+    y_support = support_c.pose.translation[1]
+    times = np.linspace(0.0, p.duration, p.via_points)
+    t1, t2 = p.double_support, p.double_support + p.single_support
+    short = "lf" if side == "left" else "rf"
+    out = []
+    for t in times:
+        if t < t1 - 1e-9:
+            st, phase = ds1, "double_support_1"
+            y = mid0[1] + (y_support - mid0[1]) * p.com_shift * _quintic(t / t1)
+        elif t <= t2 + 1e-9:
+            st, phase = ss, "single_support"
+            y = mid0[1] + (y_support - mid0[1]) * p.com_shift
+        else:
+            st, phase = ds2, "double_support_2"
+            y0 = mid0[1] + (y_support - mid0[1]) * p.com_shift
+            y = y0 + (mid1[1] - y0) * _quintic((t - t2) / (p.duration - t2))
+        cs = sets[id(st)]
+        eta = cs.value(q0)  # joints at their half-sitting values (q0 keeps them)
+        x = mid0[0] + (mid1[0] - mid0[0]) * _quintic(t / p.duration)
+        eta[cs.indices(["com_x", "com_y", "com_z"])] = [x, y, z_half]
+        eta[cs.indices(["body_roll", "body_pitch", "body_yaw"])] = 0.0
+        if st is ss:
+            s = (t - t1) / (t2 - t1)
+            pos = start.translation + (end.translation - start.translation) * _quintic(s)
+            pos = pos + np.array([0.0, 0.0, 16.0 * p.step_height * s**2 * (1 - s) ** 2])
+            eta[cs.indices([f"{short}_x", f"{short}_y", f"{short}_z"])] = pos
+            eta[cs.indices([f"{short}_roll", f"{short}_pitch", f"{short}_yaw"])] = pin.rpy.matrixToRpy(start.rotation)
+        out.append(ViaPoint(float(t), st, cs, eta, phase))
+    return out, q0, support_c.pose.copy()
+
+
+def walking_step(robot: Robot, *, side: str, params: WalkingParams | None = None, optimize: bool = True) -> WalkingStep:
+    """Compute one walking step.
+
+    Args:
+        robot: The robot.
+        side: Swing foot, ``"left"`` or ``"right"``.
+        params: Step parameters (default :class:`WalkingParams`).
+        optimize: Minimize the objectives (True) or hold the variable sets at nominal (the baseline).
+
+    Raises:
+        ConfigError: Bad parameters or an unknown coordinate name in the variable sets.
+    """
+    params = params or WalkingParams()
+    vps, q0, anchor = walking_via_points(robot, side=side, params=params)
+    bounds = {n: (lo, hi) for n, lo, hi in params.bounds}
+    res = optimize_postures(
+        robot,
+        vps,
+        q_init=q0,
+        torque_vars=params.torque_vars if optimize else (),
+        momentum_vars=params.momentum_vars if optimize else (),
+        bounds=bounds,
+        regularization=params.regularization,
+    )
+    other = "right" if side == "left" else "left"
+    return WalkingStep(side, res, vps, f"{other}_foot", f"{side}_foot", anchor, optimize)
+
+
+def walking_metrics(robot: Robot, step: WalkingStep) -> dict[str, float]:
+    """Figures of a step: knee extension, arm swing, angular momentum, torque.
+
+    Returns:
+        ``knee_mean_deg``/``knee_min_deg`` (stance-leg knee angle; smaller is straighter),
+        ``swing_knee_mean_deg``, ``arm_swing_right_deg``/``arm_swing_left_deg`` (peak-to-peak shoulder
+        pitch), ``com_z_mean`` [m], ``L_peak``/``L_mean`` (|L| [kg m^2/s]), ``torque_integral``
+        (integral of tau^T tau dt [N^2 m^2 s]), ``body_pitch_ptp_deg``, ``waist_yaw_ptp_deg``.
+    """
+    q = step.result.q
+    stance_leg = "RLEG" if step.stance_foot == "right_foot" else "LLEG"
+    swing_leg = "LLEG" if stance_leg == "RLEG" else "RLEG"
+
+    def joint(name):
+        return np.degrees(q[:, 7 + robot.joint_index(name)])
+
+    knee = joint(f"{stance_leg}_JOINT3")
+    lnorm = np.linalg.norm(step.result.momentum, axis=1)
+    com_z = np.array([robot.com(qk)[2] for qk in q])
+    pitch = np.degrees([pin.rpy.matrixToRpy(pin.Quaternion(qk[3:7]).toRotationMatrix())[1] for qk in q])
+    return {
+        "knee_mean_deg": float(knee.mean()),
+        "knee_min_deg": float(knee.min()),
+        "swing_knee_mean_deg": float(joint(f"{swing_leg}_JOINT3").mean()),
+        "arm_swing_right_deg": float(np.ptp(joint("RARM_JOINT0"))),
+        "arm_swing_left_deg": float(np.ptp(joint("LARM_JOINT0"))),
+        "waist_yaw_ptp_deg": float(np.ptp(joint("CHEST_JOINT0"))),
+        "body_pitch_ptp_deg": float(np.ptp(pitch)),
+        "com_z_mean": float(com_z.mean()),
+        "L_peak": float(lnorm.max()),
+        "L_mean": float(lnorm.mean()),
+        "torque_integral": step.result.torque_integral,
+    }
+
+
+def with_params(params: WalkingParams, **changes) -> WalkingParams:
+    """A copy of ``params`` with fields changed."""
+    return replace(params, **changes)
