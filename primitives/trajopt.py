@@ -1,0 +1,413 @@
+"""Trajectory optimization over via points (paper section III-B-1, eqs. 7-9).
+
+The optimized coordinates ``eta2(t)`` go through via points (:mod:`natmo.primitives.viapoints`);
+the fixed ones ``eta1`` keep their initial values; together with the stance they determine the
+configuration at every sample time by projection (whole-body IK on the square system of eq. 4),
+the velocity by ``v = T^-1 [eta_dot; 0]`` and the acceleration by
+``a = T^-1 ([eta_ddot; 0] - [Jdot_eta v; Jdot_c v])``. The objectives are
+
+* ``"torque"``: ``integral tau^T tau dt`` (eq. 7), tau from inverse dynamics with the contact QP;
+* ``"torque_gc"``: the gravity-compensated form, ``tau(q, v, a) - tau(q, 0, 0)``;
+* ``"os_accel"``: ``integral eta2_ddot^T eta2_ddot dt`` (eq. 8), the operational-space accelerations;
+* ``"joint_accel"``: ``integral (xi_b_ddot^T xi_b_ddot + q_ddot^T q_ddot) dt`` (eq. 9), i.e. the
+  whole tangent acceleration ``a`` (base then joints),
+
+subject to the stance (by construction), joint limits at every sample (smooth minimum of the
+margins, one pair of inequalities per joint) and balance (the contact QP must be feasible at every
+sample; checked on the result). The SQP method is scipy's SLSQP.
+
+Gradients. ``eta2``, ``eta2_dot`` and ``eta2_ddot`` at a sample are linear in the via points
+(exact spline basis), and a sample's residual depends only on those 3 x dim(eta2) local values.
+Its derivatives along them are taken by forward differences *at the sample*: along
+``eta2`` the configuration moves by ``dq = T^-1[:, eta2] d eta2`` (exact to first order on the
+constraint, so no IK is re-solved), along the rates only v or a change. The gradient is then
+chained through the basis. A gradient costs 3 dim(eta2) cheap sample evaluations per sample
+instead of an IK-solved trajectory per variable; the tests compare it with whole-problem finite
+differences.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pinocchio as pin
+from natmo.primitives.viapoints import ViaPointTrajectory
+from scipy.optimize import minimize
+
+from natmo.errors import ConfigError, InfeasibleError, ProjectionError
+from natmo.robot import ContactDynamics, project
+
+if TYPE_CHECKING:
+    from natmo.robot import CoordinateSet, Robot, Stance
+
+__all__ = ["OBJECTIVES", "TrajectoryProblem", "TrajectoryResult", "TrajectoryOptimizer"]
+
+OBJECTIVES = ("torque", "torque_gc", "os_accel", "joint_accel")
+_SOFTMIN = 200.0  # 1/rad: smoothing of the minimum joint-limit margin over the samples
+
+
+@dataclass
+class TrajectoryProblem:
+    """A trajectory-optimization primitive.
+
+    Attributes:
+        robot: The robot.
+        stance: Contacts held throughout.
+        coords: Coordinates; ``coords.eta2`` are optimized, ``coords.eta1`` held at their initial values.
+        q0: Initial configuration (on the stance).
+        end: Given final values of some ``eta2`` coordinates (name -> value); the other final
+            values are optimized too.
+        duration: T [s].
+        n_via: Via points including both ends.
+        samples: Quadrature samples.
+    """
+
+    robot: Robot
+    stance: Stance
+    coords: CoordinateSet
+    q0: np.ndarray
+    end: dict[str, float]
+    duration: float = 2.0
+    n_via: int = 5
+    samples: int = 25
+
+    def __post_init__(self):
+        unknown = [n for n in self.end if n not in self.coords.names]
+        if unknown:
+            raise ConfigError(f"end: unknown coordinate(s) {unknown}; the coordinates are {list(self.coords.names)}")
+        in_eta1 = [n for n in self.end if self.coords.indices([n])[0] in set(self.coords.eta1.tolist())]
+        if in_eta1:
+            raise ConfigError(f"end: {in_eta1} are fixed coordinates (eta1); only eta2 coordinates take final values")
+        if self.coords.dim + self.stance.dim != self.robot.nv:
+            raise ConfigError(
+                f"coordinates ({self.coords.dim}) and stance ({self.stance.dim}) must determine all {self.robot.nv} "
+                "velocities (eq. 4 square)"
+            )
+
+
+@dataclass
+class TrajectoryResult:
+    """An optimized trajectory, its costs under every objective, and solver statistics."""
+
+    objective: str
+    times: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    tau: np.ndarray
+    eta: np.ndarray
+    via: np.ndarray
+    costs: dict[str, float]
+    success: bool
+    message: str
+    iterations: int
+    evaluations: int
+    seconds: float
+    balanced: bool
+    stats: dict = field(default_factory=dict)
+
+
+class TrajectoryOptimizer:
+    """Evaluates and optimizes a :class:`TrajectoryProblem` under one of :data:`OBJECTIVES`.
+
+    Raises:
+        ConfigError: Unknown objective.
+    """
+
+    def __init__(self, problem: TrajectoryProblem, *, objective: str = "os_accel", solver: str = "osqp"):
+        if objective not in OBJECTIVES:
+            raise ConfigError(f"unknown objective {objective!r}; choose one of {list(OBJECTIVES)}")
+        self.p = problem
+        self.objective = objective
+        self.robot = problem.robot
+        self.traj = ViaPointTrajectory(problem.duration, problem.n_via, samples=problem.samples)
+        self.dyn = ContactDynamics(problem.robot, problem.stance, solver=solver)
+        c = problem.coords
+        self.eta_start = c.value(problem.q0)
+        self.idx2 = c.eta2
+        n2 = len(self.idx2)
+        self.n2 = n2
+        # Variable layout: interior via points (all eta2), then the free final values.
+        names2 = [c.names[i] for i in self.idx2]
+        self.end_fixed = np.array([n in problem.end for n in names2])
+        self.end_values = np.array([problem.end.get(n, 0.0) for n in names2])
+        self.n_vars = (problem.n_via - 2) * n2 + int((~self.end_fixed).sum())
+        # Coordinates that are joint angles are bounded by the joint's range.
+        lo2, hi2 = np.full(n2, -np.inf), np.full(n2, np.inf)
+        for i, name in enumerate(names2):
+            if name in problem.robot.joint_names:
+                k = problem.robot.joint_index(name)
+                lo2[i], hi2[i] = problem.robot.lower[k], problem.robot.upper[k]
+        self._lo2, self._hi2 = lo2, hi2
+        lo_v = np.concatenate([np.tile(lo2, problem.n_via - 2), lo2[~self.end_fixed]])
+        hi_v = np.concatenate([np.tile(hi2, problem.n_via - 2), hi2[~self.end_fixed]])
+        self.bounds = [
+            (None if np.isinf(a) else a, None if np.isinf(b) else b) for a, b in zip(lo_v, hi_v, strict=True)
+        ]
+        self._q_cache = [problem.q0.copy() for _ in range(problem.samples)]
+        self._memo: tuple[bytes, dict] | None = None
+        self.evaluations = 0
+
+    # ---------------------------------------------------------------- variables
+    def via_points(self, x: np.ndarray) -> np.ndarray:
+        """Via points of eta2, shape ``(n_via, n2)``, from the variable vector."""
+        m, n2 = self.p.n_via, self.n2
+        via = np.empty((m, n2))
+        via[0] = self.eta_start[self.idx2]
+        k = (m - 2) * n2
+        via[1:-1] = x[:k].reshape(m - 2, n2)
+        via[-1] = self.end_values
+        via[-1, ~self.end_fixed] = x[k:]
+        return via
+
+    def initial_guess(self, q_end: np.ndarray) -> np.ndarray:
+        """Variables for the straight interpolation in eta2 from the start to the posture ``q_end``."""
+        e_end = self.p.coords.value(q_end)[self.idx2]
+        e_end[self.end_fixed] = self.end_values[self.end_fixed]
+        s = np.linspace(0.0, 1.0, self.p.n_via)[:, None]
+        via = (1 - s) * self.eta_start[self.idx2] + s * e_end
+        return np.concatenate([via[1:-1].ravel(), via[-1, ~self.end_fixed]])
+
+    def _grad_from_via(self, g_via: np.ndarray) -> np.ndarray:
+        k = (self.p.n_via - 2) * self.n2
+        out = np.empty(self.n_vars)
+        out[:k] = g_via[1:-1].ravel()
+        out[k:] = g_via[-1, ~self.end_fixed]
+        return out
+
+    # ---------------------------------------------------------------- evaluation
+    def evaluate(self, x: np.ndarray) -> dict:
+        """Sample the trajectory of variables x: q, v, a, tau, the objective, constraints, gradients.
+
+        Raises:
+            ProjectionError: A sample's coordinates are out of reach.
+        """
+        key = np.asarray(x, dtype=float).tobytes()
+        if self._memo is not None and self._memo[0] == key:
+            return self._memo[1]
+        self.evaluations += 1
+        robot, p, traj = self.robot, self.p, self.traj
+        via = self.via_points(np.asarray(x, dtype=float))
+        e2, e2d, e2dd = traj.evaluate(via)
+        n, nv, nj = p.samples, robot.nv, robot.n_joints
+        eta = np.tile(self.eta_start, (n, 1))
+        eta[:, self.idx2] = np.clip(e2, self._lo2, self._hi2)  # the spline may overshoot a joint's range
+        q = np.empty((n, robot.nq))
+        v = np.empty((n, nv))
+        a = np.empty((n, nv))
+        tau = np.zeros((n, nj))
+        resid = []
+        alpha = np.zeros((n, self.n2))
+        beta = np.zeros((n, self.n2))
+        gamma = np.zeros((n, self.n2))
+        dq2 = np.empty((n, nv, self.n2))  # dq_j / d eta2_j (tangent)
+        balanced = True
+        need_grad = self.objective != "os_accel"
+        for j in range(n):
+            q[j] = self._project(j, eta[j], q[j - 1] if j else p.q0)
+            self._q_cache[j] = q[j]
+            sample = self._sample(q[j], e2d[j], e2dd[j])
+            v[j], a[j], tau[j], dq2[j] = sample["v"], sample["a"], sample["tau"], sample["e2cols"]
+            balanced &= sample["balanced"]
+            if not need_grad:
+                continue
+            r = sample["r"]
+            resid.append(r)
+            # Local derivatives of this sample's residual along its own eta2, eta2_dot and
+            # eta2_ddot (forward differences; the q direction moves along dq = T^-1[:, eta2] d eta2,
+            # which stays on the constraint to first order, so no IK is needed).
+            h = 1e-6
+            for c in range(self.n2):
+                dq = sample["e2cols"][:, c] * h
+                rq = self._sample(pin.integrate(robot.model, q[j], dq), e2d[j], e2dd[j])["r"]
+                ed = e2d[j].copy()
+                ed[c] += h
+                rv = self._sample(q[j], ed, e2dd[j], u=sample["u"])["r"]
+                edd = e2dd[j].copy()
+                edd[c] += h
+                ra = self._sample(q[j], e2d[j], edd, u=sample["u"])["r"]
+                alpha[j, c] = r @ (rq - r) / h
+                beta[j, c] = r @ (rv - r) / h
+                gamma[j, c] = r @ (ra - r) / h
+        w = traj.weights
+        if self.objective == "os_accel":
+            cost = float(w @ np.sum(e2dd**2, axis=1))
+            g_via = 2 * traj.basis_dd.T @ (w[:, None] * e2dd)
+        else:
+            rr = np.array(resid)
+            cost = float(w @ np.sum(rr**2, axis=1))
+            wa = 2 * w[:, None]
+            g_via = traj.basis.T @ (wa * alpha) + traj.basis_d.T @ (wa * beta) + traj.basis_dd.T @ (wa * gamma)
+        # Joint-limit margins: smooth minimum over the samples, per joint and side.
+        lo_m = q[:, 7:] - robot.lower
+        hi_m = robot.upper - q[:, 7:]
+        cons, cons_grad = [], []
+        for margins, sign in ((lo_m, 1.0), (hi_m, -1.0)):
+            shift = margins.min(axis=0)
+            ex = np.exp(-_SOFTMIN * (margins - shift))
+            soft = shift - np.log(ex.sum(axis=0)) / _SOFTMIN
+            pw = ex / ex.sum(axis=0)  # (n, nj) weights of each sample
+            cons.append(soft)
+            # d soft_i / d eta2_j = sign * pw[j, i] * dq2[j, 6 + i, :]; then chain through the basis.
+            dj = sign * pw[:, :, None] * dq2[:, 6:, :]  # (n, nj, n2)
+            cons_grad.append(np.einsum("jk,jic->ikc", traj.basis, dj))  # (nj, n_via, n2)
+        out = {
+            "q": q,
+            "v": v,
+            "a": a,
+            "tau": tau,
+            "eta": eta,
+            "via": via,
+            "cost": cost,
+            "grad": self._grad_from_via(g_via),
+            "balanced": balanced,
+            "cons": np.concatenate(cons),
+            "cons_grad": np.vstack([np.array([self._grad_from_via(g) for g in cg]) for cg in cons_grad]),
+        }
+        self._memo = (key, out)
+        return out
+
+    def _project(self, j: int, target: np.ndarray, neighbour: np.ndarray) -> np.ndarray:
+        """Configuration of sample j: IK warm-started from its last solution, else from its neighbour."""
+        robot, p = self.robot, self.p
+        try:
+            return project(robot, self._q_cache[j], p.stance, coordinates=p.coords, targets=target, tol=1e-9).q
+        except ProjectionError:
+            return project(robot, neighbour, p.stance, coordinates=p.coords, targets=target, tol=1e-9).q
+
+    def _sample(self, q: np.ndarray, e2d: np.ndarray, e2dd: np.ndarray, *, u: np.ndarray | None = None) -> dict:
+        """One sample: velocity, acceleration, torque and the objective's residual at q.
+
+        Args:
+            q: Configuration (on the stance, at the sample's eta).
+            e2d, e2dd: eta2's velocity and acceleration at the sample.
+            u: ``T(q)^-1`` if already known for this q.
+        """
+        robot, model, data, p = self.robot, self.robot.model, self.robot.data, self.p
+        coords = p.coords
+        if u is None:
+            t = np.vstack([coords.jacobian(q), p.stance.frame_jacobians(robot)])
+            u = np.linalg.inv(t)
+        ed = np.zeros(coords.dim)
+        ed[self.idx2] = e2d
+        v = u[:, : coords.dim] @ ed
+        bias_eta = coords.bias(q, v)  # runs forward kinematics with (q, v, 0)
+        local = pin.ReferenceFrame.LOCAL
+        bias_c = np.concatenate(
+            [pin.getFrameAcceleration(model, data, c.frame_id, local).vector for c in p.stance.contacts]
+        )
+        edd = np.zeros(coords.dim)
+        edd[self.idx2] = e2dd
+        a = u @ np.concatenate([edd - bias_eta, -bias_c])
+        balanced = True
+        if self.objective == "joint_accel":
+            tau, r = np.full(robot.n_joints, np.nan), a
+        else:
+            try:
+                tau = self.dyn.inverse_dynamics(q, v, a).tau
+            except InfeasibleError:
+                balanced, tau = False, np.full(robot.n_joints, np.nan)
+            r = tau
+            if self.objective == "torque_gc":
+                z = np.zeros(robot.nv)
+                r = tau - self.dyn.inverse_dynamics(q, z, z).tau
+        return {"v": v, "a": a, "tau": tau, "r": r, "u": u, "e2cols": u[:, self.idx2], "balanced": balanced}
+
+    # ---------------------------------------------------------------- optimization
+    def solve(self, x0: np.ndarray, *, maxiter: int = 100, ftol: float = 1e-6, callback=None) -> TrajectoryResult:
+        """Run SLSQP from x0 and return the optimized trajectory."""
+        t0 = time.perf_counter()
+        scale = max(self.evaluate(x0)["cost"], 1e-12)
+        last_good = {"x": np.asarray(x0, dtype=float)}
+
+        def fun(x):
+            try:
+                ev = self.evaluate(x)
+            except ProjectionError:
+                return 1e3  # out of reach: a barrier SLSQP's line search backs off from
+            last_good["x"] = x
+            return ev["cost"] / scale
+
+        def jac(x):
+            try:
+                return self.evaluate(x)["grad"] / scale
+            except ProjectionError:
+                return np.zeros(self.n_vars)
+
+        def cons(x):
+            try:
+                return self.evaluate(x)["cons"]
+            except ProjectionError:
+                return -np.ones(2 * self.robot.n_joints)
+
+        def cons_jac(x):
+            try:
+                return self.evaluate(x)["cons_grad"]
+            except ProjectionError:
+                return np.zeros((2 * self.robot.n_joints, self.n_vars))
+
+        res = minimize(
+            fun,
+            x0,
+            jac=jac,
+            method="SLSQP",
+            bounds=self.bounds,
+            constraints=[{"type": "ineq", "fun": cons, "jac": cons_jac}],
+            options={"maxiter": maxiter, "ftol": ftol},
+            callback=callback,
+        )
+        x = res.x
+        try:
+            ev = self.evaluate(x)
+        except ProjectionError:
+            x = last_good["x"]
+            ev = self.evaluate(x)
+        if np.isnan(ev["tau"]).any():  # the joint-acceleration objective skips inverse dynamics
+            ev = dict(ev)
+            ev["tau"], ev["balanced"] = self._torques(ev)
+        return TrajectoryResult(
+            objective=self.objective,
+            times=self.traj.times,
+            q=ev["q"],
+            v=ev["v"],
+            a=ev["a"],
+            tau=ev["tau"],
+            eta=ev["eta"],
+            via=ev["via"],
+            costs=self.costs(ev),
+            success=bool(res.success),
+            message=str(res.message),
+            iterations=int(res.nit),
+            evaluations=self.evaluations,
+            seconds=time.perf_counter() - t0,
+            balanced=ev["balanced"],
+            stats={"min_joint_margin": float(ev["cons"].min())},
+        )
+
+    def _torques(self, ev: dict) -> tuple[np.ndarray, bool]:
+        """Joint torques of an evaluated trajectory by inverse dynamics with contacts (NaN where infeasible)."""
+        tau, ok = np.empty((len(ev["q"]), self.robot.n_joints)), True
+        for j, (q, v, a) in enumerate(zip(ev["q"], ev["v"], ev["a"], strict=True)):
+            try:
+                tau[j] = self.dyn.inverse_dynamics(q, v, a).tau
+            except InfeasibleError:
+                tau[j], ok = np.nan, False
+        return tau, ok
+
+    def costs(self, ev: dict) -> dict[str, float]:
+        """Every objective's value on an evaluated trajectory (to compare the optima)."""
+        w = self.traj.weights
+        z = np.zeros(self.robot.nv)
+        if np.isnan(ev["tau"]).any():
+            ev = dict(ev, tau=self._torques(ev)[0])
+        tau_static = np.array([self.dyn.inverse_dynamics(q, z, z).tau for q in ev["q"]])
+        e2dd = self.traj.basis_dd @ ev["via"]
+        return {
+            "torque": float(w @ np.sum(ev["tau"] ** 2, axis=1)),
+            "torque_gc": float(w @ np.sum((ev["tau"] - tau_static) ** 2, axis=1)),
+            "os_accel": float(w @ np.sum(e2dd**2, axis=1)),
+            "joint_accel": float(w @ np.sum(ev["a"] ** 2, axis=1)),
+        }
