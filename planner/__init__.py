@@ -1,1 +1,40 @@
-"""The contact-sequence step planner on OMPL. Not built yet: see the planner issue."""
+"""The contact-sequence step planner on OMPL (after Hauser et al. and Bretl).
+
+Typical use::
+
+    from natmo.planner import load_terrain, plan_sequence, Plan
+
+    terrain = load_terrain("configs/terrain/ladder.yaml", seed=3)
+    plan = plan_sequence(terrain, sampler="primitive", time_limit=10.0, seed=3)
+    plan.save("ladder.plan.json")
+
+``sampler`` is ``"primitive"`` (Gaussian samples around a step's nominal path with a growing
+spread), ``"uniform"`` (the unbiased baseline) or ``"fixed"`` (the adapted nominal path as is).
+A primitive library plugs in through ``plan_sequence(..., nominal=provider)``: ``provider`` gets
+a :class:`StepContext` and returns a :class:`NominalPath` (or None for the interpolated
+stand-in). See :mod:`natmo.planner.samplers` for the protocol.
+"""
+
+from natmo.planner.plan import ContactChange, Plan, PlanStep
+from natmo.planner.samplers import SAMPLERS, InterpolatedNominalPath, NominalPath, adapt_nominal_path
+from natmo.planner.sequence import PlannerOptions, StepContext, plan_sequence
+from natmo.planner.terrain import Ladder, Rung, Terrain, load_terrain
+from natmo.planner.verify import verify_plan
+
+__all__ = [
+    "load_terrain",
+    "Terrain",
+    "Ladder",
+    "Rung",
+    "plan_sequence",
+    "PlannerOptions",
+    "StepContext",
+    "NominalPath",
+    "InterpolatedNominalPath",
+    "adapt_nominal_path",
+    "SAMPLERS",
+    "Plan",
+    "PlanStep",
+    "ContactChange",
+    "verify_plan",
+]

@@ -1,0 +1,185 @@
+"""A stance as an OMPL constrained state space.
+
+The ambient space is R^n with ``x = (p, r, theta)``: base position ``p`` [m] (world frame), base
+orientation as a rotation vector ``r`` [rad] (``R = exp(r)``) and the joint angles ``theta``
+[rad], ``n = 6 + n_joints``. The stance's constraint is :meth:`natmo.robot.Stance.error` (stacked
+``log6`` contact errors) as a Python :class:`ompl.base.Constraint`; its Jacobian is
+:meth:`natmo.robot.Stance.jacobian` (with respect to Pinocchio's tangent ``v``) times the chain
+rule ``dv/dx = blockdiag(R^T, Jr(r), I)``: Pinocchio's free-flyer tangent is ``(R^T p_dot,
+omega_local)`` and ``omega_local = Jr(r) r_dot`` with ``Jr`` the right Jacobian of SO(3)
+(``pin.Jexp3``).
+
+:class:`StanceSpace` wraps the :class:`ompl.base.ProjectedStateSpace` and its
+:class:`ompl.base.ConstrainedSpaceInformation` and converts between OMPL states, ambient vectors
+and Pinocchio configurations.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+import ompl.base as ob
+import pinocchio as pin
+
+if TYPE_CHECKING:
+    from natmo.robot.contacts import Stance
+    from natmo.robot.model import Robot
+
+__all__ = ["x_from_q", "q_from_x", "tangent_map", "StanceConstraint", "StanceSpace"]
+
+
+def x_from_q(q: np.ndarray) -> np.ndarray:
+    """Ambient vector ``(p, r, theta)`` of a Pinocchio configuration."""
+    q = np.asarray(q, dtype=float)
+    quat = pin.Quaternion(q[6], q[3], q[4], q[5]).normalized()
+    return np.concatenate([q[:3], pin.log3(quat.toRotationMatrix()), q[7:]])
+
+
+def q_from_x(x: np.ndarray) -> np.ndarray:
+    """Pinocchio configuration (quaternion ``xyzw``) of an ambient vector."""
+    x = np.asarray(x, dtype=float)
+    quat = pin.Quaternion(pin.exp3(x[3:6]))
+    return np.concatenate([x[:3], quat.coeffs(), x[6:]])
+
+
+def tangent_map(x: np.ndarray) -> np.ndarray:
+    """``dv/dx``: Pinocchio tangent per ambient coordinate, shape ``(n, n)`` (``nv == n``)."""
+    n = len(x)
+    d = np.eye(n)
+    d[:3, :3] = pin.exp3(x[3:6]).T
+    d[3:6, 3:6] = pin.Jexp3(x[3:6])
+    return d
+
+
+class StanceConstraint(ob.Constraint):
+    """The stance's contact constraint on the ambient space (OMPL callback).
+
+    Args:
+        robot: The robot.
+        stance: The stance to hold.
+        tolerance: Projection tolerance on the constraint's norm [m, rad].
+        max_iterations: Newton iterations per projection.
+    """
+
+    def __init__(self, robot: Robot, stance: Stance, *, tolerance: float = 1e-6, max_iterations: int = 50):
+        super().__init__(robot.nv, stance.dim, tolerance)
+        self.setMaxIterations(max_iterations)
+        self.robot = robot
+        self.stance = stance
+        self._view = _KinematicsView(robot)  # own Pinocchio data: validity checks may run in between
+        self._key: bytes | None = None
+        self.calls = 0
+
+    def _kinematics(self, x) -> None:
+        key = np.asarray(x).tobytes()
+        if key != self._key:
+            self._q = q_from_x(x)
+            pin.computeJointJacobians(self._view.model, self._view.data, self._q)
+            self._key = key
+
+    def function(self, x, out) -> None:
+        """Stacked contact errors at ambient point ``x`` written into ``out``."""
+        self.calls += 1
+        self._kinematics(x)
+        out[:] = self.stance.error(self._view, self._q, kinematics=False)
+
+    def jacobian(self, x, out) -> None:
+        """Jacobian of :meth:`function` with respect to ``x`` written into ``out``."""
+        self._kinematics(x)
+        out[:, :] = self.stance.jacobian(self._view, self._q, kinematics=False) @ tangent_map(np.asarray(x))
+
+    def error(self, q: np.ndarray) -> float:
+        """Largest contact error component of a Pinocchio configuration [m or rad]."""
+        return float(np.max(np.abs(self.stance.error(self.robot, q))))
+
+
+class _KinematicsView:
+    """What :class:`~natmo.robot.Stance` needs of a robot, with a Pinocchio data of its own."""
+
+    def __init__(self, robot: Robot):
+        self.model = robot.model
+        self.data = robot.model.createData()
+        self.nv = robot.nv
+        self.check_q = robot.check_q
+
+
+class StanceSpace:
+    """The OMPL constrained space of one stance.
+
+    Args:
+        robot: The robot.
+        stance: The stance.
+        base_box: ``(low, high)`` world-frame bounds of the base position [m], shape ``(3,)`` each.
+        tolerance: Constraint tolerance [m, rad].
+        delta: Step of OMPL's geodesic walks on the manifold (ambient units).
+
+    Attributes:
+        constraint: The :class:`StanceConstraint`.
+        ambient: The ambient :class:`ompl.base.RealVectorStateSpace`.
+        space: The :class:`ompl.base.ProjectedStateSpace`.
+        si: The :class:`ompl.base.ConstrainedSpaceInformation`.
+        low, high: Ambient bounds.
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        stance: Stance,
+        *,
+        base_box: tuple[np.ndarray, np.ndarray],
+        tolerance: float = 1e-6,
+        delta: float = 0.05,
+    ):
+        n = robot.nv
+        self.robot = robot
+        self.stance = stance
+        self.low = np.concatenate([base_box[0], np.full(3, -np.pi), robot.lower])
+        self.high = np.concatenate([base_box[1], np.full(3, np.pi), robot.upper])
+        self.ambient = ob.RealVectorStateSpace(n)
+        bounds = ob.RealVectorBounds(n)
+        for i in range(n):
+            bounds.setLow(i, float(self.low[i]))
+            bounds.setHigh(i, float(self.high[i]))
+        self.ambient.setBounds(bounds)
+        self._bounds = bounds
+        self.constraint = StanceConstraint(robot, stance, tolerance=tolerance)
+        self.space = ob.ProjectedStateSpace(self.ambient, self.constraint)
+        self.space.setDelta(delta)
+        self.si = ob.ConstrainedSpaceInformation(self.space)
+        self._n = n
+        self._scratch = np.empty(n)
+
+    def state(self, x: np.ndarray):
+        """A new OMPL state holding ambient vector ``x``."""
+        s = self.space.allocState()
+        s.copy([float(v) for v in x])
+        return s
+
+    def x(self, state) -> np.ndarray:
+        """Ambient vector of an OMPL state."""
+        return np.array([state[i] for i in range(self._n)])
+
+    def q(self, state) -> np.ndarray:
+        """Pinocchio configuration of an OMPL state."""
+        return q_from_x(self.x(state))
+
+    def project(self, x: np.ndarray) -> np.ndarray | None:
+        """Project an ambient vector onto the stance with OMPL's Newton projection (None if it fails)."""
+        y = np.ascontiguousarray(np.clip(x, self.low, self.high), dtype=float)
+        ok = self.constraint.project(y)
+        if not ok or not np.all(np.isfinite(y)):
+            return None
+        if np.any(y < self.low - 1e-9) or np.any(y > self.high + 1e-9):
+            return None
+        return y
+
+    def interpolate(self, a, b, t: float):
+        """OMPL's geodesic interpolation on the manifold between states ``a`` and ``b`` (new state)."""
+        out = self.space.allocState()
+        self.space.interpolate(a, b, float(t), out)
+        return out
+
+    def clear(self) -> None:
+        """Release OMPL objects held by this space."""
+        self.space.clear()

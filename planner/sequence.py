@@ -1,0 +1,581 @@
+"""Contact-sequence planning: a stance graph search with per-step OMPL motion planning.
+
+After Hauser et al. and Bretl: the planner chooses the next contact change, finds a *transition
+configuration* that lies in both stances (projection with a CoM target over the new support,
+then validity), plans the step's motion on the current stance's constrained space, and moves on;
+when no candidate of a move works it backtracks to the previous move (depth-first search with
+heuristic ordering of the candidates).
+
+A *move* relocates one limb: a ``remove`` step (shift the weight within the current stance to a
+configuration balanced without that limb) followed by an ``add`` step (bring the free limb to its
+new contact). Free hands (at the start) are added directly.
+
+* Flat ground: the rear foot moves ahead of the other by one of the stride candidates until both
+  feet stand at the goal distance (their midpoint within the goal tolerance).
+* Ladder: both hands grasp rungs, then the feet climb one rung at a time and the hands follow,
+  keeping hands at least ``min_hand_gap`` rungs above the feet, until both feet stand on rung
+  ``terrain.climb_rungs`` (1 = the first rung).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pinocchio as pin
+from natmo.planner.constraint import StanceSpace, q_from_x, x_from_q
+from natmo.planner.plan import ContactChange, Plan, PlanStep
+from natmo.planner.samplers import (
+    SAMPLERS,
+    NominalPath,
+    PriorSampler,
+    UniformSampler,
+    adapt_nominal_path,
+    interpolated_nominal_path,
+)
+from natmo.planner.step_planner import check_fixed_path, densify, run_planner, shortcut, time_parameterize
+from natmo.planner.validity import GROUND, CollisionChecker, StepValidity, surface_name
+
+from natmo.errors import ConfigError, InfeasibleError, ProjectionError
+from natmo.robot.contacts import Stance, make_contact
+from natmo.robot.coordinates import CoM, CoordinateSet, FramePosition
+from natmo.robot.ik import project
+
+if TYPE_CHECKING:
+    from collections.abc import Callable
+
+    from natmo.planner.terrain import Terrain
+
+    from natmo.robot.model import Robot
+
+__all__ = ["Target", "StepContext", "PlannerOptions", "plan_sequence"]
+
+FEET = ("left_foot", "right_foot")
+HANDS = ("left_hand", "right_hand")
+
+
+@dataclass(frozen=True)
+class Target:
+    """A contact candidate: a limb's placement on a terrain surface.
+
+    Attributes:
+        surface: ``"ground"`` or ``"rung i"``.
+        pose: World placement of the contact frame.
+        level: Rung index (ground: -1), or the foothold's x on flat ground [m].
+    """
+
+    surface: str
+    pose: pin.SE3
+    level: float
+
+
+@dataclass(frozen=True)
+class StepContext:
+    """What a nominal-path provider is told about a step (see :func:`plan_sequence`'s ``nominal``).
+
+    Attributes:
+        index: Step number in the plan (0-based).
+        kind: ``"add"`` or ``"remove"``.
+        contact: The contact that changes.
+        target: Its new surface (``"rung 2"``, ``"ground"``) for ``"add"``, its old one for ``"remove"``.
+        stance: The stance held during the step.
+        q_start: Start configuration; q_goal: the transition configuration.
+    """
+
+    index: int
+    kind: str
+    contact: str
+    target: str
+    stance: Stance
+    q_start: np.ndarray
+    q_goal: np.ndarray
+
+
+@dataclass
+class PlannerOptions:
+    """Tunables of :func:`plan_sequence` (defaults suit the shipped terrains).
+
+    Attributes:
+        stride: Flat ground: stride candidates (how far the moving foot lands ahead of the other) [m].
+        foot_y: Lateral offset of footholds from the centre line [m].
+        hand_y: Lateral offset of hand grasps on a rung [m].
+        hand_height: Preferred height of the first grasps above the feet [m].
+        min_hand_gap: Smallest number of rungs between the feet's rung and the hands' rung.
+        max_hand_gap: Largest such number.
+        min_margin: Smallest admissible equilibrium margin.
+        max_samples: Samples per step planning (a deterministic budget; None: the time limit only).
+        shortcut_attempts: Random shortcut attempts per step.
+        max_steps: Give up after this many steps in the plan.
+    """
+
+    stride: tuple[float, ...] = (0.2, 0.15, 0.1)
+    foot_y: float = 0.09
+    hand_y: float = 0.2
+    hand_height: float = 1.0
+    min_hand_gap: int = 2
+    max_hand_gap: int = 3
+    min_margin: float = 0.0
+    max_samples: int | None = 3000
+    shortcut_attempts: int = 30
+    max_steps: int = 200
+
+
+@dataclass
+class _Search:
+    robot: Robot
+    terrain: Terrain
+    sampler: str
+    time_limit: float
+    rng_seed: int
+    options: PlannerOptions
+    nominal: Callable[[StepContext], NominalPath | None] | None
+    progress: Callable[[int, PlanStep], None] | None
+    collision: CollisionChecker
+    deadline: float
+    steps: list[PlanStep] = field(default_factory=list)
+    failures: list[str] = field(default_factory=list)
+    attempts: int = 0
+    records: list[dict] = field(default_factory=list)
+
+
+def plan_sequence(
+    terrain: Terrain,
+    *,
+    robot: Robot | None = None,
+    sampler: str = "primitive",
+    time_limit: float = 10.0,
+    total_time: float | None = None,
+    seed: int = 0,
+    nominal: Callable[[StepContext], NominalPath | None] | None = None,
+    options: PlannerOptions | None = None,
+    progress: Callable[[int, PlanStep], None] | None = None,
+) -> Plan:
+    """Plan a contact sequence and the motion of every step.
+
+    Args:
+        terrain: Flat ground or a ladder (:func:`natmo.planner.load_terrain`).
+        robot: The robot (default: ``Robot.load("hrp2")``); it starts in ``half_sitting`` at the origin.
+        sampler: ``"primitive"`` (the prior around a nominal path), ``"uniform"`` (baseline) or
+            ``"fixed"`` (the adapted nominal path as is).
+        time_limit: Planning time per step [s] (> 0).
+        total_time: Time for the whole search [s] (default: ``50 * time_limit``).
+        seed: Seed of every random choice (same seed, same plan, unless a time limit cuts a search).
+        nominal: Provider of a step's nominal path (e.g. from a primitive library); called with a
+            :class:`StepContext`; returning None (or no provider) uses
+            :func:`~natmo.planner.samplers.interpolated_nominal_path`.
+        options: :class:`PlannerOptions`.
+        progress: Called as ``progress(index, step)`` after each planned step.
+
+    Returns:
+        The :class:`~natmo.planner.Plan` (``plan.stats["success"]`` is True).
+
+    Raises:
+        ConfigError: Unknown sampler, non-positive time limit, or a terrain that is not a Terrain.
+        InfeasibleError: No contact sequence found; the message names the step and the reason.
+    """
+    from natmo.planner.terrain import Terrain
+
+    from natmo.robot.model import Robot
+
+    if sampler not in SAMPLERS:
+        raise ConfigError(f"sampler: unknown sampler {sampler!r}; choose one of {list(SAMPLERS)}")
+    if not isinstance(time_limit, int | float) or not math.isfinite(time_limit) or time_limit <= 0:
+        raise ConfigError(f"time_limit: must be a positive number of seconds, got {time_limit!r}")
+    if not isinstance(terrain, Terrain):
+        raise ConfigError(f"terrain: expected a Terrain (natmo.planner.load_terrain), got {type(terrain).__name__}")
+    robot = Robot.load("hrp2") if robot is None else robot
+    options = PlannerOptions() if options is None else options
+    total = 50.0 * time_limit if total_time is None else float(total_time)
+    t0 = time.perf_counter()
+    search = _Search(
+        robot,
+        terrain,
+        sampler,
+        float(time_limit),
+        int(seed),
+        options,
+        nominal,
+        progress,
+        CollisionChecker(robot, terrain),
+        t0 + total,
+    )
+    q0 = robot.posture("half_sitting")
+    contacts = {n: _Held(make_contact(robot, n, q=q0), GROUND, -1.0) for n in FEET}
+    ok = _dfs(search, contacts, q0, depth=0)
+    stats = {
+        "success": bool(ok),
+        "time": time.perf_counter() - t0,
+        "steps": len(search.steps),
+        "attempted_steps": search.attempts,
+        "samples": int(sum(s.stats.get("samples", 0) for s in search.steps)),
+        "validity_checks": int(sum(s.stats.get("validity_checks", 0) for s in search.steps)),
+        "step_records": search.records,
+        "time_limit": float(time_limit),
+    }
+    plan = Plan(robot.model_hash, terrain.to_dict(), list(search.steps), sampler, int(seed), stats)
+    if not ok:
+        why = search.failures[-1] if search.failures else "no candidate move"
+        err = InfeasibleError(
+            f"no contact sequence found on {terrain.kind} terrain with sampler {sampler!r} "
+            f"after {search.attempts} attempted steps; last failure: {why}"
+        )
+        err.plan = plan
+        err.failures = list(search.failures)
+        raise err
+    return plan
+
+
+@dataclass(frozen=True)
+class _Held:
+    contact: Any
+    surface: str
+    level: float
+
+
+def _stance(contacts: dict[str, _Held]) -> Stance:
+    return Stance([h.contact for h in contacts.values()])
+
+
+def _goal_reached(s: _Search, contacts: dict[str, _Held]) -> bool:
+    t = s.terrain
+    if not all(f in contacts for f in FEET):
+        return False
+    if t.kind == "flat":
+        mid = (contacts["left_foot"].contact.pose.translation + contacts["right_foot"].contact.pose.translation) / 2
+        return abs(mid[0] - t.goal_distance) <= t.goal_tolerance and abs(mid[1]) <= t.goal_tolerance
+    goal = t.climb_rungs - 1
+    return all(contacts[f].surface == surface_name("rung", goal) for f in FEET)
+
+
+def _moves(s: _Search, contacts: dict[str, _Held], q: np.ndarray) -> list[tuple[str, Target]]:
+    """Candidate moves (limb, target), best first."""
+    t, o = s.terrain, s.options
+    out: list[tuple[str, Target]] = []
+    if t.kind == "flat":
+        lf, rf = (contacts[f].contact.pose.translation for f in FEET)
+        rear = "left_foot" if lf[0] < rf[0] - 1e-9 else "right_foot" if rf[0] < lf[0] - 1e-9 else "right_foot"
+        other = lf if rear == "right_foot" else rf
+        y = o.foot_y if rear == "left_foot" else -o.foot_y
+        for stride in o.stride:
+            x = min(other[0] + stride, t.goal_distance)
+            if x <= contacts[rear].contact.pose.translation[0] + 1e-6 or any(abs(x - m[1].level) < 1e-6 for m in out):
+                continue
+            out.append((rear, Target(GROUND, pin.SE3(np.eye(3), np.array([x, y, 0.0])), x)))
+        return out
+    lad = t.ladder
+    rungs = lad.rungs
+    feet_level = max(contacts[f].level for f in FEET if f in contacts)
+    free_hands = [h for h in HANDS if h not in contacts]
+    if free_hands:  # first grasps: rungs near hand_height above the feet, nearest first
+        h = "right_hand" if "right_hand" in free_hands else free_hands[0]
+        other = [contacts[x].level for x in HANDS if x in contacts]
+        cands = [r for r in rungs if r.index >= feet_level + o.min_hand_gap]
+        if other:
+            cands = [r for r in cands if r.index == other[0]] + [r for r in cands if r.index != other[0]]
+        else:
+            cands.sort(key=lambda r: abs(r.height - o.hand_height))
+        return [(h, _hand_target(s, h, r, q)) for r in cands[:3]]
+    hands_level = min(contacts[h].level for h in HANDS)
+    goal = t.climb_rungs - 1
+    # Feet move while the hands are far enough above; otherwise the lower hand moves up.
+    lf_level, rf_level = contacts["left_foot"].level, contacts["right_foot"].level
+    foot = "right_foot" if rf_level <= lf_level else "left_foot"
+    nxt = int(min(lf_level, rf_level)) + 1 if lf_level == rf_level else int(max(lf_level, rf_level))
+    if nxt <= goal and nxt <= hands_level - o.min_hand_gap:
+        out.append((foot, _foot_target(s, foot, rungs[nxt])))
+    lh, rh = contacts["left_hand"].level, contacts["right_hand"].level
+    hand = "right_hand" if rh <= lh else "left_hand"
+    for up in (1, 2):
+        k = int(min(lh, rh)) + up if lh == rh else int(max(lh, rh))
+        if (
+            k < len(rungs)
+            and k - feet_level <= o.max_hand_gap + 1
+            and not any(m[0] == hand and m[1].level == k for m in out)
+        ):
+            out.append((hand, _hand_target(s, hand, rungs[k], q)))
+        if lh != rh:
+            break
+    return out
+
+
+def _foot_target(s: _Search, foot: str, rung) -> Target:
+    y = s.options.foot_y if foot == "left_foot" else -s.options.foot_y
+    return Target(
+        surface_name("rung", rung.index), pin.SE3(np.eye(3), rung.top_pose().translation + [0, y, 0]), rung.index
+    )
+
+
+def _hand_target(s: _Search, hand: str, rung, q: np.ndarray) -> Target:
+    """Grasp frame on the rung: y along the rung, -z (wrist to fingers) pointing from the shoulder to the rung."""
+    robot = s.robot
+    y = s.options.hand_y if hand == "left_hand" else -s.options.hand_y
+    pos = rung.center + np.array([0.0, y, 0.0])
+    shoulder = robot.frame_placement(q, "LARM_JOINT0_link" if hand == "left_hand" else "RARM_JOINT0_link").translation
+    d = pos - shoulder
+    phi = math.atan2(d[2], max(d[0], 1e-3))
+    beta = -(math.pi / 2 + phi)
+    return Target(surface_name("rung", rung.index), pin.SE3(pin.utils.rotate("y", beta), pos), rung.index)
+
+
+def _dfs(s: _Search, contacts: dict[str, _Held], q: np.ndarray, depth: int) -> bool:
+    if _goal_reached(s, contacts):
+        return True
+    if time.perf_counter() > s.deadline or len(s.steps) >= s.options.max_steps:
+        s.failures.append("search time or step budget exhausted")
+        return False
+    for limb, target in _moves(s, contacts, q):
+        n_before = len(s.steps)
+        new_contacts, q_end = _try_move(s, contacts, q, limb, target)
+        if new_contacts is not None and _dfs(s, new_contacts, q_end, depth + 1):
+            return True
+        del s.steps[n_before:]
+        if time.perf_counter() > s.deadline:
+            return False
+    return False
+
+
+def _try_move(s: _Search, contacts, q, limb: str, target: Target):
+    """Plan the steps that move ``limb`` to ``target``; (contacts after, final q) or (None, None)."""
+    robot = s.robot
+    q_cur = q
+    cur = dict(contacts)
+    if limb in cur:  # remove step: weight off the limb within the current stance
+        stance = _stance(cur)
+        q_t = _transition_remove(s, cur, q_cur, limb)
+        if q_t is None:
+            return None, None
+        step = _plan_step(s, cur, q_cur, q_t, ContactChange("remove", limb, None, cur[limb].surface), limb)
+        if step is None:
+            return None, None
+        del stance
+        q_cur = step.path[-1]
+        cur.pop(limb)
+    new = _Held(make_contact(robot, limb, target.pose), target.surface, target.level)
+    q_t = _transition_add(s, cur, q_cur, limb, new)
+    if q_t is None:
+        return None, None
+    change = ContactChange("add", limb, target.pose.copy(), target.surface)
+    step = _plan_step(s, cur, q_cur, q_t, change, limb, moving_surface=target.surface)
+    if step is None:
+        return None, None
+    cur[limb] = new
+    return cur, step.path[-1]
+
+
+def _validity(s: _Search, contacts: dict[str, _Held], *, balance: Stance, extra: dict[str, str] | None = None):
+    surfaces = {n: h.surface for n, h in contacts.items()}
+    surfaces.update(extra or {})
+    return StepValidity(s.robot, s.collision, balance, surfaces=surfaces, min_margin=s.options.min_margin)
+
+
+def _rng(s: _Search, *tags: int) -> np.random.Generator:
+    return np.random.default_rng([s.rng_seed, len(s.steps), s.attempts, *tags])
+
+
+def _transition_remove(s: _Search, contacts, q, limb: str) -> np.ndarray | None:
+    """A configuration in the current stance, balanced without ``limb``."""
+    robot = s.robot
+    stance = _stance(contacts)
+    rest = {n: h for n, h in contacts.items() if n != limb}
+    if not rest:
+        return None
+    check = _validity(s, contacts, balance=_stance(rest))
+    feet = [h.contact.pose.translation for n, h in rest.items() if n in FEET]
+    support = [h.contact.pose.translation for h in rest.values()]
+    targets: list[np.ndarray | None] = [None]
+    if feet:
+        targets.append(np.mean(feet, axis=0)[:2])
+    targets.append(np.mean(support, axis=0)[:2])
+    if feet and len(support) > len(feet):
+        targets.append(0.5 * (np.mean(feet, axis=0)[:2] + robot.com(q)[:2]))
+    com = CoordinateSet(robot, [CoM("xy")])
+    for tgt in targets:
+        try:
+            if tgt is None:
+                q_t = project(robot, q, stance).q
+            else:
+                q_t = project(robot, q, stance, coordinates=com, targets=tgt).q
+        except ProjectionError:
+            continue
+        if check.check(q_t).ok:
+            return q_t
+    s.failures.append(f"step {len(s.steps)}: no configuration balanced without {limb} ({_top(check)})")
+    return None
+
+
+def _transition_add(s: _Search, contacts, q, limb: str, new: _Held) -> np.ndarray | None:
+    """A configuration in the current stance with ``limb`` at its new contact, balanced on the current stance."""
+    robot = s.robot
+    both = Stance([h.contact for h in contacts.values()] + [new.contact])
+    check = _validity(s, contacts, balance=_stance(contacts), extra={limb: new.surface})
+    com = CoordinateSet(robot, [CoM("xy")])
+    rng = _rng(s, 1)
+    com_xy = robot.com(q)[:2]
+    feet = [h.contact.pose.translation for n, h in contacts.items() if n in FEET]
+    seeds = [q]
+    group = robot.joint_indices(limb.replace("_foot", "_leg").replace("_hand", "_arm"))
+    preset = _reach_preset(robot, limb)
+    if preset is not None:
+        qp = q.copy()
+        qp[7 + group] = preset
+        seeds.append(qp)
+    for _ in range(4):
+        qs = seeds[-1].copy()
+        qs[7 + group] += rng.normal(0.0, 0.3, len(group))
+        qs[7:] = np.clip(qs[7:], robot.lower, robot.upper)
+        seeds.append(qs)
+    targets: list[np.ndarray | None] = [None, com_xy]
+    if feet:
+        targets.append(np.mean(feet, axis=0)[:2])
+    for seed_q in seeds:
+        for tgt in targets:
+            try:
+                if tgt is None:
+                    q_t = project(robot, seed_q, both, max_iter=150).q
+                else:
+                    q_t = project(robot, seed_q, both, coordinates=com, targets=tgt, max_iter=150).q
+            except ProjectionError:
+                continue
+            if check.check(q_t).ok:
+                return q_t
+    s.failures.append(
+        f"step {len(s.steps)}: no transition configuration to put {limb} on {new.surface} ({_top(check)})"
+    )
+    return None
+
+
+def _reach_preset(robot: Robot, limb: str) -> np.ndarray | None:
+    """Joint angles of a limb raised forward (a projection seed for reaching a rung) [rad]."""
+    if limb in FEET:  # hip yaw, roll, pitch, knee, ankle pitch, roll
+        return np.clip(np.array([0.0, 0.0, -1.3, 1.6, -0.3, 0.0]), *_limits(robot, limb))
+    return np.clip(np.array([-1.6, 0.0, 0.0, -0.3, 0.0, 0.0]), *_limits(robot, limb))
+
+
+def _limits(robot: Robot, limb: str) -> tuple[np.ndarray, np.ndarray]:
+    g = robot.joint_indices(limb.replace("_foot", "_leg").replace("_hand", "_arm"))
+    return robot.lower[g], robot.upper[g]
+
+
+def _top(check: StepValidity) -> str:
+    if not check.failures:
+        return "projection failed"
+    k = max(check.failures, key=check.failures.get)
+    return f"most often {k}"
+
+
+def _base_box(contacts: dict[str, _Held], extra: pin.SE3 | None = None) -> tuple[np.ndarray, np.ndarray]:
+    pts = [h.contact.pose.translation for h in contacts.values()]
+    if extra is not None:
+        pts.append(extra.translation)
+    pts = np.array(pts)
+    return pts.min(axis=0) - np.array([0.8, 0.8, 0.2]), pts.max(axis=0) + np.array([0.8, 0.8, 1.2])
+
+
+def _plan_step(
+    s: _Search,
+    contacts: dict[str, _Held],
+    q_start: np.ndarray,
+    q_goal: np.ndarray,
+    change: ContactChange,
+    limb: str,
+    *,
+    moving_surface: str | None = None,
+) -> PlanStep | None:
+    """Plan the motion of one step in the stance ``contacts``; append it to the plan or record why not."""
+    robot = s.robot
+    s.attempts += 1
+    stance = _stance(contacts)
+    extra = {limb: moving_surface} if moving_surface is not None else None
+    validity = _validity(s, contacts, balance=stance, extra=extra)
+    space = StanceSpace(robot, stance, base_box=_base_box(contacts, change.pose))
+    index = len(s.steps)
+    rng = _rng(s, 2)
+    t0 = time.perf_counter()
+    try:
+        ctx = StepContext(index, change.kind, change.name, change.target, stance, q_start, q_goal)
+        nominal = s.nominal(ctx) if s.nominal is not None else None
+        source = "primitive" if nominal is not None else "interpolated"
+        if nominal is None:
+            nominal = _default_nominal(s, stance, q_start, q_goal, limb, change)
+        if s.sampler == "uniform":
+            outcome = run_planner(
+                space, validity, q_start, q_goal, UniformSampler(space.low, space.high), rng=rng,
+                time_limit=s.time_limit, max_samples=s.options.max_samples,
+            )  # fmt: skip
+        else:
+            waypoints = adapt_nominal_path(nominal, space)
+            waypoints = _with_ends(space, waypoints, q_start, q_goal)
+            if s.sampler == "fixed":
+                outcome = check_fixed_path(space, validity, waypoints)
+            else:
+                outcome = run_planner(
+                    space, validity, q_start, q_goal, PriorSampler(waypoints, space.low, space.high), rng=rng,
+                    time_limit=s.time_limit, max_samples=s.options.max_samples,
+                )  # fmt: skip
+        record = {"step": index, "change": f"{change.kind} {change.name} {change.target}", "sampler": s.sampler}
+        record.update(outcome.stats)
+        record["success"] = outcome.success
+        record["nominal"] = source
+        s.records.append(record)
+        if not outcome.success:
+            s.failures.append(f"step {index} ({change.kind} {change.name} {change.target}): {outcome.reason}")
+            return None
+        pts = outcome.waypoints
+        if s.sampler != "fixed":
+            pts = shortcut(space, pts, rng=rng, attempts=s.options.shortcut_attempts)
+        pts = densify(space, validity, pts)
+        path = np.array([q_from_x(x) for x in pts])
+        path[0], path[-1] = q_start, q_goal
+        times = time_parameterize(robot, path)
+        stats = {k: (float(v) if isinstance(v, float) else v) for k, v in outcome.stats.items()}
+        stats["total_time"] = time.perf_counter() - t0
+        stats["validity_checks_total"] = validity.checks
+        stats["nominal"] = source
+        stats["limb_travel"] = _limb_travel(robot, path, limb)
+        step = PlanStep({n: h.contact.pose.copy() for n, h in contacts.items()}, change, path, times, stats)
+        s.steps.append(step)
+        if s.progress is not None:
+            s.progress(index, step)
+        return step
+    finally:
+        space.clear()
+
+
+def _with_ends(space: StanceSpace, waypoints: np.ndarray, q_start, q_goal) -> np.ndarray:
+    xs, xg = x_from_q(q_start), x_from_q(q_goal)
+    pts = [xs] + [w for w in waypoints if np.linalg.norm(w - xs) > 1e-6 and np.linalg.norm(w - xg) > 1e-6] + [xg]
+    return np.array(pts)
+
+
+def _default_nominal(s: _Search, stance: Stance, q_start, q_goal, limb: str, change: ContactChange) -> NominalPath:
+    """The interpolated stand-in nominal path; a swinging foot is lifted (5 cm) half-way."""
+    robot = s.robot
+    nom = interpolated_nominal_path(robot, stance, q_start, q_goal)
+    if change.kind != "add" or limb not in FEET:
+        return nom
+    frame = robot.contact_spec(limb).frame
+    pa, pb = robot.frame_placement(q_start, frame).translation, robot.frame_placement(q_goal, frame).translation
+    coords = CoordinateSet(robot, [FramePosition(frame, "swing")])
+    path = [nom.path[0]]
+    for k, qk in enumerate(nom.path[1:-1], start=1):
+        t = k / (len(nom.path) - 1)
+        tgt = (1 - t) * pa + t * pb + np.array([0.0, 0.0, 0.05 * math.sin(math.pi * t)])
+        try:
+            path.append(project(robot, qk, stance, coordinates=coords, targets=tgt).q)
+        except ProjectionError:
+            path.append(qk)
+    path.append(nom.path[-1])
+    return type(nom)(np.array(path), nom.times, nom.anchor_contact, nom.anchor_pose)
+
+
+def _limb_travel(robot: Robot, path: np.ndarray, moving: str) -> dict[str, float]:
+    """Joint travel [rad] per limb group over the path (sum of |dtheta|)."""
+    d = np.abs(np.diff(path[:, 7:], axis=0)).sum(axis=0)
+    out = {}
+    for g in ("left_arm", "right_arm", "left_leg", "right_leg", "torso", "head"):
+        out[g] = float(d[robot.joint_indices(g)].sum())
+    out["moving_limb"] = moving
+    return out

@@ -1,0 +1,352 @@
+"""Planning the motion of one step on the stance's OMPL constrained space.
+
+The step moves from a start configuration to a transition configuration while the stance's
+contacts stay fixed. :class:`SampledRRTConnect` is an RRT-Connect written as a Python
+:class:`ompl.base.Planner` subclass, because OMPL's RRT-family planners draw from the space's own
+state sampler, which the Python bindings cannot replace (``ProjectedStateSpace`` has no
+``setStateSamplerAllocator``), while the point of the prior is to change *only* the sampler. It
+uses OMPL for everything else: the :class:`~ompl.base.ProjectedStateSpace`, OMPL's Newton
+projection of samples and extensions onto the manifold, and the
+:class:`~ompl.base.ConstrainedSpaceInformation`'s motion validator (a discrete geodesic with a
+validity check every ``delta``). All its randomness comes from a numpy Generator, so a seed gives
+the same path; stock planners (``og.RRTConnect``, ``og.PRM``) run on the same spaces for reference
+(:func:`stock_planner`) but draw from OMPL's global RNG.
+
+Post-processing: :func:`shortcut` (random shortcuts checked with the constrained motion
+validator, so the path stays on the stance), :func:`densify` (projected interpolation, every
+added point re-checked) and :func:`time_parameterize` (quasi-static: each segment takes the time
+the fastest joint needs at a fraction of its velocity limit).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+import ompl.base as ob
+import ompl.geometric as og
+from natmo.planner.constraint import StanceSpace, q_from_x, x_from_q
+from natmo.planner.samplers import Sampler
+
+if TYPE_CHECKING:
+    from natmo.planner.validity import StepValidity
+
+    from natmo.robot.model import Robot
+
+__all__ = [
+    "SampledRRTConnect",
+    "StepOutcome",
+    "run_planner",
+    "check_fixed_path",
+    "shortcut",
+    "densify",
+    "time_parameterize",
+    "stock_planner",
+]
+
+
+@dataclass
+class StepOutcome:
+    """The planned motion of one step (or why it failed).
+
+    Attributes:
+        success: A path was found.
+        waypoints: Ambient vectors of the path, ``(N, n)`` (empty on failure).
+        stats: ``time`` [s], ``samples``, ``validity_checks``, ``nodes``, ``projections_failed``...
+        reason: Why it failed (``""`` on success).
+    """
+
+    success: bool
+    waypoints: np.ndarray
+    stats: dict = field(default_factory=dict)
+    reason: str = ""
+
+
+class _Tree:
+    def __init__(self, n: int):
+        self.x = np.empty((64, n))
+        self.states: list = []
+        self.parent: list[int] = []
+
+    def add(self, x: np.ndarray, state, parent: int) -> int:
+        k = len(self.states)
+        if k == len(self.x):
+            self.x = np.vstack([self.x, np.empty_like(self.x)])
+        self.x[k] = x
+        self.states.append(state)
+        self.parent.append(parent)
+        return k
+
+    def nearest(self, x: np.ndarray) -> int:
+        d = self.x[: len(self.states)] - x
+        return int(np.argmin(np.einsum("ij,ij->i", d, d)))
+
+    def branch(self, k: int) -> list[int]:
+        out = []
+        while k >= 0:
+            out.append(k)
+            k = self.parent[k]
+        return out
+
+
+class SampledRRTConnect(ob.Planner):
+    """RRT-Connect on a :class:`StanceSpace`, drawing from a natmo :class:`Sampler`.
+
+    Each iteration draws an ambient sample, projects it onto the stance (OMPL's Newton
+    projection), extends one tree toward it by at most ``step`` (the new point projected as
+    well, the motion checked by OMPL's constrained motion validator) and greedily connects the
+    other tree to the new node; the trees swap roles every iteration.
+
+    Args:
+        space: The step's constrained space (its ``si`` carries the validity checker).
+        sampler: Where samples come from.
+        rng: Numpy generator for the sampler.
+        step: Largest extension in ambient units.
+        max_samples: Stop after this many samples (None: only the time limit).
+    """
+
+    def __init__(
+        self,
+        space: StanceSpace,
+        sampler: Sampler,
+        rng: np.random.Generator,
+        *,
+        step: float = 0.4,
+        max_samples: int | None = None,
+    ):
+        super().__init__(space.si, f"SampledRRTConnect[{sampler.name}]")
+        self.space = space
+        self.sampler = sampler
+        self.rng = rng
+        self.step = step
+        self.max_samples = max_samples
+        self.stats: dict = {}
+        self.result: np.ndarray | None = None
+        self._trees: list[_Tree] = []
+
+    def clear(self) -> None:
+        """Drop the trees (and the OMPL states they hold)."""
+        super().clear()
+        self._trees = []
+        self.result = None
+
+    def _extend(self, tree: _Tree, target: np.ndarray, target_state=None) -> tuple[str, int]:
+        """Extend ``tree`` toward ``target``: ("reached" | "advanced" | "trapped", node index)."""
+        k = tree.nearest(target)
+        x_near = tree.x[k]
+        d = float(np.linalg.norm(target - x_near))
+        if d < 1e-9:
+            return "reached", k
+        if d <= self.step:
+            x_new, s_new, status = target, target_state, "reached"
+        else:
+            x_new = self.space.project(x_near + (target - x_near) * (self.step / d))
+            if x_new is None:
+                self.stats["projections_failed"] += 1
+                return "trapped", k
+            s_new, status = None, "advanced"
+        if s_new is None:
+            s_new = self.space.state(x_new)
+        if not self.space.si.checkMotion(tree.states[k], s_new):
+            return "trapped", k
+        return status, tree.add(x_new, s_new, k)
+
+    def plan(self, start: np.ndarray, goal: np.ndarray, stop) -> np.ndarray | None:
+        """Plan between two ambient vectors on the manifold until ``stop()``; the path ``(N, n)`` or None."""
+        t0 = time.perf_counter()
+        space = self.space
+        n = space.robot.nv
+        a, b = _Tree(n), _Tree(n)
+        a.add(start, space.state(start), -1)
+        b.add(goal, space.state(goal), -1)
+        self._trees = [a, b]
+        self.stats = {"samples": 0, "projections_failed": 0, "iterations": 0}
+        self.result = None
+        from_start = True
+        while not stop():
+            if self.max_samples is not None and self.stats["samples"] >= self.max_samples:
+                break
+            self.stats["iterations"] += 1
+            self.stats["samples"] += 1
+            x = space.project(self.sampler.sample(self.rng))
+            if x is None:
+                self.stats["projections_failed"] += 1
+                continue
+            res, k = self._extend(a, x)
+            if res == "trapped":
+                self.sampler.failed()
+            else:
+                x_new, s_new = a.x[k], a.states[k]
+                while True:
+                    res_b, kb = self._extend(b, x_new, s_new)
+                    if res_b != "advanced" or stop():
+                        break
+                if res_b == "reached":
+                    path_a = [a.x[i] for i in reversed(a.branch(k))]
+                    path_b = [b.x[i] for i in b.branch(kb)]
+                    path = path_a + path_b[1:]
+                    if not from_start:
+                        path = path[::-1]
+                    self.result = np.array(path)
+                    break
+            a, b = b, a
+            from_start = not from_start
+        self.stats["nodes"] = sum(len(t.states) for t in self._trees)
+        self.stats["time"] = time.perf_counter() - t0
+        self._trees = []
+        return self.result
+
+    def solve(self, ptc) -> ob.PlannerStatus:
+        """OMPL entry point: plan from the problem's start state to its goal state (a ``GoalState``)."""
+        if isinstance(ptc, int | float):  # called from Python with a time limit [s]
+            limit = time.perf_counter() + float(ptc)
+
+            def ptc() -> bool:
+                return time.perf_counter() > limit
+
+        pdef = self.getProblemDefinition()
+        space = self.space
+        path = self.plan(space.x(pdef.getStartState(0)), space.x(pdef.getGoal().getState()), ptc)
+        if path is None:
+            return ob.PlannerStatus(ob.PlannerStatus.PlannerStatusType.TIMEOUT)
+        states = [space.state(x) for x in path]
+        pdef.addSolutionPath(og.PathGeometric(space.si, states), False, 0.0, self.getName())
+        return ob.PlannerStatus(ob.PlannerStatus.PlannerStatusType.EXACT_SOLUTION)
+
+
+def run_planner(
+    space: StanceSpace,
+    validity: StepValidity,
+    q_start: np.ndarray,
+    q_goal: np.ndarray,
+    sampler: Sampler,
+    *,
+    rng: np.random.Generator,
+    time_limit: float,
+    max_samples: int | None = None,
+) -> StepOutcome:
+    """Plan one step with :class:`SampledRRTConnect` and return its path and statistics."""
+    _set_validity(space, validity)
+    checks0 = validity.checks
+    planner = SampledRRTConnect(space, sampler, rng, max_samples=max_samples)
+    deadline = time.perf_counter() + float(time_limit)
+    path = planner.plan(x_from_q(q_start), x_from_q(q_goal), lambda: time.perf_counter() > deadline)
+    stats = dict(planner.stats)
+    stats["validity_checks"] = validity.checks - checks0
+    stats["sampler_spread"] = float(np.mean(getattr(sampler, "sigma", np.array([math.nan]))))
+    ok = path is not None
+    out = StepOutcome(ok, path if ok else np.empty((0, space.robot.nv)), stats)
+    if not ok:
+        why = "sample budget" if max_samples is not None and stats["samples"] >= max_samples else "time limit"
+        out.reason = (
+            f"no path within the {why} ({stats['samples']} samples, {stats['nodes']} nodes, {stats['time']:.1f} s)"
+        )
+    return out
+
+
+def check_fixed_path(space: StanceSpace, validity: StepValidity, waypoints: np.ndarray) -> StepOutcome:
+    """The adapted nominal path executed as is: every waypoint and every motion between them checked."""
+    _set_validity(space, validity)
+    t0 = time.perf_counter()
+    checks0 = validity.checks
+    states = [space.state(x) for x in waypoints]
+    reason = ""
+    for i, x in enumerate(waypoints):
+        r = validity.check(q_from_x(x))
+        if not r.ok:
+            reason = f"waypoint {i} invalid ({r.reason})"
+            break
+        if i and not space.si.checkMotion(states[i - 1], states[i]):
+            reason = f"motion from waypoint {i - 1} to {i} invalid"
+            break
+    stats = {
+        "time": time.perf_counter() - t0,
+        "samples": 0,
+        "nodes": len(waypoints),
+        "validity_checks": validity.checks - checks0,
+        "projections_failed": 0,
+    }
+    ok = not reason
+    return StepOutcome(ok, waypoints if ok else np.empty((0, space.robot.nv)), stats, reason)
+
+
+def shortcut(space: StanceSpace, waypoints: np.ndarray, *, rng: np.random.Generator, attempts: int = 30) -> np.ndarray:
+    """Random shortcuts between non-adjacent waypoints, kept where OMPL's constrained motion check passes."""
+    pts = list(waypoints)
+    for _ in range(attempts):
+        if len(pts) < 3:
+            break
+        i, j = sorted(rng.choice(len(pts), 2, replace=False))
+        if j - i < 2:
+            continue
+        if space.si.checkMotion(space.state(pts[i]), space.state(pts[j])):
+            pts = pts[: i + 1] + pts[j:]
+    return np.array(pts)
+
+
+def densify(
+    space: StanceSpace, validity: StepValidity, waypoints: np.ndarray, *, resolution: float = 0.05
+) -> np.ndarray:
+    """Insert projected points every ``resolution`` (ambient norm); an added point that fails is left out."""
+    out = [waypoints[0]]
+    for xa, xb in zip(waypoints[:-1], waypoints[1:], strict=True):
+        m = int(math.ceil(np.linalg.norm(xb - xa) / resolution))
+        for t in np.arange(1, m) / m:
+            x = space.project((1 - t) * xa + t * xb)
+            if x is None or np.linalg.norm(x - out[-1]) > 2 * resolution or not validity.check(q_from_x(x)).ok:
+                continue
+            out.append(x)
+        out.append(xb)
+    return np.array(out)
+
+
+def time_parameterize(
+    robot: Robot,
+    path: np.ndarray,
+    *,
+    speed: float = 0.3,
+    base_speed: float = 0.2,
+    base_rate: float = 0.5,
+    min_dt: float = 0.02,
+) -> np.ndarray:
+    """Quasi-static time stamps [s] of a path of Pinocchio configurations ``(N, nq)``.
+
+    Each segment lasts ``max(|dtheta_j| / (speed * v_max_j), |dp| / base_speed, |dr| / base_rate,
+    min_dt)``: every joint within ``speed`` (fraction) of its velocity limit, the base within
+    ``base_speed`` [m/s] and ``base_rate`` [rad/s], so the motion stays close to static.
+    """
+    times = [0.0]
+    vmax = speed * robot.velocity_limit
+    for qa, qb in zip(path[:-1], path[1:], strict=True):
+        xa, xb = x_from_q(qa), x_from_q(qb)
+        dt = max(
+            float(np.max(np.abs(xb[6:] - xa[6:]) / vmax)),
+            float(np.linalg.norm(xb[:3] - xa[:3])) / base_speed,
+            float(np.linalg.norm(xb[3:6] - xa[3:6])) / base_rate,
+            min_dt,
+        )
+        times.append(times[-1] + dt)
+    return np.array(times)
+
+
+def stock_planner(name: str, si: ob.SpaceInformation) -> ob.Planner:
+    """A stock OMPL planner by name (``"RRTConnect"``, ``"PRM"``, ``"RRT"``, ``"KPIECE1"``, ``"BiTRRT"``)."""
+    from natmo.errors import ConfigError
+
+    table = {"RRTConnect": og.RRTConnect, "PRM": og.PRM, "RRT": og.RRT, "KPIECE1": og.KPIECE1, "BiTRRT": og.BiTRRT}
+    if name not in table:
+        raise ConfigError(f"unknown stock planner {name!r}; choose one of {sorted(table)}")
+    return table[name](si)
+
+
+def _set_validity(space: StanceSpace, validity: StepValidity) -> None:
+    def fn(state) -> bool:
+        return validity.check(space.q(state)).ok
+
+    space._validity_fn = fn  # keep the callable alive as long as the space
+    space.si.setStateValidityChecker(fn)
+    space.si.setStateValidityCheckingResolution(0.01)
+    space.si.setup()

@@ -1,0 +1,259 @@
+"""Validity of a configuration during a step: joint limits, collisions, static equilibrium.
+
+* **Joint limits**: ``robot.lower <= theta <= robot.upper``.
+* **Collisions** (coal, through Pinocchio's geometry model): the robot's collision geometry from
+  its MJCF (``pin.buildGeomFromMJCF``) against itself and against the terrain (the ground as a
+  half-space, each rung and each rail as a cylinder). Self pairs are skipped between bodies at
+  most three joints apart in the kinematic tree (hip, shoulder and wrist joints share one
+  physical body place) and for pairs already touching in the reference posture (the
+  half-sitting soles overlap by 2 cm in y in this model); :attr:`CollisionChecker.excluded` lists
+  them. A contact's own geometry (a sole, a palm and finger) is not checked against the surface
+  it is on or is moving to; soles are kept above the ground by checking their corner sites
+  (``z >= -1 mm``) instead of the sole box against the half-space.
+* **Static equilibrium** under the step's stance (:class:`natmo.robot.Equilibrium`: friction
+  pyramids, grasp wrench bounds and joint torque limits), margin ``>= min_margin``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import coal
+import numpy as np
+import pinocchio as pin
+
+from natmo.robot.balance import Equilibrium
+from natmo.robot.config import FootSpec
+
+if TYPE_CHECKING:
+    from natmo.planner.terrain import Terrain
+
+    from natmo.robot.contacts import Stance
+    from natmo.robot.model import Robot
+
+__all__ = ["CollisionChecker", "StepValidity", "ValidityResult", "surface_name"]
+
+GROUND = "ground"
+
+
+def surface_name(kind: str, index: int | None = None) -> str:
+    """Name of a terrain surface: ``"ground"`` or ``"rung 3"``."""
+    return GROUND if kind == GROUND else f"{kind} {index}"
+
+
+class CollisionChecker:
+    """Self- and terrain collision of the robot (coal through Pinocchio).
+
+    Args:
+        robot: The robot.
+        terrain: The terrain whose ground, rungs and rails are obstacles.
+        reference: Configuration whose touching self pairs are excluded (default: half-sitting).
+
+    Attributes:
+        geom_model: Pinocchio geometry model (robot geoms, then terrain objects).
+        excluded: Names of the self pairs that are never checked, with the reason.
+        contact_geoms: Contact name -> names of the robot geoms that touch its surface.
+    """
+
+    def __init__(self, robot: Robot, terrain: Terrain, *, reference: np.ndarray | None = None):
+        self.robot = robot
+        model = robot.model
+        gm = pin.buildGeomFromMJCF(model, str(robot.config.model_path), pin.GeometryType.COLLISION)
+        self.n_robot = gm.ngeoms
+        self.surfaces: dict[str, list[int]] = {}
+        for name, geom, placement in _terrain_objects(terrain):
+            gid = gm.addGeometryObject(pin.GeometryObject(name, 0, 0, placement, geom))
+            self.surfaces.setdefault(name.split(":")[0], []).append(gid)
+        self.geom_model = gm
+        names = [g.name for g in gm.geometryObjects]
+        self.contact_geoms: dict[str, list[str]] = {}
+        for cname in robot.contact_names:
+            joint = model.frames[robot.frame_id(robot.contact_spec(cname).frame)].parentJoint
+            sub = set(model.subtrees[joint])
+            self.contact_geoms[cname] = [g.name for g in gm.geometryObjects[: self.n_robot] if g.parentJoint in sub]
+        ref = robot.posture("half_sitting") if reference is None else reference
+        gd = gm.createData()
+        self.excluded: list[str] = []
+        for i in range(self.n_robot):
+            for j in range(i + 1, self.n_robot):
+                ji, jj = gm.geometryObjects[i].parentJoint, gm.geometryObjects[j].parentJoint
+                if _tree_distance(model, ji, jj) <= 3:
+                    continue
+                gm.addCollisionPair(pin.CollisionPair(i, j))
+        gd = gm.createData()
+        pin.computeCollisions(model, robot.data, gm, gd, ref, False)
+        touching = [k for k, r in enumerate(gd.collisionResults) if r.isCollision()]
+        for k in reversed(touching):
+            p = gm.collisionPairs[k]
+            self.excluded.append(f"{names[p.first]}-{names[p.second]} (touching in the reference posture)")
+            gm.removeCollisionPair(p)
+        for i in range(self.n_robot):
+            for gids in self.surfaces.values():
+                for j in gids:
+                    gm.addCollisionPair(pin.CollisionPair(i, j))
+        self._pairs = [(p.first, p.second) for p in gm.collisionPairs]
+        self._names = names
+        self._data = model.createData()
+        self._sole_ids = {
+            g: [i for i, gg in enumerate(names[: self.n_robot]) if gg in geoms]
+            for g, geoms in self.contact_geoms.items()
+            if isinstance(robot.contact_spec(g), FootSpec)
+        }
+
+    def geometry_data(self, ignored: dict[str, str]) -> pin.GeometryData:
+        """A geometry data whose active pairs ignore each named contact's geoms against one surface.
+
+        Args:
+            ignored: Contact name -> surface name (``"ground"``, ``"rung 2"``) it touches.
+
+        Soles are never checked against the ground (their corners are, by :class:`StepValidity`).
+        """
+        off: set[tuple[int, int]] = set()
+        name_to_id = {n: i for i, n in enumerate(self._names)}
+        for cname, sids in self._sole_ids.items():
+            del cname
+            for i in sids:
+                for j in self.surfaces.get(GROUND, []):
+                    off.add((i, j))
+        for cname, surface in ignored.items():
+            for g in self.contact_geoms[cname]:
+                for j in self.surfaces.get(surface, []):
+                    off.add((name_to_id[g], j))
+        gd = self.geom_model.createData()
+        for k, p in enumerate(self._pairs):
+            if p in off:
+                gd.deactivateCollisionPair(k)
+        return gd
+
+    def first_collision(self, q: np.ndarray, gd: pin.GeometryData) -> str | None:
+        """The first colliding active pair of ``gd`` (from :meth:`geometry_data`) as ``"a-b"``, or None."""
+        if not pin.computeCollisions(self.robot.model, self._data, self.geom_model, gd, q, True):
+            return None
+        for k, r in enumerate(gd.collisionResults):
+            if gd.activeCollisionPairs[k] and r.isCollision():
+                a, b = self._pairs[k]
+                return f"{self._names[a]}-{self._names[b]}"
+        return "unknown pair"
+
+
+@dataclass(frozen=True)
+class ValidityResult:
+    """Outcome of one validity check: ``ok`` and the first reason it failed (``""`` if valid)."""
+
+    ok: bool
+    reason: str = ""
+    margin: float = math.nan
+
+    def __bool__(self) -> bool:
+        return self.ok
+
+
+class StepValidity:
+    """The validity test of the configurations of one step (an OMPL state validity checker).
+
+    Args:
+        robot: The robot.
+        collision: The collision checker of the terrain.
+        stance: The stance whose equilibrium is required.
+        surfaces: Contact name -> surface it touches or moves to (collisions against it ignored).
+        min_margin: Smallest admissible equilibrium margin.
+
+    Attributes:
+        checks: Number of checks made.
+        failures: Failure reason -> count.
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        collision: CollisionChecker,
+        stance: Stance,
+        *,
+        surfaces: dict[str, str],
+        min_margin: float = 0.0,
+    ):
+        self.robot = robot
+        self.collision = collision
+        self.stance = stance
+        self.equilibrium = Equilibrium(robot, stance)
+        self.min_margin = min_margin
+        self.geom_data = collision.geometry_data(surfaces)
+        self._corners = [
+            robot.frame_id(c)
+            for n in robot.contact_names
+            if isinstance(s := robot.contact_spec(n), FootSpec)
+            for c in s.corners
+        ]
+        self._data = robot.model.createData()
+        self.checks = 0
+        self.failures: dict[str, int] = {}
+
+    def check(self, q: np.ndarray) -> ValidityResult:
+        """Check a Pinocchio configuration; the result names the first violated condition."""
+        self.checks += 1
+        r = self._check(q)
+        if not r.ok:
+            key = r.reason.split(":")[0]
+            self.failures[key] = self.failures.get(key, 0) + 1
+        return r
+
+    def _check(self, q: np.ndarray) -> ValidityResult:
+        robot = self.robot
+        theta = q[7:]
+        if np.any(theta < robot.lower - 1e-9) or np.any(theta > robot.upper + 1e-9):
+            j = int(np.argmax(np.maximum(robot.lower - theta, theta - robot.upper)))
+            return ValidityResult(False, f"joint limit: {robot.joint_names[j]}")
+        pin.framesForwardKinematics(robot.model, self._data, q)
+        low = min(self._data.oMf[f].translation[2] for f in self._corners)
+        if low < -1e-3:
+            return ValidityResult(False, f"ground: a sole corner at z = {low:.3f} m")
+        hit = self.collision.first_collision(q, self.geom_data)
+        if hit is not None:
+            return ValidityResult(False, f"collision: {hit}")
+        eq = self.equilibrium.check(q)
+        if eq.margin < self.min_margin:
+            return ValidityResult(False, f"equilibrium: margin {eq.margin:.3f} ({eq.limiting})", eq.margin)
+        return ValidityResult(True, "", eq.margin)
+
+    def __call__(self, q: np.ndarray) -> bool:
+        return self.check(q).ok
+
+
+def _tree_distance(model: pin.Model, a: int, b: int) -> int:
+    """Number of joints between joints ``a`` and ``b`` along the kinematic tree."""
+    pa = list(model.supports[a])
+    pb = list(model.supports[b])
+    common = 0
+    for x, y in zip(pa, pb, strict=False):
+        if x != y:
+            break
+        common += 1
+    return (len(pa) - common) + (len(pb) - common)
+
+
+def _terrain_objects(terrain: Terrain):
+    """(name, coal geometry, placement) of the terrain's obstacles; names are ``surface[:part]``."""
+    out = [(GROUND, coal.Halfspace(np.array([0.0, 0.0, 1.0]), 0.0), pin.SE3.Identity())]
+    lad = terrain.ladder
+    if lad is None:
+        return out
+    along_y = pin.SE3(pin.utils.rotate("x", math.pi / 2), np.zeros(3))
+    for rung in lad.rungs:
+        out.append(
+            (
+                surface_name("rung", rung.index),
+                coal.Cylinder(rung.radius, rung.length),
+                pin.SE3(along_y.rotation, rung.center),
+            )
+        )
+    radius = 0.025
+    for side, y in (("left", lad.width / 2 + radius), ("right", -lad.width / 2 - radius)):
+        z_top = lad.top
+        a = np.array([lad.rail_x(0.0), y, 0.0])
+        b = np.array([lad.rail_x(z_top), y, z_top])
+        axis = (b - a) / np.linalg.norm(b - a)
+        rot = pin.Quaternion.FromTwoVectors(np.array([0.0, 0.0, 1.0]), axis).toRotationMatrix()
+        out.append((f"rail:{side}", coal.Cylinder(radius, float(np.linalg.norm(b - a))), pin.SE3(rot, (a + b) / 2)))
+    return out

@@ -1,0 +1,64 @@
+"""Independent check of a Plan: every configuration on its stance, within limits, collision-free, balanced.
+
+:func:`verify_plan` rebuilds each step's stance from the Plan (not from the planner's internals)
+and checks every configuration of every step's path: contact error ``<= tol`` [m, rad], joint
+limits, collisions (the planner's :class:`~natmo.planner.validity.CollisionChecker` with the
+step's contact surfaces ignored) and static equilibrium under the step's stance (the last
+configuration of a ``remove`` step also without the removed contact).
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+from natmo.planner.validity import CollisionChecker, StepValidity, surface_name
+
+if TYPE_CHECKING:
+    from natmo.planner.plan import Plan
+
+    from natmo.robot.model import Robot
+
+__all__ = ["verify_plan"]
+
+
+def verify_plan(plan: Plan, robot: Robot, *, tol: float = 1e-4) -> list[str]:
+    """Problems found in a plan (an empty list when every configuration is valid)."""
+    terrain = plan.terrain_object()
+    collision = CollisionChecker(robot, terrain)
+    problems: list[str] = []
+    surfaces = _surfaces(plan)
+    for i, step in enumerate(plan.steps):
+        stance = step.stance(robot)
+        surf = {n: surfaces[i][n] for n in step.contacts}
+        if step.change.kind == "add":
+            surf[step.change.name] = step.change.target
+        check = StepValidity(robot, collision, stance, surfaces=surf)
+        for k, q in enumerate(step.path):
+            err = float(np.max(np.abs(stance.error(robot, q))))
+            if err > tol:
+                problems.append(f"step {i} config {k}: stance error {err:.2e} > {tol:g}")
+            r = check.check(q)
+            if not r.ok:
+                problems.append(f"step {i} config {k}: {r.reason}")
+        if step.change.kind == "remove":
+            end = StepValidity(robot, collision, stance.without(step.change.name), surfaces=surf)
+            r = end.check(step.path[-1])
+            if not r.ok:
+                problems.append(f"step {i} end: not balanced without {step.change.name}: {r.reason}")
+        if np.any(np.diff(step.times) <= 0):
+            problems.append(f"step {i}: times not increasing")
+    return problems
+
+
+def _surfaces(plan: Plan) -> list[dict[str, str]]:
+    """The surface each held contact is on, per step (replayed from the contact changes)."""
+    on = {n: surface_name("ground") for n in ("left_foot", "right_foot")}
+    out = []
+    for step in plan.steps:
+        out.append(dict(on))
+        if step.change.kind == "add":
+            on[step.change.name] = step.change.target
+        else:
+            on.pop(step.change.name, None)
+    return out
