@@ -1,0 +1,70 @@
+"""Subcommands of the environments: ``natmo validate`` and ``natmo example-plan``.
+
+natmo validate PLAN_FILE [--video out.mp4|out.gif] [--camera side] [--robot hrp2] [--json FILE]
+    Execute a Plan in MuJoCo physics with the tracking controller; print the report; exit 0 on
+    success, 1 when the plan fails in physics, 2 on a natmo error (wrong robot or terrain...).
+natmo example-plan {stand,com-shift,step,reach-grasp} OUT [--seed S]
+    Write one of the small hand-made Plans (natmo.envs.plans) to try the validator with.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+__all__ = ["register"]
+
+_EXAMPLES = ("stand", "com-shift", "step", "reach-grasp")
+
+
+def _cmd_validate(args: argparse.Namespace) -> int:
+    from natmo.envs.validate import validate
+
+    from natmo.io import atomic_write_bytes
+    from natmo.robot import Robot
+
+    robot = Robot.load(args.robot)
+    report = validate(
+        args.plan, robot=robot, video=args.video, camera=args.camera, settle=args.settle, print_report=True
+    )
+    if args.json:
+        from natmo.io import to_jsonable
+
+        atomic_write_bytes(args.json, json.dumps(to_jsonable(report.to_dict()), indent=1).encode())
+    return 0 if report.success else 1
+
+
+def _cmd_example(args: argparse.Namespace) -> int:
+    from natmo.envs import plans
+    from natmo.planner.terrain import load_terrain
+
+    from natmo.robot import Robot
+
+    robot = Robot.load(args.robot)
+    if args.kind == "reach-grasp":
+        plan = plans.reach_grasp_plan(robot, load_terrain("ladder", seed=args.seed))
+    else:
+        flat = load_terrain("flat")
+        make = {"stand": plans.stand_plan, "com-shift": plans.com_shift_plan, "step": plans.foot_step_plan}
+        plan = make[args.kind](robot, flat)
+    path = plan.save(args.out)
+    print(f"wrote {path} ({len(plan.steps)} steps, {plan.duration:.2f} s, terrain {plan.terrain_fingerprint})")
+    return 0
+
+
+def register(subparsers) -> None:
+    """Add ``validate`` and ``example-plan`` to the ``natmo`` command."""
+    p = subparsers.add_parser("validate", help="execute a Plan in MuJoCo physics and report whether it holds up")
+    p.add_argument("plan", help="plan file (JSON written by the planner)")
+    p.add_argument("--video", default=None, help="write an .mp4 or .gif of the run (where rendering is available)")
+    p.add_argument("--camera", default="side", choices=["side", "oblique", "back", "track"], help="video camera")
+    p.add_argument("--robot", default="hrp2", help="robot name or YAML path the plan was made for (default: hrp2)")
+    p.add_argument("--settle", type=float, default=0.5, help="hold the last posture this long after the plan [s]")
+    p.add_argument("--json", default=None, help="also write the report as JSON to this file")
+    p.set_defaults(func=_cmd_validate)
+    e = subparsers.add_parser("example-plan", help="write a small hand-made Plan (no planner) to try `natmo validate`")
+    e.add_argument("kind", choices=_EXAMPLES)
+    e.add_argument("out", help="output plan file")
+    e.add_argument("--seed", type=int, default=0, help="ladder seed for reach-grasp (default 0)")
+    e.add_argument("--robot", default="hrp2", help="robot name or YAML path (default: hrp2)")
+    e.set_defaults(func=_cmd_example)

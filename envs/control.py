@@ -1,0 +1,155 @@
+"""Tracking control of a planned joint trajectory: PD plus inverse-dynamics feed-forward.
+
+The torque law, per joint ``j``, evaluated at the physics rate::
+
+    tau_j = clip(tau_ff_j + kp_j (q_ref_j - q_j) + kd_j (v_ref_j - v_j), -tau_max_j, tau_max_j)
+
+``tau_ff`` is the inverse dynamics of the reference motion ``(q_ref, v_ref, a_ref)`` under the
+step's stance, with contact forces from :class:`natmo.robot.ContactDynamics` (the base rows
+balanced by admissible foot/grasp forces; eq. 6 of the paper). ``kp``/``kd`` are the gains of
+the scene's joint actuators (:class:`natmo.envs.scene.PDGains`). MuJoCo evaluates this law
+itself: a position actuator produces ``kp (ctrl - q) - kd v`` clipped to its force range, so
+``ctrl = q_ref + (tau_ff + kd v_ref) / kp`` gives exactly the law above, with the PD's damping
+integrated implicitly (stable at the 2 ms physics step for every joint, the 0.01 kg m^2 fingers
+included). The actuators' control range must be off (the feed-forward offsets the targets).
+
+:class:`Trajectory` turns a Plan step's samples ``(times, path)`` into ``q_ref(t), v_ref(t),
+a_ref(t)``: a C2 cubic spline (zero velocity at both ends) of the tangent displacements
+``pin.difference(q_0, q_i)``, mapped back with ``pin.integrate``.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, NamedTuple
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+from scipy.interpolate import CubicSpline
+
+from natmo.errors import ConfigError, InfeasibleError
+from natmo.robot.dynamics import ContactDynamics
+
+if TYPE_CHECKING:
+    from natmo.robot.contacts import Stance
+    from natmo.robot.model import Robot
+
+__all__ = ["Reference", "Trajectory", "TrackingController"]
+
+
+class Reference(NamedTuple):
+    """A reference state: configuration, velocity and acceleration (Pinocchio convention)."""
+
+    q: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+
+
+class Trajectory:
+    """A smooth reference through a step's configuration samples.
+
+    Args:
+        robot: The robot.
+        times: Sample times [s], shape ``(N,)``, strictly increasing from 0 (N >= 1).
+        path: Configurations, shape ``(N, nq)``.
+
+    Raises:
+        ConfigError: Mismatched shapes, non-increasing times or non-finite entries.
+    """
+
+    def __init__(self, robot: Robot, times, path):
+        times = np.asarray(times, dtype=float)
+        path = np.asarray(path, dtype=float)
+        if path.ndim != 2 or path.shape[1] != robot.nq or times.shape != (path.shape[0],) or len(times) < 1:
+            raise ConfigError(
+                f"trajectory: path must be (N, {robot.nq}) and times (N,), got {path.shape} and {times.shape}"
+            )
+        if not (np.all(np.isfinite(path)) and np.all(np.isfinite(times))):
+            raise ConfigError("trajectory: non-finite entries in the path or the times")
+        if len(times) > 1 and np.any(np.diff(times) <= 0):
+            raise ConfigError("trajectory: times must be strictly increasing")
+        self.robot = robot
+        self.t0, self.t1 = float(times[0]), float(times[-1])
+        self.q0 = robot.check_q(path[0])
+        self._spline = None
+        if len(times) > 1:
+            x = np.array([pin.difference(robot.model, self.q0, robot.check_q(q)) for q in path])
+            self._spline = CubicSpline(times, x, axis=0, bc_type="clamped")
+
+    @property
+    def duration(self) -> float:
+        """Length of the trajectory [s]."""
+        return self.t1 - self.t0
+
+    def __call__(self, t: float) -> Reference:
+        """The reference at time ``t`` [s] (held at the end points outside ``[t0, t1]``)."""
+        nv = self.robot.nv
+        if self._spline is None:
+            return Reference(self.q0.copy(), np.zeros(nv), np.zeros(nv))
+        if t <= self.t0 or t >= self.t1:
+            x = self._spline(min(max(t, self.t0), self.t1))
+            return Reference(pin.integrate(self.robot.model, self.q0, x), np.zeros(nv), np.zeros(nv))
+        x = self._spline(t)
+        return Reference(pin.integrate(self.robot.model, self.q0, x), self._spline(t, 1), self._spline(t, 2))
+
+
+class TrackingController:
+    """PD plus inverse-dynamics feed-forward, realized through the scene's position actuators.
+
+    Args:
+        robot: The robot.
+        model: The scene (its first ``n_joints`` actuators are the joints' position actuators).
+        solver: Contact-force QP solver for the feed-forward (see :class:`ContactDynamics`).
+        feedforward: Use the inverse-dynamics feed-forward (False: plain PD, for comparison).
+
+    Raises:
+        ConfigError: The scene's actuators are not position actuators on the robot's joints.
+    """
+
+    def __init__(self, robot: Robot, model: mujoco.MjModel, *, solver: str = "daqp", feedforward: bool = True):
+        n = robot.n_joints
+        if model.nu < n or not np.allclose(model.actuator_biasprm[:n, 1], -model.actuator_gainprm[:n, 0]):
+            raise ConfigError("TrackingController needs a scene with one position actuator per joint (robot_spec)")
+        self.robot = robot
+        self.kp = model.actuator_gainprm[:n, 0].copy()
+        self.kd = -model.actuator_biasprm[:n, 2].copy()
+        self.solver = solver
+        self.feedforward = feedforward
+        self._dynamics: dict[tuple, ContactDynamics] = {}
+        self.infeasible = 0  # feed-forward calls whose contact QP had no solution (then gravity only)
+
+    def dynamics(self, stance: Stance) -> ContactDynamics:
+        """The (cached) contact dynamics of a stance."""
+        key = tuple((c.name, *np.round(c.pose.homogeneous.ravel(), 9)) for c in stance.contacts)
+        dyn = self._dynamics.get(key)
+        if dyn is None:
+            dyn = self._dynamics[key] = ContactDynamics(self.robot, stance, solver=self.solver)
+        return dyn
+
+    def feedforward_torque(self, stance: Stance, ref: Reference) -> np.ndarray:
+        """Joint torques [N m] of the reference motion under the stance.
+
+        Falls back to the static torques (``v = a = 0``) when no admissible contact force realizes the
+        reference acceleration, and to zero when not even those exist (counted in :attr:`infeasible`).
+        """
+        if not self.feedforward:
+            return np.zeros(self.robot.n_joints)
+        dyn = self.dynamics(stance)
+        try:
+            return dyn.inverse_dynamics(ref.q, ref.v, ref.a).tau
+        except InfeasibleError:
+            self.infeasible += 1
+            z = np.zeros(self.robot.nv)
+            try:
+                return dyn.inverse_dynamics(ref.q, z, z).tau
+            except InfeasibleError:
+                return np.zeros(self.robot.n_joints)
+
+    def controls(self, tau_ff: np.ndarray, ref: Reference) -> np.ndarray:
+        """Position-actuator controls that produce the tracking law (see the module docstring)."""
+        return ref.q[7:] + (tau_ff + self.kd * ref.v[6:]) / self.kp
+
+    def torque(self, q: np.ndarray, v: np.ndarray, tau_ff: np.ndarray, ref: Reference) -> np.ndarray:
+        """The tracking law's torque [N m] at state (q, v), clipped to the torque limits."""
+        tau = tau_ff + self.kp * (ref.q[7:] - q[7:]) + self.kd * (ref.v[6:] - v[6:])
+        return np.clip(tau, -self.robot.torque_limit, self.robot.torque_limit)

@@ -1,0 +1,182 @@
+"""Small hand-made Plans for exercising the validator without the step planner.
+
+Each plan is built by whole-body projection (:func:`natmo.robot.project`) of every sample onto its
+stance, with the centre of mass brought to a target at the same time: real kinematics, quasi-static
+motions of a few seconds, in the planner's :class:`~natmo.planner.plan.Plan` format. They are test
+and demonstration material, not planner output:
+
+* :func:`stand_plan`: standing still in double support.
+* :func:`com_shift_plan`: the CoM moves from between the feet to over one foot and back.
+* :func:`foot_step_plan`: CoM over the left foot, the right foot lifted, moved forward and placed.
+* :func:`reach_grasp_plan`: on the ladder terrain, the right hand reaches a rung, grasps, and lets go.
+
+Motions use minimum-jerk time scaling; samples are ``rate`` per second.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pinocchio as pin
+from natmo.planner.plan import ContactChange, Plan, PlanStep
+
+from natmo.robot import CoM, CoordinateSet, Stance, make_contact, project
+
+if TYPE_CHECKING:
+    from natmo.planner.terrain import Terrain
+
+    from natmo.robot.model import Robot
+
+__all__ = ["stand_plan", "com_shift_plan", "foot_step_plan", "reach_grasp_plan", "min_jerk"]
+
+FEET = ("left_foot", "right_foot")
+
+
+def min_jerk(s):
+    """Minimum-jerk time scaling of ``s`` in [0, 1] (zero velocity and acceleration at both ends)."""
+    s = np.clip(s, 0.0, 1.0)
+    return s**3 * (10 - 15 * s + 6 * s**2)
+
+
+def _samples(duration: float, rate: float) -> np.ndarray:
+    return np.linspace(0.0, duration, max(2, int(round(duration * rate)) + 1))
+
+
+def _track(robot: Robot, q, stance_at, com_at, times) -> np.ndarray:
+    """Project each sample: ``stance_at(s)`` the stance and ``com_at(s)`` the CoM xy target at phase s."""
+    com = CoordinateSet(robot, [CoM("xy")])
+    path = []
+    for t in times:
+        s = float(min_jerk(t / times[-1]))
+        q = project(robot, q, stance_at(s), coordinates=com, targets=com_at(s), max_iter=100).q
+        path.append(q)
+    return np.array(path)
+
+
+def _plan(robot: Robot, terrain: Terrain, steps: list[PlanStep]) -> Plan:
+    return Plan(robot.model_hash, terrain.to_dict(), steps, sampler="hand-made", seed=None)
+
+
+def _feet_stance(robot: Robot, q) -> Stance:
+    return Stance.from_configuration(robot, q, FEET)
+
+
+def stand_plan(robot: Robot, terrain: Terrain, *, duration: float = 2.0, rate: float = 50.0) -> Plan:
+    """Stand still in half sitting for ``duration`` [s]; the step ends by 'adding' the right foot where it is."""
+    q = robot.posture("half_sitting")
+    feet = _feet_stance(robot, q)
+    times = _samples(duration, rate)
+    path = np.repeat(q[None, :], len(times), axis=0)
+    change = ContactChange("add", "right_foot", feet["right_foot"].pose, "ground")
+    return _plan(robot, terrain, [PlanStep({c.name: c.pose for c in feet.contacts}, change, path, times)])
+
+
+def com_shift_plan(
+    robot: Robot, terrain: Terrain, *, fraction: float = 0.7, duration: float = 1.5, rate: float = 50.0
+) -> Plan:
+    """Shift the CoM ``fraction`` of the way towards the left sole's centre and back (two steps).
+
+    A ``fraction`` above about 1.6 puts the CoM outside the support polygon: kinematically valid
+    (projection keeps the feet on the ground), dynamically infeasible.
+    """
+    q0 = robot.posture("half_sitting")
+    feet = _feet_stance(robot, q0)
+    left = feet["left_foot"].pose.translation[:2]
+    c0 = robot.com(q0)[:2]
+    c1 = c0 + fraction * (left - c0)
+    times = _samples(duration, rate)
+    go = _track(robot, q0, lambda s: feet, lambda s: c0 + s * (c1 - c0), times)
+    back = _track(robot, go[-1], lambda s: feet, lambda s: c1 + s * (c0 - c1), times)
+    poses = {c.name: c.pose for c in feet.contacts}
+    keep = ContactChange("add", "right_foot", feet["right_foot"].pose, "ground")  # a no-op change: stays
+    return _plan(robot, terrain, [PlanStep(poses, keep, go, times), PlanStep(poses, keep, back, times)])
+
+
+def foot_step_plan(
+    robot: Robot,
+    terrain: Terrain,
+    *,
+    forward: float = 0.10,
+    lift: float = 0.04,
+    place_offset=(0.0, 0.0, 0.0),
+    duration: float = 1.5,
+    rate: float = 50.0,
+) -> Plan:
+    """Shift the CoM over the left foot, then lift the right foot, move it ``forward`` [m] and place it.
+
+    Args:
+        robot: The robot.
+        terrain: The terrain recorded in the plan.
+        forward: Step length along +x [m].
+        lift: Swing height [m].
+        place_offset: Added to the *planned* placement only (not to the motion): a non-zero value
+            makes a plan that claims a contact its motion does not make.
+        duration: Duration of each of the two steps [s].
+        rate: Samples per second.
+    """
+    q0 = robot.posture("half_sitting")
+    feet = _feet_stance(robot, q0)
+    left, right = feet["left_foot"], feet["right_foot"]
+    c0 = robot.com(q0)[:2]
+    c1 = c0 + 0.8 * (left.pose.translation[:2] - c0)
+    times = _samples(duration, rate)
+    shift = _track(robot, q0, lambda s: feet, lambda s: c0 + s * (c1 - c0), times)
+    start = right.pose
+
+    def swing(s: float) -> Stance:
+        p = start.translation + np.array([forward * s, 0.0, lift * np.sin(np.pi * s) ** 2])
+        return Stance([left, right.at(pin.SE3(start.rotation, p))])
+
+    moved = _track(robot, shift[-1], swing, lambda s: c1, times)
+    placed = pin.SE3(start.rotation, start.translation + np.array([forward, 0.0, 0.0]) + np.asarray(place_offset))
+    steps = [
+        PlanStep(
+            {c.name: c.pose for c in feet.contacts}, ContactChange("remove", "right_foot", None, "ground"), shift, times
+        ),
+        PlanStep({"left_foot": left.pose}, ContactChange("add", "right_foot", placed, "ground"), moved, times),
+    ]
+    return _plan(robot, terrain, steps)
+
+
+def reach_grasp_plan(
+    robot: Robot, terrain: Terrain, *, rung: int = 2, duration: float = 2.0, hold: float = 1.0, rate: float = 50.0
+) -> Plan:
+    """On a ladder: the right hand reaches rung ``rung`` (0-based), grasps it, holds, and releases.
+
+    The grasp frame ends on the rung's axis 0.15 m right of the ladder's centre line, its y axis along
+    the rung, the forearm horizontal; the feet stay and the CoM stays between them.
+    """
+    if terrain.ladder is None:
+        from natmo.errors import ConfigError
+
+        raise ConfigError("reach_grasp_plan needs a ladder terrain")
+    q0 = robot.posture("half_sitting")
+    feet = _feet_stance(robot, q0)
+    r = terrain.ladder.rungs[rung]
+    target = pin.SE3(pin.utils.rpyToMatrix(0.0, -np.pi / 2, 0.0), np.asarray(r.center) + np.array([0.0, -0.15, 0.0]))
+    start = robot.frame_placement(q0, robot.contact_spec("right_hand").frame)
+    delta = pin.log6(start.actInv(target))
+    c0 = robot.com(q0)[:2]
+    # Raise the arm forward first so that projection passes in front of the body, not through it.
+    q = q0.copy()
+    times = _samples(duration, rate)
+
+    def reach(s: float) -> Stance:
+        return feet.with_contact(make_contact(robot, "right_hand", start * pin.exp6(s * delta)))
+
+    path = _track(robot, q, reach, lambda s: c0, times)
+    hold_times = _samples(hold, rate)
+    grasped = feet.with_contact(make_contact(robot, "right_hand", target))
+    held = _track(robot, path[-1], lambda s: grasped, lambda s: c0, hold_times)
+    poses = {c.name: c.pose for c in feet.contacts}
+    steps = [
+        PlanStep(poses, ContactChange("add", "right_hand", target, f"rung {rung}"), path, times),
+        PlanStep(
+            {**poses, "right_hand": target},
+            ContactChange("remove", "right_hand", None, f"rung {rung}"),
+            held,
+            hold_times,
+        ),
+    ]
+    return _plan(robot, terrain, steps)

@@ -1,0 +1,137 @@
+"""Validation of Plans in physics: hand-made Plans that hold up, infeasible ones that fail, refusals."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from natmo.envs import plans
+from natmo.envs.control import Trajectory
+from natmo.envs.render import rendering_available
+from natmo.envs.validate import validate
+from natmo.planner.plan import Plan
+from natmo.planner.terrain import load_terrain
+
+from natmo.cli import main
+from natmo.errors import ConfigError, LibraryError
+
+
+@pytest.fixture(scope="module")
+def flat():
+    return load_terrain("flat")
+
+
+@pytest.fixture(scope="module")
+def ladder():
+    return load_terrain("ladder", seed=0)
+
+
+@pytest.fixture(scope="module")
+def step_plan(robot, flat):
+    return plans.foot_step_plan(robot, flat)
+
+
+def test_a_foot_step_holds_up_in_physics(robot, step_plan):
+    rep = validate(step_plan, robot=robot, print_report=False)
+    assert rep.success, rep.failures
+    assert [s.contact_made for s in rep.steps[:2]] == [None, True]  # remove, then add of the right foot
+    assert max(rep.tracking_error) < 0.02  # rad
+    assert rep.foot_slip < 0.005  # m
+    assert all(p <= lim + 1e-9 for p, lim in rep.peak_torques.values())
+    assert 0 < max(s.peak_torque_ratio for s in rep.steps) < 1
+    assert rep.simulated_time == pytest.approx(step_plan.duration + 0.5, abs=0.01)
+    # the swing foot really moved forward in physics (not a replay): 10 cm
+    start = robot.frame_placement(step_plan.steps[0].path[0], "r_sole").translation
+    assert rep.final_positions["right_foot"][0] - start[0] == pytest.approx(0.10, abs=0.01)
+    assert "SUCCESS" in str(rep)
+
+
+def test_a_hand_reaches_a_rung_and_grasps(robot, ladder):
+    plan = plans.reach_grasp_plan(robot, ladder, rung=2)
+    rep = validate(plan, robot=robot, print_report=False)
+    assert rep.success, rep.failures
+    assert rep.steps[0].contact_made is True  # the weld switched on within tolerance
+    assert rep.steps[1].max_grasp_force > 1.0  # and carried load while held
+
+
+def test_a_com_outside_the_feet_falls(robot, flat):
+    plan = plans.com_shift_plan(robot, flat, fraction=2.5)  # kinematically valid, dynamically not
+    rep = validate(plan, robot=robot, print_report=False)
+    assert not rep.success and rep.fell
+    assert any("fell during step" in f for f in rep.failures)
+
+
+def test_a_climb_that_does_not_happen_is_reported(robot, ladder):
+    """A plan that claims the right foot on rung 0 while its motion only lifts it 4 cm."""
+    plan = plans.foot_step_plan(robot, ladder, forward=0.0)
+    rung_top = ladder.ladder.rungs[0].top_pose()
+    last = plan.steps[-1]
+    claimed = dataclasses.replace(last.change, pose=rung_top.copy(), target="rung 0")
+    plan.steps[-1] = dataclasses.replace(last, change=claimed)
+    rep = validate(plan, robot=robot, print_report=False)
+    assert not rep.success
+    assert rep.steps[1].contact_made is False
+    assert any("planned contact not made" in f for f in rep.failures)
+    assert any("the base rose" in f for f in rep.failures)
+    assert rep.climb_required > 0.1
+
+
+def test_plans_for_another_robot_or_terrain_are_refused(robot, step_plan, ladder, tmp_path):
+    other = dataclasses.replace(step_plan, robot_hash="0123456789abcdef")
+    with pytest.raises(LibraryError, match="robot model '0123456789abcdef'"):
+        validate(other, robot=robot, print_report=False)
+    path = other.save(tmp_path / "other_robot.json")
+    with pytest.raises(LibraryError, match="made for robot model"):
+        validate(path, robot=robot, print_report=False)
+    with pytest.raises(LibraryError, match="terrain"):
+        validate(step_plan, robot=robot, terrain=ladder, print_report=False)
+    path = step_plan.save(tmp_path / "flat.json")
+    with pytest.raises(LibraryError, match="terrain"):
+        validate(path, robot=robot, terrain=load_terrain("ladder", seed=1), print_report=False)
+    with pytest.raises(ConfigError, match="expected a Plan"):
+        validate({"steps": []}, robot=robot, print_report=False)
+
+
+def test_cli_validate(robot, step_plan, ladder, tmp_path, capsys):
+    path = step_plan.save(tmp_path / "step.json")
+    assert main(["validate", str(path), "--settle", "0.2"]) == 0
+    assert "validation: SUCCESS" in capsys.readouterr().out
+    bad = plans.com_shift_plan(robot, load_terrain("flat"), fraction=2.5).save(tmp_path / "bad.json")
+    assert main(["validate", str(bad)]) == 1
+    assert "validation: FAILED" in capsys.readouterr().out
+    dataclasses.replace(step_plan, robot_hash="0123456789abcdef").save(tmp_path / "other.json")
+    assert main(["validate", str(tmp_path / "other.json")]) == 2
+    assert "made for robot model" in capsys.readouterr().err
+
+
+def test_trajectory_interpolates_through_the_samples(robot, step_plan):
+    s = step_plan.steps[1]
+    traj = Trajectory(robot, s.times, s.path)
+    for i in (0, 10, len(s.times) - 1):
+        assert np.allclose(traj(s.times[i]).q, s.path[i], atol=1e-9)
+    assert np.allclose(traj(0.0).v, 0.0) and np.allclose(traj(s.times[-1]).v, 0.0)
+    with pytest.raises(ConfigError, match="strictly increasing"):
+        Trajectory(robot, s.times[::-1], s.path)
+
+
+def test_video_is_written_where_rendering_is_available(robot, flat, tmp_path):
+    ok, why = rendering_available()
+    if not ok:
+        pytest.skip(f"no OpenGL backend: {why}")
+    plan = plans.stand_plan(robot, flat, duration=0.4)
+    rep = validate(
+        plan, robot=robot, video=tmp_path / "stand.mp4", width=160, height=120, settle=0.0, print_report=False
+    )
+    assert rep.success and rep.video is not None and rep.video.stat().st_size > 1000
+    import imageio.v2 as imageio
+
+    frames = imageio.mimread(rep.video)
+    assert len(frames) >= 8 and frames[0].shape[:2] == (120, 160)
+
+
+def test_plan_file_round_trip_keeps_the_terrain(robot, ladder, tmp_path):
+    plan = plans.reach_grasp_plan(robot, ladder)
+    path = plan.save(tmp_path / "reach.json")
+    loaded = Plan.load(path, robot=robot, terrain=ladder)
+    assert loaded.terrain_fingerprint == ladder.fingerprint
