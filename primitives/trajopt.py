@@ -179,14 +179,18 @@ class TrajectoryOptimizer:
         return out
 
     # ---------------------------------------------------------------- evaluation
-    def evaluate(self, x: np.ndarray) -> dict:
+    def evaluate(self, x: np.ndarray, *, gradient: bool = True) -> dict:
         """Sample the trajectory of variables x: q, v, a, tau, the objective, constraints, gradients.
+
+        Args:
+            x: The variables.
+            gradient: Also compute the objective's gradient (``"grad"``); without it, only values.
 
         Raises:
             ProjectionError: A sample's coordinates are out of reach.
         """
         key = np.asarray(x, dtype=float).tobytes()
-        if self._memo is not None and self._memo[0] == key:
+        if self._memo is not None and self._memo[0] == key and (self._memo[1]["grad"] is not None or not gradient):
             return self._memo[1]
         self.evaluations += 1
         robot, p, traj = self.robot, self.p, self.traj
@@ -205,17 +209,19 @@ class TrajectoryOptimizer:
         gamma = np.zeros((n, self.n2))
         dq2 = np.empty((n, nv, self.n2))  # dq_j / d eta2_j (tangent)
         balanced = True
-        need_grad = self.objective != "os_accel"
+        need_grad = gradient and self.objective != "os_accel"
+        need_resid = self.objective != "os_accel"
         for j in range(n):
             q[j] = self._project(j, eta[j], q[j - 1] if j else p.q0)
             self._q_cache[j] = q[j]
             sample = self._sample(q[j], e2d[j], e2dd[j])
             v[j], a[j], tau[j], dq2[j] = sample["v"], sample["a"], sample["tau"], sample["e2cols"]
             balanced &= sample["balanced"]
+            if need_resid:
+                resid.append(sample["r"])
             if not need_grad:
                 continue
             r = sample["r"]
-            resid.append(r)
             # Local derivatives of this sample's residual along its own eta2, eta2_dot and
             # eta2_ddot (forward differences; the q direction moves along dq = T^-1[:, eta2] d eta2,
             # which stays on the constraint to first order, so no IK is needed).
@@ -262,7 +268,7 @@ class TrajectoryOptimizer:
             "eta": eta,
             "via": via,
             "cost": cost,
-            "grad": self._grad_from_via(g_via),
+            "grad": self._grad_from_via(g_via) if (need_grad or self.objective == "os_accel") else None,
             "balanced": balanced,
             "cons": np.concatenate(cons),
             "cons_grad": np.vstack([np.array([self._grad_from_via(g) for g in cg]) for cg in cons_grad]),
@@ -320,12 +326,12 @@ class TrajectoryOptimizer:
     def solve(self, x0: np.ndarray, *, maxiter: int = 100, ftol: float = 1e-6, callback=None) -> TrajectoryResult:
         """Run SLSQP from x0 and return the optimized trajectory."""
         t0 = time.perf_counter()
-        scale = max(self.evaluate(x0)["cost"], 1e-12)
+        scale = max(self.evaluate(x0, gradient=False)["cost"], 1e-12)
         last_good = {"x": np.asarray(x0, dtype=float)}
 
         def fun(x):
             try:
-                ev = self.evaluate(x)
+                ev = self.evaluate(x, gradient=False)
             except ProjectionError:
                 return 1e3  # out of reach: a barrier SLSQP's line search backs off from
             last_good["x"] = x
@@ -339,13 +345,13 @@ class TrajectoryOptimizer:
 
         def cons(x):
             try:
-                return self.evaluate(x)["cons"]
+                return self.evaluate(x, gradient=False)["cons"]
             except ProjectionError:
                 return -np.ones(2 * self.robot.n_joints)
 
         def cons_jac(x):
             try:
-                return self.evaluate(x)["cons_grad"]
+                return self.evaluate(x, gradient=False)["cons_grad"]
             except ProjectionError:
                 return np.zeros((2 * self.robot.n_joints, self.n_vars))
 
@@ -361,10 +367,10 @@ class TrajectoryOptimizer:
         )
         x = res.x
         try:
-            ev = self.evaluate(x)
+            ev = self.evaluate(x, gradient=False)
         except ProjectionError:
             x = last_good["x"]
-            ev = self.evaluate(x)
+            ev = self.evaluate(x, gradient=False)
         if np.isnan(ev["tau"]).any():  # the joint-acceleration objective skips inverse dynamics
             ev = dict(ev)
             ev["tau"], ev["balanced"] = self._torques(ev)
