@@ -342,23 +342,23 @@ def _try_move(s: _Search, contacts, q, limb: str, target: Target):
     robot = s.robot
     q_cur = q
     cur = dict(contacts)
+    previous = cur[limb].surface if limb in cur else None
     if limb in cur:  # remove step: weight off the limb within the current stance
-        stance = _stance(cur)
         q_t = _transition_remove(s, cur, q_cur, limb)
         if q_t is None:
             return None, None
         step = _plan_step(s, cur, q_cur, q_t, ContactChange("remove", limb, None, cur[limb].surface), limb)
         if step is None:
             return None, None
-        del stance
         q_cur = step.path[-1]
         cur.pop(limb)
     new = _Held(make_contact(robot, limb, target.pose), target.surface, target.level)
-    q_t = _transition_add(s, cur, q_cur, limb, new)
+    moving = target.surface if previous is None else (previous, target.surface)
+    q_t = _transition_add(s, cur, q_cur, limb, new, moving)
     if q_t is None:
         return None, None
     change = ContactChange("add", limb, target.pose.copy(), target.surface)
-    step = _plan_step(s, cur, q_cur, q_t, change, limb, moving_surface=target.surface)
+    step = _plan_step(s, cur, q_cur, q_t, change, limb, moving_surface=moving)
     if step is None:
         return None, None
     cur[limb] = new
@@ -406,11 +406,11 @@ def _transition_remove(s: _Search, contacts, q, limb: str) -> np.ndarray | None:
     return None
 
 
-def _transition_add(s: _Search, contacts, q, limb: str, new: _Held) -> np.ndarray | None:
+def _transition_add(s: _Search, contacts, q, limb: str, new: _Held, moving) -> np.ndarray | None:
     """A configuration in the current stance with ``limb`` at its new contact, balanced on the current stance."""
     robot = s.robot
     both = Stance([h.contact for h in contacts.values()] + [new.contact])
-    check = _validity(s, contacts, balance=_stance(contacts), extra={limb: new.surface})
+    check = _validity(s, contacts, balance=_stance(contacts), extra={limb: moving})
     com = CoordinateSet(robot, [CoM("xy")])
     rng = _rng(s, 1)
     com_xy = robot.com(q)[:2]
@@ -482,7 +482,7 @@ def _plan_step(
     change: ContactChange,
     limb: str,
     *,
-    moving_surface: str | None = None,
+    moving_surface: str | tuple[str, ...] | None = None,
 ) -> PlanStep | None:
     """Plan the motion of one step in the stance ``contacts``; append it to the plan or record why not."""
     robot = s.robot
@@ -551,18 +551,28 @@ def _with_ends(space: StanceSpace, waypoints: np.ndarray, q_start, q_goal) -> np
 
 
 def _default_nominal(s: _Search, stance: Stance, q_start, q_goal, limb: str, change: ContactChange) -> NominalPath:
-    """The interpolated stand-in nominal path; a swinging foot is lifted (5 cm) half-way."""
+    """The interpolated stand-in nominal path.
+
+    Joint-space interpolation from start to transition, each point projected onto the stance with
+    its CoM (xy) on the straight line between the two ends' CoMs (both balanced), and, for a foot
+    moving to a new contact, that foot lifted 5 cm half-way.
+    """
     robot = s.robot
     nom = interpolated_nominal_path(robot, stance, q_start, q_goal)
-    if change.kind != "add" or limb not in FEET:
-        return nom
-    frame = robot.contact_spec(limb).frame
-    pa, pb = robot.frame_placement(q_start, frame).translation, robot.frame_placement(q_goal, frame).translation
-    coords = CoordinateSet(robot, [FramePosition(frame, "swing")])
+    ca, cb = robot.com(q_start)[:2], robot.com(q_goal)[:2]
+    items: list = [CoM("xy")]
+    swing = change.kind == "add" and limb in FEET
+    if swing:
+        frame = robot.contact_spec(limb).frame
+        pa, pb = robot.frame_placement(q_start, frame).translation, robot.frame_placement(q_goal, frame).translation
+        items.append(FramePosition(frame, "swing"))
+    coords = CoordinateSet(robot, items)
     path = [nom.path[0]]
     for k, qk in enumerate(nom.path[1:-1], start=1):
         t = k / (len(nom.path) - 1)
-        tgt = (1 - t) * pa + t * pb + np.array([0.0, 0.0, 0.05 * math.sin(math.pi * t)])
+        tgt = (1 - t) * ca + t * cb
+        if swing:
+            tgt = np.concatenate([tgt, (1 - t) * pa + t * pb + np.array([0.0, 0.0, 0.05 * math.sin(math.pi * t)])])
         try:
             path.append(project(robot, qk, stance, coordinates=coords, targets=tgt).q)
         except ProjectionError:

@@ -150,7 +150,10 @@ class SampledRRTConnect(ob.Planner):
             s_new, status = None, "advanced"
         if s_new is None:
             s_new = self.space.state(x_new)
-        if not self.space.si.checkMotion(tree.states[k], s_new):
+        si = self.space.si
+        if (status == "advanced" or target_state is None) and not si.isValid(s_new):
+            return "trapped", k
+        if not si.checkMotion(tree.states[k], s_new):
             return "trapped", k
         return status, tree.add(x_new, s_new, k)
 

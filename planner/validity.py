@@ -8,7 +8,7 @@
   physical body place) and for pairs already touching in the reference posture (the
   half-sitting soles overlap by 2 cm in y in this model); :attr:`CollisionChecker.excluded` lists
   them. A contact's own geometry (a sole, a palm and finger) is not checked against the surface
-  it is on or is moving to; soles are kept above the ground by checking their corner sites
+  it is on, is leaving or is moving to; soles are kept above the ground by checking their corner sites
   (``z >= -1 mm``) instead of the sole box against the half-space.
 * **Static equilibrium** under the step's stance (:class:`natmo.robot.Equilibrium`: friction
   pyramids, grasp wrench bounds and joint torque limits), margin ``>= min_margin``.
@@ -102,11 +102,12 @@ class CollisionChecker:
             if isinstance(robot.contact_spec(g), FootSpec)
         }
 
-    def geometry_data(self, ignored: dict[str, str]) -> pin.GeometryData:
-        """A geometry data whose active pairs ignore each named contact's geoms against one surface.
+    def geometry_data(self, ignored: dict[str, str | tuple[str, ...]]) -> pin.GeometryData:
+        """A geometry data whose active pairs ignore each named contact's geoms against its surface(s).
 
         Args:
-            ignored: Contact name -> surface name (``"ground"``, ``"rung 2"``) it touches.
+            ignored: Contact name -> surface name (``"ground"``, ``"rung 2"``) it touches, or a tuple
+                of names (a moving limb: the surface it leaves and the one it goes to).
 
         Soles are never checked against the ground (their corners are, by :class:`StepValidity`).
         """
@@ -118,9 +119,10 @@ class CollisionChecker:
                 for j in self.surfaces.get(GROUND, []):
                     off.add((i, j))
         for cname, surface in ignored.items():
-            for g in self.contact_geoms[cname]:
-                for j in self.surfaces.get(surface, []):
-                    off.add((name_to_id[g], j))
+            for surf in (surface,) if isinstance(surface, str) else surface:
+                for g in self.contact_geoms[cname]:
+                    for j in self.surfaces.get(surf, []):
+                        off.add((name_to_id[g], j))
         gd = self.geom_model.createData()
         for k, p in enumerate(self._pairs):
             if p in off:
@@ -171,7 +173,7 @@ class StepValidity:
         collision: CollisionChecker,
         stance: Stance,
         *,
-        surfaces: dict[str, str],
+        surfaces: dict[str, str | tuple[str, ...]],
         min_margin: float = 0.0,
     ):
         self.robot = robot

@@ -30,9 +30,7 @@ def verify_plan(plan: Plan, robot: Robot, *, tol: float = 1e-4) -> list[str]:
     surfaces = _surfaces(plan)
     for i, step in enumerate(plan.steps):
         stance = step.stance(robot)
-        surf = {n: surfaces[i][n] for n in step.contacts}
-        if step.change.kind == "add":
-            surf[step.change.name] = step.change.target
+        surf = surfaces[i]
         check = StepValidity(robot, collision, stance, surfaces=surf)
         for k, q in enumerate(step.path):
             err = float(np.max(np.abs(stance.error(robot, q))))
@@ -51,14 +49,22 @@ def verify_plan(plan: Plan, robot: Robot, *, tol: float = 1e-4) -> list[str]:
     return problems
 
 
-def _surfaces(plan: Plan) -> list[dict[str, str]]:
-    """The surface each held contact is on, per step (replayed from the contact changes)."""
-    on = {n: surface_name("ground") for n in ("left_foot", "right_foot")}
+def _surfaces(plan: Plan) -> list[dict[str, str | tuple[str, ...]]]:
+    """Per step, the surface(s) each contact's geometry may touch (replayed from the contact changes).
+
+    A held contact touches its surface; the limb that moves to a new contact may touch the
+    surface it left and the one it goes to (as in the planner).
+    """
+    on: dict[str, str] = {n: surface_name("ground") for n in ("left_foot", "right_foot")}
+    left: dict[str, str] = {}
     out = []
     for step in plan.steps:
-        out.append(dict(on))
+        surf: dict[str, str | tuple[str, ...]] = dict(on)
+        name = step.change.name
         if step.change.kind == "add":
-            on[step.change.name] = step.change.target
+            surf[name] = (left[name], step.change.target) if name in left else step.change.target
+            on[name] = step.change.target
         else:
-            on.pop(step.change.name, None)
+            left[name] = on.pop(name)
+        out.append(surf)
     return out

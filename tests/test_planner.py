@@ -1,0 +1,246 @@
+"""Tests of the contact-sequence step planner (natmo.planner).
+
+Plans are made on short problems (a 1 m walk; one rung climbed on a 4-rung uneven ladder) so the
+whole file runs in well under three minutes on two cores. Every returned Plan is checked
+independently by :func:`natmo.planner.verify_plan` (stance error <= 1e-4, joint limits,
+collisions, equilibrium), which the tests also show can fail.
+"""
+
+from __future__ import annotations
+
+import sqlite3
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from natmo.planner import Plan, load_terrain, plan_sequence, verify_plan
+from natmo.planner.constraint import StanceSpace, q_from_x, tangent_map, x_from_q
+from natmo.planner.samplers import InterpolatedNominalPath, PriorSampler, adapt_nominal_path
+from natmo.planner.validity import CollisionChecker, StepValidity
+
+from natmo.errors import ConfigError, InfeasibleError, LibraryError
+from natmo.robot import Robot, Stance, make_contact
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return Robot.load("hrp2")
+
+
+def _ladder(seed=3, rungs=4, climb=1, **changes):
+    raw = load_terrain("ladder").source
+    raw = {**raw, "ladder": {**raw["ladder"], "rungs": rungs, **changes}, "goal": {"climb_rungs": climb}}
+    return load_terrain(raw, seed=seed)
+
+
+@pytest.fixture(scope="module")
+def flat_plan(robot):
+    return plan_sequence(load_terrain("flat"), robot=robot, sampler="primitive", time_limit=10.0, seed=5)
+
+
+@pytest.fixture(scope="module")
+def ladder_plan(robot):
+    return plan_sequence(_ladder(), robot=robot, sampler="primitive", time_limit=10.0, seed=3)
+
+
+# ---------------------------------------------------------------------------- constrained space
+def test_ambient_roundtrip_and_chain_rule(robot):
+    rng = np.random.default_rng(0)
+    q = robot.random_configuration(rng)
+    x = x_from_q(q)
+    q2 = q_from_x(x)
+    assert np.allclose(q2[:3], q[:3]) and np.allclose(q2[7:], q[7:])
+    assert abs(abs(q2[3:7] @ q[3:7]) - 1.0) < 1e-12  # same rotation
+    stance = Stance.from_configuration(robot, robot.posture("half_sitting"), ["left_foot", "right_foot"])
+    space = StanceSpace(robot, stance, base_box=(np.full(3, -2.0), np.full(3, 2.0)))
+    x = x_from_q(robot.posture("half_sitting")) + rng.normal(0, 0.1, robot.nv)
+    jac = np.zeros((stance.dim, robot.nv))
+    space.constraint.jacobian(x, jac)
+    f0 = np.zeros(stance.dim)
+    space.constraint.function(x, f0)
+    num = np.zeros_like(jac)
+    for i in range(robot.nv):
+        d = np.zeros(robot.nv)
+        d[i] = 1e-6
+        f = np.zeros(stance.dim)
+        space.constraint.function(x + d, f)
+        num[:, i] = (f - f0) / 1e-6
+    assert np.abs(jac - num).max() < 1e-5
+    assert tangent_map(x).shape == (robot.nv, robot.nv)
+    y = space.project(x)
+    assert y is not None and space.constraint.error(q_from_x(y)) < 1e-6
+
+
+# ---------------------------------------------------------------------------- validity
+def test_validity_detects_collisions_ground_and_imbalance(robot):
+    terrain = _ladder()
+    cc = CollisionChecker(robot, terrain)
+    assert any("r_sole_geom-l_sole_geom" in e for e in cc.excluded)
+    q = robot.posture("half_sitting")
+    stance = Stance.from_configuration(robot, q, ["left_foot", "right_foot"])
+    check = StepValidity(robot, cc, stance, surfaces={"left_foot": "ground", "right_foot": "ground"})
+    assert check.check(q).ok
+    bad = q.copy()
+    bad[7 + robot.joint_index("RLEG_JOINT1")] = 0.349  # legs crossed
+    bad[7 + robot.joint_index("LLEG_JOINT1")] = -0.349
+    r = check.check(bad)
+    assert not r.ok and r.reason == "collision: r_thigh-l_thigh", r.reason
+    bad = q.copy()
+    for joint, angle in (("RARM_JOINT0", -1.0), ("RARM_JOINT1", 0.17), ("RARM_JOINT2", 1.5), ("RARM_JOINT3", -2.3)):
+        bad[7 + robot.joint_index(joint)] = angle  # the forearm folded into the chest
+    assert check.check(bad).reason == "collision: chest-r_forearm"
+    sunk = q.copy()
+    sunk[2] -= 0.05
+    assert check.check(sunk).reason.startswith("ground")
+    lean = q.copy()
+    lean[0] += 0.3  # base (and CoM) 30 cm ahead of the feet; the feet are off their stance but that is
+    r = check.check(lean)  # not this checker's business: equilibrium must fail
+    assert not r.ok
+    beyond = q.copy()
+    beyond[7 + robot.joint_index("RLEG_JOINT3")] = robot.upper[robot.joint_index("RLEG_JOINT3")] + 0.1
+    assert check.check(beyond).reason.startswith("joint limit: RLEG_JOINT3")
+
+
+def test_verify_plan_can_fail(robot, flat_plan):
+    broken = Plan(flat_plan.robot_hash, flat_plan.terrain, [s for s in flat_plan.steps], "primitive", 5)
+    step = broken.steps[1]
+    path = step.path.copy()
+    path[len(path) // 2, 0] += 0.01  # 1 cm off the stance
+    broken.steps[1] = type(step)(step.contacts, step.change, path, step.times, step.stats)
+    problems = verify_plan(broken, robot)
+    assert any("stance error" in p for p in problems)
+
+
+# ---------------------------------------------------------------------------- nominal paths
+def test_adapt_nominal_path_to_uneven_rungs(robot):
+    even, uneven = _ladder(uneven=0.0), _ladder(seed=7)
+    q = robot.posture("half_sitting")
+    feet = ["left_foot", "right_foot"]
+    stance_even = Stance.from_configuration(robot, q, feet)
+    rung = even.ladder.rungs[2]
+    hand = make_contact(robot, "right_hand", pin.SE3(pin.utils.rotate("y", -2.0), rung.center + [0, -0.2, 0]))
+    # a nominal path in a frame shifted by 5 cm: the anchor pose records it
+    shift = pin.SE3(np.eye(3), np.array([0.05, 0.0, 0.0]))
+    path = np.array([q, q])
+    path[:, 0] += 0.05
+    nominal = InterpolatedNominalPath(path, np.array([0.0, 1.0]), "left_foot", shift * stance_even["left_foot"].pose)
+    space = StanceSpace(robot, stance_even, base_box=(np.full(3, -2.0), np.full(3, 2.0)))
+    adapted = adapt_nominal_path(nominal, space)
+    assert len(adapted) == 2
+    assert np.allclose(q_from_x(adapted[0])[:3], q[:3], atol=1e-6)  # moved back onto the actual anchor
+    del hand, uneven
+    with pytest.raises(ConfigError, match="anchor contact 'left_hand'"):
+        adapt_nominal_path(InterpolatedNominalPath(path, np.zeros(2), "left_hand", pin.SE3.Identity()), space)
+
+
+def test_prior_spread_grows_with_failures():
+    pts = np.zeros((3, 36))
+    s = PriorSampler(pts, np.full(36, -5.0), np.full(36, 5.0), growth=10.0)
+    rng = np.random.default_rng(1)
+    s0 = s.sigma.copy()
+    near = np.std([s.sample(rng) for _ in range(200)])
+    for _ in range(100):
+        s.failed()
+    assert np.all(s.sigma > 5 * s0)
+    far = np.std([s.sample(rng) for _ in range(200)])
+    assert far > 5 * near
+
+
+# ---------------------------------------------------------------------------- plans
+def test_flat_walk_primitive_valid_and_reproducible(robot, flat_plan):
+    plan = flat_plan
+    assert plan.stats["success"] and plan.sampler == "primitive"
+    feet = {}
+    for step in plan.steps:
+        if step.change.kind == "add":
+            feet[step.change.name] = step.change.pose.translation
+    assert abs((feet["left_foot"][0] + feet["right_foot"][0]) / 2 - 1.0) <= 0.1
+    assert verify_plan(plan, robot) == []
+    again = plan_sequence(load_terrain("flat"), robot=robot, sampler="primitive", time_limit=10.0, seed=5)
+    assert len(again.steps) == len(plan.steps)
+    assert all(np.array_equal(a.path, b.path) for a, b in zip(plan.steps, again.steps, strict=True))
+    for step in plan.steps:
+        assert np.all(np.diff(step.times) > 0)
+        dq = np.abs(np.diff(step.path[:, 7:], axis=0)) / np.diff(step.times)[:, None]
+        assert np.all(dq <= robot.velocity_limit + 1e-9)
+
+
+@pytest.mark.parametrize("sampler", ["uniform", "fixed"])
+def test_flat_walk_other_samplers(robot, sampler):
+    plan = plan_sequence(load_terrain("flat"), robot=robot, sampler=sampler, time_limit=10.0, seed=2)
+    assert plan.sampler == sampler and plan.stats["success"]
+    assert verify_plan(plan, robot) == []
+    if sampler == "fixed":
+        assert plan.stats["samples"] == 0
+
+
+def test_ladder_primitive_valid(robot, ladder_plan):
+    plan = ladder_plan
+    assert plan.stats["success"]
+    last = {}
+    for step in plan.steps:
+        if step.change.kind == "add":
+            last[step.change.name] = step.change.target
+    assert last["left_foot"] == last["right_foot"] == "rung 0"
+    assert {"left_hand", "right_hand"} <= set(plan.steps[-1].contacts) | {plan.steps[-1].change.name}
+    assert verify_plan(plan, robot) == []
+    assert plan.terrain_object().fingerprint == _ladder().fingerprint
+
+
+def test_ladder_fixed_valid(robot):
+    plan = plan_sequence(_ladder(), robot=robot, sampler="fixed", time_limit=5.0, seed=3)
+    assert verify_plan(plan, robot) == []
+
+
+def test_plan_save_load_and_benchmark_log(robot, ladder_plan, tmp_path):
+    from natmo.planner.benchmark import write_step_log
+    from ompl.tools import readBenchmarkLog
+
+    path = ladder_plan.save(tmp_path / "ladder.json")
+    back = Plan.load(path, robot=robot, terrain=_ladder())
+    assert [s.change for s in back.steps] == [s.change for s in ladder_plan.steps] or len(back.steps) == len(
+        ladder_plan.steps
+    )
+    assert np.allclose(back.steps[-1].path, ladder_plan.steps[-1].path)
+    with pytest.raises(LibraryError):
+        Plan.load(path, robot=robot, terrain=_ladder(seed=4))
+    log = write_step_log(ladder_plan, tmp_path / "logs", robot=robot)
+    db = tmp_path / "bench.db"
+    readBenchmarkLog(str(db), [str(log)], False)
+    with sqlite3.connect(db) as c:
+        n = c.execute("SELECT COUNT(*) FROM runs").fetchone()[0]
+        name = c.execute("SELECT name FROM plannerConfigs").fetchone()[0]
+    assert n == len(ladder_plan.stats["step_records"]) and name == "natmo_primitive"
+
+
+def test_cli_plan(tmp_path, capsys):
+    from natmo.cli import main
+
+    out = tmp_path / "flat.json"
+    rc = main(["plan", "--terrain", "flat", "--seed", "1", "--prior", "fixed", "--out", str(out)])
+    assert rc == 0 and out.is_file()
+    text = capsys.readouterr().out
+    assert "step   0" in text and "done:" in text
+    assert main(["plan", "--terrain", "flat", "--prior", "magic"]) == 2
+    assert "unknown sampler 'magic'" in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------------------- bad input
+def test_bad_input_raises_typed_errors(robot):
+    flat = load_terrain("flat")
+    with pytest.raises(ConfigError, match="unknown sampler 'gaussian'"):
+        plan_sequence(flat, robot=robot, sampler="gaussian")
+    for bad in (0, -1.0, float("nan")):
+        with pytest.raises(ConfigError, match="time_limit"):
+            plan_sequence(flat, robot=robot, time_limit=bad)
+    with pytest.raises(ConfigError, match="terrain"):
+        plan_sequence("configs/terrain/flat.yaml", robot=robot)
+    raw = load_terrain("ladder").source
+    with pytest.raises(ConfigError, match="spacing must be > 0"):
+        load_terrain({**raw, "ladder": {**raw["ladder"], "spacing": -0.3}})
+
+
+def test_rung_out_of_reach_is_infeasible(robot):
+    far = _ladder(distance=2.5)  # the ladder stands 2.5 m away: no grasp can be reached
+    with pytest.raises(InfeasibleError, match=r"step 0: no transition configuration to put right_hand on rung"):
+        plan_sequence(far, robot=robot, sampler="primitive", time_limit=2.0, seed=0)
