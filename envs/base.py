@@ -248,7 +248,7 @@ class HumanoidEnv(gym.Env, EzPickle):
         self._weld = {g: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_EQUALITY, w) for g, w in self.names.welds.items()}
         self._weld_site = {g: self._sole_site[g] for g in self._weld}
         self._limit = r.torque_limit
-        self._inv_limit = 1.0 / r.torque_limit
+        self._inv_limit2 = 1.0 / r.torque_limit**2
         self._lower, self._upper = r.lower, r.upper
         self._act_joint = np.arange(r.n_joints)  # actuators are added in joint order by robot_spec
 
@@ -334,6 +334,8 @@ class HumanoidEnv(gym.Env, EzPickle):
         d = self.data
         if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
             return "non-finite state (simulation diverged)"
+        if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:  # MuJoCo reset the state after a blow-up
+            return "non-finite state (simulation diverged: MuJoCo's bad-qacc warning)"
         z = d.xpos[self._base_body][2]
         if z < self.min_base_height:
             return f"base height {z:.3f} m < {self.min_base_height:g} m"
@@ -370,8 +372,9 @@ class HumanoidEnv(gym.Env, EzPickle):
             raise ConfigurationError(f"action: non-finite entries at indices {bad}; nothing was applied")
         return np.clip(a, -1.0, 1.0)
 
-    def _observation(self) -> np.ndarray:
-        q, v = self.state()
+    def _observation(self, q: np.ndarray | None = None, v: np.ndarray | None = None) -> np.ndarray:
+        if q is None or v is None:
+            q, v = self.state()
         contacts = self.foot_contacts()
         grasped = self.grasped()
         states = [
@@ -427,7 +430,8 @@ class HumanoidEnv(gym.Env, EzPickle):
         for _ in range(self.frame_skip):
             mujoco.mj_step(m, d)
             self._n_physics += 1
-            torque_cost += float(np.dot(d.actuator_force * self._inv_limit, d.actuator_force * self._inv_limit))
+            f = d.actuator_force
+            torque_cost += float(f @ (f * self._inv_limit2))
         torque_cost /= self.frame_skip * self.n_joints
         fall = self.fall_reason()
         q, v = self.state() if fall is None or "non-finite" not in fall else (None, None)
@@ -442,7 +446,7 @@ class HumanoidEnv(gym.Env, EzPickle):
             "reward_success": self.success_reward if success else 0.0,
         }
         reward = float(sum(terms.values()))
-        obs = self._observation() if q is not None else np.zeros(self.observation_space.shape)
+        obs = self._observation(q, v) if q is not None else np.zeros(self.observation_space.shape)
         info = self._info(fall=fall, success=success)
         info.update(terms)
         if self.render_mode == "human":

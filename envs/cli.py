@@ -25,7 +25,13 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 
     robot = Robot.load(args.robot)
     report = validate(
-        args.plan, robot=robot, video=args.video, camera=args.camera, settle=args.settle, print_report=True
+        args.plan,
+        robot=robot,
+        video=args.video,
+        camera=args.camera,
+        settle=args.settle,
+        time_scale=args.time_scale,
+        print_report=True,
     )
     if args.json:
         from natmo.io import to_jsonable
@@ -60,6 +66,7 @@ def register(subparsers) -> None:
     p.add_argument("--camera", default="side", choices=["side", "oblique", "back", "track"], help="video camera")
     p.add_argument("--robot", default="hrp2", help="robot name or YAML path the plan was made for (default: hrp2)")
     p.add_argument("--settle", type=float, default=0.5, help="hold the last posture this long after the plan [s]")
+    p.add_argument("--time-scale", type=float, default=1.0, help="run every step this many times slower (default 1)")
     p.add_argument("--json", default=None, help="also write the report as JSON to this file")
     p.set_defaults(func=_cmd_validate)
     e = subparsers.add_parser("example-plan", help="write a small hand-made Plan (no planner) to try `natmo validate`")

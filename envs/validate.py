@@ -8,8 +8,10 @@ with the step's stance contact forces). Contacts switch as the Plan says, at the
 
 * ``add`` of a hand closes it: the grasp weld switches on only if the grasp frame is within
   ``grasp_tolerance`` of a rung's axis; else the planned contact is *not made*;
-* ``add`` of a foot is checked: the sole must touch the terrain with its frame within
-  ``foot_tolerance`` of the planned placement;
+* ``add`` of a foot is checked: the sole frame must be within ``foot_tolerance`` of the planned
+  placement at the end of the step, and the sole must touch the terrain within ``touchdown``
+  seconds (a swing foot ends a few millimetres above the ground within tracking error; the next
+  step's feed-forward loads it);
 * ``remove`` of a hand opens it (the weld switches off); a foot is simply lifted by the motion.
 
 After the last step the final configuration is held for ``settle`` seconds. The Plan *succeeds*
@@ -231,8 +233,10 @@ def validate(
     grasp_tolerance: float = 0.03,
     foot_tolerance: float = 0.03,
     climb_tolerance: float = 0.05,
+    touchdown: float = 0.5,
     solver: str = "daqp",
     feedforward: bool = True,
+    time_scale: float = 1.0,
     print_report: bool = True,
 ) -> ValidationReport:
     """Execute a Plan in MuJoCo physics with the tracking controller and report how it went.
@@ -249,9 +253,13 @@ def validate(
         settle: Time the final configuration is held after the last step [s].
         grasp_tolerance: Largest grasp-frame distance to a rung axis for a grasp to attach [m].
         foot_tolerance: Largest sole-frame distance to its planned placement for a foot contact [m].
+        touchdown: A foot placed at the end of a step (within ``foot_tolerance``) must touch the
+            terrain within this time [s] (the next step's feed-forward loads it).
         climb_tolerance: Allowed shortfall of the base rise against the climbed height [m].
         solver: QP solver of the feed-forward's contact forces.
         feedforward: Use the inverse-dynamics feed-forward (False: PD only).
+        time_scale: Execute every step this many times slower than planned (> 0; 1 = as planned),
+            to tell a plan whose timing is too fast from one whose stances do not hold.
         print_report: Print the report.
 
     Raises:
@@ -267,7 +275,9 @@ def validate(
     m, d = env.model, env.data
     m.actuator_ctrllimited[:] = 0  # controls carry the feed-forward offset
     ctrl = TrackingController(robot, m, solver=solver, feedforward=feedforward)
-    trajectories = [Trajectory(robot, s.times, s.path) for s in plan.steps]
+    if not (isinstance(time_scale, int | float) and math.isfinite(time_scale) and time_scale > 0):
+        raise ConfigError(f"validate: time_scale must be a number > 0, got {time_scale!r}")
+    trajectories = [Trajectory(robot, np.asarray(s.times) * time_scale, s.path) for s in plan.steps]
     env.reset(seed=0, options={"q": trajectories[0].q0})
     writer, video_message = None, ""
     if video is not None:
@@ -284,6 +294,13 @@ def validate(
     base0 = float(d.xpos[env._base_body][2])
     dt = m.opt.timestep
     frictions = _geom_friction(m)
+
+    pending: dict[str, tuple[int, float]] = {}  # placed feet awaiting touchdown: (step, deadline [s])
+
+    def _not_touched(step_rep: StepReport, foot: str) -> None:
+        step_rep.contact_made = False
+        step_rep.message = f"planned contact not made: {foot} placed but not touching within {touchdown} s"
+        failures.append(f"step {step_rep.index}: {step_rep.message}")
 
     def run(traj: Trajectory, stance, duration: float, rep: StepReport) -> bool:
         nonlocal k_phys, fell
@@ -313,6 +330,15 @@ def validate(
             j = int(np.argmax(ratio))
             if ratio[j] > rep.peak_torque_ratio:
                 rep.peak_torque_ratio, rep.peak_torque_joint = float(ratio[j]), robot.joint_names[j]
+            if pending:
+                touching = env.foot_contacts()
+                for f, (k_step, deadline) in list(pending.items()):
+                    if touching.get(f):
+                        del pending[f]
+                        start[f] = env.site_position(f)[:2]  # slip counts from touchdown
+                    elif d.time > deadline:
+                        del pending[f]
+                        _not_touched(reports[k_step], f)
             if i % 5 == 0:
                 rep.friction_ratio = max(rep.friction_ratio, _friction_ratio(env, frictions))
                 rep.max_grasp_force = max(rep.max_grasp_force, _grasp_force(env))
@@ -331,7 +357,7 @@ def validate(
         rep = StepReport(idx, f"{ch.kind} {ch.name}" + (f" ({ch.target})" if ch.target else ""), traj.duration)
         reports.append(rep)
         stance = step.stance(robot)
-        missing = _missing_contacts(env, stance, foot_tolerance, started=k_phys > 0)
+        missing = _missing_contacts(env, stance, foot_tolerance, started=k_phys > 0, pending=pending)
         if missing:
             rep.message = f"stance contact(s) not in place at the start: {', '.join(missing)}"
             failures.append(f"step {idx}: {rep.message}")
@@ -339,8 +365,15 @@ def validate(
             failures.append(fell)
             break
         rep.contact_made = _apply_change(env, ch, foot_tolerance)
+        if rep.contact_made and ch.name not in env.grasped() and not env.foot_contacts().get(ch.name):
+            pending[ch.name] = (idx, float(d.time) + touchdown)  # placed; must touch down soon
         if rep.contact_made is False:
-            rep.message = f"planned contact not made: {ch.kind} {ch.name} at {ch.target or 'its pose'}"
+            where = ch.target or "its pose"
+            gap = ""
+            if ch.pose is not None:
+                gap = f" (its frame is {np.linalg.norm(env.site_position(ch.name) - ch.pose.translation):.3f} m away"
+                gap += ", touching)" if env.foot_contacts().get(ch.name) else ", not touching)"
+            rep.message = f"planned contact not made: {ch.kind} {ch.name} at {where}{gap}"
             failures.append(f"step {idx}: {rep.message}")
     if not fell and settle > 0:
         last = plan.steps[-1]
@@ -358,6 +391,10 @@ def validate(
             reports.append(rep)
             if not run(hold, stance, settle, rep):
                 failures.append(fell)
+    touching = env.foot_contacts()
+    for f, (k_step, _) in pending.items():
+        if not touching.get(f) and not fell:
+            _not_touched(reports[k_step], f)
     rise = float(d.xpos[env._base_body][2]) - base0
     climb = _climb_required(robot, plan) if terr.kind == "ladder" else 0.0
     if terr.kind == "ladder" and climb > 0 and rise < climb - climb_tolerance:
@@ -425,7 +462,7 @@ def _grasp_force(env) -> float:
     return float(np.max(np.abs(forces)))
 
 
-def _missing_contacts(env, stance, foot_tolerance: float, *, started: bool) -> list[str]:
+def _missing_contacts(env, stance, foot_tolerance: float, *, started: bool, pending: dict) -> list[str]:
     """Contacts of the stance that the simulation does not realize now.
 
     Before the first physics step (``started`` False) soles resting exactly on the terrain have no
@@ -441,7 +478,7 @@ def _missing_contacts(env, stance, foot_tolerance: float, *, started: bool) -> l
                     missing.append(f"{c.name} (no rung within {env.grasp_tolerance} m)")
         else:
             far = np.linalg.norm(env.site_position(c.name) - c.pose.translation) > foot_tolerance
-            if far or (started and not touching.get(c.name)):
+            if far or (started and c.name not in pending and not touching.get(c.name)):
                 missing.append(c.name)
     return missing
 
@@ -462,11 +499,9 @@ def _apply_change(env, change, foot_tolerance: float) -> bool | None:
         return attached
     if change.kind == "remove":
         return None
-    touching = env.foot_contacts().get(change.name)
     if change.pose is None:
-        return bool(touching)
-    near = np.linalg.norm(env.site_position(change.name) - change.pose.translation) <= foot_tolerance
-    return bool(touching) and bool(near)
+        return bool(env.foot_contacts().get(change.name))
+    return bool(np.linalg.norm(env.site_position(change.name) - change.pose.translation) <= foot_tolerance)
 
 
 def _climb_required(robot: Robot, plan: Plan) -> float:

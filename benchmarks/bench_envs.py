@@ -1,0 +1,89 @@
+"""Speed of the environments and the validator: simulated seconds per wall-clock second.
+
+Run: ``python benchmarks/bench_envs.py [--seconds 10] [--width 640 --height 480] [--no-render]``
+
+For each environment (``natmo/LadderClimb-v0``, ``natmo/FlatWalk-v0``) it steps zero actions (the
+robot stands; the physics, contacts, observation and reward are all computed as in training) for
+``--seconds`` of simulated time, without rendering and then rendering an ``rgb_array`` frame every
+environment step (50 frames per simulated second), and prints the real-time factor. Then it
+validates the hand-made foot-step Plan (tracking controller with inverse-dynamics feed-forward at
+the 500 Hz physics rate) without video. Everything runs in this one process, on one core (MuJoCo
+steps single-threaded). Target: >= 10x real time without rendering.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import gymnasium as gym  # noqa: E402
+import numpy as np  # noqa: E402
+from natmo.envs.render import rendering_available  # noqa: E402
+
+import natmo  # noqa: E402, F401  (registers the environments)
+
+
+def bench_env(env_id: str, seconds: float, *, render: bool, width: int, height: int) -> float:
+    """Simulated seconds per wall second of ``env_id`` standing with zero action."""
+    kwargs = {"render_mode": "rgb_array", "width": width, "height": height} if render else {}
+    env = gym.make(env_id, **kwargs)
+    env.reset(seed=0)
+    zero = np.zeros(env.action_space.shape, np.float32)
+    if render:
+        env.render()  # create the GL context outside the timing
+    n = int(round(seconds / env.unwrapped.dt))
+    t = time.perf_counter()
+    for _ in range(n):
+        _, _, term, trunc, _ = env.step(zero)
+        if render:
+            env.render()
+        if term or trunc:
+            env.reset()
+    wall = time.perf_counter() - t
+    env.close()
+    return n * env.unwrapped.dt / wall
+
+
+def bench_validate() -> tuple[float, float]:
+    """(simulated seconds, simulated seconds per wall second) of validating the foot-step Plan."""
+    from natmo.envs import plans
+    from natmo.envs.validate import validate
+    from natmo.planner.terrain import load_terrain
+
+    from natmo.robot import Robot
+
+    robot = Robot.load("hrp2")
+    plan = plans.foot_step_plan(robot, load_terrain("flat"))
+    t = time.perf_counter()
+    rep = validate(plan, robot=robot, print_report=False)
+    wall = time.perf_counter() - t
+    return rep.simulated_time, rep.simulated_time / wall
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=10.0, help="simulated seconds per measurement")
+    parser.add_argument("--width", type=int, default=640)
+    parser.add_argument("--height", type=int, default=480)
+    parser.add_argument("--no-render", action="store_true", help="skip the rendering measurements")
+    args = parser.parse_args()
+    ok, backend = (False, "skipped") if args.no_render else rendering_available()
+    print(f"natmo environments, {args.seconds:g} s simulated each (physics 500 Hz, policy 50 Hz)")
+    print(f"{'environment':24s} {'no render':>12s} {'rgb_array ' + f'{args.width}x{args.height}':>22s}")
+    for env_id in ("natmo/LadderClimb-v0", "natmo/FlatWalk-v0"):
+        plain = bench_env(env_id, args.seconds, render=False, width=args.width, height=args.height)
+        if ok:
+            rendered = bench_env(env_id, min(args.seconds, 2.0), render=True, width=args.width, height=args.height)
+            r = f"{rendered:8.2f}x ({backend})"
+        else:
+            r = f"n/a ({backend[:40]})"
+        print(f"{env_id:24s} {plain:11.1f}x {r:>22s}")
+    sim, factor = bench_validate()
+    print(f"validate(foot-step plan, {sim:.1f} s simulated, feed-forward every 2 ms): {factor:.1f}x real time")
+
+
+if __name__ == "__main__":
+    main()
