@@ -74,6 +74,7 @@ class ClimbingParams:
         momentum_vars: Coordinates minimizing ``L^T L`` under static equilibrium.
         bounds: Offsets ``(name, low, high)`` from nominal for the optimized coordinates [m, rad].
         regularization: See :func:`~natmo.primitives.posture.optimize_postures`.
+        max_change: Largest change of an optimized coordinate between via points [m, rad].
     """
 
     foot_rung: int = 0
@@ -81,7 +82,7 @@ class ClimbingParams:
     grasp_pitch: float = float(np.radians(-60.0))
     hand_width: float = 0.50
     foot_width: float = 0.18
-    duration: float = 2.0
+    duration: float = 5.0
     via_points: int = 30
     hand_clearance: float = 0.10
     foot_clearance: float = 0.12
@@ -89,6 +90,7 @@ class ClimbingParams:
     momentum_vars: tuple[str, ...] = DEFAULT_CLIMB_VARS
     bounds: tuple[tuple[str, float, float], ...] = tuple((k, *v) for k, v in DEFAULT_CLIMB_BOUNDS.items())
     regularization: float = 1e-3
+    max_change: float = 0.03
 
     def __post_init__(self):
         if not isinstance(self.via_points, int) or self.via_points < 3:
@@ -258,6 +260,7 @@ def climbing_step(robot: Robot, ladder, *, limb: str, params: ClimbingParams | N
         bounds={n: (lo, hi) for n, lo, hi in params.bounds},
         equilibrium=True,
         regularization=params.regularization,
+        max_change=params.max_change,
     )
     anchor = _ANCHOR[limb]
     r0, r1 = _rungs_for(params, stage), _rungs_for(params, stage + 1)
@@ -271,7 +274,9 @@ def check_feasibility(robot: Robot, step: ClimbingStep) -> dict[str, float]:
         ``min_margin`` (static-equilibrium margin under the 3-contact stance; >= 0 is balanced),
         ``end_margin`` (the first and last via points under the 4-contact stances), ``max_contact_error``
         (largest SE(3) error of the held contacts [m, rad]), ``max_limit_violation`` (largest joint
-        excursion beyond its range [rad]; 0 when within).
+        excursion beyond its range [rad]; 0 when within), ``max_joint_step`` (largest change of a
+        joint angle between consecutive via points [rad]) and ``max_velocity_ratio`` (largest
+        finite-difference joint speed over its velocity limit; <= 1 within the limits).
     """
     q = step.result.q
     moving = step.via_points[0].stance
@@ -288,7 +293,11 @@ def check_feasibility(robot: Robot, step: ClimbingStep) -> dict[str, float]:
         float(np.max(np.abs(step.start_stance.error(robot, q[0])))),
         float(np.max(np.abs(step.end_stance.error(robot, q[-1])))),
     )
+    dq = np.abs(np.diff(q[:, 7:], axis=0)) if len(q) > 1 else np.zeros((1, robot.n_joints))
+    dt = np.diff(step.result.times)[:, None] if len(q) > 1 else np.ones((1, 1))
     return {
+        "max_joint_step": float(dq.max()),
+        "max_velocity_ratio": float(np.max(dq / dt / robot.velocity_limit)),
         "min_margin": float(min(margins)),
         "end_margin": float(end),
         "max_contact_error": err,

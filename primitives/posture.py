@@ -149,6 +149,7 @@ class _ViaSolver:
 
     def __init__(self, opt: _Optimizer, vp: ViaPoint, q_prev: np.ndarray | None, dt: float, q_start: np.ndarray):
         self.opt, self.vp, self.q_prev, self.dt = opt, vp, q_prev, dt
+        self.q_start = q_start.copy()
         self.q_last = q_start.copy()
         self.q_fallback = opt.q_init
         self.nfev = 0
@@ -161,7 +162,9 @@ class _ViaSolver:
             return self._cache[1]
         self.nfev += 1
         q = None
-        for start in (self.q_last, self.q_fallback):  # the fallback: the primitive's initial configuration
+        # Start from the previous via point's posture (continuity: the same IK branch), then from the
+        # last evaluation's, then from the primitive's initial configuration.
+        for start in (self.q_start, self.q_last, self.q_fallback):
             try:
                 q = project(
                     self.opt.robot, start, self.vp.stance, coordinates=self.vp.coords, targets=eta, max_iter=30
@@ -249,6 +252,7 @@ def optimize_postures(
     bounds: dict[str, tuple[float, float]] | None = None,
     equilibrium: bool = False,
     regularization: float = 1e-3,
+    max_change: float | None = None,
     max_iter: int = 30,
 ) -> PostureResult:
     """Instantaneous posture optimization over a sequence of via points (see the module doc).
@@ -263,6 +267,8 @@ def optimize_postures(
             the optimized coordinates (default unbounded; joint limits are kept by projection).
         equilibrium: Constrain the momentum solve to static equilibrium (margin >= 0) and record
             the margin at every via point.
+        max_change: Largest change of an optimized coordinate from one via point to the next
+            [m or rad] (a trust region that keeps the path continuous); None: no limit.
         regularization: Weight of ``|x - x_nominal|^2`` beside ``L^T L`` (keeps the
             under-determined least-squares problem well posed) [(kg m^2/s)^2 per unit^2].
         max_iter: Iteration limit of each solver call.
@@ -299,6 +305,9 @@ def optimize_postures(
         im_idx, im_lo, im_hi = _resolve(robot, vp, momentum_vars, bounds, "momentum_vars")
         for n, i in zip(torque_vars + momentum_vars, np.concatenate([it_idx, im_idx]).astype(int), strict=True):
             s.eta[i] = vp.targets[i] + prev_offset.get(n, 0.0)
+        if max_change is not None and k > 0:
+            it_lo, it_hi = _trust(s.eta[it_idx], it_lo, it_hi, max_change)
+            im_lo, im_hi = _trust(s.eta[im_idx], im_lo, im_hi, max_change)
         s.eta[it_idx] = np.clip(s.eta[it_idx], it_lo, it_hi)
         s.eta[im_idx] = np.clip(s.eta[im_idx], im_lo, im_hi)
         if s.q_of(s.eta) is None:  # the warm start is out of reach: fall back to nominal
@@ -343,6 +352,14 @@ def optimize_postures(
         failures,
         time.perf_counter() - t0,
     )
+
+
+def _trust(x: np.ndarray, lo: np.ndarray, hi: np.ndarray, step: float) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds intersected with ``[x - step, x + step]`` (kept non-empty)."""
+    lo2, hi2 = np.maximum(lo, x - step), np.minimum(hi, x + step)
+    bad = lo2 > hi2
+    lo2[bad], hi2[bad] = lo[bad], hi[bad]
+    return lo2, hi2
 
 
 def _solve_torque(s: _ViaSolver, idx, lo, hi, max_iter: int) -> str:

@@ -57,7 +57,7 @@ DEFAULT_MOMENTUM_VARS = (
     "LARM_JOINT3",
 )
 DEFAULT_BOUNDS = {
-    "com_z": (-0.02, 0.05),
+    "com_z": (-0.02, 0.03),  # keeps the stance knee >= ~15 deg, off the straight-leg singularity
     "body_roll": (-0.2, 0.2),
     "body_pitch": (-0.2, 0.2),
     "CHEST_JOINT0": (-0.5, 0.5),

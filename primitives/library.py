@@ -1,0 +1,508 @@
+"""The primitive library: computed primitives as versioned files, and their build from specs.
+
+A :class:`Primitive` holds its name and kind, the contact schedule with the stances' contact
+placements, the coordinates it used, the objective and parameters, the nominal joint trajectory
+``path`` (``(K, nq)`` Pinocchio configurations) at ``times``, the costs and solver statistics, and
+what the planner needs to adapt it to actual terrain: ``anchor_contact`` (a contact held
+throughout), its placement ``anchor_pose`` when the path was computed, and ``moving_contact``
+(the planner moves the base by ``actual_anchor * anchor_pose^-1`` and projects onto the actual
+stance).
+
+Each primitive is one file ``<folder>/<name>.json`` (format ``natmo-primitive``, version
+:data:`PRIMITIVE_VERSION`) written atomically with :func:`natmo.io.write_versioned_json`; reading
+refuses with :class:`~natmo.errors.LibraryError` a file that is corrupt, of another format or
+version, made for another robot model, or inconsistent (path shape, times).
+
+A :class:`PrimitiveLibrary` is such a folder. :func:`build_primitive` computes a primitive from a
+:class:`~natmo.primitives.spec.PrimitiveSpec`; the builder of each kind is in :data:`BUILDERS`
+(``walking`` and ``climbing`` here; :func:`register_builder` adds others, e.g. ``reaching``).
+Adding a primitive computed elsewhere::
+
+    lib = PrimitiveLibrary(folder, robot)
+    lib.add(Primitive(name="reach", kind="reaching", path=q, times=t, anchor_contact="left_foot",
+                      anchor_pose=pose, moving_contact="right_hand", robot_hash=robot.model_hash, ...))
+    lib.save()
+
+The default folder is ``$NATMO_CACHE/primitives/<robot hash>`` with ``NATMO_CACHE`` defaulting to
+``~/.cache/natmo``.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pinocchio as pin
+
+from natmo.errors import ConfigError, LibraryError, NatmoError
+from natmo.io import read_versioned_json, write_versioned_json
+
+if TYPE_CHECKING:
+    from natmo.primitives.spec import PrimitiveSpec
+
+    from natmo.robot import Robot
+
+__all__ = [
+    "Primitive",
+    "PrimitiveLibrary",
+    "PRIMITIVE_FORMAT",
+    "PRIMITIVE_VERSION",
+    "BUILDERS",
+    "register_builder",
+    "build_primitive",
+    "default_library_dir",
+]
+
+PRIMITIVE_FORMAT = "natmo-primitive"
+PRIMITIVE_VERSION = 1
+
+
+def _se3_to_list(m: pin.SE3) -> list[float]:
+    return [*m.translation.tolist(), *pin.Quaternion(m.rotation).coeffs().tolist()]  # x y z qx qy qz qw
+
+
+def _se3_from_list(v) -> pin.SE3:
+    v = np.asarray(v, dtype=float)
+    if v.shape != (7,) or not np.all(np.isfinite(v)):
+        raise ValueError(f"a placement is 7 finite numbers (x y z qx qy qz qw), got {v.tolist()}")
+    return pin.SE3(pin.Quaternion(v[6], v[3], v[4], v[5]).normalized().toRotationMatrix(), v[:3])
+
+
+@dataclass
+class Primitive:
+    """A motion primitive: a nominal joint trajectory with everything needed to reuse it.
+
+    Attributes:
+        name: Library name (``walk_step_left``...).
+        kind: ``walking``, ``climbing`` or ``reaching``.
+        path: Configurations ``(K, nq)`` (Pinocchio convention).
+        times: Times of the configurations [s], ``(K,)``, strictly increasing.
+        anchor_contact: A contact held throughout.
+        anchor_pose: Its world placement when the path was computed.
+        moving_contact: The contact that moves (None when none does).
+        robot_hash: Model hash of the robot it was computed for.
+        schedule: The contact schedule ``[{"phase", "t_start", "t_end", "contacts"}]``.
+        stances: Contact name -> world placement (x y z qx qy qz qw) for each stance of the
+            schedule, one mapping per phase.
+        coordinates: Names of the coordinates used (``"all"``) and of the variable sets.
+        objective: The objective (names of what was minimized, over which sets, bounds).
+        parameters: The primitive's parameters (step length, rung spacing...).
+        cost: Costs and figures (``torque_integral``, ``L_peak``...).
+        stats: Solver statistics (evaluations, wall time, method, failures).
+        spec_digest: Hash of the spec it was built from (to tell an up-to-date file).
+        success: False when the optimization failed somewhere (``stats["failures"]`` says why).
+    """
+
+    name: str
+    kind: str
+    path: np.ndarray
+    times: np.ndarray
+    anchor_contact: str
+    anchor_pose: pin.SE3
+    moving_contact: str | None
+    robot_hash: str
+    schedule: list[dict] = field(default_factory=list)
+    stances: list[dict[str, list[float]]] = field(default_factory=list)
+    coordinates: dict[str, list[str]] = field(default_factory=dict)
+    objective: dict[str, Any] = field(default_factory=dict)
+    parameters: dict[str, Any] = field(default_factory=dict)
+    cost: dict[str, float] = field(default_factory=dict)
+    stats: dict[str, Any] = field(default_factory=dict)
+    spec_digest: str = ""
+    success: bool = True
+
+    def __post_init__(self):
+        self.path = np.asarray(self.path, dtype=float)
+        self.times = np.asarray(self.times, dtype=float)
+        if self.path.ndim != 2 or self.path.shape[0] < 1:
+            raise LibraryError(f"primitive {self.name!r}: path must be (K, nq) with K >= 1, got {self.path.shape}")
+        if self.times.shape != (self.path.shape[0],):
+            raise LibraryError(
+                f"primitive {self.name!r}: times has shape {self.times.shape}, path has {self.path.shape[0]} rows"
+            )
+        if not (np.all(np.isfinite(self.path)) and np.all(np.isfinite(self.times))):
+            raise LibraryError(f"primitive {self.name!r}: path or times not finite")
+        if np.any(np.diff(self.times) <= 0):
+            raise LibraryError(f"primitive {self.name!r}: times must increase strictly")
+
+    @property
+    def duration(self) -> float:
+        return float(self.times[-1] - self.times[0])
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "name": self.name,
+            "kind": self.kind,
+            "times": self.times,
+            "path": self.path,
+            "anchor_contact": self.anchor_contact,
+            "anchor_pose": _se3_to_list(self.anchor_pose),
+            "moving_contact": self.moving_contact,
+            "schedule": self.schedule,
+            "stances": self.stances,
+            "coordinates": self.coordinates,
+            "objective": self.objective,
+            "parameters": self.parameters,
+            "cost": self.cost,
+            "stats": self.stats,
+            "spec_digest": self.spec_digest,
+            "success": self.success,
+        }
+
+    def save(self, path: str | Path) -> Path:
+        """Write the primitive file atomically."""
+        return write_versioned_json(
+            path, fmt=PRIMITIVE_FORMAT, version=PRIMITIVE_VERSION, robot_hash=self.robot_hash, body=self.to_dict()
+        )
+
+    @classmethod
+    def load(cls, path: str | Path, *, robot: Robot | None = None) -> Primitive:
+        """Read a primitive file.
+
+        Args:
+            path: The file.
+            robot: When given, the file must have been made for this robot model (hash) and its
+                path must have ``robot.nq`` columns.
+
+        Raises:
+            LibraryError: Missing, corrupt, another format or version, another robot, or inconsistent.
+        """
+        doc = read_versioned_json(
+            path,
+            fmt=PRIMITIVE_FORMAT,
+            version=PRIMITIVE_VERSION,
+            robot_hash=None if robot is None else robot.model_hash,
+        )
+        try:
+            prim = cls(
+                name=doc["name"],
+                kind=doc["kind"],
+                path=np.array(doc["path"], dtype=float),
+                times=np.array(doc["times"], dtype=float),
+                anchor_contact=doc["anchor_contact"],
+                anchor_pose=_se3_from_list(doc["anchor_pose"]),
+                moving_contact=doc["moving_contact"],
+                robot_hash=doc["robot_hash"],
+                schedule=doc.get("schedule", []),
+                stances=doc.get("stances", []),
+                coordinates=doc.get("coordinates", {}),
+                objective=doc.get("objective", {}),
+                parameters=doc.get("parameters", {}),
+                cost=doc.get("cost", {}),
+                stats=doc.get("stats", {}),
+                spec_digest=doc.get("spec_digest", ""),
+                success=bool(doc.get("success", True)),
+            )
+        except LibraryError as exc:
+            raise LibraryError(f"{path}: {exc}") from None
+        except (KeyError, TypeError, ValueError) as exc:
+            raise LibraryError(f"{path}: corrupt primitive file ({type(exc).__name__}: {exc})") from None
+        if robot is not None and prim.path.shape[1] != robot.nq:
+            raise LibraryError(f"{path}: path has {prim.path.shape[1]} columns, the robot has nq = {robot.nq}")
+        return prim
+
+
+def default_library_dir(robot: Robot) -> Path:
+    """``$NATMO_CACHE/primitives/<robot hash>`` (``NATMO_CACHE`` defaults to ``~/.cache/natmo``)."""
+    base = Path(os.environ.get("NATMO_CACHE", Path.home() / ".cache" / "natmo"))
+    return base / "primitives" / robot.model_hash
+
+
+class PrimitiveLibrary:
+    """A folder of primitive files for one robot model.
+
+    Args:
+        folder: The folder (created on save).
+        robot: The robot; files for another model are refused.
+    """
+
+    def __init__(self, folder: str | Path, robot: Robot):
+        self.folder = Path(folder)
+        self.robot = robot
+        self._items: dict[str, Primitive] = {}
+
+    def file(self, name: str) -> Path:
+        return self.folder / f"{name}.json"
+
+    def load(self) -> PrimitiveLibrary:
+        """Read every ``*.json`` in the folder.
+
+        Raises:
+            LibraryError: A missing folder or a refused file (the message names it and why).
+        """
+        if not self.folder.is_dir():
+            raise LibraryError(f"{self.folder}: primitive library folder not found (run `natmo primitives build`)")
+        for path in sorted(self.folder.glob("*.json")):
+            prim = Primitive.load(path, robot=self.robot)
+            self._items[prim.name] = prim
+        return self
+
+    def save(self) -> list[Path]:
+        """Write every primitive (atomically, one file each)."""
+        return [p.save(self.file(p.name)) for p in self._items.values()]
+
+    def add(self, primitive: Primitive, *, save: bool = False) -> None:
+        """Add (or replace) a primitive.
+
+        Raises:
+            LibraryError: A failed primitive, or one made for another robot model.
+        """
+        if not primitive.success:
+            raise LibraryError(
+                f"primitive {primitive.name!r} failed and is not stored: {primitive.stats.get('failures', [])[:3]}"
+            )
+        if primitive.robot_hash != self.robot.model_hash:
+            raise LibraryError(
+                f"primitive {primitive.name!r} was made for robot model {primitive.robot_hash}, "
+                f"not {self.robot.model_hash}"
+            )
+        self._items[primitive.name] = primitive
+        if save:
+            primitive.save(self.file(primitive.name))
+
+    def get(self, name: str) -> Primitive:
+        """The named primitive (from memory, else from its file).
+
+        Raises:
+            LibraryError: No such primitive, or its file is refused.
+        """
+        if name not in self._items:
+            path = self.file(name)
+            if not path.is_file():
+                raise LibraryError(f"no primitive {name!r} in {self.folder}; it has {self.names()}")
+            self._items[name] = Primitive.load(path, robot=self.robot)
+        return self._items[name]
+
+    def names(self) -> list[str]:
+        """Names of the primitives in memory and in the folder."""
+        on_disk = {p.stem for p in self.folder.glob("*.json")} if self.folder.is_dir() else set()
+        return sorted(set(self._items) | on_disk)
+
+    def __contains__(self, name: str) -> bool:
+        return name in self.names()
+
+    def is_up_to_date(self, spec: PrimitiveSpec) -> bool:
+        """Whether the folder holds a readable file for ``spec`` built from the same spec content."""
+        try:
+            prim = Primitive.load(self.file(spec.name), robot=self.robot)
+        except LibraryError:
+            return False
+        return prim.spec_digest == spec.digest and prim.success
+
+    def build(
+        self,
+        specs: Iterable[PrimitiveSpec],
+        *,
+        force: bool = False,
+        progress: Callable[[str, str], None] | None = None,
+    ) -> dict[str, str]:
+        """Build the specs' primitives into the folder, skipping up-to-date files.
+
+        Args:
+            specs: The specs.
+            force: Rebuild even when up to date.
+            progress: Called with ``(name, status)`` after each primitive.
+
+        Returns:
+            Name -> ``"up to date"``, ``"built in X s"``, ``"failed: ..."`` or ``"skipped: ..."``.
+        """
+        out: dict[str, str] = {}
+        for spec in specs:
+            if not force and self.is_up_to_date(spec):
+                status = "up to date"
+            elif spec.kind not in BUILDERS:
+                status = f"skipped: no builder registered for kind {spec.kind!r}"
+            else:
+                t0 = time.perf_counter()
+                try:
+                    prim = build_primitive(self.robot, spec)
+                except NatmoError as exc:
+                    status = f"failed: {exc}"
+                else:
+                    if prim.success:
+                        self.add(prim, save=True)
+                        status = f"built in {time.perf_counter() - t0:.1f} s"
+                    else:
+                        status = f"failed: {prim.stats.get('failures', [])[:2]}"
+            out[spec.name] = status
+            if progress is not None:
+                progress(spec.name, status)
+        return out
+
+
+# ---------------------------------------------------------------------------------------- builders
+BUILDERS: dict[str, Callable[[Robot, PrimitiveSpec], Primitive]] = {}
+
+
+def register_builder(kind: str, builder: Callable[[Robot, PrimitiveSpec], Primitive]) -> None:
+    """Register the function that computes primitives of a kind (``builder(robot, spec) -> Primitive``)."""
+    BUILDERS[kind] = builder
+
+
+def build_primitive(robot: Robot, spec: PrimitiveSpec) -> Primitive:
+    """Compute the primitive a spec describes.
+
+    Returns:
+        The primitive; ``success`` is False (with the solver's reasons in ``stats["failures"]``)
+        when some via point failed.
+
+    Raises:
+        ConfigError: Unknown kind (no builder) or bad parameters.
+        InfeasibleError: A stance out of reach.
+    """
+    if spec.kind not in BUILDERS:
+        raise ConfigError(f"{spec.source}: no builder registered for kind {spec.kind!r} (have {sorted(BUILDERS)})")
+    prim = BUILDERS[spec.kind](robot, spec)
+    prim.spec_digest = spec.digest
+    return prim
+
+
+def _stance_poses(stances) -> list[dict[str, list[float]]]:
+    return [{c.name: _se3_to_list(c.pose) for c in st.contacts} for st in stances]
+
+
+def _unique_stances(via_points) -> list:
+    out = []
+    for vp in via_points:
+        if not out or out[-1] is not vp.stance:
+            out.append(vp.stance)
+    return out
+
+
+def _stats(res, method: str) -> dict[str, Any]:
+    return {
+        "method": method,
+        "nfev": res.nfev,
+        "wall_time_s": res.wall_time,
+        "via_points": len(res.times),
+        "failures": [f"{k}: {msg}" for k, msg in res.failures],
+        "statuses": sorted({s.torque_status for s in res.stats} | {s.momentum_status for s in res.stats}),
+    }
+
+
+def _build_walking(robot: Robot, spec: PrimitiveSpec) -> Primitive:
+    from natmo.primitives.walking import walking_metrics, walking_step
+
+    params = spec.walking_params()
+    side = spec.parameters.get("side", "left")
+    step = walking_step(robot, side=side, params=params)
+    res = step.result
+    ok = res.success and len(res.q) == params.via_points
+    if not ok and not res.failures:
+        res.failures.append((len(res.q), "stopped early"))
+    cost = walking_metrics(robot, step) if len(res.q) else {}
+    return Primitive(
+        name=spec.name,
+        kind="walking",
+        path=res.q if len(res.q) else np.zeros((1, robot.nq)),
+        times=res.times if len(res.q) else np.zeros(1),
+        anchor_contact=step.stance_foot,
+        anchor_pose=step.anchor_pose,
+        moving_contact=step.swing_foot,
+        robot_hash=robot.model_hash,
+        schedule=step.phases(),
+        stances=_stance_poses(_unique_stances(step.via_points)),
+        coordinates={
+            "all": list(step.via_points[0].coords.names),
+            "single_support": list(next(vp.coords.names for vp in step.via_points if vp.phase == "single_support")),
+            "torque_vars": list(params.torque_vars),
+            "momentum_vars": list(params.momentum_vars),
+        },
+        objective={
+            "torque": "static tau^T tau per via point (eq. 10) over torque_vars",
+            "momentum": "L^T L per via point (eq. 11, backward differences) over momentum_vars",
+            "bounds": {n: [lo, hi] for n, lo, hi in params.bounds},
+            "regularization": params.regularization,
+        },
+        parameters={
+            "side": side,
+            **{
+                k: getattr(params, k)
+                for k in ("stride", "step_height", "double_support", "single_support", "via_points", "com_shift")
+            },
+        },
+        cost=cost,
+        stats=_stats(res, "instantaneous posture optimization: bounded Brent (tau) + TRF least squares (L)"),
+        success=ok,
+    )
+
+
+def _build_climbing(robot: Robot, spec: PrimitiveSpec) -> Primitive:
+    from natmo.planner.terrain import load_terrain
+    from natmo.primitives.climbing import check_feasibility, climbing_step
+
+    params = spec.climbing_params()
+    terrain_name = spec.parameters.get("terrain", "ladder")
+    try:
+        terrain = load_terrain(terrain_name, offsets=None)
+        n = len(terrain.ladder.rungs)
+        terrain = load_terrain(terrain_name, offsets=np.zeros(n))
+    except (AttributeError, TypeError):
+        raise ConfigError(f"{spec.source}: parameters.terrain {terrain_name!r} is not a ladder") from None
+    step = climbing_step(robot, terrain.ladder, limb=spec.parameters["limb"], params=params)
+    res = step.result
+    ok = res.success and len(res.q) == params.via_points
+    if not ok and not res.failures:
+        res.failures.append((len(res.q), "stopped early"))
+    cost: dict[str, float] = {}
+    if len(res.q):
+        lnorm = np.linalg.norm(res.momentum, axis=1)
+        cost = {
+            "L_peak": float(lnorm.max()),
+            "L_mean": float(lnorm.mean()),
+            "torque_integral": res.torque_integral,
+            **check_feasibility(robot, step),
+        }
+        if cost["min_margin"] < 0 or cost["end_margin"] < 0 or cost["max_contact_error"] > 1e-6:
+            ok = False
+            res.failures.append((-1, f"feasibility check failed: {cost}"))
+    ladder = terrain.ladder
+    return Primitive(
+        name=spec.name,
+        kind="climbing",
+        path=res.q if len(res.q) else np.zeros((1, robot.nq)),
+        times=res.times if len(res.q) else np.zeros(1),
+        anchor_contact=step.anchor_contact,
+        anchor_pose=step.anchor_pose,
+        moving_contact=step.limb,
+        robot_hash=robot.model_hash,
+        schedule=step.phases(),
+        stances=_stance_poses([step.start_stance, step.via_points[0].stance, step.end_stance]),
+        coordinates={"all": list(step.via_points[0].coords.names), "momentum_vars": list(params.momentum_vars)},
+        objective={
+            "momentum": "L^T L per via point (eq. 11, backward differences) over momentum_vars, "
+            "subject to static equilibrium with friction (margin >= 0)",
+            "bounds": {n: [lo, hi] for n, lo, hi in params.bounds},
+            "regularization": params.regularization,
+        },
+        parameters={
+            "limb": step.limb,
+            "terrain": str(terrain_name),
+            "rung_spacing": float(ladder.spacing),
+            "rungs": {k: list(v) for k, v in step.rungs.items()},
+            **{
+                k: getattr(params, k)
+                for k in (
+                    "foot_rung",
+                    "hand_offset",
+                    "grasp_pitch",
+                    "hand_width",
+                    "foot_width",
+                    "duration",
+                    "via_points",
+                )
+            },
+        },
+        cost=cost,
+        stats=_stats(res, "instantaneous posture optimization: TRF least squares, SLSQP under equilibrium"),
+        success=ok,
+    )
+
+
+register_builder("walking", _build_walking)
+register_builder("climbing", _build_climbing)

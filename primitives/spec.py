@@ -1,0 +1,271 @@
+"""Primitive specifications: a motion primitive stated in YAML (``configs/primitives/*.yaml``).
+
+A spec file::
+
+    format: 1
+    name: walk_step_left            # the library entry's name
+    kind: walking                   # walking | climbing | reaching
+    parameters:                     # kind-specific (see below); units SI, angles in degrees where *_deg
+      side: left
+      stride: 0.25
+      via_points: 70
+    objective:                      # which coordinates minimize what (names from natmo.robot.coordinates_for)
+      torque_vars: [com_z]          # tau^T tau (eq. 10)
+      momentum_vars: [body_roll, body_pitch, CHEST_JOINT0, RARM_JOINT0, RARM_JOINT3, LARM_JOINT0, LARM_JOINT3]
+      bounds: {com_z: [-0.02, 0.03]}   # offsets from nominal [m, rad]
+
+Parameters per kind (every key optional, defaults from :class:`~natmo.primitives.walking.WalkingParams`
+and :class:`~natmo.primitives.climbing.ClimbingParams`):
+
+* walking: ``side`` (left/right: the swing foot), ``stride``, ``step_height``, ``double_support``,
+  ``single_support``, ``via_points``, ``com_shift``; objective keys ``torque_vars``,
+  ``momentum_vars``, ``bounds``, ``regularization``.
+* climbing: ``limb`` (left_hand/right_hand/left_foot/right_foot), ``terrain`` (a shipped terrain
+  name or path; its rungs are made even), ``foot_rung``, ``hand_offset``, ``grasp_pitch_deg``,
+  ``hand_width``, ``foot_width``, ``duration``, ``via_points``, ``hand_clearance``,
+  ``foot_clearance``, ``lift``; objective keys ``momentum_vars``, ``bounds``, ``regularization``.
+* reaching: free-form ``parameters`` and ``objective`` mappings, read by the reaching builder
+  (``natmo.primitives.reaching``); only ``via_points`` is checked here.
+
+Errors are :class:`~natmo.errors.ConfigError` naming the file and the key
+(``configs/primitives/walk.yaml: parameters.via_points must be an integer >= 1, got 0``).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import yaml
+
+from natmo.errors import ConfigError
+
+if TYPE_CHECKING:
+    from natmo.robot import Robot
+
+__all__ = ["PrimitiveSpec", "load_spec", "parse_spec", "builtin_specs", "SPEC_FORMAT", "KINDS", "known_coordinates"]
+
+SPEC_FORMAT = 1
+KINDS = ("walking", "climbing", "reaching")
+
+_WALK_PARAMS = {"side", "stride", "step_height", "double_support", "single_support", "via_points", "com_shift"}
+_CLIMB_PARAMS = {
+    "limb",
+    "terrain",
+    "foot_rung",
+    "hand_offset",
+    "grasp_pitch_deg",
+    "hand_width",
+    "foot_width",
+    "duration",
+    "via_points",
+    "hand_clearance",
+    "foot_clearance",
+    "lift",
+}
+_OBJECTIVE = {
+    "walking": {"torque_vars", "momentum_vars", "bounds", "regularization"},
+    "climbing": {"momentum_vars", "bounds", "regularization"},
+}
+_INT_PARAMS = {"via_points", "foot_rung", "hand_offset"}
+
+
+@dataclass(frozen=True)
+class PrimitiveSpec:
+    """A parsed primitive spec.
+
+    Attributes:
+        name: Library entry name.
+        kind: ``walking``, ``climbing`` or ``reaching``.
+        parameters: Kind-specific parameters (checked for walking and climbing).
+        objective: Variable sets, bounds and weights.
+        source: The file it came from (or ``"<dict>"``).
+        raw: The mapping as read (for hashing and the library file).
+    """
+
+    name: str
+    kind: str
+    parameters: dict[str, Any]
+    objective: dict[str, Any]
+    source: str = "<dict>"
+    raw: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
+
+    @property
+    def digest(self) -> str:
+        """Hash of the spec's content: a library file built from another spec is out of date."""
+        blob = json.dumps(
+            {"name": self.name, "kind": self.kind, "p": self.parameters, "o": self.objective},
+            sort_keys=True,
+            default=str,
+        )
+        return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+    def walking_params(self):
+        """:class:`~natmo.primitives.walking.WalkingParams` of a walking spec."""
+        from natmo.primitives.walking import DEFAULT_BOUNDS, WalkingParams
+
+        p = {k: v for k, v in self.parameters.items() if k != "side"}
+        o = self.objective
+        bounds = dict(DEFAULT_BOUNDS)
+        bounds.update({k: tuple(v) for k, v in o.get("bounds", {}).items()})
+        kw: dict[str, Any] = {"bounds": tuple((k, *v) for k, v in bounds.items())}
+        for key in ("torque_vars", "momentum_vars"):
+            if key in o:
+                kw[key] = tuple(o[key])
+        if "regularization" in o:
+            kw["regularization"] = o["regularization"]
+        return _construct(WalkingParams, self.source, {**p, **kw})
+
+    def climbing_params(self):
+        """:class:`~natmo.primitives.climbing.ClimbingParams` of a climbing spec."""
+        from natmo.primitives.climbing import DEFAULT_CLIMB_BOUNDS, ClimbingParams
+
+        p = {k: v for k, v in self.parameters.items() if k not in ("limb", "terrain", "grasp_pitch_deg")}
+        if "grasp_pitch_deg" in self.parameters:
+            p["grasp_pitch"] = float(np.radians(self.parameters["grasp_pitch_deg"]))
+        o = self.objective
+        bounds = dict(DEFAULT_CLIMB_BOUNDS)
+        bounds.update({k: tuple(v) for k, v in o.get("bounds", {}).items()})
+        p["bounds"] = tuple((k, *v) for k, v in bounds.items())
+        if "momentum_vars" in o:
+            p["momentum_vars"] = tuple(o["momentum_vars"])
+        if "regularization" in o:
+            p["regularization"] = o["regularization"]
+        return _construct(ClimbingParams, self.source, p)
+
+
+def _construct(cls, where: str, kw: dict):
+    try:
+        return cls(**kw)
+    except ConfigError as exc:
+        raise ConfigError(f"{where}: {exc}") from None
+
+
+def _num(d: dict, key: str, where: str) -> None:
+    v = d[key]
+    if key in _INT_PARAMS:
+        if isinstance(v, bool) or not isinstance(v, int) or v < (1 if key == "via_points" else 0):
+            lo = 1 if key == "via_points" else 0
+            raise ConfigError(f"{where}: parameters.{key} must be an integer >= {lo}, got {v!r}")
+        return
+    if isinstance(v, bool) or not isinstance(v, int | float) or not np.isfinite(v):
+        raise ConfigError(f"{where}: parameters.{key} must be a finite number, got {v!r}")
+
+
+def known_coordinates(robot: Robot) -> set[str]:
+    """Every coordinate name the robot's contact modes can use (``com_z``, ``body_pitch``, joints, ``rh_x``...)."""
+    from natmo.robot import Stance, coordinates_for
+
+    q = robot.posture("half_sitting")
+    names: set[str] = set()
+    feet = [c for c in robot.contact_names if c.endswith("foot")]
+    for foot in feet:
+        st = Stance.from_configuration(robot, q, [foot])
+        for arms in ("pose", "joints"):
+            names.update(coordinates_for(robot, st, arms=arms).names)
+    return names
+
+
+def parse_spec(raw: Any, *, source: str = "<dict>", robot: Robot | None = None) -> PrimitiveSpec:
+    """Check and parse a spec mapping.
+
+    Args:
+        raw: The mapping (as read from YAML).
+        source: Where it came from (for messages).
+        robot: When given, coordinate names in the objective are checked against its coordinates.
+
+    Raises:
+        ConfigError: Malformed spec, naming the key.
+    """
+    where = source
+    if not isinstance(raw, dict):
+        raise ConfigError(f"{where}: a primitive spec must be a mapping, got {type(raw).__name__}")
+    allowed = {"format", "name", "kind", "parameters", "objective", "description"}
+    unknown = sorted(set(raw) - allowed)
+    if unknown:
+        raise ConfigError(f"{where}: unknown key(s) {unknown}; allowed: {sorted(allowed)}")
+    if raw.get("format", SPEC_FORMAT) != SPEC_FORMAT:
+        raise ConfigError(f"{where}: format must be {SPEC_FORMAT}, got {raw.get('format')!r}")
+    name = raw.get("name")
+    if not isinstance(name, str) or not name or not all(ch.isalnum() or ch in "_-" for ch in name):
+        raise ConfigError(f"{where}: name must be a non-empty identifier (letters, digits, _ -), got {name!r}")
+    kind = raw.get("kind")
+    if kind not in KINDS:
+        raise ConfigError(f"{where}: kind must be one of {list(KINDS)}, got {kind!r}")
+    params = raw.get("parameters", {}) or {}
+    objective = raw.get("objective", {}) or {}
+    for key, val in (("parameters", params), ("objective", objective)):
+        if not isinstance(val, dict):
+            raise ConfigError(f"{where}: {key} must be a mapping, got {type(val).__name__}")
+    if kind in ("walking", "climbing"):
+        allowed_p = _WALK_PARAMS if kind == "walking" else _CLIMB_PARAMS
+        bad = sorted(set(params) - allowed_p)
+        if bad:
+            raise ConfigError(f"{where}: unknown parameter(s) {bad} for kind {kind}; allowed: {sorted(allowed_p)}")
+        bad = sorted(set(objective) - _OBJECTIVE[kind])
+        if bad:
+            raise ConfigError(
+                f"{where}: unknown objective key(s) {bad} for kind {kind}; allowed: {sorted(_OBJECTIVE[kind])}"
+            )
+        for key in params:
+            if key not in ("side", "limb", "terrain"):
+                _num(params, key, where)
+    elif "via_points" in params:
+        _num(params, "via_points", where)
+    if kind == "walking" and params.get("side", "left") not in ("left", "right"):
+        raise ConfigError(f"{where}: parameters.side must be 'left' or 'right', got {params.get('side')!r}")
+    if kind == "climbing":
+        limbs = ("left_hand", "right_hand", "left_foot", "right_foot")
+        if params.get("limb") not in limbs:
+            raise ConfigError(f"{where}: parameters.limb must be one of {list(limbs)}, got {params.get('limb')!r}")
+    for key in ("torque_vars", "momentum_vars"):
+        if key in objective:
+            names = objective[key]
+            if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+                raise ConfigError(f"{where}: objective.{key} must be a list of coordinate names, got {names!r}")
+    bounds = objective.get("bounds", {})
+    if not isinstance(bounds, dict):
+        raise ConfigError(f"{where}: objective.bounds must be a mapping name -> [low, high], got {bounds!r}")
+    for n, b in bounds.items():
+        ok = isinstance(b, list | tuple) and len(b) == 2 and all(isinstance(x, int | float) for x in b)
+        if not ok or not b[0] <= b[1]:
+            raise ConfigError(f"{where}: objective.bounds.{n} must be [low, high] with low <= high, got {b!r}")
+    if "regularization" in objective:
+        r = objective["regularization"]
+        if isinstance(r, bool) or not isinstance(r, int | float) or r < 0:
+            raise ConfigError(f"{where}: objective.regularization must be a number >= 0, got {r!r}")
+    if robot is not None and kind in ("walking", "climbing"):
+        known = known_coordinates(robot)
+        for key in ("torque_vars", "momentum_vars", "bounds"):
+            bad = sorted(set(objective.get(key, [])) - known)
+            if bad:
+                raise ConfigError(f"{where}: objective.{key}: unknown coordinate name(s) {bad}; known: {sorted(known)}")
+    return PrimitiveSpec(name, kind, dict(params), dict(objective), source, raw)
+
+
+def load_spec(path: str | Path, *, robot: Robot | None = None) -> PrimitiveSpec:
+    """Read and parse a spec file.
+
+    Raises:
+        ConfigError: Missing, not YAML, or malformed.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"{path}: primitive spec not found")
+    try:
+        raw = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not valid YAML: {exc}") from None
+    return parse_spec(raw, source=str(path), robot=robot)
+
+
+def builtin_specs() -> list[Path]:
+    """The spec files shipped in ``configs/primitives/``, sorted by name."""
+    from importlib import resources
+
+    folder = resources.files("natmo.configs") / "primitives"
+    return sorted(Path(str(p)) for p in folder.iterdir() if str(p).endswith(".yaml"))

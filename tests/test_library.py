@@ -1,0 +1,164 @@
+"""Primitive specs, files and the library: round trip, refusals, caching, bad input, the CLI."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from natmo.primitives.library import PRIMITIVE_VERSION, Primitive, PrimitiveLibrary, build_primitive
+from natmo.primitives.spec import builtin_specs, load_spec, parse_spec
+
+from natmo.cli import main
+from natmo.errors import ConfigError, InfeasibleError, LibraryError
+
+NAMES = {
+    "walk_step_left",
+    "walk_step_right",
+    "ladder_left_hand_up",
+    "ladder_right_hand_up",
+    "ladder_left_foot_up",
+    "ladder_right_foot_up",
+}
+
+
+def small_walk(name: str = "walk_test", via_points: int = 8, **params) -> dict:
+    return {
+        "format": 1,
+        "name": name,
+        "kind": "walking",
+        "parameters": {"side": "left", "via_points": via_points, **params},
+        "objective": {"torque_vars": ["com_z"], "momentum_vars": ["body_pitch", "RARM_JOINT0", "LARM_JOINT0"]},
+    }
+
+
+@pytest.fixture(scope="module")
+def built(robot, tmp_path_factory):
+    folder = tmp_path_factory.mktemp("lib")
+    lib = PrimitiveLibrary(folder, robot)
+    status = lib.build([parse_spec(small_walk(), robot=robot)])
+    return lib, status
+
+
+def test_shipped_specs_parse(robot):
+    specs = [load_spec(p, robot=robot) for p in builtin_specs()]
+    assert NAMES <= {s.name for s in specs}
+    walk = next(s for s in specs if s.name == "walk_step_left")
+    assert walk.walking_params().via_points == 70
+
+
+def test_build_writes_a_file_that_round_trips(robot, built):
+    lib, status = built
+    assert status["walk_test"].startswith("built")
+    prim = lib.get("walk_test")
+    again = Primitive.load(lib.file("walk_test"), robot=robot)
+    assert again.path.shape == (8, robot.nq)
+    np.testing.assert_array_equal(again.path, prim.path)
+    np.testing.assert_array_equal(again.times, prim.times)
+    assert again.anchor_contact == "right_foot" and again.moving_contact == "left_foot"
+    assert again.anchor_pose.isApprox(prim.anchor_pose, 1e-12)
+    assert again.robot_hash == robot.model_hash
+    assert [ph["phase"] for ph in again.schedule] == ["double_support_1", "single_support", "double_support_2"]
+    assert again.coordinates["torque_vars"] == ["com_z"]
+    assert again.cost["L_peak"] >= 0 and again.stats["nfev"] > 0
+    assert "walk_test" in PrimitiveLibrary(lib.folder, robot).load().names()
+
+
+def test_up_to_date_files_are_skipped_and_changed_specs_rebuilt(robot, built):
+    lib, _ = built
+    assert lib.build([parse_spec(small_walk(), robot=robot)])["walk_test"] == "up to date"
+    changed = parse_spec(small_walk(stride=0.2), robot=robot)
+    assert not lib.is_up_to_date(changed)
+
+
+def test_stale_corrupt_and_wrong_version_files_are_refused(robot, built, tmp_path):
+    lib, _ = built
+    doc = json.loads(lib.file("walk_test").read_text())
+    stale = tmp_path / "stale.json"
+    stale.write_text(json.dumps({**doc, "robot_hash": "0123456789abcdef"}))
+    with pytest.raises(LibraryError, match="stale"):
+        Primitive.load(stale, robot=robot)
+    corrupt = tmp_path / "corrupt.json"
+    corrupt.write_text(lib.file("walk_test").read_text()[:500])
+    with pytest.raises(LibraryError, match="corrupt"):
+        Primitive.load(corrupt, robot=robot)
+    old = tmp_path / "old.json"
+    old.write_text(json.dumps({**doc, "version": PRIMITIVE_VERSION + 1}))
+    with pytest.raises(LibraryError, match="version"):
+        Primitive.load(old, robot=robot)
+    bad_shape = tmp_path / "shape.json"
+    bad_shape.write_text(json.dumps({**doc, "times": doc["times"][:-1]}))
+    with pytest.raises(LibraryError, match="times"):
+        Primitive.load(bad_shape, robot=robot)
+    missing_key = tmp_path / "missing.json"
+    missing_key.write_text(json.dumps({k: v for k, v in doc.items() if k != "anchor_pose"}))
+    with pytest.raises(LibraryError, match="corrupt"):
+        Primitive.load(missing_key, robot=robot)
+
+
+def test_add_primitive_from_a_computed_trajectory(robot, tmp_path):
+    q = np.tile(robot.posture("half_sitting"), (3, 1))
+    prim = Primitive(
+        name="still",
+        kind="reaching",
+        path=q,
+        times=np.array([0.0, 0.5, 1.0]),
+        anchor_contact="left_foot",
+        anchor_pose=pin.SE3.Identity(),
+        moving_contact="right_hand",
+        robot_hash=robot.model_hash,
+    )
+    lib = PrimitiveLibrary(tmp_path, robot)
+    lib.add(prim, save=True)
+    assert PrimitiveLibrary(tmp_path, robot).get("still").path.shape == (3, robot.nq)
+    failed = Primitive(**{**prim.__dict__, "name": "bad", "success": False, "stats": {"failures": ["3: no"]}})
+    with pytest.raises(LibraryError, match="failed"):
+        lib.add(failed)
+    other = Primitive(**{**prim.__dict__, "name": "other", "robot_hash": "feedfacefeedface"})
+    with pytest.raises(LibraryError, match="robot model"):
+        lib.add(other)
+    with pytest.raises(LibraryError, match="no primitive"):
+        lib.get("nothing")
+
+
+@pytest.mark.parametrize(
+    ("change", "match"),
+    [
+        ({"parameters": {"side": "left", "via_points": 0}}, "parameters.via_points"),
+        ({"parameters": {"side": "left", "stridee": 0.2}}, "stridee"),
+        ({"objective": {"torque_vars": ["com_w"]}}, "objective.torque_vars.*com_w"),
+        ({"objective": {"momentum_vars": ["RARM_JOINT9"]}}, "RARM_JOINT9"),
+        ({"kind": "dancing"}, "kind"),
+        ({"objective": {"bounds": {"com_z": [0.1, -0.1]}}}, "objective.bounds.com_z"),
+        ({"parameters": {"side": "middle"}}, "parameters.side"),
+    ],
+)
+def test_bad_spec_is_a_config_error_naming_the_key(robot, change, match):
+    with pytest.raises(ConfigError, match=match):
+        parse_spec({**small_walk(), **change}, source="test.yaml", robot=robot)
+
+
+def test_climbing_spec_needs_a_limb(robot):
+    raw = {"name": "c", "kind": "climbing", "parameters": {"limb": "tail"}}
+    with pytest.raises(ConfigError, match="parameters.limb"):
+        parse_spec(raw, robot=robot)
+
+
+def test_unreachable_spec_fails_with_a_reason(robot, tmp_path):
+    spec = parse_spec(small_walk(name="far", stride=2.0), robot=robot)
+    with pytest.raises(InfeasibleError):
+        build_primitive(robot, spec)
+    lib = PrimitiveLibrary(tmp_path, robot)
+    assert lib.build([spec])["far"].startswith("failed")
+    assert "far" not in lib.names()
+
+
+def test_cli_show_prints_and_plots(robot, built, tmp_path, capsys):
+    lib, _ = built
+    png = tmp_path / "walk.png"
+    assert main(["primitives", "show", "walk_test", "--out", str(lib.folder), "--png", str(png)]) == 0
+    out = capsys.readouterr().out
+    assert "walk_test (walking)" in out and "single_support" in out
+    assert png.stat().st_size > 10_000
+    assert main(["primitives", "show", "nothing", "--out", str(lib.folder)]) == 2
