@@ -165,14 +165,20 @@ class StanceSpace:
         return q_from_x(self.x(state))
 
     def project(self, x: np.ndarray) -> np.ndarray | None:
-        """Project an ambient vector onto the stance with OMPL's Newton projection (None if it fails)."""
+        """Project an ambient vector onto the stance with OMPL's Newton projection (None if it fails).
+
+        The result lies within the ambient bounds (joint limits): a projection that leaves them is
+        clipped and projected again, up to three times.
+        """
         y = np.ascontiguousarray(np.clip(x, self.low, self.high), dtype=float)
-        ok = self.constraint.project(y)
-        if not ok or not np.all(np.isfinite(y)):
-            return None
-        if np.any(y < self.low - 1e-9) or np.any(y > self.high + 1e-9):
-            return None
-        return y
+        for _ in range(3):  # a projection that leaves the bounds is clipped and projected again
+            ok = self.constraint.project(y)
+            if not ok or not np.all(np.isfinite(y)):
+                return None
+            if np.all(y >= self.low - 1e-9) and np.all(y <= self.high + 1e-9):
+                return y
+            y = np.ascontiguousarray(np.clip(y, self.low, self.high))
+        return None
 
     def interpolate(self, a, b, t: float):
         """OMPL's geodesic interpolation on the manifold between states ``a`` and ``b`` (new state)."""

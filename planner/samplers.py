@@ -32,7 +32,7 @@ import numpy as np
 import pinocchio as pin
 from natmo.planner.constraint import q_from_x, x_from_q
 
-from natmo.errors import ConfigError
+from natmo.errors import ConfigError, ProjectionError
 
 if TYPE_CHECKING:
     from natmo.planner.constraint import StanceSpace
@@ -79,23 +79,46 @@ class InterpolatedNominalPath:
 
 
 def interpolated_nominal_path(
-    robot: Robot, stance: Stance, q_start: np.ndarray, q_goal: np.ndarray, *, waypoints: int = 8
+    robot: Robot,
+    stance: Stance,
+    q_start: np.ndarray,
+    q_goal: np.ndarray,
+    *,
+    waypoints: int = 8,
+    swing_frame: str | None = None,
+    lift: float = 0.05,
 ) -> InterpolatedNominalPath:
-    """Interpolate start -> goal in the ambient coordinates and project each point onto ``stance``.
+    """A stand-in nominal path from the step's two ends (until primitives are wired in).
 
-    Points whose projection fails are left out. Times are one second from start to goal.
-    Anchored to the stance's first contact, at its actual pose (so adapting it changes nothing).
+    Joint-space interpolation from start to goal; each inner point is projected onto ``stance``
+    (natmo's IK) with its CoM (xy) on the straight line between the two ends' CoMs (both
+    balanced) and, if ``swing_frame`` is given, that frame on the straight line between its two
+    end positions lifted by ``lift * sin(pi t)`` [m]. A point whose projection fails keeps its
+    unprojected value (the planner projects again with OMPL, or drops it). Times: one second.
+    Anchored to the stance's first contact at its actual pose (adapting it changes nothing).
     """
-    xa, xb = x_from_q(q_start), x_from_q(q_goal)
+    from natmo.robot.coordinates import CoM, CoordinateSet, FramePosition
     from natmo.robot.ik import project
 
+    xa, xb = x_from_q(q_start), x_from_q(q_goal)
+    ca, cb = robot.com(q_start)[:2], robot.com(q_goal)[:2]
+    items: list = [CoM("xy")]
+    if swing_frame is not None:
+        pa = robot.frame_placement(q_start, swing_frame).translation
+        pb = robot.frame_placement(q_goal, swing_frame).translation
+        items.append(FramePosition(swing_frame, "swing"))
+    coords = CoordinateSet(robot, items)
     path = [np.asarray(q_start, dtype=float)]
     for t in np.linspace(0.0, 1.0, waypoints)[1:-1]:
         q = q_from_x((1 - t) * xa + t * xb)
+        target = (1 - t) * ca + t * cb
+        if swing_frame is not None:
+            target = np.concatenate([target, (1 - t) * pa + t * pb + [0.0, 0.0, lift * np.sin(np.pi * t)]])
         try:
-            path.append(project(robot, q, stance, tol=1e-7).q)
-        except Exception:  # noqa: BLE001 - a point that does not project is skipped
-            continue
+            q = project(robot, q, stance, coordinates=coords, targets=target).q
+        except ProjectionError:
+            pass
+        path.append(q)
     path.append(np.asarray(q_goal, dtype=float))
     c = stance.contacts[0]
     return InterpolatedNominalPath(np.array(path), np.linspace(0.0, 1.0, len(path)), c.name, c.pose.copy())

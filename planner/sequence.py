@@ -26,22 +26,18 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
-from natmo.planner.constraint import StanceSpace, q_from_x, x_from_q
 from natmo.planner.plan import ContactChange, Plan, PlanStep
 from natmo.planner.samplers import (
     SAMPLERS,
     NominalPath,
-    PriorSampler,
-    UniformSampler,
-    adapt_nominal_path,
     interpolated_nominal_path,
 )
-from natmo.planner.step_planner import check_fixed_path, densify, run_planner, shortcut, time_parameterize
+from natmo.planner.step_planner import solve_step
 from natmo.planner.validity import GROUND, CollisionChecker, StepValidity, surface_name
 
 from natmo.errors import ConfigError, InfeasibleError, ProjectionError
 from natmo.robot.contacts import Stance, make_contact
-from natmo.robot.coordinates import CoM, CoordinateSet, FramePosition
+from natmo.robot.coordinates import CoM, CoordinateSet
 from natmo.robot.ik import project
 
 if TYPE_CHECKING:
@@ -51,7 +47,7 @@ if TYPE_CHECKING:
 
     from natmo.robot.model import Robot
 
-__all__ = ["Target", "StepContext", "PlannerOptions", "plan_sequence"]
+__all__ = ["Target", "StepContext", "PlannerOptions", "plan_sequence", "limb_travel"]
 
 FEET = ("left_foot", "right_foot")
 HANDS = ("left_hand", "right_hand")
@@ -490,102 +486,55 @@ def _plan_step(
     stance = _stance(contacts)
     extra = {limb: moving_surface} if moving_surface is not None else None
     validity = _validity(s, contacts, balance=stance, extra=extra)
-    space = StanceSpace(robot, stance, base_box=_base_box(contacts, change.pose))
     index = len(s.steps)
-    rng = _rng(s, 2)
     t0 = time.perf_counter()
-    try:
-        ctx = StepContext(index, change.kind, change.name, change.target, stance, q_start, q_goal)
-        nominal = s.nominal(ctx) if s.nominal is not None else None
-        source = "primitive" if nominal is not None else "interpolated"
-        if nominal is None:
-            nominal = _default_nominal(s, stance, q_start, q_goal, limb, change)
-        if s.sampler == "uniform":
-            outcome = run_planner(
-                space, validity, q_start, q_goal, UniformSampler(space.low, space.high), rng=rng,
-                time_limit=s.time_limit, max_samples=s.options.max_samples,
-            )  # fmt: skip
-        else:
-            waypoints = adapt_nominal_path(nominal, space)
-            waypoints = _with_ends(space, waypoints, q_start, q_goal)
-            if s.sampler == "fixed":
-                outcome = check_fixed_path(space, validity, waypoints)
-            else:
-                outcome = run_planner(
-                    space, validity, q_start, q_goal, PriorSampler(waypoints, space.low, space.high), rng=rng,
-                    time_limit=s.time_limit, max_samples=s.options.max_samples,
-                )  # fmt: skip
-        record = {"step": index, "change": f"{change.kind} {change.name} {change.target}", "sampler": s.sampler}
-        record.update(outcome.stats)
-        record["success"] = outcome.success
-        record["nominal"] = source
-        s.records.append(record)
-        if not outcome.success:
-            s.failures.append(f"step {index} ({change.kind} {change.name} {change.target}): {outcome.reason}")
-            return None
-        pts = outcome.waypoints
-        if s.sampler != "fixed":
-            pts = shortcut(space, pts, rng=rng, attempts=s.options.shortcut_attempts)
-        pts = densify(space, validity, pts)
-        path = np.array([q_from_x(x) for x in pts])
-        path[0], path[-1] = q_start, q_goal
-        times = time_parameterize(robot, path)
-        stats = {k: (float(v) if isinstance(v, float) else v) for k, v in outcome.stats.items()}
-        stats["total_time"] = time.perf_counter() - t0
-        stats["validity_checks_total"] = validity.checks
-        stats["nominal"] = source
-        stats["limb_travel"] = _limb_travel(robot, path, limb)
-        step = PlanStep({n: h.contact.pose.copy() for n, h in contacts.items()}, change, path, times, stats)
-        s.steps.append(step)
-        if s.progress is not None:
-            s.progress(index, step)
-        return step
-    finally:
-        space.clear()
-
-
-def _with_ends(space: StanceSpace, waypoints: np.ndarray, q_start, q_goal) -> np.ndarray:
-    xs, xg = x_from_q(q_start), x_from_q(q_goal)
-    pts = [xs] + [w for w in waypoints if np.linalg.norm(w - xs) > 1e-6 and np.linalg.norm(w - xg) > 1e-6] + [xg]
-    return np.array(pts)
+    ctx = StepContext(index, change.kind, change.name, change.target, stance, q_start, q_goal)
+    nominal = s.nominal(ctx) if s.nominal is not None else None
+    source = "primitive" if nominal is not None else "interpolated"
+    if nominal is None:
+        nominal = _default_nominal(s, stance, q_start, q_goal, limb, change)
+    outcome, path, times = solve_step(
+        robot, stance, validity, q_start=q_start, q_goal=q_goal, sampler=s.sampler, nominal=nominal,
+        rng=_rng(s, 2), time_limit=s.time_limit, base_box=_base_box(contacts, change.pose),
+        max_samples=s.options.max_samples, shortcut_attempts=s.options.shortcut_attempts,
+    )  # fmt: skip
+    record = {"step": index, "change": f"{change.kind} {change.name} {change.target}", "sampler": s.sampler}
+    record.update(outcome.stats)
+    record["success"] = outcome.success
+    record["nominal"] = source
+    s.records.append(record)
+    if path is None:
+        s.failures.append(f"step {index} ({change.kind} {change.name} {change.target}): {outcome.reason}")
+        return None
+    stats = {k: (float(v) if isinstance(v, float) else v) for k, v in outcome.stats.items()}
+    stats["total_time"] = time.perf_counter() - t0
+    stats["validity_checks_total"] = validity.checks
+    stats["nominal"] = source
+    stats["limb_travel"] = limb_travel(robot, path, limb)
+    step = PlanStep({n: h.contact.pose.copy() for n, h in contacts.items()}, change, path, times, stats)
+    s.steps.append(step)
+    if s.progress is not None:
+        s.progress(index, step)
+    return step
 
 
 def _default_nominal(s: _Search, stance: Stance, q_start, q_goal, limb: str, change: ContactChange) -> NominalPath:
-    """The interpolated stand-in nominal path.
+    """The interpolated stand-in nominal path (a foot moving to a new contact lifted 5 cm half-way)."""
+    swing = s.robot.contact_spec(limb).frame if change.kind == "add" and limb in FEET else None
+    return interpolated_nominal_path(s.robot, stance, q_start, q_goal, swing_frame=swing)
 
-    Joint-space interpolation from start to transition, each point projected onto the stance with
-    its CoM (xy) on the straight line between the two ends' CoMs (both balanced), and, for a foot
-    moving to a new contact, that foot lifted 5 cm half-way.
+
+def limb_travel(robot: Robot, path: np.ndarray, moving: str) -> dict[str, float]:
+    """Joint travel [rad] per limb group over a path (sum of ``|dtheta|``), and of the limbs that do not move.
+
+    ``"still_limbs"`` sums the arms and legs other than ``moving``'s (the needless motion the
+    prior should reduce); ``"moving_limb"`` names the limb that changes contact.
     """
-    robot = s.robot
-    nom = interpolated_nominal_path(robot, stance, q_start, q_goal)
-    ca, cb = robot.com(q_start)[:2], robot.com(q_goal)[:2]
-    items: list = [CoM("xy")]
-    swing = change.kind == "add" and limb in FEET
-    if swing:
-        frame = robot.contact_spec(limb).frame
-        pa, pb = robot.frame_placement(q_start, frame).translation, robot.frame_placement(q_goal, frame).translation
-        items.append(FramePosition(frame, "swing"))
-    coords = CoordinateSet(robot, items)
-    path = [nom.path[0]]
-    for k, qk in enumerate(nom.path[1:-1], start=1):
-        t = k / (len(nom.path) - 1)
-        tgt = (1 - t) * ca + t * cb
-        if swing:
-            tgt = np.concatenate([tgt, (1 - t) * pa + t * pb + np.array([0.0, 0.0, 0.05 * math.sin(math.pi * t)])])
-        try:
-            path.append(project(robot, qk, stance, coordinates=coords, targets=tgt).q)
-        except ProjectionError:
-            path.append(qk)
-    path.append(nom.path[-1])
-    return type(nom)(np.array(path), nom.times, nom.anchor_contact, nom.anchor_pose)
-
-
-def _limb_travel(robot: Robot, path: np.ndarray, moving: str) -> dict[str, float]:
-    """Joint travel [rad] per limb group over the path (sum of |dtheta|)."""
     d = np.abs(np.diff(path[:, 7:], axis=0)).sum(axis=0)
     out = {}
     for g in ("left_arm", "right_arm", "left_leg", "right_leg", "torso", "head"):
         out[g] = float(d[robot.joint_indices(g)].sum())
+    own = moving.replace("_foot", "_leg").replace("_hand", "_arm")
+    out["still_limbs"] = float(sum(out[g] for g in ("left_arm", "right_arm", "left_leg", "right_leg") if g != own))
     out["moving_limb"] = moving
     return out

@@ -29,14 +29,16 @@ import numpy as np
 import ompl.base as ob
 import ompl.geometric as og
 from natmo.planner.constraint import StanceSpace, q_from_x, x_from_q
-from natmo.planner.samplers import Sampler
+from natmo.planner.samplers import NominalPath, PriorSampler, Sampler, UniformSampler, adapt_nominal_path
 
 if TYPE_CHECKING:
     from natmo.planner.validity import StepValidity
 
+    from natmo.robot.contacts import Stance
     from natmo.robot.model import Robot
 
 __all__ = [
+    "solve_step",
     "SampledRRTConnect",
     "StepOutcome",
     "run_planner",
@@ -220,6 +222,75 @@ class SampledRRTConnect(ob.Planner):
         return ob.PlannerStatus(ob.PlannerStatus.PlannerStatusType.EXACT_SOLUTION)
 
 
+def solve_step(
+    robot: Robot,
+    stance: Stance,
+    validity: StepValidity,
+    *,
+    q_start: np.ndarray,
+    q_goal: np.ndarray,
+    sampler: str,
+    nominal: NominalPath,
+    rng: np.random.Generator,
+    time_limit: float,
+    base_box: tuple[np.ndarray, np.ndarray],
+    max_samples: int | None = None,
+    shortcut_attempts: int = 30,
+) -> tuple[StepOutcome, np.ndarray | None, np.ndarray | None]:
+    """Plan one step end to end: sampler, planner, shortcutting, densifying, time stamps.
+
+    Args:
+        robot: The robot.
+        stance: The stance held during the step.
+        validity: The step's validity test.
+        q_start, q_goal: The step's ends (valid, on the stance).
+        sampler: ``"primitive"``, ``"uniform"`` or ``"fixed"``.
+        nominal: The step's nominal path (used by ``"primitive"`` and ``"fixed"``).
+        rng: Numpy generator (sampling and shortcutting).
+        time_limit: Planning time limit [s].
+        base_box: Bounds of the base position [m].
+        max_samples: Sample budget (None: time only).
+        shortcut_attempts: Random shortcut attempts.
+
+    Returns:
+        ``(outcome, path, times)``: the planner's outcome, the post-processed path ``(N, nq)`` and its
+        time stamps [s] (both None on failure).
+    """
+    space = StanceSpace(robot, stance, base_box=base_box)
+    try:
+        if sampler == "uniform":
+            outcome = run_planner(
+                space, validity, q_start, q_goal, UniformSampler(space.low, space.high), rng=rng,
+                time_limit=time_limit, max_samples=max_samples,
+            )  # fmt: skip
+        else:
+            waypoints = _with_ends(adapt_nominal_path(nominal, space), q_start, q_goal)
+            if sampler == "fixed":
+                outcome = check_fixed_path(space, validity, waypoints)
+            else:
+                outcome = run_planner(
+                    space, validity, q_start, q_goal, PriorSampler(waypoints, space.low, space.high), rng=rng,
+                    time_limit=time_limit, max_samples=max_samples,
+                )  # fmt: skip
+        if not outcome.success:
+            return outcome, None, None
+        pts = outcome.waypoints
+        if sampler != "fixed":
+            pts = shortcut(space, pts, rng=rng, attempts=shortcut_attempts)
+        pts = densify(space, validity, pts)
+        path = np.array([q_from_x(x) for x in pts])
+        path[0], path[-1] = q_start, q_goal
+        return outcome, path, time_parameterize(robot, path)
+    finally:
+        space.clear()
+
+
+def _with_ends(waypoints: np.ndarray, q_start, q_goal) -> np.ndarray:
+    xs, xg = x_from_q(q_start), x_from_q(q_goal)
+    pts = [xs] + [w for w in waypoints if np.linalg.norm(w - xs) > 1e-6 and np.linalg.norm(w - xg) > 1e-6] + [xg]
+    return np.array(pts)
+
+
 def run_planner(
     space: StanceSpace,
     validity: StepValidity,
@@ -234,6 +305,10 @@ def run_planner(
     """Plan one step with :class:`SampledRRTConnect` and return its path and statistics."""
     _set_validity(space, validity)
     checks0 = validity.checks
+    if np.linalg.norm(x_from_q(q_goal) - x_from_q(q_start)) < 1e-9:  # nothing to plan
+        stats = {"samples": 0, "projections_failed": 0, "iterations": 0, "nodes": 1, "time": 0.0}
+        stats["validity_checks"] = 0
+        return StepOutcome(True, np.array([x_from_q(q_start), x_from_q(q_goal)]), stats)
     planner = SampledRRTConnect(space, sampler, rng, max_samples=max_samples)
     deadline = time.perf_counter() + float(time_limit)
     path = planner.plan(x_from_q(q_start), x_from_q(q_goal), lambda: time.perf_counter() > deadline)
@@ -346,10 +421,11 @@ def stock_planner(name: str, si: ob.SpaceInformation) -> ob.Planner:
 
 
 def _set_validity(space: StanceSpace, validity: StepValidity) -> None:
-    def fn(state) -> bool:
-        return validity.check(space.q(state)).ok
+    n = space.robot.nv
 
-    space._validity_fn = fn  # keep the callable alive as long as the space
+    def fn(state) -> bool:  # no reference to ``space``: a cycle through C++ would never be collected
+        return validity.check(q_from_x(np.array([state[i] for i in range(n)]))).ok
+
     space.si.setStateValidityChecker(fn)
     space.si.setStateValidityCheckingResolution(0.01)
     space.si.setup()
