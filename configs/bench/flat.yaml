@@ -1,0 +1,12 @@
+# Flat-ground walks of 0.8-1.2 m.
+format: 1
+name: flat
+description: 20 seeded flat courses, goal distance 0.8-1.2 m
+terrain: flat
+seeds: 20
+family:
+  distance: [0.8, 1.2]
+samplers: [primitive, uniform, fixed]
+time_limit: 5.0
+total_time: 60.0
+validate: false

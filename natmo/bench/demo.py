@@ -1,0 +1,244 @@
+"""The main job: ``natmo demo``.
+
+On an embedded default (the shipped ladder with uneven rungs drawn from a seed, and a flat
+course), it
+
+1. builds the primitive library, or loads it when up to date (cached in
+   ``$NATMO_CACHE/primitives/<robot hash>``; ``~/.cache/natmo`` by default);
+2. plans each terrain with the primitive prior and with uniform sampling;
+3. validates every Plan in MuJoCo physics (video where rendering is available);
+4. writes a report folder: ``summary.md`` (time, samples, success, motion quality, validation),
+   ``summary.json``, plots, the Plan files and the videos,
+
+and prints where the report is, with progress output throughout.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from natmo.io import atomic_write_bytes, to_jsonable
+
+__all__ = ["run_demo"]
+
+
+def _say(msg: str) -> None:
+    print(msg, flush=True)
+
+
+def build_library(robot, *, folder: Path | None = None, progress: bool = True):
+    """The shipped primitive library, built where missing or stale; returns (library, statuses)."""
+    from natmo.primitives.library import PrimitiveLibrary, default_library_dir
+    from natmo.primitives.spec import builtin_specs, load_spec
+
+    lib = PrimitiveLibrary(folder or default_library_dir(robot), robot)
+    specs = [load_spec(p, robot=robot) for p in builtin_specs()]
+
+    def report(name: str, status: str) -> None:
+        if progress:
+            _say(f"    {name}: {status}")
+
+    statuses = lib.build(specs, progress=report)
+    return lib.load(), statuses
+
+
+def run_demo(
+    *,
+    out: str | Path = "natmo-demo",
+    seed: int = 3,
+    samplers=("primitive", "uniform"),
+    time_limit: float = 5.0,
+    video: bool = True,
+    library: str | Path | None = None,
+) -> Path:
+    """Run the main job and return the report folder.
+
+    Args:
+        out: Report folder (created).
+        seed: Seed of the uneven ladder and of the planners.
+        samplers: Samplers to compare.
+        time_limit: Planning time per step [s].
+        video: Write a video of each validation where rendering works.
+        library: Primitive-library folder (default: the cache).
+    """
+    from natmo.bench.metrics import plan_metrics
+    from natmo.envs import validate
+    from natmo.planner import load_terrain, plan_sequence
+    from natmo.primitives.provider import library_provider
+    from natmo.robot import Robot
+
+    t_start = time.perf_counter()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    robot = Robot.load("hrp2")
+    _say(f"natmo demo: robot {robot.config.name} ({robot.mass:.1f} kg, {robot.n_joints} joints), seed {seed}")
+    _say("[1/4] primitive library")
+    t0 = time.perf_counter()
+    lib, statuses = build_library(robot, folder=None if library is None else Path(library))
+    _say(f"    {len(lib.names())} primitives ready in {time.perf_counter() - t0:.1f} s ({lib.folder})")
+    provider = library_provider(lib)
+    terrains = {"ladder": load_terrain("ladder", seed=seed), "flat": load_terrain("flat", seed=seed)}
+    lad = terrains["ladder"].ladder
+    _say(
+        "[2/4] terrains: uneven ladder, rung offsets "
+        + ", ".join(f"{100 * o:+.1f}" for o in lad.offsets)
+        + f" cm, climb {terrains['ladder'].climb_rungs} rungs; flat course of {terrains['flat'].goal_distance:g} m"
+    )
+    runs: list[dict[str, Any]] = []
+    _say("[3/4] planning")
+    for tname, terrain in terrains.items():
+        for sampler in samplers:
+            t0 = time.perf_counter()
+            row: dict[str, Any] = {"terrain": tname, "sampler": sampler}
+            try:
+                plan = plan_sequence(
+                    terrain,
+                    robot=robot,
+                    sampler=sampler,
+                    time_limit=time_limit,
+                    seed=seed,
+                    nominal=provider if sampler != "uniform" else None,
+                    progress=lambda i, s: print(
+                        f"      step {i:2d}: {s.change.kind} {s.change.name} ({s.change.target})"
+                        f"  {s.stats.get('samples', 0)} samples",
+                        flush=True,
+                    ),
+                )
+            except Exception as exc:  # noqa: BLE001 -- a failed plan is a result of the demo
+                row.update(success=False, error=f"{type(exc).__name__}: {exc}", time_s=time.perf_counter() - t0)
+                _say(f"    {tname} / {sampler}: FAILED ({row['error']})")
+                runs.append(row)
+                continue
+            path = plan.save(out / "plans" / f"{tname}_{sampler}.plan.json")
+            row.update(
+                success=True,
+                time_s=time.perf_counter() - t0,
+                steps=len(plan.steps),
+                samples=int(plan.stats.get("samples", 0)),
+                validity_checks=int(plan.stats.get("validity_checks", 0)),
+                plan=str(path.relative_to(out)),
+                **plan_metrics(plan, robot),
+            )
+            _say(f"    {tname} / {sampler}: {row['steps']} steps, {row['samples']} samples, {row['time_s']:.1f} s")
+            row["_plan"] = plan
+            runs.append(row)
+    _say("[4/4] validation in MuJoCo")
+    for row in runs:
+        plan = row.pop("_plan", None)
+        if plan is None:
+            row["validated"] = None
+            continue
+        vpath = out / "videos" / f"{row['terrain']}_{row['sampler']}.mp4" if video else None
+        t0 = time.perf_counter()
+        report = validate(plan, robot=robot, video=vpath, print_report=False)
+        row.update(
+            validated=bool(report.success),
+            validation_failures="; ".join(report.failures),
+            base_rise=report.base_rise,
+            foot_slip=report.foot_slip,
+            max_tracking_error=max(report.tracking_error, default=0.0),
+            video=str(report.video.relative_to(out)) if report.video else "",
+            video_message=report.video_message,
+            validation_s=time.perf_counter() - t0,
+        )
+        _say(
+            f"    {row['terrain']} / {row['sampler']}: {'success' if report.success else 'FAILED'}"
+            f" (base rise {report.base_rise:+.2f} m, max tracking error {row['max_tracking_error']:.3f} rad)"
+            + ("" if report.success else f" -- {row['validation_failures'][:160]}")
+        )
+    total = time.perf_counter() - t_start
+    _write_report(out, runs, seed=seed, total=total, library=lib, statuses=statuses)
+    _say(f"natmo demo finished in {total:.0f} s; report: {(out / 'summary.md').resolve()}")
+    return out
+
+
+_COLUMNS = (
+    ("terrain", "terrain", "{}"),
+    ("sampler", "sampler", "{}"),
+    ("success", "planned", "{}"),
+    ("time_s", "time [s]", "{:.1f}"),
+    ("samples", "samples", "{}"),
+    ("steps", "steps", "{}"),
+    ("joint_travel_arms", "arm travel [rad]", "{:.1f}"),
+    ("joint_travel_legs", "leg travel [rad]", "{:.1f}"),
+    ("joint_travel_torso", "torso travel [rad]", "{:.2f}"),
+    ("torque_integral", "∫τᵀτ dt", "{:.3g}"),
+    ("ang_mom_peak", "peak |L|", "{:.2f}"),
+    ("validated", "MuJoCo", "{}"),
+)
+
+
+def _cell(row, key, fmt):
+    v = row.get(key)
+    if v is None or (isinstance(v, float) and not np.isfinite(v)):
+        return "—"
+    return fmt.format(v)
+
+
+def _write_report(out: Path, runs, *, seed: int, total: float, library, statuses) -> None:
+    lines = [
+        "# natmo demo",
+        "",
+        f"Seed {seed}; total {total:.0f} s. Primitive library: `{library.folder}` ({', '.join(library.names())}).",
+        "",
+        "| " + " | ".join(c[1] for c in _COLUMNS) + " |",
+        "|" + "---|" * len(_COLUMNS),
+    ]
+    for row in runs:
+        lines.append("| " + " | ".join(_cell(row, k, f) for k, _, f in _COLUMNS) + " |")
+    lines.append("| RL baseline | see `natmo rl` |" + " — |" * (len(_COLUMNS) - 2))
+    lines += ["", "## Per run", ""]
+    for row in runs:
+        lines.append(
+            f"- **{row['terrain']} / {row['sampler']}**: "
+            + (
+                f"plan `{row.get('plan', '')}`; validation {'succeeded' if row.get('validated') else 'failed'}"
+                + (f" ({row.get('validation_failures')})" if row.get("validation_failures") else "")
+                + (f"; video `{row['video']}`" if row.get("video") else f"; no video ({row.get('video_message', '')})")
+                if row.get("success")
+                else f"planning failed: {row.get('error')}"
+            )
+        )
+    lines += ["", "## Primitive library", ""] + [f"- {n}: {s}" for n, s in statuses.items()]
+    atomic_write_bytes(out / "summary.md", ("\n".join(lines) + "\n").encode())
+    atomic_write_bytes(
+        out / "summary.json",
+        json.dumps(
+            {"format": "natmo-demo", "version": 1, "seed": seed, "total_s": total, "runs": to_jsonable(runs)}, indent=1
+        ).encode(),
+    )
+    _plot(out, runs)
+
+
+def _plot(out: Path, runs) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ok = [r for r in runs if r.get("success")]
+    if not ok:
+        return
+    keys = [
+        ("samples", "samples"),
+        ("joint_travel_arms", "arm travel [rad]"),
+        ("joint_travel_legs", "leg travel [rad]"),
+        ("ang_mom_peak", "peak |L| [kg m²/s]"),
+    ]
+    fig, axes = plt.subplots(1, len(keys), figsize=(3.2 * len(keys), 3.0))
+    labels = [f"{r['terrain']}\n{r['sampler']}" for r in ok]
+    colors = ["tab:blue" if r["sampler"] == "primitive" else "tab:orange" for r in ok]
+    for ax, (k, title) in zip(axes, keys, strict=True):
+        ax.bar(range(len(ok)), [r.get(k, 0) or 0 for r in ok], color=colors)
+        ax.set_xticks(range(len(ok)), labels, fontsize=7)
+        ax.set_title(title, fontsize=9)
+    fig.tight_layout()
+    tmp = out / ".comparison.tmp.png"
+    fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    tmp.replace(out / "comparison.png")

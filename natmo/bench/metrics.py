@@ -1,0 +1,116 @@
+"""Motion-quality figures of a planned motion.
+
+Computed on the Plan's own trajectory (Pinocchio q at its time stamps): velocities and
+accelerations by finite differences on the configuration manifold, joint torques by inverse
+dynamics with contact forces under each step's stance (quasi-static steps: the QP finds forces
+for the slow motion), and the angular momentum about the CoG from Pinocchio's centroidal
+momentum.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pinocchio as pin
+
+from natmo.errors import InfeasibleError
+from natmo.robot import ContactDynamics
+
+if TYPE_CHECKING:
+    from natmo.planner.plan import Plan
+    from natmo.robot import Robot
+
+__all__ = ["MOTION_METRICS", "joint_travel", "path_derivatives", "plan_metrics"]
+
+#: Metric names a benchmark row may carry (suites may select among them).
+MOTION_METRICS = (
+    "joint_travel_arms",
+    "joint_travel_legs",
+    "joint_travel_torso",
+    "torque_integral",
+    "ang_mom_peak",
+    "ang_mom_mean",
+    "nominal_distance",
+)
+
+_GROUPS = {
+    "arms": ("right_arm", "left_arm"),
+    "legs": ("right_leg", "left_leg"),
+    "torso": ("torso",),
+}
+
+
+def joint_travel(robot: Robot, path: np.ndarray) -> dict[str, float]:
+    """Path length in joint space per limb group (arms, legs, torso) [rad]."""
+    dq = np.abs(np.diff(np.asarray(path)[:, 7:], axis=0)).sum(axis=0)
+    out = {}
+    for label, groups in _GROUPS.items():
+        idx = np.concatenate([robot.joint_indices(g) for g in groups if g in robot.config.joint_groups])
+        out[f"joint_travel_{label}"] = float(dq[idx].sum())
+    return out
+
+
+def path_derivatives(robot: Robot, path: np.ndarray, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Velocities and accelerations (nv each per sample) of a time-stamped configuration path.
+
+    Central differences on the manifold (``pin.difference``); zero at the path's ends, where the
+    Plan's steps start and stop at rest.
+    """
+    path, times = np.asarray(path), np.asarray(times)
+    n = len(path)
+    v = np.zeros((n, robot.nv))
+    for k in range(1, n - 1):
+        dt = times[k + 1] - times[k - 1]
+        if dt > 0:
+            v[k] = pin.difference(robot.model, path[k - 1], path[k + 1]) / dt
+    a = np.zeros_like(v)
+    for k in range(1, n - 1):
+        dt = times[k + 1] - times[k - 1]
+        if dt > 0:
+            a[k] = (v[k + 1] - v[k - 1]) / dt
+    return v, a
+
+
+def plan_metrics(plan: Plan, robot: Robot, *, solver: str = "daqp") -> dict[str, float]:
+    """Joint travel per group, integral tau^T tau [N^2 m^2 s], peak/mean |L| [kg m^2/s], nominal distance.
+
+    ``nominal_distance`` is the mean, over the steps that report it, of the planner's
+    ``nominal_distance`` statistic (RMS joint-space distance of the path from the adapted
+    nominal path); NaN when no step reports it.
+    """
+    travel = {f"joint_travel_{k}": 0.0 for k in _GROUPS}
+    torque_integral = 0.0
+    momenta, nominal = [], []
+    for step in plan.steps:
+        path, times = np.asarray(step.path), np.asarray(step.times)
+        if len(path) < 2:
+            continue
+        for k, value in joint_travel(robot, path).items():
+            travel[k] += value
+        v, a = path_derivatives(robot, path, times)
+        dyn = ContactDynamics(robot, step.stance(robot), solver=solver)
+        tau_sq = np.zeros(len(path))
+        for k in range(len(path)):
+            try:
+                tau = dyn.inverse_dynamics(path[k], v[k], a[k]).tau
+            except InfeasibleError:
+                z = np.zeros(robot.nv)
+                try:
+                    tau = dyn.inverse_dynamics(path[k], z, z).tau
+                except InfeasibleError:
+                    tau = np.full(robot.n_joints, np.nan)
+            tau_sq[k] = float(tau @ tau)
+            momenta.append(float(np.linalg.norm(robot.angular_momentum(path[k], v[k]))))
+        ok = np.isfinite(tau_sq)
+        if ok.sum() >= 2:
+            torque_integral += float(np.trapezoid(tau_sq[ok], times[ok]))
+        if "nominal_distance" in step.stats:
+            nominal.append(float(step.stats["nominal_distance"]))
+    return {
+        **travel,
+        "torque_integral": torque_integral,
+        "ang_mom_peak": max(momenta, default=0.0),
+        "ang_mom_mean": float(np.mean(momenta)) if momenta else 0.0,
+        "nominal_distance": float(np.mean(nominal)) if nominal else float("nan"),
+    }

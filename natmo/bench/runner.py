@@ -1,0 +1,269 @@
+"""Run a benchmark suite: seeded runs, in parallel, into a results folder.
+
+Each task (a seed and a sampler) builds its terrain from the suite, plans with
+:func:`natmo.planner.plan_sequence`, computes the motion-quality metrics, optionally executes the
+Plan in MuJoCo (:func:`natmo.envs.validate`), and returns one row. A crash in one run is recorded
+as that run's failure and the suite goes on. Rows depend only on the task (its seed), never on
+the number of workers.
+
+The results folder holds:
+
+* ``results.csv`` -- one row per run;
+* ``plans/`` -- each run's Plan file;
+* ``logs/*.log`` and ``ompl.db`` -- OMPL benchmark logs of every step planning and the SQLite
+  database that Planner Arena reads (``ompl.tools.readBenchmarkLog``);
+* ``summary.md`` -- medians and spread over seeds per sampler, and the prior-vs-uniform ratios;
+* ``*.png`` -- box plots of time, samples and motion quality per sampler.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import time
+import traceback
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from natmo.bench.metrics import MOTION_METRICS, plan_metrics
+from natmo.bench.suite import RUN_METRICS, Suite
+
+__all__ = ["run_task", "run_suite", "summarize", "COLUMNS"]
+
+COLUMNS = ("suite", "seed", "sampler") + RUN_METRICS + MOTION_METRICS + ("error", "plan")
+
+
+def run_task(task: dict[str, Any]) -> dict[str, Any]:
+    """Plan (and optionally validate) one seeded run; never raises for a planning failure.
+
+    Args:
+        task: From :meth:`Suite.tasks`, plus ``out`` (the results folder) and optionally
+            ``library`` (a primitive-library folder for the prior).
+    """
+    from natmo.errors import NatmoError
+    from natmo.planner import load_terrain, plan_sequence
+    from natmo.robot import Robot
+
+    row: dict[str, Any] = {k: task.get(k) for k in ("suite", "seed", "sampler")}
+    row.update({k: math.nan for k in RUN_METRICS + MOTION_METRICS})
+    row.update(success=False, validated=None, error="", plan="")
+    robot = Robot.load("hrp2")
+    terrain = load_terrain(task["terrain"], seed=task["seed"])
+    t0 = time.perf_counter()
+    try:
+        plan = plan_sequence(
+            terrain,
+            robot=robot,
+            sampler=task["sampler"],
+            time_limit=task["time_limit"],
+            total_time=task["total_time"],
+            seed=task["seed"],
+            nominal=_provider(task, robot),
+        )
+    except NatmoError as exc:
+        row.update(time_s=time.perf_counter() - t0, error=f"{type(exc).__name__}: {exc}")
+        return row
+    row["time_s"] = time.perf_counter() - t0
+    row["success"] = bool(plan.stats.get("success", True))
+    for key in ("samples", "validity_checks"):
+        row[key] = plan.stats.get(key, sum(s.stats.get(key, 0) for s in plan.steps))
+    row["nodes"] = sum(s.stats.get("nodes", 0) for s in plan.steps)
+    row["steps"] = len(plan.steps)
+    row.update(plan_metrics(plan, robot))
+    out = Path(task["out"])
+    name = f"{task['suite']}_{task['sampler']}_{task['seed']:03d}"
+    row["plan"] = str(plan.save(out / "plans" / f"{name}.plan.json").relative_to(out))
+    try:
+        from natmo.planner.benchmark import write_step_log
+
+        write_step_log(plan, out / "logs" / f"{name}.log", robot=robot)
+    except Exception as exc:  # a log problem must not lose the run
+        row["error"] = f"log: {exc}"
+    if task.get("validate"):
+        from natmo.envs import validate
+
+        report = validate(plan, robot=robot, print_report=False)
+        row["validated"] = bool(report.success)
+        if not report.success:
+            row["error"] = "; ".join(report.failures)[:300]
+    return row
+
+
+def _provider(task: dict[str, Any], robot):
+    """The primitive library's nominal-path provider for the prior and fixed samplers, if any."""
+    if task["sampler"] == "uniform" or not task.get("library"):
+        return None
+    try:
+        from natmo.primitives.library import PrimitiveLibrary
+        from natmo.primitives.provider import library_provider
+    except ImportError:
+        return None
+    return library_provider(PrimitiveLibrary(task["library"], robot).load())
+
+
+def _failure_row(task: dict[str, Any], error: str) -> dict[str, Any]:
+    row: dict[str, Any] = {k: task.get(k) for k in ("suite", "seed", "sampler")}
+    row.update({k: math.nan for k in RUN_METRICS + MOTION_METRICS})
+    row.update(success=False, validated=None, error=error[:500], plan="")
+    return row
+
+
+def _guarded(task: dict[str, Any]) -> dict[str, Any]:
+    """run_task, with any crash turned into that run's failure row."""
+    try:
+        return run_task(task)
+    except Exception as exc:  # noqa: BLE001 -- recorded, the suite goes on
+        tb = traceback.format_exc(limit=3).strip().splitlines()[-1]
+        return _failure_row(task, f"crash: {type(exc).__name__}: {exc} ({tb})")
+
+
+def run_suite(
+    suite: Suite,
+    out: str | Path,
+    *,
+    workers: int = 1,
+    backend: str = "local",
+    address: str | None = None,
+    library: str | Path | None = None,
+    progress: bool = True,
+) -> list[dict[str, Any]]:
+    """Run every task of a suite and write the results folder; returns the rows.
+
+    Args:
+        suite: From :func:`natmo.bench.suite.load_suite`.
+        out: Results folder (created).
+        workers: Parallel processes (local backend) or concurrent tasks (Ray).
+        backend: ``"local"`` or ``"ray"`` (see :mod:`natmo.parallel`).
+        address: Ray cluster address (``backend="ray"``).
+        library: Primitive-library folder for the prior (None: the planner's interpolated nominal path).
+        progress: Show a progress bar.
+    """
+    from natmo.parallel import run_tasks
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    tasks = [dict(t, out=str(out), library=None if library is None else str(library)) for t in suite.tasks()]
+    results = run_tasks(
+        _guarded,
+        tasks,
+        workers=workers,
+        backend=backend,
+        address=address,
+        progress=progress,
+        desc=f"suite {suite.name}",
+    )
+    rows = []
+    for task, res in zip(tasks, results, strict=True):
+        rows.append(res.value if res.ok else _failure_row(task, f"crash: {res.error}"))
+    write_results(suite, rows, out)
+    return rows
+
+
+def write_results(suite: Suite, rows: list[dict[str, Any]], out: Path) -> None:
+    """CSV, OMPL database, plots and the Markdown summary of a finished suite."""
+    import io
+
+    from natmo.io import atomic_write_bytes
+
+    text = io.StringIO()
+    writer = csv.DictWriter(text, fieldnames=COLUMNS)
+    writer.writeheader()
+    writer.writerows({c: r.get(c, "") for c in COLUMNS} for r in rows)
+    atomic_write_bytes(out / "results.csv", text.getvalue().encode())
+    logs = sorted((out / "logs").glob("*.log"))
+    if logs:
+        try:
+            from ompl import tools as ot
+
+            db = out / "ompl.db"
+            if db.exists():
+                db.unlink()
+            ot.readBenchmarkLog(str(db), [str(p) for p in logs], False)
+        except Exception as exc:  # noqa: BLE001 -- the summary says so
+            (out / "ompl.db.error.txt").write_text(f"readBenchmarkLog failed: {exc}\n")
+    _plots(suite, rows, out)
+    atomic_write_bytes(out / "summary.md", summarize(suite, rows).encode())
+
+
+def _column(rows, sampler: str, key: str) -> np.ndarray:
+    vals = [r.get(key) for r in rows if r.get("sampler") == sampler]
+    return np.array([float(v) for v in vals if v is not None and v == v], dtype=float)  # drop NaN/None
+
+
+def _stat(values: np.ndarray) -> str:
+    if len(values) == 0:
+        return "—"
+    q1, med, q3 = np.percentile(values, [25, 50, 75])
+    return f"{med:.3g} [{q1:.3g}, {q3:.3g}]"
+
+
+def summarize(suite: Suite, rows: list[dict[str, Any]]) -> str:
+    """Markdown: per sampler the success rate and median [IQR] of every metric; prior/uniform ratios."""
+    samplers = list(dict.fromkeys(r["sampler"] for r in rows))
+    keys = [m for m in suite.metrics if m not in ("success", "validated")]
+    out = [f"# Benchmark `{suite.name}`", "", suite.raw.get("description", ""), ""]
+    out.append(
+        f"{len(suite.seeds)} seeds x {len(samplers)} samplers; time limit {suite.time_limit:g} s per step, "
+        f"{suite.total_time:g} s per run. Cells: median [25th, 75th percentile] over the successful runs."
+    )
+    out.append("")
+    header = ["sampler", "success", "validated"] + keys
+    out.append("| " + " | ".join(header) + " |")
+    out.append("|" + "---|" * len(header))
+    for s in samplers:
+        mine = [r for r in rows if r["sampler"] == s]
+        ok = [r for r in mine if r.get("success")]
+        val = [r for r in mine if r.get("validated") is not None]
+        cells = [s, f"{len(ok)}/{len(mine)}", f"{sum(bool(r['validated']) for r in val)}/{len(val)}" if val else "—"]
+        cells += [_stat(_column(ok, s, k)) for k in keys]
+        out.append("| " + " | ".join(cells) + " |")
+    out.append("| RL baseline (see `natmo rl`) | — | — |" + " — |" * len(keys))
+    if {"primitive", "uniform"} <= set(samplers):
+        out += ["", "## Prior vs uniform", ""]
+        for k in ("samples", "time_s", "joint_travel_arms", "joint_travel_legs", "torque_integral", "ang_mom_peak"):
+            if k not in keys:
+                continue
+            p, u = (
+                _column([r for r in rows if r.get("success")], "primitive", k),
+                _column([r for r in rows if r.get("success")], "uniform", k),
+            )
+            if len(p) and len(u) and np.median(p) > 0:
+                mu, mp = np.median(u), np.median(p)
+                out.append(f"- {k}: uniform / prior = {mu / mp:.2f} (medians {mu:.3g} / {mp:.3g})")
+        sp = sum(1 for r in rows if r["sampler"] == "primitive" and r.get("success"))
+        su = sum(1 for r in rows if r["sampler"] == "uniform" and r.get("success"))
+        out.append(f"- success: prior {sp}, uniform {su} of {len(suite.seeds)}")
+    failures = [r for r in rows if r.get("error")]
+    if failures:
+        out += ["", "## Failures", ""]
+        out += [f"- seed {r['seed']} {r['sampler']}: {r['error']}" for r in failures]
+    return "\n".join(out) + "\n"
+
+
+def _plots(suite: Suite, rows: list[dict[str, Any]], out: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    samplers = list(dict.fromkeys(r["sampler"] for r in rows))
+    groups = {
+        "planning.png": ("time_s", "samples", "validity_checks"),
+        "motion.png": ("joint_travel_arms", "joint_travel_legs", "torque_integral", "ang_mom_peak"),
+    }
+    for fname, keys in groups.items():
+        fig, axes = plt.subplots(1, len(keys), figsize=(3.2 * len(keys), 3.2))
+        for ax, k in zip(np.atleast_1d(axes), keys, strict=True):
+            data = [_column([r for r in rows if r.get("success")], s, k) for s in samplers]
+            ax.boxplot([d if len(d) else [np.nan] for d in data], tick_labels=samplers)
+            ax.set_title(k, fontsize=9)
+            if k in ("samples", "validity_checks", "time_s") and all(len(d) and d.min() > 0 for d in data):
+                ax.set_yscale("log")
+        fig.suptitle(f"{suite.name}: {len(suite.seeds)} seeds", fontsize=10)
+        fig.tight_layout()
+        tmp = out / f".{fname}.tmp.png"
+        fig.savefig(tmp, dpi=110)
+        plt.close(fig)
+        tmp.replace(out / fname)
