@@ -26,8 +26,8 @@ from natmo.envs.render import rendering_available  # noqa: E402
 import natmo  # noqa: E402, F401  (registers the environments)
 
 
-def bench_env(env_id: str, seconds: float, *, render: bool, width: int, height: int) -> float:
-    """Simulated seconds per wall second of ``env_id`` standing with zero action."""
+def bench_env(env_id: str, seconds: float, *, render: bool, width: int, height: int) -> tuple[float, float]:
+    """Simulated seconds per wall second and per CPU second of ``env_id`` standing with zero action."""
     kwargs = {"render_mode": "rgb_array", "width": width, "height": height} if render else {}
     env = gym.make(env_id, **kwargs)
     env.reset(seed=0)
@@ -35,20 +35,20 @@ def bench_env(env_id: str, seconds: float, *, render: bool, width: int, height: 
     if render:
         env.render()  # create the GL context outside the timing
     n = int(round(seconds / env.unwrapped.dt))
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     for _ in range(n):
         _, _, term, trunc, _ = env.step(zero)
         if render:
             env.render()
         if term or trunc:
             env.reset()
-    wall = time.perf_counter() - t
+    wall, cpu = time.perf_counter() - t, time.process_time() - c
     env.close()
-    return n * env.unwrapped.dt / wall
+    return n * env.unwrapped.dt / wall, n * env.unwrapped.dt / cpu
 
 
-def bench_validate() -> tuple[float, float]:
-    """(simulated seconds, simulated seconds per wall second) of validating the foot-step Plan."""
+def bench_validate() -> tuple[float, float, float]:
+    """(simulated s, simulated s per wall s, per CPU s) of validating the foot-step Plan."""
     from natmo.envs import plans
     from natmo.envs.validate import validate
     from natmo.planner.terrain import load_terrain
@@ -57,10 +57,10 @@ def bench_validate() -> tuple[float, float]:
 
     robot = Robot.load("hrp2")
     plan = plans.foot_step_plan(robot, load_terrain("flat"))
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     rep = validate(plan, robot=robot, print_report=False)
-    wall = time.perf_counter() - t
-    return rep.simulated_time, rep.simulated_time / wall
+    wall, cpu = time.perf_counter() - t, time.process_time() - c
+    return rep.simulated_time, rep.simulated_time / wall, rep.simulated_time / cpu
 
 
 def main() -> None:
@@ -72,17 +72,19 @@ def main() -> None:
     args = parser.parse_args()
     ok, backend = (False, "skipped") if args.no_render else rendering_available()
     print(f"natmo environments, {args.seconds:g} s simulated each (physics 500 Hz, policy 50 Hz)")
-    print(f"{'environment':24s} {'no render':>12s} {'rgb_array ' + f'{args.width}x{args.height}':>22s}")
+    print("real-time factors: simulated s per wall s (per CPU s of this process)")
+    size = f"{args.width}x{args.height}"
+    print(f"{'environment':24s} {'no render':>18s}   {'rgb_array ' + size + ' every step':>34s}")
     for env_id in ("natmo/LadderClimb-v0", "natmo/FlatWalk-v0"):
-        plain = bench_env(env_id, args.seconds, render=False, width=args.width, height=args.height)
+        wall, cpu = bench_env(env_id, args.seconds, render=False, width=args.width, height=args.height)
         if ok:
-            rendered = bench_env(env_id, min(args.seconds, 2.0), render=True, width=args.width, height=args.height)
-            r = f"{rendered:8.2f}x ({backend})"
+            rw, rc = bench_env(env_id, min(args.seconds, 2.0), render=True, width=args.width, height=args.height)
+            r = f"{rw:6.2f}x ({rc:5.2f}x CPU, {backend})"
         else:
             r = f"n/a ({backend[:40]})"
-        print(f"{env_id:24s} {plain:11.1f}x {r:>22s}")
-    sim, factor = bench_validate()
-    print(f"validate(foot-step plan, {sim:.1f} s simulated, feed-forward every 2 ms): {factor:.1f}x real time")
+        print(f"{env_id:24s} {wall:6.1f}x ({cpu:5.1f}x CPU)   {r:>34s}")
+    sim, wall, cpu = bench_validate()
+    print(f"validate(foot-step plan, {sim:.1f} s simulated, feed-forward every 2 ms): {wall:.1f}x ({cpu:.1f}x CPU)")
 
 
 if __name__ == "__main__":

@@ -209,3 +209,23 @@ def test_rgb_array_rendering_from_the_fixed_cameras():
     frame = env.render()
     assert frame.shape == (120, 160, 3) and frame.dtype == np.uint8 and frame.std() > 5  # not a blank image
     env.close()
+
+
+def test_human_mode_without_a_display_says_so(monkeypatch):
+    from natmo.envs.render import RenderError
+
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    env = gym.make("natmo/FlatWalk-v0", render_mode="human")
+    with pytest.raises(RenderError, match="needs a display"):
+        env.reset(seed=0)
+    env.close()
+
+
+def test_envs_pickle_with_their_constructor_arguments():
+    import pickle
+
+    env = gym.make("natmo/LadderClimb-v0", n_target_rungs=2, grasp_tolerance=0.02).unwrapped
+    clone = pickle.loads(pickle.dumps(env))
+    assert clone.n_targets == 2 and clone.grasp_tolerance == 0.02
+    assert clone.observation_space.shape == env.observation_space.shape == (83,)
