@@ -24,9 +24,15 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     from natmo.robot import Robot
 
     robot = Robot.load(args.robot)
+    terrain = None
+    if args.terrain is not None:
+        from natmo.planner.terrain import load_terrain
+
+        terrain = load_terrain(args.terrain, seed=args.seed)
     report = validate(
         args.plan,
         robot=robot,
+        terrain=terrain,
         video=args.video,
         camera=args.camera,
         settle=args.settle,
@@ -65,6 +71,8 @@ def register(subparsers) -> None:
     p.add_argument("--video", default=None, help="write an .mp4 or .gif of the run (where rendering is available)")
     p.add_argument("--camera", default="side", choices=["side", "oblique", "back", "track"], help="video camera")
     p.add_argument("--robot", default="hrp2", help="robot name or YAML path the plan was made for (default: hrp2)")
+    p.add_argument("--terrain", default=None, help="refuse the plan unless made on this terrain (name or YAML)")
+    p.add_argument("--seed", type=int, default=None, help="seed of --terrain's uneven rungs")
     p.add_argument("--settle", type=float, default=0.5, help="hold the last posture this long after the plan [s]")
     p.add_argument("--time-scale", type=float, default=1.0, help="run every step this many times slower (default 1)")
     p.add_argument("--json", default=None, help="also write the report as JSON to this file")

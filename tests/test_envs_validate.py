@@ -103,6 +103,8 @@ def test_cli_validate(robot, step_plan, ladder, tmp_path, capsys):
     dataclasses.replace(step_plan, robot_hash="0123456789abcdef").save(tmp_path / "other.json")
     assert main(["validate", str(tmp_path / "other.json")]) == 2
     assert "made for robot model" in capsys.readouterr().err
+    assert main(["validate", str(path), "--terrain", "ladder", "--seed", "1"]) == 2
+    assert "planned on terrain" in capsys.readouterr().err
 
 
 def test_trajectory_interpolates_through_the_samples(robot, step_plan):
