@@ -12,15 +12,20 @@ from __future__ import annotations
 
 import platform
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-if TYPE_CHECKING:
-    from natmo.planner.plan import Plan
+import numpy as np
 
+if TYPE_CHECKING:
+    from natmo.planner.plan import Plan, PlanStep
+    from natmo.planner.validity import CollisionChecker
+
+    from natmo.robot.contacts import Stance
     from natmo.robot.model import Robot
 
-__all__ = ["write_benchmark_log", "write_step_log", "RUN_PROPERTIES"]
+__all__ = ["write_benchmark_log", "write_step_log", "RUN_PROPERTIES", "StepProblem", "step_problems", "resolve_step"]
 
 # Run property -> (OMPL log type, key in natmo's step records)
 RUN_PROPERTIES = {
@@ -123,3 +128,112 @@ def write_step_log(plan: Plan, path: Path, *, robot: Robot | None = None) -> Pat
         setup=setup,
         total_time=float(plan.stats.get("time", 0.0)),
     )
+
+
+@dataclass
+class StepProblem:
+    """One step of a Plan as a planning problem (to re-plan it with another sampler or planner).
+
+    Attributes:
+        index: Step number in the plan.
+        step: The plan's step.
+        stance: Its stance.
+        surfaces: Contact -> surface(s) its geometry may touch (see :func:`natmo.planner.verify.step_surfaces`).
+        q_start, q_goal: The step's ends.
+        base_box: Bounds of the base position [m].
+        swing_frame: Frame of a foot moving to a new contact (lifted by the nominal path), or None.
+    """
+
+    index: int
+    step: PlanStep
+    stance: Stance
+    surfaces: dict
+    q_start: np.ndarray
+    q_goal: np.ndarray
+    base_box: tuple[np.ndarray, np.ndarray]
+    swing_frame: str | None
+
+
+def step_problems(plan: Plan, robot: Robot) -> list[StepProblem]:
+    """The steps of a plan as planning problems."""
+    from natmo.planner.sequence import FEET, base_box
+    from natmo.planner.verify import step_surfaces
+
+    out = []
+    for i, (step, surf) in enumerate(zip(plan.steps, step_surfaces(plan), strict=True)):
+        pts = [m.translation for m in step.contacts.values()]
+        if step.change.pose is not None:
+            pts.append(step.change.pose.translation)
+        swing = None
+        if step.change.kind == "add" and step.change.name in FEET:
+            swing = robot.contact_spec(step.change.name).frame
+        out.append(StepProblem(i, step, step.stance(robot), surf, step.path[0], step.path[-1], base_box(pts), swing))
+    return out
+
+
+def resolve_step(
+    problem: StepProblem,
+    robot: Robot,
+    collision: CollisionChecker,
+    *,
+    sampler: str,
+    seed: int,
+    time_limit: float,
+    max_samples: int | None,
+) -> dict:
+    """Plan a step problem again with a natmo sampler; a run record (keys of :data:`RUN_PROPERTIES`).
+
+    Also records ``still_limbs``: joint travel [rad] of the arms and legs that keep their contact.
+    """
+    from natmo.planner.samplers import interpolated_nominal_path
+    from natmo.planner.sequence import limb_travel
+    from natmo.planner.step_planner import solve_step
+    from natmo.planner.validity import StepValidity
+
+    validity = StepValidity(robot, collision, problem.stance, surfaces=problem.surfaces)
+    nominal = interpolated_nominal_path(
+        robot, problem.stance, problem.q_start, problem.q_goal, swing_frame=problem.swing_frame
+    )
+    outcome, path, _ = solve_step(
+        robot, problem.stance, validity, q_start=problem.q_start, q_goal=problem.q_goal, sampler=sampler,
+        nominal=nominal, rng=np.random.default_rng([seed, problem.index]), time_limit=time_limit,
+        base_box=problem.base_box, max_samples=max_samples,
+    )  # fmt: skip
+    run = dict(outcome.stats)
+    run["success"] = outcome.success
+    run["step"] = problem.index
+    run["still_limbs"] = limb_travel(robot, path, problem.step.change.name)["still_limbs"] if path is not None else None
+    return run
+
+
+def stock_step(problem: StepProblem, robot: Robot, collision: CollisionChecker, *, planner: str, time_limit: float):
+    """Solve a step problem with a stock OMPL planner on the same constrained space; a run record."""
+    import ompl.base as ob
+    import ompl.geometric as og
+    from natmo.planner.constraint import StanceSpace, x_from_q
+    from natmo.planner.step_planner import _set_validity, stock_planner
+    from natmo.planner.validity import StepValidity
+
+    validity = StepValidity(robot, collision, problem.stance, surfaces=problem.surfaces)
+    space = StanceSpace(robot, problem.stance, base_box=problem.base_box)
+    _set_validity(space, validity)
+    ss = og.SimpleSetup(space.si)
+    ss.setStartAndGoalStates(space.state(x_from_q(problem.q_start)), space.state(x_from_q(problem.q_goal)))
+    ss.setPlanner(stock_planner(planner, space.si))
+    t0 = time.perf_counter()
+    status = ss.solve(float(time_limit))
+    elapsed = time.perf_counter() - t0
+    solved = bool(status) and status.getStatus() == ob.PlannerStatus.PlannerStatusType.EXACT_SOLUTION
+    data = ob.PlannerData(space.si)
+    ss.getPlannerData(data)
+    run = {
+        "time": elapsed,
+        "success": solved,
+        "samples": None,
+        "validity_checks": validity.checks,
+        "nodes": data.numVertices(),
+        "step": problem.index,
+    }
+    ss.clear()
+    space.clear()
+    return run

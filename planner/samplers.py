@@ -225,9 +225,9 @@ class PriorSampler(Sampler):
         low: np.ndarray,
         high: np.ndarray,
         *,
-        base_sigma: float = 0.01,
-        rot_sigma: float = 0.03,
-        joint_sigma: float = 0.06,
+        base_sigma: float = 0.005,
+        rot_sigma: float = 0.01,
+        joint_sigma: float = 0.02,
         growth: float = 25.0,
     ):
         super().__init__()

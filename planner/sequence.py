@@ -47,7 +47,7 @@ if TYPE_CHECKING:
 
     from natmo.robot.model import Robot
 
-__all__ = ["Target", "StepContext", "PlannerOptions", "plan_sequence", "limb_travel"]
+__all__ = ["Target", "StepContext", "PlannerOptions", "plan_sequence", "limb_travel", "base_box", "FEET", "HANDS"]
 
 FEET = ("left_foot", "right_foot")
 HANDS = ("left_hand", "right_hand")
@@ -464,9 +464,12 @@ def _top(check: StepValidity) -> str:
 
 def _base_box(contacts: dict[str, _Held], extra: pin.SE3 | None = None) -> tuple[np.ndarray, np.ndarray]:
     pts = [h.contact.pose.translation for h in contacts.values()]
-    if extra is not None:
-        pts.append(extra.translation)
-    pts = np.array(pts)
+    return base_box(pts if extra is None else [*pts, extra.translation])
+
+
+def base_box(points) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds of the base position for a step whose contacts are at ``points`` [m]."""
+    pts = np.array(points)
     return pts.min(axis=0) - np.array([0.8, 0.8, 0.2]), pts.max(axis=0) + np.array([0.8, 0.8, 1.2])
 
 

@@ -352,8 +352,14 @@ def check_fixed_path(space: StanceSpace, validity: StepValidity, waypoints: np.n
 
 
 def shortcut(space: StanceSpace, waypoints: np.ndarray, *, rng: np.random.Generator, attempts: int = 30) -> np.ndarray:
-    """Random shortcuts between non-adjacent waypoints, kept where OMPL's constrained motion check passes."""
+    """Shortcuts between non-adjacent waypoints, kept where OMPL's constrained motion check passes.
+
+    The direct connection from the first to the last waypoint is tried first, then ``attempts``
+    random pairs.
+    """
     pts = list(waypoints)
+    if len(pts) > 2 and space.si.checkMotion(space.state(pts[0]), space.state(pts[-1])):
+        return np.array([pts[0], pts[-1]])
     for _ in range(attempts):
         if len(pts) < 3:
             break
@@ -411,10 +417,10 @@ def time_parameterize(
 
 
 def stock_planner(name: str, si: ob.SpaceInformation) -> ob.Planner:
-    """A stock OMPL planner by name (``"RRTConnect"``, ``"PRM"``, ``"RRT"``, ``"KPIECE1"``, ``"BiTRRT"``)."""
+    """A stock OMPL planner by name (``"RRTConnect"``, ``"PRM"``, ``"RRT"``, ``"KPIECE1"``)."""
     from natmo.errors import ConfigError
 
-    table = {"RRTConnect": og.RRTConnect, "PRM": og.PRM, "RRT": og.RRT, "KPIECE1": og.KPIECE1, "BiTRRT": og.BiTRRT}
+    table = {"RRTConnect": og.RRTConnect, "PRM": og.PRM, "RRT": og.RRT, "KPIECE1": og.KPIECE1}
     if name not in table:
         raise ConfigError(f"unknown stock planner {name!r}; choose one of {sorted(table)}")
     return table[name](si)

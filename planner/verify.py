@@ -19,7 +19,7 @@ if TYPE_CHECKING:
 
     from natmo.robot.model import Robot
 
-__all__ = ["verify_plan"]
+__all__ = ["verify_plan", "step_surfaces"]
 
 
 def verify_plan(plan: Plan, robot: Robot, *, tol: float = 1e-4) -> list[str]:
@@ -27,7 +27,7 @@ def verify_plan(plan: Plan, robot: Robot, *, tol: float = 1e-4) -> list[str]:
     terrain = plan.terrain_object()
     collision = CollisionChecker(robot, terrain)
     problems: list[str] = []
-    surfaces = _surfaces(plan)
+    surfaces = step_surfaces(plan)
     for i, step in enumerate(plan.steps):
         stance = step.stance(robot)
         surf = surfaces[i]
@@ -49,7 +49,7 @@ def verify_plan(plan: Plan, robot: Robot, *, tol: float = 1e-4) -> list[str]:
     return problems
 
 
-def _surfaces(plan: Plan) -> list[dict[str, str | tuple[str, ...]]]:
+def step_surfaces(plan: Plan) -> list[dict[str, str | tuple[str, ...]]]:
     """Per step, the surface(s) each contact's geometry may touch (replayed from the contact changes).
 
     A held contact touches its surface; the limb that moves to a new contact may touch the

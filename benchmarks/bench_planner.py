@@ -1,0 +1,147 @@
+"""Benchmark of the step planner: validity checks per second, and the primitive prior vs uniform sampling.
+
+Usage: python benchmarks/bench_planner.py [--ladders 10] [--rungs 4] [--climb 1] [--time-limit 5]
+       [--max-samples 3000] [--stock RRTConnect] [--log-dir DIR] [--checks 2000]
+
+1. Validity checks per second (joint limits, sole corners above the ground, coal collisions, the
+   equilibrium LP) on configurations of a planned ladder climb, in double support and with four
+   contacts. Target: >= 2,000 per second on one core.
+2. On ``--ladders`` seeded uneven ladders, the sequence is planned once with the prior; then every
+   step of that plan (same stance, same start and transition configurations) is planned again
+   with each sampler -- ``primitive``, ``uniform`` (same planner, same budget), ``fixed`` -- and,
+   with ``--stock``, with a stock OMPL planner on the same constrained space. Printed per
+   sampler: step success rate, samples per step (mean and median over solved steps), planning
+   time per step, and the joint travel of the limbs that keep their contact (needless motion).
+   ``--log-dir`` writes one OMPL benchmark log per ladder (Planner Arena:
+   ``ompl.tools.readBenchmarkLog(db, logs, False)``).
+
+Steps in which start and transition coincide (a weight already balanced without the limb) need no
+planning; they are counted as solved with 0 samples for every sampler and listed apart.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+from natmo.planner import load_terrain, plan_sequence
+from natmo.planner.benchmark import resolve_step, step_problems, stock_step, write_benchmark_log
+from natmo.planner.validity import CollisionChecker, StepValidity
+
+from natmo.robot import Robot
+
+
+def ladder(seed: int, rungs: int, climb: int):
+    raw = load_terrain("ladder").source
+    raw = {**raw, "ladder": {**raw["ladder"], "rungs": rungs}, "goal": {"climb_rungs": climb}}
+    return load_terrain(raw, seed=seed)
+
+
+def validity_rate(robot, plan, terrain, n: int) -> dict[str, float]:
+    """Checks per second on the configurations of a plan, per number of contacts."""
+    from natmo.planner.verify import step_surfaces
+
+    cc = CollisionChecker(robot, terrain)
+    out: dict[str, float] = {}
+    for step, surf in zip(plan.steps, step_surfaces(plan), strict=True):
+        key = f"{len(step.contacts)} contacts"
+        if key in out:
+            continue
+        check = StepValidity(robot, cc, step.stance(robot), surfaces=surf)
+        qs = [step.path[i % len(step.path)] for i in range(n)]
+        t0 = time.perf_counter()
+        for q in qs:
+            check.check(q)
+        out[key] = n / (time.perf_counter() - t0)
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--ladders", type=int, default=10, help="number of seeded uneven ladders")
+    parser.add_argument("--rungs", type=int, default=4)
+    parser.add_argument("--climb", type=int, default=1, help="goal: both feet on this rung (1 = first)")
+    parser.add_argument("--time-limit", type=float, default=5.0, help="time limit per step [s]")
+    parser.add_argument("--max-samples", type=int, default=3000, help="sample budget per step")
+    parser.add_argument("--stock", default="", help="also run this stock OMPL planner (RRTConnect, PRM, ...)")
+    parser.add_argument("--checks", type=int, default=2000, help="validity checks for the rate measurement")
+    parser.add_argument("--log-dir", default="", help="write OMPL benchmark logs here")
+    args = parser.parse_args()
+
+    robot = Robot.load("hrp2")
+    samplers = ["primitive", "uniform", "fixed"]
+    runs: dict[str, list[dict]] = {s: [] for s in samplers}
+    if args.stock:
+        runs[f"ompl_{args.stock}"] = []
+    trivial = 0
+    t_all = time.perf_counter()
+    for seed in range(args.ladders):
+        terrain = ladder(seed, args.rungs, args.climb)
+        plan = plan_sequence(terrain, robot=robot, sampler="primitive", time_limit=args.time_limit, seed=seed)
+        if seed == 0:
+            rates = validity_rate(robot, plan, terrain, args.checks)
+            print("validity checks per second (one core): " + ", ".join(f"{k}: {v:,.0f}" for k, v in rates.items()))
+        cc = CollisionChecker(robot, terrain)
+        per_ladder: dict[str, list[dict]] = {k: [] for k in runs}
+        for problem in step_problems(plan, robot):
+            if np.allclose(problem.q_start, problem.q_goal):
+                trivial += 1
+                continue
+            for s in samplers:
+                r = resolve_step(
+                    problem, robot, cc, sampler=s, seed=seed, time_limit=args.time_limit, max_samples=args.max_samples
+                )
+                per_ladder[s].append(r)
+            if args.stock:
+                per_ladder[f"ompl_{args.stock}"].append(
+                    stock_step(problem, robot, cc, planner=args.stock, time_limit=args.time_limit)
+                )
+        for k, v in per_ladder.items():
+            runs[k] += v
+        solved = {k: sum(r["success"] for r in v) for k, v in per_ladder.items()}
+        print(
+            f"ladder seed {seed}: {len(plan.steps)} steps, {len(per_ladder['primitive'])} non-trivial; solved {solved}"
+        )
+        if args.log_dir:
+            write_benchmark_log(
+                Path(args.log_dir) / f"ladder_seed{seed}.log",
+                experiment=f"natmo_ladder_seed{seed}",
+                planners={f"natmo_{k}" if k in samplers else k: v for k, v in per_ladder.items()},
+                time_limit=args.time_limit,
+                seed=seed,
+                setup=f"natmo: steps of an uneven ladder climb, {args.rungs} rungs, climb {args.climb}, seed {seed}",
+            )
+    print(
+        f"\n{args.ladders} ladders ({args.rungs} rungs, climb {args.climb}), time limit {args.time_limit:g} s and "
+        f"{args.max_samples} samples per step; {trivial} trivial steps left out; {time.perf_counter() - t_all:.0f} s"
+    )
+    print(f"{'sampler':18s} {'steps':>5s} {'solved':>7s} {'samples mean':>12s} {'median':>7s} "
+          f"{'time/step mean':>14s} {'median':>7s} {'still-limb travel [rad]':>24s}")  # fmt: skip
+    for k, v in runs.items():
+        ok = [r for r in v if r["success"]]
+        samples = [r["samples"] for r in ok if r.get("samples") is not None]
+        times = [r["time"] for r in v]
+        travel = [r["still_limbs"] for r in ok if r.get("still_limbs") is not None]
+        mean_s, med_s = (np.mean(samples), np.median(samples)) if samples else (float("nan"), float("nan"))
+        print(
+            f"{k:18s} {len(v):5d} {len(ok) / max(len(v), 1):7.0%} {mean_s:12.1f} {med_s:7.1f} "
+            f"{np.mean(times):13.2f}s {np.median(times):6.2f}s {np.mean(travel) if travel else float('nan'):24.2f}"
+        )
+    both = [
+        (p, u)
+        for p, u in zip(runs["primitive"], runs["uniform"], strict=True)
+        if p["success"] and u["success"] and p["samples"] > 0
+    ]
+    if both:
+        ratio = np.mean([u["samples"] for _, u in both]) / np.mean([p["samples"] for p, _ in both])
+        travel = np.mean([u["still_limbs"] for _, u in both]) / max(np.mean([p["still_limbs"] for p, _ in both]), 1e-9)
+        print(
+            f"steps solved by both prior and uniform: {len(both)}; uniform needs {ratio:.1f}x the samples and moves "
+            f"the still limbs {travel:.1f}x as much"
+        )
+
+
+if __name__ == "__main__":
+    main()
