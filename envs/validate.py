@@ -190,33 +190,40 @@ def _load(plan, robot: Robot | None, terrain: Terrain | None) -> tuple[Plan, Rob
 
 
 class _VideoWriter:
+    """Streams frames to a temporary file beside the target (constant memory) and renames it at the end."""
+
     def __init__(self, env, path: Path, *, fps: int, width: int, height: int, camera: str):
-        self.path, self.fps, self.frames = path, fps, []
+        import imageio.v2 as imageio
+
+        self.path, self.fps, self.frames = path, fps, 0
         self.renderer = OffscreenRenderer(env.model, width=width, height=height, camera=camera)
         self.every = max(1, int(round(1.0 / (fps * env.model.opt.timestep))))
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, self.tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
+        os.close(fd)
+        if path.suffix.lower() == ".gif":
+            self.writer = imageio.get_writer(self.tmp, mode="I", duration=1.0 / fps, loop=0)
+        else:
+            self.writer = imageio.get_writer(self.tmp, fps=fps, macro_block_size=8)
 
     def maybe(self, env, k: int) -> None:
         if k % self.every == 0:
-            self.frames.append(self.renderer.render(env.data))
+            self.writer.append_data(self.renderer.render(env.data))
+            self.frames += 1
 
-    def write(self) -> Path:
-        import imageio.v2 as imageio
-
+    def finish(self) -> Path | None:
+        """Close the video; rename it over the target if it has frames (else delete it)."""
         self.renderer.close()
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{self.path.stem}.", suffix=self.path.suffix, dir=self.path.parent)
-        os.close(fd)
         try:
-            if self.path.suffix.lower() == ".gif":
-                imageio.mimsave(tmp, self.frames, duration=1.0 / self.fps, loop=0)
-            else:
-                imageio.mimsave(tmp, self.frames, fps=self.fps, macro_block_size=8)
-            os.chmod(tmp, 0o644)
-            os.replace(tmp, self.path)
+            self.writer.close()
+            if self.frames:
+                os.chmod(self.tmp, 0o644)
+                os.replace(self.tmp, self.path)
+                return self.path
+            return None
         finally:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-        return self.path
+            if os.path.exists(self.tmp):
+                os.unlink(self.tmp)
 
 
 def validate(
@@ -399,10 +406,8 @@ def validate(
     climb = _climb_required(robot, plan) if terr.kind == "ladder" else 0.0
     if terr.kind == "ladder" and climb > 0 and rise < climb - climb_tolerance:
         failures.append(f"the base rose {rise:.3f} m, the plan climbs {climb:.3f} m (tolerance {climb_tolerance} m)")
-    video_path = None
-    if writer is not None and writer.frames:
-        video_path = writer.write()
-    elif video is not None and not video_message:
+    video_path = writer.finish() if writer is not None else None
+    if video is not None and video_path is None and not video_message:
         video_message = "no frames"
     report = ValidationReport(
         success=not failures,
