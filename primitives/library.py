@@ -60,6 +60,14 @@ __all__ = [
 
 PRIMITIVE_FORMAT = "natmo-primitive"
 PRIMITIVE_VERSION = 1
+# Revision of the builders' algorithms: bump it when a change to the optimization should make
+# every library file out of date (the spec digest covers the spec and its resolved parameters).
+BUILD_REVISION = 2
+
+
+def build_digest(spec: PrimitiveSpec) -> str:
+    """What a library file records to tell whether it is up to date for ``spec``."""
+    return f"r{BUILD_REVISION}-{spec.digest}"
 
 
 def _se3_to_list(m: pin.SE3) -> list[float]:
@@ -292,7 +300,7 @@ class PrimitiveLibrary:
             prim = Primitive.load(self.file(spec.name), robot=self.robot)
         except LibraryError:
             return False
-        return prim.spec_digest == spec.digest and prim.success
+        return prim.spec_digest == build_digest(spec) and prim.success
 
     def build(
         self,
@@ -358,7 +366,7 @@ def build_primitive(robot: Robot, spec: PrimitiveSpec) -> Primitive:
     if spec.kind not in BUILDERS:
         raise ConfigError(f"{spec.source}: no builder registered for kind {spec.kind!r} (have {sorted(BUILDERS)})")
     prim = BUILDERS[spec.kind](robot, spec)
-    prim.spec_digest = spec.digest
+    prim.spec_digest = build_digest(spec)
     return prim
 
 

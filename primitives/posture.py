@@ -371,7 +371,7 @@ def _solve_torque(s: _ViaSolver, idx, lo, hi, max_iter: int) -> str:
         a, b = float(lo[0]), float(hi[0])
         if not (np.isfinite(a) and np.isfinite(b)):
             raise ConfigError("torque_vars: a single torque variable needs finite bounds")
-        res = minimize_scalar(f, bounds=(a, b), method="bounded", options={"xatol": 2e-4, "maxiter": max_iter})
+        res = minimize_scalar(f, bounds=(a, b), method="bounded", options={"xatol": 5e-4, "maxiter": max_iter})
         x = np.array([res.x])
         ok = bool(res.success) or res.status == 1  # status 1: iteration limit, still a bracketed point
     else:
@@ -404,7 +404,7 @@ def _solve_momentum(s: _ViaSolver, idx, lo, hi, reg: float, max_iter: int) -> st
         return np.vstack([s.momentum_jacobian(q, idx), w * np.eye(len(idx))])
 
     x0 = np.clip(s.eta[idx], lo + 1e-12, hi - 1e-12) if np.all(np.isfinite(lo)) else s.eta[idx]
-    res = least_squares(residual, x0, jac=jac, bounds=(lo, hi), method="trf", max_nfev=max_iter, xtol=1e-6)
+    res = least_squares(residual, x0, jac=jac, bounds=(lo, hi), method="trf", max_nfev=max_iter, ftol=1e-4, xtol=1e-5)
     if s.q_of(s.with_vars(idx, res.x)) is None:
         return f"least_squares ended out of reach ({res.message})"
     s.eta[idx] = res.x

@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import hashlib
 import json
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -96,9 +96,17 @@ class PrimitiveSpec:
 
     @property
     def digest(self) -> str:
-        """Hash of the spec's content: a library file built from another spec is out of date."""
+        """Hash of the spec's content and of the parameters it resolves to (defaults included).
+
+        A library file built from another spec, or with other defaults, is out of date.
+        """
+        resolved: Any = None
+        if self.kind == "walking":
+            resolved = asdict(self.walking_params())
+        elif self.kind == "climbing":
+            resolved = asdict(self.climbing_params())
         blob = json.dumps(
-            {"name": self.name, "kind": self.kind, "p": self.parameters, "o": self.objective},
+            {"name": self.name, "kind": self.kind, "p": self.parameters, "o": self.objective, "resolved": resolved},
             sort_keys=True,
             default=str,
         )

@@ -83,7 +83,11 @@ class WalkingParams:
         torque_vars: Coordinates minimizing ``tau^T tau``.
         momentum_vars: Coordinates minimizing ``L^T L``.
         bounds: Offsets ``(low, high)`` from nominal for the optimized coordinates [m, rad].
-        regularization: See :func:`~natmo.primitives.posture.optimize_postures`.
+        regularization: See :func:`~natmo.primitives.posture.optimize_postures`; 0 (the default)
+            is the paper's pure ``L^T L``: the least-squares solver then takes the smallest change
+            from the warm start that cancels L (the problem is under-determined: 7 variables, 3
+            components of L). A positive weight pulls the set back toward nominal, which trades
+            arm swing for waist yaw (measured: 1e-2 gives 1-2.5 deg of shoulder swing instead of 13-15).
     """
 
     stride: float = 0.25
@@ -95,7 +99,7 @@ class WalkingParams:
     torque_vars: tuple[str, ...] = DEFAULT_TORQUE_VARS
     momentum_vars: tuple[str, ...] = DEFAULT_MOMENTUM_VARS
     bounds: tuple[tuple[str, float, float], ...] = tuple((k, *v) for k, v in DEFAULT_BOUNDS.items())
-    regularization: float = 1e-3
+    regularization: float = 0.0
 
     def __post_init__(self):
         for name in ("stride", "double_support", "single_support"):
