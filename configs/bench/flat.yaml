@@ -9,4 +9,5 @@ family:
 samplers: [primitive, uniform, fixed]
 time_limit: 5.0
 total_time: 60.0
+max_samples: 3000
 validate: false

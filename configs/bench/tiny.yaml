@@ -6,6 +6,7 @@ seeds: 2
 family:
   distance: [0.3, 0.4]
 samplers: [primitive, uniform]
-time_limit: 2.0
-total_time: 20.0
+time_limit: 30.0           # generous: the sample budget binds, so rows do not depend on load
+total_time: 120.0
+max_samples: 1500
 validate: false

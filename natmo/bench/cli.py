@@ -10,7 +10,14 @@ __all__ = ["register"]
 def _cmd_demo(args: argparse.Namespace) -> int:
     from natmo.bench.demo import run_demo
 
-    run_demo(out=args.out, seed=args.seed, time_limit=args.time_limit, video=not args.no_video, library=args.library)
+    run_demo(
+        out=args.out,
+        seed=args.seed,
+        time_limit=args.time_limit,
+        max_samples=args.max_samples,
+        video=not args.no_video,
+        library=args.library,
+    )
     return 0
 
 
@@ -30,12 +37,21 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_report(args: argparse.Namespace) -> int:
+    from natmo.bench.report import build_report
+
+    out = build_report(args.out, bench=args.bench, quick=args.quick, only=args.only)
+    print(f"report: {(out / 'report.md').resolve()} and {(out / 'report.html').resolve()}")
+    return 0
+
+
 def register(sub) -> None:
-    """Add the ``demo`` and ``bench`` subcommands."""
+    """Add the ``demo``, ``bench`` and ``report`` subcommands."""
     p = sub.add_parser("demo", help="the main job: plan an uneven ladder and a flat course, validate in MuJoCo, report")
     p.add_argument("--out", default="natmo-demo", help="report folder (default: natmo-demo)")
     p.add_argument("--seed", type=int, default=3, help="seed of the terrain and planners (default: 3)")
-    p.add_argument("--time-limit", type=float, default=5.0, help="planning time per step [s] (default: 5)")
+    p.add_argument("--time-limit", type=float, default=30.0, help="planning time per step [s] (default: 30)")
+    p.add_argument("--max-samples", type=int, default=1000, help="samples per step planning (default: 1000)")
     p.add_argument("--no-video", action="store_true", help="skip the validation videos")
     p.add_argument("--library", default=None, help="primitive-library folder (default: the cache)")
     p.set_defaults(func=_cmd_demo)
@@ -48,3 +64,9 @@ def register(sub) -> None:
     p.add_argument("--seeds", type=int, default=None, help="only the first N seeds of the suite")
     p.add_argument("--library", default=None, help="primitive-library folder for the prior (default: none)")
     p.set_defaults(func=_cmd_bench)
+    p = sub.add_parser("report", help="the paper's claims reproduced with numbers: Markdown and one HTML page")
+    p.add_argument("--out", default="natmo-report", help="output folder (default: natmo-report)")
+    p.add_argument("--bench", default=None, help="a natmo bench or natmo demo folder for the planner comparison")
+    p.add_argument("--quick", action="store_true", help="cheaper reaching optimization (smoke runs)")
+    p.add_argument("--only", nargs="+", default=None, help="sections: arm reaching table1 walking climbing planner")
+    p.set_defaults(func=_cmd_report)

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 import time
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -52,7 +53,9 @@ def run_demo(
     out: str | Path = "natmo-demo",
     seed: int = 3,
     samplers=("primitive", "uniform"),
-    time_limit: float = 5.0,
+    time_limit: float = 30.0,
+    max_samples: int = 1000,
+    total_time: float = 240.0,
     video: bool = True,
     library: str | Path | None = None,
 ) -> Path:
@@ -62,13 +65,16 @@ def run_demo(
         out: Report folder (created).
         seed: Seed of the uneven ladder and of the planners.
         samplers: Samplers to compare.
-        time_limit: Planning time per step [s].
+        time_limit: Planning time per step [s] (generous: the sample budget binds, so the result
+            does not depend on the machine's load).
+        max_samples: Samples per step planning.
+        total_time: Planning time per terrain and sampler [s].
         video: Write a video of each validation where rendering works.
         library: Primitive-library folder (default: the cache).
     """
     from natmo.bench.metrics import plan_metrics
-    from natmo.envs import validate
-    from natmo.planner import load_terrain, plan_sequence
+    from natmo.envs.validate import validate
+    from natmo.planner import PlannerOptions, load_terrain, plan_sequence
     from natmo.primitives.provider import library_provider
     from natmo.robot import Robot
 
@@ -82,6 +88,7 @@ def run_demo(
     lib, statuses = build_library(robot, folder=None if library is None else Path(library))
     _say(f"    {len(lib.names())} primitives ready in {time.perf_counter() - t0:.1f} s ({lib.folder})")
     provider = library_provider(lib)
+    options = replace(PlannerOptions(), max_samples=max_samples)
     terrains = {"ladder": load_terrain("ladder", seed=seed), "flat": load_terrain("flat", seed=seed)}
     lad = terrains["ladder"].ladder
     _say(
@@ -101,7 +108,9 @@ def run_demo(
                     robot=robot,
                     sampler=sampler,
                     time_limit=time_limit,
+                    total_time=total_time,
                     seed=seed,
+                    options=options,
                     nominal=provider if sampler != "uniform" else None,
                     progress=lambda i, s: print(
                         f"      step {i:2d}: {s.change.kind} {s.change.name} ({s.change.target})"

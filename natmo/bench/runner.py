@@ -42,8 +42,10 @@ def run_task(task: dict[str, Any]) -> dict[str, Any]:
         task: From :meth:`Suite.tasks`, plus ``out`` (the results folder) and optionally
             ``library`` (a primitive-library folder for the prior).
     """
+    from dataclasses import replace
+
     from natmo.errors import NatmoError
-    from natmo.planner import load_terrain, plan_sequence
+    from natmo.planner import PlannerOptions, load_terrain, plan_sequence
     from natmo.robot import Robot
 
     row: dict[str, Any] = {k: task.get(k) for k in ("suite", "seed", "sampler")}
@@ -61,6 +63,7 @@ def run_task(task: dict[str, Any]) -> dict[str, Any]:
             total_time=task["total_time"],
             seed=task["seed"],
             nominal=_provider(task, robot),
+            options=replace(PlannerOptions(), max_samples=task.get("max_samples", 3000)),
         )
     except NatmoError as exc:
         row.update(time_s=time.perf_counter() - t0, error=f"{type(exc).__name__}: {exc}")
@@ -82,7 +85,7 @@ def run_task(task: dict[str, Any]) -> dict[str, Any]:
     except Exception as exc:  # a log problem must not lose the run
         row["error"] = f"log: {exc}"
     if task.get("validate"):
-        from natmo.envs import validate
+        from natmo.envs.validate import validate
 
         report = validate(plan, robot=robot, print_report=False)
         row["validated"] = bool(report.success)

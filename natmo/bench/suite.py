@@ -14,6 +14,7 @@ the planning budgets and the metrics to report::
     samplers: [primitive, uniform, fixed]
     time_limit: 5.0              # planning time per step [s]
     total_time: 120.0            # planning time per run [s]
+    max_samples: 3000            # samples per step: a deterministic budget (results independent of load)
     validate: true               # execute each Plan in MuJoCo
     metrics: [joint_travel_arms, torque_integral]   # optional; default: all
 
@@ -57,6 +58,7 @@ class Suite:
     samplers: tuple[str, ...]
     time_limit: float
     total_time: float
+    max_samples: int
     validate: bool
     metrics: tuple[str, ...]
     raw: dict = field(default_factory=dict, repr=False)
@@ -85,6 +87,7 @@ class Suite:
                 "terrain": self.terrain_config(seed),
                 "time_limit": self.time_limit,
                 "total_time": self.total_time,
+                "max_samples": self.max_samples,
                 "validate": self.validate,
             }
             for seed in self.seeds
@@ -137,6 +140,7 @@ def suite_from_dict(raw: Any, *, path: Path | None = None) -> Suite:
         "samplers",
         "time_limit",
         "total_time",
+        "max_samples",
         "validate",
         "metrics",
     }
@@ -189,6 +193,9 @@ def suite_from_dict(raw: Any, *, path: Path | None = None) -> Suite:
         raise ConfigError(f"{where}: unknown metric(s) {bad}; choose from {list(ALL_METRICS)}")
     time_limit = _positive(raw.get("time_limit", 5.0), f"{where}: time_limit")
     total_time = _positive(raw.get("total_time", 50 * time_limit), f"{where}: total_time")
+    max_samples = raw.get("max_samples", 3000)
+    if not isinstance(max_samples, int) or isinstance(max_samples, bool) or max_samples < 1:
+        raise ConfigError(f"{where}: max_samples must be an integer >= 1, got {max_samples!r}")
     validate = raw.get("validate", False)
     if not isinstance(validate, bool):
         raise ConfigError(f"{where}: validate must be true or false, got {validate!r}")
@@ -201,6 +208,7 @@ def suite_from_dict(raw: Any, *, path: Path | None = None) -> Suite:
         tuple(samplers),
         time_limit,
         total_time,
+        max_samples,
         validate,
         tuple(metrics),
         raw,

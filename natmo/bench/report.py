@@ -1,0 +1,420 @@
+"""``natmo report``: the paper's claims, reproduced with numbers, as Markdown and one HTML page.
+
+Sections: the 1-DOF arm (Figs. 3-5), the reaching comparison (Fig. 6), Table I and the automatic
+coordinate choice, the walking step (Fig. 7), the ladder-climbing primitives (Fig. 8), and the
+planner comparison (primitive prior vs uniform sampling) from a benchmark or demo folder. Each
+claim is stated with whether natmo reproduces it and the figures behind the verdict. The HTML
+page is self-contained: its figures are embedded as PNG data; videos are linked beside it.
+"""
+
+from __future__ import annotations
+
+import base64
+import csv
+import html
+import io
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from natmo.io import atomic_write_bytes
+
+__all__ = ["Section", "build_report"]
+
+
+@dataclass
+class Section:
+    """One claim of the paper and natmo's finding."""
+
+    title: str
+    claim: str
+    verdict: str  # "reproduced", "not reproduced", "not run"
+    body: list[str] = field(default_factory=list)  # Markdown lines (tables, bullet points)
+    figures: list[tuple[str, bytes]] = field(default_factory=list)  # (caption, PNG bytes)
+
+
+def _png(fig) -> bytes:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=100)
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def arm_section() -> Section:
+    from natmo.primitives.arm1dof import optimize_arm
+
+    free, grav = optimize_arm(gravity=False), optimize_arm(gravity=True)
+    ok = free.overshoot < 1e-6 and grav.overshoot > np.radians(5)
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(5, 3))
+    ax.plot(free.times, np.degrees(free.theta), label="no gravity")
+    ax.plot(grav.times, np.degrees(grav.theta), label="gravity")
+    ax.axhline(45, ls=":", c="k", lw=0.8)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("theta [deg from hanging]")
+    ax.legend()
+    fig.tight_layout()
+    return Section(
+        "1-DOF arm (Figs. 3-5)",
+        "Torque minimization moves the arm straight toward the goal without gravity, and not under gravity.",
+        "reproduced" if ok else "not reproduced",
+        [
+            "Rod 1 m, 2 kg, from 90 deg to 45 deg (0 = hanging down) in 1 s, min integral tau^2.",
+            f"- without gravity: overshoot beyond the goal interval {np.degrees(free.overshoot):.2f} deg",
+            f"- with gravity: overshoot {np.degrees(grav.overshoot):.1f} deg, sagging to "
+            f"{np.degrees(grav.lowest):.1f} deg; largest deviation from the gravity-free path "
+            f"{np.degrees(np.abs(grav.theta - free.theta).max()):.1f} deg",
+        ],
+        [("theta(t) of the torque-optimal motions", _png(fig))],
+    )
+
+
+def reaching_section(*, quick: bool) -> Section:
+    from natmo.primitives.reaching import compare_reaching
+    from natmo.robot import Robot
+
+    robot = Robot.load("hrp2")
+    kw = {"maxiter": 30, "samples": 10} if quick else {"maxiter": 100}
+    out = compare_reaching(robot, **kw)
+    twist = {n: m.chest_twist for n, (_, m) in out.items()}
+    ok = min(twist, key=twist.get) == "os_accel"
+    rows = [
+        "| objective | chest twist [deg] | hand deviation | joint travel [rad] | iterations | time [s] |",
+        "|---|---|---|---|---|---|",
+    ]
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(5, 3))
+    for name, (res, m) in out.items():
+        rows.append(
+            f"| {name} | {np.degrees(m.chest_twist):.1f} | {m.hand_deviation:.3f} | {m.joint_travel:.2f} | "
+            f"{res.iterations} | {res.seconds:.1f} |"
+        )
+        ax.plot(res.times, np.degrees(res.q[:, 7 + robot.joint_index("CHEST_JOINT0")]), label=name)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("waist yaw [deg]")
+    ax.legend()
+    fig.tight_layout()
+    return Section(
+        "Reaching (Fig. 6)",
+        "Minimizing the operational-space acceleration (eq. 8) twists the chest least; gravity-compensated torque "
+        "and joint acceleration twist it more.",
+        "reproduced" if ok else "not reproduced",
+        [
+            "Feet fixed, horizontal CoG fixed, eta2 = (z_g, phi_b, q_b, p_rh), 5 via points, SLSQP"
+            + (" (quick settings: 10 samples, 30 iterations)." if quick else "."),
+            "",
+            *rows,
+        ],
+        [("waist yaw during the reach", _png(fig))],
+    )
+
+
+def table1_section() -> Section:
+    from natmo.primitives.sensitivity import choose_coordinates, sensitivity_table
+    from natmo.robot import Robot, Stance, coordinates_for
+
+    robot = Robot.load("hrp2")
+    q = robot.posture("half_sitting")
+    stance = Stance.from_configuration(robot, q, ["left_foot", "right_foot"])
+    coords = coordinates_for(robot, stance, arms="joints")
+    table = sensitivity_table(robot, stance, coords, q)
+    cols = [
+        "com_z",
+        "body_roll",
+        "body_pitch",
+        "body_yaw",
+        "CHEST_JOINT0",
+        "CHEST_JOINT1",
+        "RARM_JOINT0",
+        "RARM_JOINT3",
+    ]
+    prescribed = {"com_x", "com_y", "HEAD_JOINT0", "HEAD_JOINT1", "RARM_JOINT6", "LARM_JOINT6"}
+    tau_c, l_c = choose_coordinates(table, candidates=[n for n in coords.names if n not in prescribed])
+    rows = ["| | " + " | ".join(cols) + " |", "|---|" + "---|" * len(cols)]
+    rows.append("| tau'tau | " + " | ".join(f"{table.column(c)[0]:.4g}" for c in cols) + " |")
+    for k, label in enumerate(("Lx", "Ly", "Lz")):
+        rows.append(f"| {label} | " + " | ".join(f"{table.column(c)[1 + k]:.3g}" for c in cols) + " |")
+    ok = tau_c.names[0] == "com_z"
+    return Section(
+        "Table I: relevant coordinates",
+        "The vertical CoG position most affects the torque; the body inclination most affects the angular momentum.",
+        "reproduced" if ok and l_c.names[0] in ("body_roll", "body_pitch") else "not reproduced",
+        [*rows, "", f"- automatic choice, {tau_c}", f"- automatic choice, {l_c}"],
+    )
+
+
+def walking_section() -> Section:
+    from natmo.primitives.walking import walking_metrics, walking_step
+    from natmo.robot import Robot
+
+    robot = Robot.load("hrp2")
+    t0 = time.perf_counter()
+    opt = walking_step(robot, side="left", optimize=True)
+    base = walking_step(robot, side="left", optimize=False)
+    secs = time.perf_counter() - t0
+    mo, mb = walking_metrics(robot, opt), walking_metrics(robot, base)
+    keys = [
+        ("knee_mean_deg", "stance knee mean [deg]"),
+        ("arm_swing_right_deg", "right shoulder swing p-p [deg]"),
+        ("arm_swing_left_deg", "left shoulder swing p-p [deg]"),
+        ("L_peak", "|L| peak"),
+        ("L_mean", "|L| mean"),
+        ("torque_integral", "integral tau'tau dt"),
+    ]
+    rows = ["| figure | optimized | without the objectives |", "|---|---|---|"]
+    rows += [f"| {label} | {mo[k]:.3g} | {mb[k]:.3g} |" for k, label in keys]
+    ok = mo["knee_mean_deg"] < mb["knee_mean_deg"] and max(mo["arm_swing_right_deg"], mo["arm_swing_left_deg"]) > max(
+        mb["arm_swing_right_deg"], mb["arm_swing_left_deg"]
+    )
+    plt = _plt()
+    fig, axes = plt.subplots(1, 2, figsize=(8, 3))
+    knee = 7 + robot.joint_index("RLEG_JOINT3")
+    sh = 7 + robot.joint_index("RARM_JOINT0")
+    for step, label in ((opt, "optimized"), (base, "baseline")):
+        axes[0].plot(step.result.times, np.degrees(step.result.q[:, knee]), label=label)
+        axes[1].plot(step.result.times, np.degrees(step.result.q[:, sh]), label=label)
+    axes[0].set_title("stance knee [deg]")
+    axes[1].set_title("right shoulder pitch [deg]")
+    axes[0].legend()
+    fig.tight_layout()
+    return Section(
+        "Walking step (Fig. 7)",
+        "Instantaneous minimization of the torque (over z_c) and of the angular momentum (over the body and arm "
+        "set) stretches the knees and swings the body and arms about the CoG.",
+        "reproduced" if ok else "not reproduced",
+        [f"One left step, both variants computed in {secs:.1f} s.", "", *rows],
+        [("knee and shoulder during the step", _png(fig))],
+    )
+
+
+def climbing_section() -> Section:
+    from natmo.planner.terrain import load_terrain
+    from natmo.primitives.climbing import CLIMB_ORDER, check_feasibility, climbing_step
+    from natmo.robot import Robot
+
+    robot = Robot.load("hrp2")
+    ladder = load_terrain("ladder", offsets=np.zeros(6)).ladder
+    rows = ["| limb | min equilibrium margin | max contact error | joint-limit violation [rad] |", "|---|---|---|---|"]
+    ok = True
+    for limb in CLIMB_ORDER:
+        f = check_feasibility(robot, climbing_step(robot, ladder, limb=limb))
+        ok &= f["min_margin"] >= 0 and f["max_contact_error"] < 1e-4 and f["max_limit_violation"] <= 1e-9
+        rows.append(
+            f"| {limb} | {f['min_margin']:.4f} | {f['max_contact_error']:.1e} | {f['max_limit_violation']:.1e} |"
+        )
+    return Section(
+        "Climbing primitives (Fig. 8)",
+        "A ladder-climbing motion by instantaneous optimization with static friction at each contact.",
+        "reproduced" if ok else "not reproduced",
+        [
+            "Each limb moves up one rung of an even ladder while the other three hold; static equilibrium with "
+            "friction pyramids, grasp bounds and torque limits checked at every via point.",
+            "",
+            *rows,
+        ],
+    )
+
+
+def planner_section(folder: Path | None) -> Section:
+    claim = (
+        "Sampling around the primitives' nominal paths needs far fewer samples than uniform sampling and "
+        "avoids needless arm and leg motion (target: >= 10x fewer samples at equal or better success)."
+    )
+    if folder is None:
+        return Section(
+            "Planner: primitive prior vs uniform sampling",
+            claim,
+            "not run",
+            ["Pass `--bench DIR` (a `natmo bench` folder) or `--demo DIR` (a `natmo demo` folder)."],
+        )
+    rows = _planner_rows(folder)
+    by = {}
+    for r in rows:
+        by.setdefault(r["sampler"], []).append(r)
+    lines = [
+        "| sampler | planned | median samples | median arm travel [rad] | median leg travel [rad] |",
+        "|---|---|---|---|---|",
+    ]
+    med = {}
+    for s, rs in by.items():
+        ok = [r for r in rs if r["success"]]
+        ms = float(np.median([r["samples"] for r in ok])) if ok else float("nan")
+        ma = float(np.median([r["joint_travel_arms"] for r in ok])) if ok else float("nan")
+        ml = float(np.median([r["joint_travel_legs"] for r in ok])) if ok else float("nan")
+        med[s] = (len(ok), ms, ma, ml)
+        lines.append(f"| {s} | {len(ok)}/{len(rs)} | {ms:.0f} | {ma:.1f} | {ml:.1f} |")
+    verdict = "not run"
+    if "primitive" in med and "uniform" in med:
+        (np_, sp, ap, _), (nu, su, au, _) = med["primitive"], med["uniform"]
+        ratio = su / sp if sp > 0 else float("nan")
+        verdict = "reproduced" if np_ >= nu and ratio >= 10 and ap <= au else "not reproduced"
+        lines += [
+            "",
+            f"- samples: uniform / prior = {ratio:.1f} (target >= 10)",
+            f"- success: prior {np_}, uniform {nu}",
+            f"- arm travel: prior {ap:.1f} rad, uniform {au:.1f} rad",
+        ]
+        if verdict != "reproduced":
+            lines.append("- the target is missed on at least one count above (see the runs' rows in the folder).")
+    return Section("Planner: primitive prior vs uniform sampling", claim, verdict, [f"From `{folder}`.", "", *lines])
+
+
+def _planner_rows(folder: Path) -> list[dict]:
+    def num(v):
+        try:
+            return float(v)
+        except (TypeError, ValueError):
+            return float("nan")
+
+    if (folder / "results.csv").is_file():
+        with open(folder / "results.csv") as f:
+            return [
+                {
+                    "sampler": r["sampler"],
+                    "success": r["success"] == "True",
+                    "samples": num(r["samples"]),
+                    "joint_travel_arms": num(r["joint_travel_arms"]),
+                    "joint_travel_legs": num(r["joint_travel_legs"]),
+                }
+                for r in csv.DictReader(f)
+            ]
+    doc = json.loads((folder / "summary.json").read_text())
+    return [
+        {
+            "sampler": f"{r['terrain']}/{r['sampler']}".split("/")[1],
+            "success": bool(r.get("success")),
+            "samples": num(r.get("samples")),
+            "joint_travel_arms": num(r.get("joint_travel_arms")),
+            "joint_travel_legs": num(r.get("joint_travel_legs")),
+        }
+        for r in doc["runs"]
+    ]
+
+
+def build_report(out: str | Path, *, bench: str | Path | None = None, quick: bool = False, only=None) -> Path:
+    """Compute every section and write ``report.md`` and ``report.html`` into ``out``.
+
+    Args:
+        out: Output folder.
+        bench: A ``natmo bench`` or ``natmo demo`` folder for the planner section.
+        quick: Cheaper reaching optimization (for smoke runs).
+        only: Names of the sections to compute (``arm``, ``reaching``, ``table1``, ``walking``,
+            ``climbing``, ``planner``); default all.
+    """
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    makers = {
+        "arm": arm_section,
+        "reaching": lambda: reaching_section(quick=quick),
+        "table1": table1_section,
+        "walking": walking_section,
+        "climbing": climbing_section,
+        "planner": lambda: planner_section(None if bench is None else Path(bench)),
+    }
+    from natmo.errors import ConfigError
+
+    names = list(makers) if only is None else list(only)
+    bad = [n for n in names if n not in makers]
+    if bad:
+        raise ConfigError(f"unknown report section(s) {bad}; choose from {list(makers)}")
+    if bench is not None and not any((Path(bench) / f).is_file() for f in ("results.csv", "summary.json")):
+        raise ConfigError(f"--bench {bench}: not a natmo bench folder (results.csv) or demo folder (summary.json)")
+    sections = []
+    for name in names:
+        t0 = time.perf_counter()
+        print(f"report: {name} ...", flush=True)
+        sections.append(makers[name]())
+        print(f"report: {name}: {sections[-1].verdict} ({time.perf_counter() - t0:.1f} s)", flush=True)
+    md = _markdown(sections, out)
+    atomic_write_bytes(out / "report.md", md.encode())
+    atomic_write_bytes(out / "report.html", _html(sections).encode())
+    return out
+
+
+def _markdown(sections: list[Section], out: Path) -> str:
+    lines = ["# natmo: the paper's results, reproduced", "", "| claim | verdict |", "|---|---|"]
+    lines += [f"| {s.title} | {s.verdict} |" for s in sections]
+    for i, s in enumerate(sections):
+        lines += ["", f"## {s.title}", "", f"**Paper:** {s.claim}", "", f"**natmo:** {s.verdict}", "", *s.body]
+        for j, (caption, png) in enumerate(s.figures):
+            name = f"fig_{i}_{j}.png"
+            atomic_write_bytes(out / name, png)
+            lines += ["", f"![{caption}]({name})"]
+    return "\n".join(lines) + "\n"
+
+
+def _md_to_html(lines: list[str]) -> str:
+    """The few Markdown forms the sections use: tables, bullets, paragraphs, inline code."""
+    out, table = [], []
+
+    def inline(t: str) -> str:
+        t = html.escape(t)
+        parts = t.split("`")
+        return "".join(f"<code>{p}</code>" if k % 2 else p for k, p in enumerate(parts))
+
+    def flush():
+        if table:
+            rows = [r.strip().strip("|").split("|") for r in table if not set(r.strip()) <= set("|-")]
+            head, body = rows[0], rows[1:]
+            out.append("<table><tr>" + "".join(f"<th>{inline(c.strip())}</th>" for c in head) + "</tr>")
+            out.extend("<tr>" + "".join(f"<td>{inline(c.strip())}</td>" for c in r) + "</tr>" for r in body)
+            out.append("</table>")
+            table.clear()
+
+    for line in lines:
+        if line.startswith("|"):
+            table.append(line)
+            continue
+        flush()
+        if line.startswith("- "):
+            out.append(f"<ul><li>{inline(line[2:])}</li></ul>")
+        elif line:
+            out.append(f"<p>{inline(line)}</p>")
+    flush()
+    return "\n".join(out)
+
+
+def _html(sections: list[Section]) -> str:
+    css = (
+        "body{font-family:sans-serif;max-width:60em;margin:2em auto;color:#222}table{border-collapse:collapse;"
+        "margin:.5em 0}td,th{border:1px solid #bbb;padding:.2em .5em;font-size:.9em}.reproduced{color:#070}"
+        ".not{color:#a00}figure{margin:1em 0}img{max-width:100%}"
+    )
+    parts = [
+        f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>natmo report</title><style>{css}</style>"
+        "</head><body><h1>natmo: the paper's results, reproduced</h1><table><tr><th>claim</th><th>verdict</th></tr>"
+    ]
+    for s in sections:
+        cls = "reproduced" if s.verdict == "reproduced" else "not"
+        parts.append(f"<tr><td>{html.escape(s.title)}</td><td class='{cls}'>{html.escape(s.verdict)}</td></tr>")
+    parts.append("</table>")
+    for s in sections:
+        cls = "reproduced" if s.verdict == "reproduced" else "not"
+        parts.append(
+            f"<section><h2>{html.escape(s.title)}</h2><p><b>Paper:</b> {html.escape(s.claim)}</p>"
+            f"<p><b>natmo:</b> <span class='{cls}'>{html.escape(s.verdict)}</span></p>"
+        )
+        parts.append(_md_to_html(s.body))
+        for caption, png in s.figures:
+            data = base64.b64encode(png).decode()
+            parts.append(
+                f"<figure><img alt='{html.escape(caption)}' src='data:image/png;base64,{data}'>"
+                f"<figcaption>{html.escape(caption)}</figcaption></figure>"
+            )
+        parts.append("</section>")
+    parts.append("</body></html>")
+    return "\n".join(parts)

@@ -1,0 +1,95 @@
+"""The benchmark runner on a tiny suite, and bad suites refused before any run."""
+
+from __future__ import annotations
+
+import csv
+import sqlite3
+
+import pytest
+import yaml
+
+from natmo.bench.runner import _guarded, run_suite
+from natmo.bench.suite import load_suite, suite_from_dict
+from natmo.errors import ConfigError
+
+
+@pytest.fixture(scope="module")
+def tiny_results(tmp_path_factory):
+    suite = load_suite("tiny")
+    out = tmp_path_factory.mktemp("bench")
+    rows = run_suite(suite, out, workers=1, progress=False)
+    return suite, out, rows
+
+
+def test_tiny_suite_writes_every_output(tiny_results):
+    suite, out, rows = tiny_results
+    assert len(rows) == len(suite.seeds) * len(suite.samplers) == 4
+    assert all(r["success"] for r in rows), [r["error"] for r in rows]
+    with open(out / "results.csv") as f:
+        table = list(csv.DictReader(f))
+    assert [(r["seed"], r["sampler"]) for r in table] == [
+        ("0", "primitive"),
+        ("0", "uniform"),
+        ("1", "primitive"),
+        ("1", "uniform"),
+    ]
+    assert all(float(r["samples"]) >= 1 and float(r["joint_travel_legs"]) > 0 for r in table)
+    db = sqlite3.connect(out / "ompl.db")
+    planners = {name for (name,) in db.execute("SELECT name FROM plannerConfigs")}
+    n_runs = db.execute("SELECT COUNT(*) FROM runs").fetchone()[0]
+    db.close()
+    assert {"natmo_primitive", "natmo_uniform"} <= planners and n_runs >= sum(r["steps"] for r in rows)
+    summary = (out / "summary.md").read_text()
+    assert "| primitive | 2/2 |" in summary and "| uniform | 2/2 |" in summary and "RL baseline" in summary
+    assert "## Prior vs uniform" in summary
+    assert (out / "planning.png").stat().st_size > 1000 and (out / "motion.png").stat().st_size > 1000
+    assert len(list((out / "plans").glob("*.plan.json"))) == 4
+
+
+def test_rows_do_not_depend_on_the_number_of_workers(tiny_results, tmp_path):
+    suite, _, rows = tiny_results
+    rows2 = run_suite(suite, tmp_path, workers=2, progress=False)
+    for a, b in zip(rows, rows2, strict=True):
+        for key in ("seed", "sampler", "success", "samples", "steps", "joint_travel_arms", "torque_integral"):
+            assert a[key] == pytest.approx(b[key]), key
+
+
+def test_a_failing_or_crashing_run_is_recorded_and_the_suite_goes_on(tmp_path):
+    task = load_suite("tiny").tasks()[0] | {"out": str(tmp_path), "library": None}
+    failed = _guarded(task | {"time_limit": -1.0})
+    assert failed["success"] is False and "time_limit" in failed["error"]
+    crashed = _guarded(task | {"terrain": 42})
+    assert crashed["success"] is False and crashed["error"].startswith("crash:")
+
+
+def _raw(**changes):
+    raw = yaml.safe_load(open(load_suite("tiny").path))
+    raw.update(changes)
+    return raw
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"samplers": ["primitive", "rrt*"]}, r"unknown sampler\(s\) \['rrt\*'\]"),
+        ({"metrics": ["samples", "beauty"]}, r"unknown metric\(s\) \['beauty'\]"),
+        ({"family": {"rungs": [1, 2]}}, r"family.rungs: not a flat parameter"),
+        ({"family": {"distance": [2.0, 1.0]}}, r"family.distance must be \[low, high\]"),
+        ({"seeds": 0}, r"seeds must be >= 1"),
+        ({"time_limit": 0}, r"time_limit must be a number > 0"),
+        ({"colour": "red"}, r"unknown key\(s\) \['colour'\]"),
+        ({"terrain": "moon"}, r"unknown terrain 'moon'"),
+    ],
+)
+def test_bad_suites_fail_at_once_naming_the_culprit(changes, message):
+    with pytest.raises(ConfigError, match=message):
+        suite_from_dict(_raw(**changes))
+
+
+def test_unknown_and_malformed_suite_files(tmp_path):
+    with pytest.raises(ConfigError, match="unknown suite 'huge'"):
+        load_suite("huge")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("format: [1\n")
+    with pytest.raises(ConfigError, match="not valid YAML"):
+        load_suite(bad)
