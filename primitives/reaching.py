@@ -136,3 +136,81 @@ def compare_reaching(
         res = opt.solve(opt.initial_guess(q_end), maxiter=maxiter)
         out[name] = (res, reaching_metrics(res, target, problem))
     return out
+
+
+def build_reaching_primitive(robot: Robot, spec):
+    """Library builder for ``kind: reaching`` specs (:func:`natmo.primitives.library.register_builder`).
+
+    Spec parameters (all optional): ``target_offset`` [m] (right hand, from half-sitting),
+    ``duration`` [s], ``via_points`` (including both ends), ``samples``, ``maxiter``; objective key
+    ``objective`` (one of :data:`~natmo.primitives.trajopt.OBJECTIVES`, default ``os_accel``: the
+    paper's choice for reaching).
+    """
+    from natmo.primitives.library import Primitive
+
+    p = dict(spec.parameters)
+    objective = (spec.objective or {}).get("objective", "os_accel")
+    if objective not in OBJECTIVES:
+        raise ConfigError(
+            f"{spec.source}: objective.objective: unknown objective {objective!r}; choose from {list(OBJECTIVES)}"
+        )
+    problem, q_end, target = reaching_problem(
+        robot,
+        target_offset=tuple(p.get("target_offset", DEFAULT_TARGET)),
+        duration=float(p.get("duration", 2.0)),
+        n_via=int(p.get("via_points", 5)),
+        samples=int(p.get("samples", 25)),
+    )
+    opt = TrajectoryOptimizer(problem, objective=objective)
+    res = opt.solve(opt.initial_guess(q_end), maxiter=int(p.get("maxiter", 100)))
+    m = reaching_metrics(res, target, problem)
+    anchor = problem.stance["left_foot"]
+    return Primitive(
+        name=spec.name,
+        kind="reaching",
+        path=res.q,
+        times=res.times,
+        anchor_contact="left_foot",
+        anchor_pose=anchor.pose,
+        moving_contact=None,
+        robot_hash=robot.model_hash,
+        schedule=[
+            {"phase": "reach", "t_start": 0.0, "t_end": float(res.times[-1]), "contacts": list(problem.stance.names)}
+        ],
+        stances=[{c.name: [*c.pose.translation.tolist(), *pin_quat(c.pose)] for c in problem.stance.contacts}],
+        coordinates={"all": list(problem.coords.names), "eta2": [problem.coords.names[i] for i in problem.coords.eta2]},
+        objective={
+            "objective": objective,
+            "equation": {"torque": 7, "torque_gc": 7, "os_accel": 8, "joint_accel": 9}[objective],
+        },
+        parameters={
+            "target": target.tolist(),
+            "duration": problem.duration,
+            "via_points": problem.n_via,
+            "samples": problem.samples,
+        },
+        cost={
+            **res.costs,
+            "chest_twist": m.chest_twist,
+            "hand_deviation": m.hand_deviation,
+            "joint_travel": m.joint_travel,
+            "reach_error": m.reached,
+        },
+        stats={
+            "method": "SLSQP over via points",
+            "iterations": res.iterations,
+            "evaluations": res.evaluations,
+            "wall_time_s": res.seconds,
+            "message": res.message,
+            "balanced": res.balanced,
+            **res.stats,
+        },
+        success=bool(res.balanced and m.reached < 1e-6 and res.stats["min_joint_margin"] > -1e-3),
+    )
+
+
+def pin_quat(m) -> list[float]:
+    """Quaternion (x, y, z, w) of a placement's rotation."""
+    import pinocchio as pin
+
+    return pin.Quaternion(m.rotation).coeffs().tolist()
