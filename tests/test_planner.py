@@ -244,3 +244,32 @@ def test_rung_out_of_reach_is_infeasible(robot):
     far = _ladder(distance=2.5)  # the ladder stands 2.5 m away: no grasp can be reached
     with pytest.raises(InfeasibleError, match=r"step 0: no transition configuration to put right_hand on rung"):
         plan_sequence(far, robot=robot, sampler="primitive", time_limit=2.0, seed=0)
+
+
+def test_ladder_same_seed_same_plan(robot, ladder_plan):
+    again = plan_sequence(_ladder(), robot=robot, sampler="primitive", time_limit=10.0, seed=3)
+    assert [s.change.target for s in again.steps] == [s.change.target for s in ladder_plan.steps]
+    assert all(np.array_equal(a.path, b.path) for a, b in zip(again.steps, ladder_plan.steps, strict=True))
+
+
+def test_nominal_provider_is_adapted(robot):
+    """A provider's nominal path computed in another frame is moved onto the actual contacts."""
+    from natmo.planner.samplers import interpolated_nominal_path
+
+    shift = pin.SE3(pin.utils.rotate("z", 0.3), np.array([1.0, -2.0, 0.5]))  # where the "primitive" was computed
+    calls = []
+
+    def provider(ctx):
+        nominal = interpolated_nominal_path(robot, ctx.stance, ctx.q_start, ctx.q_goal)
+        moved = []
+        for q in nominal.path:
+            base = shift * pin.SE3(pin.Quaternion(q[6], q[3], q[4], q[5]).toRotationMatrix(), q[:3])
+            moved.append(np.concatenate([base.translation, pin.Quaternion(base.rotation).coeffs(), q[7:]]))
+        calls.append(ctx.index)
+        return InterpolatedNominalPath(
+            np.array(moved), nominal.times, nominal.anchor_contact, shift * nominal.anchor_pose
+        )
+
+    plan = plan_sequence(_ladder(), robot=robot, sampler="fixed", time_limit=5.0, seed=3, nominal=provider)
+    assert calls and all(s.stats["nominal"] == "primitive" for s in plan.steps)
+    assert verify_plan(plan, robot) == []
