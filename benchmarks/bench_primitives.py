@@ -43,6 +43,7 @@ ROWS = [
     ("L_peak", "|L| peak [kg m^2/s]"),
     ("L_mean", "|L| mean [kg m^2/s]"),
     ("torque_integral", "int tau^T tau dt [N^2 m^2 s]"),
+    ("min_static_margin", "min static-equilibrium margin"),
 ]
 
 

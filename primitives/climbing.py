@@ -47,6 +47,7 @@ __all__ = [
     "ladder_stance",
     "climbing_step",
     "check_feasibility",
+    "cycle_configurations",
     "limb_arc",
 ]
 

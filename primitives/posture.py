@@ -163,11 +163,11 @@ class _ViaSolver:
         self.nfev += 1
         q = None
         # Start from the previous via point's posture (continuity: the same IK branch), then from the
-        # last evaluation's, then from the primitive's initial configuration.
-        for start in (self.q_start, self.q_last, self.q_fallback):
+        # primitive's initial configuration.
+        for start in (self.q_start, self.q_fallback):
             try:
                 q = project(
-                    self.opt.robot, start, self.vp.stance, coordinates=self.vp.coords, targets=eta, max_iter=30
+                    self.opt.robot, start, self.vp.stance, coordinates=self.vp.coords, targets=eta, max_iter=20
                 ).q
                 self.q_last = q
                 break

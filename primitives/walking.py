@@ -34,7 +34,7 @@ import pinocchio as pin
 from natmo.primitives.posture import PostureResult, ViaPoint, optimize_postures
 
 from natmo.errors import ConfigError
-from natmo.robot import Robot, Stance, coordinates_for, make_contact, project
+from natmo.robot import Equilibrium, Robot, Stance, coordinates_for, make_contact, project
 
 __all__ = [
     "WalkingParams",
@@ -256,7 +256,10 @@ def walking_metrics(robot: Robot, step: WalkingStep) -> dict[str, float]:
         ``knee_mean_deg``/``knee_min_deg`` (stance-leg knee angle; smaller is straighter),
         ``swing_knee_mean_deg``, ``arm_swing_right_deg``/``arm_swing_left_deg`` (peak-to-peak shoulder
         pitch), ``com_z_mean`` [m], ``L_peak``/``L_mean`` (|L| [kg m^2/s]), ``torque_integral``
-        (integral of tau^T tau dt [N^2 m^2 s]), ``body_pitch_ptp_deg``, ``waist_yaw_ptp_deg``.
+        (integral of tau^T tau dt [N^2 m^2 s]), ``body_pitch_ptp_deg``, ``waist_yaw_ptp_deg``,
+        ``min_static_margin`` (smallest static-equilibrium margin over the via points, each under its
+        phase's stance: >= 0 means every via point could be held at rest, friction and torque limits
+        included).
     """
     q = step.result.q
     stance_leg = "RLEG" if step.stance_foot == "right_foot" else "LLEG"
@@ -266,6 +269,11 @@ def walking_metrics(robot: Robot, step: WalkingStep) -> dict[str, float]:
         return np.degrees(q[:, 7 + robot.joint_index(name)])
 
     knee = joint(f"{stance_leg}_JOINT3")
+    tests: dict[int, Equilibrium] = {}
+    margins = []
+    for vp, qk in zip(step.via_points, q, strict=False):
+        test = tests.setdefault(id(vp.stance), Equilibrium(robot, vp.stance))
+        margins.append(test.check(qk).margin)
     lnorm = np.linalg.norm(step.result.momentum, axis=1)
     com_z = np.array([robot.com(qk)[2] for qk in q])
     pitch = np.degrees([pin.rpy.matrixToRpy(pin.Quaternion(qk[3:7]).toRotationMatrix())[1] for qk in q])
@@ -281,6 +289,7 @@ def walking_metrics(robot: Robot, step: WalkingStep) -> dict[str, float]:
         "L_peak": float(lnorm.max()),
         "L_mean": float(lnorm.mean()),
         "torque_integral": step.result.torque_integral,
+        "min_static_margin": float(min(margins)),
     }
 
 

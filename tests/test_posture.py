@@ -10,7 +10,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from natmo.planner.terrain import load_terrain
-from natmo.primitives.climbing import CLIMB_ORDER, ClimbingParams, check_feasibility, climbing_step
+from natmo.primitives.climbing import (
+    CLIMB_ORDER,
+    ClimbingParams,
+    check_feasibility,
+    climbing_step,
+    cycle_configurations,
+)
 from natmo.primitives.posture import ViaPoint, optimize_postures
 from natmo.primitives.walking import WalkingParams, walking_metrics, walking_step, walking_via_points
 
@@ -32,6 +38,8 @@ def test_walking_step_solves_every_via_point(walk_pair):
     assert opt.result.success, opt.result.failures
     assert base.result.success, base.result.failures
     assert opt.result.q.shape == (N_VIA, 37)
+    # quasi-static step: every via point could be held at rest (friction, CoP and torque limits)
+    assert walking_metrics(opt.via_points[0].coords.robot, opt)["min_static_margin"] >= 0.0
 
 
 def test_walking_step_stretches_the_knees(walk_pair):
@@ -87,6 +95,15 @@ def test_climbing_primitive_feasible_at_every_via_point(robot, ladder, limb):
     frame = robot.contact_spec(limb).frame
     dz = robot.frame_placement(step.result.q[-1], frame).translation[2] - step.start_stance[limb].pose.translation[2]
     assert dz == pytest.approx(ladder.spacing, abs=1e-6)
+
+
+def test_climbing_cycle_chains_one_rung_up(robot, ladder):
+    cycle = cycle_configurations(robot, ladder, params=ClimbingParams())
+    first, last = cycle[0][0], cycle[-1][0]
+    lower, upper = ladder.rungs[0].center, ladder.rungs[1].center
+    for name in first.names:
+        shift = last[name].pose.translation - first[name].pose.translation
+        np.testing.assert_allclose(shift, upper - lower, atol=1e-9)
 
 
 def test_unknown_coordinate_name_is_a_config_error(robot):
