@@ -14,7 +14,7 @@ import json
 
 __all__ = ["register"]
 
-_EXAMPLES = ("stand", "com-shift", "step", "reach-grasp")
+_EXAMPLES = ("stand", "com-shift", "step", "reach-grasp", "climb-rung")
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
@@ -55,6 +55,8 @@ def _cmd_example(args: argparse.Namespace) -> int:
     robot = Robot.load(args.robot)
     if args.kind == "reach-grasp":
         plan = plans.reach_grasp_plan(robot, load_terrain("ladder", seed=args.seed))
+    elif args.kind == "climb-rung":
+        plan = plans.climb_rung_plan(robot, load_terrain("ladder", seed=args.seed))
     else:
         flat = load_terrain("flat")
         make = {"stand": plans.stand_plan, "com-shift": plans.com_shift_plan, "step": plans.foot_step_plan}
@@ -80,6 +82,6 @@ def register(subparsers) -> None:
     e = subparsers.add_parser("example-plan", help="write a small hand-made Plan (no planner) to try `natmo validate`")
     e.add_argument("kind", choices=_EXAMPLES)
     e.add_argument("out", help="output plan file")
-    e.add_argument("--seed", type=int, default=0, help="ladder seed for reach-grasp (default 0)")
+    e.add_argument("--seed", type=int, default=0, help="ladder seed for reach-grasp and climb-rung (default 0)")
     e.add_argument("--robot", default="hrp2", help="robot name or YAML path (default: hrp2)")
     e.set_defaults(func=_cmd_example)

@@ -9,6 +9,10 @@ and demonstration material, not planner output:
 * :func:`com_shift_plan`: the CoM moves from between the feet to over one foot and back.
 * :func:`foot_step_plan`: CoM over the left foot, the right foot lifted, moved forward and placed.
 * :func:`reach_grasp_plan`: on the ladder terrain, the right hand reaches a rung, grasps, and lets go.
+* :func:`climb_rung_plan`: on the ladder, both hands grasp a rung, then both feet step onto the
+  first rung (six steps). Quasi-static and collision-unaware: in physics the base rises by the
+  rung's height, but the rear foot slides as it unloads and the wrists saturate, so the last foot
+  lands about 0.1 m from its placement -- the validator reports it as failed.
 
 Motions use minimum-jerk time scaling; samples are ``rate`` per second.
 """
@@ -28,7 +32,7 @@ if TYPE_CHECKING:
 
     from natmo.robot.model import Robot
 
-__all__ = ["stand_plan", "com_shift_plan", "foot_step_plan", "reach_grasp_plan", "min_jerk"]
+__all__ = ["stand_plan", "com_shift_plan", "foot_step_plan", "reach_grasp_plan", "climb_rung_plan", "min_jerk"]
 
 FEET = ("left_foot", "right_foot")
 
@@ -179,4 +183,122 @@ def reach_grasp_plan(
             hold_times,
         ),
     ]
+    return _plan(robot, terrain, steps)
+
+
+def _bezier_step(p0: np.ndarray, p3: np.ndarray, clearance: float, s: float) -> np.ndarray:
+    """A swing-foot path from p0 to p3 rising above both by ``clearance`` [m] (cubic Bezier)."""
+    top = max(p0[2], p3[2]) + clearance
+    p1 = np.array([p0[0], p0[1], top])
+    p2 = np.array([p3[0], p3[1], top])
+    return (1 - s) ** 3 * p0 + 3 * (1 - s) ** 2 * s * p1 + 3 * (1 - s) * s**2 * p2 + s**3 * p3
+
+
+def climb_rung_plan(
+    robot: Robot,
+    terrain: Terrain,
+    *,
+    hand_rung: int = 3,
+    hand_spread: float = 0.25,
+    start_x: float = 0.15,
+    duration: float = 2.0,
+    rate: float = 50.0,
+) -> Plan:
+    """On a ladder: grasp rung ``hand_rung`` with both hands, then put both feet on the first rung.
+
+    Steps: right hand to the rung, left hand to the rung, CoM over the left foot (remove the right
+    foot), right foot onto rung 0, CoM up and towards the right foot (remove the left foot), left
+    foot onto rung 0 while the CoM rises by the rung's height. The robot starts ``start_x`` [m]
+    forward of the origin (half sitting); hands ``+-hand_spread`` [m] from the ladder's centre line,
+    feet +-0.1 m, the sole centre 2 cm behind the rung axis.
+    """
+    if terrain.ladder is None:
+        from natmo.errors import ConfigError
+
+        raise ConfigError("climb_rung_plan needs a ladder terrain")
+    lad = terrain.ladder
+    com2 = CoordinateSet(robot, [CoM("xy")])
+    com3 = CoordinateSet(robot, [CoM("xyz")])
+
+    def track(q, stance_at, com_at, coords):
+        times = _samples(duration, rate)
+        path = []
+        for t in times:
+            s = float(min_jerk(t / times[-1]))
+            q = project(robot, q, stance_at(s), coordinates=coords, targets=com_at(s), max_iter=150).q
+            path.append(q)
+        return np.array(path), times
+
+    def mk(name, pose):
+        return make_contact(robot, name, pose)
+
+    q0 = robot.posture("half_sitting")
+    q0[0] += start_x
+    feet = _feet_stance(robot, q0)
+    lf0, rf0 = feet["left_foot"].pose, feet["right_foot"].pose
+    grip = pin.utils.rpyToMatrix(0.0, -np.pi / 2, 0.0)
+    rung_h = np.asarray(lad.rungs[hand_rung].center, float)
+    rh = pin.SE3(grip, rung_h + [0.0, -hand_spread, 0.0])
+    lh = pin.SE3(grip, rung_h + [0.0, hand_spread, 0.0])
+    r0 = lad.rungs[0]
+    top = np.asarray(r0.center, float) + [-0.02, 0.0, r0.radius]
+    rf1 = pin.SE3(np.eye(3), top + [0.0, -0.1, 0.0])
+    lf1 = pin.SE3(np.eye(3), top + [0.0, 0.1, 0.0])
+    target = f"rung {hand_rung}"
+    steps = []
+    c0 = robot.com(q0)
+
+    start = robot.frame_placement(q0, robot.contact_spec("right_hand").frame)
+    d = pin.log6(start.actInv(rh))
+    path, times = track(
+        q0, lambda s: feet.with_contact(mk("right_hand", start * pin.exp6(s * d))), lambda s: c0[:2], com2
+    )
+    steps.append(
+        PlanStep({"left_foot": lf0, "right_foot": rf0}, ContactChange("add", "right_hand", rh, target), path, times)
+    )
+
+    st = feet.with_contact(mk("right_hand", rh))
+    start = robot.frame_placement(path[-1], robot.contact_spec("left_hand").frame)
+    d = pin.log6(start.actInv(lh))
+    path, times = track(
+        path[-1], lambda s: st.with_contact(mk("left_hand", start * pin.exp6(s * d))), lambda s: c0[:2], com2
+    )
+    held = {"left_foot": lf0, "right_foot": rf0, "right_hand": rh}
+    steps.append(PlanStep(held, ContactChange("add", "left_hand", lh, target), path, times))
+
+    all4 = st.with_contact(mk("left_hand", lh))
+    ca = robot.com(path[-1])
+    cb = np.r_[lf0.translation[:2] + [0.03, -0.01], ca[2]]
+    path, times = track(path[-1], lambda s: all4, lambda s: ca + s * (cb - ca), com3)
+    held = {**held, "left_hand": lh}
+    steps.append(PlanStep(held, ContactChange("remove", "right_foot", None, "ground"), path, times))
+
+    st3 = Stance([mk("left_foot", lf0), mk("right_hand", rh), mk("left_hand", lh)])
+
+    def swing_r(s: float) -> Stance:
+        return st3.with_contact(
+            mk("right_foot", pin.SE3(np.eye(3), _bezier_step(rf0.translation, rf1.translation, 0.08, s)))
+        )
+
+    path, times = track(path[-1], swing_r, lambda s: cb, com3)
+    held = {"left_foot": lf0, "right_hand": rh, "left_hand": lh}
+    steps.append(PlanStep(held, ContactChange("add", "right_foot", rf1, "rung 0"), path, times))
+
+    st4 = Stance([mk("left_foot", lf0), mk("right_foot", rf1), mk("right_hand", rh), mk("left_hand", lh)])
+    cc = np.r_[cb[0] + 0.5 * (rf1.translation[0] - cb[0]), cb[1] + 0.5 * (-0.05 - cb[1]), cb[2] + 0.05]
+    path, times = track(path[-1], lambda s: st4, lambda s: cb + s * (cc - cb), com3)
+    held = {"left_foot": lf0, "right_foot": rf1, "right_hand": rh, "left_hand": lh}
+    steps.append(PlanStep(held, ContactChange("remove", "left_foot", None, "ground"), path, times))
+
+    st5 = Stance([mk("right_foot", rf1), mk("right_hand", rh), mk("left_hand", lh)])
+    cd = np.r_[rf1.translation[0] - 0.05, 0.0, cb[2] + (rf1.translation[2] - rf0.translation[2])]
+
+    def swing_l(s: float) -> Stance:
+        return st5.with_contact(
+            mk("left_foot", pin.SE3(np.eye(3), _bezier_step(lf0.translation, lf1.translation, 0.08, s)))
+        )
+
+    path, times = track(path[-1], swing_l, lambda s: cc + s * (cd - cc), com3)
+    held = {"right_foot": rf1, "right_hand": rh, "left_hand": lh}
+    steps.append(PlanStep(held, ContactChange("add", "left_foot", lf1, "rung 0"), path, times))
     return _plan(robot, terrain, steps)

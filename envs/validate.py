@@ -63,7 +63,8 @@ class StepReport:
         max_joint_error: Largest |q_ref - q| over joints and time [rad].
         rms_joint_error: RMS joint error over joints and time [rad].
         max_base_error: Largest base position error [m].
-        foot_slip: Largest horizontal drift of a sole in the stance from where the step began [m].
+        foot_slip: Largest horizontal drift of a sole in the stance from where the step began [m]
+            (``slip_foot`` names the sole).
         peak_torque_ratio: Largest |tau| / tau_max [-], and ``peak_torque_joint`` its joint.
         friction_ratio: Largest |f_t| / (mu f_n) over the robot's contacts with the terrain [-].
         max_grasp_force: Largest grasp (weld) force component [N].
@@ -79,6 +80,7 @@ class StepReport:
     rms_joint_error: float = 0.0
     max_base_error: float = 0.0
     foot_slip: float = 0.0
+    slip_foot: str = ""
     peak_torque_ratio: float = 0.0
     peak_torque_joint: str = ""
     friction_ratio: float = 0.0
@@ -350,7 +352,9 @@ def validate(
                 rep.friction_ratio = max(rep.friction_ratio, _friction_ratio(env, frictions))
                 rep.max_grasp_force = max(rep.max_grasp_force, _grasp_force(env))
                 for f in feet:
-                    rep.foot_slip = max(rep.foot_slip, float(np.linalg.norm(env.site_position(f)[:2] - start[f])))
+                    slip = float(np.linalg.norm(env.site_position(f)[:2] - start[f]))
+                    if slip > rep.foot_slip:
+                        rep.foot_slip, rep.slip_foot = slip, f
                 reason = env.fall_reason()
                 if reason:
                     fell = f"fell during step {rep.index} at t = {d.time:.2f} s: {reason}"
@@ -363,7 +367,7 @@ def validate(
         ch = step.change
         rep = StepReport(idx, f"{ch.kind} {ch.name}" + (f" ({ch.target})" if ch.target else ""), traj.duration)
         reports.append(rep)
-        stance = step.stance(robot)
+        stance = _physical_stance(step.stance(robot), terr)
         missing = _missing_contacts(env, stance, foot_tolerance, started=k_phys > 0, pending=pending)
         if missing:
             rep.message = f"stance contact(s) not in place at the start: {', '.join(missing)}"
@@ -392,7 +396,7 @@ def validate(
         if contacts:
             from natmo.robot.contacts import Stance, make_contact
 
-            stance = Stance(make_contact(robot, n, p) for n, p in contacts.items())
+            stance = _physical_stance(Stance(make_contact(robot, n, p) for n, p in contacts.items()), terr)
             hold = Trajectory(robot, [0.0], [plan.steps[-1].path[-1]])
             rep = StepReport(len(plan.steps), "settle (hold the last posture)", settle)
             reports.append(rep)
@@ -428,6 +432,33 @@ def validate(
     if print_report:
         print(report)
     return report
+
+
+def _physical_stance(stance, terrain):
+    """The stance with every sole that stands on a rung supported along the rung's top line only.
+
+    A sole on a round rung touches it along a line, not over its rectangle: the feed-forward's
+    contact forces are put at the two ends of that line (the sole's width), so the centre of pressure
+    of that foot stays on the rung.
+    """
+    from dataclasses import replace
+
+    from natmo.robot.contacts import FootContact, Stance
+
+    if terrain.ladder is None:
+        return stance
+    out, changed = [], False
+    for c in stance.contacts:
+        if isinstance(c, FootContact):
+            for rung in terrain.ladder.rungs:
+                local = c.pose.actInv(np.asarray(rung.center, float))  # rung axis point in the sole frame
+                if abs(local[2] + rung.radius) < 0.01 and abs(local[0]) < 0.12:
+                    half = float(np.max(np.abs(c.corners[:, 1])))
+                    c = replace(c, corners=np.array([[local[0], half], [local[0], -half]]))
+                    changed = True
+                    break
+        out.append(c)
+    return Stance(out) if changed else stance
 
 
 def _geom_friction(model: mujoco.MjModel) -> np.ndarray:
