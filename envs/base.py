@@ -88,6 +88,8 @@ class HumanoidEnv(gym.Env, EzPickle):
         reset_noise_scale: Half-width of the uniform noise on the initial joint angles [rad].
         grasp_tolerance: Largest distance from the grasp frame to a rung's axis at which a hand
             attaches [m].
+        grasp_torquescale: The grasp weld's ``torquescale`` (MuJoCo): 1 holds the hand's orientation as
+            firmly as its position, 0 leaves it free (a ball joint at the grasp point).
         min_base_height: Fall criterion: lowest base height above the ground [m].
         max_tilt_deg: Fall criterion: largest tilt of the base's z axis from vertical [deg].
         progress_weight, alive_reward, torque_cost_weight, angular_momentum_cost_weight,
@@ -110,6 +112,7 @@ class HumanoidEnv(gym.Env, EzPickle):
         posture: str = "half_sitting",
         reset_noise_scale: float = 0.01,
         grasp_tolerance: float = 0.03,
+        grasp_torquescale: float = 1.0,
         min_base_height: float = 0.35,
         max_tilt_deg: float = 60.0,
         progress_weight: float = 1.0,
@@ -131,6 +134,7 @@ class HumanoidEnv(gym.Env, EzPickle):
             posture=posture,
             reset_noise_scale=reset_noise_scale,
             grasp_tolerance=grasp_tolerance,
+            grasp_torquescale=grasp_torquescale,
             min_base_height=min_base_height,
             max_tilt_deg=max_tilt_deg,
             progress_weight=progress_weight,
@@ -161,6 +165,7 @@ class HumanoidEnv(gym.Env, EzPickle):
         self.gains = gains if gains is not None else PDGains()
         self.reset_noise_scale = float(reset_noise_scale)
         self.grasp_tolerance = float(grasp_tolerance)
+        self.grasp_torquescale = float(grasp_torquescale)
         self.min_base_height = float(min_base_height)
         self.max_tilt = math.radians(max_tilt_deg)
         self.progress_weight = progress_weight
@@ -325,7 +330,7 @@ class HumanoidEnv(gym.Env, EzPickle):
         quat = np.empty(4)
         mujoco.mju_negQuat(quat, d.xquat[body])
         m.eq_data[eq, 6:10] = quat
-        m.eq_data[eq, 10] = 1.0
+        m.eq_data[eq, 10] = self.grasp_torquescale
         d.eq_active[eq] = 1
         return True
 

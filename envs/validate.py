@@ -240,6 +240,7 @@ def validate(
     fps: int = 25,
     settle: float = 0.5,
     grasp_tolerance: float = 0.03,
+    grasp_torquescale: float = 1.0,
     foot_tolerance: float = 0.03,
     climb_tolerance: float = 0.05,
     touchdown: float = 0.5,
@@ -261,6 +262,8 @@ def validate(
             [pixels] and frame rate [1/s].
         settle: Time the final configuration is held after the last step [s].
         grasp_tolerance: Largest grasp-frame distance to a rung axis for a grasp to attach [m].
+        grasp_torquescale: How firmly a grasp weld holds the hand's orientation (1 as its position,
+            0 not at all).
         foot_tolerance: Largest sole-frame distance to its planned placement for a foot contact [m].
         touchdown: A foot placed at the end of a step (within ``foot_tolerance``) must touch the
             terrain within this time [s] (the next step's feed-forward loads it).
@@ -280,7 +283,13 @@ def validate(
     from natmo.envs.ladder import LadderClimbEnv
 
     cls = LadderClimbEnv if terr.kind == "ladder" else FlatWalkEnv
-    env = cls(robot=robot, terrain=terr, reset_noise_scale=0.0, grasp_tolerance=grasp_tolerance)
+    env = cls(
+        robot=robot,
+        terrain=terr,
+        reset_noise_scale=0.0,
+        grasp_tolerance=grasp_tolerance,
+        grasp_torquescale=grasp_torquescale,
+    )
     m, d = env.model, env.data
     m.actuator_ctrllimited[:] = 0  # controls carry the feed-forward offset
     ctrl = TrackingController(robot, m, solver=solver, feedforward=feedforward)
