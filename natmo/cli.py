@@ -20,7 +20,7 @@ from natmo.errors import NatmoError
 __all__ = ["main", "build_parser"]
 
 # Sub-packages that add subcommands (module natmo.<pkg>.cli, function register(subparsers)).
-_PLUGINS = ("natmo.primitives.cli", "natmo.planner.cli", "natmo.envs.cli", "natmo.bench.cli")
+_PLUGINS = ("natmo.primitives.cli", "natmo.planner.cli", "natmo.envs.cli", "natmo.bench.cli", "natmo.rl.cli")
 
 
 def _cmd_robot(args: argparse.Namespace) -> int:

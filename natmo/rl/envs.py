@@ -1,0 +1,148 @@
+"""``natmo/LadderReach-v0``: one step of the climb -- reach the next rung with one hand and grasp it.
+
+The full ladder climb (``natmo/LadderClimb-v0``: both feet four rungs up, 32 joint and grasp
+commands, 1000 steps) is far out of reach of a model-free policy at a budget of minutes on two
+cores. This task is the first motion of a climb, on the same scene, robot, physics and controller:
+
+* start: standing in half sitting at the foot of the (uneven, re-drawn per seed) ladder;
+* goal: the reaching hand's grasp weld on rung ``target_rung`` (0-based; default 2, the rung just
+  above the hanging hand, 0.85 m nominal) -- the hand must come within the environment's grasp
+  tolerance (0.03 m) of the rung's axis with its grasp command on;
+* action: only the torso and the reaching arm's joint targets plus that hand's grasp command
+  (``(2 + 6 + 1,) = (9,)`` for HRP-2), in the same normalized form as the base environment
+  (:mod:`natmo.envs.base`); every other joint holds its nominal target (action 0);
+* observation: the base environment's, with two target points: the target rung's centre relative
+  to the base, and the nearest point of the rung's axis relative to the reaching hand's grasp frame,
+  both in the base frame [m];
+* reward: the base terms with progress = minus the distance from the grasp frame to the rung's
+  axis [m] (``progress_weight * d(progress)/dt``) and its own defaults (progress weight 2, alive
+  0.05 per step, success 50), so that reaching early beats standing still;
+* termination: success or a fall (as the base); 150 steps (3 s) per episode.
+
+Registered by importing :mod:`natmo.rl` (``gymnasium.make("natmo/LadderReach-v0")``). Nothing
+in ``envs/`` changes: this is a subclass of :class:`natmo.envs.ladder.LadderClimbEnv` and an action
+wrapper.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import gymnasium
+import numpy as np
+import pinocchio as pin
+from gymnasium import spaces
+
+from natmo.envs.ladder import LadderClimbEnv
+from natmo.errors import ConfigError, ConfigurationError
+
+__all__ = ["LadderReachEnv", "JointSubsetAction", "make_ladder_reach", "register_rl_envs", "REACH_ENV_ID"]
+
+REACH_ENV_ID = "natmo/LadderReach-v0"
+_REACH_STEPS = 150
+_REACH_DEFAULTS = {"progress_weight": 2.0, "alive_reward": 0.05, "success_reward": 50.0}
+_ARM_OF_HAND = {"right_hand": "right_arm", "left_hand": "left_arm"}
+
+
+class LadderReachEnv(LadderClimbEnv):
+    """Reach rung ``target_rung`` with ``hand`` and grasp it (full 32-command action; see
+    :func:`make_ladder_reach` for the registered task with the arm-and-torso action).
+
+    Args:
+        hand: The reaching hand (``"right_hand"`` or ``"left_hand"``).
+        target_rung: 0-based index of the rung to grasp.
+        **kwargs: As :class:`~natmo.envs.ladder.LadderClimbEnv` (``n_target_rungs`` is fixed to 2,
+            the two target points above). Reward weights default to ``progress_weight=2``,
+            ``alive_reward=0.05``, ``success_reward=50``.
+    """
+
+    def __init__(self, *, hand: str = "right_hand", target_rung: int = 2, **kwargs: Any):
+        if hand not in _ARM_OF_HAND:
+            raise ConfigError(f"hand must be one of {sorted(_ARM_OF_HAND)}, got {hand!r}")
+        if "n_target_rungs" in kwargs:
+            raise ConfigError("LadderReachEnv fixes n_target_rungs (its two target points); do not pass it")
+        for key, value in _REACH_DEFAULTS.items():
+            kwargs.setdefault(key, value)
+        self.hand = hand
+        self.target_rung = target_rung
+        super().__init__(n_target_rungs=2, **kwargs)
+        n_rungs = len(self.terrain.ladder.rungs)
+        if not isinstance(target_rung, int) or isinstance(target_rung, bool) or not 0 <= target_rung < n_rungs:
+            raise ConfigError(f"target_rung must be an integer in [0, {n_rungs - 1}], got {target_rung!r}")
+        self._ezpickle_kwargs.pop("n_target_rungs", None)
+        self._ezpickle_kwargs.update(hand=hand, target_rung=target_rung)
+
+    def _nearest_axis_point(self) -> np.ndarray:
+        rung = self.terrain.ladder.rungs[self.target_rung]
+        p = self.site_position(self.hand)
+        c = np.asarray(rung.center, dtype=float)
+        half = 0.5 * rung.length
+        return c + np.array([0.0, min(max(p[1] - c[1], -half), half), 0.0])
+
+    def hand_distance(self) -> float:
+        """Distance from the reaching hand's grasp frame to the target rung's axis segment [m]."""
+        return float(np.linalg.norm(self._nearest_axis_point() - self.site_position(self.hand)))
+
+    def _progress(self) -> float:
+        return -self.hand_distance()
+
+    def _targets(self, base: pin.SE3) -> np.ndarray:
+        rung = np.asarray(self.terrain.ladder.rungs[self.target_rung].center, dtype=float)
+        to_rung = base.rotation.T @ (self._nearest_axis_point() - self.site_position(self.hand))
+        return np.array([base.actInv(rung), to_rung])
+
+    def _success(self) -> bool:
+        if not self.grasped()[self.hand]:
+            return False
+        return self.nearest_rung(self.hand)[0] == self.terrain.ladder.rungs[self.target_rung].index
+
+
+class JointSubsetAction(gymnasium.ActionWrapper):
+    """Expose only some joint groups and grasp commands of a natmo humanoid environment.
+
+    The wrapped environment's action is the full normalized command (joint targets, then one grasp
+    command per hand); the others are held at 0 (nominal posture; hand open).
+
+    Args:
+        env: A natmo :class:`~natmo.envs.base.HumanoidEnv` (possibly wrapped).
+        groups: Joint groups of the robot description that the action drives.
+        grasps: Hands (grasp contact names) whose grasp command the action carries, after the joints.
+    """
+
+    def __init__(self, env: gymnasium.Env, groups: Sequence[str], grasps: Sequence[str] = ()):
+        super().__init__(env)
+        base = env.unwrapped
+        joints = np.concatenate([base.robot.joint_indices(g) for g in groups]).astype(int) if groups else np.zeros(0)
+        unknown = [g for g in grasps if g not in base.grasps]
+        if unknown:
+            raise ConfigError(f"grasps: unknown hand(s) {unknown}; this robot has {list(base.grasps)}")
+        hands = [base.n_joints + base.grasps.index(g) for g in grasps]
+        self.index = np.concatenate([np.sort(joints), np.array(hands, dtype=int)]).astype(int)
+        if self.index.size == 0:
+            raise ConfigError("JointSubsetAction: no joint group and no grasp selected")
+        self.full_size = int(base.action_space.shape[0])
+        self.groups, self.hands = tuple(groups), tuple(grasps)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(self.index.size,), dtype=np.float32)
+
+    def action(self, action):
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != self.action_space.shape:
+            raise ConfigurationError(f"action: expected shape {self.action_space.shape}, got {a.shape}")
+        full = np.zeros(self.full_size)
+        full[self.index] = a
+        return full
+
+
+def make_ladder_reach(*, hand: str = "right_hand", **kwargs: Any) -> gymnasium.Env:
+    """The registered ``natmo/LadderReach-v0``: :class:`LadderReachEnv` driven by torso + arm + grasp."""
+    env = LadderReachEnv(hand=hand, **kwargs)
+    return JointSubsetAction(env, ("torso", _ARM_OF_HAND[hand]), (hand,))
+
+
+def register_rl_envs() -> None:
+    """Register ``natmo/LadderReach-v0`` with Gymnasium (idempotent)."""
+    if REACH_ENV_ID not in gymnasium.registry:
+        gymnasium.register(
+            id=REACH_ENV_ID, entry_point="natmo.rl.envs:make_ladder_reach", max_episode_steps=_REACH_STEPS
+        )
