@@ -43,11 +43,16 @@ Termination: a fall or success. A fall is any of: base (``WAIST``) below ``min_b
 the ground; the base's z axis tilted more than ``max_tilt_deg`` from vertical; a robot geom other
 than a sole or a hand touching the floor; a non-finite state (diverged simulation). Success is the
 goal stance (task specific, see the subclasses).
+
+Rendering: ``render_mode="rgb_array"`` returns frames from a fixed camera (headless, see
+:mod:`natmo.envs.render`); ``"human"`` opens MuJoCo's viewer, and where there is no display it
+warns once and goes on without a window.
 """
 
 from __future__ import annotations
 
 import math
+import warnings
 from typing import Any
 
 import gymnasium as gym
@@ -56,7 +61,7 @@ import numpy as np
 import pinocchio as pin
 from gymnasium import spaces
 from gymnasium.utils import EzPickle
-from natmo.envs.render import HumanViewer, OffscreenRenderer
+from natmo.envs.render import HumanViewer, OffscreenRenderer, RenderError
 from natmo.envs.scene import PDGains, SceneNames, grasp_bodies, terrain_scene
 
 from natmo.errors import ConfigError, ConfigurationError
@@ -192,6 +197,7 @@ class HumanoidEnv(gym.Env, EzPickle):
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(obs_size,), dtype=np.float64)
         self._renderer: OffscreenRenderer | None = None
         self._viewer: HumanViewer | None = None
+        self._viewer_failed = False
         self._grasp_pose: dict[str, int | None] = {}
         self._last_refused: list[str] = []
         self._n_physics = 0  # counts resets and physics steps (cache key)
@@ -484,9 +490,14 @@ class HumanoidEnv(gym.Env, EzPickle):
                 self._renderer = OffscreenRenderer(self.model, width=self.width, height=self.height, camera=self.camera)
             return self._renderer.render(self.data)
         if self.render_mode == "human":
-            if self._viewer is None:
-                self._viewer = HumanViewer(self.model, self.data)
-            self._viewer.sync()
+            if self._viewer is None and not self._viewer_failed:
+                try:
+                    self._viewer = HumanViewer(self.model, self.data)
+                except RenderError as exc:  # degrade to a message, never crash the run
+                    self._viewer_failed = True
+                    warnings.warn(f"natmo: no human rendering: {exc}", RuntimeWarning, stacklevel=2)
+            if self._viewer is not None:
+                self._viewer.sync()
         return None
 
     def close(self):

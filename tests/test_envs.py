@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import gymnasium as gym
 import numpy as np
 import pinocchio as pin
@@ -36,6 +38,12 @@ def test_gymnasium_check_env(env):
     from gymnasium.utils.env_checker import check_env
 
     check_env(env.unwrapped, skip_render_check=True)
+    if rendering_available()[0]:  # and with rendering, each render mode included (human degrades to a warning)
+        rendered = gym.make(env.spec.id, render_mode="rgb_array", width=64, height=48).unwrapped
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # human mode without a display
+            check_env(rendered)
+        rendered.close()
 
 
 def test_stable_baselines3_check_env(env):
@@ -211,14 +219,13 @@ def test_rgb_array_rendering_from_the_fixed_cameras():
     env.close()
 
 
-def test_human_mode_without_a_display_says_so(monkeypatch):
-    from natmo.envs.render import RenderError
-
+def test_human_mode_without_a_display_degrades_to_a_warning(monkeypatch):
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     env = gym.make("natmo/FlatWalk-v0", render_mode="human")
-    with pytest.raises(RenderError, match="needs a display"):
+    with pytest.warns(RuntimeWarning, match="needs a display"):
         env.reset(seed=0)
+    env.step(np.zeros(env.action_space.shape, np.float32))  # keeps running, no window
     env.close()
 
 
