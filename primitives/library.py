@@ -15,7 +15,9 @@ version, made for another robot model, or inconsistent (path shape, times).
 
 A :class:`PrimitiveLibrary` is such a folder. :func:`build_primitive` computes a primitive from a
 :class:`~natmo.primitives.spec.PrimitiveSpec`; the builder of each kind is in :data:`BUILDERS`
-(``walking`` and ``climbing`` here; :func:`register_builder` adds others, e.g. ``reaching``).
+(``walking`` and ``climbing`` here; :func:`register_builder` adds others, and a kind without a
+registered builder is looked up as ``natmo.primitives.<kind>.build_<kind>_primitive``, e.g. the
+reaching builder in :mod:`natmo.primitives.reaching`).
 Adding a primitive computed elsewhere::
 
     lib = PrimitiveLibrary(folder, robot)
@@ -54,6 +56,7 @@ __all__ = [
     "PRIMITIVE_VERSION",
     "BUILDERS",
     "register_builder",
+    "builder_for",
     "build_primitive",
     "default_library_dir",
 ]
@@ -323,7 +326,7 @@ class PrimitiveLibrary:
         for spec in specs:
             if not force and self.is_up_to_date(spec):
                 status = "up to date"
-            elif spec.kind not in BUILDERS:
+            elif builder_for(spec.kind) is None:
                 status = f"skipped: no builder registered for kind {spec.kind!r}"
             else:
                 t0 = time.perf_counter()
@@ -352,6 +355,22 @@ def register_builder(kind: str, builder: Callable[[Robot, PrimitiveSpec], Primit
     BUILDERS[kind] = builder
 
 
+def builder_for(kind: str) -> Callable[[Robot, PrimitiveSpec], Primitive] | None:
+    """The builder of a kind: a registered one, else ``natmo.primitives.<kind>.build_<kind>_primitive``
+    (found by import and registered), else None."""
+    if kind not in BUILDERS:
+        import importlib
+
+        try:
+            module = importlib.import_module(f"natmo.primitives.{kind}")
+        except ModuleNotFoundError:
+            return None
+        fn = getattr(module, f"build_{kind}_primitive", None)
+        if fn is not None:
+            register_builder(kind, fn)
+    return BUILDERS.get(kind)
+
+
 def build_primitive(robot: Robot, spec: PrimitiveSpec) -> Primitive:
     """Compute the primitive a spec describes.
 
@@ -363,7 +382,7 @@ def build_primitive(robot: Robot, spec: PrimitiveSpec) -> Primitive:
         ConfigError: Unknown kind (no builder) or bad parameters.
         InfeasibleError: A stance out of reach.
     """
-    if spec.kind not in BUILDERS:
+    if builder_for(spec.kind) is None:
         raise ConfigError(f"{spec.source}: no builder registered for kind {spec.kind!r} (have {sorted(BUILDERS)})")
     prim = BUILDERS[spec.kind](robot, spec)
     prim.spec_digest = build_digest(spec)

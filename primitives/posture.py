@@ -30,9 +30,15 @@ The exact procedure (one **sequential pass** over ``k = 0 .. m``, no further pas
    the residual ``(L, sqrt(reg) (x - x_nominal))`` with its Gauss-Newton Jacobian
    ``A_g(q) / dt * dq/dx`` (``A_g`` Pinocchio's centroidal momentum matrix, ``dq/dx`` the columns of
    ``T^-1`` of eq. 4, the coordinates' Jacobian stacked over the stance's); with
-   ``equilibrium=True`` (climbing) by SLSQP with the same gradient and the constraint
-   ``Equilibrium(robot, stance).check(q).margin >= 0`` (friction pyramids, grasp bounds, torque
-   limits), whose gradient SLSQP estimates by forward differences.
+   ``equilibrium=True`` (climbing) the same least-squares solve first, kept when its result is
+   balanced (then it is also the constrained optimum), else SLSQP with the same gradient and the
+   constraint ``Equilibrium(robot, stance).check(q).margin >= 0`` (friction pyramids, grasp
+   bounds, torque limits), whose gradient SLSQP estimates by forward differences; the best
+   balanced point among SLSQP's result, the least-squares result and the warm start is kept.
+
+Optionally (``max_change``) the optimized coordinates may move at most a given amount from one via
+point to the next (a trust region that keeps the path on one IK branch; the climbing primitives
+use 0.03). Each projection starts from the previous via point's configuration.
 
 Because each via point's problem involves only itself and the already-final previous via point,
 one sequential pass solves the chain of problems exactly; a second pass would change nothing.

@@ -162,3 +162,10 @@ def test_cli_show_prints_and_plots(robot, built, tmp_path, capsys):
     assert "walk_test (walking)" in out and "single_support" in out
     assert png.stat().st_size > 10_000
     assert main(["primitives", "show", "nothing", "--out", str(lib.folder)]) == 2
+
+
+def test_builders_are_found_by_kind():
+    from natmo.primitives.library import builder_for
+
+    assert builder_for("walking") is not None and builder_for("climbing") is not None
+    assert builder_for("no_such_kind") is None
