@@ -1,7 +1,8 @@
 """Benchmark of the step planner: validity checks per second, and the primitive prior vs uniform sampling.
 
 Usage: python benchmarks/bench_planner.py [--ladders 10] [--rungs 4] [--climb 1] [--time-limit 5]
-       [--max-samples 3000] [--stock RRTConnect] [--log-dir DIR] [--checks 2000]
+       [--max-samples 3000] [--samplers primitive,uniform,fixed] [--stock RRTConnect] [--log-dir DIR]
+       [--checks 2000]
 
 1. Validity checks per second (joint limits, sole corners above the ground, coal collisions, the
    equilibrium LP) on configurations of a planned ladder climb, in double support and with four
@@ -39,22 +40,22 @@ def ladder(seed: int, rungs: int, climb: int):
     return load_terrain(raw, seed=seed)
 
 
-def validity_rate(robot, plan, terrain, n: int) -> dict[str, float]:
-    """Checks per second on the configurations of a plan, per number of contacts."""
+def validity_rate(robot, plan, terrain, n: int) -> dict[str, tuple[float, float]]:
+    """Checks per wall second and per CPU second on the configurations of a plan, per number of contacts."""
     from natmo.planner.verify import step_surfaces
 
     cc = CollisionChecker(robot, terrain)
-    out: dict[str, float] = {}
+    out: dict[str, tuple[float, float]] = {}
     for step, surf in zip(plan.steps, step_surfaces(plan), strict=True):
         key = f"{len(step.contacts)} contacts"
         if key in out:
             continue
         check = StepValidity(robot, cc, step.stance(robot), surfaces=surf)
         qs = [step.path[i % len(step.path)] for i in range(n)]
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         for q in qs:
             check.check(q)
-        out[key] = n / (time.perf_counter() - t0)
+        out[key] = (n / (time.perf_counter() - t0), n / (time.process_time() - c0))
     return out
 
 
@@ -66,12 +67,13 @@ def main() -> None:
     parser.add_argument("--time-limit", type=float, default=5.0, help="time limit per step [s]")
     parser.add_argument("--max-samples", type=int, default=3000, help="sample budget per step")
     parser.add_argument("--stock", default="", help="also run this stock OMPL planner (RRTConnect, PRM, ...)")
+    parser.add_argument("--samplers", default="primitive,uniform,fixed", help="comma-separated natmo samplers")
     parser.add_argument("--checks", type=int, default=2000, help="validity checks for the rate measurement")
     parser.add_argument("--log-dir", default="", help="write OMPL benchmark logs here")
     args = parser.parse_args()
 
     robot = Robot.load("hrp2")
-    samplers = ["primitive", "uniform", "fixed"]
+    samplers = [s for s in args.samplers.split(",") if s]
     runs: dict[str, list[dict]] = {s: [] for s in samplers}
     if args.stock:
         runs[f"ompl_{args.stock}"] = []
@@ -82,7 +84,10 @@ def main() -> None:
         plan = plan_sequence(terrain, robot=robot, sampler="primitive", time_limit=args.time_limit, seed=seed)
         if seed == 0:
             rates = validity_rate(robot, plan, terrain, args.checks)
-            print("validity checks per second (one core): " + ", ".join(f"{k}: {v:,.0f}" for k, v in rates.items()))
+            print(
+                "validity checks per second, wall / CPU (one core): "
+                + ", ".join(f"{k}: {w:,.0f} / {c:,.0f}" for k, (w, c) in rates.items())
+            )
         cc = CollisionChecker(robot, terrain)
         per_ladder: dict[str, list[dict]] = {k: [] for k in runs}
         for problem in step_problems(plan, robot):
@@ -131,7 +136,7 @@ def main() -> None:
         )
     both = [
         (p, u)
-        for p, u in zip(runs["primitive"], runs["uniform"], strict=True)
+        for p, u in zip(runs.get("primitive", []), runs.get("uniform", []), strict=True)
         if p["success"] and u["success"] and p["samples"] > 0
     ]
     if both:
