@@ -10,7 +10,9 @@ Usage: python benchmarks/bench_planner.py [--ladders 10] [--rungs 4] [--climb 1]
 2. On ``--ladders`` seeded uneven ladders, the sequence is planned once with the prior; then every
    step of that plan (same stance, same start and transition configurations) is planned again
    with each sampler -- ``primitive``, ``uniform`` (same planner, same budget), ``fixed`` -- and,
-   with ``--stock``, with a stock OMPL planner on the same constrained space. Printed per
+   with ``--stock NAME``, with that stock OMPL planner on the same constrained space twice: with
+   OMPL's own valid state sampler (uniform, projected) and with the prior as its valid state
+   sampler (PRM-family planners use it; RRT-family planners ignore it). Printed per
    sampler: step success rate, samples per step (mean and median over solved steps), planning
    time per step, and the joint travel of the limbs that keep their contact (needless motion).
    ``--log-dir`` writes one OMPL benchmark log per ladder (Planner Arena:
@@ -75,8 +77,9 @@ def main() -> None:
     robot = Robot.load("hrp2")
     samplers = [s for s in args.samplers.split(",") if s]
     runs: dict[str, list[dict]] = {s: [] for s in samplers}
-    if args.stock:
-        runs[f"ompl_{args.stock}"] = []
+    stock = [f"ompl_{args.stock}", f"ompl_{args.stock}+prior"] if args.stock else []
+    for k in stock:
+        runs[k] = []
     trivial = 0
     t_all = time.perf_counter()
     for seed in range(args.ladders):
@@ -99,10 +102,13 @@ def main() -> None:
                     problem, robot, cc, sampler=s, seed=seed, time_limit=args.time_limit, max_samples=args.max_samples
                 )
                 per_ladder[s].append(r)
-            if args.stock:
-                per_ladder[f"ompl_{args.stock}"].append(
-                    stock_step(problem, robot, cc, planner=args.stock, time_limit=args.time_limit)
-                )
+            for k in stock:
+                per_ladder[k].append(
+                    stock_step(
+                        problem, robot, cc, planner=args.stock, time_limit=args.time_limit,
+                        prior=k.endswith("+prior"), seed=seed,
+                    )
+                )  # fmt: skip
         for k, v in per_ladder.items():
             runs[k] += v
         solved = {k: sum(r["success"] for r in v) for k, v in per_ladder.items()}
@@ -123,20 +129,22 @@ def main() -> None:
         f"{args.max_samples} samples per step; {trivial} trivial steps left out; {time.perf_counter() - t_all:.0f} s"
     )
     print(f"{'sampler':18s} {'steps':>5s} {'solved':>7s} {'samples mean':>12s} {'median':>7s} "
-          f"{'time/step mean':>14s} {'median':>7s} {'still-limb travel [rad]':>24s}")  # fmt: skip
+          f"{'time/step mean':>14s} {'median':>7s} {'graph nodes':>11s} {'still-limb travel [rad]':>24s}")  # fmt: skip
     for k, v in runs.items():
         ok = [r for r in v if r["success"]]
         samples = [r["samples"] for r in ok if r.get("samples") is not None]
+        nodes = [r["nodes"] for r in ok if r.get("nodes") is not None]
         times = [r["time"] for r in v]
         travel = [r["still_limbs"] for r in ok if r.get("still_limbs") is not None]
         mean_s, med_s = (np.mean(samples), np.median(samples)) if samples else (float("nan"), float("nan"))
         print(
             f"{k:18s} {len(v):5d} {len(ok) / max(len(v), 1):7.0%} {mean_s:12.1f} {med_s:7.1f} "
-            f"{np.mean(times):13.2f}s {np.median(times):6.2f}s {np.mean(travel) if travel else float('nan'):24.2f}"
+            f"{np.mean(times):13.2f}s {np.median(times):6.2f}s {np.mean(nodes) if nodes else float('nan'):11.1f} "
+            f"{np.mean(travel) if travel else float('nan'):24.2f}"
         )
     both = [
         (p, u)
-        for p, u in zip(runs.get("primitive", []), runs.get("uniform", []), strict=True)
+        for p, u in zip(runs.get("primitive", []), runs.get("uniform", []), strict=False)
         if p["success"] and u["success"] and p["samples"] > 0
     ]
     if both:

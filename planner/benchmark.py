@@ -206,17 +206,49 @@ def resolve_step(
     return run
 
 
-def stock_step(problem: StepProblem, robot: Robot, collision: CollisionChecker, *, planner: str, time_limit: float):
-    """Solve a step problem with a stock OMPL planner on the same constrained space; a run record."""
+def stock_step(
+    problem: StepProblem,
+    robot: Robot,
+    collision: CollisionChecker,
+    *,
+    planner: str,
+    time_limit: float,
+    prior: bool = False,
+    seed: int = 0,
+) -> dict:
+    """Solve a step problem with a stock OMPL planner on the same constrained space; a run record.
+
+    With ``prior=True`` the planner's valid state sampler (used by PRM, not by the RRT family) is
+    the primitive prior (:class:`~natmo.planner.step_planner.NatmoValidStateSampler`); otherwise
+    it is OMPL's own (uniform ambient samples projected onto the stance). ``samples`` counts the
+    prior's draws (None for OMPL's sampler, which natmo cannot count).
+    """
     import ompl.base as ob
     import ompl.geometric as og
     from natmo.planner.constraint import StanceSpace, x_from_q
-    from natmo.planner.step_planner import _set_validity, stock_planner
+    from natmo.planner.samplers import PriorSampler, adapt_nominal_path, interpolated_nominal_path
+    from natmo.planner.step_planner import NatmoValidStateSampler, _set_validity, _with_ends, stock_planner
     from natmo.planner.validity import StepValidity
 
     validity = StepValidity(robot, collision, problem.stance, surfaces=problem.surfaces)
     space = StanceSpace(robot, problem.stance, base_box=problem.base_box)
     _set_validity(space, validity)
+    keep: list = []
+    sampler = None
+    if prior:
+        nominal = interpolated_nominal_path(
+            robot, problem.stance, problem.q_start, problem.q_goal, swing_frame=problem.swing_frame
+        )
+        waypoints = _with_ends(adapt_nominal_path(nominal, space), problem.q_start, problem.q_goal)
+        sampler = PriorSampler(waypoints, space.low, space.high)
+        rng = np.random.default_rng([seed, problem.index])
+
+        def alloc(si):
+            vs = NatmoValidStateSampler(si, space, sampler, validity, rng)
+            keep.append(vs)
+            return vs
+
+        space.si.setValidStateSamplerAllocator(alloc)
     ss = og.SimpleSetup(space.si)
     ss.setStartAndGoalStates(space.state(x_from_q(problem.q_start)), space.state(x_from_q(problem.q_goal)))
     ss.setPlanner(stock_planner(planner, space.si))
@@ -229,11 +261,13 @@ def stock_step(problem: StepProblem, robot: Robot, collision: CollisionChecker, 
     run = {
         "time": elapsed,
         "success": solved,
-        "samples": None,
+        "samples": sampler.drawn if sampler is not None else None,
         "validity_checks": validity.checks,
         "nodes": data.numVertices(),
         "step": problem.index,
     }
     ss.clear()
+    space.si.clearValidStateSamplerAllocator()
+    keep.clear()
     space.clear()
     return run

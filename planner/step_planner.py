@@ -47,6 +47,7 @@ __all__ = [
     "densify",
     "time_parameterize",
     "stock_planner",
+    "NatmoValidStateSampler",
 ]
 
 
@@ -424,6 +425,46 @@ def stock_planner(name: str, si: ob.SpaceInformation) -> ob.Planner:
     if name not in table:
         raise ConfigError(f"unknown stock planner {name!r}; choose one of {sorted(table)}")
     return table[name](si)
+
+
+class NatmoValidStateSampler(ob.ValidStateSampler):
+    """A natmo sampler as OMPL's valid state sampler (used by PRM-family planners).
+
+    Draws from ``sampler``, projects onto the stance and returns the first valid state of up to
+    ``attempts`` draws (reporting a failure to the sampler otherwise, which widens a prior).
+    Set it with ``si.setValidStateSamplerAllocator(lambda si: NatmoValidStateSampler(si, ...))``
+    and keep a reference to it while the planner runs.
+    """
+
+    def __init__(
+        self,
+        si: ob.SpaceInformation,
+        space: StanceSpace,
+        sampler: Sampler,
+        validity: StepValidity,
+        rng: np.random.Generator,
+        *,
+        attempts: int = 10,
+    ):
+        super().__init__(si)
+        self.space, self.sampler, self.validity, self.rng, self.attempts = space, sampler, validity, rng, attempts
+        self.calls = 0
+
+    def sample(self, state) -> bool:
+        """Write a valid state on the stance into ``state``; False after ``attempts`` failures."""
+        self.calls += 1
+        for _ in range(self.attempts):
+            x = self.space.project(self.sampler.sample(self.rng))
+            if x is not None and self.validity.check(q_from_x(x)).ok:
+                state.copy([float(v) for v in x])
+                return True
+        self.sampler.failed()
+        return False
+
+    def sampleNear(self, state, near, distance) -> bool:  # noqa: N802 - OMPL's name
+        """Same as :meth:`sample` (the prior already samples near its path)."""
+        del near, distance
+        return self.sample(state)
 
 
 def _set_validity(space: StanceSpace, validity: StepValidity) -> None:
