@@ -39,6 +39,7 @@ import numpy as np
 import pinocchio as pin
 from natmo.envs.control import TrackingController, Trajectory
 from natmo.envs.render import OffscreenRenderer, RenderError
+from natmo.envs.scene import PDGains
 
 from natmo.errors import ConfigError, LibraryError
 from natmo.robot.config import FootSpec
@@ -244,6 +245,7 @@ def validate(
     foot_tolerance: float = 0.03,
     climb_tolerance: float = 0.05,
     touchdown: float = 0.5,
+    gains: PDGains | None = None,
     solver: str = "daqp",
     feedforward: bool = True,
     time_scale: float = 1.0,
@@ -268,6 +270,8 @@ def validate(
         touchdown: A foot placed at the end of a step (within ``foot_tolerance``) must touch the
             terrain within this time [s] (the next step's feed-forward loads it).
         climb_tolerance: Allowed shortfall of the base rise against the climbed height [m].
+        gains: Joint PD gains of the tracking controller (default :class:`~natmo.envs.scene.PDGains`:
+            torque limit at 0.1 rad error, critically damped).
         solver: QP solver of the feed-forward's contact forces.
         feedforward: Use the inverse-dynamics feed-forward (False: PD only).
         time_scale: Execute every step this many times slower than planned (> 0; 1 = as planned),
@@ -289,6 +293,7 @@ def validate(
         reset_noise_scale=0.0,
         grasp_tolerance=grasp_tolerance,
         grasp_torquescale=grasp_torquescale,
+        gains=gains,
     )
     m, d = env.model, env.data
     m.actuator_ctrllimited[:] = 0  # controls carry the feed-forward offset
