@@ -116,14 +116,18 @@ class TrackingController:
         self.solver = solver
         self.feedforward = feedforward
         self._dynamics: dict[tuple, ContactDynamics] = {}
+        self._last: tuple = (None, None)
         self.infeasible = 0  # feed-forward calls whose contact QP had no solution (then gravity only)
 
     def dynamics(self, stance: Stance) -> ContactDynamics:
         """The (cached) contact dynamics of a stance."""
+        if stance is self._last[0]:
+            return self._last[1]
         key = tuple((c.name, *np.round(c.pose.homogeneous.ravel(), 9)) for c in stance.contacts)
         dyn = self._dynamics.get(key)
         if dyn is None:
             dyn = self._dynamics[key] = ContactDynamics(self.robot, stance, solver=self.solver)
+        self._last = (stance, dyn)
         return dyn
 
     def feedforward_torque(self, stance: Stance, ref: Reference) -> np.ndarray:
