@@ -10,9 +10,10 @@ Usage: python benchmarks/bench_planner.py [--ladders 10] [--rungs 4] [--climb 1]
 2. On ``--ladders`` seeded uneven ladders, the sequence is planned once with the prior; then every
    step of that plan (same stance, same start and transition configurations) is planned again
    with each sampler -- ``primitive``, ``uniform`` (same planner, same budget), ``fixed`` -- and,
-   with ``--stock NAME``, with that stock OMPL planner on the same constrained space twice: with
-   OMPL's own valid state sampler (uniform, projected) and with the prior as its valid state
-   sampler (PRM-family planners use it; RRT-family planners ignore it). Printed per
+   with ``--stock NAME``, with that stock OMPL planner on the same constrained space three times:
+   with OMPL's own valid state sampler (uniform, projected), with natmo's uniform sampler and
+   with the prior as its valid state sampler (PRM-family planners use it; RRT-family planners
+   ignore it, so for them the three runs are alike). Printed per
    sampler: step success rate, samples per step (mean and median over solved steps), planning
    time per step, and the joint travel of the limbs that keep their contact (needless motion).
    ``--log-dir`` writes one OMPL benchmark log per ladder (Planner Arena:
@@ -77,7 +78,8 @@ def main() -> None:
     robot = Robot.load("hrp2")
     samplers = [s for s in args.samplers.split(",") if s]
     runs: dict[str, list[dict]] = {s: [] for s in samplers}
-    stock = [f"ompl_{args.stock}", f"ompl_{args.stock}+prior"] if args.stock else []
+    stock = [f"ompl_{args.stock}{v}" for v in ("", "+uniform", "+prior")] if args.stock else []
+    stock_sampler = {"": None, "+uniform": "uniform", "+prior": "primitive"}
     for k in stock:
         runs[k] = []
     trivial = 0
@@ -106,7 +108,7 @@ def main() -> None:
                 per_ladder[k].append(
                     stock_step(
                         problem, robot, cc, planner=args.stock, time_limit=args.time_limit,
-                        prior=k.endswith("+prior"), seed=seed,
+                        sampler=stock_sampler[k[len(f"ompl_{args.stock}"):]], seed=seed,
                     )
                 )  # fmt: skip
         for k, v in per_ladder.items():

@@ -213,38 +213,46 @@ def stock_step(
     *,
     planner: str,
     time_limit: float,
-    prior: bool = False,
+    sampler: str | None = None,
     seed: int = 0,
 ) -> dict:
     """Solve a step problem with a stock OMPL planner on the same constrained space; a run record.
 
-    With ``prior=True`` the planner's valid state sampler (used by PRM, not by the RRT family) is
-    the primitive prior (:class:`~natmo.planner.step_planner.NatmoValidStateSampler`); otherwise
-    it is OMPL's own (uniform ambient samples projected onto the stance). ``samples`` counts the
-    prior's draws (None for OMPL's sampler, which natmo cannot count).
+    With ``sampler="primitive"`` or ``"uniform"`` the planner's valid state sampler (used by PRM,
+    not by the RRT family) is that natmo sampler
+    (:class:`~natmo.planner.step_planner.NatmoValidStateSampler`), so only the sampler differs;
+    with None it is OMPL's own (uniform ambient samples projected onto the stance). ``samples``
+    counts the natmo sampler's draws (None for OMPL's sampler, which natmo cannot count).
     """
     import ompl.base as ob
     import ompl.geometric as og
     from natmo.planner.constraint import StanceSpace, x_from_q
-    from natmo.planner.samplers import PriorSampler, adapt_nominal_path, interpolated_nominal_path
+    from natmo.planner.samplers import PriorSampler, UniformSampler, adapt_nominal_path, interpolated_nominal_path
     from natmo.planner.step_planner import NatmoValidStateSampler, _set_validity, _with_ends, stock_planner
     from natmo.planner.validity import StepValidity
+
+    from natmo.errors import ConfigError
 
     validity = StepValidity(robot, collision, problem.stance, surfaces=problem.surfaces)
     space = StanceSpace(robot, problem.stance, base_box=problem.base_box)
     _set_validity(space, validity)
     keep: list = []
-    sampler = None
-    if prior:
+    natmo_sampler = None
+    if sampler == "primitive":
         nominal = interpolated_nominal_path(
             robot, problem.stance, problem.q_start, problem.q_goal, swing_frame=problem.swing_frame
         )
         waypoints = _with_ends(adapt_nominal_path(nominal, space), problem.q_start, problem.q_goal)
-        sampler = PriorSampler(waypoints, space.low, space.high)
+        natmo_sampler = PriorSampler(waypoints, space.low, space.high)
+    elif sampler == "uniform":
+        natmo_sampler = UniformSampler(space.low, space.high)
+    elif sampler is not None:
+        raise ConfigError(f"sampler: expected 'primitive', 'uniform' or None, got {sampler!r}")
+    if natmo_sampler is not None:
         rng = np.random.default_rng([seed, problem.index])
 
         def alloc(si):
-            vs = NatmoValidStateSampler(si, space, sampler, validity, rng)
+            vs = NatmoValidStateSampler(si, space, natmo_sampler, validity, rng)
             keep.append(vs)
             return vs
 
@@ -261,7 +269,7 @@ def stock_step(
     run = {
         "time": elapsed,
         "success": solved,
-        "samples": sampler.drawn if sampler is not None else None,
+        "samples": natmo_sampler.drawn if natmo_sampler is not None else None,
         "validity_checks": validity.checks,
         "nodes": data.numVertices(),
         "step": problem.index,

@@ -280,7 +280,7 @@ def test_stock_prm_with_prior_valid_state_sampler(robot, flat_plan):
 
     cc = CollisionChecker(robot, load_terrain("flat"))
     problem = next(p for p in step_problems(flat_plan, robot) if p.step.change.kind == "add")
-    run = stock_step(problem, robot, cc, planner="PRM", time_limit=5.0, prior=True, seed=0)
+    run = stock_step(problem, robot, cc, planner="PRM", time_limit=5.0, sampler="primitive", seed=0)
     assert run["success"] and run["samples"] >= 1
     again = resolve_step(problem, robot, cc, sampler="uniform", seed=0, time_limit=5.0, max_samples=50)
     assert again["step"] == problem.index and again["samples"] <= 50
