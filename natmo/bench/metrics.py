@@ -15,13 +15,14 @@ import numpy as np
 import pinocchio as pin
 
 from natmo.errors import InfeasibleError
+from natmo.metrics import LIMB_GROUPS, angular_momentum_stats, limb_travel
 from natmo.robot import ContactDynamics
 
 if TYPE_CHECKING:
     from natmo.planner.plan import Plan
     from natmo.robot import Robot
 
-__all__ = ["MOTION_METRICS", "joint_travel", "path_derivatives", "plan_metrics"]
+__all__ = ["MOTION_METRICS", "path_derivatives", "plan_metrics"]
 
 #: Metric names a benchmark row may carry (suites may select among them).
 MOTION_METRICS = (
@@ -33,22 +34,6 @@ MOTION_METRICS = (
     "ang_mom_mean",
     "nominal_distance",
 )
-
-_GROUPS = {
-    "arms": ("right_arm", "left_arm"),
-    "legs": ("right_leg", "left_leg"),
-    "torso": ("torso",),
-}
-
-
-def joint_travel(robot: Robot, path: np.ndarray) -> dict[str, float]:
-    """Path length in joint space per limb group (arms, legs, torso) [rad]."""
-    dq = np.abs(np.diff(np.asarray(path)[:, 7:], axis=0)).sum(axis=0)
-    out = {}
-    for label, groups in _GROUPS.items():
-        idx = np.concatenate([robot.joint_indices(g) for g in groups if g in robot.config.joint_groups])
-        out[f"joint_travel_{label}"] = float(dq[idx].sum())
-    return out
 
 
 def path_derivatives(robot: Robot, path: np.ndarray, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -75,18 +60,21 @@ def path_derivatives(robot: Robot, path: np.ndarray, times: np.ndarray) -> tuple
 def plan_metrics(plan: Plan, robot: Robot, *, solver: str = "daqp") -> dict[str, float]:
     """Joint travel per group, integral tau^T tau [N^2 m^2 s], peak/mean |L| [kg m^2/s], nominal distance.
 
+    Joint travel and the |L| statistics are :mod:`natmo.metrics`' (shared with the RL baseline); the
+    mean of |L| is weighted by time. The torque integral uses the trapezoid rule on the Plan's stamps.
+
     ``nominal_distance`` is the mean, over the steps that report it, of the planner's
     ``nominal_distance`` statistic (RMS joint-space distance of the path from the adapted
     nominal path); NaN when no step reports it.
     """
-    travel = {f"joint_travel_{k}": 0.0 for k in _GROUPS}
+    travel = {f"joint_travel_{k}": 0.0 for k in LIMB_GROUPS}
     torque_integral = 0.0
-    momenta, nominal = [], []
+    momenta, weights, nominal = [], [], []
     for step in plan.steps:
         path, times = np.asarray(step.path), np.asarray(step.times)
         if len(path) < 2:
             continue
-        for k, value in joint_travel(robot, path).items():
+        for k, value in limb_travel(path, robot).items():
             travel[k] += value
         v, a = path_derivatives(robot, path, times)
         dyn = ContactDynamics(robot, step.stance(robot), solver=solver)
@@ -101,16 +89,18 @@ def plan_metrics(plan: Plan, robot: Robot, *, solver: str = "daqp") -> dict[str,
                 except InfeasibleError:
                     tau = np.full(robot.n_joints, np.nan)
             tau_sq[k] = float(tau @ tau)
-            momenta.append(float(np.linalg.norm(robot.angular_momentum(path[k], v[k]))))
+            momenta.append(robot.angular_momentum(path[k], v[k]))
+        weights.append(np.gradient(times))
         ok = np.isfinite(tau_sq)
         if ok.sum() >= 2:
             torque_integral += float(np.trapezoid(tau_sq[ok], times[ok]))
         if "nominal_distance" in step.stats:
             nominal.append(float(step.stats["nominal_distance"]))
+    peak, mean = angular_momentum_stats(np.reshape(momenta, (-1, 3)), np.concatenate(weights) if weights else 1.0)
     return {
         **travel,
         "torque_integral": torque_integral,
-        "ang_mom_peak": max(momenta, default=0.0),
-        "ang_mom_mean": float(np.mean(momenta)) if momenta else 0.0,
+        "ang_mom_peak": peak,
+        "ang_mom_mean": mean,
         "nominal_distance": float(np.mean(nominal)) if nominal else float("nan"),
     }
