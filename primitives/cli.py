@@ -139,6 +139,12 @@ def _cmd_show(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from natmo.primitives.reproduce import main as reproduce
+
+    return reproduce([args.which])
+
+
 def register(subparsers) -> None:
     """Add ``natmo primitives ...`` to the ``natmo`` command."""
     p = subparsers.add_parser("primitives", help="build the motion-primitive library, show a primitive")
@@ -155,3 +161,6 @@ def register(subparsers) -> None:
     s.add_argument("--png", help="PNG file to write (default NAME.png)")
     s.add_argument("--robot", default="hrp2", help="robot name or YAML path (default hrp2)")
     s.set_defaults(func=_cmd_show)
+    r = sub.add_parser("reproduce", help="a paper result with numbers: arm (Figs. 3-5), reaching (Fig. 6), table1")
+    r.add_argument("which", choices=["arm", "reaching", "table1"])
+    r.set_defaults(func=_cmd_reproduce)
