@@ -5,7 +5,9 @@ Trajectory optimization over via points (eqs. 7-9) in :mod:`natmo.primitives.tra
 the reaching comparison (Fig. 6) in :mod:`~natmo.primitives.reaching`, Table I and the automatic
 coordinate choice in :mod:`~natmo.primitives.sensitivity`, the reproductions as commands in
 :mod:`~natmo.primitives.reproduce`, and the planner's library-backed prior in
-:mod:`~natmo.primitives.provider`. Instantaneous posture optimization (eqs. 10-11) in :mod:`natmo.primitives.posture`, the walking
+:mod:`~natmo.primitives.provider`.
+
+Instantaneous posture optimization (eqs. 10-11) in :mod:`natmo.primitives.posture`, the walking
 step (Fig. 7) in :mod:`~natmo.primitives.walking`, the four ladder-climbing primitives (Fig. 8) in
 :mod:`~natmo.primitives.climbing`, primitive specs (``configs/primitives/*.yaml``) in
 :mod:`~natmo.primitives.spec` and the library files in :mod:`~natmo.primitives.library`.
