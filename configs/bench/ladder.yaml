@@ -9,7 +9,7 @@ family:
   spacing: [0.25, 0.35]
   inclination_deg: [70.0, 90.0]
 samplers: [primitive, uniform, fixed]
-time_limit: 5.0
-total_time: 120.0
-max_samples: 3000
+time_limit: 10.0
+total_time: 60.0
+max_samples: 2000
 validate: false
