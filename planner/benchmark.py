@@ -14,7 +14,7 @@ import platform
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -142,6 +142,7 @@ class StepProblem:
         q_start, q_goal: The step's ends.
         base_box: Bounds of the base position [m].
         swing_frame: Frame of a foot moving to a new contact (lifted by the nominal path), or None.
+        swing: That foot's clearance rule (:class:`~natmo.planner.validity.Swing`), or None.
     """
 
     index: int
@@ -152,6 +153,7 @@ class StepProblem:
     q_goal: np.ndarray
     base_box: tuple[np.ndarray, np.ndarray]
     swing_frame: str | None
+    swing: Any = None
 
 
 def step_problems(plan: Plan, robot: Robot) -> list[StepProblem]:
@@ -190,7 +192,7 @@ def resolve_step(
     from natmo.planner.step_planner import solve_step
     from natmo.planner.validity import StepValidity
 
-    validity = StepValidity(robot, collision, problem.stance, surfaces=problem.surfaces)
+    validity = StepValidity(robot, collision, problem.stance, surfaces=problem.surfaces, swing=problem.swing)
     nominal = interpolated_nominal_path(
         robot, problem.stance, problem.q_start, problem.q_goal, swing_frame=problem.swing_frame
     )
@@ -233,7 +235,7 @@ def stock_step(
 
     from natmo.errors import ConfigError
 
-    validity = StepValidity(robot, collision, problem.stance, surfaces=problem.surfaces)
+    validity = StepValidity(robot, collision, problem.stance, surfaces=problem.surfaces, swing=problem.swing)
     space = StanceSpace(robot, problem.stance, base_box=problem.base_box)
     _set_validity(space, validity)
     keep: list = []

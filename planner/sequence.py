@@ -33,7 +33,7 @@ from natmo.planner.samplers import (
     interpolated_nominal_path,
 )
 from natmo.planner.step_planner import solve_step
-from natmo.planner.validity import GROUND, CollisionChecker, StepValidity, surface_name
+from natmo.planner.validity import GROUND, CollisionChecker, StepValidity, Swing, surface_name
 
 from natmo.errors import ConfigError, InfeasibleError, ProjectionError
 from natmo.robot.contacts import Stance, make_contact
@@ -361,10 +361,12 @@ def _try_move(s: _Search, contacts, q, limb: str, target: Target):
     return cur, step.path[-1]
 
 
-def _validity(s: _Search, contacts: dict[str, _Held], *, balance: Stance, extra: dict[str, str] | None = None):
+def _validity(
+    s: _Search, contacts: dict[str, _Held], *, balance: Stance, extra: dict | None = None, swing: Swing | None = None
+):
     surfaces = {n: h.surface for n, h in contacts.items()}
     surfaces.update(extra or {})
-    return StepValidity(s.robot, s.collision, balance, surfaces=surfaces, min_margin=s.options.min_margin)
+    return StepValidity(s.robot, s.collision, balance, surfaces=surfaces, min_margin=s.options.min_margin, swing=swing)
 
 
 def _rng(s: _Search, *tags: int) -> np.random.Generator:
@@ -488,7 +490,11 @@ def _plan_step(
     s.attempts += 1
     stance = _stance(contacts)
     extra = {limb: moving_surface} if moving_surface is not None else None
-    validity = _validity(s, contacts, balance=stance, extra=extra)
+    swing = None
+    if change.kind == "add" and limb in FEET:
+        frame = robot.contact_spec(limb).frame
+        swing = Swing(limb, robot.frame_placement(q_start, frame).translation, change.pose.translation.copy())
+    validity = _validity(s, contacts, balance=stance, extra=extra, swing=swing)
     index = len(s.steps)
     t0 = time.perf_counter()
     ctx = StepContext(index, change.kind, change.name, change.target, stance, q_start, q_goal)

@@ -396,25 +396,38 @@ def time_parameterize(
     base_speed: float = 0.2,
     base_rate: float = 0.5,
     min_dt: float = 0.02,
+    min_duration: float = 0.5,
 ) -> np.ndarray:
     """Quasi-static time stamps [s] of a path of Pinocchio configurations ``(N, nq)``.
 
-    Each segment lasts ``max(|dtheta_j| / (speed * v_max_j), |dp| / base_speed, |dr| / base_rate,
-    min_dt)``: every joint within ``speed`` (fraction) of its velocity limit, the base within
-    ``base_speed`` [m/s] and ``base_rate`` [rad/s], so the motion stays close to static.
+    Each segment is given the time ``max(|dtheta_j| / (speed * v_max_j), |dp| / base_speed,
+    |dr| / base_rate, min_dt)`` (every joint within ``speed`` of its velocity limit, the base
+    within ``base_speed`` [m/s] and ``base_rate`` [rad/s]); the path is then traversed with a
+    minimum-jerk profile over that normalized length (zero velocity and acceleration at both ends,
+    peak speed 1.875x the mean, so the total is stretched by 1.875 to stay within the limits) and
+    lasts at least ``min_duration`` [s].
     """
-    times = [0.0]
+    seg = [0.0]
     vmax = speed * robot.velocity_limit
     for qa, qb in zip(path[:-1], path[1:], strict=True):
         xa, xb = x_from_q(qa), x_from_q(qb)
-        dt = max(
-            float(np.max(np.abs(xb[6:] - xa[6:]) / vmax)),
-            float(np.linalg.norm(xb[:3] - xa[:3])) / base_speed,
-            float(np.linalg.norm(xb[3:6] - xa[3:6])) / base_rate,
-            min_dt,
+        seg.append(
+            max(
+                float(np.max(np.abs(xb[6:] - xa[6:]) / vmax)),
+                float(np.linalg.norm(xb[:3] - xa[:3])) / base_speed,
+                float(np.linalg.norm(xb[3:6] - xa[3:6])) / base_rate,
+                min_dt,
+            )
         )
-        times.append(times[-1] + dt)
-    return np.array(times)
+    u = np.cumsum(seg)
+    total = max(1.875 * u[-1], min_duration)
+    tau = np.linspace(0.0, 1.0, 2001)
+    s_of_tau = 10 * tau**3 - 15 * tau**4 + 6 * tau**5  # minimum-jerk progress
+    times = total * np.interp(u / u[-1], s_of_tau, tau)
+    # keep the stamps strictly increasing where the profile is flat at the ends
+    for i in range(1, len(times)):
+        times[i] = max(times[i], times[i - 1] + 1e-3)
+    return times
 
 
 def stock_planner(name: str, si: ob.SpaceInformation) -> ob.Planner:

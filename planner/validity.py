@@ -9,7 +9,8 @@
   half-sitting soles overlap by 2 cm in y in this model); :attr:`CollisionChecker.excluded` lists
   them. A contact's own geometry (a sole, a palm and finger) is not checked against the surface
   it is on, is leaving or is moving to; soles are kept above the ground by checking their corner sites
-  (``z >= -1 mm``) instead of the sole box against the half-space.
+  (``z >= -1 mm``) instead of the sole box against the half-space, and a swinging foot must keep
+  1 cm of clearance away from its two ends (:class:`Swing`), so it is lifted, not dragged.
 * **Static equilibrium** under the step's stance (:class:`natmo.robot.Equilibrium`: friction
   pyramids, grasp wrench bounds and joint torque limits), margin ``>= min_margin``.
 """
@@ -33,7 +34,7 @@ if TYPE_CHECKING:
     from natmo.robot.contacts import Stance
     from natmo.robot.model import Robot
 
-__all__ = ["CollisionChecker", "StepValidity", "ValidityResult", "surface_name"]
+__all__ = ["CollisionChecker", "StepValidity", "Swing", "ValidityResult", "surface_name"]
 
 GROUND = "ground"
 
@@ -141,6 +142,32 @@ class CollisionChecker:
 
 
 @dataclass(frozen=True)
+class Swing:
+    """A foot on its way to a new contact: away from its two ends, its sole keeps a clearance.
+
+    Farther than ``near`` [m] from its start and goal sole positions, every sole corner must be at
+    least ``clearance`` [m] above ``floor`` (the lower of the two ends' heights), so a swinging
+    foot is lifted instead of dragged along the ground or a rung.
+
+    Attributes:
+        contact: Foot contact name.
+        start, goal: Sole frame positions at the step's ends [m].
+        clearance: [m].
+        near: [m].
+    """
+
+    contact: str
+    start: np.ndarray
+    goal: np.ndarray
+    clearance: float = 0.01
+    near: float = 0.03
+
+    @property
+    def floor(self) -> float:
+        return float(min(self.start[2], self.goal[2]))
+
+
+@dataclass(frozen=True)
 class ValidityResult:
     """Outcome of one validity check: ``ok`` and the first reason it failed (``""`` if valid)."""
 
@@ -161,6 +188,7 @@ class StepValidity:
         stance: The stance whose equilibrium is required.
         surfaces: Contact name -> surface it touches or moves to (collisions against it ignored).
         min_margin: Smallest admissible equilibrium margin.
+        swing: A foot moving to a new contact, kept off the surfaces it leaves and goes to.
 
     Attributes:
         checks: Number of checks made.
@@ -175,12 +203,18 @@ class StepValidity:
         *,
         surfaces: dict[str, str | tuple[str, ...]],
         min_margin: float = 0.0,
+        swing: Swing | None = None,
     ):
         self.robot = robot
         self.collision = collision
         self.stance = stance
         self.equilibrium = Equilibrium(robot, stance)
         self.min_margin = min_margin
+        self.swing = swing
+        if swing is not None:
+            spec = robot.contact_spec(swing.contact)
+            self._swing_corners = [robot.frame_id(c) for c in spec.corners]
+            self._swing_frame = robot.frame_id(spec.frame)
         self.geom_data = collision.geometry_data(surfaces)
         self._corners = [
             robot.frame_id(c)
@@ -211,6 +245,13 @@ class StepValidity:
         low = min(self._data.oMf[f].translation[2] for f in self._corners)
         if low < -1e-3:
             return ValidityResult(False, f"ground: a sole corner at z = {low:.3f} m")
+        sw = self.swing
+        if sw is not None:
+            p = self._data.oMf[self._swing_frame].translation
+            if min(np.linalg.norm(p - sw.start), np.linalg.norm(p - sw.goal)) > sw.near:
+                z = min(self._data.oMf[f].translation[2] for f in self._swing_corners)
+                if z < sw.floor + sw.clearance:
+                    return ValidityResult(False, f"swing clearance: {sw.contact} sole {z - sw.floor:.3f} m up")
         hit = self.collision.first_collision(q, self.geom_data)
         if hit is not None:
             return ValidityResult(False, f"collision: {hit}")

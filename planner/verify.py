@@ -3,7 +3,7 @@
 :func:`verify_plan` rebuilds each step's stance from the Plan (not from the planner's internals)
 and checks every configuration of every step's path: contact error ``<= tol`` [m, rad], joint
 limits, collisions (the planner's :class:`~natmo.planner.validity.CollisionChecker` with the
-step's contact surfaces ignored) and static equilibrium under the step's stance (the last
+step's contact surfaces ignored), a swinging foot's clearance and static equilibrium under the step's stance (the last
 configuration of a ``remove`` step also without the removed contact).
 """
 
@@ -12,14 +12,14 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 import numpy as np
-from natmo.planner.validity import CollisionChecker, StepValidity, surface_name
+from natmo.planner.validity import CollisionChecker, StepValidity, Swing, surface_name
 
 if TYPE_CHECKING:
     from natmo.planner.plan import Plan
 
     from natmo.robot.model import Robot
 
-__all__ = ["verify_plan", "step_surfaces"]
+__all__ = ["verify_plan", "step_surfaces", "step_swing"]
 
 
 def verify_plan(plan: Plan, robot: Robot, *, tol: float = 1e-4) -> list[str]:
@@ -31,7 +31,8 @@ def verify_plan(plan: Plan, robot: Robot, *, tol: float = 1e-4) -> list[str]:
     for i, step in enumerate(plan.steps):
         stance = step.stance(robot)
         surf = surfaces[i]
-        check = StepValidity(robot, collision, stance, surfaces=surf)
+        swing = step_swing(robot, step)
+        check = StepValidity(robot, collision, stance, surfaces=surf, swing=swing)
         for k, q in enumerate(step.path):
             err = float(np.max(np.abs(stance.error(robot, q))))
             if err > tol:
@@ -47,6 +48,16 @@ def verify_plan(plan: Plan, robot: Robot, *, tol: float = 1e-4) -> list[str]:
         if np.any(np.diff(step.times) <= 0):
             problems.append(f"step {i}: times not increasing")
     return problems
+
+
+def step_swing(robot: Robot, step) -> Swing | None:
+    """The swinging foot of an ``add`` step of a foot (see :class:`~natmo.planner.validity.Swing`)."""
+    from natmo.robot.config import FootSpec
+
+    if step.change.kind != "add" or not isinstance(robot.contact_spec(step.change.name), FootSpec):
+        return None
+    frame = robot.contact_spec(step.change.name).frame
+    return Swing(step.change.name, robot.frame_placement(step.path[0], frame).translation, step.change.pose.translation)
 
 
 def step_surfaces(plan: Plan) -> list[dict[str, str | tuple[str, ...]]]:

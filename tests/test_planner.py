@@ -96,6 +96,14 @@ def test_validity_detects_collisions_ground_and_imbalance(robot):
     lean[0] += 0.3  # base (and CoM) 30 cm ahead of the feet; the feet are off their stance but that is
     r = check.check(lean)  # not this checker's business: equilibrium must fail
     assert not r.ok
+    from natmo.planner.validity import Swing
+
+    swing = Swing("right_foot", np.array([0.0, -0.06, 0.0]), np.array([0.4, -0.09, 0.0]))
+    dragged = q.copy()
+    dragged[0] += 0.2  # the right sole on the ground half-way: dragged, not lifted
+    check_swing = StepValidity(robot, cc, stance, surfaces={"left_foot": "ground", "right_foot": "ground"}, swing=swing)
+    assert check_swing.check(dragged).reason.startswith("swing clearance: right_foot")
+    assert check_swing.check(q).ok  # at its start: no clearance needed
     beyond = q.copy()
     beyond[7 + robot.joint_index("RLEG_JOINT3")] = robot.upper[robot.joint_index("RLEG_JOINT3")] + 0.1
     assert check.check(beyond).reason.startswith("joint limit: RLEG_JOINT3")
@@ -260,7 +268,9 @@ def test_nominal_provider_is_adapted(robot):
     calls = []
 
     def provider(ctx):
-        nominal = interpolated_nominal_path(robot, ctx.stance, ctx.q_start, ctx.q_goal)
+        foot = ctx.kind == "add" and ctx.contact.endswith("_foot")
+        swing = robot.contact_spec(ctx.contact).frame if foot else None
+        nominal = interpolated_nominal_path(robot, ctx.stance, ctx.q_start, ctx.q_goal, swing_frame=swing)
         moved = []
         for q in nominal.path:
             base = shift * pin.SE3(pin.Quaternion(q[6], q[3], q[4], q[5]).toRotationMatrix(), q[:3])
