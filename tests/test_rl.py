@@ -26,7 +26,8 @@ from natmo.metrics import (
 from natmo.rl.envs import REACH_ENV_ID, LadderReachEnv
 
 HAVE_SB3 = importlib.util.find_spec("stable_baselines3") is not None
-needs_sb3 = pytest.mark.skipif(not HAVE_SB3, reason="stable-baselines3 not installed (pip install torch==2.13.0 natmo[rl])")
+SB3_MISSING = "stable-baselines3 not installed (pip install torch==2.13.0 natmo[rl])"
+needs_sb3 = pytest.mark.skipif(not HAVE_SB3, reason=SB3_MISSING)
 
 
 # ---------------------------------------------------------------------------------------- metrics
@@ -125,13 +126,11 @@ def test_ladder_reach_is_feasible_with_a_scripted_reach():
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory):
     if not HAVE_SB3:
-        pytest.skip("stable-baselines3 not installed (pip install torch==2.13.0 natmo[rl])")
+        pytest.skip(SB3_MISSING)
     from natmo.rl.train import train
 
     out = tmp_path_factory.mktemp("rl") / "reach"
-    res = train(
-        REACH_ENV_ID, steps=1024, seed=3, out=out, n_envs=2, eval_freq=512, eval_episodes=1, progress=False
-    )
+    res = train(REACH_ENV_ID, steps=1024, seed=3, out=out, n_envs=2, eval_freq=512, eval_episodes=1, progress=False)
     return res
 
 
@@ -139,7 +138,14 @@ def trained(tmp_path_factory):
 def test_ppo_smoke_trains_saves_loads_and_evaluates(trained):
     from natmo.rl.evaluate import evaluate, load_model
 
-    for f in ("model.zip", "model.json", "learning_curve.png", "eval/evaluations.npz", "best/best_model.zip"):
+    for f in (
+        "model.zip",
+        "model.json",
+        "learning_curve.png",
+        "eval/evaluations.npz",
+        "best/best_model.zip",
+        "best/best_model.json",
+    ):
         assert (trained.out / f).is_file(), f
     assert list((trained.out / "checkpoints").glob("ppo_*_steps.zip"))
     side = json.loads(trained.sidecar_path.read_text())
@@ -151,6 +157,8 @@ def test_ppo_smoke_trains_saves_loads_and_evaluates(trained):
     assert trained.curve_path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
     lm = load_model(trained.out)
+    best = load_model(trained.out / "best" / "best_model.zip")
+    assert best.sidecar["best_at_timesteps"] in (512, 1024)
     a = evaluate(lm, episodes=2, seed=11)
     b = evaluate(trained.model_path, episodes=2, seed=11)
     assert len(a.episodes) == 2
@@ -180,8 +188,14 @@ def test_sac_smoke():
     from natmo.rl.train import train
 
     with tempfile.TemporaryDirectory() as d:
-        res = train(REACH_ENV_ID, algo="sac", steps=300, seed=0, out=d, eval_freq=10_000, progress=False)
-        assert res.timesteps >= 300 and res.model_path.is_file()
+        hp = {"learning_starts": 100, "batch_size": 32, "policy_kwargs": {"net_arch": [32, 32]}}
+        res = train(
+            REACH_ENV_ID, algo="sac", steps=150, seed=0, out=d, eval_freq=10_000, hyperparameters=hp, progress=False
+        )
+        assert res.timesteps >= 150 and res.model_path.is_file()
+        assert json.loads(res.sidecar_path.read_text())["hyperparameters"]["batch_size"] == 32
+    with pytest.raises(ConfigError, match="unknown for sac"):
+        train(REACH_ENV_ID, algo="sac", steps=10, hyperparameters={"n_epochs": 3}, progress=False)
 
 
 # ---------------------------------------------------------------------------------------- bad input
@@ -229,8 +243,8 @@ def test_model_for_another_env_or_space_is_refused(trained, tmp_path):
         return d, json.loads((d / "model.json").read_text())
 
     def rewrite(d, doc):
-        meta = {k: doc.pop(k) for k in ("format", "version", "robot_hash")}
-        write_versioned_json(d / "model.json", fmt=meta["format"], version=meta["version"], robot_hash=meta["robot_hash"], body=doc)
+        fmt, version, robot_hash = (doc.pop(k) for k in ("format", "version", "robot_hash"))
+        write_versioned_json(d / "model.json", fmt=fmt, version=version, robot_hash=robot_hash, body=doc)
 
     d, doc = copy("space")
     doc["observation_shape"] = [80]

@@ -9,7 +9,9 @@ One run writes, in its output folder (default ``out/rl/<env>-<algo>-s<seed>/``):
   the SHA-256 of ``model.zip`` (so that a zip swapped under a sidecar is refused);
 * ``learning_curve.png``: training episode returns (per episode and a running mean) and the
   periodic evaluation's mean return with its spread, against environment steps;
-* ``checkpoints/`` (CheckpointCallback), ``best/`` and ``eval/evaluations.npz`` (EvalCallback),
+* ``checkpoints/`` (CheckpointCallback), ``best/best_model.zip`` (EvalCallback's best policy, with its
+  own sidecar ``best_model.json``: the same run and budget, plus ``best_at_timesteps``) and
+  ``eval/evaluations.npz`` (EvalCallback),
   ``monitor/`` (per-environment episode logs).
 
 No TensorBoard unless asked (``tensorboard=DIR``). Torch runs on the CPU with one thread (these
@@ -20,6 +22,7 @@ from __future__ import annotations
 
 import csv
 import hashlib
+import inspect
 import io
 import math
 import os
@@ -174,6 +177,13 @@ def _save_model_atomic(model, path: Path) -> None:
         raise
 
 
+def _write_sidecar(model_path: Path, body: dict[str, Any], *, robot_hash: str) -> Path:
+    body = {**body, "model_file": model_path.name, "model_sha256": sha256_file(model_path)}
+    return write_versioned_json(
+        model_path.with_suffix(".json"), fmt=MODEL_FORMAT, version=MODEL_VERSION, robot_hash=robot_hash, body=body
+    )
+
+
 def _monitor_episodes(folder: Path) -> tuple[np.ndarray, np.ndarray]:
     """(cumulative steps at each episode's end, episode return), all environments merged by wall time."""
     rows = []
@@ -290,10 +300,7 @@ def train(
     hp = default_hyperparameters(algo, steps=steps, n_envs=n_envs)
     if hyperparameters:
         unknown = sorted(set(hyperparameters) - set(hp) - {"policy_kwargs"})
-        cls = {"ppo": PPO, "sac": SAC}[algo]
-        import inspect
-
-        accepted = set(inspect.signature(cls.__init__).parameters)
+        accepted = set(inspect.signature({"ppo": PPO, "sac": SAC}[algo].__init__).parameters)
         bad = [k for k in unknown if k not in accepted]
         if bad:
             raise ConfigError(f"hyperparameters: unknown for {algo}: {bad}")
@@ -353,34 +360,33 @@ def train(
 
     model_path = out / "model.zip"
     _save_model_atomic(model, model_path)
-    sidecar = write_versioned_json(
-        out / "model.json",
-        fmt=MODEL_FORMAT,
-        version=MODEL_VERSION,
-        robot_hash=robot_hash,
-        body={
-            "env_id": env_id,
-            "observation_shape": list(obs_shape),
-            "action_shape": list(act_shape),
-            "algo": algo,
-            "steps": steps,
-            "timesteps": int(model.num_timesteps),
-            "seed": seed,
-            "n_envs": n_envs,
-            "vec_env": vec_env,
-            "wall_time_s": wall,
-            "hyperparameters": hp,
-            "last_eval_return": None if math.isnan(last_eval) else last_eval,
-            "model_file": model_path.name,
-            "model_sha256": sha256_file(model_path),
-            "created_utc": datetime.now(UTC).isoformat(timespec="seconds"),
-            "versions": {
-                "stable_baselines3": sb3.__version__,
-                "torch": torch.__version__,
-                "gymnasium": gymnasium.__version__,
-            },
+    body = {
+        "env_id": env_id,
+        "observation_shape": list(obs_shape),
+        "action_shape": list(act_shape),
+        "algo": algo,
+        "steps": steps,
+        "timesteps": int(model.num_timesteps),
+        "seed": seed,
+        "n_envs": n_envs,
+        "vec_env": vec_env,
+        "wall_time_s": wall,
+        "hyperparameters": hp,
+        "last_eval_return": None if math.isnan(last_eval) else last_eval,
+        "created_utc": datetime.now(UTC).isoformat(timespec="seconds"),
+        "versions": {
+            "stable_baselines3": sb3.__version__,
+            "torch": torch.__version__,
+            "gymnasium": gymnasium.__version__,
         },
-    )
+    }
+    sidecar = _write_sidecar(model_path, body, robot_hash=robot_hash)
+    best = out / "best" / "best_model.zip"
+    if best.is_file():  # EvalCallback's best policy: the same run's budget, chosen at an evaluation
+        ev = np.load(out / "eval" / "evaluations.npz")
+        k = int(np.argmax(ev["results"].mean(axis=1)))
+        extra = {"best_at_timesteps": int(ev["timesteps"][k]), "best_eval_return": float(ev["results"][k].mean())}
+        _write_sidecar(best, {**body, **extra}, robot_hash=robot_hash)
     curve = plot_learning_curve(
         out, title=f"{algo.upper()} on {env_id}, seed {seed}: {int(model.num_timesteps)} steps, {wall:.0f} s"
     )
