@@ -102,6 +102,8 @@ class PlannerOptions:
         min_hand_gap: Smallest number of rungs between the feet's rung and the hands' rung.
         max_hand_gap: Largest such number.
         min_margin: Smallest admissible equilibrium margin.
+        transition_margin: Smallest margin of a ``remove`` step's end without the removed contact
+            (a weight shift that leaves some slack before a limb is lifted).
         max_samples: Samples per step planning (a deterministic budget; None: the time limit only).
         shortcut_attempts: Random shortcut attempts per step.
         max_steps: Give up after this many steps in the plan.
@@ -114,6 +116,7 @@ class PlannerOptions:
     min_hand_gap: int = 2
     max_hand_gap: int = 3
     min_margin: float = 0.0
+    transition_margin: float = 0.02
     max_samples: int | None = 3000
     shortcut_attempts: int = 30
     max_steps: int = 200
@@ -381,14 +384,17 @@ def _transition_remove(s: _Search, contacts, q, limb: str) -> np.ndarray | None:
     if not rest:
         return None
     check = _validity(s, contacts, balance=_stance(rest))
+    check.min_margin = max(check.min_margin, s.options.transition_margin)
     feet = [h.contact.pose.translation for n, h in rest.items() if n in FEET]
     support = [h.contact.pose.translation for h in rest.values()]
-    targets: list[np.ndarray | None] = [None]
+    # CoM over the remaining feet first (the robust weight shift), then other compromises.
+    targets: list[np.ndarray | None] = []
     if feet:
         targets.append(np.mean(feet, axis=0)[:2])
     targets.append(np.mean(support, axis=0)[:2])
     if feet and len(support) > len(feet):
         targets.append(0.5 * (np.mean(feet, axis=0)[:2] + robot.com(q)[:2]))
+    targets.append(None)
     com = CoordinateSet(robot, [CoM("xy")])
     for tgt in targets:
         try:
