@@ -44,8 +44,10 @@ __all__ = ["TaskResult", "run_tasks", "BACKENDS"]
 
 BACKENDS = ("local", "ray")
 _START_METHOD = "forkserver"
-# Imported once by the fork server, so that each worker forks with them loaded (measured on the
-# 2-core machines: a pool of 2 that builds FlatWalk-v0 in 4 tasks, 3.6 s cold, 0.75 s preloaded).
+# Imported once by the fork server, so that each worker forks with them loaded. Measured on the
+# 2-core machines, a pool of 2 running 4 tasks that each build FlatWalk-v0: spawn 4.2 s, forkserver
+# 3.6 s; forkserver with this preload 2.95 s for the first pool (it starts the fork server) and
+# 0.75 s for every later pool in the process.
 _PRELOAD = ["natmo", "natmo.robot"]
 _RAY_CONNECT_TIMEOUT_S = 5.0
 _TRACEBACK_FRAMES = 4
@@ -141,8 +143,8 @@ def run_tasks(
         workers: Parallel workers: local processes, or the CPUs of a local Ray instance (a Ray
             cluster given by ``address`` uses its own CPUs).
         backend: ``"local"`` or ``"ray"``.
-        address: Ray only: ``None`` (start locally, or use the Ray this process already started),
-            ``"auto"``, ``"HOST:PORT"`` or ``"ray://HOST:PORT"``.
+        address: Ray only: ``None`` or ``"local"`` (start locally, or use the Ray this process
+            already started), ``"auto"``, ``"HOST:PORT"`` or ``"ray://HOST:PORT"``.
         progress: Show a progress bar (on stderr).
         desc: Label of the progress bar.
 
@@ -155,6 +157,8 @@ def run_tasks(
             Ray not installed, or a Ray address that does not answer -- all before any task runs.
     """
     tasks = _check(fn, tasks, workers, backend)
+    if backend == "ray" and address == "local":
+        address = None
     if backend == "local":
         if address is not None:
             raise ConfigError(f"address {address!r} is only used by the ray backend (backend='local' given)")
@@ -266,6 +270,8 @@ def _run_ray(fn, tasks: list, *, workers: int, address: str | None, progress: bo
     ray = _ray_module()
     if address is not None and not isinstance(address, str):
         raise ConfigError(f"Ray address must be a string, got {type(address).__name__}")
+    if not tasks:
+        return []
     started = _ray_init(ray, address=address, workers=workers)
     try:
         remote = ray.remote(num_cpus=1, max_retries=0)(_call)

@@ -77,6 +77,12 @@ def test_bad_arguments_are_refused_at_once(kwargs, needle):
         run_tasks(seeded_task, TASKS, progress=False, **kwargs)
 
 
+def test_an_empty_task_list_gives_no_results():
+    assert run_tasks(seeded_task, [], workers=2, progress=False) == []
+    if HAVE_RAY:
+        assert run_tasks(seeded_task, [], backend="ray", progress=False) == []  # starts nothing
+
+
 def test_bad_tasks_and_functions_are_refused():
     with pytest.raises(ConfigError, match=r"tasks\[1\] must be a dict"):
         run_tasks(seeded_task, [{"seed": 0}, 3], progress=False)
