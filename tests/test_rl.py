@@ -127,7 +127,7 @@ def test_ladder_reach_is_feasible_with_a_scripted_reach():
 def trained(tmp_path_factory):
     if not HAVE_SB3:
         pytest.skip(SB3_MISSING)
-    from natmo.rl.train import train
+    from natmo.rl.training import train
 
     out = tmp_path_factory.mktemp("rl") / "reach"
     res = train(REACH_ENV_ID, steps=1024, seed=3, out=out, n_envs=2, eval_freq=512, eval_episodes=1, progress=False)
@@ -136,7 +136,7 @@ def trained(tmp_path_factory):
 
 @needs_sb3
 def test_ppo_smoke_trains_saves_loads_and_evaluates(trained):
-    from natmo.rl.evaluate import evaluate, load_model
+    from natmo.rl.evaluation import evaluate, load_model
 
     for f in (
         "model.zip",
@@ -179,13 +179,21 @@ def test_cli_eval_writes_rows(trained, capsys, tmp_path):
     assert doc["format"] == "natmo-rl-eval" and doc["columns"] == list(RESULT_COLUMNS)
     assert len(doc["episodes"]) == 1 and doc["summary"]["episodes"] == 1
     assert "success rate" in capsys.readouterr().out
+    from natmo.rl.evaluation import read_eval
+
+    back = read_eval(out)
+    assert back.summary["method"] == "rl-ppo" and len(back.episodes) == 1
+    doc["summary"].pop("torque_integral")
+    out.write_text(json.dumps(doc))
+    with pytest.raises(LibraryError, match=r"summary lacks column\(s\) \['torque_integral'\]"):
+        read_eval(out)
 
 
 @needs_sb3
 def test_sac_smoke():
     import tempfile
 
-    from natmo.rl.train import train
+    from natmo.rl.training import train
 
     with tempfile.TemporaryDirectory() as d:
         hp = {"learning_starts": 100, "batch_size": 32, "policy_kwargs": {"net_arch": [32, 32]}}
@@ -212,7 +220,7 @@ def test_sac_smoke():
     ],
 )
 def test_train_refuses_bad_input_at_once(kwargs, needle, tmp_path):
-    from natmo.rl.train import train
+    from natmo.rl.training import train
 
     env = kwargs.pop("env", "natmo/FlatWalk-v0")
     kwargs.setdefault("steps", 100)
@@ -230,7 +238,7 @@ def test_cli_train_refuses_unknown_algorithm(capsys):
 @needs_sb3
 def test_model_for_another_env_or_space_is_refused(trained, tmp_path):
     from natmo.io import write_versioned_json
-    from natmo.rl.evaluate import evaluate, load_model
+    from natmo.rl.evaluation import evaluate, load_model
 
     with pytest.raises(ConfigError, match=f"a model for {REACH_ENV_ID}, not for natmo/FlatWalk-v0"):
         load_model(trained.model_path, env_id="natmo/FlatWalk-v0")

@@ -1,8 +1,8 @@
 """RL baseline: stable-baselines3 policies on natmo's environments (optional extra ``rl``).
 
-* :func:`natmo.rl.train.train` / ``natmo rl train``: PPO or SAC on vectorized environments, with
+* :func:`natmo.rl.training.train` / ``natmo rl train``: PPO or SAC on vectorized environments, with
   checkpoints, periodic evaluation, a model zip beside a versioned JSON sidecar, and a learning curve.
-* :func:`natmo.rl.evaluate.evaluate` / ``natmo rl eval``: seeded episodes scored with the motion
+* :func:`natmo.rl.evaluation.evaluate` / ``natmo rl eval``: seeded episodes scored with the motion
   figures of :mod:`natmo.metrics`, as result rows in :data:`RESULT_COLUMNS`.
 * :mod:`natmo.rl.envs`: ``natmo/LadderReach-v0`` (one step of the climb), registered on import.
 
@@ -16,7 +16,16 @@ from __future__ import annotations
 from natmo.metrics import RESULT_COLUMNS
 from natmo.rl.envs import REACH_ENV_ID, register_rl_envs
 
-__all__ = ["RESULT_COLUMNS", "REACH_ENV_ID", "ALGORITHMS", "train", "evaluate", "load_model", "require_sb3"]
+__all__ = [
+    "RESULT_COLUMNS",
+    "REACH_ENV_ID",
+    "ALGORITHMS",
+    "train",
+    "evaluate",
+    "load_model",
+    "read_eval",
+    "require_sb3",
+]
 
 ALGORITHMS = ("ppo", "sac")
 
@@ -38,11 +47,11 @@ def require_sb3():
 
 def __getattr__(name: str):
     if name == "train":
-        from natmo.rl.train import train
+        from natmo.rl.training import train
 
         return train
-    if name in ("evaluate", "load_model"):
-        import natmo.rl.evaluate as ev
+    if name in ("evaluate", "load_model", "read_eval"):
+        import natmo.rl.evaluation as ev
 
         return getattr(ev, name)
     raise AttributeError(f"module 'natmo.rl' has no attribute {name!r}")

@@ -17,7 +17,7 @@ __all__ = ["register"]
 
 
 def _cmd_train(args: argparse.Namespace) -> int:
-    from natmo.rl.train import train
+    from natmo.rl.training import train
 
     res = train(
         args.env,
@@ -51,7 +51,7 @@ def _fmt(v) -> str:
 
 
 def _cmd_eval(args: argparse.Namespace) -> int:
-    from natmo.rl.evaluate import evaluate, load_model, write_eval
+    from natmo.rl.evaluation import evaluate, load_model, write_eval
 
     lm = load_model(args.model, env_id=args.env)
     res = evaluate(lm, episodes=args.episodes, seed=args.seed, deterministic=not args.stochastic, progress=True)

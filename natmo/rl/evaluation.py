@@ -1,7 +1,7 @@
 """Evaluate a trained policy over seeded episodes: ``natmo rl eval MODEL``.
 
 Loading checks the model against its sidecar (``model.json`` beside ``model.zip``, written by
-:func:`natmo.rl.train.train`) before stable-baselines3 reads the zip: the sidecar's format and
+:func:`natmo.rl.training.train`) before stable-baselines3 reads the zip: the sidecar's format and
 version, the zip's SHA-256, the environment id (against ``env_id`` when given), the robot model's
 hash, and the observation and action shapes of the environment built now. Each mismatch is refused
 with a message naming the file and both values.
@@ -30,9 +30,18 @@ from natmo.io import read_versioned_json, write_versioned_json
 from natmo.metrics import RESULT_COLUMNS, result_row
 from natmo.rl import ALGORITHMS, require_sb3
 from natmo.rl.metrics import EpisodeRecorder
-from natmo.rl.train import MODEL_FORMAT, MODEL_VERSION, check_env_id, sha256_file
+from natmo.rl.training import MODEL_FORMAT, MODEL_VERSION, check_env_id, sha256_file
 
-__all__ = ["LoadedModel", "EvalResult", "load_model", "evaluate", "write_eval", "EVAL_FORMAT", "EVAL_VERSION"]
+__all__ = [
+    "LoadedModel",
+    "EvalResult",
+    "load_model",
+    "evaluate",
+    "write_eval",
+    "read_eval",
+    "EVAL_FORMAT",
+    "EVAL_VERSION",
+]
 
 EVAL_FORMAT = "natmo-rl-eval"
 EVAL_VERSION = 1
@@ -265,3 +274,21 @@ def write_eval(path: str | Path, result: EvalResult, *, model: LoadedModel) -> P
             "episodes": result.episodes,
         },
     )
+
+
+def read_eval(path: str | Path) -> EvalResult:
+    """Read the rows ``natmo rl eval`` wrote (``eval.json``), e.g. for the benchmark's summary table.
+
+    Raises:
+        LibraryError: Missing, corrupt, another format or version, or rows without the result columns.
+    """
+    doc = read_versioned_json(path, fmt=EVAL_FORMAT, version=EVAL_VERSION)
+    rows, summary = doc.get("episodes"), doc.get("summary")
+    if not isinstance(rows, list) or not isinstance(summary, dict):
+        raise LibraryError(f"{path}: no 'episodes' list or 'summary' row; corrupt")
+    for i, row in enumerate([summary, *rows]):
+        missing = [c for c in RESULT_COLUMNS if not isinstance(row, dict) or c not in row]
+        if missing:
+            where = "summary" if i == 0 else f"episodes[{i - 1}]"
+            raise LibraryError(f"{path}: {where} lacks column(s) {missing}")
+    return EvalResult(rows, summary)
