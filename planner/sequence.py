@@ -534,9 +534,14 @@ def _plan_step(
 
 
 def _default_nominal(s: _Search, stance: Stance, q_start, q_goal, limb: str, change: ContactChange) -> NominalPath:
-    """The interpolated stand-in nominal path (a foot moving to a new contact lifted 5 cm half-way)."""
-    swing = s.robot.contact_spec(limb).frame if change.kind == "add" and limb in FEET else None
-    return interpolated_nominal_path(s.robot, stance, q_start, q_goal, swing_frame=swing)
+    """The interpolated stand-in nominal path (a foot moving to a new contact lifted 5 cm + half its rise)."""
+    if change.kind != "add" or limb not in FEET:
+        return interpolated_nominal_path(s.robot, stance, q_start, q_goal)
+    frame = s.robot.contact_spec(limb).frame
+    dz = abs(
+        s.robot.frame_placement(q_goal, frame).translation[2] - s.robot.frame_placement(q_start, frame).translation[2]
+    )
+    return interpolated_nominal_path(s.robot, stance, q_start, q_goal, swing_frame=frame, lift=0.05 + 0.5 * dz)
 
 
 def limb_travel(robot: Robot, path: np.ndarray, moving: str) -> dict[str, float]:

@@ -86,10 +86,11 @@ class CollisionChecker:
         gd = gm.createData()
         pin.computeCollisions(model, robot.data, gm, gd, ref, False)
         touching = [k for k, r in enumerate(gd.collisionResults) if r.isCollision()]
-        for k in reversed(touching):
+        self._touching = set()
+        for k in touching:
             p = gm.collisionPairs[k]
             self.excluded.append(f"{names[p.first]}-{names[p.second]} (touching in the reference posture)")
-            gm.removeCollisionPair(p)
+            self._touching.add((p.first, p.second))
         for i in range(self.n_robot):
             for gids in self.surfaces.values():
                 for j in gids:
@@ -103,12 +104,13 @@ class CollisionChecker:
             if isinstance(robot.contact_spec(g), FootSpec)
         }
 
-    def geometry_data(self, ignored: dict[str, str | tuple[str, ...]]) -> pin.GeometryData:
+    def geometry_data(self, ignored: dict[str, str | tuple[str, ...]], *, touching: bool = False) -> pin.GeometryData:
         """A geometry data whose active pairs ignore each named contact's geoms against its surface(s).
 
         Args:
             ignored: Contact name -> surface name (``"ground"``, ``"rung 2"``) it touches, or a tuple
                 of names (a moving limb: the surface it leaves and the one it goes to).
+            touching: Also check the self pairs that touch in the reference posture (the soles).
 
         Soles are never checked against the ground (their corners are, by :class:`StepValidity`).
         """
@@ -124,6 +126,8 @@ class CollisionChecker:
                 for g in self.contact_geoms[cname]:
                     for j in self.surfaces.get(surf, []):
                         off.add((name_to_id[g], j))
+        if not touching:
+            off |= self._touching
         gd = self.geom_model.createData()
         for k, p in enumerate(self._pairs):
             if p in off:
@@ -147,7 +151,8 @@ class Swing:
 
     Farther than ``near`` [m] from its start and goal sole positions, every sole corner must be at
     least ``clearance`` [m] above ``floor`` (the lower of the two ends' heights), so a swinging
-    foot is lifted instead of dragged along the ground or a rung.
+    foot is lifted instead of dragged along the ground or a rung, and the foot's geometry is
+    checked against the rungs it leaves and goes to (it may not pass through them).
 
     Attributes:
         contact: Foot contact name.
@@ -216,6 +221,12 @@ class StepValidity:
             self._swing_corners = [robot.frame_id(c) for c in spec.corners]
             self._swing_frame = robot.frame_id(spec.frame)
         self.geom_data = collision.geometry_data(surfaces)
+        # away from its ends a swinging foot is checked against the surfaces it leaves and goes to
+        self._geom_far = (
+            collision.geometry_data({k: v for k, v in surfaces.items() if k != swing.contact})
+            if swing is not None
+            else self.geom_data
+        )
         self._corners = [
             robot.frame_id(c)
             for n in robot.contact_names
@@ -246,13 +257,15 @@ class StepValidity:
         if low < -1e-3:
             return ValidityResult(False, f"ground: a sole corner at z = {low:.3f} m")
         sw = self.swing
+        geom = self.geom_data
         if sw is not None:
             p = self._data.oMf[self._swing_frame].translation
             if min(np.linalg.norm(p - sw.start), np.linalg.norm(p - sw.goal)) > sw.near:
                 z = min(self._data.oMf[f].translation[2] for f in self._swing_corners)
                 if z < sw.floor + sw.clearance:
                     return ValidityResult(False, f"swing clearance: {sw.contact} sole {z - sw.floor:.3f} m up")
-        hit = self.collision.first_collision(q, self.geom_data)
+                geom = self._geom_far
+        hit = self.collision.first_collision(q, geom)
         if hit is not None:
             return ValidityResult(False, f"collision: {hit}")
         eq = self.equilibrium.check(q)

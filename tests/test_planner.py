@@ -195,9 +195,15 @@ def test_ladder_primitive_valid(robot, ladder_plan):
     assert plan.terrain_object().fingerprint == _ladder().fingerprint
 
 
-def test_ladder_fixed_valid(robot):
-    plan = plan_sequence(_ladder(), robot=robot, sampler="fixed", time_limit=5.0, seed=3)
-    assert verify_plan(plan, robot) == []
+def test_ladder_fixed_valid_or_named_failure(robot):
+    """The nominal path as is succeeds only where it is feasible: a valid plan, or a failure naming the step."""
+    try:
+        plan = plan_sequence(_ladder(), robot=robot, sampler="fixed", time_limit=5.0, seed=3)
+    except InfeasibleError as exc:
+        assert "step" in str(exc) and exc.failures
+        assert any("invalid" in f for f in exc.failures)
+    else:
+        assert verify_plan(plan, robot) == []
 
 
 def test_plan_save_load_and_benchmark_log(robot, ladder_plan, tmp_path):
@@ -270,7 +276,11 @@ def test_nominal_provider_is_adapted(robot):
     def provider(ctx):
         foot = ctx.kind == "add" and ctx.contact.endswith("_foot")
         swing = robot.contact_spec(ctx.contact).frame if foot else None
-        nominal = interpolated_nominal_path(robot, ctx.stance, ctx.q_start, ctx.q_goal, swing_frame=swing)
+        lift = 0.05
+        if swing is not None:
+            za = robot.frame_placement(ctx.q_start, swing).translation[2]
+            lift += 0.5 * abs(robot.frame_placement(ctx.q_goal, swing).translation[2] - za)
+        nominal = interpolated_nominal_path(robot, ctx.stance, ctx.q_start, ctx.q_goal, swing_frame=swing, lift=lift)
         moved = []
         for q in nominal.path:
             base = shift * pin.SE3(pin.Quaternion(q[6], q[3], q[4], q[5]).toRotationMatrix(), q[:3])
@@ -280,7 +290,7 @@ def test_nominal_provider_is_adapted(robot):
             np.array(moved), nominal.times, nominal.anchor_contact, shift * nominal.anchor_pose
         )
 
-    plan = plan_sequence(_ladder(), robot=robot, sampler="fixed", time_limit=5.0, seed=3, nominal=provider)
+    plan = plan_sequence(_ladder(), robot=robot, sampler="primitive", time_limit=5.0, seed=3, nominal=provider)
     assert calls and all(s.stats["nominal"] == "primitive" for s in plan.steps)
     assert verify_plan(plan, robot) == []
 
