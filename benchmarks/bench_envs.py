@@ -50,7 +50,7 @@ def bench_env(env_id: str, seconds: float, *, render: bool, width: int, height: 
 def bench_validate() -> tuple[float, float, float]:
     """(simulated s, simulated s per wall s, per CPU s) of validating the foot-step Plan."""
     from natmo.envs import plans
-    from natmo.envs.validate import validate
+    from natmo.envs.validation import validate
     from natmo.planner.terrain import load_terrain
 
     from natmo.robot import Robot

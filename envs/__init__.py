@@ -9,7 +9,7 @@ and the same without the namespace, so that ``gymnasium.make("natmo.envs:LadderC
 works without importing natmo first. ``import natmo`` imports this module, so
 ``gymnasium.make("natmo/LadderClimb-v0")`` works after it.
 
-``natmo.envs.validate(plan, ...)`` executes a planner Plan in physics (see :mod:`natmo.envs.validate`).
+``natmo.envs.validate(plan, ...)`` executes a planner Plan in physics (see :mod:`natmo.envs.validation`).
 """
 
 from __future__ import annotations
@@ -38,8 +38,8 @@ _LAZY = {
     "LadderClimbEnv": "natmo.envs.ladder",
     "FlatWalkEnv": "natmo.envs.flat",
     "HumanoidEnv": "natmo.envs.base",
-    "validate": "natmo.envs.validate",
-    "ValidationReport": "natmo.envs.validate",
+    "validate": "natmo.envs.validation",
+    "ValidationReport": "natmo.envs.validation",
 }
 
 

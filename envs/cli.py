@@ -18,7 +18,7 @@ _EXAMPLES = ("stand", "com-shift", "step", "reach-grasp", "climb-rung")
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
-    from natmo.envs.validate import validate
+    from natmo.envs.validation import validate
 
     from natmo.io import atomic_write_bytes
     from natmo.robot import Robot

@@ -9,7 +9,7 @@ import pytest
 from natmo.envs import plans
 from natmo.envs.control import Trajectory
 from natmo.envs.render import rendering_available
-from natmo.envs.validate import validate
+from natmo.envs.validation import validate
 from natmo.planner.plan import Plan
 from natmo.planner.terrain import load_terrain
 
@@ -151,3 +151,10 @@ def test_plan_file_round_trip_keeps_the_terrain(robot, ladder, tmp_path):
     path = plan.save(tmp_path / "reach.json")
     loaded = Plan.load(path, robot=robot, terrain=ladder)
     assert loaded.terrain_fingerprint == ladder.fingerprint
+
+
+def test_natmo_envs_validate_is_the_function_even_after_its_module_is_imported():
+    import natmo.envs
+    import natmo.envs.validation  # noqa: F401 -- importing the module must not shadow the function
+
+    assert callable(natmo.envs.validate) and natmo.envs.validate is validate

@@ -73,7 +73,7 @@ def run_demo(
         library: Primitive-library folder (default: the cache).
     """
     from natmo.bench.metrics import plan_metrics
-    from natmo.envs.validate import validate
+    from natmo.envs.validation import validate
     from natmo.planner import PlannerOptions, load_terrain, plan_sequence
     from natmo.primitives.provider import library_provider
     from natmo.robot import Robot

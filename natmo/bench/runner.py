@@ -85,7 +85,7 @@ def run_task(task: dict[str, Any]) -> dict[str, Any]:
     except Exception as exc:  # a log problem must not lose the run
         row["error"] = f"log: {exc}"
     if task.get("validate"):
-        from natmo.envs.validate import validate
+        from natmo.envs.validation import validate
 
         report = validate(plan, robot=robot, print_report=False)
         row["validated"] = bool(report.success)
