@@ -19,7 +19,30 @@ import numpy as np
 
 from natmo.errors import LibraryError
 
-__all__ = ["atomic_write_bytes", "write_versioned_json", "read_versioned_json", "to_jsonable"]
+__all__ = ["atomic_write_bytes", "write_versioned_json", "read_versioned_json", "to_jsonable", "read_yaml"]
+
+
+def read_yaml(path: str | Path, *, what: str = "file") -> Any:
+    """Parse a YAML configuration file.
+
+    Args:
+        path: The file.
+        what: What it is, for the message (``"robot config file"``, ``"terrain config file"``...).
+
+    Raises:
+        ConfigError: The file is missing or not valid YAML; the message names the file.
+    """
+    from natmo.errors import ConfigError
+
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"{path}: {what} not found")
+    try:
+        import yaml
+
+        return yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not valid YAML: {exc}") from None
 
 
 def atomic_write_bytes(path: str | Path, data: bytes) -> Path:

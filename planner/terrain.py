@@ -21,9 +21,9 @@ from typing import Any
 
 import numpy as np
 import pinocchio as pin
-import yaml
 
 from natmo.errors import ConfigError
+from natmo.io import read_yaml
 
 __all__ = ["Rung", "Ladder", "Terrain", "load_terrain", "builtin_terrain", "terrain_from_dict"]
 
@@ -152,12 +152,7 @@ def load_terrain(config: str | Path | dict, *, seed: int | None = None, offsets=
         p = Path(config)
         if not p.suffix and not p.exists():
             p = builtin_terrain(str(config))
-        if not p.is_file():
-            raise ConfigError(f"{p}: terrain config file not found")
-        try:
-            raw = yaml.safe_load(p.read_text())
-        except yaml.YAMLError as exc:
-            raise ConfigError(f"{p}: not valid YAML: {exc}") from exc
+        raw = read_yaml(p, what="terrain config file")
         where = str(p)
     if not isinstance(raw, dict):
         raise ConfigError(f"{where}: expected a mapping at the top level")

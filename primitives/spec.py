@@ -40,7 +40,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import yaml
 
 from natmo.errors import ConfigError
 
@@ -261,14 +260,10 @@ def load_spec(path: str | Path, *, robot: Robot | None = None) -> PrimitiveSpec:
     Raises:
         ConfigError: Missing, not YAML, or malformed.
     """
+    from natmo.io import read_yaml
+
     path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"{path}: primitive spec not found")
-    try:
-        raw = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: not valid YAML: {exc}") from None
-    return parse_spec(raw, source=str(path), robot=robot)
+    return parse_spec(read_yaml(path, what="primitive spec"), source=str(path), robot=robot)
 
 
 def builtin_specs() -> list[Path]:

@@ -15,7 +15,7 @@ import numpy as np
 import pinocchio as pin
 
 from natmo.errors import InfeasibleError
-from natmo.metrics import LIMB_GROUPS, angular_momentum_stats, limb_travel
+from natmo.metrics import LIMB_GROUPS, RESULT_COLUMNS, angular_momentum_stats, limb_travel
 from natmo.robot import ContactDynamics
 
 if TYPE_CHECKING:
@@ -25,13 +25,7 @@ if TYPE_CHECKING:
 __all__ = ["MOTION_METRICS", "path_derivatives", "plan_metrics"]
 
 #: Metric names a benchmark row may carry (suites may select among them).
-MOTION_METRICS = (
-    "joint_travel_arms",
-    "joint_travel_legs",
-    "joint_travel_torso",
-    "torque_integral",
-    "ang_mom_peak",
-    "ang_mom_mean",
+MOTION_METRICS = tuple(c for c in RESULT_COLUMNS if c.startswith(("joint_travel", "torque", "ang_mom"))) + (
     "nominal_distance",
 )
 

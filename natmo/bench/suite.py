@@ -29,10 +29,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from natmo.bench.metrics import MOTION_METRICS
 from natmo.errors import ConfigError
+from natmo.io import read_yaml
 
 __all__ = ["Suite", "load_suite", "builtin_suites", "RUN_METRICS", "ALL_METRICS"]
 
@@ -70,7 +70,7 @@ class Suite:
         base = Path(self.terrain)
         if not base.is_file():
             base = builtin_terrain(self.terrain)
-        cfg = yaml.safe_load(base.read_text())
+        cfg = read_yaml(base, what="terrain config file")
         rng = np.random.default_rng([0x5EED, seed])
         section = "ladder" if cfg.get("type") == "ladder" else "goal"
         for key, (lo, hi) in sorted(self.family.items()):
@@ -115,11 +115,7 @@ def load_suite(name_or_path: str | Path) -> Suite:
         if str(name_or_path) not in shipped:
             raise ConfigError(f"unknown suite {str(name_or_path)!r}: not a file, and not one of {sorted(shipped)}")
         p = shipped[str(name_or_path)]
-    try:
-        raw = yaml.safe_load(p.read_text())
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{p}: not valid YAML: {exc}") from exc
-    return suite_from_dict(raw, path=p)
+    return suite_from_dict(read_yaml(p, what="suite file"), path=p)
 
 
 def suite_from_dict(raw: Any, *, path: Path | None = None) -> Suite:

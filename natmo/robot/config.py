@@ -13,7 +13,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from natmo.errors import ConfigError
 
@@ -88,14 +87,10 @@ class RobotConfig:
         Raises:
             ConfigError: The file is missing, not YAML, or malformed; the message names the key.
         """
+        from natmo.io import read_yaml
+
         path = Path(path)
-        if not path.is_file():
-            raise ConfigError(f"{path}: robot config file not found")
-        try:
-            raw = yaml.safe_load(path.read_text())
-        except yaml.YAMLError as exc:
-            raise ConfigError(f"{path}: not valid YAML: {exc}") from exc
-        return cls.from_dict(raw, path=path)
+        return cls.from_dict(read_yaml(path, what="robot config file"), path=path)
 
     @classmethod
     def from_dict(cls, raw: Any, *, path: Path) -> RobotConfig:
