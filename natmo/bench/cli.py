@@ -15,6 +15,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
         seed=args.seed,
         time_limit=args.time_limit,
         max_samples=args.max_samples,
+        climb=args.climb,
         video=not args.no_video,
         library=args.library,
     )
@@ -51,7 +52,8 @@ def register(sub) -> None:
     p.add_argument("--out", default="natmo-demo", help="report folder (default: natmo-demo)")
     p.add_argument("--seed", type=int, default=3, help="seed of the terrain and planners (default: 3)")
     p.add_argument("--time-limit", type=float, default=30.0, help="planning time per step [s] (default: 30)")
-    p.add_argument("--max-samples", type=int, default=1000, help="samples per step planning (default: 1000)")
+    p.add_argument("--max-samples", type=int, default=3000, help="samples per step planning (default: 3000)")
+    p.add_argument("--climb", type=int, default=2, help="rungs to climb on the 6-rung ladder (default: 2)")
     p.add_argument("--no-video", action="store_true", help="skip the validation videos")
     p.add_argument("--library", default=None, help="primitive-library folder (default: the cache)")
     p.set_defaults(func=_cmd_demo)

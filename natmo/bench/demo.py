@@ -5,7 +5,9 @@ course), it
 
 1. builds the primitive library, or loads it when up to date (cached in
    ``$NATMO_CACHE/primitives/<robot hash>``; ``~/.cache/natmo`` by default);
-2. plans each terrain with the primitive prior and with uniform sampling;
+2. plans each terrain (the ladder: onto rung 2 by default) with the primitive prior and with
+   uniform sampling, under the same budgets (3000 samples per step, which binds before the 30 s
+   per-step limit on these machines, and 200 s per plan);
 3. validates every Plan in MuJoCo physics (video where rendering is available);
 4. writes a report folder: ``summary.md`` (time, samples, success, motion quality, validation),
    ``summary.json``, plots, the Plan files and the videos,
@@ -53,9 +55,10 @@ def run_demo(
     out: str | Path = "natmo-demo",
     seed: int = 3,
     samplers=("primitive", "uniform"),
+    climb: int = 2,
     time_limit: float = 30.0,
-    max_samples: int = 1000,
-    total_time: float = 240.0,
+    max_samples: int = 3000,
+    total_time: float = 200.0,
     video: bool = True,
     library: str | Path | None = None,
 ) -> Path:
@@ -64,6 +67,7 @@ def run_demo(
     Args:
         out: Report folder (created).
         seed: Seed of the uneven ladder and of the planners.
+        climb: Rungs to climb on the shipped 6-rung ladder (both feet end on that rung).
         samplers: Samplers to compare.
         time_limit: Planning time per step [s] (generous: the sample budget binds, so the result
             does not depend on the machine's load).
@@ -74,7 +78,9 @@ def run_demo(
     """
     from natmo.bench.metrics import plan_metrics
     from natmo.envs.validation import validate
+    from natmo.io import read_yaml
     from natmo.planner import PlannerOptions, load_terrain, plan_sequence
+    from natmo.planner.terrain import builtin_terrain
     from natmo.primitives.provider import library_provider
     from natmo.robot import Robot
 
@@ -89,7 +95,9 @@ def run_demo(
     _say(f"    {len(lib.names())} primitives ready in {time.perf_counter() - t0:.1f} s ({lib.folder})")
     provider = library_provider(lib)
     options = replace(PlannerOptions(), max_samples=max_samples)
-    terrains = {"ladder": load_terrain("ladder", seed=seed), "flat": load_terrain("flat", seed=seed)}
+    ladder_cfg = read_yaml(builtin_terrain("ladder"), what="terrain config file")
+    ladder_cfg.setdefault("goal", {})["climb_rungs"] = climb
+    terrains = {"ladder": load_terrain(ladder_cfg, seed=seed), "flat": load_terrain("flat", seed=seed)}
     lad = terrains["ladder"].ladder
     _say(
         "[2/4] terrains: uneven ladder, rung offsets "
