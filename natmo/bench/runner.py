@@ -48,9 +48,7 @@ def run_task(task: dict[str, Any]) -> dict[str, Any]:
     from natmo.planner import PlannerOptions, load_terrain, plan_sequence
     from natmo.robot import Robot
 
-    row: dict[str, Any] = {k: task.get(k) for k in ("suite", "seed", "sampler")}
-    row.update({k: math.nan for k in RUN_METRICS + MOTION_METRICS})
-    row.update(success=False, validated=None, error="", plan="")
+    row = _failure_row(task, "")
     robot = Robot.load("hrp2")
     terrain = load_terrain(task["terrain"], seed=task["seed"])
     t0 = time.perf_counter()
@@ -98,15 +96,14 @@ def _provider(task: dict[str, Any], robot):
     """The primitive library's nominal-path provider for the prior and fixed samplers, if any."""
     if task["sampler"] == "uniform" or not task.get("library"):
         return None
-    try:
-        from natmo.primitives.library import PrimitiveLibrary
-        from natmo.primitives.provider import library_provider
-    except ImportError:
-        return None
+    from natmo.primitives.library import PrimitiveLibrary
+    from natmo.primitives.provider import library_provider
+
     return library_provider(PrimitiveLibrary(task["library"], robot).load())
 
 
 def _failure_row(task: dict[str, Any], error: str) -> dict[str, Any]:
+    """A row with no figures (NaN) and ``error``; run_task fills it in as the run goes."""
     row: dict[str, Any] = {k: task.get(k) for k in ("suite", "seed", "sampler")}
     row.update({k: math.nan for k in RUN_METRICS + MOTION_METRICS})
     row.update(success=False, validated=None, error=error[:500], plan="")
