@@ -295,7 +295,7 @@ def _planner_rows(folder: Path) -> list[dict]:
     doc = json.loads((folder / "summary.json").read_text())
     return [
         {
-            "sampler": f"{r['terrain']}/{r['sampler']}".split("/")[1],
+            "sampler": r["sampler"],
             "success": bool(r.get("success")),
             "samples": num(r.get("samples")),
             "joint_travel_arms": num(r.get("joint_travel_arms")),
