@@ -15,8 +15,8 @@ Action (``float32`` Box in [-1, 1], shape ``(n_joints + n_grasps,) = (32,)`` for
 * ``action[n_joints:]``: one grasp command per hand (``right_hand``, ``left_hand``): ``> 0`` closes
   the hand. A closing hand attaches to a rung -- a MuJoCo weld equality between the hand body and
   the world, at the hand's current pose -- only if its grasp frame is within ``grasp_tolerance``
-  (default 0.03 m) of the rung's axis segment; otherwise nothing attaches (``info["grasp_refused"]``
-  names the hand). ``<= 0`` releases the weld.
+  (default 0.03 m) of the rung's axis segment and slower than ``grasp_speed`` (default 0.1 m/s)
+  relative to it; otherwise nothing attaches (``info["grasp_refused"]`` names the hand). ``<= 0`` releases the weld.
 
 Actions must be finite and of the right shape (else :class:`~natmo.errors.ConfigurationError`,
 raised before anything is written into the simulation); finite values outside [-1, 1] are clipped.
@@ -93,8 +93,12 @@ class HumanoidEnv(gym.Env, EzPickle):
         reset_noise_scale: Half-width of the uniform noise on the initial joint angles [rad].
         grasp_tolerance: Largest distance from the grasp frame to a rung's axis at which a hand
             attaches [m].
+        grasp_speed: Largest speed of the grasp frame relative to the rung at which a hand attaches
+            [m/s].
         grasp_torquescale: The grasp weld's ``torquescale`` (MuJoCo): 1 holds the hand's orientation as
             firmly as its position, 0 leaves it free (a ball joint at the grasp point).
+        actuation: Joint actuators: ``"position"`` (PD on joint targets, the action space below) or
+            ``"motor"`` (torques; used by the Plan validator's whole-body controller).
         min_base_height: Fall criterion: lowest base height above the ground [m].
         max_tilt_deg: Fall criterion: largest tilt of the base's z axis from vertical [deg].
         progress_weight, alive_reward, torque_cost_weight, angular_momentum_cost_weight,
@@ -117,7 +121,9 @@ class HumanoidEnv(gym.Env, EzPickle):
         posture: str = "half_sitting",
         reset_noise_scale: float = 0.01,
         grasp_tolerance: float = 0.03,
+        grasp_speed: float = 0.1,
         grasp_torquescale: float = 1.0,
+        actuation: str = "position",
         min_base_height: float = 0.35,
         max_tilt_deg: float = 60.0,
         progress_weight: float = 1.0,
@@ -139,7 +145,9 @@ class HumanoidEnv(gym.Env, EzPickle):
             posture=posture,
             reset_noise_scale=reset_noise_scale,
             grasp_tolerance=grasp_tolerance,
+            grasp_speed=grasp_speed,
             grasp_torquescale=grasp_torquescale,
+            actuation=actuation,
             min_base_height=min_base_height,
             max_tilt_deg=max_tilt_deg,
             progress_weight=progress_weight,
@@ -157,6 +165,7 @@ class HumanoidEnv(gym.Env, EzPickle):
         for name, value in (
             ("reset_noise_scale", reset_noise_scale),
             ("grasp_tolerance", grasp_tolerance),
+            ("grasp_speed", grasp_speed),
             ("min_base_height", min_base_height),
         ):
             if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
@@ -170,6 +179,8 @@ class HumanoidEnv(gym.Env, EzPickle):
         self.gains = gains if gains is not None else PDGains()
         self.reset_noise_scale = float(reset_noise_scale)
         self.grasp_tolerance = float(grasp_tolerance)
+        self.grasp_speed = float(grasp_speed)
+        self.actuation = actuation
         self.grasp_torquescale = float(grasp_torquescale)
         self.min_base_height = float(min_base_height)
         self.max_tilt = math.radians(max_tilt_deg)
@@ -200,6 +211,7 @@ class HumanoidEnv(gym.Env, EzPickle):
         self._viewer_failed = False
         self._grasp_pose: dict[str, int | None] = {}
         self._last_refused: list[str] = []
+        self.grasp_refusal: dict[str, str] = {}  # hand -> why its last closing did not attach
         self._n_physics = 0  # counts resets and physics steps (cache key)
         self._fc_key: tuple | None = None
         self._fc_value: dict[str, set[int]] = {}
@@ -226,7 +238,7 @@ class HumanoidEnv(gym.Env, EzPickle):
 
     # ------------------------------------------------------------------ model
     def _build_model(self) -> tuple[mujoco.MjModel, SceneNames]:
-        return terrain_scene(self.robot, self.terrain, gains=self.gains)
+        return terrain_scene(self.robot, self.terrain, gains=self.gains, actuation=self.actuation)
 
     def _index_model(self) -> None:
         m, r = self.model, self.robot
@@ -311,8 +323,18 @@ class HumanoidEnv(gym.Env, EzPickle):
                 best, dist = rung.index, dd
         return best, dist
 
+    def grasp_speed_of(self, hand: str) -> float:
+        """Speed of a hand's grasp frame relative to the (static) rungs [m/s]."""
+        res = np.empty(6)
+        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, self._weld_site[hand], res, 0)
+        return float(np.linalg.norm(res[3:]))
+
     def set_grasp(self, hand: str, close: bool) -> bool:
-        """Close or open a hand; a closing hand attaches only within ``grasp_tolerance`` of a rung.
+        """Close or open a hand; a closing hand attaches only near a rung and slow relative to it.
+
+        The grasp frame must be within ``grasp_tolerance`` [m] of a rung's axis *and* move slower than
+        ``grasp_speed`` [m/s] (a hand slammed onto a rung does not close on it); otherwise nothing
+        attaches and :attr:`grasp_refusal` says why.
 
         Returns:
             Whether the hand is attached afterwards.
@@ -326,7 +348,13 @@ class HumanoidEnv(gym.Env, EzPickle):
             return True
         _, dist = self.nearest_rung(hand)
         if dist > self.grasp_tolerance:
+            self.grasp_refusal[hand] = f"{dist:.3f} m from the nearest rung axis > {self.grasp_tolerance:g} m"
             return False
+        speed = self.grasp_speed_of(hand)
+        if speed > self.grasp_speed:
+            self.grasp_refusal[hand] = f"moving at {speed:.3f} m/s > {self.grasp_speed:g} m/s relative to the rung"
+            return False
+        self.grasp_refusal.pop(hand, None)
         body = int(m.eq_obj1id[eq])
         sid = self._weld_site[hand]
         # weld: the point eq_data[3:6] of body1 (the grasp site, body frame) is held at the world
@@ -419,7 +447,7 @@ class HumanoidEnv(gym.Env, EzPickle):
             noise = self.np_random.uniform(-self.reset_noise_scale, self.reset_noise_scale, self.n_joints)
             q[7:] = np.clip(q[7:] + noise, self._lower, self._upper)
         self.robot.to_mujoco(q, d, v)
-        d.ctrl[:] = q[7:]
+        d.ctrl[:] = q[7:] if self.actuation == "position" else 0.0
         mujoco.mj_forward(m, d)
         self._n_physics += 1
         self._progress_value = self._progress()
@@ -436,7 +464,10 @@ class HumanoidEnv(gym.Env, EzPickle):
             close = a[self.n_joints + k] > 0.0
             if not self.set_grasp(hand, close) and close:
                 self._last_refused.append(hand)
-        d.ctrl[:] = self.action_to_targets(a)
+        if self.actuation == "position":
+            d.ctrl[:] = self.action_to_targets(a)
+        else:  # motor actuators: the joint part of the action is the torque over its limit
+            d.ctrl[:] = a[: self.n_joints] * self._limit
         torque_cost = 0.0
         for _ in range(self.frame_skip):
             mujoco.mj_step(m, d)

@@ -89,13 +89,26 @@ class OffscreenRenderer:
         model: The compiled MuJoCo model.
         width, height: Frame size [pixels] (at most the model's offscreen buffer, 1280 x 960 in natmo scenes).
         camera: Camera name or id.
+        contact_forces: Draw MuJoCo's contact points and contact-force arrows.
 
     Raises:
         RenderError: No GL backend, or an unknown camera.
     """
 
-    def __init__(self, model: mujoco.MjModel, *, width: int = 640, height: int = 480, camera: str | int = "side"):
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        *,
+        width: int = 640,
+        height: int = 480,
+        camera: str | int = "side",
+        contact_forces: bool = False,
+    ):
         select_gl_backend()
+        self.option = mujoco.MjvOption()
+        if contact_forces:  # MuJoCo's contact-force arrows (length: model.vis.map.force m/N)
+            self.option.flags[mujoco.mjtVisFlag.mjVIS_CONTACTFORCE] = True
+            self.option.flags[mujoco.mjtVisFlag.mjVIS_CONTACTPOINT] = True
         if isinstance(camera, str):
             cam = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
             if cam < 0:
@@ -115,7 +128,7 @@ class OffscreenRenderer:
 
     def render(self, data: mujoco.MjData) -> np.ndarray:
         """The current frame, ``uint8`` array of shape ``(height, width, 3)``."""
-        self._renderer.update_scene(data, camera=self.camera)
+        self._renderer.update_scene(data, camera=self.camera, scene_option=self.option)
         return self._renderer.render().copy()
 
     def close(self) -> None:

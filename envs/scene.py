@@ -19,7 +19,16 @@ import numpy as np
 if TYPE_CHECKING:
     from natmo.robot.model import Robot
 
-__all__ = ["PDGains", "robot_spec", "flat_ground_scene", "terrain_scene", "SceneNames", "grasp_bodies", "RAIL_RADIUS"]
+__all__ = [
+    "ACTUATIONS",
+    "PDGains",
+    "robot_spec",
+    "flat_ground_scene",
+    "terrain_scene",
+    "SceneNames",
+    "grasp_bodies",
+    "RAIL_RADIUS",
+]
 
 
 @dataclass(frozen=True)
@@ -41,8 +50,23 @@ class PDGains:
         return kp, kd
 
 
-def robot_spec(robot: Robot, *, gains: PDGains = PDGains()) -> mujoco.MjSpec:
-    """An ``MjSpec`` of the robot with one position actuator per joint (named as the joint)."""
+ACTUATIONS = ("position", "motor")
+
+
+def robot_spec(robot: Robot, *, gains: PDGains = PDGains(), actuation: str = "position") -> mujoco.MjSpec:
+    """An ``MjSpec`` of the robot with one actuator per joint (named as the joint), in joint order.
+
+    Args:
+        robot: The robot.
+        gains: PD gains of position actuators.
+        actuation: ``"position"`` (a PD at the physics rate; the environments' default, for RL) or
+            ``"motor"`` (the control is the joint torque [N m], clipped to the torque limit; the
+            validator's whole-body controller drives these).
+    """
+    if actuation not in ACTUATIONS:
+        from natmo.errors import ConfigError
+
+        raise ConfigError(f"actuation must be one of {ACTUATIONS}, got {actuation!r}")
     spec = mujoco.MjSpec.from_file(str(robot.config.model_path))
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     armature = robot.mj_model.dof_armature[robot._mj_vadr]
@@ -52,8 +76,12 @@ def robot_spec(robot: Robot, *, gains: PDGains = PDGains()) -> mujoco.MjSpec:
         act.name = name
         act.target = name
         act.trntype = mujoco.mjtTrn.mjTRN_JOINT
-        act.set_to_position(kp=float(kp[i]), kv=float(kd[i]))
-        act.ctrlrange = [float(robot.lower[i]), float(robot.upper[i])]
+        if actuation == "position":
+            act.set_to_position(kp=float(kp[i]), kv=float(kd[i]))
+            act.ctrlrange = [float(robot.lower[i]), float(robot.upper[i])]
+        else:
+            act.set_to_motor()
+            act.ctrlrange = [-float(robot.torque_limit[i]), float(robot.torque_limit[i])]
         act.ctrllimited = 1
         act.forcerange = [-float(robot.torque_limit[i]), float(robot.torque_limit[i])]
         act.forcelimited = 1
@@ -137,6 +165,7 @@ def terrain_scene(
     *,
     gains: PDGains = PDGains(),
     ctrl_limited: bool = True,
+    actuation: str = "position",
 ) -> tuple[mujoco.MjModel, SceneNames]:
     """The robot in the scene of a planner :class:`~natmo.planner.terrain.Terrain`.
 
@@ -159,13 +188,13 @@ def terrain_scene(
         robot: The robot (its DOFs stay first in ``qpos``/``qvel``).
         terrain: The terrain.
         gains: Gains of the joints' position actuators.
-        ctrl_limited: Keep the actuators' control range (the joint range); the validator turns it
-            off because its controls carry a feed-forward offset.
+        ctrl_limited: Keep the actuators' control range (joint range / torque limit).
+        actuation: ``"position"`` or ``"motor"`` actuators (see :func:`robot_spec`).
 
     Returns:
         The compiled model and the names of what was added.
     """
-    spec = robot_spec(robot, gains=gains)
+    spec = robot_spec(robot, gains=gains, actuation=actuation)
     if not ctrl_limited:
         for act in spec.actuators:
             act.ctrllimited = 0

@@ -1,0 +1,425 @@
+"""Whole-body torque control: task-space inverse dynamics as one QP per control step.
+
+The formulation is the field's standard one (Del Prete's TSID; the QP controllers of HRP-2's
+vertical-ladder climb, Vaillant et al. 2016), written here on Pinocchio and a dense QP solver.
+Each :meth:`WholeBodyController.compute` solves, in the joint accelerations ``a`` (nv) and the
+contact force variables ``f`` (per foot corner a 3-D point force, per grasp a 6-D wrench; in
+units of the robot's weight), ::
+
+    min  sum_k w_k |J_k a + Jdot_k v - a*_k|^2  +  w_f |f|^2  +  eps |a|^2
+    s.t. M_b a + h_b = (J_c^T G)_b f                              floating-base rows of the EOM
+         J_c a + Jdot_c v = -K_c J_c v                              held contacts do not accelerate
+         C f >= 0 (friction pyramids; CoP inside the sole),  |w| <= load * bounds (grasps)
+         f_z(corner) <= load * F_max                                load ramps at contact changes
+         -tau_max <= M_j a + h_j - (J_c^T G)_j f <= tau_max         torque limits
+
+with the contacts' force rows from :mod:`natmo.robot.contacts` (the same friction pyramids and
+grasp boxes as the planner's equilibrium test), and the torque read off the actuated rows,
+``tau = M_j a + h_j - (J_c^T G)_j f``. The tasks ``a*_k`` are PD laws on the *measured* state
+(``kd = 2 sqrt(kp)``): the centre of mass, the base orientation, each swinging limb's frame
+(6-D, world axes) and the posture (every joint) towards the reference ``(q, v, a)`` of the Plan.
+
+A QP without a solution is retried without the torque limits (torques then clipped, counted in
+:attr:`WBCResult.relaxed`); if that has none either, :class:`WBCResult` says so and names the
+constraint group whose removal makes the problem solvable -- the controller never raises on a
+bad state.
+
+Solvers: ``"daqp"`` calls DAQP's dense API directly (the default: no conversion on each call);
+any other name goes through ``qpsolvers.solve_qp`` (``"proxqp"``, ``"osqp"``, ``"qpsolvers:daqp"``
+for DAQP through qpsolvers). ``benchmarks/bench_control.py`` measures them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, NamedTuple
+
+import numpy as np
+import pinocchio as pin
+
+from natmo.errors import ConfigError
+from natmo.robot.contacts import FootContact, HandGrasp
+
+if TYPE_CHECKING:
+    from natmo.robot.contacts import Contact
+    from natmo.robot.model import Robot
+
+__all__ = ["WBCSettings", "WBCResult", "WholeBodyController", "ContactLoad", "SwingTarget"]
+
+_INF = 1e20
+
+
+@dataclass(frozen=True)
+class WBCSettings:
+    """Gains and weights of the whole-body controller (``kd = 2 sqrt(kp)`` for every PD task).
+
+    Attributes:
+        com_kp, com_weight: Centre-of-mass task stiffness [1/s^2] and weight.
+        base_kp, base_weight: Base orientation task.
+        swing_kp, swing_weight: Swinging limb frame task (position and orientation).
+        posture_kp, posture_weight: Joint posture task (each joint).
+        contact_kd: Damping of a held contact's velocity [1/s] (``J_c a + Jdot_c v = -kd J_c v``).
+        force_weight: Regularization of the contact forces (in units of the robot's weight).
+        accel_weight: Regularization of all accelerations (keeps the cost strictly convex).
+        max_corner_force: Largest normal force of one sole corner at full load [robot weights].
+        cop_margin: The controller's soles are this much smaller than the real ones on every side [m],
+            so that the centre of pressure it asks for keeps off the edges (a sole on an edge rolls).
+        torque_limits: Impose the joint torque limits in the QP.
+    """
+
+    com_kp: float = 60.0
+    com_weight: float = 10.0
+    base_kp: float = 100.0
+    base_weight: float = 3.0
+    swing_kp: float = 400.0
+    swing_weight: float = 10.0
+    posture_kp: float = 100.0
+    posture_weight: float = 0.05
+    contact_kd: float = 10.0
+    force_weight: float = 1e-3
+    accel_weight: float = 1e-6
+    max_corner_force: float = 1.0
+    cop_margin: float = 0.015
+    torque_limits: bool = True
+
+    def __post_init__(self):
+        for name in self.__dataclass_fields__:
+            value = getattr(self, name)
+            if name != "torque_limits" and not (np.isfinite(value) and value >= 0):
+                raise ConfigError(f"WBCSettings.{name} must be a finite number >= 0, got {value!r}")
+
+
+class ContactLoad(NamedTuple):
+    """A held contact and the fraction of its full force bounds it may use now (0..1)."""
+
+    contact: Contact
+    load: float = 1.0
+
+
+class SwingTarget(NamedTuple):
+    """A frame to track: its reference placement, spatial velocity and acceleration (world axes).
+
+    ``velocity``/``acceleration`` are 6-vectors (linear, angular) of the frame origin in world axes
+    (Pinocchio's ``LOCAL_WORLD_ALIGNED`` classical velocity/acceleration).
+    """
+
+    frame_id: int
+    pose: pin.SE3
+    velocity: np.ndarray
+    acceleration: np.ndarray
+
+
+class WBCResult(NamedTuple):
+    """One control step's outcome.
+
+    Attributes:
+        tau: Joint torques [N m] (n_joints), within the limits.
+        a: Generalized accelerations of the QP's solution (nv).
+        forces: Contact name -> force variables [N] (local frames: per corner 3, per grasp 6).
+        ok: Whether the QP (possibly relaxed) had a solution.
+        relaxed: The torque limits had to be dropped (the torques were clipped).
+        message: Why not ok: the failing constraint group, or "".
+    """
+
+    tau: np.ndarray
+    a: np.ndarray
+    forces: dict[str, np.ndarray]
+    ok: bool
+    relaxed: bool
+    message: str
+
+
+def _shrunk(contact: Contact, margin: float) -> Contact:
+    """A foot contact whose corners are moved ``margin`` [m] inwards (towards the sole's centre)."""
+    if not isinstance(contact, FootContact) or margin <= 0:
+        return contact
+    from dataclasses import replace
+
+    corners = np.array(contact.corners, float)
+    centre = 0.5 * (corners.max(axis=0) + corners.min(axis=0))
+    half = 0.5 * (corners.max(axis=0) - corners.min(axis=0))
+    shrink = np.where(half > 2 * margin, margin, 0.0)  # a line contact keeps its zero width
+    return replace(
+        contact, corners=centre + np.sign(corners - centre) * np.maximum(np.abs(corners - centre) - shrink, 0)
+    )
+
+
+class _ContactBlock:
+    """Static rows of one contact: wrench map, force rows, normal-force rows, bound vector."""
+
+    def __init__(self, contact: Contact, cop_margin: float = 0.0):
+        self.contact = contact
+        self.g = _shrunk(contact, cop_margin).wrench_map()
+        self.c, self.lo, self.hi = contact.force_rows()
+        self.n = contact.n_force
+        self.is_foot = isinstance(contact, FootContact)
+        if self.is_foot:
+            k = len(contact.corners)
+            self.normal = np.zeros((k, self.n))
+            for i in range(k):
+                self.normal[i, 3 * i + 2] = 1.0
+        else:
+            self.normal = np.zeros((0, self.n))
+
+
+class WholeBodyController:
+    """Task-space inverse dynamics for the robot's free-floating model (see the module docstring).
+
+    Args:
+        robot: The robot (its Pinocchio model is the controller's model).
+        settings: Gains and weights.
+        solver: ``"daqp"`` (DAQP's own API, default) or a qpsolvers name.
+
+    Raises:
+        ConfigError: Unknown solver.
+    """
+
+    def __init__(self, robot: Robot, *, settings: WBCSettings | None = None, solver: str = "daqp"):
+        import qpsolvers
+
+        name = solver.removeprefix("qpsolvers:")
+        if name not in qpsolvers.available_solvers:
+            raise ConfigError(f"unknown QP solver {solver!r}; available: {sorted(qpsolvers.available_solvers)}")
+        self.robot = robot
+        self.settings = settings if settings is not None else WBCSettings()
+        self.solver = solver
+        self.model = robot.model
+        self.data = robot.model.createData()
+        self.ref_data = robot.model.createData()
+        self.weight = robot.mass * 9.81
+        self.nv = robot.nv
+        self.nj = robot.n_joints
+        self._blocks: dict[int, _ContactBlock] = {}
+        self._zero = np.zeros(robot.nv)
+        self.base_frame = 1  # the free flyer's joint frame (Pinocchio frame 1 is the root joint)
+        self.last: WBCResult | None = None
+        self.failures = 0
+        self.relaxations = 0
+
+    def _block(self, contact: Contact) -> _ContactBlock:
+        b = self._blocks.get(id(contact))
+        if b is None or b.contact is not contact:
+            b = self._blocks[id(contact)] = _ContactBlock(contact, self.settings.cop_margin)
+        return b
+
+    # ------------------------------------------------------------------ reference quantities
+    def reference(self, q_ref, v_ref, a_ref, frame_ids=()) -> tuple[np.ndarray, np.ndarray, np.ndarray, list]:
+        """CoM position/velocity/acceleration of the reference and the reference frames' motion."""
+        m, d = self.model, self.ref_data
+        pin.centerOfMass(m, d, q_ref, v_ref, a_ref)
+        targets = []
+        lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        for fid in frame_ids:
+            pose = pin.updateFramePlacement(m, d, fid).copy()
+            vel = pin.getFrameVelocity(m, d, fid, lwa).vector.copy()
+            acc = pin.getFrameClassicalAcceleration(m, d, fid, lwa).vector.copy()
+            targets.append(SwingTarget(fid, pose, vel, acc))
+        return d.com[0].copy(), d.vcom[0].copy(), d.acom[0].copy(), targets
+
+    # ------------------------------------------------------------------ the control step
+    def compute(
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        q_ref: np.ndarray,
+        v_ref: np.ndarray,
+        a_ref: np.ndarray,
+        contacts: list[ContactLoad],
+        swing: list[SwingTarget] = (),
+        com_ref: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+    ) -> WBCResult:
+        """Joint torques for the measured state (q, v) tracking the reference.
+
+        Args:
+            q, v: Measured state (Pinocchio convention).
+            q_ref, v_ref, a_ref: Reference configuration, velocity and acceleration.
+            contacts: The held contacts with their load factors.
+            swing: Frames to track (the swinging limbs), from :meth:`reference`.
+            com_ref: Reference CoM (position, velocity, acceleration); from the reference if None.
+        """
+        s = self.settings
+        m, d, nv, nj = self.model, self.data, self.nv, self.nj
+        if com_ref is None:
+            com_ref = self.reference(q_ref, v_ref, a_ref)[:3]
+        pin.computeAllTerms(m, d, q, v)
+        M = d.M
+        nle = d.nle.copy()
+        jcom = d.Jcom.copy()
+        com, vcom = d.com[0].copy(), d.vcom[0].copy()
+        pin.centerOfMass(m, d, q, v, self._zero)  # second-order kinematics with a = 0: drift terms
+        acom_drift = d.acom[0].copy()
+        blocks = [(self._block(cl.contact), float(np.clip(cl.load, 0.0, 1.0))) for cl in contacts]
+        nf = sum(b.n for b, _ in blocks)
+        n = nv + nf
+        W = self.weight
+
+        # --- cost
+        P = np.zeros((n, n))
+        c = np.zeros(n)
+        idx = np.arange(nv)
+        P[idx, idx] += s.accel_weight
+
+        def add_task(jac, des, w):
+            P[:nv, :nv] += w * (jac.T @ jac)
+            c[:nv] -= w * (jac.T @ des)
+
+        kd = lambda kp: 2.0 * np.sqrt(kp)  # noqa: E731
+        c_ref, vc_ref, ac_ref = com_ref
+        des = ac_ref + s.com_kp * (c_ref - com) + kd(s.com_kp) * (vc_ref - vcom) - acom_drift
+        add_task(jcom, des, s.com_weight)
+        # base orientation: Pinocchio's free-flyer angular velocity/acceleration are v[3:6], a[3:6] (local)
+        r = pin.Quaternion(q[6], q[3], q[4], q[5]).normalized().toRotationMatrix()
+        r_ref = pin.Quaternion(q_ref[6], q_ref[3], q_ref[4], q_ref[5]).normalized().toRotationMatrix()
+        e_rot = pin.log3(r.T @ r_ref)
+        des = a_ref[3:6] + s.base_kp * e_rot + kd(s.base_kp) * (r.T @ r_ref @ v_ref[3:6] - v[3:6])
+        P[3:6, 3:6] += s.base_weight * np.eye(3)
+        c[3:6] -= s.base_weight * des
+        # posture
+        des = a_ref[6:] + s.posture_kp * (q_ref[7:] - q[7:]) + kd(s.posture_kp) * (v_ref[6:] - v[6:])
+        jidx = idx[6:]
+        P[jidx, jidx] += s.posture_weight
+        c[6:nv] -= s.posture_weight * des
+        # swinging frames
+        lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        for t in swing:
+            pose = pin.updateFramePlacement(m, d, t.frame_id)
+            jac = pin.getFrameJacobian(m, d, t.frame_id, lwa)
+            vel = jac @ v
+            drift = pin.getFrameClassicalAcceleration(m, d, t.frame_id, lwa).vector
+            des = np.empty(6)
+            des[:3] = t.acceleration[:3] + s.swing_kp * (t.pose.translation - pose.translation)
+            des[:3] += kd(s.swing_kp) * (t.velocity[:3] - vel[:3])
+            des[3:] = t.acceleration[3:] + s.swing_kp * pin.log3(t.pose.rotation @ pose.rotation.T)
+            des[3:] += kd(s.swing_kp) * (t.velocity[3:] - vel[3:])
+            add_task(jac, des - drift, s.swing_weight)
+        # force regularization
+        fidx = np.arange(nv, n)
+        P[fidx, fidx] += s.force_weight
+
+        # --- constraints: [eq: base rows, contact rows] [ineq: force rows, normal bounds, torque rows]
+        jg = np.zeros((nv, nf))  # J_c^T G, scaled by W
+        rows_c, drift_c = [], []
+        col = 0
+        for b, _ in blocks:
+            fid = b.contact.frame_id
+            pin.updateFramePlacement(m, d, fid)
+            jl = pin.getFrameJacobian(m, d, fid, pin.ReferenceFrame.LOCAL)
+            jg[:, col : col + b.n] = (jl.T @ b.g) * W
+            acc = pin.getFrameAcceleration(m, d, fid, pin.ReferenceFrame.LOCAL).vector
+            rows_c.append(jl)
+            drift_c.append(-acc - s.contact_kd * (jl @ v))
+            col += b.n
+        n_eq = 6 + 6 * len(blocks)
+        n_force_rows = sum(b.c.shape[0] + b.normal.shape[0] for b, _ in blocks)
+        n_tau = 2 * nj if s.torque_limits else 0
+        A = np.zeros((n_eq + n_force_rows + nj, n))
+        lo = np.empty(A.shape[0])
+        hi = np.empty(A.shape[0])
+        A[:6, :nv] = M[:6]
+        A[:6, nv:] = -jg[:6]
+        lo[:6] = hi[:6] = -nle[:6]
+        r0 = 6
+        for jl, rhs in zip(rows_c, drift_c, strict=True):
+            A[r0 : r0 + 6, :nv] = jl
+            lo[r0 : r0 + 6] = hi[r0 : r0 + 6] = rhs
+            r0 += 6
+        col = nv
+        for b, load in blocks:
+            k = b.c.shape[0]
+            A[r0 : r0 + k, col : col + b.n] = b.c
+            if b.is_foot:
+                lo[r0 : r0 + k] = b.lo / W
+                hi[r0 : r0 + k] = np.minimum(b.hi / W, _INF)
+                r0 += k
+                kn = b.normal.shape[0]
+                A[r0 : r0 + kn, col : col + b.n] = b.normal
+                lo[r0 : r0 + kn] = -_INF
+                hi[r0 : r0 + kn] = load * s.max_corner_force
+                r0 += kn
+            else:
+                lo[r0 : r0 + k] = load * b.lo / W
+                hi[r0 : r0 + k] = load * b.hi / W
+                r0 += k
+            col += b.n
+        A[r0 : r0 + nj, :nv] = M[6:]
+        A[r0 : r0 + nj, nv:] = -jg[6:]
+        tmax = self.robot.torque_limit
+        lo[r0:] = -tmax - nle[6:]
+        hi[r0:] = tmax - nle[6:]
+        n_rows = r0 + nj if n_tau else r0
+
+        x, ok = self._solve(P, c, A[:n_rows], lo[:n_rows], hi[:n_rows], n_eq)
+        relaxed, message = False, ""
+        if not ok and n_tau:
+            x, ok = self._solve(P, c, A[:r0], lo[:r0], hi[:r0], n_eq)
+            relaxed = ok
+            if ok:
+                self.relaxations += 1
+        if not ok:
+            self.failures += 1
+            message = self._diagnose(P, c, A, lo, hi, n_eq, blocks, r0)
+            x = np.zeros(n)
+            a = np.zeros(nv)
+            tau = np.clip(nle[6:], -tmax, tmax)  # gravity and bias compensation only
+        else:
+            a = x[:nv]
+            tau = M[6:] @ a + nle[6:] - jg[6:] @ x[nv:]
+            tau = np.clip(tau, -tmax, tmax)
+        forces, col = {}, nv
+        for b, _ in blocks:
+            forces[b.contact.name] = x[col : col + b.n] * W
+            col += b.n
+        self.last = WBCResult(tau, a, forces, ok, relaxed, message)
+        return self.last
+
+    def _solve(self, P, c, A, lo, hi, n_eq) -> tuple[np.ndarray, bool]:
+        if self.solver == "daqp":
+            import daqp
+
+            sense = np.zeros(A.shape[0], dtype=np.int32)
+            sense[:n_eq] = 5
+            x, _, flag, _ = daqp.solve(P, c, A, hi, lo, sense)
+            ok = flag >= 1 and np.all(np.isfinite(x))
+            return np.asarray(x, float), bool(ok)
+        import qpsolvers
+
+        eq = slice(0, n_eq)
+        ineq_a = A[n_eq:]
+        up = hi[n_eq:] < _INF / 2
+        dn = lo[n_eq:] > -_INF / 2
+        g = np.vstack([ineq_a[up], -ineq_a[dn]])
+        h = np.concatenate([hi[n_eq:][up], -lo[n_eq:][dn]])
+        try:
+            x = qpsolvers.solve_qp(P, c, G=g, h=h, A=A[eq], b=lo[eq], solver=self.solver.removeprefix("qpsolvers:"))
+        except Exception:  # a solver error is a failed control step, never a crash
+            x = None
+        if x is None or not np.all(np.isfinite(x)):
+            return np.zeros(P.shape[0]), False
+        return np.asarray(x, float), True
+
+    def _diagnose(self, P, c, A, lo, hi, n_eq, blocks, r_tau) -> str:
+        """Name the constraint group whose removal makes the QP solvable (rare path)."""
+        n_rows = A.shape[0]
+        keep = np.ones(n_rows, bool)
+        groups: list[tuple[str, slice]] = []
+        r0 = n_eq
+        for b, _ in blocks:
+            k = b.c.shape[0] + b.normal.shape[0]
+            kind = "friction/CoP" if isinstance(b.contact, FootContact) else "grasp wrench bounds"
+            groups.append((f"{kind} of {b.contact.name}", slice(r0, r0 + k)))
+            r0 += k
+        groups.append(("torque limits", slice(r_tau, n_rows)))
+        for name, sl in groups:
+            mask = keep.copy()
+            mask[sl] = False
+            _, ok = self._solve(P, c, A[mask], lo[mask], hi[mask], n_eq)
+            if ok:
+                return f"controller QP infeasible: {name} cannot be met"
+        return "controller QP infeasible: the equation of motion with the held contacts has no solution"
+
+
+def contact_kinds(contacts) -> tuple[int, int]:
+    """(feet, grasps) among contacts."""
+    feet = sum(isinstance(c.contact if isinstance(c, ContactLoad) else c, FootContact) for c in contacts)
+    hands = sum(isinstance(c.contact if isinstance(c, ContactLoad) else c, HandGrasp) for c in contacts)
+    return feet, hands
