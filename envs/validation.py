@@ -66,6 +66,8 @@ if TYPE_CHECKING:
 
 __all__ = ["validate", "ValidationReport", "StepReport", "Push"]
 
+RUNG_FRICTION = 1.0  # fraction of a sole's friction the controller assumes on a round rung (the planner: 1)
+
 
 @dataclass(frozen=True)
 class Push:
@@ -840,7 +842,9 @@ def _physical_stance(stance, terrain):
                 local = c.pose.actInv(np.asarray(rung.center, float))  # rung axis point in the sole frame
                 if abs(local[2] + rung.radius) < 0.01 and abs(local[0]) < 0.12:
                     half = float(np.max(np.abs(c.corners[:, 1])))
-                    c = replace(c, corners=np.array([[local[0], half], [local[0], -half]]))
+                    c = replace(
+                        c, corners=np.array([[local[0], half], [local[0], -half]]), friction=RUNG_FRICTION * c.friction
+                    )
                     changed = True
                     break
         out.append(c)

@@ -64,6 +64,7 @@ class WBCSettings:
         max_corner_force: Largest normal force of one sole corner at full load [robot weights].
         cop_margin: The controller's soles are this much smaller than the real ones on every side [m],
             so that the centre of pressure it asks for keeps off the edges (a sole on an edge rolls).
+        grasp_safety: The controller keeps grasp wrenches within this fraction of their bounds.
         torque_limits: Impose the joint torque limits in the QP.
     """
 
@@ -80,6 +81,7 @@ class WBCSettings:
     accel_weight: float = 1e-6
     max_corner_force: float = 1.0
     cop_margin: float = 0.015
+    grasp_safety: float = 0.8
     torque_limits: bool = True
 
     def __post_init__(self):
@@ -147,12 +149,16 @@ def _shrunk(contact: Contact, margin: float) -> Contact:
 class _ContactBlock:
     """Static rows of one contact: wrench map, force rows, normal-force rows, bound vector."""
 
-    def __init__(self, contact: Contact, cop_margin: float = 0.0):
+    def __init__(self, contact: Contact, cop_margin: float = 0.0, *, weight: float = 1.0, grasp_safety: float = 1.0):
         self.contact = contact
         self.g = _shrunk(contact, cop_margin).wrench_map()
         self.c, self.lo, self.hi = contact.force_rows()
         self.n = contact.n_force
         self.is_foot = isinstance(contact, FootContact)
+        self.reg = np.ones(self.n)
+        if not self.is_foot:  # grasps: in units of their bounds (a moment of 5 N m is a large one)
+            self.reg = np.maximum(1.0, (weight / np.maximum(self.hi, 1e-9)) ** 2)
+            self.lo, self.hi = grasp_safety * self.lo, grasp_safety * self.hi
         if self.is_foot:
             k = len(contact.corners)
             self.normal = np.zeros((k, self.n))
@@ -199,7 +205,9 @@ class WholeBodyController:
     def _block(self, contact: Contact) -> _ContactBlock:
         b = self._blocks.get(id(contact))
         if b is None or b.contact is not contact:
-            b = self._blocks[id(contact)] = _ContactBlock(contact, self.settings.cop_margin)
+            b = self._blocks[id(contact)] = _ContactBlock(
+                contact, self.settings.cop_margin, weight=self.weight, grasp_safety=self.settings.grasp_safety
+            )
         return b
 
     # ------------------------------------------------------------------ reference quantities
@@ -292,9 +300,12 @@ class WholeBodyController:
             des[3:] = t.acceleration[3:] + s.swing_kp * pin.log3(t.pose.rotation @ pose.rotation.T)
             des[3:] += kd(s.swing_kp) * (t.velocity[3:] - vel[3:])
             add_task(jac, des - drift, s.swing_weight)
-        # force regularization
-        fidx = np.arange(nv, n)
-        P[fidx, fidx] += s.force_weight
+        # force regularization: |f / W|^2 for sole corners, |w_i / bound_i|^2 for grasp wrenches
+        col = nv
+        for b, _ in blocks:
+            sl = np.arange(col, col + b.n)
+            P[sl, sl] += s.force_weight * b.reg
+            col += b.n
 
         # --- constraints: [eq: base rows, contact rows] [ineq: force rows, normal bounds, torque rows]
         jg = np.zeros((nv, nf))  # J_c^T G, scaled by W
