@@ -77,18 +77,19 @@ def test_a_climb_that_does_not_happen_is_reported(robot, ladder):
     assert rep.climb_required > 0.1
 
 
-def test_a_hand_made_one_rung_climb_rises_but_misplaces_the_last_foot(robot, ladder):
-    """Both hands on rung 3, both feet onto rung 0. Physics lifts the base by the rung's height
-    (the climb criterion holds) but the rear foot slides as it unloads, so the last foot lands
-    about 10 cm from its placement: the validator says which contact was not made."""
+def test_a_hand_made_one_rung_climb_is_reported_where_it_fails(robot, ladder):
+    """Both hands on rung 3, both feet onto rung 0. The whole-body controller executes the grasps and
+    the right foot's step onto rung 0 (every grasp within its bounds); when the left foot unloads, the
+    right foot on the round rung slides forward (and the shanks reach rung 1: the hand-made plan is
+    collision-unaware), so the last foot is not placed: reported, with the reasons, not raised."""
     plan = plans.climb_rung_plan(robot, ladder)
     rep = validate(plan, robot=robot, print_report=False)
     assert rep.climb_required == pytest.approx(ladder.ladder.rungs[0].height + ladder.ladder.rungs[0].radius, abs=1e-6)
-    assert rep.base_rise >= rep.climb_required - 0.05 and not rep.fell
-    assert not any("the base rose" in f for f in rep.failures)
     assert [s.contact_made for s in rep.steps[:4]] == [True, True, None, True]  # hands welded, right foot on rung 0
-    assert rep.steps[5].contact_made is False and not rep.success
-    assert rep.steps[4].slip_foot == "left_foot" and rep.steps[4].foot_slip > 0.05
+    assert all(s.grasp_margin > 0 for s in rep.steps[1:4])  # the grasps within their bounds so far
+    assert max(s.foot_slip for s in rep.steps[:4]) < 0.02
+    assert rep.steps[4].slip_foot == "right_foot" and rep.steps[4].foot_slip > 0.05
+    assert not rep.success and any("planned contact not made: left_foot" in f for f in rep.failures)
 
 
 def test_plans_for_another_robot_or_terrain_are_refused(robot, step_plan, ladder, tmp_path):
