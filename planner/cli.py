@@ -22,7 +22,14 @@ def register(subparsers) -> None:
     p.add_argument("--terrain", default="ladder", help="terrain YAML file or shipped name (default: ladder)")
     p.add_argument("--seed", type=int, default=0, help="seed of the terrain's uneven rungs and of the planner")
     p.add_argument(
-        "--prior", default="primitive", help="sampler: primitive (default), uniform or fixed", metavar="SAMPLER"
+        "--prior",
+        default="primitive",
+        help="sampler: primitive (the optimized primitives' prior, default), interpolated (the same prior "
+        "around the interpolated stand-in path), uniform or fixed (the primitives' paths as they are)",
+        metavar="SAMPLER",
+    )
+    p.add_argument(
+        "--library", default=None, help="primitive-library folder (default: the cache, built there when missing)"
     )
     p.add_argument("--time-limit", type=float, default=10.0, help="planning time per step [s] (default 10)")
     p.add_argument("--total-time", type=float, default=None, help="time for the whole search [s]")
@@ -74,6 +81,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             time_limit=args.time_limit,
             total_time=args.total_time,
             seed=args.seed,
+            library=args.library,
             options=options,
             progress=progress,
         )
@@ -88,7 +96,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     print(
         f"done: {s['steps']} steps ({s['attempted_steps']} attempted), {s['samples']} samples, "
         f"{s['validity_checks']} validity checks, {s['time']:.1f} s planning, motion {plan.duration:.1f} s; "
-        f"wrote {out}"
+        f"{s['steps_without_primitive']} steps without a primitive; wrote {out}"
     )
     if args.log:
         path = write_step_log(plan, Path(args.log), robot=robot)

@@ -51,7 +51,10 @@ __all__ = [
     "SAMPLERS",
 ]
 
-SAMPLERS = ("primitive", "uniform", "fixed")
+# primitive: the prior around the optimized primitive's adapted path (the library's); interpolated:
+# the same prior around the interpolated stand-in path; uniform: unbiased; fixed: the library's
+# adapted path checked as is.
+SAMPLERS = ("primitive", "interpolated", "uniform", "fixed")
 
 
 @runtime_checkable

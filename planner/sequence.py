@@ -79,6 +79,9 @@ class StepContext:
         target: Its new surface (``"rung 2"``, ``"ground"``) for ``"add"``, its old one for ``"remove"``.
         stance: The stance held during the step.
         q_start: Start configuration; q_goal: the transition configuration.
+        source: The contact's surface before the step (None: it was free); for ``"remove"``
+            the same as ``target``.
+        surfaces: Held contact name -> its surface during the step.
     """
 
     index: int
@@ -88,6 +91,8 @@ class StepContext:
     stance: Stance
     q_start: np.ndarray
     q_goal: np.ndarray
+    source: str | None = None
+    surfaces: dict[str, str] = field(default_factory=dict)
 
 
 @dataclass
@@ -149,6 +154,7 @@ def plan_sequence(
     total_time: float | None = None,
     seed: int = 0,
     nominal: Callable[[StepContext], NominalPath | None] | None = None,
+    library=None,
     options: PlannerOptions | None = None,
     progress: Callable[[int, PlanStep], None] | None = None,
 ) -> Plan:
@@ -157,14 +163,19 @@ def plan_sequence(
     Args:
         terrain: Flat ground or a ladder (:func:`natmo.planner.load_terrain`).
         robot: The robot (default: ``Robot.load("hrp2")``); it starts in ``half_sitting`` at the origin.
-        sampler: ``"primitive"`` (the prior around a nominal path), ``"uniform"`` (baseline) or
-            ``"fixed"`` (the adapted nominal path as is).
+        sampler: ``"primitive"`` (the prior around the optimized primitives' adapted paths),
+            ``"interpolated"`` (the same prior around the interpolated stand-in path),
+            ``"uniform"`` (baseline) or ``"fixed"`` (the primitives' adapted paths as they are).
         time_limit: Planning time per step [s] (> 0).
         total_time: Time for the whole search [s] (default: ``50 * time_limit``).
         seed: Seed of every random choice (same seed, same plan, unless a time limit cuts a search).
-        nominal: Provider of a step's nominal path (e.g. from a primitive library); called with a
-            :class:`StepContext`; returning None (or no provider) uses
-            :func:`~natmo.planner.samplers.interpolated_nominal_path`.
+        nominal: Provider of a step's nominal path; called with a :class:`StepContext`; returning
+            None uses :func:`~natmo.planner.samplers.interpolated_nominal_path` (the step is
+            counted in ``plan.stats["steps_without_primitive"]``). Default for ``"primitive"`` and
+            ``"fixed"``: :func:`natmo.primitives.provider.library_provider` of ``library``.
+        library: A :class:`~natmo.primitives.library.PrimitiveLibrary` or its folder (default: the
+            shipped primitives in the cache, ``$NATMO_CACHE/primitives/<robot hash>``, built
+            there when missing or out of date).
         options: :class:`PlannerOptions`.
         progress: Called as ``progress(index, step)`` after each planned step.
 
@@ -187,6 +198,13 @@ def plan_sequence(
         raise ConfigError(f"terrain: expected a Terrain (natmo.planner.load_terrain), got {type(terrain).__name__}")
     robot = Robot.load("hrp2") if robot is None else robot
     options = PlannerOptions() if options is None else options
+    if nominal is None and sampler in ("primitive", "fixed"):
+        from natmo.primitives.library import PrimitiveLibrary, shipped_library
+        from natmo.primitives.provider import library_provider
+
+        if not isinstance(library, PrimitiveLibrary):
+            library = shipped_library(robot, folder=library)[0]
+        nominal = library_provider(library, robot=robot)
     total = 50.0 * time_limit if total_time is None else float(total_time)
     t0 = time.perf_counter()
     search = _Search(
@@ -212,6 +230,8 @@ def plan_sequence(
         "samples": int(sum(s.stats.get("samples", 0) for s in search.steps)),
         "validity_checks": int(sum(s.stats.get("validity_checks", 0) for s in search.steps)),
         "step_records": search.records,
+        "steps_without_primitive": sum(1 for st in search.steps if st.stats.get("nominal") == "interpolated"),
+        "primitives_used": sorted({st.stats["nominal"] for st in search.steps} - {"interpolated"}),
         "time_limit": float(time_limit),
     }
     plan = Plan(robot.model_hash, terrain.to_dict(), list(search.steps), sampler, int(seed), stats)
@@ -503,9 +523,14 @@ def _plan_step(
     validity = _validity(s, contacts, balance=stance, extra=extra, swing=swing)
     index = len(s.steps)
     t0 = time.perf_counter()
-    ctx = StepContext(index, change.kind, change.name, change.target, stance, q_start, q_goal)
-    nominal = s.nominal(ctx) if s.nominal is not None else None
-    source = "primitive" if nominal is not None else "interpolated"
+    if change.kind == "remove":
+        source = change.target
+    else:
+        source = moving_surface[0] if isinstance(moving_surface, tuple) else None
+    surfaces = {n: h.surface for n, h in contacts.items()}
+    ctx = StepContext(index, change.kind, change.name, change.target, stance, q_start, q_goal, source, surfaces)
+    nominal = s.nominal(ctx) if s.nominal is not None and s.sampler != "interpolated" else None
+    origin = getattr(nominal, "primitive", "primitive") if nominal is not None else "interpolated"
     if nominal is None:
         nominal = _default_nominal(s, stance, q_start, q_goal, limb, change)
     outcome, path, times = solve_step(
@@ -516,7 +541,7 @@ def _plan_step(
     record = {"step": index, "change": f"{change.kind} {change.name} {change.target}", "sampler": s.sampler}
     record.update(outcome.stats)
     record["success"] = outcome.success
-    record["nominal"] = source
+    record["nominal"] = origin
     s.records.append(record)
     if path is None:
         s.failures.append(f"step {index} ({change.kind} {change.name} {change.target}): {outcome.reason}")
@@ -524,7 +549,7 @@ def _plan_step(
     stats = {k: (float(v) if isinstance(v, float) else v) for k, v in outcome.stats.items()}
     stats["total_time"] = time.perf_counter() - t0
     stats["validity_checks_total"] = validity.checks
-    stats["nominal"] = source
+    stats["nominal"] = origin
     stats["limb_travel"] = limb_travel(robot, path, limb)
     step = PlanStep({n: h.contact.pose.copy() for n, h in contacts.items()}, change, path, times, stats)
     s.steps.append(step)

@@ -30,14 +30,14 @@ friction pyramids, grasp wrench bounds, torque limits).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
 from natmo.primitives.posture import PostureResult, ViaPoint, optimize_postures
 
 from natmo.errors import ConfigError, InfeasibleError, ProjectionError
-from natmo.robot import Equilibrium, Robot, Stance, coordinates_for, make_contact, project
+from natmo.robot import CoM, CoordinateSet, Equilibrium, Robot, Stance, coordinates_for, make_contact, project
 
 __all__ = [
     "ClimbingParams",
@@ -52,8 +52,17 @@ __all__ = [
 ]
 
 CLIMB_ORDER = ("left_hand", "right_hand", "left_foot", "right_foot")
+GROUND = -1
 DEFAULT_CLIMB_VARS = ("com_x", "com_z", "body_pitch", "CHEST_JOINT1")
 DEFAULT_CLIMB_BOUNDS = {"com_x": (-0.1, 0.1), "com_z": (-0.1, 0.1), "body_pitch": (-0.3, 0.3)}
+FEET = ("left_foot", "right_foot")
+# Projection seeds of a limb reaching its new contact: the leg's hip pitch/knee lifted, the arm raised forward [rad].
+_LIMB_PRESET = {
+    "left_foot": ("left_leg", np.array([0.0, 0.0, -1.3, 1.6, -0.3, 0.0])),
+    "right_foot": ("right_leg", np.array([0.0, 0.0, -1.3, 1.6, -0.3, 0.0])),
+    "left_hand": ("left_arm", np.array([-1.6, 0.0, 0.0, -0.3, 0.0, 0.0])),
+    "right_hand": ("right_arm", np.array([-1.6, 0.0, 0.0, -0.3, 0.0, 0.0])),
+}
 _ANCHOR = {"left_hand": "left_foot", "right_hand": "right_foot", "left_foot": "right_foot", "right_foot": "left_foot"}
 
 
@@ -76,6 +85,14 @@ class ClimbingParams:
         bounds: Offsets ``(name, low, high)`` from nominal for the optimized coordinates [m, rad].
         regularization: See :func:`~natmo.primitives.posture.optimize_postures`.
         max_change: Largest change of an optimized coordinate between via points [m, rad].
+        start: The move's start stance as ``((contact, level), ...)``, level a rung index or
+            :data:`GROUND` (-1, feet only: on the ground at the ladder's foot where the robot
+            stands in half sitting); a contact left out is free (a hand not yet grasping). None:
+            the 4-contact climbing cycle of ``foot_rung`` and ``hand_offset`` (the table above).
+        to: The rung the moving limb goes to (with ``start``).
+        clearance_tries: Factors on ``hand_clearance``/``foot_clearance`` and ``lift`` tried in
+            turn until every via point passes the planner's validity test (collisions with the
+            rungs, the swinging sole's clearance; see :func:`check_clearance`).
     """
 
     foot_rung: int = 0
@@ -92,6 +109,9 @@ class ClimbingParams:
     bounds: tuple[tuple[str, float, float], ...] = tuple((k, *v) for k, v in DEFAULT_CLIMB_BOUNDS.items())
     regularization: float = 1e-3
     max_change: float = 0.03
+    start: tuple[tuple[str, int], ...] | None = None
+    to: int | None = None
+    clearance_tries: tuple[float, ...] = (1.0, 0.5, 1.5)
 
     def __post_init__(self):
         if not isinstance(self.via_points, int) or self.via_points < 3:
@@ -100,6 +120,16 @@ class ClimbingParams:
             raise ConfigError(f"climbing: duration must be > 0, got {self.duration!r}")
         if not isinstance(self.hand_offset, int) or self.hand_offset < 1:
             raise ConfigError(f"climbing: hand_offset must be an integer >= 1, got {self.hand_offset!r}")
+        if (self.start is None) != (self.to is None):
+            raise ConfigError("climbing: start and to go together (a move's start stance and its target rung)")
+        if self.start is not None:
+            for name, level in self.start:
+                if name not in CLIMB_ORDER:
+                    raise ConfigError(f"climbing: start: unknown contact {name!r}; known: {list(CLIMB_ORDER)}")
+                if not isinstance(level, int) or level < GROUND or (level == GROUND and name.endswith("hand")):
+                    raise ConfigError(f"climbing: start.{name} must be a rung index >= 0 (feet: or ground), got {level!r}")
+            if not isinstance(self.to, int) or self.to < 0:
+                raise ConfigError(f"climbing: to must be a rung index >= 0, got {self.to!r}")
 
 
 @dataclass
@@ -122,16 +152,18 @@ class ClimbingStep:
     end_stance: Stance
     anchor_contact: str
     anchor_pose: pin.SE3
-    rungs: dict[str, tuple[int, int]]
+    rungs: dict[str, tuple[int | None, int | None]]
+    clearance: dict = field(default_factory=dict)
 
     def phases(self) -> list[dict]:
-        """The contact schedule: 4 contacts at the start, 3 while the limb moves, 4 at the end."""
+        """The contact schedule: the start stance, the limb moving on the others, the end stance."""
         t = self.result.times
-        four, three = list(self.start_stance.names), [n for n in self.start_stance.names if n != self.limb]
+        start, end = list(self.start_stance.names), list(self.end_stance.names)
+        held = [n for n in start if n != self.limb]
         return [
-            {"phase": "hold", "t_start": float(t[0]), "t_end": float(t[0]), "contacts": four},
-            {"phase": f"move_{self.limb}", "t_start": float(t[0]), "t_end": float(t[-1]), "contacts": three},
-            {"phase": "hold", "t_start": float(t[-1]), "t_end": float(t[-1]), "contacts": four},
+            {"phase": "hold", "t_start": float(t[0]), "t_end": float(t[0]), "contacts": start},
+            {"phase": f"move_{self.limb}", "t_start": float(t[0]), "t_end": float(t[-1]), "contacts": held},
+            {"phase": "hold", "t_start": float(t[-1]), "t_end": float(t[-1]), "contacts": end},
         ]
 
 
@@ -145,7 +177,10 @@ def _rungs_for(params: ClimbingParams, stage: int) -> dict[str, int]:
 
 
 def ladder_stance(robot: Robot, ladder, rungs: dict[str, int], *, params: ClimbingParams) -> Stance:
-    """The stance with each named contact on the given rung of the ladder.
+    """The stance with each named contact on the given rung of the ladder (feet: or :data:`GROUND`).
+
+    A foot on the ground stands where it is in half sitting at the origin (where the planner
+    starts the robot).
 
     Raises:
         ConfigError: A rung number not on the ladder.
@@ -153,6 +188,9 @@ def ladder_stance(robot: Robot, ladder, rungs: dict[str, int], *, params: Climbi
     contacts = []
     rot = pin.rpy.rpyToMatrix(0.0, params.grasp_pitch, 0.0)
     for name, i in rungs.items():
+        if i == GROUND and name.endswith("foot"):
+            contacts.append(make_contact(robot, name, q=robot.posture("half_sitting")))
+            continue
         if not 0 <= i < len(ladder.rungs):
             raise ConfigError(f"climbing: {name} on rung {i}, the ladder has rungs 0..{len(ladder.rungs) - 1}")
         rung = ladder.rungs[i]
@@ -165,13 +203,35 @@ def ladder_stance(robot: Robot, ladder, rungs: dict[str, int], *, params: Climbi
     return Stance(contacts)
 
 
-def _initial_guess(robot: Robot, ladder) -> np.ndarray:
+def _initial_guess(robot: Robot, stance: Stance, back: float = 0.05) -> np.ndarray:
+    """Half sitting moved under the stance's feet (``back`` [m] behind them when they are up on
+    rungs), the arms of grasping hands raised forward."""
     q = robot.posture("half_sitting")
-    for j in ("RARM_JOINT0", "LARM_JOINT0"):
-        q[7 + robot.joint_index(j)] = np.radians(-80.0)
-    r0 = ladder.rungs[0]
-    q[0] += r0.center[0] - 0.05
-    q[2] += r0.center[2] + r0.radius
+    ref = np.mean([robot.frame_placement(q, robot.contact_spec(f).frame).translation for f in FEET], axis=0)
+    feet = [stance[f].pose.translation for f in FEET if f in stance]
+    if feet:
+        shift = np.mean(feet, axis=0) - ref
+        q[:3] += shift - np.array([back, 0.0, 0.0]) * (shift[2] > 0.05)
+    for hand, joint in (("right_hand", "RARM_JOINT0"), ("left_hand", "LARM_JOINT0")):
+        if hand in stance:
+            q[7 + robot.joint_index(joint)] = np.radians(-80.0)
+    return q
+
+
+def _balanced(robot: Robot, q: np.ndarray, stance: Stance, what, com_back: float | None = None) -> np.ndarray:
+    """Projection onto the stance (with the CoM ``com_back`` [m] behind the feet, when given), balanced."""
+    try:
+        if com_back is None:
+            q = project(robot, q, stance, max_iter=200).q
+        else:
+            feet = np.mean([stance[f].pose.translation for f in FEET if f in stance], axis=0)
+            target = np.array([feet[0] - com_back, feet[1]])
+            q = project(robot, q, stance, coordinates=CoordinateSet(robot, [CoM("xy")]), targets=target, max_iter=200).q
+    except ProjectionError as exc:
+        raise InfeasibleError(f"climbing: the stance {what} is out of reach: {exc}") from exc
+    m = Equilibrium(robot, stance).check(q)
+    if m.margin < 0:
+        raise InfeasibleError(f"climbing: the stance {what} is not balanced (margin {m.margin:.3g}, {m.limiting})")
     return q
 
 
@@ -181,49 +241,127 @@ def cycle_configurations(robot: Robot, ladder, *, params: ClimbingParams) -> lis
     Raises:
         InfeasibleError: A stance out of reach or not in static equilibrium (margin < 0).
     """
-    q = _initial_guess(robot, ladder)
-    q[2] += ladder.rungs[params.foot_rung].center[2] - ladder.rungs[0].center[2]
-    q[0] += ladder.rungs[params.foot_rung].center[0] - ladder.rungs[0].center[0]
     out = []
+    q = None
     for stage in range(5):
         rungs = _rungs_for(params, stage)
         st = ladder_stance(robot, ladder, rungs, params=params)
-        try:
-            q = project(robot, q, st, max_iter=200).q
-        except ProjectionError as exc:
-            raise InfeasibleError(f"climbing: the stance {rungs} is out of reach: {exc}") from exc
-        m = Equilibrium(robot, st).check(q)
-        if m.margin < 0:
-            raise InfeasibleError(f"climbing: the stance {rungs} is not balanced (margin {m.margin:.3g}, {m.limiting})")
+        q = _balanced(robot, _initial_guess(robot, st) if q is None else q, st, rungs)
         out.append((st, q.copy()))
     return out
 
 
-def limb_arc(p0: np.ndarray, p1: np.ndarray, s: float, *, clearance: float, lift: float) -> np.ndarray:
-    """Point of the free limb's path at phase ``s`` in [0, 1]: back from the ladder, up, in.
+def move_configurations(robot: Robot, ladder, *, limb: str, params: ClimbingParams, terrain=None):
+    """Start and end stances of a stated move (``params.start``, ``params.to``) and a configuration on each.
 
-    The limb backs ``clearance`` away in -x during ``s`` in [0, 0.25], moves between the rungs
-    during [0.15, 0.85] (quintic; ``lift`` adds a ``sin^2`` bump on z), and comes back in during
-    [0.75, 1]. Every part has zero velocity at its ends.
+    With ``terrain``, each configuration must also be free of collisions with the ladder (the start
+    is projected with the CoM over the feet, then 5 and 10 cm behind them, until one is).
+
+    Returns:
+        ``(start_stance, q_start, end_stance, q_end, rungs)`` with ``rungs`` mapping each contact
+        to its (start, end) level (None where free).
+
+    Raises:
+        ConfigError: The moving limb is not free or on a lower level than ``to``.
+        InfeasibleError: A stance out of reach or not in static equilibrium.
+    """
+    start = dict(params.start)
+    if limb in start and start[limb] >= params.to:
+        raise ConfigError(f"climbing: {limb} starts on level {start[limb]}, not below its target rung {params.to}")
+    end = {**start, limb: params.to}
+    st0 = ladder_stance(robot, ladder, start, params=params)
+    st1 = ladder_stance(robot, ladder, end, params=params)
+    rungs = {n: (start.get(n), end.get(n)) for n in CLIMB_ORDER}
+    free = _collision_free(robot, terrain, st0, rungs)
+    preset = _LIMB_PRESET[limb]
+    idx = robot.joint_indices(preset[0])
+    first = None
+    for back in (None, 0.0, 0.05, 0.10):
+        try:
+            q0 = _balanced(robot, _initial_guess(robot, st0), st0, start, back)
+        except InfeasibleError:
+            if back is None:
+                raise
+            continue
+        seed = q0.copy()
+        seed[7 + idx] = np.clip(preset[1], robot.lower[idx], robot.upper[idx])
+        for s in (q0, seed):
+            q1 = _balanced(robot, s, st1, end)
+            first = first or (q0, q1)
+            if free(q0) and free(q1):
+                return st0, q0, st1, q1, rungs
+    return st0, *first[:1], st1, first[1], rungs  # none collision-free: check_clearance will say so
+
+
+def _collision_free(robot: Robot, terrain, stance: Stance, rungs):
+    """A test of collisions with the terrain (the contacts' geoms against their own surfaces excepted)."""
+    if terrain is None:
+        return lambda q: True
+    from natmo.planner.validity import StepValidity, surface_name
+
+    surfaces = {
+        n: tuple(surface_name("ground" if v == GROUND else "rung", v) for v in lv if v is not None)
+        for n, lv in rungs.items()
+        if any(v is not None for v in lv)
+    }
+    validity = StepValidity(robot, _checker(robot, terrain), stance, surfaces=surfaces, min_margin=-np.inf)
+    return lambda q: validity.check(q).ok
+
+
+def _checker(robot: Robot, terrain):
+    from natmo.planner.validity import CollisionChecker
+
+    key = (robot.model_hash, terrain.fingerprint)
+    if key not in _checkers:
+        _checkers[key] = CollisionChecker(robot, terrain)
+    return _checkers[key]
+
+
+def limb_arc(
+    p0: np.ndarray, p1: np.ndarray, s: float, *, clearance: float, lift: float, liftoff: bool = True
+) -> np.ndarray:
+    """Point of the free limb's path at phase ``s`` in [0, 1].
+
+    With ``liftoff`` (feet): up, back from the ladder, over, in, down. The limb first rises
+    ``lift`` off its support (``s`` in [0, 0.2]: a sole leaves its rung or the ground without
+    dragging), backs ``clearance`` away in -x during [0.1, 0.35], moves between its two ends during
+    [0.25, 0.75], comes back in during [0.65, 0.9] and sets down by ``lift`` during [0.8, 1].
+    Without (hands): back during [0, 0.25], between the ends during [0.15, 0.85] with a
+    ``lift * sin^2`` bump on z, in during [0.75, 1]. Every part is a quintic with zero velocity and
+    acceleration at its ends.
     """
 
     def quintic(u):
         u = np.clip(u, 0.0, 1.0)
         return u**3 * (10 - 15 * u + 6 * u**2)
 
-    back = quintic(s / 0.25) - quintic((s - 0.75) / 0.25)
-    move = quintic((s - 0.15) / 0.7)
-    return p0 + (p1 - p0) * move + np.array([-clearance * back, 0.0, lift * np.sin(np.pi * s) ** 2])
+    if not liftoff:
+        back = quintic(s / 0.25) - quintic((s - 0.75) / 0.25)
+        move = quintic((s - 0.15) / 0.7)
+        return p0 + (p1 - p0) * move + np.array([-clearance * back, 0.0, lift * np.sin(np.pi * s) ** 2])
+    up = quintic(s / 0.2) - quintic((s - 0.8) / 0.2)
+    back = quintic((s - 0.1) / 0.25) - quintic((s - 0.65) / 0.25)
+    move = quintic((s - 0.25) / 0.5)
+    return p0 + (p1 - p0) * move + np.array([-clearance * back, 0.0, lift * up])
 
 
-def climbing_step(robot: Robot, ladder, *, limb: str, params: ClimbingParams | None = None) -> ClimbingStep:
-    """Compute the climbing primitive that moves ``limb`` up one rung.
+def climbing_step(
+    robot: Robot, ladder, *, limb: str, params: ClimbingParams | None = None, terrain=None
+) -> ClimbingStep:
+    """Compute the climbing primitive that moves ``limb`` up one rung (or onto its first rung).
+
+    The move is the climbing cycle's stage of ``limb`` (:data:`CLIMB_ORDER`), or the stated move
+    ``params.start`` -> ``params.to``. With ``terrain`` (the ladder's :class:`Terrain`), the free
+    limb's arc is a constraint: the clearance factors ``params.clearance_tries`` are tried in turn
+    and the first whose every via point passes :func:`check_clearance` is kept (else the one with
+    the fewest failing via points; ``ClimbingStep.clearance`` records which and how many failed).
 
     Args:
         robot: The robot.
         ladder: A :class:`natmo.planner.terrain.Ladder` (even rungs for the library).
         limb: One of :data:`CLIMB_ORDER`.
         params: Parameters (default :class:`ClimbingParams`).
+        terrain: The terrain of ``ladder``, for the clearance constraint (None: not checked).
 
     Raises:
         ConfigError: Unknown limb, bad parameters, an unknown coordinate name.
@@ -232,24 +370,56 @@ def climbing_step(robot: Robot, ladder, *, limb: str, params: ClimbingParams | N
     params = params or ClimbingParams()
     if limb not in CLIMB_ORDER:
         raise ConfigError(f"climbing: limb must be one of {list(CLIMB_ORDER)}, got {limb!r}")
-    stage = CLIMB_ORDER.index(limb)
-    cycle = cycle_configurations(robot, ladder, params=params)
-    (st0, q0), (st1, q1) = cycle[stage], cycle[stage + 1]
-    moving = st0.without(limb)
+    if params.start is None:
+        stage = CLIMB_ORDER.index(limb)
+        cycle = cycle_configurations(robot, ladder, params=params)
+        (st0, q0), (st1, q1) = cycle[stage], cycle[stage + 1]
+        r0, r1 = _rungs_for(params, stage), _rungs_for(params, stage + 1)
+        rungs = {n: (r0[n], r1[n]) for n in r0}
+    else:
+        st0, q0, st1, q1, rungs = move_configurations(robot, ladder, limb=limb, params=params, terrain=terrain)
+    moving = st0.without(limb) if limb in st0 else st0
+    anchor = _ANCHOR[limb] if _ANCHOR[limb] in moving else moving.contacts[0].name
+    best, best_score = None, None
+    for factor in params.clearance_tries if terrain is not None else (1.0,):
+        admissible = None
+        if terrain is not None:
+            admissible = move_validity(robot, terrain, moving, limb, rungs[limb], q0, q1)
+        vps, res = _optimize_move(robot, params, limb, moving, q0, q1, st1, factor, admissible, limb not in st0)
+        failing = check_clearance(robot, terrain, moving, limb, res.q, rungs[limb]) if terrain is not None else []
+        step = ClimbingStep(limb, res, vps, st0, st1, anchor, moving[anchor].pose.copy(), rungs)
+        step.clearance = {"factor": factor, "failing_via_points": len(failing), "first_failure": failing[:1]}
+        score = (not res.success, len(failing))
+        if best is None or score < best_score:
+            best, best_score = step, score
+        if score == (False, 0):
+            break
+    return best
+
+
+def _optimize_move(
+    robot, params: ClimbingParams, limb: str, moving: Stance, q0, q1, st1: Stance, factor, admissible, free_start=False
+):
+    """Via points of the free limb's arc (clearances scaled by ``factor``) and their posture optimization."""
     cs = coordinates_for(robot, moving, arms="pose")
     eta0, eta1 = cs.value(q0), cs.value(q1)
     short = {"left_hand": "lh", "right_hand": "rh", "left_foot": "lf", "right_foot": "rf"}[limb]
     pos_idx = cs.indices([f"{short}_x", f"{short}_y", f"{short}_z"])
     rot_idx = cs.indices([f"{short}_roll", f"{short}_pitch", f"{short}_yaw"])
-    m0, m1 = st0[limb].pose, st1[limb].pose
-    clearance = params.hand_clearance if limb.endswith("hand") else params.foot_clearance
+    m0, m1 = robot.frame_placement(q0, robot.contact_spec(limb).frame), st1[limb].pose
+    clearance = factor * (params.hand_clearance if limb.endswith("hand") else params.foot_clearance)
+    if free_start:
+        clearance = 0.0  # a hand reaching its first rung comes from below: no need to back away
+    lift = factor * params.lift
     times = np.linspace(0.0, params.duration, params.via_points)
     vps = []
     for t in times:
         s = t / params.duration
         w = s**3 * (10 - 15 * s + 6 * s**2)
         eta = eta0 + (eta1 - eta0) * w
-        eta[pos_idx] = limb_arc(m0.translation, m1.translation, s, clearance=clearance, lift=params.lift)
+        eta[pos_idx] = limb_arc(
+            m0.translation, m1.translation, s, clearance=clearance, lift=lift, liftoff=limb in FEET
+        )
         rot = pin.exp3(pin.log3(m0.rotation.T @ m1.rotation) * w)
         eta[rot_idx] = pin.rpy.matrixToRpy(m0.rotation @ rot)
         vps.append(ViaPoint(float(t), moving, cs, eta, f"move_{limb}"))
@@ -262,10 +432,56 @@ def climbing_step(robot: Robot, ladder, *, limb: str, params: ClimbingParams | N
         equilibrium=True,
         regularization=params.regularization,
         max_change=params.max_change,
+        admissible=None if admissible is None else admissible.__call__,
     )
-    anchor = _ANCHOR[limb]
-    r0, r1 = _rungs_for(params, stage), _rungs_for(params, stage + 1)
-    return ClimbingStep(limb, res, vps, st0, st1, anchor, st0[anchor].pose.copy(), {n: (r0[n], r1[n]) for n in r0})
+    return vps, res
+
+
+def check_clearance(
+    robot: Robot, terrain, moving: Stance, limb: str, path, levels: tuple[int | None, int]
+) -> list[tuple[int, str]]:
+    """Via points of a move that the step planner's validity test refuses, with the reason.
+
+    The test is the planner's own (:class:`natmo.planner.validity.StepValidity` on ``terrain``):
+    collisions with the rungs, rails and ground (the moving limb's geoms included, except near its
+    two contacts), a swinging sole's clearance above its lower end away from its two ends
+    (:class:`~natmo.planner.validity.Swing`), joint limits. Balance is checked separately
+    (:func:`check_feasibility`). ``levels`` are the limb's start and end levels (start None: free;
+    :data:`GROUND`: the ground); the path's first and last points are the swing's ends.
+    """
+    validity = move_validity(robot, terrain, moving, limb, levels, path[0], path[-1])
+    out = []
+    for k, q in enumerate(path):
+        r = validity.check(q)
+        if not r.ok:
+            out.append((k, r.reason))
+    return out
+
+
+def move_validity(robot: Robot, terrain, moving: Stance, limb: str, levels, q0, q1):
+    """The step planner's validity test of a move, without balance (see :func:`check_clearance`)."""
+    from natmo.planner.validity import StepValidity, Swing, surface_name
+
+    frame = robot.contact_spec(limb).frame
+    swing = None
+    if limb in FEET:
+        swing = Swing(limb, robot.frame_placement(q0, frame).translation, robot.frame_placement(q1, frame).translation)
+    surfaces = {n: _surface_at(terrain, moving[n].pose) for n in moving.names}
+    names = tuple(surface_name("ground" if v == GROUND else "rung", v) for v in levels if v is not None)
+    surfaces[limb] = names if len(names) > 1 else names[0]
+    return StepValidity(robot, _checker(robot, terrain), moving, surfaces=surfaces, min_margin=-np.inf, swing=swing)
+
+
+_checkers: dict[tuple, object] = {}
+
+
+def _surface_at(terrain, pose: pin.SE3) -> str:
+    """The terrain surface a held contact is on (the nearest rung, or the ground)."""
+    p = pose.translation
+    if p[2] < 0.05:
+        return "ground"
+    d = [np.linalg.norm((p - r.center)[[0, 2]]) for r in terrain.ladder.rungs]
+    return f"rung {int(np.argmin(d))}"
 
 
 def check_feasibility(robot: Robot, step: ClimbingStep) -> dict[str, float]:

@@ -59,13 +59,14 @@ __all__ = [
     "builder_for",
     "build_primitive",
     "default_library_dir",
+    "shipped_library",
 ]
 
 PRIMITIVE_FORMAT = "natmo-primitive"
 PRIMITIVE_VERSION = 1
 # Revision of the builders' algorithms: bump it when a change to the optimization should make
 # every library file out of date (the spec digest covers the spec and its resolved parameters).
-BUILD_REVISION = 2
+BUILD_REVISION = 3
 
 
 def build_digest(spec: PrimitiveSpec) -> str:
@@ -471,7 +472,7 @@ def _build_climbing(robot: Robot, spec: PrimitiveSpec) -> Primitive:
         terrain = load_terrain(terrain_name, offsets=np.zeros(n))
     except (AttributeError, TypeError):
         raise ConfigError(f"{spec.source}: parameters.terrain {terrain_name!r} is not a ladder") from None
-    step = climbing_step(robot, terrain.ladder, limb=spec.parameters["limb"], params=params)
+    step = climbing_step(robot, terrain.ladder, limb=spec.parameters["limb"], params=params, terrain=terrain)
     res = step.result
     ok = res.success and len(res.q) == params.via_points
     if not ok and not res.failures:
@@ -484,10 +485,15 @@ def _build_climbing(robot: Robot, spec: PrimitiveSpec) -> Primitive:
             "L_mean": float(lnorm.mean()),
             "torque_integral": res.torque_integral,
             **check_feasibility(robot, step),
+            "clearance_factor": step.clearance.get("factor", 1.0),
+            "via_points_refused_by_planner": step.clearance.get("failing_via_points", 0),
         }
         if cost["min_margin"] < 0 or cost["end_margin"] < 0 or cost["max_contact_error"] > 1e-6:
             ok = False
             res.failures.append((-1, f"feasibility check failed: {cost}"))
+        if step.clearance.get("failing_via_points"):
+            ok = False
+            res.failures.append((-1, f"clearance constraint: {step.clearance['first_failure']}"))
     ladder = terrain.ladder
     return Primitive(
         name=spec.name,
@@ -512,6 +518,8 @@ def _build_climbing(robot: Robot, spec: PrimitiveSpec) -> Primitive:
             "terrain": str(terrain_name),
             "rung_spacing": float(ladder.spacing),
             "rungs": {k: list(v) for k, v in step.rungs.items()},
+            "start": dict(params.start) if params.start is not None else None,
+            "to": params.to,
             **{
                 k: getattr(params, k)
                 for k in (
@@ -529,6 +537,25 @@ def _build_climbing(robot: Robot, spec: PrimitiveSpec) -> Primitive:
         stats=_stats(res, "instantaneous posture optimization: TRF least squares, SLSQP under equilibrium"),
         success=ok,
     )
+
+
+def shipped_library(robot: Robot, *, folder: str | Path | None = None, progress=None):
+    """The shipped primitives (``configs/primitives/*.yaml``) in ``folder``, built where missing or stale.
+
+    Args:
+        robot: The robot.
+        folder: Library folder (default :func:`default_library_dir`).
+        progress: Called with ``(name, status)`` after each primitive.
+
+    Returns:
+        ``(library, statuses)``: the loaded :class:`PrimitiveLibrary` and name -> build status.
+    """
+    from natmo.primitives.spec import builtin_specs, load_spec
+
+    lib = PrimitiveLibrary(folder if folder is not None else default_library_dir(robot), robot)
+    specs = [load_spec(p, robot=robot) for p in builtin_specs()]
+    statuses = lib.build(specs, progress=progress)
+    return lib.load(), statuses
 
 
 register_builder("walking", _build_walking)

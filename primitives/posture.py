@@ -218,6 +218,7 @@ class _Optimizer:
         self.zero = np.zeros(robot.nv)
         self._dyn: dict[int, ContactDynamics] = {}
         self._eq: dict[int, Equilibrium] = {}
+        self.admissible = None
 
     def dynamics(self, stance: Stance) -> ContactDynamics:
         if id(stance) not in self._dyn:
@@ -260,6 +261,7 @@ def optimize_postures(
     regularization: float = 1e-3,
     max_change: float | None = None,
     max_iter: int = 30,
+    admissible=None,
 ) -> PostureResult:
     """Instantaneous posture optimization over a sequence of via points (see the module doc).
 
@@ -278,6 +280,9 @@ def optimize_postures(
         regularization: Weight of ``|x - x_nominal|^2`` beside ``L^T L`` (keeps the
             under-determined least-squares problem well posed) [(kg m^2/s)^2 per unit^2].
         max_iter: Iteration limit of each solver call.
+        admissible: With ``equilibrium``, a further constraint ``admissible(q) -> bool`` on the
+            momentum solve's result (the climbing primitives pass the step planner's collision
+            and swing-clearance test): a posture that fails it counts as unbalanced.
 
     Returns:
         The optimized via-point configurations with costs and statistics; ``success`` is False
@@ -298,6 +303,7 @@ def optimize_postures(
     bounds = dict(bounds or {})
     opt = _Optimizer(robot)
     opt.q_init = robot.check_q(q_init, "q_init").copy()
+    opt.admissible = admissible
     t0 = time.perf_counter()
     qs, etas, stats, failures = [], [], [], []
     tau_sq, mom, margin = [], [], []
@@ -419,49 +425,77 @@ def _solve_momentum(s: _ViaSolver, idx, lo, hi, reg: float, max_iter: int) -> st
 
 def _solve_momentum_balanced(s: _ViaSolver, idx, lo, hi, reg: float, max_iter: int) -> str:
     eq = s.opt.equilibrium(s.vp.stance)
+    admissible = s.opt.admissible
 
     def margin(x):
         q = s.q_of(s.with_vars(idx, x))
         return -1.0 if q is None else eq.check(q).margin
 
+    def good(x):
+        if margin(x) < 0:
+            return False
+        return admissible is None or bool(admissible(s.q_of(s.with_vars(idx, x))))
+
     x0 = s.eta[idx].copy()
-    # The unconstrained least-squares optimum, when balanced, is also the constrained one.
+    x_nom = np.clip(s.vp.targets[idx], lo, hi)
+    # The unconstrained least-squares optimum, when balanced (and admissible), is also the constrained one.
     status = _solve_momentum(s, idx, lo, hi, reg, max_iter)
     x_ls = s.eta[idx].copy()
-    if status == "ok" and margin(x_ls) >= 0:
+    if status == "ok" and good(x_ls):
         return "ok"
-    x_nom = s.vp.targets[idx]
 
     def cost(x):
         q = s.q_of(s.with_vars(idx, x))
         if q is None:
             return _PENALTY
         lm = s.momentum(q)
-        return float(lm @ lm + reg * (x - x_nom) @ (x - x_nom))
+        d = x - s.vp.targets[idx]
+        return float(lm @ lm + reg * d @ d)
 
     def grad(x):
         q = s.q_of(s.with_vars(idx, x))
         if q is None:
             return np.zeros(len(idx))
-        return 2.0 * s.momentum(q) @ s.momentum_jacobian(q, idx) + 2.0 * reg * (x - x_nom)
+        return 2.0 * s.momentum(q) @ s.momentum_jacobian(q, idx) + 2.0 * reg * (x - s.vp.targets[idx])
 
-    start = x0 if margin(x0) >= 0 else x_ls
-    res = minimize(
-        cost,
-        start,
-        jac=grad,
-        method="SLSQP",
-        bounds=list(zip(lo, hi, strict=True)),
-        constraints=[{"type": "ineq", "fun": margin}],
-        options={"maxiter": max_iter, "ftol": 1e-8},
-    )
-    candidates = [res.x, x0, x_ls]
-    balanced = [x for x in candidates if margin(x) >= 0]
-    if balanced:
-        best = min(balanced, key=cost)
+    candidates = [x_ls, x0, x_nom]
+    message = "least squares"
+    if margin(x_ls) < 0:  # balance binds: SLSQP with the margin as a smooth constraint
+        res = minimize(
+            cost,
+            x0 if margin(x0) >= 0 else x_ls,
+            jac=grad,
+            method="SLSQP",
+            bounds=list(zip(lo, hi, strict=True)),
+            constraints=[{"type": "ineq", "fun": margin}],
+            options={"maxiter": max_iter, "ftol": 1e-8},
+        )
+        candidates.insert(0, res.x)
+        message = f"SLSQP: {res.message}"
+    kept = [x for x in candidates if good(x)]
+    if admissible is not None:  # a balanced optimum that collides: back off toward an admissible point
+        kept += _back_off(candidates, [a for a in (x0, x_nom) if good(a)], margin, good)
+    if kept:
+        best = min(kept, key=cost)
         s.eta[idx] = best
-        return "ok" if (res.success and best is res.x) else f"ok (SLSQP: {res.message}; kept the best balanced iterate)"
-    # None balanced: keep the least unbalanced and report it.
+        return "ok" if best is candidates[0] else f"ok ({message}; kept the best admissible point)"
+    # None admissible: keep the least unbalanced and report it.
     best = max(candidates, key=margin)
     s.eta[idx] = best
-    return f"SLSQP found no balanced posture ({res.message}; margin {margin(best):.3g})"
+    return f"no balanced, admissible posture ({message}; margin {margin(best):.3g})"
+
+
+def _back_off(candidates, anchors, margin, good, halvings: int = 5) -> list[np.ndarray]:
+    """For each balanced candidate that is not admissible, the admissible point nearest to it on
+    the segment from an admissible anchor (bisection)."""
+    out = []
+    for anchor in anchors:
+        for x in candidates:
+            if margin(x) < 0 or good(x):
+                continue
+            lo_t, hi_t = 0.0, 1.0
+            for _ in range(halvings):
+                mid = 0.5 * (lo_t + hi_t)
+                lo_t, hi_t = (mid, hi_t) if good(anchor + mid * (x - anchor)) else (lo_t, mid)
+            out.append(anchor + lo_t * (x - anchor))
+    return out

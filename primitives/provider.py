@@ -2,17 +2,38 @@
 
 :func:`natmo.planner.plan_sequence` asks its ``nominal`` provider for each step's nominal path
 with a :class:`~natmo.planner.StepContext`. :func:`library_provider` answers from a
-:class:`~natmo.primitives.library.PrimitiveLibrary`:
+:class:`~natmo.primitives.library.PrimitiveLibrary`, choosing the primitive by the step's actual
+contact change (:func:`step_signature`): which limb, from which kind of surface (free, ground,
+rung) to which, and where the other limb of its pair is (free, behind the target level, or
+already on it). On a ladder that is one of eight moves (the right limb leads, the left follows, as
+the sequence planner takes them):
 
-* a step that *adds* a limb's contact on a rung uses ``ladder_<side>_<limb>_up``; on the ground,
-  ``walk_step_<side>`` -- the part of the primitive's schedule where that limb is free (its swing);
-* a step that *removes* a contact uses the part of the same primitive before the swing (the
-  weight shift), when the primitive has one;
-* anything else, or a primitive whose anchor contact is not held in the step, gets None, and
-  the planner falls back to its interpolated stand-in.
+==========================  =================================================================
+primitive                   contact change
+==========================  =================================================================
+ladder_right_hand_grasp     right hand from standing to its first rung, the left hand free
+ladder_left_hand_grasp      left hand from standing to the right hand's rung
+ladder_right_foot_onto      right foot from the ground to rung 0, the left foot on the ground
+ladder_left_foot_onto       left foot from the ground to rung 0, the right foot already there
+ladder_right_hand_up        right hand one rung up, the left hand on the same rung
+ladder_left_hand_up         left hand one rung up, to the right hand's rung
+ladder_right_foot_up        right foot one rung up, the left foot on the same rung
+ladder_left_foot_up         left foot one rung up, to the right foot's rung
+==========================  =================================================================
 
-The planner adapts the returned path to the actual terrain (base moved by
-``actual_anchor * anchor_pose^-1``, then projected onto the actual stance).
+On the ground a foot's step uses ``walk_step_<side>``. ``add`` steps get the primitive's swing;
+``remove`` steps (weight shifts) the part before its swing where it has one (the walking steps),
+else no primitive. A step with no matching primitive gets None, the planner falls back to its
+interpolated stand-in and counts the step (``plan.stats["nominal"]``).
+
+The primitive is computed for the ladder of its spec; the step's ladder differs (uneven rungs,
+another spacing or inclination). :func:`warp_path` adapts it (motion warping, after Witkin and
+Popovic 1995): the path is moved rigidly to the step's anchor contact, then a smooth displacement
+``(1 - w(t)) d0 + w(t) d1`` is added in the planner's ambient coordinates so that it starts at the
+step's start and ends at its transition configuration exactly, and every inner point is projected
+onto the actual stance with the moving limb on the primitive's own arc, displaced the same way in
+Cartesian space. The primitive's shape -- the arc that clears the rungs, the CoM and body motion
+-- is kept; only its ends move.
 """
 
 from __future__ import annotations
@@ -23,11 +44,16 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
+from natmo.errors import ProjectionError
+
 if TYPE_CHECKING:
     from natmo.planner import StepContext
     from natmo.primitives.library import Primitive, PrimitiveLibrary
+    from natmo.robot import Robot
 
-__all__ = ["PrimitiveNominalPath", "library_provider", "primitive_for_step"]
+__all__ = ["PrimitiveNominalPath", "library_provider", "primitive_for_step", "step_signature", "warp_path"]
+
+GROUND = -1
 
 
 @dataclass(frozen=True)
@@ -41,16 +67,64 @@ class PrimitiveNominalPath:
     primitive: str
 
 
-def primitive_for_step(ctx: StepContext) -> str | None:
-    """The library name of the primitive that matches a step, or None."""
-    side = ctx.contact.split("_")[0]  # right / left
-    limb = ctx.contact.split("_")[-1]  # hand / foot
-    if side not in ("right", "left") or limb not in ("hand", "foot"):
+def _level(surface: str | None) -> int | None:
+    """Level of a surface name: None (free), -1 (ground) or the rung index."""
+    if surface is None:
         return None
-    if ctx.target.startswith("rung"):
-        return f"ladder_{side}_{limb}_up"
-    if ctx.target == "ground" and limb == "foot":
+    return GROUND if surface == "ground" else int(surface.split()[-1])
+
+
+def _pair(limb: str) -> str:
+    side, kind = limb.split("_")
+    return f"{'left' if side == 'right' else 'right'}_{kind}"
+
+
+def signature(limb: str, source: int | None, target: int, other: int | None) -> tuple[str, str, str, str]:
+    """The contact change as (limb, from, to, other limb of the pair): from/to ``free``,
+    ``ground`` or ``rung``; the other ``free``, ``behind`` (below the target level) or ``level``."""
+
+    def kind(level):
+        return "free" if level is None else "ground" if level == GROUND else "rung"
+
+    rel = "free" if other is None else "level" if other == target else "behind"
+    return limb, kind(source), kind(target), rel
+
+
+def step_signature(ctx: StepContext) -> tuple[str, str, str, str] | None:
+    """The signature of an ``add`` step (None for other steps)."""
+    if ctx.kind != "add" or ctx.contact.count("_") != 1:
+        return None
+    other = ctx.surfaces.get(_pair(ctx.contact))
+    return signature(ctx.contact, _level(ctx.source), _level(ctx.target), _level(other))
+
+
+def primitive_signature(prim: Primitive) -> tuple[str, str, str, str] | None:
+    """The signature of a climbing primitive's move (from its ``start``/``to`` parameters)."""
+    start, to = prim.parameters.get("start"), prim.parameters.get("to")
+    limb = prim.moving_contact
+    if prim.kind != "climbing" or start is None or to is None or limb is None:
+        return None
+    return signature(limb, start.get(limb), int(to), start.get(_pair(limb)))
+
+
+def primitive_for_step(ctx: StepContext, library: PrimitiveLibrary | None = None) -> str | None:
+    """The library name of the primitive that matches a step, or None.
+
+    Ground steps: ``walk_step_<side>`` (its swing for ``add``, its weight shift for ``remove``).
+    Ladder ``add`` steps: the climbing primitive of ``library`` with the step's signature.
+    """
+    side, _, limb = ctx.contact.partition("_")
+    if limb == "foot" and ctx.target == "ground" and (ctx.source in (None, "ground")):
         return f"walk_step_{side}"
+    if library is None:
+        return None
+    sig = step_signature(ctx)
+    if sig is None:
+        return None
+    for name in library.names():
+        prim = library.get(name)
+        if primitive_signature(prim) == sig:
+            return name
     return None
 
 
@@ -71,11 +145,65 @@ def _segment(prim: Primitive, kind: str) -> tuple[np.ndarray, np.ndarray] | None
     return prim.path[mask], prim.times[mask] - prim.times[mask][0]
 
 
-def library_provider(library: PrimitiveLibrary):
+def warp_path(
+    robot: Robot,
+    path: np.ndarray,
+    times: np.ndarray,
+    *,
+    anchor: str,
+    anchor_pose: pin.SE3,
+    ctx: StepContext,
+    limb: str | None,
+) -> np.ndarray:
+    """A primitive's path moved onto a step: rigidly to its anchor, then warped to its two ends.
+
+    Returns the ``(K, nq)`` path, starting at ``ctx.q_start`` and ending at ``ctx.q_goal``; inner
+    points are projected onto ``ctx.stance`` with ``limb``'s frame (when given) on the
+    primitive's arc displaced to the step's ends (a point whose projection fails keeps its
+    warped joint values; the planner projects again).
+    """
+    from natmo.planner.constraint import q_from_x, x_from_q
+    from natmo.robot import CoordinateSet, FramePosition, project
+
+    transform = ctx.stance[anchor].pose * anchor_pose.inverse()
+    moved = []
+    for q in np.asarray(path, dtype=float):
+        base = transform * pin.XYZQUATToSE3(q[:7])
+        moved.append(np.concatenate([pin.SE3ToXYZQUAT(base), q[7:]]))
+    moved = np.array(moved)
+    u = (times - times[0]) / max(times[-1] - times[0], 1e-9)
+    w = (u**3 * (10 - 15 * u + 6 * u**2))[:, None]
+    x = np.array([x_from_q(q) for q in moved])
+    x += (1 - w) * (x_from_q(ctx.q_start) - x[0]) + w * (x_from_q(ctx.q_goal) - x[-1])
+    out = [np.asarray(ctx.q_start, dtype=float)]
+    coords = None
+    if limb is not None:
+        frame = robot.contact_spec(limb).frame
+        coords = CoordinateSet(robot, [FramePosition(frame, "limb")])
+        arc = np.array([robot.frame_placement(q, frame).translation for q in moved])
+        p0 = robot.frame_placement(ctx.q_start, frame).translation
+        p1 = robot.frame_placement(ctx.q_goal, frame).translation
+        arc += (1 - w) * (p0 - arc[0]) + w * (p1 - arc[-1])
+    for k in range(1, len(x) - 1):
+        q = q_from_x(x[k])
+        try:
+            if coords is None:
+                q = project(robot, q, ctx.stance).q
+            else:
+                q = project(robot, q, ctx.stance, coordinates=coords, targets=arc[k]).q
+        except ProjectionError:
+            pass
+        out.append(q)
+    out.append(np.asarray(ctx.q_goal, dtype=float))
+    return np.array(out)
+
+
+def library_provider(library: PrimitiveLibrary, *, robot: Robot | None = None):
     """A ``nominal`` provider for :func:`natmo.planner.plan_sequence` backed by ``library``."""
+    robot = robot if robot is not None else library.robot
 
     def provide(ctx: StepContext) -> PrimitiveNominalPath | None:
-        name = primitive_for_step(ctx)
+        name = primitive_for_step(ctx, library)
         if name is None or name not in library:
             return None
         prim = library.get(name)
@@ -84,6 +212,11 @@ def library_provider(library: PrimitiveLibrary):
         seg = _segment(prim, ctx.kind)
         if seg is None:
             return None
-        return PrimitiveNominalPath(seg[0], seg[1], prim.anchor_contact, prim.anchor_pose, name)
+        limb = ctx.contact if ctx.kind == "add" else None
+        path = warp_path(
+            robot, seg[0], seg[1], anchor=prim.anchor_contact, anchor_pose=prim.anchor_pose, ctx=ctx, limb=limb
+        )
+        first = ctx.stance.contacts[0]
+        return PrimitiveNominalPath(path, seg[1], first.name, first.pose.copy(), name)
 
     return provide

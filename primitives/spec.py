@@ -23,7 +23,8 @@ and :class:`~natmo.primitives.climbing.ClimbingParams`):
 * climbing: ``limb`` (left_hand/right_hand/left_foot/right_foot), ``terrain`` (a shipped terrain
   name or path; its rungs are made even), ``foot_rung``, ``hand_offset``, ``grasp_pitch_deg``,
   ``hand_width``, ``foot_width``, ``duration``, ``via_points``, ``hand_clearance``,
-  ``foot_clearance``, ``lift``; objective keys ``momentum_vars``, ``bounds``, ``regularization``.
+  ``foot_clearance``, ``lift``, ``start`` (the move's start stance: contact -> rung index or
+  ``ground``; a hand left out is free) and ``to`` (the moving limb's target rung); objective keys ``momentum_vars``, ``bounds``, ``regularization``.
 * reaching: free-form ``parameters`` and ``objective`` mappings, read by the reaching builder
   (``natmo.primitives.reaching``); only ``via_points`` is checked here.
 
@@ -65,12 +66,14 @@ _CLIMB_PARAMS = {
     "hand_clearance",
     "foot_clearance",
     "lift",
+    "start",
+    "to",
 }
 _OBJECTIVE = {
     "walking": {"torque_vars", "momentum_vars", "bounds", "regularization"},
     "climbing": {"momentum_vars", "bounds", "regularization"},
 }
-_INT_PARAMS = {"via_points", "foot_rung", "hand_offset"}
+_INT_PARAMS = {"via_points", "foot_rung", "hand_offset", "to"}
 
 
 @dataclass(frozen=True)
@@ -131,7 +134,9 @@ class PrimitiveSpec:
         """:class:`~natmo.primitives.climbing.ClimbingParams` of a climbing spec."""
         from natmo.primitives.climbing import DEFAULT_CLIMB_BOUNDS, ClimbingParams
 
-        p = {k: v for k, v in self.parameters.items() if k not in ("limb", "terrain", "grasp_pitch_deg")}
+        p = {k: v for k, v in self.parameters.items() if k not in ("limb", "terrain", "grasp_pitch_deg", "start")}
+        if "start" in self.parameters:
+            p["start"] = tuple((n, -1 if v == "ground" else v) for n, v in self.parameters["start"].items())
         if "grasp_pitch_deg" in self.parameters:
             p["grasp_pitch"] = float(np.radians(self.parameters["grasp_pitch_deg"]))
         o = self.objective
@@ -219,8 +224,15 @@ def parse_spec(raw: Any, *, source: str = "<dict>", robot: Robot | None = None) 
                 f"{where}: unknown objective key(s) {bad} for kind {kind}; allowed: {sorted(_OBJECTIVE[kind])}"
             )
         for key in params:
-            if key not in ("side", "limb", "terrain"):
+            if key not in ("side", "limb", "terrain", "start"):
                 _num(params, key, where)
+        start = params.get("start", {})
+        if not isinstance(start, dict) or not all(
+            v == "ground" or (isinstance(v, int) and not isinstance(v, bool) and v >= 0) for v in start.values()
+        ):
+            raise ConfigError(
+                f"{where}: parameters.start must map contact names to a rung index >= 0 or 'ground', got {start!r}"
+            )
     elif "via_points" in params:
         _num(params, "via_points", where)
     if kind == "walking" and params.get("side", "left") not in ("left", "right"):

@@ -1,15 +1,17 @@
-# Ladder climbing (paper Fig. 8): the right foot moves up one rung while the other three contacts
-# stay; L^T L minimized over (com_x, com_z, body pitch, waist pitch) under static equilibrium with
-# friction at each contact. The four ladder_*_up primitives chain (left hand, right hand, left
-# foot, right foot) into a climb of one rung.
+# Ladder climbing (paper Fig. 8), one move of the climb as natmo's sequence planner takes it:
+# the right foot moves one rung up (the left foot on the same rung).
+# The free limb follows an arc that lifts it off its support, backs it away from the ladder and
+# brings it in over its target; L^T L is minimized at each via point over (com_x, com_z, body
+# pitch, waist pitch) under static equilibrium with friction at every contact, and every via
+# point must pass the step planner's collision and swing-clearance test (a constraint).
 format: 1
 name: ladder_right_foot_up
 kind: climbing
 parameters:
   limb: right_foot
   terrain: ladder          # the shipped ladder, rungs made even
-  foot_rung: 0             # feet start on this rung (0-based)
-  hand_offset: 3           # hands start this many rungs above the feet
+  start: {right_hand: 3, left_hand: 3, right_foot: 0, left_foot: 0}   # rung index or ground; a hand left out is free
+  to: 1                    # the moving limb's target rung
   grasp_pitch_deg: -60.0   # grasp frames pitched about the rung axis [deg]
   hand_width: 0.50         # [m]
   foot_width: 0.18         # [m]

@@ -36,18 +36,13 @@ def _say(msg: str) -> None:
 
 def build_library(robot, *, folder: Path | None = None, progress: bool = True):
     """The shipped primitive library, built where missing or stale; returns (library, statuses)."""
-    from natmo.primitives.library import PrimitiveLibrary, default_library_dir
-    from natmo.primitives.spec import builtin_specs, load_spec
-
-    lib = PrimitiveLibrary(folder or default_library_dir(robot), robot)
-    specs = [load_spec(p, robot=robot) for p in builtin_specs()]
+    from natmo.primitives.library import shipped_library
 
     def report(name: str, status: str) -> None:
         if progress:
             _say(f"    {name}: {status}")
 
-    statuses = lib.build(specs, progress=report)
-    return lib.load(), statuses
+    return shipped_library(robot, folder=folder, progress=report)
 
 
 def run_demo(

@@ -1,0 +1,21 @@
+# Ladder climbing (paper Fig. 8), one move of the climb as natmo's sequence planner takes it:
+# the left foot steps from the ground onto rung 0, beside the right foot.
+# The free limb follows an arc that lifts it off its support, backs it away from the ladder and
+# brings it in over its target; L^T L is minimized at each via point over (com_x, com_z, body
+# pitch, waist pitch) under static equilibrium with friction at every contact, and every via
+# point must pass the step planner's collision and swing-clearance test (a constraint).
+format: 1
+name: ladder_left_foot_onto
+kind: climbing
+parameters:
+  limb: left_foot
+  terrain: ladder          # the shipped ladder, rungs made even
+  start: {right_hand: 2, left_hand: 2, right_foot: 0, left_foot: ground}   # rung index or ground; a hand left out is free
+  to: 0                    # the moving limb's target rung
+  grasp_pitch_deg: -60.0   # grasp frames pitched about the rung axis [deg]
+  hand_width: 0.50         # [m]
+  foot_width: 0.18         # [m]
+  duration: 5.0            # [s]
+  via_points: 30
+objective:
+  momentum_vars: [com_x, com_z, body_pitch, CHEST_JOINT1]

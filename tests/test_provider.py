@@ -1,0 +1,125 @@
+"""The primitive library as the planner's prior: which primitive each step gets, warping, a planned climb."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from natmo.planner import PlannerOptions, load_terrain, plan_sequence
+from natmo.planner.sequence import StepContext
+from natmo.primitives.library import PrimitiveLibrary
+from natmo.primitives.provider import library_provider, primitive_for_step, step_signature, warp_path
+from natmo.primitives.spec import builtin_specs, load_spec
+from natmo.robot import Robot, Stance
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return Robot.load("hrp2")
+
+
+@pytest.fixture(scope="module")
+def library(robot, tmp_path_factory):
+    """The shipped ladder and walking primitives, built into a fresh folder."""
+    lib = PrimitiveLibrary(tmp_path_factory.mktemp("lib"), robot)
+    specs = [load_spec(p, robot=robot) for p in builtin_specs() if p.stem.startswith(("ladder_", "walk_"))]
+    lib.build(specs)
+    return lib.load()
+
+
+def _ctx(robot, kind, contact, target, source, surfaces):
+    q = robot.posture("half_sitting")
+    stance = Stance.from_configuration(robot, q, ["left_foot", "right_foot"])
+    return StepContext(0, kind, contact, target, stance, q, q, source, surfaces)
+
+
+# (contact, source, target, the other limb of the pair's surface) -> expected primitive
+CASES = [
+    ("right_hand", None, "rung 2", None, "ladder_right_hand_grasp"),
+    ("left_hand", None, "rung 2", "rung 2", "ladder_left_hand_grasp"),
+    ("right_foot", "ground", "rung 0", "ground", "ladder_right_foot_onto"),
+    ("left_foot", "ground", "rung 0", "rung 0", "ladder_left_foot_onto"),
+    ("right_hand", "rung 2", "rung 3", "rung 2", "ladder_right_hand_up"),
+    ("left_hand", "rung 3", "rung 4", "rung 4", "ladder_left_hand_up"),
+    ("right_foot", "rung 1", "rung 2", "rung 1", "ladder_right_foot_up"),
+    ("left_foot", "rung 0", "rung 1", "rung 1", "ladder_left_foot_up"),
+    ("left_foot", "ground", "ground", "ground", "walk_step_left"),
+]
+
+
+@pytest.mark.parametrize(("contact", "source", "target", "other", "expected"), CASES)
+def test_each_step_kind_gets_the_primitive_of_its_contact_change(robot, library, contact, source, target, other, expected):
+    pair = ("left_" if contact.startswith("right") else "right_") + contact.split("_")[1]
+    surfaces = {} if other is None else {pair: other}
+    ctx = _ctx(robot, "add", contact, target, source, surfaces)
+    if expected.startswith("ladder_"):  # the shipped spec states this move, whether or not it built
+        specs = {p.stem: load_spec(p) for p in builtin_specs()}
+        assert expected in specs
+    name = primitive_for_step(ctx, library)
+    if expected in library:
+        assert name == expected
+    else:  # its build failed: no stand-in from another move
+        assert name is None
+
+
+def test_signatures_and_steps_without_a_matching_primitive(robot, library):
+    # a hand skipping a rung is the same contact change as one rung up (the warp stretches the path)
+    ctx = _ctx(robot, "add", "right_hand", "rung 4", "rung 2", {"left_hand": "rung 2"})
+    assert step_signature(ctx) == ("right_hand", "rung", "rung", "behind")
+    # weight shifts on the ladder and a foot stepping down to the ground: no primitive states them
+    assert primitive_for_step(_ctx(robot, "remove", "right_foot", "rung 1", "rung 1", {}), library) is None
+    assert primitive_for_step(_ctx(robot, "add", "right_foot", "ground", "rung 0", {}), library) is None
+
+
+def test_warped_path_keeps_the_step_ends_and_the_primitive_shape(robot, library):
+    prim = library.get("ladder_right_foot_onto")
+    terrain = load_terrain("ladder", seed=5)  # uneven rungs: not the ladder the primitive was made for
+    q0 = prim.path[0].copy()
+    q0[:3] += [0.01, 0.0, 0.005]  # a start that is not the primitive's
+    stance = Stance.from_configuration(robot, prim.path[0], ["left_foot", "left_hand", "right_hand"])
+    ctx = StepContext(3, "add", "right_foot", "rung 0", stance, q0, prim.path[-1], "ground", {})
+    path = warp_path(
+        robot, prim.path, prim.times, anchor=prim.anchor_contact, anchor_pose=prim.anchor_pose, ctx=ctx, limb="right_foot"
+    )
+    assert terrain.ladder is not None
+    np.testing.assert_allclose(path[0], q0)
+    np.testing.assert_allclose(path[-1], prim.path[-1])
+    frame = robot.contact_spec("right_foot").frame
+    lift = max(robot.frame_placement(q, frame).translation[2] for q in path)
+    start = robot.frame_placement(q0, frame).translation[2]
+    assert lift > start + 0.1  # the foot still rises over the rung, as in the primitive
+    err = max(float(np.abs(stance.error(robot, q)).max()) for q in path[1:-1])
+    assert err < 1e-6  # inner points on the actual stance
+
+
+def test_one_rung_climb_planned_with_the_library_prior_within_a_sample_budget(robot, library):
+    terrain = load_terrain("ladder", seed=3)
+    src = dict(terrain.source)
+    src["goal"] = {"climb_rungs": 1}
+    from natmo.planner.terrain import terrain_from_dict
+
+    terrain = terrain_from_dict({**terrain.to_dict(), "source": src})
+    options = PlannerOptions(max_samples=1500)
+    kw = dict(robot=robot, time_limit=600.0, total_time=3000.0, seed=3, options=options)
+    plan = plan_sequence(terrain, sampler="primitive", library=library, **kw)
+    assert plan.stats["success"]
+    used = set(plan.stats["primitives_used"])
+    assert {"ladder_right_hand_grasp", "ladder_right_foot_onto"} <= used
+    assert plan.stats["steps_without_primitive"] < plan.stats["steps"]
+    again = plan_sequence(terrain, sampler="primitive", library=library, **kw)
+    assert again.stats["samples"] == plan.stats["samples"]  # the sample budget binds, not the clock
+    assert [len(s.path) for s in again.steps] == [len(s.path) for s in plan.steps]
+
+
+def test_interpolated_sampler_never_uses_the_library(robot, library):
+    calls = []
+    provider = library_provider(library, robot=robot)
+
+    def spy(ctx):
+        calls.append(ctx)
+        return provider(ctx)
+
+    terrain = load_terrain("flat")
+    plan = plan_sequence(terrain, robot=robot, sampler="interpolated", seed=0, nominal=spy, time_limit=10.0)
+    assert plan.stats["success"] and not calls
+    assert plan.stats["steps_without_primitive"] == plan.stats["steps"]
