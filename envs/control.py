@@ -52,12 +52,17 @@ class Trajectory:
         robot: The robot.
         times: Sample times [s], shape ``(N,)``, strictly increasing from 0 (N >= 1).
         path: Configurations, shape ``(N, nq)``.
+        smoothing: Standard deviation [s] of a Gaussian filter applied to the spline in time (0: the
+            interpolating spline). A planner's path has corners (shortcuts meet at an angle), where an
+            interpolating spline's acceleration spikes; the filter rounds them while keeping the timing
+            and both end configurations (odd reflection at the ends keeps the end values and zero
+            end velocities).
 
     Raises:
         ConfigError: Mismatched shapes, non-increasing times or non-finite entries.
     """
 
-    def __init__(self, robot: Robot, times, path):
+    def __init__(self, robot: Robot, times, path, *, smoothing: float = 0.0):
         times = np.asarray(times, dtype=float)
         path = np.asarray(path, dtype=float)
         if path.ndim != 2 or path.shape[1] != robot.nq or times.shape != (path.shape[0],) or len(times) < 1:
@@ -75,6 +80,8 @@ class Trajectory:
         if len(times) > 1:
             x = np.array([pin.difference(robot.model, self.q0, robot.check_q(q)) for q in path])
             self._spline = CubicSpline(times, x, axis=0, bc_type="clamped")
+            if smoothing > 0 and times[-1] - times[0] > 4 * smoothing:
+                self._spline = _smoothed(self._spline, times[0], times[-1], smoothing)
 
     @property
     def duration(self) -> float:
@@ -157,3 +164,18 @@ class TrackingController:
         """The tracking law's torque [N m] at state (q, v), clipped to the torque limits."""
         tau = tau_ff + self.kp * (ref.q[7:] - q[7:]) + self.kd * (ref.v[6:] - v[6:])
         return np.clip(tau, -self.robot.torque_limit, self.robot.torque_limit)
+
+
+def _smoothed(spline: CubicSpline, t0: float, t1: float, sigma: float) -> CubicSpline:
+    """The spline sampled at 200 Hz, Gaussian-filtered in time (odd reflection at both ends), re-splined."""
+    from scipy.ndimage import gaussian_filter1d
+
+    n = max(8, int(round((t1 - t0) * 200.0)) + 1)
+    ts = np.linspace(t0, t1, n)
+    x = spline(ts)
+    pad = min(n - 1, int(np.ceil(4 * sigma * 200.0)))
+    head = 2 * x[0] - x[1 : pad + 1][::-1]
+    tail = 2 * x[-1] - x[-pad - 1 : -1][::-1]
+    xf = gaussian_filter1d(np.vstack([head, x, tail]), sigma * 200.0, axis=0, mode="nearest")[pad : pad + n]
+    xf[0], xf[-1] = x[0], x[-1]
+    return CubicSpline(ts, xf, axis=0, bc_type="clamped")

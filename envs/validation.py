@@ -364,6 +364,7 @@ def validate(
     settings: WBCSettings | None = None,
     solver: str = "daqp",
     time_scale: float = 1.0,
+    smoothing: float = 0.1,
     push: Push | None = None,
     mass_scale: float = 1.0,
     mass_noise: float = 0.0,
@@ -397,6 +398,8 @@ def validate(
         time_scale: Execute every step this many times slower than its time stamps (> 0; 1 = as
             planned). For diagnosis only: the Plan's own timing is what is validated by default
             (see :func:`natmo.envs.timing.retime` to make a Plan's timing feasible).
+        smoothing: The reference's Gaussian time filter [s] (see :class:`~natmo.envs.control.Trajectory`;
+            it keeps the Plan's timing and every step's end configurations; 0: the plain spline).
         push: An impulse on the base (robustness probe), or None.
         mass_scale: Factor on every simulated link mass and inertia (the controller's model keeps
             the nominal ones).
@@ -434,7 +437,9 @@ def validate(
     if mass_scale != 1.0 or mass_noise != 0.0:
         _perturb_masses(m, robot.mj_model.nbody, float(mass_scale), float(mass_noise), int(mass_seed))
     wbc = WholeBodyController(robot, settings=settings, solver=solver)
-    trajectories = [Trajectory(robot, np.asarray(s.times) * time_scale, s.path) for s in plan.steps]
+    trajectories = [
+        Trajectory(robot, np.asarray(s.times) * time_scale, s.path, smoothing=smoothing) for s in plan.steps
+    ]
     env.reset(seed=0, options={"q": trajectories[0].q0})
     writer, video_message = None, ""
     if video is not None:

@@ -75,7 +75,7 @@ class WBCSettings:
     swing_kp: float = 400.0
     swing_weight: float = 10.0
     posture_kp: float = 100.0
-    posture_weight: float = 0.05
+    posture_weight: float = 0.5
     contact_kd: float = 10.0
     force_weight: float = 1e-3
     accel_weight: float = 1e-6
