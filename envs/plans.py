@@ -201,6 +201,9 @@ def climb_rung_plan(
     hand_rung: int = 3,
     hand_spread: float = 0.25,
     start_x: float = 0.15,
+    foot_back: float = 0.02,
+    com_forward: float = 0.5,
+    com_back: float = 0.05,
     duration: float = 2.0,
     rate: float = 50.0,
 ) -> Plan:
@@ -210,7 +213,7 @@ def climb_rung_plan(
     foot), right foot onto rung 0, CoM up and towards the right foot (remove the left foot), left
     foot onto rung 0 while the CoM rises by the rung's height. The robot starts ``start_x`` [m]
     forward of the origin (half sitting); hands ``+-hand_spread`` [m] from the ladder's centre line,
-    feet +-0.1 m, the sole centre 2 cm behind the rung axis.
+    feet +-0.1 m, the sole centre ``foot_back`` [m] behind the rung axis.
     """
     if terrain.ladder is None:
         from natmo.errors import ConfigError
@@ -241,7 +244,7 @@ def climb_rung_plan(
     rh = pin.SE3(grip, rung_h + [0.0, -hand_spread, 0.0])
     lh = pin.SE3(grip, rung_h + [0.0, hand_spread, 0.0])
     r0 = lad.rungs[0]
-    top = np.asarray(r0.center, float) + [-0.02, 0.0, r0.radius]
+    top = np.asarray(r0.center, float) + [-foot_back, 0.0, r0.radius]
     rf1 = pin.SE3(np.eye(3), top + [0.0, -0.1, 0.0])
     lf1 = pin.SE3(np.eye(3), top + [0.0, 0.1, 0.0])
     target = f"rung {hand_rung}"
@@ -285,13 +288,13 @@ def climb_rung_plan(
     steps.append(PlanStep(held, ContactChange("add", "right_foot", rf1, "rung 0"), path, times))
 
     st4 = Stance([mk("left_foot", lf0), mk("right_foot", rf1), mk("right_hand", rh), mk("left_hand", lh)])
-    cc = np.r_[cb[0] + 0.5 * (rf1.translation[0] - cb[0]), cb[1] + 0.5 * (-0.05 - cb[1]), cb[2] + 0.05]
+    cc = np.r_[cb[0] + com_forward * (rf1.translation[0] - cb[0]), cb[1] + 0.5 * (-0.05 - cb[1]), cb[2] + 0.05]
     path, times = track(path[-1], lambda s: st4, lambda s: cb + s * (cc - cb), com3)
     held = {"left_foot": lf0, "right_foot": rf1, "right_hand": rh, "left_hand": lh}
     steps.append(PlanStep(held, ContactChange("remove", "left_foot", None, "ground"), path, times))
 
     st5 = Stance([mk("right_foot", rf1), mk("right_hand", rh), mk("left_hand", lh)])
-    cd = np.r_[rf1.translation[0] - 0.05, 0.0, cb[2] + (rf1.translation[2] - rf0.translation[2])]
+    cd = np.r_[rf1.translation[0] - com_back, 0.0, cb[2] + (rf1.translation[2] - rf0.translation[2])]
 
     def swing_l(s: float) -> Stance:
         return st5.with_contact(

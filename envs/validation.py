@@ -332,14 +332,15 @@ def _perturb_masses(model: mujoco.MjModel, n_robot_bodies: int, scale: float, no
 class _Limb:
     """The controller-side state of one contact: held (with a load factor), pending, or free."""
 
-    __slots__ = ("contact", "load", "rate", "since", "anchor")
+    __slots__ = ("contact", "load", "rate", "since", "anchor", "pose")
 
-    def __init__(self, contact, load: float, since: float, anchor):
+    def __init__(self, contact, load: float, since: float, anchor, pose=None):
         self.contact = contact
         self.load = load
         self.rate = 0.0  # d(load)/dt [1/s]
         self.since = since
         self.anchor = anchor  # sole xy where it was loaded (slip reference)
+        self.pose = pose  # frame placement where it was loaded (the controller holds it there)
 
 
 def validate(
@@ -471,11 +472,16 @@ def validate(
 
     held: dict[str, _Limb] = {}
     pending: dict[str, tuple[int, float, Any, Any]] = {}  # name -> (step, deadline [s], contact, target pose)
+
+    def site_pose(name: str) -> pin.SE3:
+        sid = env._sole_site[name]
+        return pin.SE3(d.site_xmat[sid].reshape(3, 3).copy(), d.site_xpos[sid].copy())
+
     first = _physical_stance(plan.steps[0].stance(robot), terr)
     for c in first.contacts:
         if c.name in bounds and not env.set_grasp(c.name, True):
             continue  # reported as missing by the first step
-        held[c.name] = _Limb(c, 1.0, 0.0, env.site_position(c.name)[:2])
+        held[c.name] = _Limb(c, 1.0, 0.0, env.site_position(c.name)[:2], site_pose(c.name))
     q, v = env.state()
     wall0 = time.perf_counter()
     equilibria: dict[tuple, Any] = {}
@@ -484,7 +490,7 @@ def validate(
         return robot.frame_id(robot.contact_spec(name).frame)
 
     def load_limb(name: str, contact, rep_index: int) -> None:
-        limb = _Limb(contact, 0.0, float(d.time), env.site_position(name)[:2])
+        limb = _Limb(contact, 0.0, float(d.time), env.site_position(name)[:2], site_pose(name))
         limb.rate = 1.0 / ramp
         held[name] = limb
         if reports[rep_index].contact_made is None:
@@ -550,7 +556,7 @@ def validate(
                     ref.q,
                     ref.v,
                     ref.a,
-                    [ContactLoad(limb.contact, limb.load) for limb in held.values()],
+                    [ContactLoad(limb.contact, limb.load, limb.pose) for limb in held.values()],
                     swing,
                     (c_ref, vc_ref, ac_ref),
                 )

@@ -58,7 +58,10 @@ class WBCSettings:
         base_kp, base_weight: Base orientation task.
         swing_kp, swing_weight: Swinging limb frame task (position and orientation).
         posture_kp, posture_weight: Joint posture task (each joint).
-        contact_kd: Damping of a held contact's velocity [1/s] (``J_c a + Jdot_c v = -kd J_c v``).
+        contact_kp: Stiffness [1/s^2] pulling a held contact frame back to its placement (a sole
+            rolling on a rung's round top or on an edge); with ``contact_kd`` the contact rows are
+            ``J_c a + Jdot_c v = -kp log6(T_0^-1 T) - kd J_c v``.
+        contact_kd: Damping of a held contact's velocity [1/s].
         force_weight: Regularization of the contact forces (in units of the robot's weight).
         accel_weight: Regularization of all accelerations (keeps the cost strictly convex).
         max_corner_force: Largest normal force of one sole corner at full load [robot weights].
@@ -76,7 +79,8 @@ class WBCSettings:
     swing_weight: float = 10.0
     posture_kp: float = 100.0
     posture_weight: float = 0.5
-    contact_kd: float = 10.0
+    contact_kp: float = 100.0
+    contact_kd: float = 20.0
     force_weight: float = 1e-3
     accel_weight: float = 1e-6
     max_corner_force: float = 1.0
@@ -92,10 +96,12 @@ class WBCSettings:
 
 
 class ContactLoad(NamedTuple):
-    """A held contact and the fraction of its full force bounds it may use now (0..1)."""
+    """A held contact, the fraction of its full force bounds it may use now (0..1), and the placement
+    its frame is held at (None: only its velocity is damped; e.g. where it was when it was loaded)."""
 
     contact: Contact
     load: float = 1.0
+    pose: pin.SE3 | None = None
 
 
 class SwingTarget(NamedTuple):
@@ -311,14 +317,17 @@ class WholeBodyController:
         jg = np.zeros((nv, nf))  # J_c^T G, scaled by W
         rows_c, drift_c = [], []
         col = 0
-        for b, _ in blocks:
+        for (b, _), cl in zip(blocks, contacts, strict=True):
             fid = b.contact.frame_id
-            pin.updateFramePlacement(m, d, fid)
+            placement = pin.updateFramePlacement(m, d, fid)
             jl = pin.getFrameJacobian(m, d, fid, pin.ReferenceFrame.LOCAL)
             jg[:, col : col + b.n] = (jl.T @ b.g) * W
             acc = pin.getFrameAcceleration(m, d, fid, pin.ReferenceFrame.LOCAL).vector
             rows_c.append(jl)
-            drift_c.append(-acc - s.contact_kd * (jl @ v))
+            rhs = -acc - s.contact_kd * (jl @ v)
+            if cl.pose is not None and s.contact_kp > 0:
+                rhs -= s.contact_kp * pin.log6(cl.pose.actInv(placement)).vector
+            drift_c.append(rhs)
             col += b.n
         n_eq = 6 + 6 * len(blocks)
         n_force_rows = sum(b.c.shape[0] + b.normal.shape[0] for b, _ in blocks)
