@@ -10,9 +10,9 @@ and demonstration material, not planner output:
 * :func:`foot_step_plan`: CoM over the left foot, the right foot lifted, moved forward and placed.
 * :func:`reach_grasp_plan`: on the ladder terrain, the right hand reaches a rung, grasps, and lets go.
 * :func:`climb_rung_plan`: on the ladder, both hands grasp a rung, then both feet step onto the
-  first rung (six steps). Quasi-static and collision-unaware: in physics the base rises by the
-  rung's height, but the rear foot slides as it unloads and the wrists saturate, so the last foot
-  lands about 0.1 m from its placement -- the validator reports it as failed.
+  first rung (six steps). Quasi-static; not collision-checked by construction, but its defaults
+  keep the legs clear of the next rung, and it completes in physics (the base rises by the rung's
+  height).
 
 Motions use minimum-jerk time scaling; samples are ``rate`` per second.
 """
@@ -200,9 +200,9 @@ def climb_rung_plan(
     *,
     hand_rung: int = 3,
     hand_spread: float = 0.25,
-    start_x: float = 0.15,
-    foot_back: float = 0.02,
-    com_forward: float = 0.5,
+    start_x: float = 0.05,
+    foot_back: float = 0.05,
+    com_forward: float = 0.3,
     com_back: float = 0.05,
     duration: float = 2.0,
     rate: float = 50.0,
@@ -210,10 +210,13 @@ def climb_rung_plan(
     """On a ladder: grasp rung ``hand_rung`` with both hands, then put both feet on the first rung.
 
     Steps: right hand to the rung, left hand to the rung, CoM over the left foot (remove the right
-    foot), right foot onto rung 0, CoM up and towards the right foot (remove the left foot), left
-    foot onto rung 0 while the CoM rises by the rung's height. The robot starts ``start_x`` [m]
-    forward of the origin (half sitting); hands ``+-hand_spread`` [m] from the ladder's centre line,
-    feet +-0.1 m, the sole centre ``foot_back`` [m] behind the rung axis.
+    foot), right foot onto rung 0, CoM up and ``com_forward`` of the way towards the right foot
+    (remove the left foot), left foot onto rung 0 while the CoM rises by the rung's height to
+    ``com_back`` [m] behind the rung foot. The robot starts ``start_x`` [m] forward of the origin
+    (half sitting); hands ``+-hand_spread`` [m] from the ladder's centre line, feet +-0.1 m, the sole
+    centre ``foot_back`` [m] behind the rung axis. The defaults keep the shanks clear of rung 1
+    (checked against the MuJoCo scene's geometry in the tests): with the sole 2 cm behind the axis
+    and the CoM halfway to the rung foot, the rung foot's shank passes 6 cm into rung 1.
     """
     if terrain.ladder is None:
         from natmo.errors import ConfigError

@@ -77,19 +77,37 @@ def test_a_climb_that_does_not_happen_is_reported(robot, ladder):
     assert rep.climb_required > 0.1
 
 
-def test_a_hand_made_one_rung_climb_is_reported_where_it_fails(robot, ladder):
-    """Both hands on rung 3, both feet onto rung 0. The whole-body controller executes the grasps and
-    the right foot's step onto rung 0 (every grasp within its bounds); when the left foot unloads, the
-    right foot on the round rung slides forward (and the shanks reach rung 1: the hand-made plan is
-    collision-unaware), so the last foot is not placed: reported, with the reasons, not raised."""
+def test_a_hand_made_one_rung_climb_completes(robot, ladder):
+    """Both hands on rung 3, both feet onto rung 0, executed by the whole-body controller."""
     plan = plans.climb_rung_plan(robot, ladder)
     rep = validate(plan, robot=robot, print_report=False)
+    assert rep.success, rep.failures
     assert rep.climb_required == pytest.approx(ladder.ladder.rungs[0].height + ladder.ladder.rungs[0].radius, abs=1e-6)
-    assert [s.contact_made for s in rep.steps[:4]] == [True, True, None, True]  # hands welded, right foot on rung 0
-    assert all(s.grasp_margin > 0 for s in rep.steps[1:4])  # the grasps within their bounds so far
-    assert max(s.foot_slip for s in rep.steps[:4]) < 0.02
-    assert rep.steps[4].slip_foot == "right_foot" and rep.steps[4].foot_slip > 0.05
-    assert not rep.success and any("planned contact not made: left_foot" in f for f in rep.failures)
+    assert rep.base_rise >= rep.climb_required - 0.05  # the base really rose by the rung's height
+    assert [s.contact_made for s in rep.steps[:6]] == [True, True, None, True, None, True]
+    assert all(s.grasp_margin > 0 for s in rep.steps[1:])  # every grasp within its bounds
+    assert rep.foot_slip < 0.02
+
+
+def test_the_hand_made_climb_keeps_its_legs_off_the_next_rung(robot, ladder):
+    """The Plan's configurations, put into the MuJoCo scene, touch the ladder with the soles only."""
+    import mujoco
+    from natmo.envs.ladder import LadderClimbEnv
+
+    plan = plans.climb_rung_plan(robot, ladder)
+    env = LadderClimbEnv(robot=robot, terrain=ladder, reset_noise_scale=0.0)
+    m, d = env.model, env.data
+    worst = 0.0
+    for step in plan.steps:
+        for q in step.path[::2]:
+            robot.to_mujoco(q, d)
+            mujoco.mj_forward(m, d)
+            for c in d.contact[: d.ncon]:
+                g0, g1 = int(c.geom[0]), int(c.geom[1])
+                if env._robot_geom[g0] != env._robot_geom[g1] and env._foot_of_geom[[g0, g1]].max() < 0:
+                    worst = min(worst, float(c.dist))
+    env.close()
+    assert worst > -0.002  # m: no penetration of the ladder or the floor
 
 
 def test_plans_for_another_robot_or_terrain_are_refused(robot, step_plan, ladder, tmp_path):
