@@ -1,9 +1,10 @@
 """Subcommands of the environments: ``natmo validate`` and ``natmo example-plan``.
 
 natmo validate PLAN_FILE [--video out.mp4|out.gif] [--camera side] [--robot hrp2] [--json FILE]
-    Execute a Plan in MuJoCo physics with the tracking controller; print the report; exit 0 on
-    success, 1 when the plan fails in physics, 2 on a natmo error (wrong robot or terrain...).
-natmo example-plan {stand,com-shift,step,reach-grasp} OUT [--seed S]
+               [--solver daqp] [--push T,JX,JY,JZ] [--mass-scale K] [--mass-noise E]
+    Execute a Plan in MuJoCo physics with the whole-body torque controller; print the report; exit
+    0 on success, 1 when the plan fails in physics, 2 on a natmo error (wrong robot or terrain...).
+natmo example-plan {stand,com-shift,step,reach-grasp,climb-rung} OUT [--seed S]
     Write one of the small hand-made Plans (natmo.envs.plans) to try the validator with.
 """
 
@@ -29,6 +30,17 @@ def _cmd_validate(args: argparse.Namespace) -> int:
         from natmo.planner.terrain import load_terrain
 
         terrain = load_terrain(args.terrain, seed=args.seed)
+    push = None
+    if args.push is not None:
+        from natmo.envs.validation import Push
+
+        try:
+            t, jx, jy, jz = (float(x) for x in args.push.split(","))
+        except ValueError:
+            from natmo.errors import ConfigError
+
+            raise ConfigError(f"--push: expected T,JX,JY,JZ (time [s], impulse [N s]), got {args.push!r}") from None
+        push = Push(t, (jx, jy, jz))
     report = validate(
         args.plan,
         robot=robot,
@@ -37,6 +49,11 @@ def _cmd_validate(args: argparse.Namespace) -> int:
         camera=args.camera,
         settle=args.settle,
         time_scale=args.time_scale,
+        solver=args.solver,
+        push=push,
+        mass_scale=args.mass_scale,
+        mass_noise=args.mass_noise,
+        mass_seed=args.mass_seed,
         print_report=True,
     )
     if args.json:
@@ -76,8 +93,18 @@ def register(subparsers) -> None:
     p.add_argument("--terrain", default=None, help="refuse the plan unless made on this terrain (name or YAML)")
     p.add_argument("--seed", type=int, default=None, help="seed of --terrain's uneven rungs")
     p.add_argument("--settle", type=float, default=0.5, help="hold the last posture this long after the plan [s]")
-    p.add_argument("--time-scale", type=float, default=1.0, help="run every step this many times slower (default 1)")
+    p.add_argument(
+        "--time-scale",
+        type=float,
+        default=1.0,
+        help="diagnosis: run every step this many times slower (default 1: the Plan's timing)",
+    )
     p.add_argument("--json", default=None, help="also write the report as JSON to this file")
+    p.add_argument("--solver", default="daqp", help="controller QP solver: daqp (default) or a qpsolvers name")
+    p.add_argument("--push", default=None, help="impulse on the base: T,JX,JY,JZ (time [s], impulse [N s], 0.1 s)")
+    p.add_argument("--mass-scale", type=float, default=1.0, help="factor on the simulated link masses (default 1)")
+    p.add_argument("--mass-noise", type=float, default=0.0, help="random per-link mass error, +- this fraction")
+    p.add_argument("--mass-seed", type=int, default=0, help="seed of --mass-noise")
     p.set_defaults(func=_cmd_validate)
     e = subparsers.add_parser("example-plan", help="write a small hand-made Plan (no planner) to try `natmo validate`")
     e.add_argument("kind", choices=_EXAMPLES)

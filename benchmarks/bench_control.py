@@ -1,0 +1,72 @@
+"""Cost of the whole-body controller (natmo.envs.wbc): one control step, QP build + solve.
+
+    python benchmarks/bench_control.py [--steps 2000] [--solvers daqp,qpsolvers:daqp,osqp]
+
+The state is the hand-made climb's four-contact stance (both feet on the ground, both hands on rung
+3: 36 accelerations + 36 force variables, 30 equalities, 92 + 60 inequality rows) with the measured
+velocity perturbed a little every step, so that the active set changes as in a real run. Prints
+the median and 90th percentile of one ``WholeBodyController.compute`` call per solver (one core:
+run with ``taskset -c 0`` for a pinned figure), and then the real-time factor of ``validate`` on
+the hand-made foot-step Plan (physics, controller and bookkeeping at 500 Hz).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--steps", type=int, default=2000, help="control steps per solver")
+    ap.add_argument("--solvers", default="daqp,qpsolvers:daqp,osqp", help="comma-separated solver names")
+    args = ap.parse_args()
+
+    import qpsolvers
+    from natmo.envs import plans
+    from natmo.envs.validation import validate
+    from natmo.envs.wbc import ContactLoad, WholeBodyController
+    from natmo.planner.terrain import load_terrain
+
+    from natmo.robot import Robot
+
+    robot = Robot.load("hrp2")
+    ladder = load_terrain("ladder", seed=0)
+    step = plans.climb_rung_plan(robot, ladder).steps[2]
+    stance = step.stance(robot)
+    assert len(stance) == 4, stance
+    q = step.path[0]
+    z = np.zeros(robot.nv)
+    rng = np.random.default_rng(0)
+    contacts = [ContactLoad(c, 1.0, c.pose) for c in stance.contacts]
+    print(f"four contacts {list(stance.names)}; qpsolvers has {sorted(qpsolvers.available_solvers)}")
+    for solver in args.solvers.split(","):
+        try:
+            wbc = WholeBodyController(robot, solver=solver)
+        except Exception as exc:  # an uninstalled solver: say so, go on
+            print(f"  {solver:16s} unavailable: {exc}")
+            continue
+        times, fails = [], 0
+        for _ in range(args.steps):
+            v = rng.normal(scale=0.05, size=robot.nv)
+            t0 = time.perf_counter()
+            res = wbc.compute(q, v, q, z, z, contacts)
+            times.append(time.perf_counter() - t0)
+            fails += not res.ok
+        t = np.array(times) * 1e3
+        print(
+            f"  {solver:16s} one control step: median {np.median(t):.3f} ms, p90 {np.percentile(t, 90):.3f} ms"
+            f" ({args.steps} steps, {fails} without a solution)"
+        )
+    plan = plans.foot_step_plan(robot, load_terrain("flat"))
+    rep = validate(plan, robot=robot, print_report=False)
+    print(
+        f"validate(foot-step Plan): {rep.simulated_time:.2f} s simulated in {rep.wall_time:.2f} s wall = "
+        f"{rep.real_time_factor:.2f}x real time ({'success' if rep.success else 'FAILED'})"
+    )
+
+
+if __name__ == "__main__":
+    main()
