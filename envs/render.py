@@ -126,9 +126,27 @@ class OffscreenRenderer:
         opt[mujoco.mjtRndFlag.mjRND_SHADOW] = False
         opt[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
 
-    def render(self, data: mujoco.MjData) -> np.ndarray:
-        """The current frame, ``uint8`` array of shape ``(height, width, 3)``."""
+    def render(self, data: mujoco.MjData, *, arrows=()) -> np.ndarray:
+        """The current frame, ``uint8`` array of shape ``(height, width, 3)``.
+
+        Args:
+            data: The simulation state.
+            arrows: Extra arrows to draw, each ``(start, end, rgba)`` in world coordinates [m]
+                (e.g. the grasp welds' forces, which MuJoCo's contact-force view does not show).
+        """
         self._renderer.update_scene(data, camera=self.camera, scene_option=self.option)
+        scene = self._renderer.scene
+        for start, end, rgba in arrows:
+            if scene.ngeom >= scene.maxgeom:
+                break
+            g = scene.geoms[scene.ngeom]
+            mujoco.mjv_initGeom(
+                g, mujoco.mjtGeom.mjGEOM_ARROW, np.zeros(3), np.zeros(3), np.zeros(9), np.asarray(rgba, np.float32)
+            )
+            mujoco.mjv_connector(
+                g, mujoco.mjtGeom.mjGEOM_ARROW, 0.012, np.asarray(start, float), np.asarray(end, float)
+            )
+            scene.ngeom += 1
         return self._renderer.render().copy()
 
     def close(self) -> None:

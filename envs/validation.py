@@ -283,9 +283,12 @@ class _VideoWriter:
         import imageio.v2 as imageio
 
         self.path, self.fps, self.frames = path, fps, 0
-        if contact_forces:
-            env.model.vis.map.force = 0.3 / (env.robot.mass * 9.81)  # the robot's weight: a 0.3 m arrow
-            env.model.vis.scale.forcewidth = 0.02
+        self.contact_forces = contact_forces
+        self.force_scale = 2.0 / (env.robot.mass * 9.81)  # the robot's weight: a 2 m arrow
+        if contact_forces:  # MuJoCo draws a force f as an arrow of length f * map.force / meanmass
+            env.model.vis.map.force = self.force_scale * float(env.model.stat.meanmass)
+            env.model.vis.scale.forcewidth = 0.04
+            env.model.vis.rgba.contactforce = (1.0, 0.25, 0.1, 1.0)
         self.renderer = OffscreenRenderer(
             env.model, width=width, height=height, camera=camera, contact_forces=contact_forces
         )
@@ -298,9 +301,14 @@ class _VideoWriter:
         else:
             self.writer = imageio.get_writer(self.tmp, fps=fps, macro_block_size=8)
 
-    def maybe(self, env, k: int) -> None:
+    def maybe(self, env, k: int, grasp_forces: dict | None = None) -> None:
         if k % self.every == 0:
-            self.writer.append_data(self.renderer.render(env.data))
+            arrows = []
+            if self.contact_forces and grasp_forces:  # the welds' forces on the hands (world axes), in blue
+                for hand, f in grasp_forces.items():
+                    p = env.site_position(hand)
+                    arrows.append((p, p + self.force_scale * f, (0.2, 0.5, 1.0, 1.0)))
+            self.writer.append_data(self.renderer.render(env.data, arrows=arrows))
             self.frames += 1
 
     def finish(self) -> Path | None:
@@ -470,6 +478,7 @@ def validate(
     over_reported: set[tuple[int, str]] = set()
     sole_box = {f: _sole_box(robot, f) for f in feet_names}
 
+    last_grasp_world: dict[str, np.ndarray] = {}  # hand -> weld force on it, world axes [N] (for the video)
     held: dict[str, _Limb] = {}
     pending: dict[str, tuple[int, float, Any, Any]] = {}  # name -> (step, deadline [s], contact, target pose)
 
@@ -573,7 +582,7 @@ def validate(
             k_phys += 1
             env._n_physics += 1
             if writer is not None:
-                writer.maybe(env, k_phys)
+                writer.maybe(env, k_phys, last_grasp_world)
             if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
                 fell = f"fell during step {rep.index} at t = {d.time:.2f} s: {env.fall_reason()}"
                 break
@@ -602,7 +611,10 @@ def validate(
                     load_limb(moving, placed, rep.index)
                     moving_fid = []
             if i % 2 == 0:
+                last_grasp_world.clear()
                 for h, w in _grasp_wrenches(env, wbc, robot, q).items():
+                    sid = env._sole_site[h]
+                    last_grasp_world[h] = d.site_xmat[sid].reshape(3, 3) @ w[:3]
                     grasp_hist[h].append(w)
                     mean = np.mean(grasp_hist[h], axis=0)
                     use = np.abs(mean) / bounds[h]
