@@ -51,7 +51,7 @@ class PDGains:
 
 
 ACTUATIONS = ("position", "motor")
-IMPRATIO = 10.0
+IMPRATIO = 50.0
 
 
 def robot_spec(robot: Robot, *, gains: PDGains = PDGains(), actuation: str = "position") -> mujoco.MjSpec:
@@ -70,7 +70,7 @@ def robot_spec(robot: Robot, *, gains: PDGains = PDGains(), actuation: str = "po
         raise ConfigError(f"actuation must be one of {ACTUATIONS}, got {actuation!r}")
     spec = mujoco.MjSpec.from_file(str(robot.config.model_path))
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
-    # Elliptic friction cones with frictional constraints 10x stiffer than the normal ones (MuJoCo's
+    # Elliptic friction cones with frictional constraints 50x stiffer than the normal ones (MuJoCo's
     # advice against slip): with the default soft pyramids a sole that pushes sideways at half its
     # friction limit creeps at ~4 cm/s (measured: a foot on a rung carrying the robot on a ladder).
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
