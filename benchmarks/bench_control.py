@@ -1,6 +1,7 @@
 """Cost of the whole-body controller (natmo.envs.wbc): one control step, QP build + solve.
 
     python benchmarks/bench_control.py [--steps 2000] [--solvers daqp,qpsolvers:daqp,osqp]
+    python benchmarks/bench_control.py --robustness      # pushes and link-mass errors (a few minutes)
 
 The state is the hand-made climb's four-contact stance (both feet on the ground, both hands on rung
 3: 36 accelerations + 36 force variables, 30 equalities, 92 + 60 inequality rows) with the measured
@@ -8,6 +9,11 @@ velocity perturbed a little every step, so that the active set changes as in a r
 the median and 90th percentile of one ``WholeBodyController.compute`` call per solver (one core:
 run with ``taskset -c 0`` for a pinned figure), and then the real-time factor of ``validate`` on
 the hand-made foot-step Plan (physics, controller and bookkeeping at 500 Hz).
+
+``--robustness`` instead bisects the largest impulse (0.1 s on the base, forward and sideways) that
+a standing robot (pushed at 1 s) and the prior's flat walk (seed 3, pushed in the middle of its
+first single support) survive, and validates that walk with the simulated link masses x1.2, x0.8
+and +-20 % per link (two seeds) against the controller's nominal model.
 """
 
 from __future__ import annotations
@@ -22,7 +28,11 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=2000, help="control steps per solver")
     ap.add_argument("--solvers", default="daqp,qpsolvers:daqp,osqp", help="comma-separated solver names")
+    ap.add_argument("--robustness", action="store_true", help="pushes and link-mass errors instead")
     args = ap.parse_args()
+    if args.robustness:
+        robustness()
+        return
 
     import qpsolvers
     from natmo.envs import plans
@@ -66,6 +76,43 @@ def main() -> None:
         f"validate(foot-step Plan): {rep.simulated_time:.2f} s simulated in {rep.wall_time:.2f} s wall = "
         f"{rep.real_time_factor:.2f}x real time ({'success' if rep.success else 'FAILED'})"
     )
+
+
+def robustness() -> None:
+    """Largest survived pushes (bisection, 7 runs each) and link-mass errors."""
+    from natmo.envs import plans
+    from natmo.envs.validation import Push, validate
+    from natmo.planner import load_terrain, plan_sequence
+
+    from natmo.robot import Robot
+
+    robot = Robot.load("hrp2")
+    flat = load_terrain("flat")
+    walk = plan_sequence(flat, robot=robot, sampler="primitive", seed=3)
+    cases = {
+        "standing": (plans.stand_plan(robot, flat, duration=3.0), 1.0),
+        "flat walk, mid single support": (walk, walk.steps[0].duration + 0.5 * walk.steps[1].duration),
+    }
+    for name, (plan, t_push) in cases.items():
+        for label, direction in (("forward", (1.0, 0.0, 0.0)), ("sideways", (0.0, 1.0, 0.0))):
+            lo, hi = 0.0, 80.0
+            for _ in range(7):
+                mid = 0.5 * (lo + hi)
+                push = Push(t_push, tuple(mid * np.array(direction)), 0.1)
+                ok = validate(plan, robot=robot, push=push, print_report=False).success
+                lo, hi = (mid, hi) if ok else (lo, mid)
+            print(f"{name}: push {label} at t = {t_push:.2f} s: survives {lo:.1f} N s, falls at {hi:.1f} N s")
+    for kw in (
+        {"mass_scale": 1.2},
+        {"mass_scale": 0.8},
+        {"mass_noise": 0.2, "mass_seed": 0},
+        {"mass_noise": 0.2, "mass_seed": 1},
+    ):
+        rep = validate(walk, robot=robot, print_report=False, **kw)
+        what = "completes" if rep.success else f"FAILS ({rep.failures[0]})"
+        print(
+            f"flat walk with simulated link masses {kw}: {what}; CoM error {rep.com_error:.3f} m, slip {rep.foot_slip:.4f} m"
+        )
 
 
 if __name__ == "__main__":
