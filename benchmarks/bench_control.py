@@ -111,7 +111,8 @@ def robustness() -> None:
         rep = validate(walk, robot=robot, print_report=False, **kw)
         what = "completes" if rep.success else f"FAILS ({rep.failures[0]})"
         print(
-            f"flat walk with simulated link masses {kw}: {what}; CoM error {rep.com_error:.3f} m, slip {rep.foot_slip:.4f} m"
+            f"flat walk with simulated link masses {kw}: {what}; "
+            f"CoM error {rep.com_error:.3f} m, slip {rep.foot_slip:.4f} m"
         )
 
 

@@ -1,4 +1,9 @@
-"""Tracking control of a planned joint trajectory: PD plus inverse-dynamics feed-forward.
+"""Reference trajectories of Plan steps, and the earlier joint-space tracking controller.
+
+:class:`Trajectory` (a Plan step's samples as a smooth ``q_ref(t), v_ref(t), a_ref(t)``) is what the
+validator's whole-body controller (:mod:`natmo.envs.wbc`) tracks. :class:`TrackingController` is
+the controller the validator used before it (kept for comparison; it corrects nothing on the
+floating base, so base tilt and CoM drift grow until the robot falls):
 
 The torque law, per joint ``j``, evaluated at the physics rate::
 

@@ -238,7 +238,8 @@ class ValidationReport:
             made = {None: "-", True: "made", False: "NOT MADE"}[s.contact_made]
             qp = f"  QP failed x{s.qp_failures}" if s.qp_failures else ""
             lines.append(
-                f"  {s.index:4d}  {s.change[:25]:25s}  {s.duration:6.2f}  {s.max_com_error:10.4f}  {s.max_tilt_deg:9.2f}"
+                f"  {s.index:4d}  {s.change[:25]:25s}  {s.duration:6.2f}"
+                f"  {s.max_com_error:10.4f}  {s.max_tilt_deg:9.2f}"
                 f"  {s.max_joint_error:14.4f}  {s.foot_slip:7.4f}"
                 f"  {s.peak_torque_ratio:5.2f} {s.peak_torque_joint:15s}"
                 f"  {s.friction_margin:11.2f}  {fmt(s.cop_margin, '13.3f')}  {fmt(s.grasp_margin, '12.2f')}  {made}{qp}"
