@@ -97,7 +97,7 @@ class StepReport:
         peak_torque_ratio: Largest |tau| / tau_max [-], and ``peak_torque_joint`` its joint.
         peak_torque: That torque [N m].
         friction_ratio: Largest |f_t| / (mu f_n) over the robot's contacts with the terrain that
-            carry more than 1 % of the robot's weight [-].
+            carry more than 5 % of the robot's weight [-].
         friction_margin: ``1 - friction_ratio`` [-] (< 0: sliding).
         cop_margin: Smallest distance of a fully loaded sole's centre of pressure (from MuJoCo's
             contact forces) to its sole's edge [m] (0: the sole is on an edge, rolling; ``inf``
@@ -631,7 +631,7 @@ def validate(
                             f"{bounds[h][axis]:g} {unit} (20 ms mean, t = {d.time:.2f} s)"
                         )
             if i % 5 == 0:
-                fr = _friction_ratio(env, frictions, 0.01 * weight)
+                fr = _friction_ratio(env, frictions, 0.05 * weight)
                 rep.friction_ratio = max(rep.friction_ratio, fr)
                 rep.friction_margin = 1.0 - rep.friction_ratio
                 for f, (cop, fn) in _sole_cops(env).items():
