@@ -10,7 +10,7 @@ another robot or terrain is refused.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -76,11 +76,18 @@ class PlanStep:
     times: np.ndarray
     stats: dict[str, Any] = field(default_factory=dict)
 
-    def stance(self, robot: Robot) -> Stance:
-        """The step's stance as a :class:`~natmo.robot.Stance`."""
-        from natmo.robot.contacts import Stance, make_contact
+    def stance(self, robot: Robot, terrain: Terrain | None = None) -> Stance:
+        """The step's stance as a :class:`~natmo.robot.Stance`; with ``terrain``, each foot has the
+        friction of the surface it is on (else the robot file's)."""
+        from natmo.robot.contacts import FootContact, Stance, make_contact
 
-        return Stance(make_contact(robot, n, pose) for n, pose in self.contacts.items())
+        out = []
+        for n, pose in self.contacts.items():
+            c = make_contact(robot, n, pose)
+            if terrain is not None and isinstance(c, FootContact):
+                c = replace(c, friction=terrain.friction_at(pose.translation))
+            out.append(c)
+        return Stance(out)
 
     @property
     def duration(self) -> float:

@@ -118,7 +118,7 @@ def interpolated_nominal_path(
         if swing_frame is not None:
             target = np.concatenate([target, (1 - t) * pa + t * pb + [0.0, 0.0, lift * np.sin(np.pi * t)]])
         try:
-            q = project(robot, q, stance, coordinates=coords, targets=target).q
+            q = project(robot, q, stance, coordinates=coords, targets=target, limit_margin=0.01).q
         except ProjectionError:
             pass
         path.append(q)

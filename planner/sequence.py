@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -36,7 +36,7 @@ from natmo.planner.step_planner import solve_step
 from natmo.planner.validity import GROUND, CollisionChecker, StepValidity, Swing, surface_name
 
 from natmo.errors import ConfigError, InfeasibleError, ProjectionError
-from natmo.robot.contacts import Stance, make_contact
+from natmo.robot.contacts import FootContact, Stance, make_contact
 from natmo.robot.coordinates import CoM, CoordinateSet
 from natmo.robot.ik import project
 
@@ -49,6 +49,9 @@ if TYPE_CHECKING:
 
 __all__ = ["Target", "StepContext", "PlannerOptions", "plan_sequence", "limb_travel", "base_box", "FEET", "HANDS"]
 
+# Transition configurations keep their joints this far inside the limits [rad]: OMPL's
+# projections and geodesic motions near a configuration at a limit leave the bounds and fail.
+LIMIT_MARGIN = 0.01
 FEET = ("left_foot", "right_foot")
 HANDS = ("left_hand", "right_hand")
 
@@ -111,12 +114,16 @@ class PlannerOptions:
             (a weight shift that leaves some slack before a limb is lifted).
         max_samples: Samples per step planning (a deterministic budget; None: the time limit only).
         shortcut_attempts: Random shortcut attempts per step.
+        keep_nominal: A nominal path that is valid as it is stays the step's path (no
+            shortcutting): the primitive's motion is kept. False (default): every path is
+            shortcut alike (measured on 3 ladders: shortcut primitive paths move the limbs that
+            keep their contact 2x less and take half the time of kept ones).
         max_steps: Give up after this many steps in the plan.
     """
 
     stride: tuple[float, ...] = (0.2, 0.15, 0.1)
     foot_y: float = 0.09
-    hand_y: float = 0.2
+    hand_y: float = 0.25
     hand_height: float = 1.0
     min_hand_gap: int = 2
     max_hand_gap: int = 3
@@ -124,6 +131,7 @@ class PlannerOptions:
     transition_margin: float = 0.02
     max_samples: int | None = 3000
     shortcut_attempts: int = 30
+    keep_nominal: bool = False
     max_steps: int = 200
 
 
@@ -220,7 +228,7 @@ def plan_sequence(
         t0 + total,
     )
     q0 = robot.posture("half_sitting")
-    contacts = {n: _Held(make_contact(robot, n, q=q0), GROUND, -1.0) for n in FEET}
+    contacts = {n: _Held(_contact(search, n, GROUND, q=q0), GROUND, -1.0) for n in FEET}
     ok = _dfs(search, contacts, q0, depth=0)
     stats = {
         "success": bool(ok),
@@ -252,6 +260,14 @@ class _Held:
     contact: Any
     surface: str
     level: float
+
+
+def _contact(s: _Search, name: str, surface: str, *, pose=None, q=None):
+    """A contact on a terrain surface: a foot with that surface's friction."""
+    c = make_contact(s.robot, name, pose, q=q)
+    if isinstance(c, FootContact):
+        c = replace(c, friction=s.terrain.surface_friction(surface))
+    return c
 
 
 def _stance(contacts: dict[str, _Held]) -> Stance:
@@ -358,7 +374,6 @@ def _dfs(s: _Search, contacts: dict[str, _Held], q: np.ndarray, depth: int) -> b
 
 def _try_move(s: _Search, contacts, q, limb: str, target: Target):
     """Plan the steps that move ``limb`` to ``target``; (contacts after, final q) or (None, None)."""
-    robot = s.robot
     q_cur = q
     cur = dict(contacts)
     previous = cur[limb].surface if limb in cur else None
@@ -371,7 +386,7 @@ def _try_move(s: _Search, contacts, q, limb: str, target: Target):
             return None, None
         q_cur = step.path[-1]
         cur.pop(limb)
-    new = _Held(make_contact(robot, limb, target.pose), target.surface, target.level)
+    new = _Held(_contact(s, limb, target.surface, pose=target.pose), target.surface, target.level)
     moving = target.surface if previous is None else (previous, target.surface)
     q_t = _transition_add(s, cur, q_cur, limb, new, moving)
     if q_t is None:
@@ -419,9 +434,9 @@ def _transition_remove(s: _Search, contacts, q, limb: str) -> np.ndarray | None:
     for tgt in targets:
         try:
             if tgt is None:
-                q_t = project(robot, q, stance).q
+                q_t = project(robot, q, stance, limit_margin=LIMIT_MARGIN).q
             else:
-                q_t = project(robot, q, stance, coordinates=com, targets=tgt).q
+                q_t = project(robot, q, stance, coordinates=com, targets=tgt, limit_margin=LIMIT_MARGIN).q
         except ProjectionError:
             continue
         if check.check(q_t).ok:
@@ -458,9 +473,11 @@ def _transition_add(s: _Search, contacts, q, limb: str, new: _Held, moving) -> n
         for tgt in targets:
             try:
                 if tgt is None:
-                    q_t = project(robot, seed_q, both, max_iter=150).q
+                    q_t = project(robot, seed_q, both, max_iter=150, limit_margin=LIMIT_MARGIN).q
                 else:
-                    q_t = project(robot, seed_q, both, coordinates=com, targets=tgt, max_iter=150).q
+                    q_t = project(
+                        robot, seed_q, both, coordinates=com, targets=tgt, max_iter=150, limit_margin=LIMIT_MARGIN
+                    ).q
             except ProjectionError:
                 continue
             if check.check(q_t).ok:
@@ -537,6 +554,7 @@ def _plan_step(
         robot, stance, validity, q_start=q_start, q_goal=q_goal, sampler=s.sampler, nominal=nominal,
         rng=_rng(s, 2), time_limit=s.time_limit, base_box=_base_box(contacts, change.pose),
         max_samples=s.options.max_samples, shortcut_attempts=s.options.shortcut_attempts,
+        keep_nominal=s.options.keep_nominal,
     )  # fmt: skip
     record = {"step": index, "change": f"{change.kind} {change.name} {change.target}", "sampler": s.sampler}
     record.update(outcome.stats)

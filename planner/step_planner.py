@@ -12,10 +12,16 @@ validity check every ``delta``). All its randomness comes from a numpy Generator
 the same path; stock planners (``og.RRTConnect``, ``og.PRM``) run on the same spaces for reference
 (:func:`stock_planner`) but draw from OMPL's global RNG.
 
+The prior samplers (``primitive``, ``interpolated``) first check the adapted nominal path as it
+is; where it is valid (every waypoint and every motion between them) it is the step's path, with
+0 samples and no shortcutting (the primitive's motion is kept); otherwise RRT-Connect samples
+around it. ``fixed`` stops at that check.
+
 Post-processing: :func:`shortcut` (random shortcuts checked with the constrained motion
-validator, so the path stays on the stance), :func:`densify` (projected interpolation, every
-added point re-checked) and :func:`time_parameterize` (quasi-static: each segment takes the time
-the fastest joint needs at a fraction of its velocity limit).
+validator, so the path stays on the stance; not applied to a nominal path taken as is),
+:func:`densify` (projected interpolation, every added point re-checked) and
+:func:`time_parameterize` (quasi-static: each segment takes the time the fastest joint needs at a
+fraction of its velocity limit).
 """
 
 from __future__ import annotations
@@ -237,6 +243,7 @@ def solve_step(
     base_box: tuple[np.ndarray, np.ndarray],
     max_samples: int | None = None,
     shortcut_attempts: int = 30,
+    keep_nominal: bool = False,
 ) -> tuple[StepOutcome, np.ndarray | None, np.ndarray | None]:
     """Plan one step end to end: sampler, planner, shortcutting, densifying, time stamps.
 
@@ -245,13 +252,14 @@ def solve_step(
         stance: The stance held during the step.
         validity: The step's validity test.
         q_start, q_goal: The step's ends (valid, on the stance).
-        sampler: ``"primitive"``, ``"uniform"`` or ``"fixed"``.
-        nominal: The step's nominal path (used by ``"primitive"`` and ``"fixed"``).
+        sampler: ``"primitive"``, ``"interpolated"``, ``"uniform"`` or ``"fixed"``.
+        nominal: The step's nominal path (used by all but ``"uniform"``).
         rng: Numpy generator (sampling and shortcutting).
         time_limit: Planning time limit [s].
         base_box: Bounds of the base position [m].
         max_samples: Sample budget (None: time only).
         shortcut_attempts: Random shortcut attempts.
+        keep_nominal: Keep a nominal path that is valid as it is (no shortcutting).
 
     Returns:
         ``(outcome, path, times)``: the planner's outcome, the post-processed path ``(N, nq)`` and its
@@ -266,17 +274,22 @@ def solve_step(
             )  # fmt: skip
         else:
             waypoints = _with_ends(adapt_nominal_path(nominal, space), q_start, q_goal)
-            if sampler == "fixed":
-                outcome = check_fixed_path(space, validity, waypoints)
-            else:
+            outcome = check_fixed_path(space, validity, waypoints)
+            if sampler != "fixed" and not outcome.success:  # the prior: sample around the path
+                checks, rejected = outcome.stats["validity_checks"], outcome.reason
                 outcome = run_planner(
                     space, validity, q_start, q_goal, PriorSampler(waypoints, space.low, space.high), rng=rng,
                     time_limit=time_limit, max_samples=max_samples,
                 )  # fmt: skip
+                outcome.stats["validity_checks"] += checks
+                outcome.stats["nominal_as_is"] = False
+                outcome.stats["nominal_rejected"] = rejected
+            else:
+                outcome.stats["nominal_as_is"] = outcome.success
         if not outcome.success:
             return outcome, None, None
         pts = outcome.waypoints
-        if sampler != "fixed":
+        if sampler == "uniform" or not (keep_nominal and outcome.stats.get("nominal_as_is", False)):
             pts = shortcut(space, pts, rng=rng, attempts=shortcut_attempts)
         pts = densify(space, validity, pts)
         path = np.array([q_from_x(x) for x in pts])
@@ -339,7 +352,8 @@ def check_fixed_path(space: StanceSpace, validity: StepValidity, waypoints: np.n
             reason = f"waypoint {i} invalid ({r.reason})"
             break
         if i and not space.si.checkMotion(states[i - 1], states[i]):
-            reason = f"motion from waypoint {i - 1} to {i} invalid"
+            why = _motion_failure(space, validity, waypoints[i - 1], waypoints[i])
+            reason = f"motion from waypoint {i - 1} to {i} invalid ({why})"
             break
     stats = {
         "time": time.perf_counter() - t0,
@@ -350,6 +364,18 @@ def check_fixed_path(space: StanceSpace, validity: StepValidity, waypoints: np.n
     }
     ok = not reason
     return StepOutcome(ok, waypoints if ok else np.empty((0, space.robot.nv)), stats, reason)
+
+
+def _motion_failure(space: StanceSpace, validity: StepValidity, xa: np.ndarray, xb: np.ndarray) -> str:
+    """Why a motion fails: the first projected point between ``xa`` and ``xb`` that is invalid."""
+    for t in np.linspace(0.0, 1.0, 21)[1:-1]:
+        x = space.project((1 - t) * xa + t * xb)
+        if x is None:
+            return f"projection failed at {t:.2f}"
+        r = validity.check(q_from_x(x))
+        if not r.ok:
+            return f"at {t:.2f}: {r.reason}"
+    return "the constrained interpolation leaves the manifold"
 
 
 def shortcut(space: StanceSpace, waypoints: np.ndarray, *, rng: np.random.Generator, attempts: int = 30) -> np.ndarray:

@@ -118,6 +118,29 @@ class Terrain:
             d["offsets"] = [round(float(o), 12) for o in self.ladder.offsets]
         return d
 
+    def surface_friction(self, surface: str) -> float:
+        """Friction coefficient of a surface by name (``"ground"``, ``"rung 3"``).
+
+        Raises:
+            ConfigError: A rung that the terrain does not have.
+        """
+        if surface == "ground":
+            return float(self.ground_friction)
+        if self.ladder is not None and surface.startswith("rung "):
+            i = int(surface.split()[1])
+            if 0 <= i < len(self.ladder.rungs):
+                return float(self.ladder.rungs[i].friction)
+        raise ConfigError(f"terrain: no surface {surface!r} on this {self.kind} terrain")
+
+    def friction_at(self, point) -> float:
+        """Friction of the surface a contact at ``point`` [m] is on: the nearest rung, or the ground
+        for a point within 5 cm of it."""
+        p = np.asarray(point, dtype=float)
+        if self.ladder is None or p[2] < 0.05:
+            return float(self.ground_friction)
+        rung = min(self.ladder.rungs, key=lambda r: float(np.linalg.norm((p - r.center)[[0, 2]])))
+        return float(rung.friction)
+
     @property
     def fingerprint(self) -> str:
         """Hex digest of the drawn geometry: equal for the same config and seed."""

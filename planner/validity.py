@@ -243,6 +243,8 @@ class StepValidity:
         r = self._check(q)
         if not r.ok:
             key = r.reason.split(":")[0]
+            if key == "equilibrium" and "(" in r.reason:  # name the binding kind and contact
+                key += " (" + " ".join(r.reason.split("(", 1)[1].rstrip(")").split()[:2]) + ")"
             self.failures[key] = self.failures.get(key, 0) + 1
         return r
 

@@ -37,6 +37,7 @@ import pinocchio as pin
 from natmo.primitives.posture import PostureResult, ViaPoint, optimize_postures
 
 from natmo.errors import ConfigError, InfeasibleError, ProjectionError
+from natmo.robot.coordinates import Joints
 from natmo.robot import CoM, CoordinateSet, Equilibrium, Robot, Stance, coordinates_for, make_contact, project
 
 __all__ = [
@@ -93,6 +94,8 @@ class ClimbingParams:
         clearance_tries: Factors on ``hand_clearance``/``foot_clearance`` and ``lift`` tried in
             turn until every via point passes the planner's validity test (collisions with the
             rungs, the swinging sole's clearance; see :func:`check_clearance`).
+        rung_margin: The clearance test sees every rung this much thicker [m], so that the
+            primitive keeps clear of the rungs of uneven ladders once adapted to them.
     """
 
     foot_rung: int = 0
@@ -112,6 +115,7 @@ class ClimbingParams:
     start: tuple[tuple[str, int], ...] | None = None
     to: int | None = None
     clearance_tries: tuple[float, ...] = (1.0, 0.5, 1.5)
+    rung_margin: float = 0.0
 
     def __post_init__(self):
         if not isinstance(self.via_points, int) or self.via_points < 3:
@@ -127,7 +131,9 @@ class ClimbingParams:
                 if name not in CLIMB_ORDER:
                     raise ConfigError(f"climbing: start: unknown contact {name!r}; known: {list(CLIMB_ORDER)}")
                 if not isinstance(level, int) or level < GROUND or (level == GROUND and name.endswith("hand")):
-                    raise ConfigError(f"climbing: start.{name} must be a rung index >= 0 (feet: or ground), got {level!r}")
+                    raise ConfigError(
+                        f"climbing: start.{name} must be a rung index >= 0 (feet: or ground), got {level!r}"
+                    )
             if not isinstance(self.to, int) or self.to < 0:
                 raise ConfigError(f"climbing: to must be a rung index >= 0, got {self.to!r}")
 
@@ -255,7 +261,8 @@ def move_configurations(robot: Robot, ladder, *, limb: str, params: ClimbingPara
     """Start and end stances of a stated move (``params.start``, ``params.to``) and a configuration on each.
 
     With ``terrain``, each configuration must also be free of collisions with the ladder (the start
-    is projected with the CoM over the feet, then 5 and 10 cm behind them, until one is).
+    is projected with the CoM over the feet, then 5 and 10 cm behind them, from half sitting and
+    from a knee lifted for each foot up on a rung, until one is).
 
     Returns:
         ``(start_stance, q_start, end_stance, q_end, rungs)`` with ``rungs`` mapping each contact
@@ -276,11 +283,18 @@ def move_configurations(robot: Robot, ladder, *, limb: str, params: ClimbingPara
     preset = _LIMB_PRESET[limb]
     idx = robot.joint_indices(preset[0])
     first = None
-    for back in (None, 0.0, 0.05, 0.10):
+    guesses = [_initial_guess(robot, st0)]
+    for foot in FEET:  # the same with one knee lifted (another IK branch of a leg up on a rung)
+        if start.get(foot, GROUND) > GROUND:
+            g = guesses[0].copy()
+            leg = robot.joint_indices(_LIMB_PRESET[foot][0])
+            g[7 + leg] = np.clip(_LIMB_PRESET[foot][1], robot.lower[leg], robot.upper[leg])
+            guesses.append(g)
+    for guess, back in [(g, b) for g in guesses for b in (None, 0.0, 0.05, 0.10)]:
         try:
-            q0 = _balanced(robot, _initial_guess(robot, st0), st0, start, back)
+            q0 = _balanced(robot, guess, st0, start, back)
         except InfeasibleError:
-            if back is None:
+            if back is None and guess is guesses[0]:
                 raise
             continue
         seed = q0.copy()
@@ -308,10 +322,19 @@ def _collision_free(robot: Robot, terrain, stance: Stance, rungs):
     return lambda q: validity.check(q).ok
 
 
+def dilated(terrain, margin: float):
+    """The terrain with every rung ``margin`` [m] thicker (same axes): a safety margin for clearance tests."""
+    from dataclasses import replace
+
+    lad = terrain.ladder
+    rungs = tuple(replace(r, radius=r.radius + margin) for r in lad.rungs)
+    return replace(terrain, ladder=replace(lad, rungs=rungs))
+
+
 def _checker(robot: Robot, terrain):
     from natmo.planner.validity import CollisionChecker
 
-    key = (robot.model_hash, terrain.fingerprint)
+    key = (robot.model_hash, terrain.fingerprint, tuple(r.radius for r in terrain.ladder.rungs))
     if key not in _checkers:
         _checkers[key] = CollisionChecker(robot, terrain)
     return _checkers[key]
@@ -370,6 +393,8 @@ def climbing_step(
     params = params or ClimbingParams()
     if limb not in CLIMB_ORDER:
         raise ConfigError(f"climbing: limb must be one of {list(CLIMB_ORDER)}, got {limb!r}")
+    if terrain is not None and params.rung_margin > 0:
+        terrain = dilated(terrain, params.rung_margin)
     if params.start is None:
         stage = CLIMB_ORDER.index(limb)
         cycle = cycle_configurations(robot, ladder, params=params)
@@ -401,7 +426,7 @@ def _optimize_move(
     robot, params: ClimbingParams, limb: str, moving: Stance, q0, q1, st1: Stance, factor, admissible, free_start=False
 ):
     """Via points of the free limb's arc (clearances scaled by ``factor``) and their posture optimization."""
-    cs = coordinates_for(robot, moving, arms="pose")
+    cs = _move_coordinates(robot, moving, limb)
     eta0, eta1 = cs.value(q0), cs.value(q1)
     short = {"left_hand": "lh", "right_hand": "rh", "left_foot": "lf", "right_foot": "rf"}[limb]
     pos_idx = cs.indices([f"{short}_x", f"{short}_y", f"{short}_z"])
@@ -417,9 +442,7 @@ def _optimize_move(
         s = t / params.duration
         w = s**3 * (10 - 15 * s + 6 * s**2)
         eta = eta0 + (eta1 - eta0) * w
-        eta[pos_idx] = limb_arc(
-            m0.translation, m1.translation, s, clearance=clearance, lift=lift, liftoff=limb in FEET
-        )
+        eta[pos_idx] = limb_arc(m0.translation, m1.translation, s, clearance=clearance, lift=lift, liftoff=limb in FEET)
         rot = pin.exp3(pin.log3(m0.rotation.T @ m1.rotation) * w)
         eta[rot_idx] = pin.rpy.matrixToRpy(m0.rotation @ rot)
         vps.append(ViaPoint(float(t), moving, cs, eta, f"move_{limb}"))
@@ -435,6 +458,23 @@ def _optimize_move(
         admissible=None if admissible is None else admissible.__call__,
     )
     return vps, res
+
+
+def _move_coordinates(robot: Robot, moving: Stance, limb: str) -> CoordinateSet:
+    """The mode's coordinates (:func:`~natmo.robot.coordinates_for`, free hands by their pose), except
+    that a free hand that is not the moving limb is described by its arm's joints: it keeps its
+    posture relative to the body instead of its place in the world."""
+    items, done = [], set()
+    for item in coordinates_for(robot, moving, arms="pose").items:
+        frame = getattr(item, "frame", None)
+        hand = next((h for h in ("left_hand", "right_hand") if robot.contact_spec(h).frame == frame), None)
+        if hand is not None and hand != limb and hand not in moving:
+            if hand not in done:
+                items.append(Joints(f"{hand.split('_')[0]}_arm"))
+                done.add(hand)
+            continue
+        items.append(item)
+    return CoordinateSet(robot, items)
 
 
 def check_clearance(

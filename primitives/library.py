@@ -66,7 +66,7 @@ PRIMITIVE_FORMAT = "natmo-primitive"
 PRIMITIVE_VERSION = 1
 # Revision of the builders' algorithms: bump it when a change to the optimization should make
 # every library file out of date (the spec digest covers the spec and its resolved parameters).
-BUILD_REVISION = 3
+BUILD_REVISION = 4
 
 
 def build_digest(spec: PrimitiveSpec) -> str:

@@ -475,6 +475,15 @@ def _solve_momentum_balanced(s: _ViaSolver, idx, lo, hi, reg: float, max_iter: i
     kept = [x for x in candidates if good(x)]
     if admissible is not None:  # a balanced optimum that collides: back off toward an admissible point
         kept += _back_off(candidates, [a for a in (x0, x_nom) if good(a)], margin, good)
+        for frac in (0.2, 0.5, 1.0):  # nothing admissible yet: step each variable toward its bounds
+            if kept:
+                break
+            for i in range(len(idx)):
+                for bound in (lo, hi):
+                    x = x0.copy()
+                    x[i] += frac * (bound[i] - x0[i])
+                    if good(x):
+                        kept.append(x)
     if kept:
         best = min(kept, key=cost)
         s.eta[idx] = best

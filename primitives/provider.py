@@ -21,7 +21,7 @@ ladder_right_foot_up        right foot one rung up, the left foot on the same ru
 ladder_left_foot_up         left foot one rung up, to the right foot's rung
 ==========================  =================================================================
 
-On the ground a foot's step uses ``walk_step_<side>``. ``add`` steps get the primitive's swing;
+On the ground with no hand holding, a foot's step uses ``walk_step_<side>``. ``add`` steps get the primitive's swing;
 ``remove`` steps (weight shifts) the part before its swing where it has one (the walking steps),
 else no primitive. A step with no matching primitive gets None, the planner falls back to its
 interpolated stand-in and counts the step (``plan.stats["nominal"]``).
@@ -49,6 +49,7 @@ from natmo.errors import ProjectionError
 if TYPE_CHECKING:
     from natmo.planner import StepContext
     from natmo.primitives.library import Primitive, PrimitiveLibrary
+
     from natmo.robot import Robot
 
 __all__ = ["PrimitiveNominalPath", "library_provider", "primitive_for_step", "step_signature", "warp_path"]
@@ -114,7 +115,8 @@ def primitive_for_step(ctx: StepContext, library: PrimitiveLibrary | None = None
     Ladder ``add`` steps: the climbing primitive of ``library`` with the step's signature.
     """
     side, _, limb = ctx.contact.partition("_")
-    if limb == "foot" and ctx.target == "ground" and (ctx.source in (None, "ground")):
+    walking = not any(n.endswith("hand") for n in ctx.stance.names)
+    if limb == "foot" and ctx.target == "ground" and ctx.source in (None, "ground") and walking:
         return f"walk_step_{side}"
     if library is None:
         return None
@@ -163,6 +165,7 @@ def warp_path(
     warped joint values; the planner projects again).
     """
     from natmo.planner.constraint import q_from_x, x_from_q
+
     from natmo.robot import CoordinateSet, FramePosition, project
 
     transform = ctx.stance[anchor].pose * anchor_pose.inverse()
@@ -188,9 +191,9 @@ def warp_path(
         q = q_from_x(x[k])
         try:
             if coords is None:
-                q = project(robot, q, ctx.stance).q
+                q = project(robot, q, ctx.stance, limit_margin=0.01).q
             else:
-                q = project(robot, q, ctx.stance, coordinates=coords, targets=arc[k]).q
+                q = project(robot, q, ctx.stance, coordinates=coords, targets=arc[k], limit_margin=0.01).q
         except ProjectionError:
             pass
         out.append(q)

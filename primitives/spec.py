@@ -24,7 +24,8 @@ and :class:`~natmo.primitives.climbing.ClimbingParams`):
   name or path; its rungs are made even), ``foot_rung``, ``hand_offset``, ``grasp_pitch_deg``,
   ``hand_width``, ``foot_width``, ``duration``, ``via_points``, ``hand_clearance``,
   ``foot_clearance``, ``lift``, ``start`` (the move's start stance: contact -> rung index or
-  ``ground``; a hand left out is free) and ``to`` (the moving limb's target rung); objective keys ``momentum_vars``, ``bounds``, ``regularization``.
+  ``ground``; a hand left out is free) and ``to`` (the moving limb's target rung); objective
+  keys ``momentum_vars``, ``bounds``, ``regularization``.
 * reaching: free-form ``parameters`` and ``objective`` mappings, read by the reaching builder
   (``natmo.primitives.reaching``); only ``via_points`` is checked here.
 

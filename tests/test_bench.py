@@ -33,7 +33,9 @@ def test_tiny_suite_writes_every_output(tiny_results):
         ("1", "primitive"),
         ("1", "uniform"),
     ]
-    assert all(float(r["samples"]) >= 1 and float(r["joint_travel_legs"]) > 0 for r in table)
+    assert all(float(r["joint_travel_legs"]) > 0 for r in table)
+    # uniform sampling draws; the prior may find its primitive's path valid as it is (0 samples)
+    assert all(float(r["samples"]) >= 1 for r in table if r["sampler"] == "uniform")
     db = sqlite3.connect(out / "ompl.db")
     planners = {name for (name,) in db.execute("SELECT name FROM plannerConfigs")}
     n_runs = db.execute("SELECT COUNT(*) FROM runs").fetchone()[0]

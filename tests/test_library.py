@@ -20,6 +20,10 @@ NAMES = {
     "ladder_right_hand_up",
     "ladder_left_foot_up",
     "ladder_right_foot_up",
+    "ladder_right_hand_grasp",
+    "ladder_left_hand_grasp",
+    "ladder_right_foot_onto",
+    "ladder_left_foot_onto",
 }
 
 

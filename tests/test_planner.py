@@ -301,6 +301,23 @@ def test_stock_prm_with_prior_valid_state_sampler(robot, flat_plan):
     cc = CollisionChecker(robot, load_terrain("flat"))
     problem = next(p for p in step_problems(flat_plan, robot) if p.step.change.kind == "add")
     run = stock_step(problem, robot, cc, planner="PRM", time_limit=5.0, sampler="primitive", seed=0)
-    assert run["success"] and run["samples"] >= 1
+    assert run["success"]  # (PRM may solve on its direct start-goal edge before its roadmap draws)
+    # the valid state sampler PRM is given: draws from the natmo sampler, returns valid states on the stance
+    from natmo.planner.constraint import StanceSpace, q_from_x, x_from_q
+    from natmo.planner.samplers import PriorSampler
+    from natmo.planner.step_planner import NatmoValidStateSampler, _set_validity
+    from natmo.planner.validity import StepValidity
+
+    space = StanceSpace(robot, problem.stance, base_box=problem.base_box)
+    validity = StepValidity(robot, cc, problem.stance, surfaces=problem.surfaces, swing=problem.swing)
+    _set_validity(space, validity)
+    sampler = PriorSampler(np.array([x_from_q(q) for q in problem.step.path]), space.low, space.high)
+    vs = NatmoValidStateSampler(space.si, space, sampler, validity, np.random.default_rng(0), attempts=100)
+    state = space.space.allocState()
+    assert vs.sample(state) and sampler.drawn >= 1
+    q = q_from_x(space.x(state))
+    assert validity.check(q).ok and np.abs(problem.stance.error(robot, q)).max() < 1e-5
+    del state
+    space.clear()
     again = resolve_step(problem, robot, cc, sampler="uniform", seed=0, time_limit=5.0, max_samples=50)
     assert again["step"] == problem.index and again["samples"] <= 50

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from natmo.planner import PlannerOptions, load_terrain, plan_sequence
 from natmo.planner.sequence import StepContext
 from natmo.primitives.library import PrimitiveLibrary
 from natmo.primitives.provider import library_provider, primitive_for_step, step_signature, warp_path
 from natmo.primitives.spec import builtin_specs, load_spec
+
 from natmo.robot import Robot, Stance
 
 
@@ -48,18 +48,24 @@ CASES = [
 
 
 @pytest.mark.parametrize(("contact", "source", "target", "other", "expected"), CASES)
-def test_each_step_kind_gets_the_primitive_of_its_contact_change(robot, library, contact, source, target, other, expected):
+def test_each_step_kind_gets_the_primitive_of_its_contact_change(
+    robot, library, contact, source, target, other, expected
+):
     pair = ("left_" if contact.startswith("right") else "right_") + contact.split("_")[1]
     surfaces = {} if other is None else {pair: other}
     ctx = _ctx(robot, "add", contact, target, source, surfaces)
-    if expected.startswith("ladder_"):  # the shipped spec states this move, whether or not it built
-        specs = {p.stem: load_spec(p) for p in builtin_specs()}
-        assert expected in specs
-    name = primitive_for_step(ctx, library)
-    if expected in library:
-        assert name == expected
-    else:  # its build failed: no stand-in from another move
-        assert name is None
+    assert primitive_for_step(ctx, library) == expected
+
+
+def test_every_ladder_primitive_builds_balanced_and_clear_of_the_rungs(library):
+    ladder = [n for n in library.names() if n.startswith("ladder_")]
+    assert len(ladder) == 8
+    for name in ladder:
+        prim = library.get(name)
+        assert prim.success, (name, prim.stats.get("failures"))
+        assert prim.cost["min_margin"] >= 0.0 and prim.cost["end_margin"] >= 0.0, name
+        assert prim.cost["via_points_refused_by_planner"] == 0, name
+        assert prim.cost["max_contact_error"] < 1e-6, name
 
 
 def test_signatures_and_steps_without_a_matching_primitive(robot, library):
@@ -79,7 +85,13 @@ def test_warped_path_keeps_the_step_ends_and_the_primitive_shape(robot, library)
     stance = Stance.from_configuration(robot, prim.path[0], ["left_foot", "left_hand", "right_hand"])
     ctx = StepContext(3, "add", "right_foot", "rung 0", stance, q0, prim.path[-1], "ground", {})
     path = warp_path(
-        robot, prim.path, prim.times, anchor=prim.anchor_contact, anchor_pose=prim.anchor_pose, ctx=ctx, limb="right_foot"
+        robot,
+        prim.path,
+        prim.times,
+        anchor=prim.anchor_contact,
+        anchor_pose=prim.anchor_pose,
+        ctx=ctx,
+        limb="right_foot",
     )
     assert terrain.ladder is not None
     np.testing.assert_allclose(path[0], q0)

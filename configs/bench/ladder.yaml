@@ -8,7 +8,7 @@ family:
   uneven: [0.0, 0.05]
   spacing: [0.25, 0.35]
   inclination_deg: [70.0, 90.0]
-samplers: [primitive, uniform, fixed]
+samplers: [primitive, interpolated, uniform, fixed]
 time_limit: 10.0
 total_time: 60.0
 max_samples: 2000

@@ -2,15 +2,16 @@
 # the left foot moves one rung up, to the right foot's rung.
 # The free limb follows an arc that lifts it off its support, backs it away from the ladder and
 # brings it in over its target; L^T L is minimized at each via point over (com_x, com_z, body
-# pitch, waist pitch) under static equilibrium with friction at every contact, and every via
-# point must pass the step planner's collision and swing-clearance test (a constraint).
+# pitch, waist pitch), near the nominal blend of the two stances, under static equilibrium with
+# friction at every contact; every via point must pass the step planner's collision and
+# swing-clearance test (a constraint).
 format: 1
 name: ladder_left_foot_up
 kind: climbing
 parameters:
   limb: left_foot
   terrain: ladder          # the shipped ladder, rungs made even
-  start: {right_hand: 4, left_hand: 4, right_foot: 1, left_foot: 0}   # rung index or ground; a hand left out is free
+  start: {right_hand: 3, left_hand: 3, right_foot: 1, left_foot: 0}   # rung index or ground; a hand left out is free
   to: 1                    # the moving limb's target rung
   grasp_pitch_deg: -60.0   # grasp frames pitched about the rung axis [deg]
   hand_width: 0.50         # [m]
@@ -19,3 +20,6 @@ parameters:
   via_points: 30
 objective:
   momentum_vars: [com_x, com_z, body_pitch, CHEST_JOINT1]
+  # weight of |x - x_nominal|^2 [(kg m^2/s)^2 per unit^2]: L^T L trades evenly with staying near
+  # the smooth nominal blend (an offset of ~5 cm costs ~1)
+  regularization: 300.0

@@ -2,8 +2,9 @@
 # the left hand moves one rung up, to the right hand's rung.
 # The free limb follows an arc that lifts it off its support, backs it away from the ladder and
 # brings it in over its target; L^T L is minimized at each via point over (com_x, com_z, body
-# pitch, waist pitch) under static equilibrium with friction at every contact, and every via
-# point must pass the step planner's collision and swing-clearance test (a constraint).
+# pitch, waist pitch), near the nominal blend of the two stances, under static equilibrium with
+# friction at every contact; every via point must pass the step planner's collision and
+# swing-clearance test (a constraint).
 format: 1
 name: ladder_left_hand_up
 kind: climbing
@@ -19,3 +20,6 @@ parameters:
   via_points: 30
 objective:
   momentum_vars: [com_x, com_z, body_pitch, CHEST_JOINT1]
+  # weight of |x - x_nominal|^2 [(kg m^2/s)^2 per unit^2]: L^T L trades evenly with staying near
+  # the smooth nominal blend (an offset of ~5 cm costs ~1)
+  regularization: 300.0

@@ -64,7 +64,11 @@ def register(sub) -> None:
     p.add_argument("--backend", default="local", help="local or ray (default: local)")
     p.add_argument("--address", default=None, help="Ray cluster address (with --backend ray)")
     p.add_argument("--seeds", type=int, default=None, help="only the first N seeds of the suite")
-    p.add_argument("--library", default=None, help="primitive-library folder for the prior (default: none)")
+    p.add_argument(
+        "--library",
+        default=None,
+        help="primitive-library folder for the prior (default: the cache, built there when missing)",
+    )
     p.set_defaults(func=_cmd_bench)
     p = sub.add_parser("report", help="the paper's claims reproduced with numbers: Markdown and one HTML page")
     p.add_argument("--out", default="natmo-report", help="output folder (default: natmo-report)")

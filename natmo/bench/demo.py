@@ -7,8 +7,9 @@ course), it
    ``$NATMO_CACHE/primitives/<robot hash>``; ``~/.cache/natmo`` by default);
 2. plans each terrain (the ladder: onto rung 2 by default) with the primitive prior and with
    uniform sampling, under the same budgets (3000 samples per step, which binds before the 30 s
-   per-step limit on these machines, and 200 s per plan);
-3. validates every Plan in MuJoCo physics (video where rendering is available);
+   per-step limit on these machines, and 200 s per plan), and validates every Plan in MuJoCo
+   physics (video where rendering is available) -- the runs are independent and share the
+   machine's cores (:func:`natmo.parallel.run_tasks`), so the wall time is that of the longest;
 4. writes a report folder: ``summary.md`` (time, samples, success, motion quality, validation),
    ``summary.json``, plots, the Plan files and the videos,
 
@@ -18,8 +19,8 @@ and prints where the report is, with progress output throughout.
 from __future__ import annotations
 
 import json
+import os
 import time
-from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -71,12 +72,10 @@ def run_demo(
         video: Write a video of each validation where rendering works.
         library: Primitive-library folder (default: the cache).
     """
-    from natmo.bench.metrics import plan_metrics
-    from natmo.envs.validation import validate
     from natmo.io import read_yaml
-    from natmo.planner import PlannerOptions, load_terrain, plan_sequence
+    from natmo.parallel import run_tasks
+    from natmo.planner import load_terrain
     from natmo.planner.terrain import builtin_terrain
-    from natmo.primitives.provider import library_provider
     from natmo.robot import Robot
 
     t_start = time.perf_counter()
@@ -84,89 +83,115 @@ def run_demo(
     out.mkdir(parents=True, exist_ok=True)
     robot = Robot.load("hrp2")
     _say(f"natmo demo: robot {robot.config.name} ({robot.mass:.1f} kg, {robot.n_joints} joints), seed {seed}")
-    _say("[1/4] primitive library")
+    _say("[1/3] primitive library")
     t0 = time.perf_counter()
     lib, statuses = build_library(robot, folder=None if library is None else Path(library))
     _say(f"    {len(lib.names())} primitives ready in {time.perf_counter() - t0:.1f} s ({lib.folder})")
-    provider = library_provider(lib)
-    options = replace(PlannerOptions(), max_samples=max_samples)
     ladder_cfg = read_yaml(builtin_terrain("ladder"), what="terrain config file")
     ladder_cfg.setdefault("goal", {})["climb_rungs"] = climb
     terrains = {"ladder": load_terrain(ladder_cfg, seed=seed), "flat": load_terrain("flat", seed=seed)}
     lad = terrains["ladder"].ladder
     _say(
-        "[2/4] terrains: uneven ladder, rung offsets "
+        "[2/3] terrains: uneven ladder, rung offsets "
         + ", ".join(f"{100 * o:+.1f}" for o in lad.offsets)
         + f" cm, climb {terrains['ladder'].climb_rungs} rungs; flat course of {terrains['flat'].goal_distance:g} m"
     )
-    runs: list[dict[str, Any]] = []
-    _say("[3/4] planning")
-    for tname, terrain in terrains.items():
-        for sampler in samplers:
-            t0 = time.perf_counter()
-            row: dict[str, Any] = {"terrain": tname, "sampler": sampler}
-            try:
-                plan = plan_sequence(
-                    terrain,
-                    robot=robot,
-                    sampler=sampler,
-                    time_limit=time_limit,
-                    total_time=total_time,
-                    seed=seed,
-                    options=options,
-                    nominal=provider if sampler != "uniform" else None,
-                    progress=lambda i, s: print(
-                        f"      step {i:2d}: {s.change.kind} {s.change.name} ({s.change.target})"
-                        f"  {s.stats.get('samples', 0)} samples",
-                        flush=True,
-                    ),
-                )
-            except Exception as exc:  # noqa: BLE001 -- a failed plan is a result of the demo
-                row.update(success=False, error=f"{type(exc).__name__}: {exc}", time_s=time.perf_counter() - t0)
-                _say(f"    {tname} / {sampler}: FAILED ({row['error']})")
-                runs.append(row)
-                continue
-            path = plan.save(out / "plans" / f"{tname}_{sampler}.plan.json")
-            row.update(
-                success=True,
-                time_s=time.perf_counter() - t0,
-                steps=len(plan.steps),
-                samples=int(plan.stats.get("samples", 0)),
-                validity_checks=int(plan.stats.get("validity_checks", 0)),
-                plan=str(path.relative_to(out)),
-                **plan_metrics(plan, robot),
-            )
-            _say(f"    {tname} / {sampler}: {row['steps']} steps, {row['samples']} samples, {row['time_s']:.1f} s")
-            row["_plan"] = plan
-            runs.append(row)
-    _say("[4/4] validation in MuJoCo")
-    for row in runs:
-        plan = row.pop("_plan", None)
-        if plan is None:
-            row["validated"] = None
-            continue
-        vpath = out / "videos" / f"{row['terrain']}_{row['sampler']}.mp4" if video else None
-        t0 = time.perf_counter()
-        report = validate(plan, robot=robot, video=vpath, print_report=False)
-        row.update(
-            validated=bool(report.success),
-            validation_failures="; ".join(report.failures),
-            base_rise=report.base_rise,
-            foot_slip=report.foot_slip,
-            max_tracking_error=max(report.tracking_error, default=0.0),
-            video=str(report.video.relative_to(out)) if report.video else "",
-            video_message=report.video_message,
-            validation_s=time.perf_counter() - t0,
-        )
-        _say(
-            f"    {row['terrain']} / {row['sampler']}: {'success' if report.success else 'FAILED'}"
-            f" (base rise {report.base_rise:+.2f} m, max tracking error {row['max_tracking_error']:.3f} rad)"
-            + ("" if report.success else f" -- {row['validation_failures'][:160]}")
-        )
+    tasks = [
+        {
+            "terrain_name": tname,
+            "terrain": terrain.to_dict(),
+            "sampler": sampler,
+            "seed": seed,
+            "time_limit": time_limit,
+            "total_time": total_time,
+            "max_samples": max_samples,
+            "library": str(lib.folder),
+            "out": str(out),
+            "video": video,
+        }
+        for tname, terrain in terrains.items()
+        for sampler in samplers
+    ]
+    workers = max(1, min(len(tasks), os.cpu_count() or 1))
+    _say(f"[3/3] planning and validation in MuJoCo: {len(tasks)} runs on {workers} processes")
+    runs = []
+    for task, res in zip(tasks, run_tasks(_demo_run, tasks, workers=workers, desc="natmo demo"), strict=True):
+        row = res.value if res.ok else {
+            "terrain": task["terrain_name"], "sampler": task["sampler"], "success": False, "error": res.error,
+        }  # fmt: skip
+        runs.append(row)
+        _say_row(row)
     total = time.perf_counter() - t_start
     _write_report(out, runs, seed=seed, total=total, library=lib, statuses=statuses)
     _say(f"natmo demo finished in {total:.0f} s; report: {(out / 'summary.md').resolve()}")
     return out
+
+
+def _demo_run(task: dict[str, Any]) -> dict[str, Any]:
+    """One demo run (a top-level function for :func:`natmo.parallel.run_tasks`): plan, then validate."""
+    from natmo.bench.metrics import plan_metrics
+    from natmo.envs.validation import validate
+    from natmo.planner import PlannerOptions, plan_sequence
+    from natmo.planner.terrain import terrain_from_dict
+    from natmo.robot import Robot
+
+    robot = Robot.load("hrp2")
+    terrain = terrain_from_dict(task["terrain"])
+    tname, sampler, out = task["terrain_name"], task["sampler"], Path(task["out"])
+    row: dict[str, Any] = {"terrain": tname, "sampler": sampler}
+    t0 = time.perf_counter()
+    try:
+        plan = plan_sequence(
+            terrain,
+            robot=robot,
+            sampler=sampler,
+            time_limit=task["time_limit"],
+            total_time=task["total_time"],
+            seed=task["seed"],
+            library=task["library"],
+            options=PlannerOptions(max_samples=task["max_samples"]),
+        )
+    except Exception as exc:  # noqa: BLE001 -- a failed plan is a result of the demo
+        row.update(success=False, error=f"{type(exc).__name__}: {exc}", time_s=time.perf_counter() - t0)
+        return row
+    path = plan.save(out / "plans" / f"{tname}_{sampler}.plan.json")
+    row.update(
+        success=True,
+        time_s=time.perf_counter() - t0,
+        steps=len(plan.steps),
+        samples=int(plan.stats.get("samples", 0)),
+        validity_checks=int(plan.stats.get("validity_checks", 0)),
+        steps_without_primitive=int(plan.stats.get("steps_without_primitive", 0)),
+        plan=str(path.relative_to(out)),
+        **plan_metrics(plan, robot),
+    )
+    vpath = out / "videos" / f"{tname}_{sampler}.mp4" if task["video"] else None
+    t0 = time.perf_counter()
+    report = validate(plan, robot=robot, video=vpath, print_report=False)
+    row.update(
+        validated=bool(report.success),
+        validation_failures="; ".join(report.failures),
+        base_rise=report.base_rise,
+        foot_slip=report.foot_slip,
+        max_tracking_error=max(report.tracking_error, default=0.0),
+        video=str(report.video.relative_to(out)) if report.video else "",
+        video_message=report.video_message,
+        validation_s=time.perf_counter() - t0,
+    )
+    return row
+
+
+def _say_row(row: dict[str, Any]) -> None:
+    name = f"    {row['terrain']} / {row['sampler']}"
+    if not row.get("success"):
+        _say(f"{name}: plan FAILED ({row.get('error')})")
+        return
+    _say(
+        f"{name}: {row['steps']} steps, {row['samples']} samples, planned in {row['time_s']:.1f} s; MuJoCo: "
+        + ("success" if row["validated"] else "FAILED")
+        + f" (base rise {row['base_rise']:+.2f} m, max tracking error {row['max_tracking_error']:.3f} rad)"
+        + ("" if row["validated"] else f" -- {row['validation_failures'][:160]}")
+    )
 
 
 _COLUMNS = (

@@ -26,8 +26,10 @@ __all__ = ["MOTION_METRICS", "path_derivatives", "plan_metrics"]
 
 #: Metric names a benchmark row may carry (suites may select among them).
 MOTION_METRICS = tuple(c for c in RESULT_COLUMNS if c.startswith(("joint_travel", "torque", "ang_mom"))) + (
+    "still_limb_travel",
     "nominal_distance",
 )
+_LIMBS = {"left_hand": "left_arm", "right_hand": "right_arm", "left_foot": "left_leg", "right_foot": "right_leg"}
 
 
 def path_derivatives(robot: Robot, path: np.ndarray, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -54,6 +56,10 @@ def path_derivatives(robot: Robot, path: np.ndarray, times: np.ndarray) -> tuple
 def plan_metrics(plan: Plan, robot: Robot, *, solver: str = "daqp") -> dict[str, float]:
     """Joint travel per group, integral tau^T tau [N^2 m^2 s], peak/mean |L| [kg m^2/s], nominal distance.
 
+    ``still_limb_travel`` [rad] sums, over the steps, the joint travel of the arms and legs other
+    than the one whose contact the step changes: the motion of the limbs that keep their contact
+    (the needless motion a prior should reduce).
+
     Joint travel and the |L| statistics are :mod:`natmo.metrics`' (shared with the RL baseline); the
     mean of |L| is weighted by time. The torque integral uses the trapezoid rule on the Plan's stamps.
 
@@ -62,6 +68,7 @@ def plan_metrics(plan: Plan, robot: Robot, *, solver: str = "daqp") -> dict[str,
     nominal path); NaN when no step reports it.
     """
     travel = {f"joint_travel_{k}": 0.0 for k in LIMB_GROUPS}
+    still = 0.0
     torque_integral = 0.0
     momenta, weights, nominal = [], [], []
     for step in plan.steps:
@@ -70,6 +77,9 @@ def plan_metrics(plan: Plan, robot: Robot, *, solver: str = "daqp") -> dict[str,
             continue
         for k, value in limb_travel(path, robot).items():
             travel[k] += value
+        d = np.abs(np.diff(path[:, 7:], axis=0)).sum(axis=0)
+        moving = _LIMBS.get(step.change.name)
+        still += sum(float(d[robot.joint_indices(g)].sum()) for g in _LIMBS.values() if g != moving)
         v, a = path_derivatives(robot, path, times)
         dyn = ContactDynamics(robot, step.stance(robot), solver=solver)
         tau_sq = np.zeros(len(path))
@@ -93,6 +103,7 @@ def plan_metrics(plan: Plan, robot: Robot, *, solver: str = "daqp") -> dict[str,
     peak, mean = angular_momentum_stats(np.reshape(momenta, (-1, 3)), np.concatenate(weights) if weights else 1.0)
     return {
         **travel,
+        "still_limb_travel": still,
         "torque_integral": torque_integral,
         "ang_mom_peak": peak,
         "ang_mom_mean": mean,

@@ -51,6 +51,7 @@ def project(
     max_step: float = 0.5,
     coordinates: CoordinateSet | None = None,
     targets=None,
+    limit_margin: float = 0.0,
 ) -> ProjectionResult:
     """Project a configuration onto a stance.
 
@@ -66,6 +67,8 @@ def project(
             (e.g. ``CoordinateSet(robot, [CoM("xy")])`` with the CoM's target); solved together
             with the stance.
         targets: Target values of ``coordinates`` (its ``dim`` entries).
+        limit_margin: Keep the joints this far inside their limits [rad] (the planner keeps
+            0.01 so that OMPL's projections near a configuration stay within its bounds).
 
     Raises:
         ConfigurationError: q0 of the wrong size or with NaN.
@@ -73,7 +76,7 @@ def project(
     """
     model, data = robot.model, robot.data
     q = robot.check_q(q0, "q0").copy()
-    lo, hi = robot.lower, robot.upper
+    lo, hi = robot.lower + limit_margin, robot.upper - limit_margin
     q[7:] = np.clip(q[7:], lo, hi)
     if coordinates is not None:
         targets = np.asarray(targets, dtype=float)

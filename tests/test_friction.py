@@ -1,0 +1,53 @@
+"""Friction comes from the terrain: the planner's contacts, verify_plan and the errors that name it."""
+
+from __future__ import annotations
+
+import pytest
+from natmo.planner import PlannerOptions, load_terrain, plan_sequence, verify_plan
+from natmo.planner.terrain import terrain_from_dict
+
+from natmo.errors import ConfigError, InfeasibleError
+from natmo.robot import Robot
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return Robot.load("hrp2")
+
+
+def _ladder(friction: float, climb: int = 1):
+    t = load_terrain("ladder", seed=3)
+    src = dict(t.source)
+    src["goal"] = {"climb_rungs": climb}
+    src["ladder"] = {**src["ladder"], "friction": friction}
+    src["ground"] = {"friction": friction}
+    return terrain_from_dict({**t.to_dict(), "source": src})
+
+
+def test_surface_friction_by_name_and_position():
+    t = _ladder(0.3)
+    assert t.surface_friction("ground") == 0.3 and t.surface_friction("rung 2") == 0.3
+    assert t.friction_at(t.ladder.rungs[1].center) == 0.3 and t.friction_at([0.0, 0.0, 0.0]) == 0.3
+    with pytest.raises(ConfigError, match="rung 9"):
+        t.surface_friction("rung 9")
+
+
+def test_low_terrain_friction_makes_the_climb_infeasible_and_says_friction(robot):
+    options = PlannerOptions(max_samples=100)
+    with pytest.raises(InfeasibleError) as err:
+        plan_sequence(_ladder(0.05), robot=robot, sampler="interpolated", seed=3, time_limit=60.0,
+                      total_time=120.0, options=options)  # fmt: skip
+    assert any("friction" in f for f in err.value.failures), err.value.failures
+
+
+def test_a_plan_verified_on_a_slipperier_terrain_fails_its_equilibrium(robot):
+    options = PlannerOptions(max_samples=1000)
+    plan = plan_sequence(_ladder(0.8), robot=robot, sampler="interpolated", seed=3, time_limit=60.0,
+                         total_time=600.0, options=options)  # fmt: skip
+    assert verify_plan(plan, robot) == []
+    # the same motions on rungs and ground with friction 0.05: the feet would slip
+    plan.terrain = _ladder(0.05).to_dict()
+    problems = verify_plan(plan, robot)
+    assert problems and any("friction" in p for p in problems), problems[:3]
+    feet = [c for c in plan.steps[0].stance(robot, _ladder(0.05)).contacts if c.name.endswith("foot")]
+    assert feet and all(c.friction == 0.05 for c in feet)
