@@ -37,8 +37,8 @@ import pinocchio as pin
 from natmo.primitives.posture import PostureResult, ViaPoint, optimize_postures
 
 from natmo.errors import ConfigError, InfeasibleError, ProjectionError
-from natmo.robot.coordinates import Joints
 from natmo.robot import CoM, CoordinateSet, Equilibrium, Robot, Stance, coordinates_for, make_contact, project
+from natmo.robot.coordinates import Joints
 
 __all__ = [
     "ClimbingParams",
