@@ -378,7 +378,7 @@ def _try_move(s: _Search, contacts, q, limb: str, target: Target):
     cur = dict(contacts)
     previous = cur[limb].surface if limb in cur else None
     if limb in cur:  # remove step: weight off the limb within the current stance
-        q_t = _transition_remove(s, cur, q_cur, limb)
+        q_t = _transition_remove(s, cur, q_cur, limb, target)
         if q_t is None:
             return None, None
         step = _plan_step(s, cur, q_cur, q_t, ContactChange("remove", limb, None, cur[limb].surface), limb)
@@ -411,8 +411,13 @@ def _rng(s: _Search, *tags: int) -> np.random.Generator:
     return np.random.default_rng([s.rng_seed, len(s.steps), s.attempts, *tags])
 
 
-def _transition_remove(s: _Search, contacts, q, limb: str) -> np.ndarray | None:
-    """A configuration in the current stance, balanced without ``limb``."""
+def _transition_remove(s: _Search, contacts, q, limb: str, target: Target) -> np.ndarray | None:
+    """A configuration in the current stance, balanced without ``limb``.
+
+    First candidate: where the primitive of the coming move starts (the provider's
+    ``start_configuration``, when it has one), so that the move begins as its primitive does;
+    then the CoM over the remaining feet, over the remaining support, and plain projection.
+    """
     robot = s.robot
     stance = _stance(contacts)
     rest = {n: h for n, h in contacts.items() if n != limb}
@@ -420,6 +425,19 @@ def _transition_remove(s: _Search, contacts, q, limb: str) -> np.ndarray | None:
         return None
     check = _validity(s, contacts, balance=_stance(rest))
     check.min_margin = max(check.min_margin, s.options.transition_margin)
+    hint = getattr(s.nominal, "start_configuration", None) if s.sampler in ("primitive", "fixed") else None
+    if hint is not None:
+        surfaces = {n: h.surface for n, h in rest.items()}
+        source = contacts[limb].surface
+        ctx = StepContext(len(s.steps), "add", limb, target.surface, _stance(rest), q, q, source, surfaces)
+        q_hint = hint(ctx)
+        if q_hint is not None:
+            try:
+                q_t = project(robot, q_hint, stance, limit_margin=LIMIT_MARGIN).q
+            except ProjectionError:
+                q_t = None
+            if q_t is not None and check.check(q_t).ok:
+                return q_t
     feet = [h.contact.pose.translation for n, h in rest.items() if n in FEET]
     support = [h.contact.pose.translation for h in rest.values()]
     # CoM over the remaining feet first (the robust weight shift), then other compromises.

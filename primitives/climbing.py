@@ -83,6 +83,7 @@ class ClimbingParams:
         foot_clearance: How far a moving foot backs away from the ladder [m].
         lift: Extra height of a moving limb's arc above the straight line [m].
         momentum_vars: Coordinates minimizing ``L^T L`` under static equilibrium.
+        torque_vars: Coordinates minimizing the static ``tau^T tau`` first (eq. 10; none by default).
         bounds: Offsets ``(name, low, high)`` from nominal for the optimized coordinates [m, rad].
         regularization: See :func:`~natmo.primitives.posture.optimize_postures`.
         max_change: Largest change of an optimized coordinate between via points [m, rad].
@@ -109,6 +110,7 @@ class ClimbingParams:
     foot_clearance: float = 0.12
     lift: float = 0.03
     momentum_vars: tuple[str, ...] = DEFAULT_CLIMB_VARS
+    torque_vars: tuple[str, ...] = ()
     bounds: tuple[tuple[str, float, float], ...] = tuple((k, *v) for k, v in DEFAULT_CLIMB_BOUNDS.items())
     regularization: float = 1e-3
     max_change: float = 0.03
@@ -451,6 +453,7 @@ def _optimize_move(
         vps,
         q_init=q0,
         momentum_vars=params.momentum_vars,
+        torque_vars=params.torque_vars,
         bounds={n: (lo, hi) for n, lo, hi in params.bounds},
         equilibrium=True,
         regularization=params.regularization,

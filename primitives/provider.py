@@ -52,7 +52,14 @@ if TYPE_CHECKING:
 
     from natmo.robot import Robot
 
-__all__ = ["PrimitiveNominalPath", "library_provider", "primitive_for_step", "step_signature", "warp_path"]
+__all__ = [
+    "LibraryProvider",
+    "PrimitiveNominalPath",
+    "library_provider",
+    "primitive_for_step",
+    "step_signature",
+    "warp_path",
+]
 
 GROUND = -1
 
@@ -201,25 +208,54 @@ def warp_path(
     return np.array(out)
 
 
-def library_provider(library: PrimitiveLibrary, *, robot: Robot | None = None):
-    """A ``nominal`` provider for :func:`natmo.planner.plan_sequence` backed by ``library``."""
-    robot = robot if robot is not None else library.robot
+class LibraryProvider:
+    """A ``nominal`` provider for :func:`natmo.planner.plan_sequence` backed by a library.
 
-    def provide(ctx: StepContext) -> PrimitiveNominalPath | None:
-        name = primitive_for_step(ctx, library)
-        if name is None or name not in library:
+    Called with a step's :class:`~natmo.planner.StepContext`, it returns the matching primitive's
+    segment warped onto the step (:func:`warp_path`), or None. :meth:`start_configuration` tells
+    the planner where an ``add`` step's primitive starts, so that the weight shift before it ends
+    there.
+    """
+
+    def __init__(self, library: PrimitiveLibrary, robot: Robot | None = None):
+        self.library = library
+        self.robot = robot if robot is not None else library.robot
+
+    def _primitive(self, ctx: StepContext) -> Primitive | None:
+        name = primitive_for_step(ctx, self.library)
+        if name is None or name not in self.library:
             return None
-        prim = library.get(name)
+        prim = self.library.get(name)
         if not prim.success or prim.anchor_contact not in ctx.stance:
             return None
-        seg = _segment(prim, ctx.kind)
+        return prim
+
+    def __call__(self, ctx: StepContext) -> PrimitiveNominalPath | None:
+        prim = self._primitive(ctx)
+        seg = None if prim is None else _segment(prim, ctx.kind)
         if seg is None:
             return None
         limb = ctx.contact if ctx.kind == "add" else None
         path = warp_path(
-            robot, seg[0], seg[1], anchor=prim.anchor_contact, anchor_pose=prim.anchor_pose, ctx=ctx, limb=limb
+            self.robot, seg[0], seg[1], anchor=prim.anchor_contact, anchor_pose=prim.anchor_pose, ctx=ctx, limb=limb
         )
         first = ctx.stance.contacts[0]
-        return PrimitiveNominalPath(path, seg[1], first.name, first.pose.copy(), name)
+        return PrimitiveNominalPath(path, seg[1], first.name, first.pose.copy(), prim.name)
 
-    return provide
+    def start_configuration(self, ctx: StepContext) -> np.ndarray | None:
+        """The first configuration of the ``add`` step's primitive, moved rigidly to its anchor contact.
+
+        Not yet on the actual stance: the planner projects it and checks it as a transition.
+        """
+        prim = self._primitive(ctx)
+        if prim is None or prim.kind != "climbing":
+            return None
+        q = prim.path[0]
+        transform = ctx.stance[prim.anchor_contact].pose * prim.anchor_pose.inverse()
+        base = transform * pin.XYZQUATToSE3(q[:7])
+        return np.concatenate([pin.SE3ToXYZQUAT(base), q[7:]])
+
+
+def library_provider(library: PrimitiveLibrary, *, robot: Robot | None = None) -> LibraryProvider:
+    """A ``nominal`` provider for :func:`natmo.planner.plan_sequence` backed by ``library``."""
+    return LibraryProvider(library, robot)

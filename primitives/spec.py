@@ -25,7 +25,7 @@ and :class:`~natmo.primitives.climbing.ClimbingParams`):
   ``hand_width``, ``foot_width``, ``duration``, ``via_points``, ``hand_clearance``,
   ``foot_clearance``, ``lift``, ``start`` (the move's start stance: contact -> rung index or
   ``ground``; a hand left out is free) and ``to`` (the moving limb's target rung); objective
-  keys ``momentum_vars``, ``bounds``, ``regularization``.
+  keys ``torque_vars``, ``momentum_vars``, ``bounds``, ``regularization``.
 * reaching: free-form ``parameters`` and ``objective`` mappings, read by the reaching builder
   (``natmo.primitives.reaching``); only ``via_points`` is checked here.
 
@@ -72,7 +72,7 @@ _CLIMB_PARAMS = {
 }
 _OBJECTIVE = {
     "walking": {"torque_vars", "momentum_vars", "bounds", "regularization"},
-    "climbing": {"momentum_vars", "bounds", "regularization"},
+    "climbing": {"torque_vars", "momentum_vars", "bounds", "regularization"},
 }
 _INT_PARAMS = {"via_points", "foot_rung", "hand_offset", "to"}
 
@@ -144,8 +144,9 @@ class PrimitiveSpec:
         bounds = dict(DEFAULT_CLIMB_BOUNDS)
         bounds.update({k: tuple(v) for k, v in o.get("bounds", {}).items()})
         p["bounds"] = tuple((k, *v) for k, v in bounds.items())
-        if "momentum_vars" in o:
-            p["momentum_vars"] = tuple(o["momentum_vars"])
+        for key in ("momentum_vars", "torque_vars"):
+            if key in o:
+                p[key] = tuple(o[key])
         if "regularization" in o:
             p["regularization"] = o["regularization"]
         return _construct(ClimbingParams, self.source, p)
