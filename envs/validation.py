@@ -150,6 +150,7 @@ class ValidationReport:
         simulated_time: Simulated seconds [s].
         wall_time: Wall-clock seconds of the physics loop [s] (``real_time_factor`` = simulated / wall).
         base_rise: Base height gain from the first to the last state [m].
+        planned_base_rise: The Plan's own base height gain, first to last configuration [m].
         climb_required: Planned feet height gain (ladder; 0 on flat ground) [m].
         peak_torques: Joint -> (peak |tau| [N m], limit [N m]).
         final_positions: Contact name -> world position of its frame at the end [m].
@@ -164,6 +165,7 @@ class ValidationReport:
     simulated_time: float = 0.0
     wall_time: float = 0.0
     base_rise: float = 0.0
+    planned_base_rise: float = 0.0
     climb_required: float = 0.0
     peak_torques: dict[str, tuple[float, float]] = field(default_factory=dict)
     final_positions: dict[str, list[float]] = field(default_factory=dict)
@@ -244,7 +246,10 @@ class ValidationReport:
                 f"  {s.peak_torque_ratio:5.2f} {s.peak_torque_joint:15s}"
                 f"  {s.friction_margin:11.2f}  {fmt(s.cop_margin, '13.3f')}  {fmt(s.grasp_margin, '12.2f')}  {made}{qp}"
             )
-        lines.append(f"  base rise {self.base_rise:+.3f} m (climb required {self.climb_required:.3f} m)")
+        lines.append(
+            f"  base rise {self.base_rise:+.3f} m (planned {self.planned_base_rise:+.3f} m; "
+            f"climb required {self.climb_required:.3f} m)"
+        )
         worst = sorted(self.peak_torques.items(), key=lambda kv: -kv[1][0] / kv[1][1])[:3]
         lines.append("  peak torques: " + ", ".join(f"{j} {p:.1f}/{lim:.0f} N m" for j, (p, lim) in worst))
         lines.append(f"  video: {self.video}" if self.video else f"  video: none ({self.video_message or 'not asked'})")
@@ -729,8 +734,12 @@ def validate(
             not_made(k_step, name, f"placed but not in contact within {touchdown} s (the run ended)")
     rise = float(d.xpos[env._base_body][2]) - base0
     climb = _climb_required(robot, plan) if terr.kind == "ladder" else 0.0
+    planned_rise = float(plan.steps[-1].path[-1][2] - plan.steps[0].path[0][2])
     if terr.kind == "ladder" and climb > 0 and rise < climb - climb_tolerance:
-        failures.append(f"the base rose {rise:.3f} m, the plan climbs {climb:.3f} m (tolerance {climb_tolerance} m)")
+        failures.append(
+            f"the base rose {rise:.3f} m, the plan climbs {climb:.3f} m (tolerance {climb_tolerance} m; "
+            f"the plan's own base rises {planned_rise:.3f} m)"
+        )
     video_path = writer.finish() if writer is not None else None
     if video is not None and video_path is None and not video_message:
         video_message = "no frames"
@@ -742,6 +751,7 @@ def validate(
         simulated_time=float(d.time),
         wall_time=wall,
         base_rise=rise,
+        planned_base_rise=planned_rise,
         climb_required=climb,
         peak_torques={
             j: (float(p), float(lim)) for j, p, lim in zip(robot.joint_names, peak, robot.torque_limit, strict=True)
