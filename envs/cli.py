@@ -4,6 +4,9 @@ natmo validate PLAN_FILE [--video out.mp4|out.gif] [--camera side] [--robot hrp2
                [--solver daqp] [--push T,JX,JY,JZ] [--mass-scale K] [--mass-noise E]
     Execute a Plan in MuJoCo physics with the whole-body torque controller; print the report; exit
     0 on success, 1 when the plan fails in physics, 2 on a natmo error (wrong robot or terrain...).
+natmo retime PLAN_FILE [--out FILE]
+    Check every step's timing against the whole-body controller's contact model and stretch the
+    infeasible ones (natmo.envs.timing); write the retimed Plan (default: over PLAN_FILE).
 natmo example-plan {stand,com-shift,step,reach-grasp,climb-rung} OUT [--seed S]
     Write one of the small hand-made Plans (natmo.envs.plans) to try the validator with.
 """
@@ -63,6 +66,23 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     return 0 if report.success else 1
 
 
+def _cmd_retime(args: argparse.Namespace) -> int:
+    from natmo.envs.timing import retime
+    from natmo.planner.plan import Plan
+
+    from natmo.robot import Robot
+
+    robot = Robot.load(args.robot)
+    plan = Plan.load(args.plan, robot=robot)
+    new, verdicts = retime(plan, robot)
+    for v in verdicts:
+        state = "feasible" if v.feasible else f"NOT feasible at any factor (first at t = {v.worst_time:.2f} s)"
+        print(f"  step {v.index:3d}  x{v.factor:<5g} {v.duration:6.2f} s  {state}")
+    path = new.save(args.out or args.plan)
+    print(f"wrote {path} ({plan.duration:.2f} s -> {new.duration:.2f} s)")
+    return 0 if all(v.feasible for v in verdicts) else 1
+
+
 def _cmd_example(args: argparse.Namespace) -> int:
     from natmo.envs import plans
     from natmo.planner.terrain import load_terrain
@@ -106,6 +126,11 @@ def register(subparsers) -> None:
     p.add_argument("--mass-noise", type=float, default=0.0, help="random per-link mass error, +- this fraction")
     p.add_argument("--mass-seed", type=int, default=0, help="seed of --mass-noise")
     p.set_defaults(func=_cmd_validate)
+    r = subparsers.add_parser("retime", help="stretch a Plan's infeasible steps to timings the controller can follow")
+    r.add_argument("plan", help="plan file")
+    r.add_argument("--out", default=None, help="where to write the retimed Plan (default: over the input)")
+    r.add_argument("--robot", default="hrp2", help="robot name or YAML path the plan was made for (default: hrp2)")
+    r.set_defaults(func=_cmd_retime)
     e = subparsers.add_parser("example-plan", help="write a small hand-made Plan (no planner) to try `natmo validate`")
     e.add_argument("kind", choices=_EXAMPLES)
     e.add_argument("out", help="output plan file")

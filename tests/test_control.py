@@ -165,3 +165,20 @@ def test_a_hand_attaches_only_near_a_rung_and_slow(robot, ladder):
     env.reset(seed=0, options={"q": far})
     assert not env.set_grasp("left_hand", True) and "from the nearest rung" in env.grasp_refusal["left_hand"]
     env.close()
+
+
+def test_a_plan_too_fast_for_the_controller_completes_once_retimed(robot, flat, tmp_path):
+    from natmo.envs.timing import retime
+
+    fast = plans.foot_step_plan(robot, flat, duration=0.18)  # a 10 cm step in 0.18 s
+    assert not validate(fast, robot=robot, print_report=False).success
+    slow, verdicts = retime(fast, robot)
+    assert all(v.feasible and v.factor > 1 for v in verdicts)
+    assert [s.stats["retime_factor"] for s in slow.steps] == [v.factor for v in verdicts]  # stored in the Plan
+    assert slow.duration == pytest.approx(sum(v.duration for v in verdicts))
+    assert validate(slow, robot=robot, print_report=False).success
+    from natmo.cli import main
+
+    path = fast.save(tmp_path / "fast.json")
+    assert main(["retime", str(path), "--out", str(tmp_path / "slow.json")]) == 0
+    assert Plan.load(tmp_path / "slow.json").steps[0].stats["retime_factor"] == verdicts[0].factor

@@ -1,0 +1,145 @@
+"""Whether a Plan's time stamps are feasible for the whole-body controller, and a retiming pass.
+
+A step's timing is *feasible* when, at every sampled instant of the reference the controller
+tracks (the Plan's spline, time-filtered as in :func:`natmo.envs.validate`), some contact force
+realizes the reference's acceleration within the controller's own contact model: soles shrunk by
+:attr:`~natmo.envs.wbc.WBCSettings.cop_margin`, soles on a rung supported along a line, grasp
+wrenches within :attr:`~natmo.envs.wbc.WBCSettings.grasp_safety` of their bounds
+(:class:`natmo.robot.ContactDynamics`: the base rows of the equation of motion balanced exactly).
+
+:func:`retime` stretches each infeasible step by the smallest factor of a list that makes it
+feasible (accelerations fall with the square of the factor) and writes the new time stamps into
+the Plan, each step's factor in its ``stats["retime_factor"]`` -- a stored, visible timing, not a
+hidden slow-down. A step that is infeasible even statically keeps the largest factor and is
+reported (``feasible`` False): no timing makes it hold. ``natmo retime PLAN_FILE`` does this on a
+file.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from natmo.errors import ConfigError, InfeasibleError
+
+if TYPE_CHECKING:
+    from natmo.planner.plan import Plan
+
+    from natmo.robot.model import Robot
+
+__all__ = ["StepTiming", "timing_feasibility", "retime"]
+
+FACTORS = (1.0, 1.25, 1.5, 2.0, 2.5, 3.0, 4.0)
+
+
+@dataclass(frozen=True)
+class StepTiming:
+    """The timing verdict of one step.
+
+    Attributes:
+        index: Step number.
+        factor: Time-stretch factor applied (1: as planned).
+        feasible: Whether every sampled instant is realizable at that factor.
+        worst_time: First infeasible instant [s] at that factor (None when feasible).
+        duration: The step's duration at that factor [s].
+    """
+
+    index: int
+    factor: float
+    feasible: bool
+    worst_time: float | None
+    duration: float
+
+
+def _controller_stance(robot: Robot, step, terrain, settings):
+    from natmo.envs.validation import _physical_stance
+    from natmo.envs.wbc import _shrunk
+
+    from natmo.robot.contacts import HandGrasp, Stance
+
+    stance = _physical_stance(step.stance(robot), terrain)
+    out = []
+    for c in stance.contacts:
+        if isinstance(c, HandGrasp):
+            c = replace(
+                c,
+                force_limit=settings.grasp_safety * c.force_limit,
+                moment_limit=settings.grasp_safety * c.moment_limit,
+            )
+        else:
+            c = _shrunk(c, settings.cop_margin)
+        out.append(c)
+    return Stance(out)
+
+
+def _first_infeasible(dyn, traj, samples: int) -> float | None:
+    for t in np.linspace(traj.t0, traj.t1, samples):
+        ref = traj(float(t))
+        try:
+            dyn.inverse_dynamics(ref.q, ref.v, ref.a)
+        except InfeasibleError:
+            return float(t)
+    return None
+
+
+def timing_feasibility(
+    plan: Plan,
+    robot: Robot,
+    *,
+    factors=FACTORS,
+    smoothing: float = 0.1,
+    samples: int = 60,
+    settings=None,
+) -> list[StepTiming]:
+    """The smallest feasible stretch factor of every step (see the module docstring).
+
+    Args:
+        plan: The Plan.
+        robot: Its robot.
+        factors: Candidate factors, increasing, the first normally 1.
+        smoothing: The reference's time filter [s] (as the validator's).
+        samples: Instants checked per step.
+        settings: The controller's :class:`~natmo.envs.wbc.WBCSettings` (its CoP margin and grasp safety).
+
+    Raises:
+        ConfigError: No factors, or a factor <= 0.
+    """
+    from natmo.envs.control import Trajectory
+    from natmo.envs.wbc import WBCSettings
+
+    from natmo.robot.dynamics import ContactDynamics
+
+    factors = [float(f) for f in factors]
+    if not factors or min(factors) <= 0:
+        raise ConfigError(f"timing: factors must be numbers > 0, got {factors}")
+    settings = settings if settings is not None else WBCSettings()
+    terrain = plan.terrain_object()
+    out = []
+    for k, step in enumerate(plan.steps):
+        dyn = ContactDynamics(robot, _controller_stance(robot, step, terrain, settings), solver="daqp")
+        times = np.asarray(step.times, float)
+        verdict = None
+        for f in factors:
+            traj = Trajectory(robot, times * f, step.path, smoothing=smoothing)
+            bad = _first_infeasible(dyn, traj, samples)
+            verdict = StepTiming(k, f, bad is None, bad, float(times[-1] - times[0]) * f)
+            if bad is None:
+                break
+        out.append(verdict)
+    return out
+
+
+def retime(plan: Plan, robot: Robot, **kwargs) -> tuple[Plan, list[StepTiming]]:
+    """A copy of the Plan whose steps are stretched to feasible timings (see :func:`timing_feasibility`).
+
+    Returns:
+        The retimed Plan (each step's ``stats["retime_factor"]`` set) and the per-step verdicts.
+    """
+    verdicts = timing_feasibility(plan, robot, **kwargs)
+    steps = [
+        replace(s, times=np.asarray(s.times, float) * v.factor, stats={**s.stats, "retime_factor": v.factor})
+        for s, v in zip(plan.steps, verdicts, strict=True)
+    ]
+    return replace(plan, steps=steps), verdicts
