@@ -109,6 +109,8 @@ class PlannerOptions:
         hand_height: Preferred height of the first grasps above the feet [m].
         min_hand_gap: Smallest number of rungs between the feet's rung and the hands' rung.
         max_hand_gap: Largest such number.
+        final_hand_gap: Ladder goal: the hands end at least this many rungs above the feet (or on
+            the top rung), so the robot can stand upright at the end.
         min_margin: Smallest admissible equilibrium margin.
         transition_margin: Smallest margin of a ``remove`` step's end without the removed contact
             (a weight shift that leaves some slack before a limb is lifted).
@@ -127,6 +129,7 @@ class PlannerOptions:
     hand_height: float = 1.0
     min_hand_gap: int = 2
     max_hand_gap: int = 3
+    final_hand_gap: int = 3
     min_margin: float = 0.0
     transition_margin: float = 0.02
     max_samples: int | None = 3000
@@ -282,7 +285,11 @@ def _goal_reached(s: _Search, contacts: dict[str, _Held]) -> bool:
         mid = (contacts["left_foot"].contact.pose.translation + contacts["right_foot"].contact.pose.translation) / 2
         return abs(mid[0] - t.goal_distance) <= t.goal_tolerance and abs(mid[1]) <= t.goal_tolerance
     goal = t.climb_rungs - 1
-    return all(contacts[f].surface == surface_name("rung", goal) for f in FEET)
+    if not all(contacts[f].surface == surface_name("rung", goal) for f in FEET):
+        return False
+    # hands high enough to stand upright at the end (as high as the ladder allows)
+    hands = min(contacts[h].level for h in HANDS if h in contacts) if all(h in contacts for h in HANDS) else -1
+    return hands >= min(goal + s.options.final_hand_gap, len(t.ladder.rungs) - 1)
 
 
 def _moves(s: _Search, contacts: dict[str, _Held], q: np.ndarray) -> list[tuple[str, Target]]:
@@ -464,7 +471,12 @@ def _transition_remove(s: _Search, contacts, q, limb: str, target: Target) -> np
 
 
 def _transition_add(s: _Search, contacts, q, limb: str, new: _Held, moving) -> np.ndarray | None:
-    """A configuration in the current stance with ``limb`` at its new contact, balanced on the current stance."""
+    """A configuration in the current stance with ``limb`` at its new contact, balanced on the current stance.
+
+    On a ladder the robot is kept upright: the CoM is first brought as high above the highest
+    foot as it is in half sitting (then 5 and 10 cm lower), so that a climb ends standing with its
+    base risen by the climbed height; then plain projection and CoM (xy) targets.
+    """
     robot = s.robot
     both = Stance([h.contact for h in contacts.values()] + [new.contact])
     check = _validity(s, contacts, balance=_stance(contacts), extra={limb: moving})
@@ -484,18 +496,21 @@ def _transition_add(s: _Search, contacts, q, limb: str, new: _Held, moving) -> n
         qs[7 + group] += rng.normal(0.0, 0.3, len(group))
         qs[7:] = np.clip(qs[7:], robot.lower, robot.upper)
         seeds.append(qs)
-    targets: list[np.ndarray | None] = [None, com_xy]
+    targets: list[tuple[CoordinateSet | None, np.ndarray | None]] = []
+    if s.terrain.kind == "ladder":  # upright first: the CoM as high above the feet as in half sitting, or nearly
+        top = max(c.pose.translation[2] for c in both.contacts if c.name in FEET)
+        stand = robot.com(robot.posture("half_sitting"))[2]
+        com3 = CoordinateSet(robot, [CoM()])
+        targets += [(com3, np.array([*com_xy, top + stand - d])) for d in (0.0, 0.05, 0.10)]
+    targets += [(None, None), (com, com_xy)]
     if feet:
-        targets.append(np.mean(feet, axis=0)[:2])
+        targets.append((com, np.mean(feet, axis=0)[:2]))
     for seed_q in seeds:
-        for tgt in targets:
+        for coords, tgt in targets:
             try:
-                if tgt is None:
-                    q_t = project(robot, seed_q, both, max_iter=150, limit_margin=LIMIT_MARGIN).q
-                else:
-                    q_t = project(
-                        robot, seed_q, both, coordinates=com, targets=tgt, max_iter=150, limit_margin=LIMIT_MARGIN
-                    ).q
+                q_t = project(
+                    robot, seed_q, both, coordinates=coords, targets=tgt, max_iter=150, limit_margin=LIMIT_MARGIN
+                ).q
             except ProjectionError:
                 continue
             if check.check(q_t).ok:
