@@ -6,7 +6,7 @@ For each environment (``natmo/LadderClimb-v0``, ``natmo/FlatWalk-v0``) it steps 
 robot stands; the physics, contacts, observation and reward are all computed as in training) for
 ``--seconds`` of simulated time, without rendering and then rendering an ``rgb_array`` frame every
 environment step (50 frames per simulated second), and prints the real-time factor. Then it
-validates the hand-made foot-step Plan (tracking controller with inverse-dynamics feed-forward at
+validates the hand-made foot-step Plan (the whole-body QP controller of :mod:`natmo.envs.wbc` at
 the 500 Hz physics rate) without video. Everything runs in this one process, on one core (MuJoCo
 steps single-threaded). Target: >= 10x real time without rendering.
 """
@@ -84,7 +84,7 @@ def main() -> None:
             r = f"n/a ({backend[:40]})"
         print(f"{env_id:24s} {wall:6.1f}x ({cpu:5.1f}x CPU)   {r:>34s}")
     sim, wall, cpu = bench_validate()
-    print(f"validate(foot-step plan, {sim:.1f} s simulated, feed-forward every 2 ms): {wall:.1f}x ({cpu:.1f}x CPU)")
+    print(f"validate(foot-step plan, {sim:.1f} s simulated, whole-body QP every 2 ms): {wall:.1f}x ({cpu:.1f}x CPU)")
 
 
 if __name__ == "__main__":

@@ -1,15 +1,17 @@
 """Benchmark of the step planner: validity checks per second, and the primitive prior vs uniform sampling.
 
 Usage: python benchmarks/bench_planner.py [--ladders 10] [--rungs 4] [--climb 1] [--time-limit 5]
-       [--max-samples 3000] [--samplers primitive,uniform,fixed] [--stock RRTConnect] [--log-dir DIR]
-       [--checks 2000]
+       [--max-samples 3000] [--samplers primitive,interpolated,uniform,fixed] [--stock RRTConnect]
+       [--log-dir DIR] [--checks 2000] [--library DIR]
 
 1. Validity checks per second (joint limits, sole corners above the ground, coal collisions, the
    equilibrium LP) on configurations of a planned ladder climb, in double support and with four
    contacts. Target: >= 2,000 per second on one core.
 2. On ``--ladders`` seeded uneven ladders, the sequence is planned once with the prior; then every
    step of that plan (same stance, same start and transition configurations) is planned again
-   with each sampler -- ``primitive``, ``uniform`` (same planner, same budget), ``fixed`` -- and,
+   with each sampler -- ``primitive`` (the library's primitive for the step, warped onto it),
+   ``interpolated`` (the same prior around the interpolated stand-in), ``uniform`` (same planner,
+   same budget), ``fixed`` (the primitive's path as it is) -- and,
    with ``--stock NAME``, with that stock OMPL planner on the same constrained space three times:
    with OMPL's own valid state sampler (uniform, projected), with natmo's uniform sampler and
    with the prior as its valid state sampler (PRM-family planners use it; RRT-family planners
@@ -31,8 +33,10 @@ from pathlib import Path
 
 import numpy as np
 from natmo.planner import load_terrain, plan_sequence
-from natmo.planner.benchmark import resolve_step, step_problems, stock_step, write_benchmark_log
+from natmo.planner.benchmark import resolve_step, step_context, step_problems, stock_step, write_benchmark_log
 from natmo.planner.validity import CollisionChecker, StepValidity
+from natmo.primitives.library import shipped_library
+from natmo.primitives.provider import library_provider
 
 from natmo.robot import Robot
 
@@ -73,9 +77,11 @@ def main() -> None:
     parser.add_argument("--samplers", default="primitive,uniform,fixed", help="comma-separated natmo samplers")
     parser.add_argument("--checks", type=int, default=2000, help="validity checks for the rate measurement")
     parser.add_argument("--log-dir", default="", help="write OMPL benchmark logs here")
+    parser.add_argument("--library", default=None, help="primitive-library folder (default: the cache)")
     args = parser.parse_args()
 
     robot = Robot.load("hrp2")
+    provider = library_provider(shipped_library(robot, folder=args.library)[0], robot=robot)
     samplers = [s for s in args.samplers.split(",") if s]
     runs: dict[str, list[dict]] = {s: [] for s in samplers}
     stock = [f"ompl_{args.stock}{v}" for v in ("", "+uniform", "+prior")] if args.stock else []
@@ -86,7 +92,9 @@ def main() -> None:
     t_all = time.perf_counter()
     for seed in range(args.ladders):
         terrain = ladder(seed, args.rungs, args.climb)
-        plan = plan_sequence(terrain, robot=robot, sampler="primitive", time_limit=args.time_limit, seed=seed)
+        plan = plan_sequence(
+            terrain, robot=robot, sampler="primitive", time_limit=args.time_limit, seed=seed, nominal=provider
+        )
         if seed == 0:
             rates = validity_rate(robot, plan, terrain, args.checks)
             print(
@@ -99,10 +107,12 @@ def main() -> None:
             if np.allclose(problem.q_start, problem.q_goal):
                 trivial += 1
                 continue
+            prior = provider(step_context(problem))
             for s in samplers:
                 r = resolve_step(
-                    problem, robot, cc, sampler=s, seed=seed, time_limit=args.time_limit, max_samples=args.max_samples
-                )
+                    problem, robot, cc, sampler=s, seed=seed, time_limit=args.time_limit, max_samples=args.max_samples,
+                    nominal=prior if s in ("primitive", "fixed") else None,
+                )  # fmt: skip
                 per_ladder[s].append(r)
             for k in stock:
                 per_ladder[k].append(

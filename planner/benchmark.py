@@ -173,6 +173,24 @@ def step_problems(plan: Plan, robot: Robot) -> list[StepProblem]:
     return out
 
 
+def step_context(problem: StepProblem):
+    """The :class:`~natmo.planner.StepContext` a nominal-path provider is given for this step."""
+    from natmo.planner.sequence import StepContext
+
+    step, surf = problem.step, problem.surfaces
+    name = step.change.name
+    moving = surf.get(name)
+    if step.change.kind == "remove":
+        source = step.change.target
+    else:
+        source = moving[0] if isinstance(moving, tuple) else None
+    held = {n: surf[n] for n in step.contacts if isinstance(surf.get(n), str)}
+    return StepContext(
+        problem.index, step.change.kind, name, step.change.target, problem.stance, problem.q_start, problem.q_goal,
+        source, held,
+    )  # fmt: skip
+
+
 def resolve_step(
     problem: StepProblem,
     robot: Robot,
@@ -182,10 +200,13 @@ def resolve_step(
     seed: int,
     time_limit: float,
     max_samples: int | None,
+    nominal=None,
 ) -> dict:
     """Plan a step problem again with a natmo sampler; a run record (keys of :data:`RUN_PROPERTIES`).
 
-    Also records ``still_limbs``: joint travel [rad] of the arms and legs that keep their contact.
+    ``nominal`` is the step's nominal path for the prior samplers (e.g. a primitive library
+    provider's answer for :func:`step_context`); None: the interpolated stand-in. Also records
+    ``still_limbs``: joint travel [rad] of the arms and legs that keep their contact.
     """
     from natmo.planner.samplers import interpolated_nominal_path
     from natmo.planner.sequence import limb_travel
@@ -193,9 +214,10 @@ def resolve_step(
     from natmo.planner.validity import StepValidity
 
     validity = StepValidity(robot, collision, problem.stance, surfaces=problem.surfaces, swing=problem.swing)
-    nominal = interpolated_nominal_path(
-        robot, problem.stance, problem.q_start, problem.q_goal, swing_frame=problem.swing_frame
-    )
+    if nominal is None:
+        nominal = interpolated_nominal_path(
+            robot, problem.stance, problem.q_start, problem.q_goal, swing_frame=problem.swing_frame
+        )
     outcome, path, _ = solve_step(
         robot, problem.stance, validity, q_start=problem.q_start, q_goal=problem.q_goal, sampler=sampler,
         nominal=nominal, rng=np.random.default_rng([seed, problem.index]), time_limit=time_limit,

@@ -17,15 +17,26 @@ ladder_right_foot_up   (h+1, h+1, k, k+1) -> (h+1, h+1, k+1, k+1)  right_foot / 
 =====================  ======================================  =====================================
 
 (``h = k + hand_offset``; after the fourth the robot is in the first one's start stance one rung
-higher.) The free limb follows a prescribed collision-avoiding arc: it backs away from the ladder
-(-x), rises, and comes back in (:func:`limb_arc`); its orientation is interpolated (slerp).
+higher.) A primitive may instead state its move (``ClimbingParams.start`` and ``to``): any start
+stance -- feet on rungs or on the ground, a hand free -- and the rung its limb goes to. The
+shipped library states one move for each step of a climb as :mod:`natmo.planner.sequence` takes it
+(a hand from standing to its first rung, a foot from the ground to rung 0, a limb one rung up;
+the right limb leading, the left following; ``configs/primitives/ladder_*.yaml``).
+
+The free limb follows a prescribed collision-avoiding arc (:func:`limb_arc`): a foot first lifts
+off, then backs away from the ladder (-x), rises, comes back in over its target and sets down; a
+hand backs away, rises and comes back in; its orientation is interpolated (slerp). With the
+ladder's terrain given, the step planner's own validity test is a constraint of the optimization
+(every via point collision-free, a swinging sole 1 cm clear of its supports; :func:`check_clearance`)
+and the arc's clearance is scaled until every via point passes.
 Every via point uses the 3-contact stance of the three holding limbs (the free limb's pose is a
 coordinate of that mode, prescribed on the rung at the first and last via points, where the
 schedule holds all four contacts). The other prescribed coordinates (``com_y``, body roll and yaw,
 waist yaw, head, grippers) blend from the start stance's posture to the end stance's. Optimized per
 via point, as in the paper: ``L^T L`` over ``(com_x, com_z, body_pitch, CHEST_JOINT1)`` subject to
 static equilibrium with friction at every contact (:class:`natmo.robot.Equilibrium` margin >= 0:
-friction pyramids, grasp wrench bounds, torque limits).
+friction pyramids, grasp wrench bounds, torque limits). A free hand that is not the moving limb
+is described by its arm's joints, so it keeps its posture relative to the body.
 """
 
 from __future__ import annotations
@@ -49,7 +60,11 @@ __all__ = [
     "climbing_step",
     "check_feasibility",
     "cycle_configurations",
+    "move_configurations",
+    "check_clearance",
+    "move_validity",
     "limb_arc",
+    "GROUND",
 ]
 
 CLIMB_ORDER = ("left_hand", "right_hand", "left_foot", "right_foot")
@@ -95,8 +110,6 @@ class ClimbingParams:
         clearance_tries: Factors on ``hand_clearance``/``foot_clearance`` and ``lift`` tried in
             turn until every via point passes the planner's validity test (collisions with the
             rungs, the swinging sole's clearance; see :func:`check_clearance`).
-        rung_margin: The clearance test sees every rung this much thicker [m], so that the
-            primitive keeps clear of the rungs of uneven ladders once adapted to them.
     """
 
     foot_rung: int = 0
@@ -117,7 +130,6 @@ class ClimbingParams:
     start: tuple[tuple[str, int], ...] | None = None
     to: int | None = None
     clearance_tries: tuple[float, ...] = (1.0, 0.5, 1.5)
-    rung_margin: float = 0.0
 
     def __post_init__(self):
         if not isinstance(self.via_points, int) or self.via_points < 3:
@@ -324,19 +336,10 @@ def _collision_free(robot: Robot, terrain, stance: Stance, rungs):
     return lambda q: validity.check(q).ok
 
 
-def dilated(terrain, margin: float):
-    """The terrain with every rung ``margin`` [m] thicker (same axes): a safety margin for clearance tests."""
-    from dataclasses import replace
-
-    lad = terrain.ladder
-    rungs = tuple(replace(r, radius=r.radius + margin) for r in lad.rungs)
-    return replace(terrain, ladder=replace(lad, rungs=rungs))
-
-
 def _checker(robot: Robot, terrain):
     from natmo.planner.validity import CollisionChecker
 
-    key = (robot.model_hash, terrain.fingerprint, tuple(r.radius for r in terrain.ladder.rungs))
+    key = (robot.model_hash, terrain.fingerprint)
     if key not in _checkers:
         _checkers[key] = CollisionChecker(robot, terrain)
     return _checkers[key]
@@ -395,8 +398,6 @@ def climbing_step(
     params = params or ClimbingParams()
     if limb not in CLIMB_ORDER:
         raise ConfigError(f"climbing: limb must be one of {list(CLIMB_ORDER)}, got {limb!r}")
-    if terrain is not None and params.rung_margin > 0:
-        terrain = dilated(terrain, params.rung_margin)
     if params.start is None:
         stage = CLIMB_ORDER.index(limb)
         cycle = cycle_configurations(robot, ladder, params=params)
@@ -458,7 +459,7 @@ def _optimize_move(
         equilibrium=True,
         regularization=params.regularization,
         max_change=params.max_change,
-        admissible=None if admissible is None else admissible.__call__,
+        admissible=admissible,
     )
     return vps, res
 

@@ -1,4 +1,4 @@
-# Flat-ground walks of 0.8-1.2 m.
+# Flat-ground walks of 0.8-1.2 m, every Plan validated in MuJoCo physics.
 format: 1
 name: flat
 description: 20 seeded flat courses, goal distance 0.8-1.2 m
@@ -6,8 +6,8 @@ terrain: flat
 seeds: 20
 family:
   distance: [0.8, 1.2]
-samplers: [primitive, uniform, fixed]
+samplers: [primitive, interpolated, uniform, fixed]
 time_limit: 5.0
 total_time: 60.0
 max_samples: 3000
-validate: false
+validate: true            # every Plan executed in MuJoCo (natmo.envs.validate) at its planned timing
