@@ -5,6 +5,11 @@ Subcommands:
 
 Each sub-package adds its own subcommands: a module ``natmo.<pkg>.cli`` with a function
 ``register(subparsers)`` that adds parsers whose ``func(args) -> int`` runs the command.
+
+Errors: every natmo error, file-system error or unexpected exception ends the command with one
+line on stderr (``natmo: error: ...``) and exit status 2; Ctrl-C with ``natmo: interrupted`` and
+exit status 130. ``NATMO_TRACEBACK=1`` prints the full traceback of an unexpected exception.
+Arguments are checked with :mod:`natmo.checks` before any work starts.
 """
 
 from __future__ import annotations
@@ -12,6 +17,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import os
 import sys
 from dataclasses import asdict
 
@@ -54,13 +60,35 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split())
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Entry point; returns the process exit code (2 for a natmo error, with its message)."""
-    args = build_parser().parse_args(argv)
+    """Entry point; returns the process exit code.
+
+    0 on success, the command's own status (1: e.g. a plan that fails in physics), 2 for any
+    error (one line on stderr: ``natmo: error: ...``), 130 for an interrupt (Ctrl-C).
+    """
     try:
+        args = build_parser().parse_args(argv)
         return args.func(args)
+    except KeyboardInterrupt:
+        print("natmo: interrupted", file=sys.stderr)
+        return 130
     except NatmoError as exc:
-        print(f"natmo: error: {exc}", file=sys.stderr)
+        print(f"natmo: error: {_one_line(exc)}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # a file that cannot be read or written, a full disk...
+        print(f"natmo: error: {_one_line(exc)}", file=sys.stderr)
+        return 2
+    except Exception as exc:  # noqa: BLE001 -- a bug: one line, the traceback on request
+        if os.environ.get("NATMO_TRACEBACK"):
+            raise
+        print(
+            f"natmo: error: unexpected {type(exc).__name__}: {_one_line(exc)} (NATMO_TRACEBACK=1 shows the traceback)",
+            file=sys.stderr,
+        )
         return 2
 
 

@@ -30,28 +30,48 @@ def read_yaml(path: str | Path, *, what: str = "file") -> Any:
         what: What it is, for the message (``"robot config file"``, ``"terrain config file"``...).
 
     Raises:
-        ConfigError: The file is missing or not valid YAML; the message names the file.
+        ConfigError: The file is missing, unreadable, not UTF-8 or not valid YAML; the message
+            names the file.
     """
     from natmo.errors import ConfigError
+
+    import yaml
 
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f"{path}: {what} not found")
     try:
-        import yaml
-
-        return yaml.safe_load(path.read_text())
+        text = path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path}: {what} is not UTF-8 text (byte {exc.start}: {exc.reason})") from None
+    except OSError as exc:
+        raise ConfigError(f"{path}: {what} cannot be read: {exc.strerror or exc}") from None
+    try:
+        return yaml.safe_load(text)
     except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: not valid YAML: {exc}") from None
+        raise ConfigError(f"{path}: not valid YAML: {' '.join(str(exc).split())}") from None
+
+
+def _umask() -> int:
+    """The process umask (read and restored: os.umask has no read-only form)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
 
 
 def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
-    """Write ``data`` to ``path`` atomically (temporary file in the same folder, fsync, rename)."""
+    """Write ``data`` to ``path`` atomically (temporary file in the same folder, fsync, rename).
+
+    The file gets the user's normal permissions (``0o666`` less the umask, as ``open`` gives),
+    not the private ``0o600`` of a temporary file, so a shared cache or results folder stays
+    readable to the others who may read it.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, "wb") as f:
+            os.fchmod(f.fileno(), 0o666 & ~_umask())
             f.write(data)
             f.flush()
             os.fsync(f.fileno())

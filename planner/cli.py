@@ -4,6 +4,11 @@
 
 Prints one line per planned step (contact change, samples, validity checks, nodes, time) and a
 summary; ``--log DIR`` also writes an OMPL benchmark log of the per-step runs (Planner Arena).
+
+Every argument is checked (:mod:`natmo.checks`) before planning starts, the outputs' writability
+included, so a long plan is never lost to an unwritable ``--out``. When the search fails after
+some steps, those steps are written as ``<out>.partial.json`` (``stats.partial`` true) and the
+command fails with the planner's error.
 """
 
 from __future__ import annotations
@@ -47,18 +52,35 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     from natmo.planner.benchmark import write_step_log
     from natmo.planner.terrain import terrain_from_dict
 
+    from natmo import checks
+    from natmo.planner import SAMPLERS
     from natmo.robot import Robot
 
-    terrain = load_terrain(args.terrain, seed=args.seed)
+    seed = checks.nonneg_int("--seed", args.seed)
+    checks.choice("--prior", args.prior, SAMPLERS)
+    checks.positive_float("--time-limit", args.time_limit)
+    if args.total_time is not None:
+        checks.positive_float("--total-time", args.total_time)
+    checks.positive_int("--max-samples", args.max_samples)
+    if args.climb is not None:
+        checks.positive_int("--climb", args.climb)
+    if args.library is not None:
+        checks.existing_dir("--library", args.library)
+    if args.out is not None:
+        checks.writable_file("--out", args.out)
+    if args.log is not None:
+        checks.writable_file("--log", args.log)
+    terrain = load_terrain(args.terrain, seed=seed)
     if args.climb is not None:
         src = dict(terrain.source)
         src["goal"] = {**src.get("goal", {}), "climb_rungs": args.climb}
         terrain = terrain_from_dict({**terrain.to_dict(), "source": src})
+    out = checks.writable_file("--out", args.out or f"plan-{terrain.kind}-{seed}.json")
     robot = Robot.load("hrp2")
     options = replace(PlannerOptions(), max_samples=args.max_samples)
     t0 = time.perf_counter()
     print(
-        f"planning on {terrain.kind} terrain {args.terrain!r} (seed {args.seed}, fingerprint {terrain.fingerprint}) "
+        f"planning on {terrain.kind} terrain {args.terrain!r} (seed {seed}, fingerprint {terrain.fingerprint}) "
         f"with sampler {args.prior!r}, {args.time_limit:g} s per step",
         flush=True,
     )
@@ -87,10 +109,13 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         )
     except Exception as exc:
         plan = getattr(exc, "plan", None)
+        if plan is not None and plan.steps:
+            plan.stats = {**plan.stats, "success": False, "partial": True, "error": str(exc)}
+            partial = plan.save(out.with_name(f"{out.stem}.partial{out.suffix or '.json'}"))
+            print(f"partial plan: the {len(plan.steps)} steps planned before the failure, in {partial}", flush=True)
         if plan is not None and args.log:
             write_step_log(plan, Path(args.log), robot=robot)
         raise
-    out = Path(args.out or f"plan-{terrain.kind}-{args.seed}.json")
     plan.save(out)
     s = plan.stats
     print(
