@@ -438,6 +438,17 @@ def validate(
     for name, value in (("time_scale", time_scale), ("ramp", ramp), ("touchdown", touchdown)):
         if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
             raise ConfigError(f"validate: {name} must be a number > 0, got {value!r}")
+    from natmo import checks
+    from natmo.planner.plan import plan_problems
+
+    checks.nonneg_float("validate: settle", settle)
+    checks.positive_float("validate: mass_scale", mass_scale)
+    checks.fraction("validate: mass_noise", mass_noise)
+    checks.nonneg_int("validate: mass_seed", mass_seed)
+    problems = plan_problems(plan, robot)
+    if problems:
+        more = f" (and {len(problems) - 1} more problems)" if len(problems) > 1 else ""
+        raise ConfigError(f"validate: malformed plan: {problems[0]}{more}")
     cls = LadderClimbEnv if terr.kind == "ladder" else FlatWalkEnv
     env = cls(
         robot=robot,

@@ -6,6 +6,12 @@ contacts that stay fixed, with their world placements), the contact that changes
 Pinocchio's convention, and statistics. A Plan is saved as a versioned JSON file (written
 atomically) that carries the robot model's hash and the terrain's fingerprint; loading it for
 another robot or terrain is refused.
+
+Loading also checks the file's content (:func:`plan_problems`): every step's ``times`` as long as
+its ``path``, finite and strictly increasing, contact names the robot knows, and the stored
+terrain fingerprint recomputed from the stored terrain (a hand-edited terrain is refused, not
+trusted). :func:`natmo.planner.verify.verify_plan` and :func:`natmo.envs.validate` run the same
+checks on Plan objects.
 """
 
 from __future__ import annotations
@@ -17,7 +23,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pinocchio as pin
 
-from natmo.errors import LibraryError
+from natmo.errors import LibraryError, NatmoError
 from natmo.io import read_versioned_json, write_versioned_json
 
 if TYPE_CHECKING:
@@ -26,7 +32,7 @@ if TYPE_CHECKING:
     from natmo.robot.contacts import Stance
     from natmo.robot.model import Robot
 
-__all__ = ["ContactChange", "PlanStep", "Plan", "PLAN_FORMAT", "PLAN_VERSION"]
+__all__ = ["ContactChange", "PlanStep", "Plan", "PLAN_FORMAT", "PLAN_VERSION", "plan_problems"]
 
 PLAN_FORMAT = "natmo-plan"
 PLAN_VERSION = 1
@@ -166,7 +172,9 @@ class Plan:
             terrain: If given, the plan must have been made on this terrain (same fingerprint).
 
         Raises:
-            LibraryError: Missing, corrupt, another version, another robot or another terrain.
+            LibraryError: Missing, corrupt, another version, another robot or another terrain;
+                malformed content (see :func:`plan_problems`); a stored terrain fingerprint that
+                does not match the stored terrain.
         """
         doc = read_versioned_json(
             path, fmt=PLAN_FORMAT, version=PLAN_VERSION, robot_hash=None if robot is None else robot.model_hash
@@ -190,11 +198,65 @@ class Plan:
             plan = cls(
                 doc["robot_hash"], doc["terrain"], steps, doc.get("sampler", ""), doc.get("seed"), doc.get("stats", {})
             )
-        except (KeyError, TypeError, ValueError, IndexError) as exc:
+        except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
             raise LibraryError(f"{path}: malformed plan ({type(exc).__name__}: {exc})") from None
-        if terrain is not None and doc.get("terrain_fingerprint") != terrain.fingerprint:
+        problems = plan_problems(plan, robot)
+        if problems:
+            more = f" (and {len(problems) - 1} more problems)" if len(problems) > 1 else ""
+            raise LibraryError(f"{path}: malformed plan: {problems[0]}{more}")
+        stored = doc.get("terrain_fingerprint")
+        try:
+            actual = plan.terrain_fingerprint  # recomputed from the stored terrain, not trusted
+        except (NatmoError, KeyError, TypeError, ValueError, AttributeError) as exc:
+            raise LibraryError(f"{path}: malformed plan: terrain: {type(exc).__name__}: {exc}") from None
+        if stored != actual:
             raise LibraryError(
-                f"{path}: planned on terrain {doc.get('terrain_fingerprint')!r}, not this one ({terrain.fingerprint}); "
+                f"{path}: terrain_fingerprint {stored!r} does not match the stored terrain ({actual}); "
+                "the file was edited or is corrupt"
+            )
+        if terrain is not None and actual != terrain.fingerprint:
+            raise LibraryError(
+                f"{path}: planned on terrain {actual!r}, not this one ({terrain.fingerprint}); "
                 "same config and seed give the same terrain"
             )
         return plan
+
+
+def plan_problems(plan: Plan, robot: Robot | None = None) -> list[str]:
+    """What is malformed in a Plan's structure (an empty list when nothing is).
+
+    Checks every step: ``path`` a finite ``(N, nq)`` array with N >= 1 (``nq`` of ``robot`` when
+    given), ``times`` N finite, strictly increasing values starting at >= 0, a change of kind
+    ``add`` (with a pose) or ``remove``, and (with ``robot``) contact names the robot knows.
+    """
+    problems: list[str] = []
+    known = None if robot is None else set(robot.contact_names)
+    if not isinstance(plan.steps, list | tuple):
+        return [f"steps: expected a list, got {type(plan.steps).__name__}"]
+    for i, step in enumerate(plan.steps):
+        where = f"step {i}"
+        path = np.asarray(step.path)
+        times = np.asarray(step.times)
+        if path.ndim != 2 or len(path) < 1:
+            problems.append(f"{where}: path must be a non-empty (N, nq) array, got shape {path.shape}")
+        elif robot is not None and path.shape[1] != robot.nq:
+            problems.append(f"{where}: path has {path.shape[1]} columns, the robot has nq = {robot.nq}")
+        elif not np.all(np.isfinite(path)):
+            problems.append(f"{where}: path has non-finite values")
+        if times.ndim != 1 or (path.ndim >= 1 and len(times) != len(path)):
+            problems.append(f"{where}: {times.size} times for {len(path) if path.ndim else 0} path configurations")
+        elif not np.all(np.isfinite(times)):
+            problems.append(f"{where}: times has non-finite values")
+        elif np.any(np.diff(times) <= 0) or (len(times) and times[0] < 0):
+            problems.append(f"{where}: times must start at >= 0 and be strictly increasing")
+        change = step.change
+        if change.kind not in ("add", "remove"):
+            problems.append(f"{where}: change.kind must be 'add' or 'remove', got {change.kind!r}")
+        elif change.kind == "add" and change.pose is None:
+            problems.append(f"{where}: an 'add' change needs a pose")
+        if known is not None:
+            names = [*step.contacts, change.name]
+            bad = sorted({n for n in names if n not in known})
+            if bad:
+                problems.append(f"{where}: unknown contact name(s) {bad}; the robot has {sorted(known)}")
+    return problems

@@ -23,7 +23,24 @@ __all__ = ["verify_plan", "step_surfaces", "step_swing"]
 
 
 def verify_plan(plan: Plan, robot: Robot, *, tol: float = 1e-4) -> list[str]:
-    """Problems found in a plan (an empty list when every configuration is valid)."""
+    """Problems found in a plan (an empty list when every configuration is valid).
+
+    A structurally malformed plan (:func:`~natmo.planner.plan.plan_problems`: ``times`` not as
+    long as ``path``, unknown contact names...) returns those problems without checking further.
+
+    Raises:
+        ConfigError: ``plan`` is not a Plan, or ``tol`` is not a finite number > 0.
+    """
+    from natmo import checks
+    from natmo.errors import ConfigError
+    from natmo.planner.plan import Plan, plan_problems
+
+    if not isinstance(plan, Plan):
+        raise ConfigError(f"plan: expected a Plan (Plan.load), got {type(plan).__name__}")
+    checks.positive_float("tol", tol)
+    structural = plan_problems(plan, robot)
+    if structural:
+        return structural
     terrain = plan.terrain_object()
     collision = CollisionChecker(robot, terrain)
     problems: list[str] = []

@@ -10,6 +10,17 @@ __all__ = ["register"]
 def _cmd_demo(args: argparse.Namespace) -> int:
     from natmo.bench.demo import run_demo
 
+    # run_demo checks every argument (naming the API's parameter); name the CLI's options here
+    from natmo import checks
+
+    checks.writable_dir("--out", args.out)
+    checks.nonneg_int("--seed", args.seed)
+    checks.positive_float("--time-limit", args.time_limit)
+    checks.positive_int("--max-samples", args.max_samples)
+    checks.positive_int("--climb", args.climb)
+    if args.library is not None:
+        checks.existing_dir("--library", args.library)
+
     run_demo(
         out=args.out,
         seed=args.seed,
@@ -23,15 +34,24 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
+    from natmo import checks
     from natmo.bench.runner import run_suite
     from natmo.bench.suite import load_suite
 
+    if args.seeds is not None:
+        checks.positive_int("--seeds", args.seeds)
+    checks.positive_int("--workers", args.workers)
+    checks.choice("--backend", args.backend, ("local", "ray"))
+    if args.library is not None:
+        checks.existing_dir("--library", args.library)
+    if args.out is not None:
+        checks.writable_dir("--out", args.out)
     suite = load_suite(args.suite)  # fails before any run on a bad suite
     if args.seeds is not None:
         from dataclasses import replace
 
         suite = replace(suite, seeds=suite.seeds[: args.seeds])
-    out = args.out or f"natmo-bench-{suite.name}"
+    out = checks.writable_dir("--out", args.out or f"natmo-bench-{suite.name}")
     rows = run_suite(suite, out, workers=args.workers, backend=args.backend, address=args.address, library=args.library)
     ok = sum(bool(r.get("success")) for r in rows)
     print(f"{len(rows)} runs, {ok} planned; results in {out}/ (summary.md, results.csv, ompl.db, plots)")
@@ -39,7 +59,12 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
+    from natmo import checks
     from natmo.bench.report import build_report
+
+    checks.writable_dir("--out", args.out)
+    if args.bench is not None:
+        checks.existing_dir("--bench", args.bench)
 
     out = build_report(args.out, bench=args.bench, quick=args.quick, only=args.only)
     print(f"report: {(out / 'report.md').resolve()} and {(out / 'report.html').resolve()}")

@@ -72,12 +72,33 @@ def run_demo(
         video: Write a video of each validation where rendering works.
         library: Primitive-library folder (default: the cache).
     """
+    from natmo.errors import ConfigError
     from natmo.io import read_yaml
     from natmo.parallel import run_tasks
     from natmo.planner import load_terrain
     from natmo.planner.terrain import builtin_terrain
     from natmo.robot import Robot
 
+    from natmo import checks
+    from natmo.planner import SAMPLERS
+
+    # every argument, before any work (a configuration error is an error, not a report of failed runs)
+    checks.writable_dir("out", out)
+    seed = checks.nonneg_int("seed", seed)
+    samplers = tuple(samplers) if not isinstance(samplers, str) else (samplers,)
+    if not samplers:
+        raise ConfigError("samplers: at least one sampler is needed, got none")
+    for name in samplers:
+        checks.choice("samplers", name, SAMPLERS)
+    time_limit = checks.positive_float("time_limit", time_limit)
+    total_time = checks.positive_float("total_time", total_time)
+    max_samples = checks.positive_int("max_samples", max_samples)
+    n_rungs = read_yaml(builtin_terrain("ladder"), what="terrain config file")["ladder"]["rungs"]
+    climb = checks.int_in("climb", climb, 1, n_rungs)
+    if not isinstance(video, bool):
+        raise ConfigError(f"video: must be True or False, got {video!r}")
+    if library is not None:
+        checks.existing_dir("library", library)
     t_start = time.perf_counter()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

@@ -140,25 +140,55 @@ def run_suite(
         library: Primitive-library folder for the prior (None: the planner's interpolated nominal path).
         progress: Show a progress bar.
     """
+    from natmo import checks
     from natmo.parallel import run_tasks
 
+    _check_suite_args(suite, out, workers=workers, backend=backend, library=library)
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    tasks = [dict(t, out=str(out), library=None if library is None else str(library)) for t in suite.tasks()]
-    results = run_tasks(
-        _guarded,
-        tasks,
-        workers=workers,
-        backend=backend,
-        address=address,
-        progress=progress,
-        desc=f"suite {suite.name}",
-    )
-    rows = []
-    for task, res in zip(tasks, results, strict=True):
-        rows.append(res.value if res.ok else _failure_row(task, f"crash: {res.error}"))
-    write_results(suite, rows, out)
+    with checks.output_dir(out):  # removed again if nothing gets written (an interrupt, a refusal)
+        tasks = [dict(t, out=str(out), library=None if library is None else str(library)) for t in suite.tasks()]
+        results = run_tasks(
+            _guarded,
+            tasks,
+            workers=workers,
+            backend=backend,
+            address=address,
+            progress=progress,
+            desc=f"suite {suite.name}",
+        )
+        rows = []
+        for task, res in zip(tasks, results, strict=True):
+            rows.append(res.value if res.ok else _failure_row(task, f"crash: {res.error}"))
+        write_results(suite, rows, out)
     return rows
+
+
+def _check_suite_args(suite: Suite, out, *, workers: int, backend: str, library) -> None:
+    """run_suite's arguments, checked before any task starts (a configuration error is an error,
+    not a result row).
+
+    Raises:
+        ConfigError: Not a Suite, no seeds, bad workers or backend, an unwritable results folder, a
+            library folder that does not exist.
+        LibraryError: A library folder whose primitives are refused (stale, corrupt, another robot).
+    """
+    from natmo import checks
+    from natmo.errors import ConfigError
+
+    if not isinstance(suite, Suite):
+        raise ConfigError(f"suite: expected a Suite (natmo.bench.suite.load_suite), got {type(suite).__name__}")
+    if not suite.seeds or not suite.samplers:
+        raise ConfigError(f"suite {suite.name!r}: no runs (seeds {list(suite.seeds)}, samplers {list(suite.samplers)})")
+    checks.positive_int("workers", workers)
+    checks.choice("backend", backend, ("local", "ray"))
+    checks.writable_dir("out", out)
+    if library is not None and any(s != "uniform" for s in suite.samplers):
+        checks.existing_dir("library", library)
+        from natmo.primitives.library import PrimitiveLibrary
+
+        from natmo.robot import Robot
+
+        PrimitiveLibrary(library, Robot.load("hrp2")).load()  # refuses stale or corrupt files now
 
 
 def write_results(suite: Suite, rows: list[dict[str, Any]], out: Path) -> None:

@@ -19,7 +19,9 @@ the planning budgets and the metrics to report::
     metrics: [joint_travel_arms, torque_integral]   # optional; default: all
 
 Every problem is refused at once with a :class:`~natmo.errors.ConfigError` naming it: an unknown
-suite, sampler or metric, a malformed file.
+suite, sampler or metric, a malformed file, a budget that is not a finite positive number, and a
+family that draws an invalid terrain for any of the seeds (every seed's terrain is built at load
+time, so a bad draw is an error before any run, never a "crash" row).
 """
 
 from __future__ import annotations
@@ -184,14 +186,14 @@ def suite_from_dict(raw: Any, *, path: Path | None = None) -> Suite:
     if bad:
         raise ConfigError(f"{where}: unknown sampler(s) {bad}; choose from {list(SAMPLERS)}")
     metrics = raw.get("metrics", list(ALL_METRICS))
-    bad = [m for m in metrics if m not in ALL_METRICS] if isinstance(metrics, list) else [metrics]
+    bad = [m for m in metrics if m not in ALL_METRICS] if isinstance(metrics, list) and metrics else [metrics]
     if bad:
         raise ConfigError(f"{where}: unknown metric(s) {bad}; choose from {list(ALL_METRICS)}")
     time_limit = _positive(raw.get("time_limit", 5.0), f"{where}: time_limit")
     total_time = _positive(raw.get("total_time", 50 * time_limit), f"{where}: total_time")
     max_samples = raw.get("max_samples", 3000)
     if not isinstance(max_samples, int) or isinstance(max_samples, bool) or max_samples < 1:
-        raise ConfigError(f"{where}: max_samples must be an integer >= 1, got {max_samples!r}")
+        raise ConfigError(f"{where}: max_samples: must be an integer >= 1, got {max_samples!r}")
     validate = raw.get("validate", False)
     if not isinstance(validate, bool):
         raise ConfigError(f"{where}: validate must be true or false, got {validate!r}")
@@ -209,12 +211,20 @@ def suite_from_dict(raw: Any, *, path: Path | None = None) -> Suite:
         tuple(metrics),
         raw,
     )
-    for seed in suite.seeds[:1]:  # the family must produce valid terrains
-        load_terrain(suite.terrain_config(seed), seed=seed)
+    for seed in suite.seeds:  # the family must produce a valid terrain for every seed
+        try:
+            load_terrain(suite.terrain_config(seed), seed=seed)
+        except ConfigError as exc:
+            drawn = suite.terrain_config(seed)
+            section = drawn.get("ladder" if drawn.get("type") == "ladder" else "goal", {})
+            values = ", ".join(f"{k}={section.get(k)!r}" for k in sorted(family))
+            raise ConfigError(
+                f"{where}: seed {seed}: the family draws an invalid terrain ({values}): {exc}"
+            ) from None
     return suite
 
 
 def _positive(value: Any, where: str) -> float:
-    if not isinstance(value, int | float) or isinstance(value, bool) or not value > 0:
-        raise ConfigError(f"{where} must be a number > 0, got {value!r}")
-    return float(value)
+    from natmo.checks import positive_float
+
+    return positive_float(where, value)
