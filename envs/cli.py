@@ -22,7 +22,25 @@ _EXAMPLES = ("stand", "com-shift", "step", "reach-grasp", "climb-rung")
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
+    from natmo import checks
     from natmo.envs.validation import validate
+
+    checks.existing_file("plan", args.plan)
+    if args.seed is not None:
+        checks.nonneg_int("--seed", args.seed)
+    checks.nonneg_float("--settle", args.settle)
+    checks.positive_float("--time-scale", args.time_scale)
+    checks.positive_float("--mass-scale", args.mass_scale)
+    checks.fraction("--mass-noise", args.mass_noise)
+    checks.nonneg_int("--mass-seed", args.mass_seed)
+    if args.video is not None:
+        checks.writable_file("--video", args.video)
+        if not str(args.video).lower().endswith((".mp4", ".gif")):
+            from natmo.errors import ConfigError
+
+            raise ConfigError(f"--video: must end in .mp4 or .gif, got {args.video!r}")
+    if args.json is not None:
+        checks.writable_file("--json", args.json)
 
     from natmo.io import atomic_write_bytes
     from natmo.robot import Robot
@@ -43,6 +61,9 @@ def _cmd_validate(args: argparse.Namespace) -> int:
             from natmo.errors import ConfigError
 
             raise ConfigError(f"--push: expected T,JX,JY,JZ (time [s], impulse [N s]), got {args.push!r}") from None
+        checks.nonneg_float("--push: T", t)
+        for name, j in (("JX", jx), ("JY", jy), ("JZ", jz)):
+            checks.finite_float(f"--push: {name}", j)
         push = Push(t, (jx, jy, jz))
     report = validate(
         args.plan,
@@ -67,7 +88,11 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 
 
 def _cmd_retime(args: argparse.Namespace) -> int:
+    from natmo import checks
     from natmo.envs.timing import retime
+
+    checks.existing_file("plan", args.plan)
+    checks.writable_file("--out", args.out or args.plan)
     from natmo.planner.plan import Plan
 
     from natmo.robot import Robot
@@ -84,7 +109,11 @@ def _cmd_retime(args: argparse.Namespace) -> int:
 
 
 def _cmd_example(args: argparse.Namespace) -> int:
+    from natmo import checks
     from natmo.envs import plans
+
+    checks.nonneg_int("--seed", args.seed)
+    checks.writable_file("out", args.out)
     from natmo.planner.terrain import load_terrain
 
     from natmo.robot import Robot

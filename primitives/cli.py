@@ -38,6 +38,10 @@ def _cmd_build(args: argparse.Namespace) -> int:
 
     from natmo.errors import ConfigError
 
+    from natmo import checks
+
+    if args.out:
+        checks.writable_dir("--out", args.out)
     robot, lib = _library(args)
     specs = [load_spec(p, robot=robot) for p in builtin_specs()]
     if args.only:
@@ -116,6 +120,11 @@ def plot_primitive(robot, prim, path: str | Path) -> Path:
 
 
 def _cmd_show(args: argparse.Namespace) -> int:
+    from natmo import checks
+
+    if args.out:
+        checks.existing_dir("--out", args.out)
+    checks.writable_file("--png", args.png or f"{args.name}.png")
     robot, lib = _library(args)
     prim = lib.get(args.name)
     print(f"primitive {prim.name} ({prim.kind}) from {lib.file(prim.name)}")

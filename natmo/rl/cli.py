@@ -17,6 +17,20 @@ __all__ = ["register"]
 
 
 def _cmd_train(args: argparse.Namespace) -> int:
+    from natmo import checks
+
+    checks.positive_int("--steps", args.steps)
+    checks.nonneg_int("--seed", args.seed)
+    checks.positive_int("--n-envs", args.n_envs)
+    checks.choice("--algo", args.algo, ("ppo", "sac"))
+    checks.choice("--vec-env", args.vec_env, ("dummy", "subproc"))
+    checks.positive_int("--eval-episodes", args.eval_episodes)
+    for name, value in (("--eval-freq", args.eval_freq), ("--checkpoint-freq", args.checkpoint_freq)):
+        if value is not None:
+            checks.positive_int(name, value)
+    for name, value in (("--out", args.out), ("--tensorboard", args.tensorboard)):
+        if value is not None:
+            checks.writable_dir(name, value)
     from natmo.rl.training import train
 
     res = train(
@@ -51,6 +65,14 @@ def _fmt(v) -> str:
 
 
 def _cmd_eval(args: argparse.Namespace) -> int:
+    from natmo import checks
+
+    checks.positive_int("--episodes", args.episodes)
+    checks.nonneg_int("--seed", args.seed)
+    if not Path(args.model).exists():
+        checks.existing_file("model", args.model)
+    if args.out is not None:
+        checks.writable_file("--out", args.out)
     from natmo.rl.evaluation import evaluate, load_model, write_eval
 
     lm = load_model(args.model, env_id=args.env)
