@@ -225,6 +225,8 @@ def suite_from_dict(raw: Any, *, path: Path | None = None) -> Suite:
 
 
 def _positive(value: Any, where: str) -> float:
-    from natmo.checks import positive_float
+    import math
 
-    return positive_float(where, value)
+    if not isinstance(value, int | float) or isinstance(value, bool) or not math.isfinite(value) or not value > 0:
+        raise ConfigError(f"{where} must be a number > 0 (finite), got {value!r}")
+    return float(value)
