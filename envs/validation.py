@@ -438,8 +438,9 @@ def validate(
     for name, value in (("time_scale", time_scale), ("ramp", ramp), ("touchdown", touchdown)):
         if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
             raise ConfigError(f"validate: {name} must be a number > 0, got {value!r}")
-    from natmo import checks
     from natmo.planner.plan import plan_problems
+
+    from natmo import checks
 
     checks.nonneg_float("validate: settle", settle)
     checks.positive_float("validate: mass_scale", mass_scale)

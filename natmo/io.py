@@ -33,9 +33,9 @@ def read_yaml(path: str | Path, *, what: str = "file") -> Any:
         ConfigError: The file is missing, unreadable, not UTF-8 or not valid YAML; the message
             names the file.
     """
-    from natmo.errors import ConfigError
-
     import yaml
+
+    from natmo.errors import ConfigError
 
     path = Path(path)
     if not path.is_file():

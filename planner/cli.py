@@ -48,12 +48,11 @@ def register(subparsers) -> None:
 def _cmd_plan(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
-    from natmo.planner import PlannerOptions, load_terrain, plan_sequence
+    from natmo.planner import SAMPLERS, PlannerOptions, load_terrain, plan_sequence
     from natmo.planner.benchmark import write_step_log
     from natmo.planner.terrain import terrain_from_dict
 
     from natmo import checks
-    from natmo.planner import SAMPLERS
     from natmo.robot import Robot
 
     seed = checks.nonneg_int("--seed", args.seed)

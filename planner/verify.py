@@ -31,9 +31,10 @@ def verify_plan(plan: Plan, robot: Robot, *, tol: float = 1e-4) -> list[str]:
     Raises:
         ConfigError: ``plan`` is not a Plan, or ``tol`` is not a finite number > 0.
     """
+    from natmo.planner.plan import Plan, plan_problems
+
     from natmo import checks
     from natmo.errors import ConfigError
-    from natmo.planner.plan import Plan, plan_problems
 
     if not isinstance(plan, Plan):
         raise ConfigError(f"plan: expected a Plan (Plan.load), got {type(plan).__name__}")

@@ -36,9 +36,8 @@ def _cmd_build(args: argparse.Namespace) -> int:
     from natmo.primitives.spec import builtin_specs, load_spec
     from tqdm import tqdm
 
-    from natmo.errors import ConfigError
-
     from natmo import checks
+    from natmo.errors import ConfigError
 
     if args.out:
         checks.writable_dir("--out", args.out)

@@ -80,7 +80,8 @@ def test_checks_accept_and_convert(tmp_path):
 
 def test_bench_missing_library_is_an_error_not_a_row(capsys, tmp_path, no_planning):
     out = tmp_path / "bench"
-    rc, err = _run(capsys, "bench", "tiny", "--seeds", "1", "--library", str(tmp_path / "nonexistent"), "--out", str(out))
+    missing = str(tmp_path / "nonexistent")
+    rc, err = _run(capsys, "bench", "tiny", "--seeds", "1", "--library", missing, "--out", str(out))
     assert rc == 2 and "--library" in err and "nonexistent" in err
     assert not out.exists()
     # the API refuses it too, before any task
@@ -117,7 +118,9 @@ def test_suite_family_checked_for_every_seed(tmp_path):
 
     suite = tmp_path / "s.yaml"
     # uneven must stay below spacing/2 = 0.15; this family draws 0.04, 0.04, 0.23 for seeds 0, 1, 2
-    suite.write_text("format: 1\nterrain: ladder\nseeds: [0, 1, 2]\nfamily:\n  uneven: [0.0, 0.3]\nsamplers: [uniform]\n")
+    suite.write_text(
+        "format: 1\nterrain: ladder\nseeds: [0, 1, 2]\nfamily:\n  uneven: [0.0, 0.3]\nsamplers: [uniform]\n"
+    )
     with pytest.raises(ConfigError, match=r"seed 2: the family draws an invalid terrain \(uneven="):
         load_suite(suite)
     suite.write_text("format: 1\nterrain: ladder\nseeds: 2\ntime_limit: .nan\n")

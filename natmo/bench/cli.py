@@ -8,10 +8,9 @@ __all__ = ["register"]
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    from natmo.bench.demo import run_demo
-
     # run_demo checks every argument (naming the API's parameter); name the CLI's options here
     from natmo import checks
+    from natmo.bench.demo import run_demo
 
     checks.writable_dir("--out", args.out)
     checks.nonneg_int("--seed", args.seed)

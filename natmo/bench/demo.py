@@ -72,15 +72,13 @@ def run_demo(
         video: Write a video of each validation where rendering works.
         library: Primitive-library folder (default: the cache).
     """
+    from natmo import checks
     from natmo.errors import ConfigError
     from natmo.io import read_yaml
     from natmo.parallel import run_tasks
-    from natmo.planner import load_terrain
+    from natmo.planner import SAMPLERS, load_terrain
     from natmo.planner.terrain import builtin_terrain
     from natmo.robot import Robot
-
-    from natmo import checks
-    from natmo.planner import SAMPLERS
 
     # every argument, before any work (a configuration error is an error, not a report of failed runs)
     checks.writable_dir("out", out)

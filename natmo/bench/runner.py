@@ -185,7 +185,6 @@ def _check_suite_args(suite: Suite, out, *, workers: int, backend: str, library)
     if library is not None and any(s != "uniform" for s in suite.samplers):
         checks.existing_dir("library", library)
         from natmo.primitives.library import PrimitiveLibrary
-
         from natmo.robot import Robot
 
         PrimitiveLibrary(library, Robot.load("hrp2")).load()  # refuses stale or corrupt files now
