@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -199,12 +200,20 @@ def plan_sequence(
     """
     from natmo.planner.terrain import Terrain
 
+    from natmo.checks import existing_dir, nonneg_int, positive_float, positive_int
     from natmo.robot.model import Robot
 
     if sampler not in SAMPLERS:
         raise ConfigError(f"sampler: unknown sampler {sampler!r}; choose one of {list(SAMPLERS)}")
     if not isinstance(time_limit, int | float) or not math.isfinite(time_limit) or time_limit <= 0:
         raise ConfigError(f"time_limit: must be a positive number of seconds, got {time_limit!r}")
+    if total_time is not None:
+        total_time = positive_float("total_time", total_time)
+    seed = nonneg_int("seed", seed)
+    if options is not None and options.max_samples is not None:
+        positive_int("options.max_samples", options.max_samples)
+    if isinstance(library, str | Path):
+        existing_dir("library", library)
     if not isinstance(terrain, Terrain):
         raise ConfigError(f"terrain: expected a Terrain (natmo.planner.load_terrain), got {type(terrain).__name__}")
     robot = Robot.load("hrp2") if robot is None else robot

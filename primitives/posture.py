@@ -375,9 +375,15 @@ def _trust(x: np.ndarray, lo: np.ndarray, hi: np.ndarray, step: float) -> tuple[
 
 
 def _solve_torque(s: _ViaSolver, idx, lo, hi, max_iter: int) -> str:
+    admissible = s.opt.admissible
+
     def f(x) -> float:
         q = s.q_of(s.with_vars(idx, np.atleast_1d(x)))
-        return _PENALTY if q is None else s.tau_sq(q)
+        if q is None:
+            return _PENALTY
+        if admissible is not None and not admissible(q):  # refused by the constraint: costly, still reachable
+            return 0.5 * _PENALTY
+        return s.tau_sq(q)
 
     if len(idx) == 1:
         a, b = float(lo[0]), float(hi[0])
@@ -391,8 +397,8 @@ def _solve_torque(s: _ViaSolver, idx, lo, hi, max_iter: int) -> str:
             f, s.eta[idx], method="L-BFGS-B", bounds=list(zip(lo, hi, strict=True)), options={"maxiter": max_iter}
         )
         x, ok = res.x, bool(res.success) or res.nit >= max_iter
-    if f(x) >= _PENALTY:
-        return f"no reachable value of {list(s.vp.coords.names[i] for i in idx)} ({res.message})"
+    if f(x) >= 0.5 * _PENALTY and f(s.eta[idx]) >= 0.5 * _PENALTY:
+        return f"no reachable, admissible value of {list(s.vp.coords.names[i] for i in idx)} ({res.message})"
     if f(x) <= f(s.eta[idx]):
         s.eta[idx] = x
     return "ok" if ok else str(res.message)

@@ -312,3 +312,26 @@ def test_output_dir_removed_when_nothing_written(tmp_path):
         (out / "plan.json").write_text("{}")
         raise RuntimeError
     assert (out / "plan.json").is_file()  # a partial result is kept
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "name"),
+    [
+        ({"total_time": float("nan")}, "total_time"),
+        ({"total_time": 0.0}, "total_time"),
+        ({"seed": -1}, "seed"),
+        ({"library": "/nonexistent/natmo-library"}, "library"),
+    ],
+)
+def test_plan_sequence_refuses_bad_arguments_before_planning(kwargs, name):
+    from natmo.planner import load_terrain, plan_sequence
+
+    with pytest.raises(ConfigError, match=name):
+        plan_sequence(load_terrain("flat"), **kwargs)
+
+
+def test_plan_sequence_refuses_a_zero_sample_budget():
+    from natmo.planner import PlannerOptions, load_terrain, plan_sequence
+
+    with pytest.raises(ConfigError, match="max_samples"):
+        plan_sequence(load_terrain("flat"), sampler="uniform", options=PlannerOptions(max_samples=0))
