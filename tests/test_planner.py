@@ -236,7 +236,8 @@ def test_cli_plan(tmp_path, capsys):
     text = capsys.readouterr().out
     assert "step   0" in text and "done:" in text
     assert main(["plan", "--terrain", "flat", "--prior", "magic"]) == 2
-    assert "unknown sampler 'magic'" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert err.startswith("natmo: error: --prior") and "'magic'" in err and "interpolated" in err
 
 
 # ---------------------------------------------------------------------------- bad input

@@ -232,7 +232,8 @@ def test_train_refuses_bad_input_at_once(kwargs, needle, tmp_path):
 @needs_sb3
 def test_cli_train_refuses_unknown_algorithm(capsys):
     assert main(["rl", "train", "--env", "natmo/FlatWalk-v0", "--algo", "dqn", "--steps", "10"]) == 2
-    assert "unknown algorithm 'dqn'" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert err.startswith("natmo: error: --algo") and "'dqn'" in err and "ppo" in err
 
 
 @needs_sb3
