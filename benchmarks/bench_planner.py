@@ -154,17 +154,19 @@ def main() -> None:
             f"{np.mean(times):13.2f}s {np.median(times):6.2f}s {np.mean(nodes) if nodes else float('nan'):11.1f} "
             f"{np.mean(travel) if travel else float('nan'):24.2f}"
         )
-    both = [
-        (p, u)
-        for p, u in zip(runs.get("primitive", []), runs.get("uniform", []), strict=False)
-        if p["success"] and u["success"] and p["samples"] > 0
-    ]
-    if both:
-        ratio = np.mean([u["samples"] for _, u in both]) / np.mean([p["samples"] for p, _ in both])
-        travel = np.mean([u["still_limbs"] for _, u in both]) / max(np.mean([p["still_limbs"] for p, _ in both]), 1e-9)
+    for other in ("uniform", "interpolated"):
+        both = [
+            (p, u)
+            for p, u in zip(runs.get("primitive", []), runs.get(other, []), strict=False)
+            if p["success"] and u["success"]
+        ]
+        if not both:
+            continue
+        sp, su = np.mean([p["samples"] for p, _ in both]), np.mean([u["samples"] for _, u in both])
+        tp, tu = np.mean([p["still_limbs"] for p, _ in both]), np.mean([u["still_limbs"] for _, u in both])
         print(
-            f"steps solved by both prior and uniform: {len(both)}; uniform needs {ratio:.1f}x the samples and moves "
-            f"the still limbs {travel:.1f}x as much"
+            f"steps solved by both primitive and {other}: {len(both)}; samples per step {sp:.1f} vs {su:.1f}; "
+            f"still-limb travel {tp:.2f} vs {tu:.2f} rad (primitive = {100 * tp / max(tu, 1e-9):.0f} % of {other}'s)"
         )
 
 
