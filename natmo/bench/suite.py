@@ -218,9 +218,7 @@ def suite_from_dict(raw: Any, *, path: Path | None = None) -> Suite:
             drawn = suite.terrain_config(seed)
             section = drawn.get("ladder" if drawn.get("type") == "ladder" else "goal", {})
             values = ", ".join(f"{k}={section.get(k)!r}" for k in sorted(family))
-            raise ConfigError(
-                f"{where}: seed {seed}: the family draws an invalid terrain ({values}): {exc}"
-            ) from None
+            raise ConfigError(f"{where}: seed {seed}: the family draws an invalid terrain ({values}): {exc}") from None
     return suite
 
 
