@@ -13,8 +13,8 @@ reference placement of the contacts. Anything with these attributes is one (:cla
 ``T = actual_anchor_pose * anchor_pose^-1``, every waypoint projected onto the actual stance):
 this is how a primitive computed on an even ladder adapts to uneven rungs.
 :func:`interpolated_nominal_path` makes a stand-in nominal path from the step's start and
-transition configurations (joint-space interpolation, projected) for use until primitives are
-wired in.
+transition configurations (joint-space interpolation, projected): the ``interpolated`` sampler's
+input, and the fallback for steps that no primitive states.
 
 Samplers draw *ambient* vectors (see :mod:`natmo.planner.constraint`); the planner projects them
 onto the stance. :class:`PriorSampler` draws Gaussian samples around the points of the adapted
@@ -91,7 +91,7 @@ def interpolated_nominal_path(
     swing_frame: str | None = None,
     lift: float = 0.05,
 ) -> InterpolatedNominalPath:
-    """A stand-in nominal path from the step's two ends (until primitives are wired in).
+    """A stand-in nominal path from the step's two ends (no primitive: straight between them).
 
     Joint-space interpolation from start to goal; each inner point is projected onto ``stance``
     (natmo's IK) with its CoM (xy) on the straight line between the two ends' CoMs (both
