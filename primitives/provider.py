@@ -43,6 +43,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
+from natmo.primitives.climbing import GROUND
 
 from natmo.errors import ProjectionError
 
@@ -60,8 +61,6 @@ __all__ = [
     "step_signature",
     "warp_path",
 ]
-
-GROUND = -1
 
 
 @dataclass(frozen=True)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
+from natmo.planner import load_terrain
 
 from natmo.robot import Robot, Stance
 
@@ -43,3 +44,15 @@ def perturb(robot: Robot, q: np.ndarray, rng: np.random.Generator, scale: float)
     out = pin.integrate(robot.model, q, rng.normal(scale=scale, size=robot.nv))
     out[7:] = np.clip(out[7:], robot.lower, robot.upper)
     return out
+
+
+@pytest.fixture(scope="session")
+def flat():
+    """The shipped flat terrain."""
+    return load_terrain("flat")
+
+
+@pytest.fixture(scope="session")
+def ladder():
+    """The shipped ladder with the rungs drawn from seed 0 (test modules may override the name)."""
+    return load_terrain("ladder", seed=0)

@@ -9,20 +9,9 @@ from natmo.envs import plans
 from natmo.envs.validation import Push, validate
 from natmo.envs.wbc import ContactLoad, WBCSettings, WholeBodyController
 from natmo.planner.plan import ContactChange, Plan, PlanStep
-from natmo.planner.terrain import load_terrain
 
 from natmo.errors import ConfigError
 from natmo.robot import Stance
-
-
-@pytest.fixture(scope="module")
-def flat():
-    return load_terrain("flat")
-
-
-@pytest.fixture(scope="module")
-def ladder():
-    return load_terrain("ladder", seed=0)
 
 
 @pytest.fixture(scope="module")

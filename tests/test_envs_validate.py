@@ -18,16 +18,6 @@ from natmo.errors import ConfigError, LibraryError
 
 
 @pytest.fixture(scope="module")
-def flat():
-    return load_terrain("flat")
-
-
-@pytest.fixture(scope="module")
-def ladder():
-    return load_terrain("ladder", seed=0)
-
-
-@pytest.fixture(scope="module")
 def step_plan(robot, flat):
     return plans.foot_step_plan(robot, flat)
 

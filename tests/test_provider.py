@@ -79,7 +79,6 @@ def test_signatures_and_steps_without_a_matching_primitive(robot, library):
 
 def test_warped_path_keeps_the_step_ends_and_the_primitive_shape(robot, library):
     prim = library.get("ladder_right_foot_onto")
-    terrain = load_terrain("ladder", seed=5)  # uneven rungs: not the ladder the primitive was made for
     q0 = prim.path[0].copy()
     q0[:3] += [0.01, 0.0, 0.005]  # a start that is not the primitive's
     stance = Stance.from_configuration(robot, prim.path[0], ["left_foot", "left_hand", "right_hand"])
@@ -93,7 +92,6 @@ def test_warped_path_keeps_the_step_ends_and_the_primitive_shape(robot, library)
         ctx=ctx,
         limb="right_foot",
     )
-    assert terrain.ladder is not None
     np.testing.assert_allclose(path[0], q0)
     np.testing.assert_allclose(path[-1], prim.path[-1])
     frame = robot.contact_spec("right_foot").frame
@@ -132,6 +130,8 @@ def test_interpolated_sampler_never_uses_the_library(robot, library):
         return provider(ctx)
 
     terrain = load_terrain("flat")
-    plan = plan_sequence(terrain, robot=robot, sampler="interpolated", seed=0, nominal=spy, time_limit=10.0)
+    plan = plan_sequence(
+        terrain, robot=robot, sampler="interpolated", seed=0, nominal=spy, time_limit=600.0, total_time=3000.0
+    )  # the sample budget binds, not the clock
     assert plan.stats["success"] and not calls
     assert plan.stats["steps_without_primitive"] == plan.stats["steps"]

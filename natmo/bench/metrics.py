@@ -29,7 +29,6 @@ MOTION_METRICS = tuple(c for c in RESULT_COLUMNS if c.startswith(("joint_travel"
     "still_limb_travel",
     "nominal_distance",
 )
-_LIMBS = {"left_hand": "left_arm", "right_hand": "right_arm", "left_foot": "left_leg", "right_foot": "right_leg"}
 
 
 def path_derivatives(robot: Robot, path: np.ndarray, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -67,6 +66,8 @@ def plan_metrics(plan: Plan, robot: Robot, *, solver: str = "daqp") -> dict[str,
     ``nominal_distance`` statistic (RMS joint-space distance of the path from the adapted
     nominal path); NaN when no step reports it.
     """
+    from natmo.planner.sequence import limb_travel as planner_limb_travel
+
     travel = {f"joint_travel_{k}": 0.0 for k in LIMB_GROUPS}
     still = 0.0
     torque_integral = 0.0
@@ -77,9 +78,7 @@ def plan_metrics(plan: Plan, robot: Robot, *, solver: str = "daqp") -> dict[str,
             continue
         for k, value in limb_travel(path, robot).items():
             travel[k] += value
-        d = np.abs(np.diff(path[:, 7:], axis=0)).sum(axis=0)
-        moving = _LIMBS.get(step.change.name)
-        still += sum(float(d[robot.joint_indices(g)].sum()) for g in _LIMBS.values() if g != moving)
+        still += planner_limb_travel(robot, path, step.change.name)["still_limbs"]
         v, a = path_derivatives(robot, path, times)
         dyn = ContactDynamics(robot, step.stance(robot), solver=solver)
         tau_sq = np.zeros(len(path))
