@@ -38,9 +38,9 @@ def main() -> None:
     from natmo.envs import plans
     from natmo.envs.validation import validate
     from natmo.envs.wbc import ContactLoad, WholeBodyController
-    from natmo.planner.terrain import load_terrain
 
     from natmo.robot import Robot
+    from natmo.world.terrain import load_terrain
 
     robot = Robot.load("hrp2")
     ladder = load_terrain("ladder", seed=0)

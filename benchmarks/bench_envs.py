@@ -20,10 +20,9 @@ import time
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import gymnasium as gym  # noqa: E402
+import natmo.envs  # noqa: E402, F401  (registers the environments)
 import numpy as np  # noqa: E402
 from natmo.envs.render import rendering_available  # noqa: E402
-
-import natmo  # noqa: E402, F401  (registers the environments)
 
 
 def bench_env(env_id: str, seconds: float, *, render: bool, width: int, height: int) -> tuple[float, float]:
@@ -51,9 +50,9 @@ def bench_validate() -> tuple[float, float, float]:
     """(simulated s, simulated s per wall s, per CPU s) of validating the foot-step Plan."""
     from natmo.envs import plans
     from natmo.envs.validation import validate
-    from natmo.planner.terrain import load_terrain
 
     from natmo.robot import Robot
+    from natmo.world.terrain import load_terrain
 
     robot = Robot.load("hrp2")
     plan = plans.foot_step_plan(robot, load_terrain("flat"))

@@ -34,11 +34,11 @@ from pathlib import Path
 import numpy as np
 from natmo.planner import load_terrain, plan_sequence
 from natmo.planner.benchmark import resolve_step, step_context, step_problems, stock_step, write_benchmark_log
-from natmo.planner.validity import CollisionChecker, StepValidity
 from natmo.primitives.library import shipped_library
 from natmo.primitives.provider import library_provider
 
 from natmo.robot import Robot
+from natmo.world.validity import CollisionChecker, StepValidity
 
 
 def ladder(seed: int, rungs: int, climb: int):

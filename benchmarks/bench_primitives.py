@@ -24,13 +24,13 @@ import tempfile
 import time
 
 import numpy as np
-from natmo.planner.terrain import load_terrain
 from natmo.primitives.climbing import CLIMB_ORDER, check_feasibility, climbing_step
 from natmo.primitives.library import PrimitiveLibrary
 from natmo.primitives.spec import builtin_specs, load_spec
 from natmo.primitives.walking import walking_metrics, walking_step
 
 from natmo.robot import Robot
+from natmo.world.terrain import load_terrain
 
 ROWS = [
     ("knee_mean_deg", "stance knee mean [deg]"),

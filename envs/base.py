@@ -220,7 +220,7 @@ class HumanoidEnv(gym.Env, EzPickle):
     n_targets: int = 1
 
     def _initial_terrain(self, terrain):
-        from natmo.planner.terrain import Terrain, load_terrain
+        from natmo.world.terrain import Terrain, load_terrain
 
         return terrain if isinstance(terrain, Terrain) else load_terrain(terrain)
 

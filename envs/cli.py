@@ -49,7 +49,7 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     robot = Robot.load(args.robot)
     terrain = None
     if args.terrain is not None:
-        from natmo.planner.terrain import load_terrain
+        from natmo.world.terrain import load_terrain
 
         terrain = load_terrain(args.terrain, seed=args.seed)
     push = None
@@ -95,9 +95,8 @@ def _cmd_retime(args: argparse.Namespace) -> int:
 
     checks.existing_file("plan", args.plan)
     checks.writable_file("--out", args.out or args.plan)
-    from natmo.planner.plan import Plan
-
     from natmo.robot import Robot
+    from natmo.world.plan import Plan
 
     robot = Robot.load(args.robot)
     plan = Plan.load(args.plan, robot=robot)
@@ -117,9 +116,8 @@ def _cmd_example(args: argparse.Namespace) -> int:
 
     checks.nonneg_int("--seed", args.seed)
     checks.writable_file("out", args.out)
-    from natmo.planner.terrain import load_terrain
-
     from natmo.robot import Robot
+    from natmo.world.terrain import load_terrain
 
     robot = Robot.load(args.robot)
     if args.kind == "reach-grasp":

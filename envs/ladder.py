@@ -44,7 +44,7 @@ class LadderClimbEnv(HumanoidEnv):
             raise ConfigError(f"LadderClimbEnv needs a ladder terrain, got a {self.terrain.kind!r} terrain")
 
     def _initial_terrain(self, terrain):
-        from natmo.planner.terrain import Terrain, load_terrain
+        from natmo.world.terrain import Terrain, load_terrain
 
         self._fixed = isinstance(terrain, Terrain)
         if self._fixed:
@@ -54,7 +54,7 @@ class LadderClimbEnv(HumanoidEnv):
         return load_terrain(terrain, seed=0)
 
     def _reset_terrain(self, seed: int | None, options: dict) -> None:
-        from natmo.planner.terrain import load_terrain
+        from natmo.world.terrain import load_terrain
 
         lad = self.terrain.ladder
         uneven = float(self.terrain.source.get("ladder", {}).get("uneven", 0.0))

@@ -2,7 +2,7 @@
 
 Each plan is built by whole-body projection (:func:`natmo.robot.project`) of every sample onto its
 stance, with the centre of mass brought to a target at the same time: real kinematics, quasi-static
-motions of a few seconds, in the planner's :class:`~natmo.planner.plan.Plan` format. They are test
+motions of a few seconds, in the planner's :class:`~natmo.world.plan.Plan` format. They are test
 and demonstration material, not planner output:
 
 * :func:`stand_plan`: standing still in double support.
@@ -23,14 +23,13 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
-from natmo.planner.plan import ContactChange, Plan, PlanStep
 
 from natmo.robot import CoM, CoordinateSet, Stance, make_contact, project
+from natmo.world.plan import ContactChange, Plan, PlanStep
 
 if TYPE_CHECKING:
-    from natmo.planner.terrain import Terrain
-
     from natmo.robot.model import Robot
+    from natmo.world.terrain import Terrain
 
 __all__ = ["stand_plan", "com_shift_plan", "foot_step_plan", "reach_grasp_plan", "climb_rung_plan", "min_jerk"]
 

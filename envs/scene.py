@@ -173,7 +173,7 @@ def terrain_scene(
     ctrl_limited: bool = True,
     actuation: str = "position",
 ) -> tuple[mujoco.MjModel, SceneNames]:
-    """The robot in the scene of a planner :class:`~natmo.planner.terrain.Terrain`.
+    """The robot in the scene of a planner :class:`~natmo.world.terrain.Terrain`.
 
     Built from the same ``Terrain`` value the planner uses, so both see identical geometry:
 

@@ -25,9 +25,8 @@ import numpy as np
 from natmo.errors import ConfigError, InfeasibleError
 
 if TYPE_CHECKING:
-    from natmo.planner.plan import Plan
-
     from natmo.robot.model import Robot
+    from natmo.world.plan import Plan
 
 __all__ = ["StepTiming", "timing_feasibility", "retime"]
 

@@ -59,10 +59,9 @@ from natmo.errors import ConfigError, LibraryError
 from natmo.robot.config import FootSpec, GraspSpec
 
 if TYPE_CHECKING:
-    from natmo.planner.plan import Plan
-    from natmo.planner.terrain import Terrain
-
     from natmo.robot.model import Robot
+    from natmo.world.plan import Plan
+    from natmo.world.terrain import Terrain
 
 __all__ = ["validate", "ValidationReport", "StepReport", "Push"]
 
@@ -257,9 +256,8 @@ class ValidationReport:
 
 
 def _load(plan, robot: Robot | None, terrain: Terrain | None) -> tuple[Plan, Robot, Terrain]:
-    from natmo.planner.plan import Plan
-
     from natmo.robot.model import Robot as RobotCls
+    from natmo.world.plan import Plan
 
     robot = robot if robot is not None else RobotCls.load("hrp2")
     if isinstance(plan, str | Path):
@@ -389,7 +387,7 @@ def validate(
     """Execute a Plan in MuJoCo physics with the whole-body controller and report how it went.
 
     Args:
-        plan: A :class:`~natmo.planner.plan.Plan` or the path of a plan file.
+        plan: A :class:`~natmo.world.plan.Plan` or the path of a plan file.
         robot: The robot (default: the shipped ``hrp2``); the plan must have been made for it.
         terrain: If given, the plan must have been made on it (same fingerprint); the scene always
             comes from the plan's own terrain description.
@@ -438,9 +436,8 @@ def validate(
     for name, value in (("time_scale", time_scale), ("ramp", ramp), ("touchdown", touchdown)):
         if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
             raise ConfigError(f"validate: {name} must be a number > 0, got {value!r}")
-    from natmo.planner.plan import plan_problems
-
     from natmo import checks
+    from natmo.world.plan import plan_problems
 
     checks.nonneg_float("validate: settle", settle)
     checks.positive_float("validate: mass_scale", mass_scale)

@@ -1,10 +1,12 @@
 """natmo: natural-looking humanoid motion, from optimized primitives to a sampling planner.
 
-Sub-packages:
+Sub-packages, each importing only the layers below it (``import natmo`` imports none of them):
     natmo.robot: the robot model (Pinocchio + MuJoCo), contacts and the dynamics core.
+    natmo.world: terrains, Plans, a step's validity, the prior interface (shared domain).
     natmo.primitives: offline optimization of motion primitives (Harada et al., eqs. 7-11).
     natmo.planner: the contact-sequence step planner on OMPL.
-    natmo.envs: MuJoCo Gymnasium environments.
+    natmo.envs: MuJoCo Gymnasium environments (``import natmo.envs`` registers them).
+    natmo.bench, natmo.rl: benchmarks, demo and report; the stable-baselines3 baseline.
 """
 
 from natmo import errors
@@ -35,7 +37,3 @@ __all__ = [
     "ProjectionError",
     "__version__",
 ]
-
-# Register natmo's Gymnasium environments (cheap: imports gymnasium, builds nothing), so that
-# gymnasium.make("natmo/LadderClimb-v0") works after `import natmo`.
-import natmo.envs  # noqa: E402, F401

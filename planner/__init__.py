@@ -15,11 +15,11 @@ a :class:`StepContext` and returns a :class:`NominalPath` (or None for the inter
 stand-in). See :mod:`natmo.planner.samplers` for the protocol.
 """
 
-from natmo.planner.plan import ContactChange, Plan, PlanStep
-from natmo.planner.samplers import SAMPLERS, InterpolatedNominalPath, NominalPath, adapt_nominal_path
-from natmo.planner.sequence import PlannerOptions, StepContext, plan_sequence
-from natmo.planner.terrain import Ladder, Rung, Terrain, load_terrain
+from natmo.planner.samplers import SAMPLERS, InterpolatedNominalPath, adapt_nominal_path
+from natmo.planner.sequence import PlannerOptions, plan_sequence
 from natmo.planner.verify import verify_plan
+
+from natmo.world import ContactChange, Ladder, NominalPath, Plan, PlanStep, Rung, StepContext, Terrain, load_terrain
 
 __all__ = [
     "load_terrain",

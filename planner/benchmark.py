@@ -19,11 +19,10 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 if TYPE_CHECKING:
-    from natmo.planner.plan import Plan, PlanStep
-    from natmo.planner.validity import CollisionChecker
-
     from natmo.robot.contacts import Stance
     from natmo.robot.model import Robot
+    from natmo.world.plan import Plan, PlanStep
+    from natmo.world.validity import CollisionChecker
 
 __all__ = ["write_benchmark_log", "write_step_log", "RUN_PROPERTIES", "StepProblem", "step_problems", "resolve_step"]
 
@@ -142,7 +141,7 @@ class StepProblem:
         q_start, q_goal: The step's ends.
         base_box: Bounds of the base position [m].
         swing_frame: Frame of a foot moving to a new contact (lifted by the nominal path), or None.
-        swing: That foot's clearance rule (:class:`~natmo.planner.validity.Swing`), or None.
+        swing: That foot's clearance rule (:class:`~natmo.world.validity.Swing`), or None.
     """
 
     index: int
@@ -211,7 +210,8 @@ def resolve_step(
     from natmo.planner.samplers import interpolated_nominal_path
     from natmo.planner.sequence import limb_travel
     from natmo.planner.step_planner import solve_step
-    from natmo.planner.validity import StepValidity
+
+    from natmo.world.validity import StepValidity
 
     validity = StepValidity(robot, collision, problem.stance, surfaces=problem.surfaces, swing=problem.swing)
     if nominal is None:
@@ -250,12 +250,13 @@ def stock_step(
     """
     import ompl.base as ob
     import ompl.geometric as og
-    from natmo.planner.constraint import StanceSpace, x_from_q
+    from natmo.planner.constraint import StanceSpace
     from natmo.planner.samplers import PriorSampler, UniformSampler, adapt_nominal_path, interpolated_nominal_path
     from natmo.planner.step_planner import NatmoValidStateSampler, _set_validity, _with_ends, stock_planner
-    from natmo.planner.validity import StepValidity
 
     from natmo.errors import ConfigError
+    from natmo.robot.configuration import x_from_q
+    from natmo.world.validity import StepValidity
 
     validity = StepValidity(robot, collision, problem.stance, surfaces=problem.surfaces, swing=problem.swing)
     space = StanceSpace(robot, problem.stance, base_box=problem.base_box)

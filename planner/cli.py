@@ -50,10 +50,10 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 
     from natmo.planner import SAMPLERS, PlannerOptions, load_terrain, plan_sequence
     from natmo.planner.benchmark import write_step_log
-    from natmo.planner.terrain import terrain_from_dict
 
     from natmo import checks
     from natmo.robot import Robot
+    from natmo.world.terrain import terrain_from_dict
 
     seed = checks.nonneg_int("--seed", args.seed)
     checks.choice("--prior", args.prior, SAMPLERS)

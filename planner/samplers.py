@@ -26,13 +26,14 @@ configurations sooner). :class:`UniformSampler` is the unbiased baseline.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Protocol, runtime_checkable
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
-from natmo.planner.constraint import q_from_x, x_from_q
 
 from natmo.errors import ConfigError, ProjectionError
+from natmo.robot.configuration import q_from_x, x_from_q
+from natmo.world.prior import NominalPath
 
 if TYPE_CHECKING:
     from natmo.planner.constraint import StanceSpace
@@ -55,16 +56,6 @@ __all__ = [
 # the same prior around the interpolated stand-in path; uniform: unbiased; fixed: the library's
 # adapted path checked as is.
 SAMPLERS = ("primitive", "interpolated", "uniform", "fixed")
-
-
-@runtime_checkable
-class NominalPath(Protocol):
-    """A primitive's nominal joint path (the prior's input). See the module docstring."""
-
-    path: np.ndarray
-    times: np.ndarray
-    anchor_contact: str
-    anchor_pose: pin.SE3
 
 
 @dataclass(frozen=True)

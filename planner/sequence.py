@@ -27,26 +27,26 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
-from natmo.planner.plan import ContactChange, Plan, PlanStep
 from natmo.planner.samplers import (
     SAMPLERS,
     NominalPath,
     interpolated_nominal_path,
 )
 from natmo.planner.step_planner import solve_step
-from natmo.planner.validity import GROUND, CollisionChecker, StepValidity, Swing, surface_name
 
 from natmo.errors import ConfigError, InfeasibleError, ProjectionError
 from natmo.robot.contacts import FootContact, Stance, make_contact
 from natmo.robot.coordinates import CoM, CoordinateSet
 from natmo.robot.ik import project
+from natmo.world.plan import ContactChange, Plan, PlanStep
+from natmo.world.prior import StepContext
+from natmo.world.validity import GROUND, CollisionChecker, StepValidity, Swing, surface_name
 
 if TYPE_CHECKING:
     from collections.abc import Callable
 
-    from natmo.planner.terrain import Terrain
-
     from natmo.robot.model import Robot
+    from natmo.world.terrain import Terrain
 
 __all__ = ["Target", "StepContext", "PlannerOptions", "plan_sequence", "limb_travel", "base_box", "FEET", "HANDS"]
 
@@ -70,33 +70,6 @@ class Target:
     surface: str
     pose: pin.SE3
     level: float
-
-
-@dataclass(frozen=True)
-class StepContext:
-    """What a nominal-path provider is told about a step (see :func:`plan_sequence`'s ``nominal``).
-
-    Attributes:
-        index: Step number in the plan (0-based).
-        kind: ``"add"`` or ``"remove"``.
-        contact: The contact that changes.
-        target: Its new surface (``"rung 2"``, ``"ground"``) for ``"add"``, its old one for ``"remove"``.
-        stance: The stance held during the step.
-        q_start: Start configuration; q_goal: the transition configuration.
-        source: The contact's surface before the step (None: it was free); for ``"remove"``
-            the same as ``target``.
-        surfaces: Held contact name -> its surface during the step.
-    """
-
-    index: int
-    kind: str
-    contact: str
-    target: str
-    stance: Stance
-    q_start: np.ndarray
-    q_goal: np.ndarray
-    source: str | None = None
-    surfaces: dict[str, str] = field(default_factory=dict)
 
 
 @dataclass
@@ -198,10 +171,9 @@ def plan_sequence(
         ConfigError: Unknown sampler, non-positive time limit, or a terrain that is not a Terrain.
         InfeasibleError: No contact sequence found; the message names the step and the reason.
     """
-    from natmo.planner.terrain import Terrain
-
     from natmo.checks import existing_dir, nonneg_int, positive_float, positive_int
     from natmo.robot.model import Robot
+    from natmo.world.terrain import Terrain
 
     if sampler not in SAMPLERS:
         raise ConfigError(f"sampler: unknown sampler {sampler!r}; choose one of {list(SAMPLERS)}")

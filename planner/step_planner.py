@@ -34,14 +34,15 @@ from typing import TYPE_CHECKING
 import numpy as np
 import ompl.base as ob
 import ompl.geometric as og
-from natmo.planner.constraint import StanceSpace, q_from_x, x_from_q
+from natmo.planner.constraint import StanceSpace
 from natmo.planner.samplers import NominalPath, PriorSampler, Sampler, UniformSampler, adapt_nominal_path
 
-if TYPE_CHECKING:
-    from natmo.planner.validity import StepValidity
+from natmo.robot.configuration import q_from_x, x_from_q
 
+if TYPE_CHECKING:
     from natmo.robot.contacts import Stance
     from natmo.robot.model import Robot
+    from natmo.world.validity import StepValidity
 
 __all__ = [
     "solve_step",

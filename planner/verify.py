@@ -2,7 +2,7 @@
 
 :func:`verify_plan` rebuilds each step's stance from the Plan (not from the planner's internals)
 and checks every configuration of every step's path: contact error ``<= tol`` [m, rad], joint
-limits, collisions (the planner's :class:`~natmo.planner.validity.CollisionChecker` with the
+limits, collisions (the planner's :class:`~natmo.world.validity.CollisionChecker` with the
 step's contact surfaces ignored), a swinging foot's clearance and static equilibrium under the step's stance (the last
 configuration of a ``remove`` step also without the removed contact).
 """
@@ -12,12 +12,12 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 import numpy as np
-from natmo.planner.validity import CollisionChecker, StepValidity, Swing, surface_name
+
+from natmo.world.validity import CollisionChecker, StepValidity, Swing, surface_name
 
 if TYPE_CHECKING:
-    from natmo.planner.plan import Plan
-
     from natmo.robot.model import Robot
+    from natmo.world.plan import Plan
 
 __all__ = ["verify_plan", "step_surfaces", "step_swing"]
 
@@ -25,16 +25,15 @@ __all__ = ["verify_plan", "step_surfaces", "step_swing"]
 def verify_plan(plan: Plan, robot: Robot, *, tol: float = 1e-4) -> list[str]:
     """Problems found in a plan (an empty list when every configuration is valid).
 
-    A structurally malformed plan (:func:`~natmo.planner.plan.plan_problems`: ``times`` not as
+    A structurally malformed plan (:func:`~natmo.world.plan.plan_problems`: ``times`` not as
     long as ``path``, unknown contact names...) returns those problems without checking further.
 
     Raises:
         ConfigError: ``plan`` is not a Plan, or ``tol`` is not a finite number > 0.
     """
-    from natmo.planner.plan import Plan, plan_problems
-
     from natmo import checks
     from natmo.errors import ConfigError
+    from natmo.world.plan import Plan, plan_problems
 
     if not isinstance(plan, Plan):
         raise ConfigError(f"plan: expected a Plan (Plan.load), got {type(plan).__name__}")
@@ -69,7 +68,7 @@ def verify_plan(plan: Plan, robot: Robot, *, tol: float = 1e-4) -> list[str]:
 
 
 def step_swing(robot: Robot, step) -> Swing | None:
-    """The swinging foot of an ``add`` step of a foot (see :class:`~natmo.planner.validity.Swing`)."""
+    """The swinging foot of an ``add`` step of a foot (see :class:`~natmo.world.validity.Swing`)."""
     from natmo.robot.config import FootSpec
 
     if step.change.kind != "add" or not isinstance(robot.contact_spec(step.change.name), FootSpec):

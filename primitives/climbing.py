@@ -325,7 +325,7 @@ def _collision_free(robot: Robot, terrain, stance: Stance, rungs):
     """A test of collisions with the terrain (the contacts' geoms against their own surfaces excepted)."""
     if terrain is None:
         return lambda q: True
-    from natmo.planner.validity import StepValidity, surface_name
+    from natmo.world.validity import StepValidity, surface_name
 
     surfaces = {
         n: tuple(surface_name("ground" if v == GROUND else "rung", v) for v in lv if v is not None)
@@ -337,7 +337,7 @@ def _collision_free(robot: Robot, terrain, stance: Stance, rungs):
 
 
 def _checker(robot: Robot, terrain):
-    from natmo.planner.validity import CollisionChecker
+    from natmo.world.validity import CollisionChecker
 
     key = (robot.model_hash, terrain.fingerprint)
     if key not in _checkers:
@@ -386,7 +386,7 @@ def climbing_step(
 
     Args:
         robot: The robot.
-        ladder: A :class:`natmo.planner.terrain.Ladder` (even rungs for the library).
+        ladder: A :class:`natmo.world.terrain.Ladder` (even rungs for the library).
         limb: One of :data:`CLIMB_ORDER`.
         params: Parameters (default :class:`ClimbingParams`).
         terrain: The terrain of ``ladder``, for the clearance constraint (None: not checked).
@@ -486,10 +486,10 @@ def check_clearance(
 ) -> list[tuple[int, str]]:
     """Via points of a move that the step planner's validity test refuses, with the reason.
 
-    The test is the planner's own (:class:`natmo.planner.validity.StepValidity` on ``terrain``):
+    The test is the planner's own (:class:`natmo.world.validity.StepValidity` on ``terrain``):
     collisions with the rungs, rails and ground (the moving limb's geoms included, except near its
     two contacts), a swinging sole's clearance above its lower end away from its two ends
-    (:class:`~natmo.planner.validity.Swing`), joint limits. Balance is checked separately
+    (:class:`~natmo.world.validity.Swing`), joint limits. Balance is checked separately
     (:func:`check_feasibility`). ``levels`` are the limb's start and end levels (start None: free;
     :data:`GROUND`: the ground); the path's first and last points are the swing's ends.
     """
@@ -504,7 +504,7 @@ def check_clearance(
 
 def move_validity(robot: Robot, terrain, moving: Stance, limb: str, levels, q0, q1):
     """The step planner's validity test of a move, without balance (see :func:`check_clearance`)."""
-    from natmo.planner.validity import StepValidity, Swing, surface_name
+    from natmo.world.validity import StepValidity, Swing, surface_name
 
     frame = robot.contact_spec(limb).frame
     swing = None

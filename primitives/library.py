@@ -461,8 +461,9 @@ def _build_walking(robot: Robot, spec: PrimitiveSpec) -> Primitive:
 
 
 def _build_climbing(robot: Robot, spec: PrimitiveSpec) -> Primitive:
-    from natmo.planner.terrain import load_terrain
     from natmo.primitives.climbing import check_feasibility, climbing_step
+
+    from natmo.world.terrain import load_terrain
 
     params = spec.climbing_params()
     terrain_name = spec.parameters.get("terrain", "ladder")

@@ -48,10 +48,10 @@ from natmo.primitives.climbing import GROUND
 from natmo.errors import ProjectionError
 
 if TYPE_CHECKING:
-    from natmo.planner import StepContext
     from natmo.primitives.library import Primitive, PrimitiveLibrary
 
     from natmo.robot import Robot
+    from natmo.world.prior import StepContext
 
 __all__ = [
     "LibraryProvider",
@@ -170,9 +170,8 @@ def warp_path(
     primitive's arc displaced to the step's ends (a point whose projection fails keeps its
     warped joint values; the planner projects again).
     """
-    from natmo.planner.constraint import q_from_x, x_from_q
-
     from natmo.robot import CoordinateSet, FramePosition, project
+    from natmo.robot.configuration import q_from_x, x_from_q
 
     transform = ctx.stance[anchor].pose * anchor_pose.inverse()
     moved = []

@@ -8,10 +8,10 @@ import pytest
 from natmo.envs import plans
 from natmo.envs.validation import Push, validate
 from natmo.envs.wbc import ContactLoad, WBCSettings, WholeBodyController
-from natmo.planner.plan import ContactChange, Plan, PlanStep
 
 from natmo.errors import ConfigError
 from natmo.robot import Stance
+from natmo.world.plan import ContactChange, Plan, PlanStep
 
 
 @pytest.fixture(scope="module")

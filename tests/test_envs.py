@@ -5,15 +5,15 @@ from __future__ import annotations
 import warnings
 
 import gymnasium as gym
+import natmo.envs  # noqa: F401  (registers the environments)
 import numpy as np
 import pinocchio as pin
 import pytest
 from natmo.envs.render import rendering_available
-from natmo.planner.terrain import load_terrain
 
-import natmo  # noqa: F401  (registers the environments)
 from natmo.errors import ConfigError, ConfigurationError
 from natmo.robot import CoM, CoordinateSet, Stance, make_contact, project
+from natmo.world.terrain import load_terrain
 
 IDS = ["natmo/LadderClimb-v0", "natmo/FlatWalk-v0"]
 

@@ -10,11 +10,11 @@ from natmo.envs import plans
 from natmo.envs.control import Trajectory
 from natmo.envs.render import rendering_available
 from natmo.envs.validation import validate
-from natmo.planner.plan import Plan
-from natmo.planner.terrain import load_terrain
 
 from natmo.cli import main
 from natmo.errors import ConfigError, LibraryError
+from natmo.world.plan import Plan
+from natmo.world.terrain import load_terrain
 
 
 @pytest.fixture(scope="module")

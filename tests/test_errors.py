@@ -189,7 +189,8 @@ def test_partial_plan_written_as_such(capsys, tmp_path, monkeypatch, robot):
     import natmo.planner
     from natmo.envs.plans import foot_step_plan
     from natmo.planner import load_terrain
-    from natmo.planner.plan import Plan
+
+    from natmo.world.plan import Plan
 
     done = foot_step_plan(robot, load_terrain("flat"))
 
@@ -244,8 +245,9 @@ def _edit(path, fn):
 
 
 def test_plan_times_shorter_than_path(plan_file, robot):
-    from natmo.planner.plan import Plan
     from natmo.planner.verify import verify_plan
+
+    from natmo.world.plan import Plan
 
     plan = Plan.load(plan_file, robot=robot)
     plan.steps[0].times = plan.steps[0].times[:-3]
@@ -258,8 +260,9 @@ def test_plan_times_shorter_than_path(plan_file, robot):
 
 def test_plan_unknown_contact(plan_file, robot):
     from natmo.envs.validation import validate
-    from natmo.planner.plan import Plan
     from natmo.planner.verify import verify_plan
+
+    from natmo.world.plan import Plan
 
     plan = Plan.load(plan_file, robot=robot)
     plan.steps[0].contacts["left_fot"] = plan.steps[0].contacts.pop("left_foot")
@@ -277,7 +280,7 @@ def test_plan_unknown_contact(plan_file, robot):
 
 
 def test_plan_fingerprint_recomputed(plan_file, robot):
-    from natmo.planner.plan import Plan
+    from natmo.world.plan import Plan
 
     _edit(plan_file, lambda d: d["terrain"]["source"]["ground"].update(friction=0.1))
     with pytest.raises(LibraryError, match="does not match the stored terrain"):

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import pytest
 from natmo.planner import PlannerOptions, load_terrain, plan_sequence, verify_plan
-from natmo.planner.terrain import terrain_from_dict
 
 from natmo.errors import ConfigError, InfeasibleError
 from natmo.robot import Robot
+from natmo.world.terrain import terrain_from_dict
 
 
 @pytest.fixture(scope="module")

@@ -14,12 +14,13 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from natmo.planner import Plan, load_terrain, plan_sequence, verify_plan
-from natmo.planner.constraint import StanceSpace, q_from_x, tangent_map, x_from_q
+from natmo.planner.constraint import StanceSpace
 from natmo.planner.samplers import InterpolatedNominalPath, PriorSampler, adapt_nominal_path
-from natmo.planner.validity import CollisionChecker, StepValidity
 
 from natmo.errors import ConfigError, InfeasibleError, LibraryError
 from natmo.robot import Robot, Stance, make_contact
+from natmo.robot.configuration import q_from_x, tangent_map, x_from_q
+from natmo.world.validity import CollisionChecker, StepValidity
 
 
 @pytest.fixture(scope="module")
@@ -96,7 +97,7 @@ def test_validity_detects_collisions_ground_and_imbalance(robot):
     lean[0] += 0.3  # base (and CoM) 30 cm ahead of the feet; the feet are off their stance but that is
     r = check.check(lean)  # not this checker's business: equilibrium must fail
     assert not r.ok
-    from natmo.planner.validity import Swing
+    from natmo.world.validity import Swing
 
     swing = Swing("right_foot", np.array([0.0, -0.06, 0.0]), np.array([0.4, -0.09, 0.0]))
     dragged = q.copy()
@@ -304,10 +305,12 @@ def test_stock_prm_with_prior_valid_state_sampler(robot, flat_plan):
     run = stock_step(problem, robot, cc, planner="PRM", time_limit=5.0, sampler="primitive", seed=0)
     assert run["success"]  # (PRM may solve on its direct start-goal edge before its roadmap draws)
     # the valid state sampler PRM is given: draws from the natmo sampler, returns valid states on the stance
-    from natmo.planner.constraint import StanceSpace, q_from_x, x_from_q
+    from natmo.planner.constraint import StanceSpace
     from natmo.planner.samplers import PriorSampler
     from natmo.planner.step_planner import NatmoValidStateSampler, _set_validity
-    from natmo.planner.validity import StepValidity
+
+    from natmo.robot.configuration import q_from_x, x_from_q
+    from natmo.world.validity import StepValidity
 
     space = StanceSpace(robot, problem.stance, base_box=problem.base_box)
     validity = StepValidity(robot, cc, problem.stance, surfaces=problem.surfaces, swing=problem.swing)

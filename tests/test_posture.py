@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from natmo.planner.terrain import load_terrain
 from natmo.primitives.climbing import (
     CLIMB_ORDER,
     ClimbingParams,
@@ -21,6 +20,7 @@ from natmo.primitives.posture import ViaPoint, optimize_postures
 from natmo.primitives.walking import WalkingParams, walking_metrics, walking_step, walking_via_points
 
 from natmo.errors import ConfigError, InfeasibleError
+from natmo.world.terrain import load_terrain
 
 N_VIA = 30
 

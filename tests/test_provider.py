@@ -106,7 +106,7 @@ def test_one_rung_climb_planned_with_the_library_prior_within_a_sample_budget(ro
     terrain = load_terrain("ladder", seed=3)
     src = dict(terrain.source)
     src["goal"] = {"climb_rungs": 1}
-    from natmo.planner.terrain import terrain_from_dict
+    from natmo.world.terrain import terrain_from_dict
 
     terrain = terrain_from_dict({**terrain.to_dict(), "source": src})
     options = PlannerOptions(max_samples=1500)

@@ -6,10 +6,10 @@ import json
 
 import numpy as np
 import pytest
-from natmo.planner.plan import ContactChange, Plan, PlanStep
-from natmo.planner.terrain import load_terrain, terrain_from_dict
 
 from natmo.errors import ConfigError, LibraryError
+from natmo.world.plan import ContactChange, Plan, PlanStep
+from natmo.world.terrain import load_terrain, terrain_from_dict
 
 
 def test_uneven_ladder_is_reproducible_from_its_seed():

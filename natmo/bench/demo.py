@@ -77,8 +77,8 @@ def run_demo(
     from natmo.io import read_yaml
     from natmo.parallel import run_tasks
     from natmo.planner import SAMPLERS, load_terrain
-    from natmo.planner.terrain import builtin_terrain
     from natmo.robot import Robot
+    from natmo.world.terrain import builtin_terrain
 
     # every argument, before any work (a configuration error is an error, not a report of failed runs)
     checks.writable_dir("out", out)
@@ -151,8 +151,8 @@ def _demo_run(task: dict[str, Any]) -> dict[str, Any]:
     from natmo.bench.metrics import plan_metrics
     from natmo.envs.validation import validate
     from natmo.planner import PlannerOptions, plan_sequence
-    from natmo.planner.terrain import terrain_from_dict
     from natmo.robot import Robot
+    from natmo.world.terrain import terrain_from_dict
 
     robot = Robot.load("hrp2")
     terrain = terrain_from_dict(task["terrain"])

@@ -19,8 +19,8 @@ from natmo.metrics import LIMB_GROUPS, RESULT_COLUMNS, angular_momentum_stats, l
 from natmo.robot import ContactDynamics
 
 if TYPE_CHECKING:
-    from natmo.planner.plan import Plan
     from natmo.robot import Robot
+    from natmo.world.plan import Plan
 
 __all__ = ["MOTION_METRICS", "path_derivatives", "plan_metrics"]
 

@@ -202,9 +202,9 @@ def walking_section() -> Section:
 
 
 def climbing_section() -> Section:
-    from natmo.planner.terrain import load_terrain
     from natmo.primitives.climbing import CLIMB_ORDER, check_feasibility, climbing_step
     from natmo.robot import Robot
+    from natmo.world.terrain import load_terrain
 
     robot = Robot.load("hrp2")
     ladder = load_terrain("ladder", offsets=np.zeros(6)).ladder

@@ -67,7 +67,7 @@ class Suite:
 
     def terrain_config(self, seed: int) -> dict[str, Any]:
         """The terrain mapping of one seed: the base config with the family's values drawn from the seed."""
-        from natmo.planner.terrain import builtin_terrain
+        from natmo.world.terrain import builtin_terrain
 
         base = Path(self.terrain)
         if not base.is_file():
@@ -123,7 +123,7 @@ def load_suite(name_or_path: str | Path) -> Suite:
 def suite_from_dict(raw: Any, *, path: Path | None = None) -> Suite:
     """Validate a parsed suite mapping (``path`` names it in errors)."""
     from natmo.planner import SAMPLERS
-    from natmo.planner.terrain import load_terrain
+    from natmo.world.terrain import load_terrain
 
     where = str(path) if path else "suite"
     if not isinstance(raw, dict):

@@ -27,10 +27,9 @@ from natmo.errors import LibraryError, NatmoError
 from natmo.io import read_versioned_json, write_versioned_json
 
 if TYPE_CHECKING:
-    from natmo.planner.terrain import Terrain
-
     from natmo.robot.contacts import Stance
     from natmo.robot.model import Robot
+    from natmo.world.terrain import Terrain
 
 __all__ = ["ContactChange", "PlanStep", "Plan", "PLAN_FORMAT", "PLAN_VERSION", "plan_problems"]
 
@@ -122,13 +121,13 @@ class Plan:
 
     @property
     def terrain_fingerprint(self) -> str:
-        from natmo.planner.terrain import terrain_from_dict
+        from natmo.world.terrain import terrain_from_dict
 
         return terrain_from_dict(self.terrain).fingerprint
 
     def terrain_object(self) -> Terrain:
         """The terrain, rebuilt from the stored description."""
-        from natmo.planner.terrain import terrain_from_dict
+        from natmo.world.terrain import terrain_from_dict
 
         return terrain_from_dict(self.terrain)
 

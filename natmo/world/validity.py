@@ -29,10 +29,9 @@ from natmo.robot.balance import Equilibrium
 from natmo.robot.config import FootSpec
 
 if TYPE_CHECKING:
-    from natmo.planner.terrain import Terrain
-
     from natmo.robot.contacts import Stance
     from natmo.robot.model import Robot
+    from natmo.world.terrain import Terrain
 
 __all__ = ["CollisionChecker", "StepValidity", "Swing", "ValidityResult", "surface_name"]
 

@@ -1,0 +1,39 @@
+"""natmo's world: the shared domain below the planner, the environments and the primitives.
+
+What every layer above talks about, with nothing heavier than Pinocchio (and coal, through it,
+for collisions): terrains (:mod:`~natmo.world.terrain`: ground, ladders and their rungs, friction),
+Plans (:mod:`~natmo.world.plan`: contact changes, steps, versioned files), a step's validity
+(:mod:`~natmo.world.validity`: collisions, a swinging limb's clearance, equilibrium), and the
+interface between a prior provider and the step planner (:mod:`~natmo.world.prior`).
+
+Layers, each importing only those below it::
+
+    natmo.errors, natmo.io, natmo.checks   (no robotics)
+    natmo.robot                            (Pinocchio: model, contacts, balance, IK)
+    natmo.world                            (terrain, Plan, validity, the prior interface)
+    natmo.primitives  natmo.planner  natmo.envs   (side by side; only the planner loads OMPL,
+                                                   only the envs load Gymnasium)
+    natmo.bench  natmo.rl  natmo.cli       (runs, reports, the RL baseline, commands)
+"""
+
+from natmo.world.plan import ContactChange, Plan, PlanStep
+from natmo.world.prior import NominalPath, StepContext
+from natmo.world.terrain import Ladder, Rung, Terrain, load_terrain
+from natmo.world.validity import GROUND, CollisionChecker, StepValidity, Swing, surface_name
+
+__all__ = [
+    "GROUND",
+    "CollisionChecker",
+    "ContactChange",
+    "Ladder",
+    "NominalPath",
+    "Plan",
+    "PlanStep",
+    "Rung",
+    "StepContext",
+    "StepValidity",
+    "Swing",
+    "Terrain",
+    "load_terrain",
+    "surface_name",
+]
