@@ -171,32 +171,13 @@ def plan_sequence(
         ConfigError: Unknown sampler, non-positive time limit, or a terrain that is not a Terrain.
         InfeasibleError: No contact sequence found; the message names the step and the reason.
     """
-    from natmo.checks import existing_dir, nonneg_int, positive_float, positive_int
     from natmo.robot.model import Robot
-    from natmo.world.terrain import Terrain
 
-    if sampler not in SAMPLERS:
-        raise ConfigError(f"sampler: unknown sampler {sampler!r}; choose one of {list(SAMPLERS)}")
-    if not isinstance(time_limit, int | float) or not math.isfinite(time_limit) or time_limit <= 0:
-        raise ConfigError(f"time_limit: must be a positive number of seconds, got {time_limit!r}")
-    if total_time is not None:
-        total_time = positive_float("total_time", total_time)
-    seed = nonneg_int("seed", seed)
-    if options is not None and options.max_samples is not None:
-        positive_int("options.max_samples", options.max_samples)
-    if isinstance(library, str | Path):
-        existing_dir("library", library)
-    if not isinstance(terrain, Terrain):
-        raise ConfigError(f"terrain: expected a Terrain (natmo.planner.load_terrain), got {type(terrain).__name__}")
+    seed = _check_arguments(terrain, sampler, time_limit, total_time, seed, options, library)
     robot = Robot.load("hrp2") if robot is None else robot
     options = PlannerOptions() if options is None else options
     if nominal is None and sampler in ("primitive", "fixed"):
-        from natmo.primitives.library import PrimitiveLibrary, shipped_library
-        from natmo.primitives.provider import library_provider
-
-        if not isinstance(library, PrimitiveLibrary):
-            library = shipped_library(robot, folder=library)[0]
-        nominal = library_provider(library, robot=robot)
+        nominal = _library_provider(robot, library)
     total = 50.0 * time_limit if total_time is None else float(total_time)
     t0 = time.perf_counter()
     search = _Search(
@@ -214,18 +195,7 @@ def plan_sequence(
     q0 = robot.posture("half_sitting")
     contacts = {n: _Held(_contact(search, n, GROUND, q=q0), GROUND, -1.0) for n in FEET}
     ok = _dfs(search, contacts, q0, depth=0)
-    stats = {
-        "success": bool(ok),
-        "time": time.perf_counter() - t0,
-        "steps": len(search.steps),
-        "attempted_steps": search.attempts,
-        "samples": int(sum(s.stats.get("samples", 0) for s in search.steps)),
-        "validity_checks": int(sum(s.stats.get("validity_checks", 0) for s in search.steps)),
-        "step_records": search.records,
-        "steps_without_primitive": sum(1 for st in search.steps if st.stats.get("nominal") == "interpolated"),
-        "primitives_used": sorted({st.stats["nominal"] for st in search.steps} - {"interpolated"}),
-        "time_limit": float(time_limit),
-    }
+    stats = _plan_stats(search, ok, time.perf_counter() - t0, time_limit)
     plan = Plan(robot.model_hash, terrain.to_dict(), list(search.steps), sampler, int(seed), stats)
     if not ok:
         why = search.failures[-1] if search.failures else "no candidate move"
@@ -237,6 +207,53 @@ def plan_sequence(
         err.failures = list(search.failures)
         raise err
     return plan
+
+
+def _check_arguments(terrain, sampler, time_limit, total_time, seed, options, library) -> int:
+    """:func:`plan_sequence`'s argument checks (ConfigError naming the argument); the seed as an int."""
+    from natmo.checks import existing_dir, nonneg_int, positive_float, positive_int
+    from natmo.world.terrain import Terrain
+
+    if sampler not in SAMPLERS:
+        raise ConfigError(f"sampler: unknown sampler {sampler!r}; choose one of {list(SAMPLERS)}")
+    if not isinstance(time_limit, int | float) or not math.isfinite(time_limit) or time_limit <= 0:
+        raise ConfigError(f"time_limit: must be a positive number of seconds, got {time_limit!r}")
+    if total_time is not None:
+        positive_float("total_time", total_time)
+    if options is not None and options.max_samples is not None:
+        positive_int("options.max_samples", options.max_samples)
+    if isinstance(library, str | Path):
+        existing_dir("library", library)
+    if not isinstance(terrain, Terrain):
+        raise ConfigError(f"terrain: expected a Terrain (natmo.planner.load_terrain), got {type(terrain).__name__}")
+    return nonneg_int("seed", seed)
+
+
+def _library_provider(robot: Robot, library) -> Callable[[StepContext], NominalPath | None]:
+    """The library prior: ``library`` (a PrimitiveLibrary, its folder, or None: the cached shipped one)."""
+    from natmo.primitives.library import PrimitiveLibrary, shipped_library
+    from natmo.primitives.provider import library_provider
+
+    if not isinstance(library, PrimitiveLibrary):
+        library = shipped_library(robot, folder=library)[0]
+    return library_provider(library, robot=robot)
+
+
+def _plan_stats(search: _Search, ok: bool, elapsed: float, time_limit: float) -> dict[str, Any]:
+    """The whole Plan's statistics, summed over its steps."""
+    steps = search.steps
+    return {
+        "success": bool(ok),
+        "time": elapsed,
+        "steps": len(steps),
+        "attempted_steps": search.attempts,
+        "samples": int(sum(s.stats.get("samples", 0) for s in steps)),
+        "validity_checks": int(sum(s.stats.get("validity_checks", 0) for s in steps)),
+        "step_records": search.records,
+        "steps_without_primitive": sum(1 for st in steps if st.stats.get("nominal") == "interpolated"),
+        "primitives_used": sorted({st.stats["nominal"] for st in steps} - {"interpolated"}),
+        "time_limit": float(time_limit),
+    }
 
 
 @dataclass(frozen=True)

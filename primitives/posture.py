@@ -296,11 +296,12 @@ def optimize_postures(
     times = np.array([vp.time for vp in via_points], dtype=float)
     if np.any(np.diff(times) <= 0):
         raise ConfigError("via_points: times must increase strictly")
-    torque_vars, momentum_vars = list(torque_vars), list(momentum_vars)
     both = set(torque_vars) & set(momentum_vars)
     if both:
         raise ConfigError(f"coordinates in both variable sets: {sorted(both)}")
-    bounds = dict(bounds or {})
+    cfg = _Settings(
+        list(torque_vars), list(momentum_vars), dict(bounds or {}), max_change, equilibrium, regularization, max_iter
+    )
     opt = _Optimizer(robot)
     opt.q_init = robot.check_q(q_init, "q_init").copy()
     opt.admissible = admissible
@@ -308,39 +309,14 @@ def optimize_postures(
     qs, etas, stats, failures = [], [], [], []
     tau_sq, mom, margin = [], [], []
     q_prev: np.ndarray | None = None
-    q_start = robot.check_q(q_init, "q_init").copy()
-    prev_offset: dict[str, float] = {}
+    q_start = opt.q_init.copy()
+    offset: dict[str, float] = {}
     for k, vp in enumerate(via_points):
-        dt = times[k] - times[k - 1] if k else 1.0
-        s = _ViaSolver(opt, vp, q_prev, dt, q_start)
-        it_idx, it_lo, it_hi = _resolve(robot, vp, torque_vars, bounds, "torque_vars")
-        im_idx, im_lo, im_hi = _resolve(robot, vp, momentum_vars, bounds, "momentum_vars")
-        for n, i in zip(torque_vars + momentum_vars, np.concatenate([it_idx, im_idx]).astype(int), strict=True):
-            s.eta[i] = vp.targets[i] + prev_offset.get(n, 0.0)
-        if max_change is not None and k > 0:
-            it_lo, it_hi = _trust(s.eta[it_idx], it_lo, it_hi, max_change)
-            im_lo, im_hi = _trust(s.eta[im_idx], im_lo, im_hi, max_change)
-        s.eta[it_idx] = np.clip(s.eta[it_idx], it_lo, it_hi)
-        s.eta[im_idx] = np.clip(s.eta[im_idx], im_lo, im_hi)
-        if s.q_of(s.eta) is None:  # the warm start is out of reach: fall back to nominal
-            s.eta = vp.targets.copy()
-            if s.q_of(s.eta) is None:
-                failures.append((k, f"via point {k} ({vp.phase}): its prescribed coordinates are out of reach"))
-                break
-        t_status = _solve_torque(s, it_idx, it_lo, it_hi, max_iter) if len(it_idx) else "skipped"
-        if k == 0 or not len(im_idx):
-            m_status = "skipped"
-        elif equilibrium:
-            m_status = _solve_momentum_balanced(s, im_idx, im_lo, im_hi, regularization, max_iter)
-        else:
-            m_status = _solve_momentum(s, im_idx, im_lo, im_hi, regularization, max_iter)
-        q = s.q_of(s.eta)
+        s = _ViaSolver(opt, vp, q_prev, times[k] - times[k - 1] if k else 1.0, q_start)
+        q, statuses, offset, problems = _solve_via_point(s, k, cfg, offset)
+        failures.extend((k, f"via point {k} ({vp.phase}): {why}") for why in problems)
         if q is None:
-            failures.append((k, f"via point {k} ({vp.phase}): final posture out of reach"))
             break
-        for status, what in ((t_status, "torque"), (m_status, "momentum")):
-            if not status.startswith(("ok", "skipped")):
-                failures.append((k, f"via point {k} ({vp.phase}): {what} solve failed: {status}"))
         mg = opt.equilibrium(vp.stance).check(q).margin if equilibrium else np.nan
         if equilibrium and mg < 0:
             failures.append((k, f"via point {k} ({vp.phase}): not in static equilibrium (margin {mg:.3g})"))
@@ -349,9 +325,7 @@ def optimize_postures(
         tau_sq.append(s.tau_sq(q))
         mom.append(s.momentum(q))
         margin.append(mg)
-        stats.append(ViaPointStats(s.nfev, t_status, m_status))
-        prev_offset = {n: float(s.eta[i] - vp.targets[i]) for n, i in zip(torque_vars, it_idx, strict=True)}
-        prev_offset.update({n: float(s.eta[i] - vp.targets[i]) for n, i in zip(momentum_vars, im_idx, strict=True)})
+        stats.append(ViaPointStats(s.nfev, *statuses))
         q_prev, q_start = q, q
     return PostureResult(
         np.array(qs) if qs else np.zeros((0, robot.nq)),
@@ -364,6 +338,61 @@ def optimize_postures(
         failures,
         time.perf_counter() - t0,
     )
+
+
+@dataclass(frozen=True)
+class _Settings:
+    """:func:`optimize_postures`' options, as its via-point solves use them."""
+
+    torque_vars: list[str]
+    momentum_vars: list[str]
+    bounds: dict[str, tuple[float, float]]
+    max_change: float | None
+    equilibrium: bool
+    regularization: float
+    max_iter: int
+
+
+def _solve_via_point(s: _ViaSolver, k: int, cfg: _Settings, offset: dict[str, float]):
+    """Solve via point ``k``: warm start from the previous point's ``offset`` from nominal, eq. 10
+    over the torque variables, then eq. 11 over the momentum variables.
+
+    Returns ``(q or None, (torque status, momentum status), offsets, problems)``: ``q`` None when
+    the via point is out of reach (then the optimization stops there).
+    """
+    vp, robot = s.vp, s.opt.robot
+    it_idx, it_lo, it_hi = _resolve(robot, vp, cfg.torque_vars, cfg.bounds, "torque_vars")
+    im_idx, im_lo, im_hi = _resolve(robot, vp, cfg.momentum_vars, cfg.bounds, "momentum_vars")
+    names = cfg.torque_vars + cfg.momentum_vars
+    for n, i in zip(names, np.concatenate([it_idx, im_idx]).astype(int), strict=True):
+        s.eta[i] = vp.targets[i] + offset.get(n, 0.0)
+    if cfg.max_change is not None and k > 0:
+        it_lo, it_hi = _trust(s.eta[it_idx], it_lo, it_hi, cfg.max_change)
+        im_lo, im_hi = _trust(s.eta[im_idx], im_lo, im_hi, cfg.max_change)
+    s.eta[it_idx] = np.clip(s.eta[it_idx], it_lo, it_hi)
+    s.eta[im_idx] = np.clip(s.eta[im_idx], im_lo, im_hi)
+    if s.q_of(s.eta) is None:  # the warm start is out of reach: fall back to nominal
+        s.eta = vp.targets.copy()
+        if s.q_of(s.eta) is None:
+            return None, ("skipped", "skipped"), offset, ["its prescribed coordinates are out of reach"]
+    t_status = _solve_torque(s, it_idx, it_lo, it_hi, cfg.max_iter) if len(it_idx) else "skipped"
+    if k == 0 or not len(im_idx):
+        m_status = "skipped"
+    elif cfg.equilibrium:
+        m_status = _solve_momentum_balanced(s, im_idx, im_lo, im_hi, cfg.regularization, cfg.max_iter)
+    else:
+        m_status = _solve_momentum(s, im_idx, im_lo, im_hi, cfg.regularization, cfg.max_iter)
+    q = s.q_of(s.eta)
+    if q is None:
+        return None, (t_status, m_status), offset, ["final posture out of reach"]
+    problems = [
+        f"{what} solve failed: {status}"
+        for status, what in ((t_status, "torque"), (m_status, "momentum"))
+        if not status.startswith(("ok", "skipped"))
+    ]
+    idx = np.concatenate([it_idx, im_idx]).astype(int)
+    offsets = {n: float(s.eta[i] - vp.targets[i]) for n, i in zip(names, idx, strict=True)}
+    return q, (t_status, m_status), offsets, problems
 
 
 def _trust(x: np.ndarray, lo: np.ndarray, hi: np.ndarray, step: float) -> tuple[np.ndarray, np.ndarray]:

@@ -29,7 +29,7 @@ differences.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -43,7 +43,7 @@ from natmo.robot import ContactDynamics, project
 if TYPE_CHECKING:
     from natmo.robot import CoordinateSet, Robot, Stance
 
-__all__ = ["OBJECTIVES", "TrajectoryProblem", "TrajectoryResult", "TrajectoryOptimizer"]
+__all__ = ["OBJECTIVES", "TrajectoryProblem", "TrajectoryResult", "TrajectoryOptimizer", "Evaluation"]
 
 OBJECTIVES = ("torque", "torque_gc", "os_accel", "joint_accel")
 _SOFTMIN = 200.0  # 1/rad: smoothing of the minimum joint-limit margin over the samples
@@ -86,6 +86,47 @@ class TrajectoryProblem:
                 f"coordinates ({self.coords.dim}) and stance ({self.stance.dim}) must determine all {self.robot.nv} "
                 "velocities (eq. 4 square)"
             )
+
+
+@dataclass
+class Evaluation:
+    """One evaluation of a trajectory's variables (:meth:`TrajectoryOptimizer.evaluate`).
+
+    Attributes:
+        q, v, a: Configurations, velocities and accelerations of the samples, ``(samples, nq|nv)``.
+        tau: Joint torques of the samples (NaN for the joint-acceleration objective, which skips
+            inverse dynamics).
+        eta: Operational coordinates of the samples; via: the via points of the optimized ones.
+        cost: The objective's value; grad: its gradient over the variables (None if not asked).
+        balanced: Every sample's contact forces were feasible.
+        cons, cons_grad: Smooth joint-limit margins (>= 0 is feasible) and their Jacobian.
+    """
+
+    q: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    tau: np.ndarray
+    eta: np.ndarray
+    via: np.ndarray
+    cost: float
+    grad: np.ndarray | None
+    balanced: bool
+    cons: np.ndarray
+    cons_grad: np.ndarray
+
+
+@dataclass
+class _Samples:
+    q: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    tau: np.ndarray
+    resid: np.ndarray
+    alpha: np.ndarray
+    beta: np.ndarray
+    gamma: np.ndarray
+    dq2: np.ndarray
+    balanced: bool = True
 
 
 @dataclass
@@ -148,7 +189,7 @@ class TrajectoryOptimizer:
             (None if np.isinf(a) else a, None if np.isinf(b) else b) for a, b in zip(lo_v, hi_v, strict=True)
         ]
         self._q_cache = [problem.q0.copy() for _ in range(problem.samples)]
-        self._memo: tuple[bytes, dict] | None = None
+        self._memo: tuple[bytes, Evaluation] | None = None
         self.evaluations = 0
 
     # ---------------------------------------------------------------- variables
@@ -179,102 +220,116 @@ class TrajectoryOptimizer:
         return out
 
     # ---------------------------------------------------------------- evaluation
-    def evaluate(self, x: np.ndarray, *, gradient: bool = True) -> dict:
+    def evaluate(self, x: np.ndarray, *, gradient: bool = True) -> Evaluation:
         """Sample the trajectory of variables x: q, v, a, tau, the objective, constraints, gradients.
 
         Args:
             x: The variables.
-            gradient: Also compute the objective's gradient (``"grad"``); without it, only values.
+            gradient: Also compute the objective's gradient (:attr:`Evaluation.grad`); without it,
+                only values.
 
         Raises:
             ProjectionError: A sample's coordinates are out of reach.
         """
         key = np.asarray(x, dtype=float).tobytes()
-        if self._memo is not None and self._memo[0] == key and (self._memo[1]["grad"] is not None or not gradient):
+        if self._memo is not None and self._memo[0] == key and (self._memo[1].grad is not None or not gradient):
             return self._memo[1]
         self.evaluations += 1
-        robot, p, traj = self.robot, self.p, self.traj
+        p, traj = self.p, self.traj
         via = self.via_points(np.asarray(x, dtype=float))
         e2, e2d, e2dd = traj.evaluate(via)
-        n, nv, nj = p.samples, robot.nv, robot.n_joints
-        eta = np.tile(self.eta_start, (n, 1))
+        eta = np.tile(self.eta_start, (p.samples, 1))
         eta[:, self.idx2] = np.clip(e2, self._lo2, self._hi2)  # the spline may overshoot a joint's range
-        q = np.empty((n, robot.nq))
-        v = np.empty((n, nv))
-        a = np.empty((n, nv))
-        tau = np.zeros((n, nj))
-        resid = []
-        alpha = np.zeros((n, self.n2))
-        beta = np.zeros((n, self.n2))
-        gamma = np.zeros((n, self.n2))
-        dq2 = np.empty((n, nv, self.n2))  # dq_j / d eta2_j (tangent)
-        balanced = True
         need_grad = gradient and self.objective != "os_accel"
-        need_resid = self.objective != "os_accel"
-        for j in range(n):
-            q[j] = self._project(j, eta[j], q[j - 1] if j else p.q0)
-            self._q_cache[j] = q[j]
-            sample = self._sample(q[j], e2d[j], e2dd[j])
-            v[j], a[j], tau[j], dq2[j] = sample["v"], sample["a"], sample["tau"], sample["e2cols"]
-            balanced &= sample["balanced"]
-            if need_resid:
-                resid.append(sample["r"])
-            if not need_grad:
-                continue
-            r = sample["r"]
-            # Local derivatives of this sample's residual along its own eta2, eta2_dot and
-            # eta2_ddot (forward differences; the q direction moves along dq = T^-1[:, eta2] d eta2,
-            # which stays on the constraint to first order, so no IK is needed).
-            h = 1e-6
-            for c in range(self.n2):
-                dq = sample["e2cols"][:, c] * h
-                rq = self._sample(pin.integrate(robot.model, q[j], dq), e2d[j], e2dd[j])["r"]
-                ed = e2d[j].copy()
-                ed[c] += h
-                rv = self._sample(q[j], ed, e2dd[j], u=sample["u"])["r"]
-                edd = e2dd[j].copy()
-                edd[c] += h
-                ra = self._sample(q[j], e2d[j], edd, u=sample["u"])["r"]
-                alpha[j, c] = r @ (rq - r) / h
-                beta[j, c] = r @ (rv - r) / h
-                gamma[j, c] = r @ (ra - r) / h
+        s = self._sample_all(eta, e2d, e2dd, need_grad)
         w = traj.weights
         if self.objective == "os_accel":
             cost = float(w @ np.sum(e2dd**2, axis=1))
             g_via = 2 * traj.basis_dd.T @ (w[:, None] * e2dd)
         else:
-            rr = np.array(resid)
-            cost = float(w @ np.sum(rr**2, axis=1))
+            cost = float(w @ np.sum(s.resid**2, axis=1))
             wa = 2 * w[:, None]
-            g_via = traj.basis.T @ (wa * alpha) + traj.basis_d.T @ (wa * beta) + traj.basis_dd.T @ (wa * gamma)
-        # Joint-limit margins: smooth minimum over the samples, per joint and side.
-        lo_m = q[:, 7:] - robot.lower
-        hi_m = robot.upper - q[:, 7:]
-        cons, cons_grad = [], []
-        for margins, sign in ((lo_m, 1.0), (hi_m, -1.0)):
-            shift = margins.min(axis=0)
-            ex = np.exp(-_SOFTMIN * (margins - shift))
-            soft = shift - np.log(ex.sum(axis=0)) / _SOFTMIN
-            pw = ex / ex.sum(axis=0)  # (n, nj) weights of each sample
-            cons.append(soft)
-            # d soft_i / d eta2_j = sign * pw[j, i] * dq2[j, 6 + i, :]; then chain through the basis.
-            dj = sign * pw[:, :, None] * dq2[:, 6:, :]  # (n, nj, n2)
-            cons_grad.append(np.einsum("jk,jic->ikc", traj.basis, dj))  # (nj, n_via, n2)
-        out = {
-            "q": q,
-            "v": v,
-            "a": a,
-            "tau": tau,
-            "eta": eta,
-            "via": via,
-            "cost": cost,
-            "grad": self._grad_from_via(g_via) if (need_grad or self.objective == "os_accel") else None,
-            "balanced": balanced,
-            "cons": np.concatenate(cons),
-            "cons_grad": np.vstack([np.array([self._grad_from_via(g) for g in cg]) for cg in cons_grad]),
-        }
+            g_via = traj.basis.T @ (wa * s.alpha) + traj.basis_d.T @ (wa * s.beta) + traj.basis_dd.T @ (wa * s.gamma)
+        cons, cons_grad = self._limit_margins(s.q, s.dq2)
+        out = Evaluation(
+            q=s.q,
+            v=s.v,
+            a=s.a,
+            tau=s.tau,
+            eta=eta,
+            via=via,
+            cost=cost,
+            grad=self._grad_from_via(g_via) if (need_grad or self.objective == "os_accel") else None,
+            balanced=s.balanced,
+            cons=cons,
+            cons_grad=cons_grad,
+        )
         self._memo = (key, out)
         return out
+
+    def _sample_all(self, eta: np.ndarray, e2d: np.ndarray, e2dd: np.ndarray, need_grad: bool) -> _Samples:
+        """Every sample of the trajectory: projected q, v, a, tau, residuals and their derivatives."""
+        robot, n = self.robot, self.p.samples
+        s = _Samples(
+            q=np.empty((n, robot.nq)),
+            v=np.empty((n, robot.nv)),
+            a=np.empty((n, robot.nv)),
+            tau=np.zeros((n, robot.n_joints)),
+            resid=np.zeros((n, 0)),
+            alpha=np.zeros((n, self.n2)),
+            beta=np.zeros((n, self.n2)),
+            gamma=np.zeros((n, self.n2)),
+            dq2=np.empty((n, robot.nv, self.n2)),  # dq_j / d eta2_j (tangent)
+        )
+        resid = []
+        for j in range(n):
+            s.q[j] = self._project(j, eta[j], s.q[j - 1] if j else self.p.q0)
+            self._q_cache[j] = s.q[j]
+            sample = self._sample(s.q[j], e2d[j], e2dd[j])
+            s.v[j], s.a[j], s.tau[j], s.dq2[j] = sample["v"], sample["a"], sample["tau"], sample["e2cols"]
+            s.balanced &= sample["balanced"]
+            if self.objective != "os_accel":
+                resid.append(sample["r"])
+            if need_grad:
+                s.alpha[j], s.beta[j], s.gamma[j] = self._residual_derivatives(s.q[j], e2d[j], e2dd[j], sample)
+        if resid:
+            s.resid = np.array(resid)
+        return s
+
+    def _residual_derivatives(self, q, e2d, e2dd, sample: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``r . dr/d(eta2, eta2_dot, eta2_ddot)`` of one sample's residual ``r``.
+
+        Forward differences along the sample's own eta2, eta2_dot and eta2_ddot; the q direction
+        moves along ``dq = T^-1[:, eta2] d eta2``, which stays on the constraint to first order, so
+        no IK is needed.
+        """
+        h, r = 1e-6, sample["r"]
+        alpha, beta, gamma = np.zeros(self.n2), np.zeros(self.n2), np.zeros(self.n2)
+        for c in range(self.n2):
+            rq = self._sample(pin.integrate(self.robot.model, q, sample["e2cols"][:, c] * h), e2d, e2dd)["r"]
+            ed = e2d.copy()
+            ed[c] += h
+            rv = self._sample(q, ed, e2dd, u=sample["u"])["r"]
+            edd = e2dd.copy()
+            edd[c] += h
+            ra = self._sample(q, e2d, edd, u=sample["u"])["r"]
+            alpha[c], beta[c], gamma[c] = r @ (rq - r) / h, r @ (rv - r) / h, r @ (ra - r) / h
+        return alpha, beta, gamma
+
+    def _limit_margins(self, q: np.ndarray, dq2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Joint-limit margins (smooth minimum over the samples, per joint and side) and their gradients."""
+        robot, traj = self.robot, self.traj
+        cons, cons_grad = [], []
+        for margins, sign in ((q[:, 7:] - robot.lower, 1.0), (robot.upper - q[:, 7:], -1.0)):
+            shift = margins.min(axis=0)
+            ex = np.exp(-_SOFTMIN * (margins - shift))
+            cons.append(shift - np.log(ex.sum(axis=0)) / _SOFTMIN)
+            pw = ex / ex.sum(axis=0)  # (n, nj) weights of each sample
+            # d soft_i / d eta2_j = sign * pw[j, i] * dq2[j, 6 + i, :]; then chain through the basis.
+            dj = sign * pw[:, :, None] * dq2[:, 6:, :]  # (n, nj, n2)
+            cg = np.einsum("jk,jic->ikc", traj.basis, dj)  # (nj, n_via, n2)
+            cons_grad.append(np.array([self._grad_from_via(g) for g in cg]))
+        return np.concatenate(cons), np.vstack(cons_grad)
 
     def _project(self, j: int, target: np.ndarray, neighbour: np.ndarray) -> np.ndarray:
         """Configuration of sample j: IK warm-started from its last solution, else from its neighbour."""
@@ -326,7 +381,7 @@ class TrajectoryOptimizer:
     def solve(self, x0: np.ndarray, *, maxiter: int = 100, ftol: float = 1e-6, callback=None) -> TrajectoryResult:
         """Run SLSQP from x0 and return the optimized trajectory."""
         t0 = time.perf_counter()
-        scale = max(self.evaluate(x0, gradient=False)["cost"], 1e-12)
+        scale = max(self.evaluate(x0, gradient=False).cost, 1e-12)
         last_good = {"x": np.asarray(x0, dtype=float)}
 
         def fun(x):
@@ -335,23 +390,23 @@ class TrajectoryOptimizer:
             except ProjectionError:
                 return 1e3  # out of reach: a barrier SLSQP's line search backs off from
             last_good["x"] = x
-            return ev["cost"] / scale
+            return ev.cost / scale
 
         def jac(x):
             try:
-                return self.evaluate(x)["grad"] / scale
+                return self.evaluate(x).grad / scale
             except ProjectionError:
                 return np.zeros(self.n_vars)
 
         def cons(x):
             try:
-                return self.evaluate(x, gradient=False)["cons"]
+                return self.evaluate(x, gradient=False).cons
             except ProjectionError:
                 return -np.ones(2 * self.robot.n_joints)
 
         def cons_jac(x):
             try:
-                return self.evaluate(x, gradient=False)["cons_grad"]
+                return self.evaluate(x, gradient=False).cons_grad
             except ProjectionError:
                 return np.zeros((2 * self.robot.n_joints, self.n_vars))
 
@@ -371,49 +426,49 @@ class TrajectoryOptimizer:
         except ProjectionError:
             x = last_good["x"]
             ev = self.evaluate(x, gradient=False)
-        if np.isnan(ev["tau"]).any():  # the joint-acceleration objective skips inverse dynamics
-            ev = dict(ev)
-            ev["tau"], ev["balanced"] = self._torques(ev)
+        if np.isnan(ev.tau).any():  # the joint-acceleration objective skips inverse dynamics
+            tau, balanced = self._torques(ev)
+            ev = replace(ev, tau=tau, balanced=balanced)
         return TrajectoryResult(
             objective=self.objective,
             times=self.traj.times,
-            q=ev["q"],
-            v=ev["v"],
-            a=ev["a"],
-            tau=ev["tau"],
-            eta=ev["eta"],
-            via=ev["via"],
+            q=ev.q,
+            v=ev.v,
+            a=ev.a,
+            tau=ev.tau,
+            eta=ev.eta,
+            via=ev.via,
             costs=self.costs(ev),
             success=bool(res.success),
             message=str(res.message),
             iterations=int(res.nit),
             evaluations=self.evaluations,
             seconds=time.perf_counter() - t0,
-            balanced=ev["balanced"],
-            stats={"min_joint_margin": float(ev["cons"].min())},
+            balanced=ev.balanced,
+            stats={"min_joint_margin": float(ev.cons.min())},
         )
 
-    def _torques(self, ev: dict) -> tuple[np.ndarray, bool]:
+    def _torques(self, ev: Evaluation) -> tuple[np.ndarray, bool]:
         """Joint torques of an evaluated trajectory by inverse dynamics with contacts (NaN where infeasible)."""
-        tau, ok = np.empty((len(ev["q"]), self.robot.n_joints)), True
-        for j, (q, v, a) in enumerate(zip(ev["q"], ev["v"], ev["a"], strict=True)):
+        tau, ok = np.empty((len(ev.q), self.robot.n_joints)), True
+        for j, (q, v, a) in enumerate(zip(ev.q, ev.v, ev.a, strict=True)):
             try:
                 tau[j] = self.dyn.inverse_dynamics(q, v, a).tau
             except InfeasibleError:
                 tau[j], ok = np.nan, False
         return tau, ok
 
-    def costs(self, ev: dict) -> dict[str, float]:
+    def costs(self, ev: Evaluation) -> dict[str, float]:
         """Every objective's value on an evaluated trajectory (to compare the optima)."""
         w = self.traj.weights
         z = np.zeros(self.robot.nv)
-        if np.isnan(ev["tau"]).any():
-            ev = dict(ev, tau=self._torques(ev)[0])
-        tau_static = np.array([self.dyn.inverse_dynamics(q, z, z).tau for q in ev["q"]])
-        e2dd = self.traj.basis_dd @ ev["via"]
+        if np.isnan(ev.tau).any():
+            ev = replace(ev, tau=self._torques(ev)[0])
+        tau_static = np.array([self.dyn.inverse_dynamics(q, z, z).tau for q in ev.q])
+        e2dd = self.traj.basis_dd @ ev.via
         return {
-            "torque": float(w @ np.sum(ev["tau"] ** 2, axis=1)),
-            "torque_gc": float(w @ np.sum((ev["tau"] - tau_static) ** 2, axis=1)),
+            "torque": float(w @ np.sum(ev.tau**2, axis=1)),
+            "torque_gc": float(w @ np.sum((ev.tau - tau_static) ** 2, axis=1)),
             "os_accel": float(w @ np.sum(e2dd**2, axis=1)),
-            "joint_accel": float(w @ np.sum(ev["a"] ** 2, axis=1)),
+            "joint_accel": float(w @ np.sum(ev.a**2, axis=1)),
         }

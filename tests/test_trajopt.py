@@ -53,13 +53,13 @@ def test_trajectory_gradient_matches_whole_problem_finite_differences(reach, obj
     lo = np.array([-np.inf if b[0] is None else b[0] for b in opt.bounds])
     hi = np.array([np.inf if b[1] is None else b[1] for b in opt.bounds])
     x = np.clip(x0 + rng.normal(scale=0.01, size=x0.size), lo + 1e-3, hi - 1e-3)
-    grad = opt.evaluate(x)["grad"].copy()
+    grad = opt.evaluate(x).grad.copy()
     fd = np.empty_like(grad)
     h = 1e-6
     for i in range(len(x)):
         e = np.zeros_like(x)
         e[i] = h
-        fd[i] = (opt.evaluate(x + e, gradient=False)["cost"] - opt.evaluate(x - e, gradient=False)["cost"]) / (2 * h)
+        fd[i] = (opt.evaluate(x + e, gradient=False).cost - opt.evaluate(x - e, gradient=False).cost) / (2 * h)
     assert np.linalg.norm(grad - fd) < 0.01 * np.linalg.norm(fd)
 
 
