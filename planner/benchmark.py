@@ -18,6 +18,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from natmo.world.types import ChangeKind
+
 if TYPE_CHECKING:
     from natmo.robot.contacts import Stance
     from natmo.robot.model import Robot
@@ -166,7 +168,7 @@ def step_problems(plan: Plan, robot: Robot) -> list[StepProblem]:
         if step.change.pose is not None:
             pts.append(step.change.pose.translation)
         swing = None
-        if step.change.kind == "add" and step.change.name in FEET:
+        if step.change.kind == ChangeKind.ADD and step.change.name in FEET:
             swing = robot.contact_spec(step.change.name).frame
         out.append(StepProblem(i, step, step.stance(robot), surf, step.path[0], step.path[-1], base_box(pts), swing))
     return out
@@ -179,7 +181,7 @@ def step_context(problem: StepProblem):
     step, surf = problem.step, problem.surfaces
     name = step.change.name
     moving = surf.get(name)
-    if step.change.kind == "remove":
+    if step.change.kind == ChangeKind.REMOVE:
         source = step.change.target
     else:
         source = moving[0] if isinstance(moving, tuple) else None

@@ -40,7 +40,8 @@ from natmo.robot.coordinates import CoM, CoordinateSet
 from natmo.robot.ik import project
 from natmo.world.plan import ContactChange, Plan, PlanStep
 from natmo.world.prior import StepContext
-from natmo.world.validity import GROUND, CollisionChecker, StepValidity, Swing, surface_name
+from natmo.world.types import GROUND, ChangeKind, TerrainKind, surface_name
+from natmo.world.validity import CollisionChecker, StepValidity, Swing
 
 if TYPE_CHECKING:
     from collections.abc import Callable
@@ -279,7 +280,7 @@ def _goal_reached(s: _Search, contacts: dict[str, _Held]) -> bool:
     t = s.terrain
     if not all(f in contacts for f in FEET):
         return False
-    if t.kind == "flat":
+    if t.kind == TerrainKind.FLAT:
         mid = (contacts["left_foot"].contact.pose.translation + contacts["right_foot"].contact.pose.translation) / 2
         return abs(mid[0] - t.goal_distance) <= t.goal_tolerance and abs(mid[1]) <= t.goal_tolerance
     goal = t.climb_rungs - 1
@@ -294,7 +295,7 @@ def _moves(s: _Search, contacts: dict[str, _Held], q: np.ndarray) -> list[tuple[
     """Candidate moves (limb, target), best first."""
     t, o = s.terrain, s.options
     out: list[tuple[str, Target]] = []
-    if t.kind == "flat":
+    if t.kind == TerrainKind.FLAT:
         lf, rf = (contacts[f].contact.pose.translation for f in FEET)
         rear = "left_foot" if lf[0] < rf[0] - 1e-9 else "right_foot" if rf[0] < lf[0] - 1e-9 else "right_foot"
         other = lf if rear == "right_foot" else rf
@@ -386,7 +387,7 @@ def _try_move(s: _Search, contacts, q, limb: str, target: Target):
         q_t = _transition_remove(s, cur, q_cur, limb, target)
         if q_t is None:
             return None, None
-        step = _plan_step(s, cur, q_cur, q_t, ContactChange("remove", limb, None, cur[limb].surface), limb)
+        step = _plan_step(s, cur, q_cur, q_t, ContactChange(ChangeKind.REMOVE, limb, None, cur[limb].surface), limb)
         if step is None:
             return None, None
         q_cur = step.path[-1]
@@ -396,7 +397,7 @@ def _try_move(s: _Search, contacts, q, limb: str, target: Target):
     q_t = _transition_add(s, cur, q_cur, limb, new, moving)
     if q_t is None:
         return None, None
-    change = ContactChange("add", limb, target.pose.copy(), target.surface)
+    change = ContactChange(ChangeKind.ADD, limb, target.pose.copy(), target.surface)
     step = _plan_step(s, cur, q_cur, q_t, change, limb, moving_surface=moving)
     if step is None:
         return None, None
@@ -434,7 +435,7 @@ def _transition_remove(s: _Search, contacts, q, limb: str, target: Target) -> np
     if hint is not None:
         surfaces = {n: h.surface for n, h in rest.items()}
         source = contacts[limb].surface
-        ctx = StepContext(len(s.steps), "add", limb, target.surface, _stance(rest), q, q, source, surfaces)
+        ctx = StepContext(len(s.steps), ChangeKind.ADD, limb, target.surface, _stance(rest), q, q, source, surfaces)
         q_hint = hint(ctx)
         if q_hint is not None:
             try:
@@ -495,7 +496,9 @@ def _transition_add(s: _Search, contacts, q, limb: str, new: _Held, moving) -> n
         qs[7:] = np.clip(qs[7:], robot.lower, robot.upper)
         seeds.append(qs)
     targets: list[tuple[CoordinateSet | None, np.ndarray | None]] = []
-    if s.terrain.kind == "ladder":  # upright first: the CoM as high above the feet as in half sitting, or nearly
+    if (
+        s.terrain.kind == TerrainKind.LADDER
+    ):  # upright first: the CoM as high above the feet as in half sitting, or nearly
         top = max(c.pose.translation[2] for c in both.contacts if c.name in FEET)
         stand = robot.com(robot.posture("half_sitting"))[2]
         com3 = CoordinateSet(robot, [CoM()])
@@ -565,13 +568,13 @@ def _plan_step(
     stance = _stance(contacts)
     extra = {limb: moving_surface} if moving_surface is not None else None
     swing = None
-    if change.kind == "add" and limb in FEET:
+    if change.kind == ChangeKind.ADD and limb in FEET:
         frame = robot.contact_spec(limb).frame
         swing = Swing(limb, robot.frame_placement(q_start, frame).translation, change.pose.translation.copy())
     validity = _validity(s, contacts, balance=stance, extra=extra, swing=swing)
     index = len(s.steps)
     t0 = time.perf_counter()
-    if change.kind == "remove":
+    if change.kind == ChangeKind.REMOVE:
         source = change.target
     else:
         source = moving_surface[0] if isinstance(moving_surface, tuple) else None
@@ -609,7 +612,7 @@ def _plan_step(
 
 def _default_nominal(s: _Search, stance: Stance, q_start, q_goal, limb: str, change: ContactChange) -> NominalPath:
     """The interpolated stand-in nominal path (a foot moving to a new contact lifted 5 cm + half its rise)."""
-    if change.kind != "add" or limb not in FEET:
+    if change.kind != ChangeKind.ADD or limb not in FEET:
         return interpolated_nominal_path(s.robot, stance, q_start, q_goal)
     frame = s.robot.contact_spec(limb).frame
     dz = abs(

@@ -13,7 +13,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from natmo.world.validity import CollisionChecker, StepValidity, Swing, surface_name
+from natmo.world.types import ChangeKind, surface_name
+from natmo.world.validity import CollisionChecker, StepValidity, Swing
 
 if TYPE_CHECKING:
     from natmo.robot.model import Robot
@@ -57,7 +58,7 @@ def verify_plan(plan: Plan, robot: Robot, *, tol: float = 1e-4) -> list[str]:
             r = check.check(q)
             if not r.ok:
                 problems.append(f"step {i} config {k}: {r.reason}")
-        if step.change.kind == "remove":
+        if step.change.kind == ChangeKind.REMOVE:
             end = StepValidity(robot, collision, stance.without(step.change.name), surfaces=surf)
             r = end.check(step.path[-1])
             if not r.ok:
@@ -71,7 +72,7 @@ def step_swing(robot: Robot, step) -> Swing | None:
     """The swinging foot of an ``add`` step of a foot (see :class:`~natmo.world.validity.Swing`)."""
     from natmo.robot.config import FootSpec
 
-    if step.change.kind != "add" or not isinstance(robot.contact_spec(step.change.name), FootSpec):
+    if step.change.kind != ChangeKind.ADD or not isinstance(robot.contact_spec(step.change.name), FootSpec):
         return None
     frame = robot.contact_spec(step.change.name).frame
     return Swing(step.change.name, robot.frame_placement(step.path[0], frame).translation, step.change.pose.translation)
@@ -89,7 +90,7 @@ def step_surfaces(plan: Plan) -> list[dict[str, str | tuple[str, ...]]]:
     for step in plan.steps:
         surf: dict[str, str | tuple[str, ...]] = dict(on)
         name = step.change.name
-        if step.change.kind == "add":
+        if step.change.kind == ChangeKind.ADD:
             surf[name] = (left[name], step.change.target) if name in left else step.change.target
             on[name] = step.change.target
         else:

@@ -50,6 +50,7 @@ from natmo.primitives.posture import PostureResult, ViaPoint, optimize_postures
 from natmo.errors import ConfigError, InfeasibleError, ProjectionError
 from natmo.robot import CoM, CoordinateSet, Equilibrium, Robot, Stance, coordinates_for, make_contact, project
 from natmo.robot.coordinates import Joints
+from natmo.world.types import GROUND_LEVEL, surface_name
 
 __all__ = [
     "ClimbingParams",
@@ -64,11 +65,9 @@ __all__ = [
     "check_clearance",
     "move_validity",
     "limb_arc",
-    "GROUND",
 ]
 
 CLIMB_ORDER = ("left_hand", "right_hand", "left_foot", "right_foot")
-GROUND = -1
 DEFAULT_CLIMB_VARS = ("com_x", "com_z", "body_pitch", "CHEST_JOINT1")
 DEFAULT_CLIMB_BOUNDS = {"com_x": (-0.1, 0.1), "com_z": (-0.1, 0.1), "body_pitch": (-0.3, 0.3)}
 FEET = ("left_foot", "right_foot")
@@ -103,7 +102,7 @@ class ClimbingParams:
         regularization: See :func:`~natmo.primitives.posture.optimize_postures`.
         max_change: Largest change of an optimized coordinate between via points [m, rad].
         start: The move's start stance as ``((contact, level), ...)``, level a rung index or
-            :data:`GROUND` (-1, feet only: on the ground at the ladder's foot where the robot
+            :data:`GROUND_LEVEL` (-1, feet only: on the ground at the ladder's foot where the robot
             stands in half sitting); a contact left out is free (a hand not yet grasping). None:
             the 4-contact climbing cycle of ``foot_rung`` and ``hand_offset`` (the table above).
         to: The rung the moving limb goes to (with ``start``).
@@ -144,7 +143,11 @@ class ClimbingParams:
             for name, level in self.start:
                 if name not in CLIMB_ORDER:
                     raise ConfigError(f"climbing: start: unknown contact {name!r}; known: {list(CLIMB_ORDER)}")
-                if not isinstance(level, int) or level < GROUND or (level == GROUND and name.endswith("hand")):
+                if (
+                    not isinstance(level, int)
+                    or level < GROUND_LEVEL
+                    or (level == GROUND_LEVEL and name.endswith("hand"))
+                ):
                     raise ConfigError(
                         f"climbing: start.{name} must be a rung index >= 0 (feet: or ground), got {level!r}"
                     )
@@ -197,7 +200,7 @@ def _rungs_for(params: ClimbingParams, stage: int) -> dict[str, int]:
 
 
 def ladder_stance(robot: Robot, ladder, rungs: dict[str, int], *, params: ClimbingParams) -> Stance:
-    """The stance with each named contact on the given rung of the ladder (feet: or :data:`GROUND`).
+    """The stance with each named contact on the given rung of the ladder (feet: or :data:`GROUND_LEVEL`).
 
     A foot on the ground stands where it is in half sitting at the origin (where the planner
     starts the robot).
@@ -208,7 +211,7 @@ def ladder_stance(robot: Robot, ladder, rungs: dict[str, int], *, params: Climbi
     contacts = []
     rot = pin.rpy.rpyToMatrix(0.0, params.grasp_pitch, 0.0)
     for name, i in rungs.items():
-        if i == GROUND and name.endswith("foot"):
+        if i == GROUND_LEVEL and name.endswith("foot"):
             contacts.append(make_contact(robot, name, q=robot.posture("half_sitting")))
             continue
         if not 0 <= i < len(ladder.rungs):
@@ -299,7 +302,7 @@ def move_configurations(robot: Robot, ladder, *, limb: str, params: ClimbingPara
     first = None
     guesses = [_initial_guess(robot, st0)]
     for foot in FEET:  # the same with one knee lifted (another IK branch of a leg up on a rung)
-        if start.get(foot, GROUND) > GROUND:
+        if start.get(foot, GROUND_LEVEL) > GROUND_LEVEL:
             g = guesses[0].copy()
             leg = robot.joint_indices(_LIMB_PRESET[foot][0])
             g[7 + leg] = np.clip(_LIMB_PRESET[foot][1], robot.lower[leg], robot.upper[leg])
@@ -325,10 +328,10 @@ def _collision_free(robot: Robot, terrain, stance: Stance, rungs):
     """A test of collisions with the terrain (the contacts' geoms against their own surfaces excepted)."""
     if terrain is None:
         return lambda q: True
-    from natmo.world.validity import StepValidity, surface_name
+    from natmo.world.validity import StepValidity
 
     surfaces = {
-        n: tuple(surface_name("ground" if v == GROUND else "rung", v) for v in lv if v is not None)
+        n: tuple(surface_name(v) for v in lv if v is not None)
         for n, lv in rungs.items()
         if any(v is not None for v in lv)
     }
@@ -491,7 +494,7 @@ def check_clearance(
     two contacts), a swinging sole's clearance above its lower end away from its two ends
     (:class:`~natmo.world.validity.Swing`), joint limits. Balance is checked separately
     (:func:`check_feasibility`). ``levels`` are the limb's start and end levels (start None: free;
-    :data:`GROUND`: the ground); the path's first and last points are the swing's ends.
+    :data:`GROUND_LEVEL`: the ground); the path's first and last points are the swing's ends.
     """
     validity = move_validity(robot, terrain, moving, limb, levels, path[0], path[-1])
     out = []
@@ -504,14 +507,14 @@ def check_clearance(
 
 def move_validity(robot: Robot, terrain, moving: Stance, limb: str, levels, q0, q1):
     """The step planner's validity test of a move, without balance (see :func:`check_clearance`)."""
-    from natmo.world.validity import StepValidity, Swing, surface_name
+    from natmo.world.validity import StepValidity, Swing
 
     frame = robot.contact_spec(limb).frame
     swing = None
     if limb in FEET:
         swing = Swing(limb, robot.frame_placement(q0, frame).translation, robot.frame_placement(q1, frame).translation)
     surfaces = {n: _surface_at(terrain, moving[n].pose) for n in moving.names}
-    names = tuple(surface_name("ground" if v == GROUND else "rung", v) for v in levels if v is not None)
+    names = tuple(surface_name(v) for v in levels if v is not None)
     surfaces[limb] = names if len(names) > 1 else names[0]
     return StepValidity(robot, _checker(robot, terrain), moving, surfaces=surfaces, min_margin=-np.inf, swing=swing)
 

@@ -43,9 +43,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
-from natmo.primitives.climbing import GROUND
 
 from natmo.errors import ProjectionError
+from natmo.world.types import GROUND_LEVEL, ChangeKind, surface_level
 
 if TYPE_CHECKING:
     from natmo.primitives.library import Primitive, PrimitiveLibrary
@@ -76,9 +76,7 @@ class PrimitiveNominalPath:
 
 def _level(surface: str | None) -> int | None:
     """Level of a surface name: None (free), -1 (ground) or the rung index."""
-    if surface is None:
-        return None
-    return GROUND if surface == "ground" else int(surface.split()[-1])
+    return None if surface is None else surface_level(surface)
 
 
 def _pair(limb: str) -> str:
@@ -91,7 +89,7 @@ def signature(limb: str, source: int | None, target: int, other: int | None) -> 
     ``ground`` or ``rung``; the other ``free``, ``behind`` (below the target level) or ``level``."""
 
     def kind(level):
-        return "free" if level is None else "ground" if level == GROUND else "rung"
+        return "free" if level is None else "ground" if level == GROUND_LEVEL else "rung"
 
     rel = "free" if other is None else "level" if other == target else "behind"
     return limb, kind(source), kind(target), rel
@@ -99,7 +97,7 @@ def signature(limb: str, source: int | None, target: int, other: int | None) -> 
 
 def step_signature(ctx: StepContext) -> tuple[str, str, str, str] | None:
     """The signature of an ``add`` step (None for other steps)."""
-    if ctx.kind != "add" or ctx.contact.count("_") != 1:
+    if ctx.kind != ChangeKind.ADD or ctx.contact.count("_") != 1:
         return None
     other = ctx.surfaces.get(_pair(ctx.contact))
     return signature(ctx.contact, _level(ctx.source), _level(ctx.target), _level(other))
@@ -137,13 +135,13 @@ def primitive_for_step(ctx: StepContext, library: PrimitiveLibrary | None = None
 
 
 def _segment(prim: Primitive, kind: str) -> tuple[np.ndarray, np.ndarray] | None:
-    """The swing part (``kind == "add"``) or the part before it (``"remove"``) of a primitive."""
+    """The swing part (``kind`` ``"add"``) or the part before it (``"remove"``) of a primitive."""
     moving = prim.moving_contact
     phases = prim.schedule or []
     swing = [ph for ph in phases if moving is not None and moving not in ph.get("contacts", [])]
     if not swing:
-        return (prim.path, prim.times) if kind == "add" else None
-    if kind == "add":
+        return (prim.path, prim.times) if kind == ChangeKind.ADD else None
+    if kind == ChangeKind.ADD:
         t0, t1 = swing[0]["t_start"], swing[-1]["t_end"]
     else:
         t0, t1 = prim.times[0], swing[0]["t_start"]
@@ -233,7 +231,7 @@ class LibraryProvider:
         seg = None if prim is None else _segment(prim, ctx.kind)
         if seg is None:
             return None
-        limb = ctx.contact if ctx.kind == "add" else None
+        limb = ctx.contact if ctx.kind == ChangeKind.ADD else None
         path = warp_path(
             self.robot, seg[0], seg[1], anchor=prim.anchor_contact, anchor_pose=prim.anchor_pose, ctx=ctx, limb=limb
         )

@@ -99,3 +99,28 @@ def test_plan_round_trips_and_refuses_other_robots_terrains_and_corruption(tmp_p
     with pytest.raises(LibraryError, match="version 99"):
         Plan.load(tmp_path / "v.json")
     assert not list(tmp_path.glob(".*.tmp"))  # atomic writes leave no temporary files
+
+
+def test_kinds_are_enums_that_keep_their_strings(tmp_path, robot, q_half):
+    from natmo.world.types import GROUND_LEVEL, ChangeKind, TerrainKind, surface_level, surface_name
+
+    plan, terrain = _plan(robot, q_half)
+    assert plan.steps[0].change.kind is ChangeKind.ADD and terrain.kind is TerrainKind.LADDER
+    back = Plan.load(plan.save(tmp_path / "p.json"))
+    assert back.steps[0].change.kind is ChangeKind.ADD
+    assert json.loads((tmp_path / "p.json").read_text())["steps"][0]["change"]["kind"] == "add"
+    for level in (GROUND_LEVEL, 0, 7):
+        assert surface_level(surface_name(level)) == level
+    assert surface_name("rung", 3) == "rung 3" and surface_name("ground") == "ground"
+    for bad in ("rung", "rung x", "step 2", ""):
+        with pytest.raises(ConfigError, match="not a surface name"):
+            surface_level(bad)
+    with pytest.raises(ConfigError, match="kind must be one of \\['add', 'remove'\\], got 'jump'"):
+        ContactChange("jump", "right_foot")
+    doc = json.loads((tmp_path / "p.json").read_text())
+    doc["steps"][0]["change"]["kind"] = "jump"
+    (tmp_path / "jump.json").write_text(json.dumps(doc))
+    with pytest.raises(LibraryError, match="malformed plan.*got 'jump'"):
+        Plan.load(tmp_path / "jump.json")
+    with pytest.raises(ConfigError, match="terrain: no surface 'rung 99'"):
+        terrain.surface_friction("rung 99")

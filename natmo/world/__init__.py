@@ -4,7 +4,8 @@ What every layer above talks about, with nothing heavier than Pinocchio (and coa
 for collisions): terrains (:mod:`~natmo.world.terrain`: ground, ladders and their rungs, friction),
 Plans (:mod:`~natmo.world.plan`: contact changes, steps, versioned files), a step's validity
 (:mod:`~natmo.world.validity`: collisions, a swinging limb's clearance, equilibrium), and the
-interface between a prior provider and the step planner (:mod:`~natmo.world.prior`).
+interface between a prior provider and the step planner (:mod:`~natmo.world.prior`), and the
+kinds they share (:mod:`~natmo.world.types`: contact changes, terrains, surface names).
 
 Layers, each importing only those below it::
 
@@ -19,10 +20,15 @@ Layers, each importing only those below it::
 from natmo.world.plan import ContactChange, Plan, PlanStep
 from natmo.world.prior import NominalPath, StepContext
 from natmo.world.terrain import Ladder, Rung, Terrain, load_terrain
-from natmo.world.validity import GROUND, CollisionChecker, StepValidity, Swing, surface_name
+from natmo.world.types import GROUND, GROUND_LEVEL, ChangeKind, TerrainKind, surface_level, surface_name
+from natmo.world.validity import CollisionChecker, StepValidity, Swing
 
 __all__ = [
     "GROUND",
+    "GROUND_LEVEL",
+    "ChangeKind",
+    "TerrainKind",
+    "surface_level",
     "CollisionChecker",
     "ContactChange",
     "Ladder",

@@ -23,8 +23,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pinocchio as pin
 
-from natmo.errors import LibraryError, NatmoError
+from natmo.errors import ConfigError, LibraryError, NatmoError
 from natmo.io import read_versioned_json, write_versioned_json
+from natmo.world.types import ChangeKind
 
 if TYPE_CHECKING:
     from natmo.robot.contacts import Stance
@@ -57,10 +58,15 @@ class ContactChange:
         target: What the contact is on (``"rung 3"``, ``"ground"``), for reports.
     """
 
-    kind: str
+    kind: ChangeKind
     name: str
     pose: pin.SE3 | None = None
     target: str = ""
+
+    def __post_init__(self) -> None:
+        if self.kind not in tuple(ChangeKind):
+            raise ConfigError(f"contact change: kind must be one of {[k.value for k in ChangeKind]}, got {self.kind!r}")
+        object.__setattr__(self, "kind", ChangeKind(self.kind))
 
 
 @dataclass
@@ -197,7 +203,7 @@ class Plan:
             plan = cls(
                 doc["robot_hash"], doc["terrain"], steps, doc.get("sampler", ""), doc.get("seed"), doc.get("stats", {})
             )
-        except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
+        except (ConfigError, KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
             raise LibraryError(f"{path}: malformed plan ({type(exc).__name__}: {exc})") from None
         problems = plan_problems(plan, robot)
         if problems:
@@ -249,9 +255,7 @@ def plan_problems(plan: Plan, robot: Robot | None = None) -> list[str]:
         elif np.any(np.diff(times) <= 0) or (len(times) and times[0] < 0):
             problems.append(f"{where}: times must start at >= 0 and be strictly increasing")
         change = step.change
-        if change.kind not in ("add", "remove"):
-            problems.append(f"{where}: change.kind must be 'add' or 'remove', got {change.kind!r}")
-        elif change.kind == "add" and change.pose is None:
+        if change.kind == ChangeKind.ADD and change.pose is None:
             problems.append(f"{where}: an 'add' change needs a pose")
         if known is not None:
             names = [*step.contacts, change.name]

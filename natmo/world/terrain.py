@@ -24,6 +24,7 @@ import pinocchio as pin
 
 from natmo.errors import ConfigError
 from natmo.io import read_yaml
+from natmo.world.types import GROUND_LEVEL, TerrainKind, surface_level
 
 __all__ = ["Rung", "Ladder", "Terrain", "load_terrain", "builtin_terrain", "terrain_from_dict"]
 
@@ -102,7 +103,7 @@ class Terrain:
         source: The configuration mapping it was built from.
     """
 
-    kind: str
+    kind: TerrainKind
     ground_friction: float
     ladder: Ladder | None = None
     goal_distance: float = 0.0
@@ -110,6 +111,11 @@ class Terrain:
     climb_rungs: int = 0
     seed: int | None = None
     source: dict = field(default_factory=dict, repr=False)
+
+    def __post_init__(self) -> None:
+        if self.kind not in tuple(TerrainKind):
+            raise ConfigError(f"terrain: kind must be one of {[k.value for k in TerrainKind]}, got {self.kind!r}")
+        object.__setattr__(self, "kind", TerrainKind(self.kind))
 
     def to_dict(self) -> dict[str, Any]:
         """A plain description of the drawn geometry (stored in Plans; rebuilt by :func:`terrain_from_dict`)."""
@@ -124,12 +130,11 @@ class Terrain:
         Raises:
             ConfigError: A rung that the terrain does not have.
         """
-        if surface == "ground":
+        level = surface_level(surface)
+        if level == GROUND_LEVEL:
             return float(self.ground_friction)
-        if self.ladder is not None and surface.startswith("rung "):
-            i = int(surface.split()[1])
-            if 0 <= i < len(self.ladder.rungs):
-                return float(self.ladder.rungs[i].friction)
+        if self.ladder is not None and 0 <= level < len(self.ladder.rungs):
+            return float(self.ladder.rungs[level].friction)
         raise ConfigError(f"terrain: no surface {surface!r} on this {self.kind} terrain")
 
     def friction_at(self, point) -> float:

@@ -27,6 +27,7 @@ import pinocchio as pin
 
 from natmo.robot.balance import Equilibrium
 from natmo.robot.config import FootSpec
+from natmo.world.types import GROUND, surface_name
 
 if TYPE_CHECKING:
     from natmo.robot.contacts import Stance
@@ -34,13 +35,6 @@ if TYPE_CHECKING:
     from natmo.world.terrain import Terrain
 
 __all__ = ["CollisionChecker", "StepValidity", "Swing", "ValidityResult", "surface_name"]
-
-GROUND = "ground"
-
-
-def surface_name(kind: str, index: int | None = None) -> str:
-    """Name of a terrain surface: ``"ground"`` or ``"rung 3"``."""
-    return GROUND if kind == GROUND else f"{kind} {index}"
 
 
 class CollisionChecker:

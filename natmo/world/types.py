@@ -1,0 +1,54 @@
+"""The kinds natmo's layers share: contact changes, terrains, and the names of terrain surfaces.
+
+The enums are :class:`enum.StrEnum` s: a member equals its value (``ChangeKind.ADD == "add"``), so
+Plan files, CSV rows and YAML keep their plain strings while code names the kind. A surface is
+named ``"ground"`` or ``"rung i"``; :func:`surface_name` writes such a name and
+:func:`surface_level` reads it back (the one place that parses it).
+"""
+
+from __future__ import annotations
+
+from enum import StrEnum
+
+from natmo.errors import ConfigError
+
+__all__ = ["ChangeKind", "TerrainKind", "GROUND", "GROUND_LEVEL", "surface_name", "surface_level"]
+
+GROUND = "ground"
+GROUND_LEVEL = -1  # the ground's level: rungs are 0, 1, ...
+
+
+class ChangeKind(StrEnum):
+    """What happens to a contact at the end of a step."""
+
+    ADD = "add"
+    REMOVE = "remove"
+
+
+class TerrainKind(StrEnum):
+    """The terrains natmo builds."""
+
+    FLAT = "flat"
+    LADDER = "ladder"
+
+
+def surface_name(kind: str | int, index: int | None = None) -> str:
+    """Name of a terrain surface: ``surface_name("ground")`` or ``surface_name(GROUND_LEVEL)`` is
+    ``"ground"``; ``surface_name("rung", 3)`` or ``surface_name(3)`` is ``"rung 3"``."""
+    if isinstance(kind, int):
+        return GROUND if kind == GROUND_LEVEL else f"rung {kind}"
+    return GROUND if kind == GROUND else f"{kind} {index}"
+
+
+def surface_level(name: str) -> int:
+    """Level of a surface name: :data:`GROUND_LEVEL` for ``"ground"``, ``i`` for ``"rung i"``.
+
+    Raises:
+        ConfigError: Not a surface name.
+    """
+    if name == GROUND:
+        return GROUND_LEVEL
+    kind, _, index = str(name).partition(" ")
+    if kind == "rung" and index.isdigit():
+        return int(index)
+    raise ConfigError(f"surface: {name!r} is not a surface name ('ground' or 'rung <i>')")
