@@ -30,7 +30,7 @@ and :class:`~natmo.primitives.climbing.ClimbingParams`):
   (``natmo.primitives.reaching``); only ``via_points`` is checked here.
 
 Errors are :class:`~natmo.errors.ConfigError` naming the file and the key
-(``configs/primitives/walk.yaml: parameters.via_points must be an integer >= 1, got 0``).
+(``configs/primitives/walk.yaml: parameters.via_points: must be an integer >= 1, got 0``).
 """
 
 from __future__ import annotations
@@ -44,6 +44,21 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from natmo.errors import ConfigError
+from natmo.schema import (
+    OPTIONAL,
+    AnyOf,
+    Anything,
+    Const,
+    Interval,
+    ListOf,
+    MapOf,
+    Num,
+    Section,
+    Str,
+    Tagged,
+    fail,
+    validate,
+)
 
 if TYPE_CHECKING:
     from natmo.robot import Robot
@@ -53,28 +68,56 @@ __all__ = ["PrimitiveSpec", "load_spec", "parse_spec", "builtin_specs", "SPEC_FO
 SPEC_FORMAT = 1
 KINDS = ("walking", "climbing", "reaching")
 
-_WALK_PARAMS = {"side", "stride", "step_height", "double_support", "single_support", "via_points", "com_shift"}
-_CLIMB_PARAMS = {
-    "limb",
-    "terrain",
-    "foot_rung",
-    "hand_offset",
-    "grasp_pitch_deg",
-    "hand_width",
-    "foot_width",
-    "duration",
-    "via_points",
-    "hand_clearance",
-    "foot_clearance",
-    "lift",
-    "start",
-    "to",
+_NUM = Num(default=OPTIONAL)
+_COUNT = Num(integer=True, ge=0, default=OPTIONAL)
+_VIA_POINTS = Num(integer=True, ge=1, default=OPTIONAL)
+_NAMES = ListOf(Str(), default=OPTIONAL)
+#: The objective of a walking or climbing spec (coordinate names are checked against a robot later).
+_VAR_OBJECTIVE = Section(
+    {
+        "torque_vars": _NAMES,
+        "momentum_vars": _NAMES,
+        "bounds": MapOf(Interval(finite=False), default=OPTIONAL),
+        "regularization": Num(ge=0, default=OPTIONAL),
+    },
+    nullable=True,
+)
+_WALKING = {
+    "side": Str(choices=("left", "right"), default=OPTIONAL),
+    "via_points": _VIA_POINTS,
+    **dict.fromkeys(("stride", "step_height", "double_support", "single_support", "com_shift"), _NUM),
 }
-_OBJECTIVE = {
-    "walking": {"torque_vars", "momentum_vars", "bounds", "regularization"},
-    "climbing": {"torque_vars", "momentum_vars", "bounds", "regularization"},
+_CLIMBING = {
+    "limb": Str(choices=("left_hand", "right_hand", "left_foot", "right_foot")),
+    "terrain": Anything(default=OPTIONAL),  # a shipped terrain name, a path or a mapping (load_terrain)
+    "start": MapOf(AnyOf(Const("ground"), Num(integer=True, ge=0)), default=OPTIONAL),
+    "via_points": _VIA_POINTS,
+    **dict.fromkeys(("foot_rung", "hand_offset", "to"), _COUNT),
+    **dict.fromkeys(
+        ("grasp_pitch_deg", "hand_width", "foot_width", "duration", "hand_clearance", "foot_clearance", "lift"), _NUM
+    ),
 }
-_INT_PARAMS = {"via_points", "foot_rung", "hand_offset", "to"}
+_FREE = Section({}, extra=Anything(), nullable=True)
+_HEAD = {
+    "format": Const(SPEC_FORMAT, default=SPEC_FORMAT),
+    "name": Str(pattern=r"[\w-]+", what="a non-empty identifier (letters, digits, _ -)"),
+    "description": Anything(default=OPTIONAL),
+}
+#: A primitive spec file (``configs/primitives/*.yaml``); its ``kind`` picks the parameters' schema.
+SPEC_SCHEMA = Tagged(
+    "kind",
+    {
+        "walking": Section({**_HEAD, "parameters": Section(_WALKING, nullable=True), "objective": _VAR_OBJECTIVE}),
+        "climbing": Section({**_HEAD, "parameters": Section(_CLIMBING, nullable=True), "objective": _VAR_OBJECTIVE}),
+        "reaching": Section(
+            {
+                **_HEAD,
+                "parameters": Section({"via_points": _VIA_POINTS}, extra=Anything(), nullable=True),
+                "objective": _FREE,
+            }
+        ),
+    },
+)
 
 
 @dataclass(frozen=True)
@@ -159,17 +202,6 @@ def _construct(cls, where: str, kw: dict):
         raise ConfigError(f"{where}: {exc}") from None
 
 
-def _num(d: dict, key: str, where: str) -> None:
-    v = d[key]
-    if key in _INT_PARAMS:
-        if isinstance(v, bool) or not isinstance(v, int) or v < (1 if key == "via_points" else 0):
-            lo = 1 if key == "via_points" else 0
-            raise ConfigError(f"{where}: parameters.{key} must be an integer >= {lo}, got {v!r}")
-        return
-    if isinstance(v, bool) or not isinstance(v, int | float) or not np.isfinite(v):
-        raise ConfigError(f"{where}: parameters.{key} must be a finite number, got {v!r}")
-
-
 def known_coordinates(robot: Robot) -> set[str]:
     """Every coordinate name the robot's contact modes can use (``com_z``, ``body_pitch``, joints, ``rh_x``...)."""
     from natmo.robot import Stance, coordinates_for
@@ -195,77 +227,16 @@ def parse_spec(raw: Any, *, source: str = "<dict>", robot: Robot | None = None) 
     Raises:
         ConfigError: Malformed spec, naming the key.
     """
-    where = source
-    if not isinstance(raw, dict):
-        raise ConfigError(f"{where}: a primitive spec must be a mapping, got {type(raw).__name__}")
-    allowed = {"format", "name", "kind", "parameters", "objective", "description"}
-    unknown = sorted(set(raw) - allowed)
-    if unknown:
-        raise ConfigError(f"{where}: unknown key(s) {unknown}; allowed: {sorted(allowed)}")
-    if raw.get("format", SPEC_FORMAT) != SPEC_FORMAT:
-        raise ConfigError(f"{where}: format must be {SPEC_FORMAT}, got {raw.get('format')!r}")
-    name = raw.get("name")
-    if not isinstance(name, str) or not name or not all(ch.isalnum() or ch in "_-" for ch in name):
-        raise ConfigError(f"{where}: name must be a non-empty identifier (letters, digits, _ -), got {name!r}")
-    kind = raw.get("kind")
-    if kind not in KINDS:
-        raise ConfigError(f"{where}: kind must be one of {list(KINDS)}, got {kind!r}")
-    params = raw.get("parameters", {}) or {}
-    objective = raw.get("objective", {}) or {}
-    for key, val in (("parameters", params), ("objective", objective)):
-        if not isinstance(val, dict):
-            raise ConfigError(f"{where}: {key} must be a mapping, got {type(val).__name__}")
-    if kind in ("walking", "climbing"):
-        allowed_p = _WALK_PARAMS if kind == "walking" else _CLIMB_PARAMS
-        bad = sorted(set(params) - allowed_p)
-        if bad:
-            raise ConfigError(f"{where}: unknown parameter(s) {bad} for kind {kind}; allowed: {sorted(allowed_p)}")
-        bad = sorted(set(objective) - _OBJECTIVE[kind])
-        if bad:
-            raise ConfigError(
-                f"{where}: unknown objective key(s) {bad} for kind {kind}; allowed: {sorted(_OBJECTIVE[kind])}"
-            )
-        for key in params:
-            if key not in ("side", "limb", "terrain", "start"):
-                _num(params, key, where)
-        start = params.get("start", {})
-        if not isinstance(start, dict) or not all(
-            v == "ground" or (isinstance(v, int) and not isinstance(v, bool) and v >= 0) for v in start.values()
-        ):
-            raise ConfigError(
-                f"{where}: parameters.start must map contact names to a rung index >= 0 or 'ground', got {start!r}"
-            )
-    elif "via_points" in params:
-        _num(params, "via_points", where)
-    if kind == "walking" and params.get("side", "left") not in ("left", "right"):
-        raise ConfigError(f"{where}: parameters.side must be 'left' or 'right', got {params.get('side')!r}")
-    if kind == "climbing":
-        limbs = ("left_hand", "right_hand", "left_foot", "right_foot")
-        if params.get("limb") not in limbs:
-            raise ConfigError(f"{where}: parameters.limb must be one of {list(limbs)}, got {params.get('limb')!r}")
-    for key in ("torque_vars", "momentum_vars"):
-        if key in objective:
-            names = objective[key]
-            if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
-                raise ConfigError(f"{where}: objective.{key} must be a list of coordinate names, got {names!r}")
-    bounds = objective.get("bounds", {})
-    if not isinstance(bounds, dict):
-        raise ConfigError(f"{where}: objective.bounds must be a mapping name -> [low, high], got {bounds!r}")
-    for n, b in bounds.items():
-        ok = isinstance(b, list | tuple) and len(b) == 2 and all(isinstance(x, int | float) for x in b)
-        if not ok or not b[0] <= b[1]:
-            raise ConfigError(f"{where}: objective.bounds.{n} must be [low, high] with low <= high, got {b!r}")
-    if "regularization" in objective:
-        r = objective["regularization"]
-        if isinstance(r, bool) or not isinstance(r, int | float) or r < 0:
-            raise ConfigError(f"{where}: objective.regularization must be a number >= 0, got {r!r}")
+    validate(SPEC_SCHEMA, raw, source)
+    kind = raw["kind"]
+    params, objective = dict(raw.get("parameters") or {}), dict(raw.get("objective") or {})
     if robot is not None and kind in ("walking", "climbing"):
         known = known_coordinates(robot)
         for key in ("torque_vars", "momentum_vars", "bounds"):
             bad = sorted(set(objective.get(key, [])) - known)
             if bad:
-                raise ConfigError(f"{where}: objective.{key}: unknown coordinate name(s) {bad}; known: {sorted(known)}")
-    return PrimitiveSpec(name, kind, dict(params), dict(objective), source, raw)
+                fail(source, f"objective.{key}", f"unknown coordinate name(s) {bad}; known: {sorted(known)}", bad)
+    return PrimitiveSpec(raw["name"], kind, params, objective, source, raw)
 
 
 def load_spec(path: str | Path, *, robot: Robot | None = None) -> PrimitiveSpec:

@@ -35,6 +35,21 @@ import numpy as np
 from natmo.bench.metrics import MOTION_METRICS
 from natmo.errors import ConfigError
 from natmo.io import read_yaml
+from natmo.schema import (
+    OPTIONAL,
+    AnyOf,
+    Anything,
+    Bool,
+    Const,
+    Interval,
+    ListOf,
+    MapOf,
+    Num,
+    Section,
+    Str,
+    fail,
+    validate,
+)
 
 __all__ = ["Suite", "load_suite", "builtin_suites", "RUN_METRICS", "ALL_METRICS"]
 
@@ -120,95 +135,59 @@ def load_suite(name_or_path: str | Path) -> Suite:
     return suite_from_dict(read_yaml(p, what="suite file"), path=p)
 
 
+def _suite_schema() -> Section:
+    """The suite file's schema (built on use: the sampler names come from natmo.planner)."""
+    from natmo.planner import SAMPLERS
+
+    return Section(
+        {
+            "format": Const(1),
+            "name": Str(default=OPTIONAL, nullable=True),  # default: the file's stem
+            "description": Anything(default=OPTIONAL),
+            "terrain": Str(what="the name of a shipped terrain or a file"),
+            "seeds": AnyOf(Num(integer=True, ge=1), ListOf(Num(integer=True, ge=0), min_len=1), default=1),
+            "family": MapOf(Interval(), default={}, nullable=True),
+            "samplers": ListOf(Str(choices=SAMPLERS), min_len=1, default=list(SAMPLERS)),
+            "time_limit": Num(gt=0, default=5.0),
+            "total_time": Num(gt=0, default=OPTIONAL),  # default: 50 time limits
+            "max_samples": Num(integer=True, ge=1, default=3000),
+            "validate": Bool(default=False),
+            "metrics": ListOf(Str(choices=ALL_METRICS), min_len=1, default=list(ALL_METRICS)),
+        }
+    )
+
+
 def suite_from_dict(raw: Any, *, path: Path | None = None) -> Suite:
     """Validate a parsed suite mapping (``path`` names it in errors)."""
-    from natmo.planner import SAMPLERS
     from natmo.world.terrain import load_terrain
 
     where = str(path) if path else "suite"
-    if not isinstance(raw, dict):
-        raise ConfigError(f"{where}: expected a mapping at the top level")
-    allowed = {
-        "format",
-        "name",
-        "description",
-        "terrain",
-        "seeds",
-        "family",
-        "samplers",
-        "time_limit",
-        "total_time",
-        "max_samples",
-        "validate",
-        "metrics",
-    }
-    unknown = sorted(set(raw) - allowed)
-    if unknown:
-        raise ConfigError(f"{where}: unknown key(s) {unknown}; expected some of {sorted(allowed)}")
-    if raw.get("format") != 1:
-        raise ConfigError(f"{where}: format must be 1, got {raw.get('format')!r}")
-    name = raw.get("name") or (path.stem if path else "")
-    if not isinstance(name, str) or not name:
-        raise ConfigError(f"{where}: name must be a non-empty string")
-    terrain = raw.get("terrain")
-    if not isinstance(terrain, str):
-        raise ConfigError(f"{where}: terrain must name a shipped terrain or a file, got {terrain!r}")
+    doc = validate(_suite_schema(), raw, where)
+    name = doc.get("name") or (path.stem if path else "")
+    if not name:
+        fail(where, "name", "required for a suite given as a mapping", raw.get("name"))
+    terrain = doc["terrain"]
     if path is not None and (path.parent / terrain).is_file():
         terrain = str((path.parent / terrain).resolve())
     base = load_terrain(terrain)  # fails now, with its own message, if the terrain is bad
-    seeds = raw.get("seeds", 1)
-    if isinstance(seeds, int) and not isinstance(seeds, bool):
-        if seeds < 1:
-            raise ConfigError(f"{where}: seeds must be >= 1, got {seeds}")
-        seeds = list(range(seeds))
-    if not isinstance(seeds, list) or not seeds or not all(isinstance(s, int) and s >= 0 for s in seeds):
-        raise ConfigError(
-            f"{where}: seeds must be a count or a list of non-negative integers, got {raw.get('seeds')!r}"
-        )
-    family = {}
-    for key, rng in (raw.get("family") or {}).items():
+    seeds = doc["seeds"] if isinstance(doc["seeds"], list) else list(range(doc["seeds"]))
+    for key in doc["family"]:
         if key not in _FAMILY_KEYS[base.kind]:
-            raise ConfigError(
-                f"{where}: family.{key}: not a {base.kind} parameter; choose from {sorted(_FAMILY_KEYS[base.kind])}"
-            )
-        if not (
-            isinstance(rng, list)
-            and len(rng) == 2
-            and all(isinstance(v, int | float) for v in rng)
-            and rng[0] <= rng[1]
-        ):
-            raise ConfigError(f"{where}: family.{key} must be [low, high] with low <= high, got {rng!r}")
-        family[key] = (float(rng[0]), float(rng[1]))
-    samplers = raw.get("samplers", list(SAMPLERS))
-    if not isinstance(samplers, list) or not samplers:
-        raise ConfigError(f"{where}: samplers must be a non-empty list")
-    bad = [s for s in samplers if s not in SAMPLERS]
-    if bad:
-        raise ConfigError(f"{where}: unknown sampler(s) {bad}; choose from {list(SAMPLERS)}")
-    metrics = raw.get("metrics", list(ALL_METRICS))
-    bad = [m for m in metrics if m not in ALL_METRICS] if isinstance(metrics, list) and metrics else [metrics]
-    if bad:
-        raise ConfigError(f"{where}: unknown metric(s) {bad}; choose from {list(ALL_METRICS)}")
-    time_limit = _positive(raw.get("time_limit", 5.0), f"{where}: time_limit")
-    total_time = _positive(raw.get("total_time", 50 * time_limit), f"{where}: total_time")
-    max_samples = raw.get("max_samples", 3000)
-    if not isinstance(max_samples, int) or isinstance(max_samples, bool) or max_samples < 1:
-        raise ConfigError(f"{where}: max_samples: must be an integer >= 1, got {max_samples!r}")
-    validate = raw.get("validate", False)
-    if not isinstance(validate, bool):
-        raise ConfigError(f"{where}: validate must be true or false, got {validate!r}")
+            allowed = sorted(_FAMILY_KEYS[base.kind])
+            fail(where, f"family.{key}", f"not a {base.kind} parameter; choose from {allowed}", raw["family"][key])
+    time_limit = doc["time_limit"]
     suite = Suite(
         name,
         path,
         terrain,
         tuple(seeds),
-        family,
-        tuple(samplers),
+        doc["family"],
+        tuple(doc["samplers"]),
         time_limit,
-        total_time,
-        max_samples,
-        validate,
-        tuple(metrics),
+        doc.get("total_time", 50 * time_limit),
+        doc["max_samples"],
+        doc["validate"],
+        tuple(doc["metrics"]),
         raw,
     )
     for seed in suite.seeds:  # the family must produce a valid terrain for every seed
@@ -217,14 +196,6 @@ def suite_from_dict(raw: Any, *, path: Path | None = None) -> Suite:
         except ConfigError as exc:
             drawn = suite.terrain_config(seed)
             section = drawn.get("ladder" if drawn.get("type") == "ladder" else "goal", {})
-            values = ", ".join(f"{k}={section.get(k)!r}" for k in sorted(family))
+            values = ", ".join(f"{k}={section.get(k)!r}" for k in sorted(suite.family))
             raise ConfigError(f"{where}: seed {seed}: the family draws an invalid terrain ({values}): {exc}") from None
     return suite
-
-
-def _positive(value: Any, where: str) -> float:
-    import math
-
-    if not isinstance(value, int | float) or isinstance(value, bool) or not math.isfinite(value) or not value > 0:
-        raise ConfigError(f"{where} must be a number > 0 (finite), got {value!r}")
-    return float(value)

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from natmo.errors import ConfigError
+from natmo.schema import AnyOf, Const, ListOf, MapOf, Num, Section, Str, Tagged, fail, validate
 
 __all__ = [
     "FORMAT_VERSION",
@@ -27,6 +28,33 @@ __all__ = [
 ]
 
 FORMAT_VERSION = 1
+
+_TRIPLE = AnyOf(Num(gt=0), ListOf(Num(gt=0), length=3))
+#: The robot YAML file (``configs/robot/hrp2.yaml``); names are checked against the model later.
+ROBOT_SCHEMA = Section(
+    {
+        "format": Const(FORMAT_VERSION),
+        "name": Str(),
+        "model": Str(),
+        "joint_groups": MapOf(ListOf(Str(), min_len=1), min_len=1),
+        "velocity_limits": MapOf(Num(gt=0), default={}),
+        "contacts": MapOf(
+            Tagged(
+                "type",
+                {
+                    "foot": Section({"frame": Str(), "corners": ListOf(Str(), min_len=3), "friction": Num(gt=0)}),
+                    "grasp": Section({"frame": Str(), "force_limit": _TRIPLE, "moment_limit": _TRIPLE}),
+                },
+            ),
+            min_len=1,
+        ),
+        "postures": MapOf(
+            Section({"joints": MapOf(Num(), default={}), "stance": ListOf(Str(), default=[])}),
+            default={},
+            nullable=True,
+        ),
+    }
+)
 
 
 @dataclass(frozen=True)
@@ -96,77 +124,33 @@ class RobotConfig:
     def from_dict(cls, raw: Any, *, path: Path) -> RobotConfig:
         """Build a config from an already parsed mapping (``path`` names it in errors)."""
         where = str(path)
-        _need(isinstance(raw, dict), f"{where}: expected a mapping at the top level")
-        fmt = raw.get("format")
-        _need(fmt == FORMAT_VERSION, f"{where}: format must be {FORMAT_VERSION}, got {fmt!r}")
-        known = {"format", "name", "model", "joint_groups", "velocity_limits", "contacts", "postures"}
-        unknown = sorted(set(raw) - known)
-        _need(not unknown, f"{where}: unknown key(s) {unknown}; expected some of {sorted(known)}")
-        name = _str(raw, "name", where)
-        model = path.parent / _str(raw, "model", where)
-        _need(model.is_file(), f"{where}: model: file not found: {model}")
-
-        groups_raw = raw.get("joint_groups")
-        _need(isinstance(groups_raw, dict) and groups_raw, f"{where}: joint_groups must be a non-empty mapping")
-        groups = {}
-        for g, joints in groups_raw.items():
-            _need(
-                isinstance(joints, list) and all(isinstance(j, str) for j in joints) and joints,
-                f"{where}: joint_groups.{g} must be a non-empty list of joint names",
-            )
-            groups[str(g)] = tuple(joints)
-
-        vel_raw = raw.get("velocity_limits", {})
-        _need(isinstance(vel_raw, dict) and "default" in vel_raw, f"{where}: velocity_limits needs a 'default'")
-        vel = {}
-        for g, value in vel_raw.items():
-            _need(g == "default" or g in groups, f"{where}: velocity_limits.{g}: unknown joint group")
-            vel[str(g)] = _positive(value, f"{where}: velocity_limits.{g}")
-
-        contacts_raw = raw.get("contacts")
-        _need(isinstance(contacts_raw, dict) and contacts_raw, f"{where}: contacts must be a non-empty mapping")
+        doc = validate(ROBOT_SCHEMA, raw, where)
+        model = path.parent / doc["model"]
+        if not model.is_file():
+            fail(where, "model", f"file not found: {model}", doc["model"])
+        groups = {g: tuple(joints) for g, joints in doc["joint_groups"].items()}
+        vel = doc["velocity_limits"]
+        if "default" not in vel:
+            fail(where, "velocity_limits", "needs a 'default' entry", vel)
+        for g in vel:
+            if g != "default" and g not in groups:
+                fail(where, f"velocity_limits.{g}", f"unknown joint group; known: {sorted(groups)}", g)
         contacts: dict[str, FootSpec | GraspSpec] = {}
-        for cname, spec in contacts_raw.items():
-            key = f"{where}: contacts.{cname}"
-            _need(isinstance(spec, dict), f"{key} must be a mapping")
-            kind = spec.get("type")
-            frame = _str(spec, "frame", key)
-            if kind == "foot":
-                corners = spec.get("corners")
-                _need(
-                    isinstance(corners, list) and len(corners) >= 3 and all(isinstance(c, str) for c in corners),
-                    f"{key}.corners must list at least 3 site names",
-                )
-                contacts[cname] = FootSpec(
-                    cname, frame, tuple(corners), _positive(spec.get("friction"), f"{key}.friction")
-                )
-            elif kind == "grasp":
-                contacts[cname] = GraspSpec(
-                    cname,
-                    frame,
-                    _triple(spec.get("force_limit"), f"{key}.force_limit"),
-                    _triple(spec.get("moment_limit"), f"{key}.moment_limit"),
-                )
+        for cname, spec in doc["contacts"].items():
+            if spec["type"] == "foot":
+                contacts[cname] = FootSpec(cname, spec["frame"], tuple(spec["corners"]), spec["friction"])
             else:
-                raise ConfigError(f"{key}.type must be 'foot' or 'grasp', got {kind!r}")
-
+                contacts[cname] = GraspSpec(
+                    cname, spec["frame"], _triple(spec["force_limit"]), _triple(spec["moment_limit"])
+                )
         postures = {}
-        for pname, spec in (raw.get("postures") or {}).items():
-            key = f"{where}: postures.{pname}"
-            _need(isinstance(spec, dict), f"{key} must be a mapping")
-            joints = spec.get("joints", {})
-            _need(isinstance(joints, dict), f"{key}.joints must map joint names to degrees")
-            stance = spec.get("stance", [])
-            _need(
-                isinstance(stance, list) and all(s in contacts for s in stance),
-                f"{key}.stance must list contact names from {sorted(contacts)}, got {stance!r}",
-            )
-            postures[str(pname)] = PostureSpec(
-                str(pname),
-                {str(j): float(np.deg2rad(_number(a, f"{key}.joints.{j}"))) for j, a in joints.items()},
-                tuple(stance),
-            )
-        return cls(path, name, model.resolve(), groups, vel, contacts, postures)
+        for pname, spec in doc["postures"].items():
+            for i, s in enumerate(spec["stance"]):
+                if s not in contacts:
+                    fail(where, f"postures.{pname}.stance[{i}]", f"not a contact name; known: {sorted(contacts)}", s)
+            joints = {j: float(np.deg2rad(a)) for j, a in spec["joints"].items()}
+            postures[pname] = PostureSpec(pname, joints, tuple(spec["stance"]))
+        return cls(path, doc["name"], model.resolve(), groups, vel, contacts, postures)
 
 
 def builtin_config_dir() -> Path:
@@ -192,36 +176,6 @@ def resolve_robot_config(name_or_path: str | Path) -> Path:
     raise ConfigError(f"unknown robot {str(name_or_path)!r}: not a file, and not one of the shipped robots {names}")
 
 
-def _need(cond: bool, message: str) -> None:
-    if not cond:
-        raise ConfigError(message)
-
-
-def _str(d: dict, key: str, where: str) -> str:
-    value = d.get(key)
-    sep = "." if ": " in where else ": "
-    _need(isinstance(value, str) and value != "", f"{where}{sep}{key} must be a non-empty string, got {value!r}")
-    return value
-
-
-def _number(value: Any, where: str) -> float:
-    _need(
-        isinstance(value, int | float) and not isinstance(value, bool) and np.isfinite(value),
-        f"{where} must be a number, got {value!r}",
-    )
-    return float(value)
-
-
-def _positive(value: Any, where: str) -> float:
-    v = _number(value, where)
-    _need(v > 0, f"{where} must be > 0, got {v}")
-    return v
-
-
-def _triple(value: Any, where: str) -> tuple[float, float, float]:
-    if isinstance(value, int | float) and not isinstance(value, bool):
-        value = [value] * 3
-    _need(
-        isinstance(value, list) and len(value) == 3, f"{where} must be a number or a list of 3 numbers, got {value!r}"
-    )
-    return tuple(_positive(v, f"{where}[{i}]") for i, v in enumerate(value))  # type: ignore[return-value]
+def _triple(value: float | list[float]) -> tuple[float, float, float]:
+    """A wrench bound given as one number for all three axes, or as three numbers."""
+    return tuple(value) if isinstance(value, list) else (value, value, value)  # type: ignore[return-value]

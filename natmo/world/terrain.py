@@ -24,10 +24,48 @@ import pinocchio as pin
 
 from natmo.errors import ConfigError
 from natmo.io import read_yaml
+from natmo.schema import OPTIONAL, REQUIRED, Const, Num, Section, Tagged, fail, validate
 
 __all__ = ["Rung", "Ladder", "Terrain", "load_terrain", "builtin_terrain", "terrain_from_dict"]
 
 FORMAT_VERSION = 1
+
+_GROUND = Section({"friction": Num(gt=0, default=0.8)})
+_GOAL = {"tolerance": Num(gt=0, default=0.1), "climb_rungs": Num(integer=True, ge=1, default=OPTIONAL)}
+#: A terrain YAML file (``configs/terrain/*.yaml``): flat ground, or ground and a ladder.
+TERRAIN_SCHEMA = Tagged(
+    "type",
+    {
+        "flat": Section(
+            {
+                "format": Const(FORMAT_VERSION),
+                "ground": _GROUND,
+                "goal": Section({"distance": Num(gt=0), **_GOAL}),
+            }
+        ),
+        "ladder": Section(
+            {
+                "format": Const(FORMAT_VERSION),
+                "ground": _GROUND,
+                "goal": Section({"distance": Num(gt=0, default=OPTIONAL), **_GOAL}),
+                "ladder": Section(
+                    {
+                        "rungs": Num(integer=True, ge=1),
+                        "spacing": Num(gt=0),
+                        "first_height": Num(gt=0),
+                        "inclination_deg": Num(ge=30, le=90),
+                        "rung_radius": Num(gt=0),
+                        "width": Num(gt=0),
+                        "distance": Num(gt=0),
+                        "uneven": Num(ge=0, default=0.0),
+                        "friction": Num(gt=0, default=OPTIONAL),  # default: the ground's
+                    },
+                    default=REQUIRED,
+                ),
+            }
+        ),
+    },
+)
 
 
 @dataclass(frozen=True)
@@ -167,7 +205,7 @@ def load_terrain(config: str | Path | dict, *, seed: int | None = None, offsets=
         offsets: Explicit per-rung offsets [m] instead of drawing them (a ladder's ``rungs`` values).
 
     Raises:
-        ConfigError: Missing file or malformed config; the message names the key.
+        ConfigError: Missing file or malformed config; the message names the file, key and value.
     """
     if isinstance(config, dict):
         raw, where = config, "terrain"
@@ -177,79 +215,33 @@ def load_terrain(config: str | Path | dict, *, seed: int | None = None, offsets=
             p = builtin_terrain(str(config))
         raw = read_yaml(p, what="terrain config file")
         where = str(p)
-    if not isinstance(raw, dict):
-        raise ConfigError(f"{where}: expected a mapping at the top level")
-    if raw.get("format") != FORMAT_VERSION:
-        raise ConfigError(f"{where}: format must be {FORMAT_VERSION}, got {raw.get('format')!r}")
-    kind = raw.get("type")
-    allowed = {"format", "type", "ground", "goal", "ladder"}
-    unknown = sorted(set(raw) - allowed)
-    if unknown:
-        raise ConfigError(f"{where}: unknown key(s) {unknown}; expected some of {sorted(allowed)}")
-    ground = _section(raw, "ground", where, {"friction"})
-    friction = _num(ground, "friction", f"{where}: ground", default=0.8, positive=True)
-    goal = _section(raw, "goal", where, {"distance", "tolerance", "climb_rungs"})
-    if kind == "flat":
-        if "ladder" in raw:
-            raise ConfigError(f"{where}: a flat terrain has no 'ladder' section")
-        return Terrain(
-            "flat",
-            friction,
-            goal_distance=_num(goal, "distance", f"{where}: goal", positive=True),
-            goal_tolerance=_num(goal, "tolerance", f"{where}: goal", default=0.1, positive=True),
-            source=raw,
-        )
-    if kind != "ladder":
-        raise ConfigError(f"{where}: type must be 'flat' or 'ladder', got {kind!r}")
-    lad = _section(
-        raw,
-        "ladder",
-        where,
-        {
-            "rungs",
-            "spacing",
-            "first_height",
-            "inclination_deg",
-            "rung_radius",
-            "width",
-            "distance",
-            "uneven",
-            "friction",
-        },
-    )
-    key = f"{where}: ladder"
-    n = lad.get("rungs")
-    if not isinstance(n, int) or isinstance(n, bool) or n < 1:
-        raise ConfigError(f"{key}.rungs must be an integer >= 1, got {n!r}")
-    spacing = _num(lad, "spacing", key, positive=True)
-    first = _num(lad, "first_height", key, positive=True)
-    incl = _num(lad, "inclination_deg", key)
-    if not 30.0 <= incl <= 90.0:
-        raise ConfigError(f"{key}.inclination_deg must be in [30, 90], got {incl}")
-    radius = _num(lad, "rung_radius", key, positive=True)
-    width = _num(lad, "width", key, positive=True)
-    distance = _num(lad, "distance", key, positive=True)
-    uneven = _num(lad, "uneven", key, default=0.0)
-    if uneven < 0 or uneven >= spacing / 2:
-        raise ConfigError(f"{key}.uneven must be in [0, spacing/2 = {spacing / 2:g}), got {uneven}")
-    rung_friction = _num(lad, "friction", key, default=friction, positive=True)
+    doc = validate(TERRAIN_SCHEMA, raw, where)
+    friction, goal = doc["ground"]["friction"], doc["goal"]
+    if doc["type"] == "flat":
+        return Terrain("flat", friction, goal_distance=goal["distance"], goal_tolerance=goal["tolerance"], source=raw)
+    lad = doc["ladder"]
+    n, spacing = lad["rungs"], lad["spacing"]
+    if lad["uneven"] >= spacing / 2:
+        fail(where, "ladder.uneven", f"must be in [0, spacing/2 = {spacing / 2:g})", lad["uneven"])
     climb = goal.get("climb_rungs", n)
-    if not isinstance(climb, int) or isinstance(climb, bool) or not 1 <= climb <= n:
-        raise ConfigError(f"{where}: goal.climb_rungs must be an integer in [1, {n}], got {climb!r}")
+    if climb > n:
+        fail(where, "goal.climb_rungs", f"must be an integer in [1, ladder.rungs = {n}]", climb)
     if offsets is not None:
         offs = np.asarray(offsets, dtype=float)
         if offs.shape != (n,) or not np.all(np.isfinite(offs)) or np.any(np.abs(offs) > spacing / 2):
             raise ConfigError(f"offsets: expected {n} finite values within +-{spacing / 2:g} m, got {offsets!r}")
-    elif uneven > 0:
-        offs = np.random.default_rng(seed).uniform(-uneven, uneven, n)
+    elif lad["uneven"] > 0:
+        offs = np.random.default_rng(seed).uniform(-lad["uneven"], lad["uneven"], n)
     else:
         offs = np.zeros(n)
-    theta = math.radians(incl)
+    theta = math.radians(lad["inclination_deg"])
+    distance, rung_friction = lad["distance"], lad.get("friction", friction)
     rungs = []
     for i in range(n):
-        z = first + i * spacing + offs[i]
-        rungs.append(Rung(i, np.array([distance + z / math.tan(theta), 0.0, z]), radius, width, rung_friction))
-    ladder = Ladder(tuple(rungs), theta, width, distance, offs, spacing)
+        z = lad["first_height"] + i * spacing + offs[i]
+        center = np.array([distance + z / math.tan(theta), 0.0, z])
+        rungs.append(Rung(i, center, lad["rung_radius"], lad["width"], rung_friction))
+    ladder = Ladder(tuple(rungs), theta, lad["width"], distance, offs, spacing)
     return Terrain(
         "ladder", friction, ladder=ladder, climb_rungs=climb, seed=seed if offsets is None else None, source=raw
     )
@@ -262,24 +254,3 @@ def terrain_from_dict(d: dict) -> Terrain:
     return Terrain(
         t.kind, t.ground_friction, t.ladder, t.goal_distance, t.goal_tolerance, t.climb_rungs, d.get("seed"), t.source
     )
-
-
-def _section(raw: dict, name: str, where: str, allowed: set[str]) -> dict:
-    sec = raw.get(name, {})
-    if not isinstance(sec, dict):
-        raise ConfigError(f"{where}: {name} must be a mapping")
-    unknown = sorted(set(sec) - allowed)
-    if unknown:
-        raise ConfigError(f"{where}: {name}: unknown key(s) {unknown}; expected some of {sorted(allowed)}")
-    return sec
-
-
-def _num(d: dict, key: str, where: str, *, default: float | None = None, positive: bool = False) -> float:
-    value = d.get(key, default)
-    if value is None:
-        raise ConfigError(f"{where}.{key} is required")
-    if not isinstance(value, int | float) or isinstance(value, bool) or not math.isfinite(value):
-        raise ConfigError(f"{where}.{key} must be a number, got {value!r}")
-    if positive and value <= 0:
-        raise ConfigError(f"{where}.{key} must be > 0, got {value}")
-    return float(value)
