@@ -129,23 +129,26 @@ def test_add_primitive_from_a_computed_trajectory(robot, tmp_path):
 @pytest.mark.parametrize(
     ("change", "match"),
     [
-        ({"parameters": {"side": "left", "via_points": 0}}, "parameters.via_points"),
-        ({"parameters": {"side": "left", "stridee": 0.2}}, "stridee"),
-        ({"objective": {"torque_vars": ["com_w"]}}, "objective.torque_vars.*com_w"),
-        ({"objective": {"momentum_vars": ["RARM_JOINT9"]}}, "RARM_JOINT9"),
-        ({"kind": "dancing"}, "kind"),
-        ({"objective": {"bounds": {"com_z": [0.1, -0.1]}}}, "objective.bounds.com_z"),
-        ({"parameters": {"side": "middle"}}, "parameters.side"),
+        ({"parameters": {"side": "left", "via_points": 0}}, r"parameters.via_points: must be an integer >= 1, got 0$"),
+        ({"parameters": {"side": "left", "stridee": 0.2}}, r"parameters.stridee: unknown key; .*'stride'.*, got 0.2$"),
+        ({"objective": {"torque_vars": ["com_w"]}}, r"objective.torque_vars: unknown coordinate.*, got \['com_w'\]$"),
+        ({"objective": {"momentum_vars": ["RARM_JOINT9"]}}, r"objective.momentum_vars: .*, got \['RARM_JOINT9'\]$"),
+        ({"kind": "dancing"}, r"kind: must be one of \['walking', 'climbing', 'reaching'\], got 'dancing'$"),
+        (
+            {"objective": {"bounds": {"com_z": [0.1, -0.1]}}},
+            r"objective.bounds.com_z: .*low <= high, got \[0.1, -0.1\]$",
+        ),
+        ({"parameters": {"side": "middle"}}, r"parameters.side: must be one of \['left', 'right'\], got 'middle'$"),
     ],
 )
 def test_bad_spec_is_a_config_error_naming_the_key(robot, change, match):
-    with pytest.raises(ConfigError, match=match):
+    with pytest.raises(ConfigError, match="^test.yaml: " + match):
         parse_spec({**small_walk(), **change}, source="test.yaml", robot=robot)
 
 
 def test_climbing_spec_needs_a_limb(robot):
     raw = {"name": "c", "kind": "climbing", "parameters": {"limb": "tail"}}
-    with pytest.raises(ConfigError, match="parameters.limb"):
+    with pytest.raises(ConfigError, match=r"^<dict>: parameters.limb: must be one of \[.*\], got 'tail'$"):
         parse_spec(raw, robot=robot)
 
 

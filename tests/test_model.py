@@ -147,16 +147,18 @@ def _write_config(tmp_path, **changes):
 def test_bad_robot_descriptions_name_the_culprit(tmp_path):
     with pytest.raises(ConfigError, match="unknown robot 'hrp3'"):
         Robot.load("hrp3")
-    with pytest.raises(ConfigError, match="model: file not found"):
+    with pytest.raises(ConfigError, match=r"robot.yaml: model: file not found: .*missing.xml, got 'missing.xml'$"):
         Robot.load(_write_config(tmp_path, model="missing.xml"))
-    with pytest.raises(ConfigError, match="format must be 1"):
+    with pytest.raises(ConfigError, match=r"robot.yaml: format: must be 1, got 7$"):
         Robot.load(_write_config(tmp_path, format=7))
-    with pytest.raises(ConfigError, match="unknown key"):
+    with pytest.raises(
+        ConfigError, match=r"robot.yaml: colour: unknown key; allowed keys: \[.*'postures', 'velocity_limits'\], got 'red'$"
+    ):
         Robot.load(_write_config(tmp_path, colour="red"))
     bad_contact = {"left_foot": {"type": "foot", "frame": "l_soel", "corners": ["a", "b", "c"], "friction": 0.5}}
     with pytest.raises(FrameError, match="unknown frame 'l_soel'"):
         Robot.load(_write_config(tmp_path, contacts=bad_contact, postures={}))
-    with pytest.raises(ConfigError, match=r"contacts.left_foot.friction must be > 0, got -0.5"):
+    with pytest.raises(ConfigError, match=r"robot.yaml: contacts.left_foot.friction: must be a number > 0, got -0.5$"):
         Robot.load(_write_config(tmp_path, contacts={"left_foot": dict(bad_contact["left_foot"], friction=-0.5)}))
     with pytest.raises(ConfigError, match=r"joint_groups.legs: unknown joint 'KNEE'"):
         Robot.load(

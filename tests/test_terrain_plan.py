@@ -30,11 +30,12 @@ def test_uneven_ladder_is_reproducible_from_its_seed():
 @pytest.mark.parametrize(
     ("change", "message"),
     [
-        ({"spacing": -0.2}, r"ladder.spacing must be > 0, got -0.2"),
-        ({"rungs": 0}, r"ladder.rungs must be an integer >= 1"),
-        ({"uneven": 0.2}, r"ladder.uneven must be in \[0, spacing/2"),
-        ({"inclination_deg": 120}, r"inclination_deg must be in \[30, 90\]"),
-        ({"colour": "red"}, r"ladder: unknown key\(s\) \['colour'\]"),
+        ({"spacing": -0.2}, r"^terrain: ladder.spacing: must be a number > 0, got -0.2$"),
+        ({"rungs": 0}, r"^terrain: ladder.rungs: must be an integer >= 1, got 0$"),
+        ({"rungs": 2.5}, r"^terrain: ladder.rungs: must be an integer >= 1, got 2.5$"),
+        ({"uneven": 0.2}, r"^terrain: ladder.uneven: must be in \[0, spacing/2 = 0.15\), got 0.2$"),
+        ({"inclination_deg": 120}, r"^terrain: ladder.inclination_deg: must be a number in \[30, 90\], got 120$"),
+        ({"colour": "red"}, r"^terrain: ladder.colour: unknown key; allowed keys of ladder: \[.*'width'\], got 'red'$"),
     ],
 )
 def test_bad_ladder_configs_name_the_key(change, message):
@@ -59,7 +60,7 @@ def test_bad_ladder_configs_name_the_key(change, message):
 def test_unknown_terrain_and_type():
     with pytest.raises(ConfigError, match="unknown terrain 'moon'"):
         load_terrain("moon")
-    with pytest.raises(ConfigError, match="type must be 'flat' or 'ladder'"):
+    with pytest.raises(ConfigError, match=r"^terrain: type: must be one of \['flat', 'ladder'\], got 'stairs'$"):
         load_terrain({"format": 1, "type": "stairs"})
 
 
