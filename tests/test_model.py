@@ -151,9 +151,8 @@ def test_bad_robot_descriptions_name_the_culprit(tmp_path):
         Robot.load(_write_config(tmp_path, model="missing.xml"))
     with pytest.raises(ConfigError, match=r"robot.yaml: format: must be 1, got 7$"):
         Robot.load(_write_config(tmp_path, format=7))
-    with pytest.raises(
-        ConfigError, match=r"robot.yaml: colour: unknown key; allowed keys: \[.*'postures', 'velocity_limits'\], got 'red'$"
-    ):
+    allowed = r"allowed keys: \[.*'postures', 'velocity_limits'\]"
+    with pytest.raises(ConfigError, match=rf"robot.yaml: colour: unknown key; {allowed}, got 'red'$"):
         Robot.load(_write_config(tmp_path, colour="red"))
     bad_contact = {"left_foot": {"type": "foot", "frame": "l_soel", "corners": ["a", "b", "c"], "friction": 0.5}}
     with pytest.raises(FrameError, match="unknown frame 'l_soel'"):

@@ -252,7 +252,7 @@ def test_bad_input_raises_typed_errors(robot):
     with pytest.raises(ConfigError, match="terrain"):
         plan_sequence("configs/terrain/flat.yaml", robot=robot)
     raw = load_terrain("ladder").source
-    with pytest.raises(ConfigError, match="spacing must be > 0"):
+    with pytest.raises(ConfigError, match=r"^terrain: ladder.spacing: must be a number > 0, got -0.3$"):
         load_terrain({**raw, "ladder": {**raw["ladder"], "spacing": -0.3}})
 
 
