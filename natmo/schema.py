@@ -276,14 +276,17 @@ class MapOf(Spec):
 
 
 class Section(Spec):
-    """A mapping with fixed keys ``fields`` (name -> spec); other keys are refused, or checked by ``extra``."""
+    """A mapping with fixed keys ``fields`` (name -> spec); other keys are refused, or checked by ``extra``.
+
+    A section that is absent reads as ``{}`` (its fields' defaults apply) unless ``default=REQUIRED``.
+    """
 
     what = "a mapping"
 
-    def __init__(self, fields: Mapping[str, Spec], *, extra: Spec | None = None, **kw):
+    def __init__(self, fields: Mapping[str, Spec], *, extra: Spec | None = None, label: str = "", **kw):
         kw.setdefault("default", {})
         super().__init__(**kw)
-        self.fields, self.extra = dict(fields), extra
+        self.fields, self.extra, self.label = dict(fields), extra, label
 
     def accepts(self, value: Any) -> bool:
         return isinstance(value, Mapping)
@@ -295,6 +298,7 @@ class Section(Spec):
             for key in value:
                 if key not in self.fields:
                     where = f"allowed keys of {dotted(path)}" if path else "allowed keys"
+                    where += f" ({self.label})" if self.label else ""
                     raise Invalid((*path, str(key)), f"unknown key; {where}: {sorted(self.fields)}", value[key])
         out = {}
         for name, spec in self.fields.items():
@@ -320,7 +324,8 @@ class Tagged(Spec):
         self.tag = tag
         self.choice = Str(choices=variants)
         self.variants = {
-            name: Section({tag: Anything(), **sec.fields}, extra=sec.extra) for name, sec in variants.items()
+            name: Section({tag: Anything(), **sec.fields}, extra=sec.extra, label=f"{tag} {name!r}")
+            for name, sec in variants.items()
         }
         self.what = f"a mapping with {tag} {self.choice.what}"
 

@@ -140,7 +140,10 @@ def test_tagged_sections_pick_their_keys_by_tag():
     assert validate(shape, {"type": "foot", "friction": 1}, "r.yaml") == {"type": "foot", "friction": 1.0}
     with pytest.raises(ConfigError, match=r"^r.yaml: type: must be one of \['foot', 'grasp'\], got 'tail'$"):
         validate(shape, {"type": "tail"}, "r.yaml")
-    with pytest.raises(ConfigError, match=r"^r.yaml: force_limit: unknown key; allowed keys: \['friction', 'type'\]"):
+    with pytest.raises(
+        ConfigError,
+        match=r"^r.yaml: force_limit: unknown key; allowed keys \(type 'foot'\): \['friction', 'type'\], got 3$",
+    ):
         validate(shape, {"type": "foot", "friction": 1, "force_limit": 3}, "r.yaml")
     with pytest.raises(ConfigError, match=r"^r.yaml: type: required key is missing"):
         validate(shape, {"friction": 1}, "r.yaml")
