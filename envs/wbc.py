@@ -152,6 +152,11 @@ def _shrunk(contact: Contact, margin: float) -> Contact:
     )
 
 
+def _kd(kp: float) -> float:
+    """The critically damped gain of a PD task."""
+    return 2.0 * np.sqrt(kp)
+
+
 class _ContactBlock:
     """Static rows of one contact: wrench map, force rows, normal-force rows, bound vector."""
 
@@ -251,8 +256,7 @@ class WholeBodyController:
             swing: Frames to track (the swinging limbs), from :meth:`reference`.
             com_ref: Reference CoM (position, velocity, acceleration); from the reference if None.
         """
-        s = self.settings
-        m, d, nv, nj = self.model, self.data, self.nv, self.nj
+        m, d, nv = self.model, self.data, self.nv
         if com_ref is None:
             com_ref = self.reference(q_ref, v_ref, a_ref)[:3]
         pin.computeAllTerms(m, d, q, v)
@@ -263,37 +267,39 @@ class WholeBodyController:
         pin.centerOfMass(m, d, q, v, self._zero)  # second-order kinematics with a = 0: drift terms
         acom_drift = d.acom[0].copy()
         blocks = [(self._block(cl.contact), float(np.clip(cl.load, 0.0, 1.0))) for cl in contacts]
-        nf = sum(b.n for b, _ in blocks)
-        n = nv + nf
-        W = self.weight
+        n = nv + sum(b.n for b, _ in blocks)
+        P, c = np.zeros((n, n)), np.zeros(n)
+        self._com_and_posture_costs(P, c, q, v, q_ref, v_ref, a_ref, com_ref, (jcom, com, vcom, acom_drift))
+        self._swing_and_force_costs(P, c, v, swing, blocks)
+        A, lo, hi, jg, r_tau = self._constraints(M, nle, v, contacts, blocks, n)
+        return self._solve_step(P, c, A, lo, hi, jg, M, nle, blocks, r_tau)
 
-        # --- cost
-        P = np.zeros((n, n))
-        c = np.zeros(n)
+    def _com_and_posture_costs(self, P, c, q, v, q_ref, v_ref, a_ref, com_ref, com_state) -> None:
+        """Add the CoM, base-orientation and posture PD tasks to the cost (P, c), in place."""
+        s, nv = self.settings, self.nv
+        jcom, com, vcom, acom_drift = com_state
         idx = np.arange(nv)
         P[idx, idx] += s.accel_weight
-
-        def add_task(jac, des, w):
-            P[:nv, :nv] += w * (jac.T @ jac)
-            c[:nv] -= w * (jac.T @ des)
-
-        kd = lambda kp: 2.0 * np.sqrt(kp)  # noqa: E731
         c_ref, vc_ref, ac_ref = com_ref
-        des = ac_ref + s.com_kp * (c_ref - com) + kd(s.com_kp) * (vc_ref - vcom) - acom_drift
-        add_task(jcom, des, s.com_weight)
+        des = ac_ref + s.com_kp * (c_ref - com) + _kd(s.com_kp) * (vc_ref - vcom) - acom_drift
+        P[:nv, :nv] += s.com_weight * (jcom.T @ jcom)
+        c[:nv] -= s.com_weight * (jcom.T @ des)
         # base orientation: Pinocchio's free-flyer angular velocity/acceleration are v[3:6], a[3:6] (local)
         r = pin.Quaternion(q[6], q[3], q[4], q[5]).normalized().toRotationMatrix()
         r_ref = pin.Quaternion(q_ref[6], q_ref[3], q_ref[4], q_ref[5]).normalized().toRotationMatrix()
         e_rot = pin.log3(r.T @ r_ref)
-        des = a_ref[3:6] + s.base_kp * e_rot + kd(s.base_kp) * (r.T @ r_ref @ v_ref[3:6] - v[3:6])
+        des = a_ref[3:6] + s.base_kp * e_rot + _kd(s.base_kp) * (r.T @ r_ref @ v_ref[3:6] - v[3:6])
         P[3:6, 3:6] += s.base_weight * np.eye(3)
         c[3:6] -= s.base_weight * des
         # posture
-        des = a_ref[6:] + s.posture_kp * (q_ref[7:] - q[7:]) + kd(s.posture_kp) * (v_ref[6:] - v[6:])
+        des = a_ref[6:] + s.posture_kp * (q_ref[7:] - q[7:]) + _kd(s.posture_kp) * (v_ref[6:] - v[6:])
         jidx = idx[6:]
         P[jidx, jidx] += s.posture_weight
         c[6:nv] -= s.posture_weight * des
-        # swinging frames
+
+    def _swing_and_force_costs(self, P, c, v, swing, blocks) -> None:
+        """Add the swinging frames' PD tasks and the force regularization to the cost (P, c), in place."""
+        s, m, d, nv = self.settings, self.model, self.data, self.nv
         lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         for t in swing:
             pose = pin.updateFramePlacement(m, d, t.frame_id)
@@ -302,10 +308,12 @@ class WholeBodyController:
             drift = pin.getFrameClassicalAcceleration(m, d, t.frame_id, lwa).vector
             des = np.empty(6)
             des[:3] = t.acceleration[:3] + s.swing_kp * (t.pose.translation - pose.translation)
-            des[:3] += kd(s.swing_kp) * (t.velocity[:3] - vel[:3])
+            des[:3] += _kd(s.swing_kp) * (t.velocity[:3] - vel[:3])
             des[3:] = t.acceleration[3:] + s.swing_kp * pin.log3(t.pose.rotation @ pose.rotation.T)
-            des[3:] += kd(s.swing_kp) * (t.velocity[3:] - vel[3:])
-            add_task(jac, des - drift, s.swing_weight)
+            des[3:] += _kd(s.swing_kp) * (t.velocity[3:] - vel[3:])
+            des -= drift
+            P[:nv, :nv] += s.swing_weight * (jac.T @ jac)
+            c[:nv] -= s.swing_weight * (jac.T @ des)
         # force regularization: |f / W|^2 for sole corners, |w_i / bound_i|^2 for grasp wrenches
         col = nv
         for b, _ in blocks:
@@ -313,8 +321,10 @@ class WholeBodyController:
             P[sl, sl] += s.force_weight * b.reg
             col += b.n
 
-        # --- constraints: [eq: base rows, contact rows] [ineq: force rows, normal bounds, torque rows]
-        jg = np.zeros((nv, nf))  # J_c^T G, scaled by W
+    def _contact_rows(self, v, contacts, blocks) -> tuple[np.ndarray, list, list]:
+        """Per held contact: its columns of J_c^T G (scaled by W), its Jacobian rows and their right-hand side."""
+        s, m, d, nv, W = self.settings, self.model, self.data, self.nv, self.weight
+        jg = np.zeros((nv, sum(b.n for b, _ in blocks)))
         rows_c, drift_c = [], []
         col = 0
         for (b, _), cl in zip(blocks, contacts, strict=True):
@@ -329,9 +339,14 @@ class WholeBodyController:
                 rhs -= s.contact_kp * pin.log6(cl.pose.actInv(placement)).vector
             drift_c.append(rhs)
             col += b.n
+        return jg, rows_c, drift_c
+
+    def _constraints(self, M, nle, v, contacts, blocks, n):
+        """(A, lo, hi, J_c^T G, first torque row): [eq: base, contacts] [ineq: force rows, normal bounds, torques]."""
+        s, nv, nj, W = self.settings, self.nv, self.nj, self.weight
+        jg, rows_c, drift_c = self._contact_rows(v, contacts, blocks)
         n_eq = 6 + 6 * len(blocks)
         n_force_rows = sum(b.c.shape[0] + b.normal.shape[0] for b, _ in blocks)
-        n_tau = 2 * nj if s.torque_limits else 0
         A = np.zeros((n_eq + n_force_rows + nj, n))
         lo = np.empty(A.shape[0])
         hi = np.empty(A.shape[0])
@@ -366,19 +381,26 @@ class WholeBodyController:
         tmax = self.robot.torque_limit
         lo[r0:] = -tmax - nle[6:]
         hi[r0:] = tmax - nle[6:]
-        n_rows = r0 + nj if n_tau else r0
+        return A, lo, hi, jg, r0
 
+    def _solve_step(self, P, c, A, lo, hi, jg, M, nle, blocks, r_tau) -> WBCResult:
+        """Solve the QP (retried without the torque rows if infeasible) and read off the torques."""
+        nv, W = self.nv, self.weight
+        n_eq = 6 + 6 * len(blocks)
+        n_tau = 2 * self.nj if self.settings.torque_limits else 0
+        n_rows = A.shape[0] if n_tau else r_tau
         x, ok = self._solve(P, c, A[:n_rows], lo[:n_rows], hi[:n_rows], n_eq)
         relaxed, message = False, ""
         if not ok and n_tau:
-            x, ok = self._solve(P, c, A[:r0], lo[:r0], hi[:r0], n_eq)
+            x, ok = self._solve(P, c, A[:r_tau], lo[:r_tau], hi[:r_tau], n_eq)
             relaxed = ok
             if ok:
                 self.relaxations += 1
+        tmax = self.robot.torque_limit
         if not ok:
             self.failures += 1
-            message = self._diagnose(P, c, A, lo, hi, n_eq, blocks, r0)
-            x = np.zeros(n)
+            message = self._diagnose(P, c, A, lo, hi, n_eq, blocks, r_tau)
+            x = np.zeros(P.shape[0])
             a = np.zeros(nv)
             tau = np.clip(nle[6:], -tmax, tmax)  # gravity and bias compensation only
         else:
