@@ -206,6 +206,20 @@ def terrain_scene(
             act.ctrllimited = 0
     spec.visual.global_.offwidth = 1280
     spec.visual.global_.offheight = 960
+    _add_floor_and_lights(spec, terrain)
+    rungs, rails, goal = (), (), None
+    if terrain.kind == "ladder":
+        rungs, rails, views, targets = _add_ladder(spec, robot, terrain.ladder)
+    else:
+        goal, views, targets = _add_goal(spec, terrain)
+    cameras = _add_cameras(spec, views, targets)
+    welds = _add_grasp_welds(spec, robot)
+    model = spec.compile()
+    return model, SceneNames(floor="floor", rungs=rungs, rails=rails, goal=goal, welds=welds, cameras=cameras)
+
+
+def _add_floor_and_lights(spec: mujoco.MjSpec, terrain) -> None:
+    """The checkered ground plane ``floor`` (the terrain's ground friction) and two lights."""
     tex = spec.add_texture()
     tex.name = "grid"
     tex.type = mujoco.mjtTexture.mjTEXTURE_2D
@@ -233,65 +247,74 @@ def terrain_scene(
         light.dir = (-np.asarray(pos) / np.linalg.norm(pos)).tolist()
         light.diffuse = [diffuse] * 3
         light.castshadow = False
-    rungs: list[str] = []
-    rails: list[str] = []
-    goal = None
-    if terrain.kind == "ladder":
-        lad = terrain.ladder
-        body = spec.worldbody.add_body()
-        body.name = LADDER_BODY
-        for rung in lad.rungs:
-            g = body.add_geom()
-            g.name = f"rung_{rung.index}"
-            g.type = mujoco.mjtGeom.mjGEOM_CAPSULE
-            half = 0.5 * rung.length
-            c = np.asarray(rung.center, float)
-            g.fromto = [c[0], c[1] - half, c[2], c[0], c[1] + half, c[2]]
-            g.size = [rung.radius, 0.0, 0.0]
-            g.friction = [rung.friction, 0.02, 0.001]
-            g.contype = 1
-            g.conaffinity = 1
-            g.rgba = [0.78, 0.55, 0.28, 1.0]
-            rungs.append(g.name)
-        for side, sign in (("left", 1.0), ("right", -1.0)):
-            g = body.add_geom()
-            g.name = f"rail_{side}"
-            g.type = mujoco.mjtGeom.mjGEOM_CAPSULE
-            y = sign * (0.5 * lad.width + RAIL_RADIUS)
-            g.fromto = [lad.rail_x(0.0), y, 0.0, lad.rail_x(lad.top), y, lad.top]
-            g.size = [RAIL_RADIUS, 0.0, 0.0]
-            g.contype = 1
-            g.conaffinity = 1
-            g.rgba = [0.55, 0.38, 0.2, 1.0]
-            rails.append(g.name)
-        for grasp in _grasp_names(robot):
-            for b in grasp_bodies(robot, grasp):
-                ex = spec.add_exclude()
-                ex.bodyname1 = b
-                ex.bodyname2 = LADDER_BODY
-        mid = np.array([lad.rail_x(0.5 * lad.top), 0.0, 0.5 * lad.top])
-        views = {
-            "side": mid + np.array([-0.3, -3.2, 0.2]),
-            "oblique": mid + np.array([-2.2, 2.2, 0.9]),
-            "back": mid + np.array([-3.0, 0.0, 0.6]),
-        }
-        targets = {"side": mid + [-0.3, 0.0, 0.0], "oblique": mid + [-0.3, 0.0, 0.0], "back": mid}
-    else:
-        g = spec.worldbody.add_geom()
-        g.name = goal = "goal"
-        g.type = mujoco.mjtGeom.mjGEOM_CYLINDER
-        g.pos = [float(terrain.goal_distance), 0.0, 0.001]
-        g.size = [float(terrain.goal_tolerance), 0.001, 0.0]
-        g.contype = 0
-        g.conaffinity = 0
-        g.rgba = [0.2, 0.8, 0.3, 0.5]
-        mid = np.array([0.5 * terrain.goal_distance, 0.0, 0.7])
-        views = {
-            "side": mid + np.array([0.0, -3.5, 0.3]),
-            "oblique": mid + np.array([-2.2, 2.4, 1.0]),
-            "back": np.array([-2.5, 0.0, 1.2]),
-        }
-        targets = {"side": mid, "oblique": mid, "back": mid}
+
+
+def _add_ladder(spec: mujoco.MjSpec, robot: Robot, lad) -> tuple[tuple[str, ...], tuple[str, ...], dict, dict]:
+    """The static ``ladder`` body (rungs, rails; no collision with the grasping hands); its rung and
+    rail names and the camera positions and targets framing it."""
+    body = spec.worldbody.add_body()
+    body.name = LADDER_BODY
+    rungs, rails = [], []
+    for rung in lad.rungs:
+        g = body.add_geom()
+        g.name = f"rung_{rung.index}"
+        g.type = mujoco.mjtGeom.mjGEOM_CAPSULE
+        half = 0.5 * rung.length
+        c = np.asarray(rung.center, float)
+        g.fromto = [c[0], c[1] - half, c[2], c[0], c[1] + half, c[2]]
+        g.size = [rung.radius, 0.0, 0.0]
+        g.friction = [rung.friction, 0.02, 0.001]
+        g.contype = 1
+        g.conaffinity = 1
+        g.rgba = [0.78, 0.55, 0.28, 1.0]
+        rungs.append(g.name)
+    for side, sign in (("left", 1.0), ("right", -1.0)):
+        g = body.add_geom()
+        g.name = f"rail_{side}"
+        g.type = mujoco.mjtGeom.mjGEOM_CAPSULE
+        y = sign * (0.5 * lad.width + RAIL_RADIUS)
+        g.fromto = [lad.rail_x(0.0), y, 0.0, lad.rail_x(lad.top), y, lad.top]
+        g.size = [RAIL_RADIUS, 0.0, 0.0]
+        g.contype = 1
+        g.conaffinity = 1
+        g.rgba = [0.55, 0.38, 0.2, 1.0]
+        rails.append(g.name)
+    for grasp in _grasp_names(robot):
+        for b in grasp_bodies(robot, grasp):
+            ex = spec.add_exclude()
+            ex.bodyname1 = b
+            ex.bodyname2 = LADDER_BODY
+    mid = np.array([lad.rail_x(0.5 * lad.top), 0.0, 0.5 * lad.top])
+    views = {
+        "side": mid + np.array([-0.3, -3.2, 0.2]),
+        "oblique": mid + np.array([-2.2, 2.2, 0.9]),
+        "back": mid + np.array([-3.0, 0.0, 0.6]),
+    }
+    targets = {"side": mid + [-0.3, 0.0, 0.0], "oblique": mid + [-0.3, 0.0, 0.0], "back": mid}
+    return tuple(rungs), tuple(rails), views, targets
+
+
+def _add_goal(spec: mujoco.MjSpec, terrain) -> tuple[str, dict, dict]:
+    """The flat course's visual-only goal disc; its name and the camera positions and targets."""
+    g = spec.worldbody.add_geom()
+    g.name = "goal"
+    g.type = mujoco.mjtGeom.mjGEOM_CYLINDER
+    g.pos = [float(terrain.goal_distance), 0.0, 0.001]
+    g.size = [float(terrain.goal_tolerance), 0.001, 0.0]
+    g.contype = 0
+    g.conaffinity = 0
+    g.rgba = [0.2, 0.8, 0.3, 0.5]
+    mid = np.array([0.5 * terrain.goal_distance, 0.0, 0.7])
+    views = {
+        "side": mid + np.array([0.0, -3.5, 0.3]),
+        "oblique": mid + np.array([-2.2, 2.4, 1.0]),
+        "back": np.array([-2.5, 0.0, 1.2]),
+    }
+    return g.name, views, {"side": mid, "oblique": mid, "back": mid}
+
+
+def _add_cameras(spec: mujoco.MjSpec, views: dict, targets: dict) -> tuple[str, ...]:
+    """Fixed cameras at ``views`` looking at ``targets``, then ``track`` (follows the CoM); their names."""
     cameras = []
     for name, pos in views.items():
         cam = spec.worldbody.add_camera()
@@ -307,6 +330,11 @@ def terrain_scene(
     track.quat = _look_at_quat([0.3, -3.0, 1.0], [0.3, 0.0, 0.8])
     track.fovy = 45.0
     cameras.append("track")
+    return tuple(cameras)
+
+
+def _add_grasp_welds(spec: mujoco.MjSpec, robot: Robot) -> dict[str, str]:
+    """One inactive weld (hand body to world) per hand grasp; grasp -> equality name."""
     welds = {}
     for grasp in _grasp_names(robot):
         eq = spec.add_equality()
@@ -317,10 +345,7 @@ def terrain_scene(
         eq.name2 = "world"
         eq.active = False
         welds[grasp] = eq.name
-    model = spec.compile()
-    return model, SceneNames(
-        floor="floor", rungs=tuple(rungs), rails=tuple(rails), goal=goal, welds=welds, cameras=tuple(cameras)
-    )
+    return welds
 
 
 def _grasp_names(robot: Robot) -> list[str]:
