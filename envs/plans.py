@@ -46,13 +46,14 @@ def _samples(duration: float, rate: float) -> np.ndarray:
     return np.linspace(0.0, duration, max(2, int(round(duration * rate)) + 1))
 
 
-def _track(robot: Robot, q, stance_at, com_at, times) -> np.ndarray:
-    """Project each sample: ``stance_at(s)`` the stance and ``com_at(s)`` the CoM xy target at phase s."""
-    com = CoordinateSet(robot, [CoM("xy")])
+def _track(robot: Robot, q, stance_at, com_at, times, *, coordinates=None, max_iter: int = 100) -> np.ndarray:
+    """Project each sample: ``stance_at(s)`` the stance and ``com_at(s)`` the CoM target at phase s
+    (of ``coordinates``; default the CoM's xy)."""
+    com = CoordinateSet(robot, [CoM("xy")]) if coordinates is None else coordinates
     path = []
     for t in times:
         s = float(min_jerk(t / times[-1]))
-        q = project(robot, q, stance_at(s), coordinates=com, targets=com_at(s), max_iter=100).q
+        q = project(robot, q, stance_at(s), coordinates=com, targets=com_at(s), max_iter=max_iter).q
         path.append(q)
     return np.array(path)
 
@@ -185,6 +186,97 @@ def reach_grasp_plan(
     return _plan(robot, terrain, steps)
 
 
+def _rung_poses(lad, hand_rung: int, hand_spread: float, foot_back: float) -> tuple[pin.SE3, ...]:
+    """(right hand, left hand) grasping rung ``hand_rung``, (right foot, left foot) on rung 0."""
+    grip = pin.utils.rpyToMatrix(0.0, -np.pi / 2, 0.0)
+    rung_h = np.asarray(lad.rungs[hand_rung].center, float)
+    rh = pin.SE3(grip, rung_h + [0.0, -hand_spread, 0.0])
+    lh = pin.SE3(grip, rung_h + [0.0, hand_spread, 0.0])
+    r0 = lad.rungs[0]
+    top = np.asarray(r0.center, float) + [-foot_back, 0.0, r0.radius]
+    rf1 = pin.SE3(np.eye(3), top + [0.0, -0.1, 0.0])
+    lf1 = pin.SE3(np.eye(3), top + [0.0, 0.1, 0.0])
+    return rh, lh, rf1, lf1
+
+
+def _grasp_rung(robot: Robot, track, com2, q0, feet: Stance, poses, target: str) -> tuple[list[PlanStep], np.ndarray]:
+    """The climb's first two steps (right hand, then left hand to the rung, the CoM kept); and the last q."""
+    rh, lh = poses[:2]
+    lf0, rf0 = feet["left_foot"].pose, feet["right_foot"].pose
+    c0 = robot.com(q0)
+    start = robot.frame_placement(q0, robot.contact_spec("right_hand").frame)
+    d = pin.log6(start.actInv(rh))
+    path, times = track(
+        q0,
+        lambda s: feet.with_contact(make_contact(robot, "right_hand", start * pin.exp6(s * d))),
+        lambda s: c0[:2],
+        com2,
+    )
+    steps = [
+        PlanStep({"left_foot": lf0, "right_foot": rf0}, ContactChange("add", "right_hand", rh, target), path, times)
+    ]
+    st = feet.with_contact(make_contact(robot, "right_hand", rh))
+    start = robot.frame_placement(path[-1], robot.contact_spec("left_hand").frame)
+    d = pin.log6(start.actInv(lh))
+    path, times = track(
+        path[-1],
+        lambda s: st.with_contact(make_contact(robot, "left_hand", start * pin.exp6(s * d))),
+        lambda s: c0[:2],
+        com2,
+    )
+    held = {"left_foot": lf0, "right_foot": rf0, "right_hand": rh}
+    steps.append(PlanStep(held, ContactChange("add", "left_hand", lh, target), path, times))
+    return steps, path[-1]
+
+
+def _feet_onto_rung(robot: Robot, track, com3, q, feet: Stance, poses, *, com_forward: float, com_back: float):
+    """The climb's last four steps, from both hands on the rung: CoM over the left foot, right foot
+    onto rung 0, CoM up and forward, left foot onto rung 0."""
+    rh, lh, rf1, lf1 = poses
+    lf0, rf0 = feet["left_foot"].pose, feet["right_foot"].pose
+
+    def mk(name, pose):
+        return make_contact(robot, name, pose)
+
+    steps = []
+    all4 = feet.with_contact(mk("right_hand", rh)).with_contact(mk("left_hand", lh))
+    ca = robot.com(q)
+    cb = np.r_[lf0.translation[:2] + [0.03, -0.01], ca[2]]
+    path, times = track(q, lambda s: all4, lambda s: ca + s * (cb - ca), com3)
+    held = {"left_foot": lf0, "right_foot": rf0, "right_hand": rh, "left_hand": lh}
+    steps.append(PlanStep(held, ContactChange("remove", "right_foot", None, "ground"), path, times))
+
+    st3 = Stance([mk("left_foot", lf0), mk("right_hand", rh), mk("left_hand", lh)])
+
+    def swing_r(s: float) -> Stance:
+        return st3.with_contact(
+            mk("right_foot", pin.SE3(np.eye(3), _bezier_step(rf0.translation, rf1.translation, 0.08, s)))
+        )
+
+    path, times = track(path[-1], swing_r, lambda s: cb, com3)
+    held = {"left_foot": lf0, "right_hand": rh, "left_hand": lh}
+    steps.append(PlanStep(held, ContactChange("add", "right_foot", rf1, "rung 0"), path, times))
+
+    st4 = Stance([mk("left_foot", lf0), mk("right_foot", rf1), mk("right_hand", rh), mk("left_hand", lh)])
+    cc = np.r_[cb[0] + com_forward * (rf1.translation[0] - cb[0]), cb[1] + 0.5 * (-0.05 - cb[1]), cb[2] + 0.05]
+    path, times = track(path[-1], lambda s: st4, lambda s: cb + s * (cc - cb), com3)
+    held = {"left_foot": lf0, "right_foot": rf1, "right_hand": rh, "left_hand": lh}
+    steps.append(PlanStep(held, ContactChange("remove", "left_foot", None, "ground"), path, times))
+
+    st5 = Stance([mk("right_foot", rf1), mk("right_hand", rh), mk("left_hand", lh)])
+    cd = np.r_[rf1.translation[0] - com_back, 0.0, cb[2] + (rf1.translation[2] - rf0.translation[2])]
+
+    def swing_l(s: float) -> Stance:
+        return st5.with_contact(
+            mk("left_foot", pin.SE3(np.eye(3), _bezier_step(lf0.translation, lf1.translation, 0.08, s)))
+        )
+
+    path, times = track(path[-1], swing_l, lambda s: cc + s * (cd - cc), com3)
+    held = {"right_foot": rf1, "right_hand": rh, "left_hand": lh}
+    steps.append(PlanStep(held, ContactChange("add", "left_foot", lf1, "rung 0"), path, times))
+    return steps
+
+
 def _bezier_step(p0: np.ndarray, p3: np.ndarray, clearance: float, s: float) -> np.ndarray:
     """A swing-foot path from p0 to p3 rising above both by ``clearance`` [m] (cubic Bezier)."""
     top = max(p0[2], p3[2]) + clearance
@@ -221,89 +313,16 @@ def climb_rung_plan(
         from natmo.errors import ConfigError
 
         raise ConfigError("climb_rung_plan needs a ladder terrain")
-    lad = terrain.ladder
-    com2 = CoordinateSet(robot, [CoM("xy")])
-    com3 = CoordinateSet(robot, [CoM("xyz")])
+    times = _samples(duration, rate)
+    com2, com3 = CoordinateSet(robot, [CoM("xy")]), CoordinateSet(robot, [CoM("xyz")])
 
     def track(q, stance_at, com_at, coords):
-        times = _samples(duration, rate)
-        path = []
-        for t in times:
-            s = float(min_jerk(t / times[-1]))
-            q = project(robot, q, stance_at(s), coordinates=coords, targets=com_at(s), max_iter=150).q
-            path.append(q)
-        return np.array(path), times
-
-    def mk(name, pose):
-        return make_contact(robot, name, pose)
+        return _track(robot, q, stance_at, com_at, times, coordinates=coords, max_iter=150), times
 
     q0 = robot.posture("half_sitting")
     q0[0] += start_x
     feet = _feet_stance(robot, q0)
-    lf0, rf0 = feet["left_foot"].pose, feet["right_foot"].pose
-    grip = pin.utils.rpyToMatrix(0.0, -np.pi / 2, 0.0)
-    rung_h = np.asarray(lad.rungs[hand_rung].center, float)
-    rh = pin.SE3(grip, rung_h + [0.0, -hand_spread, 0.0])
-    lh = pin.SE3(grip, rung_h + [0.0, hand_spread, 0.0])
-    r0 = lad.rungs[0]
-    top = np.asarray(r0.center, float) + [-foot_back, 0.0, r0.radius]
-    rf1 = pin.SE3(np.eye(3), top + [0.0, -0.1, 0.0])
-    lf1 = pin.SE3(np.eye(3), top + [0.0, 0.1, 0.0])
-    target = f"rung {hand_rung}"
-    steps = []
-    c0 = robot.com(q0)
-
-    start = robot.frame_placement(q0, robot.contact_spec("right_hand").frame)
-    d = pin.log6(start.actInv(rh))
-    path, times = track(
-        q0, lambda s: feet.with_contact(mk("right_hand", start * pin.exp6(s * d))), lambda s: c0[:2], com2
-    )
-    steps.append(
-        PlanStep({"left_foot": lf0, "right_foot": rf0}, ContactChange("add", "right_hand", rh, target), path, times)
-    )
-
-    st = feet.with_contact(mk("right_hand", rh))
-    start = robot.frame_placement(path[-1], robot.contact_spec("left_hand").frame)
-    d = pin.log6(start.actInv(lh))
-    path, times = track(
-        path[-1], lambda s: st.with_contact(mk("left_hand", start * pin.exp6(s * d))), lambda s: c0[:2], com2
-    )
-    held = {"left_foot": lf0, "right_foot": rf0, "right_hand": rh}
-    steps.append(PlanStep(held, ContactChange("add", "left_hand", lh, target), path, times))
-
-    all4 = st.with_contact(mk("left_hand", lh))
-    ca = robot.com(path[-1])
-    cb = np.r_[lf0.translation[:2] + [0.03, -0.01], ca[2]]
-    path, times = track(path[-1], lambda s: all4, lambda s: ca + s * (cb - ca), com3)
-    held = {**held, "left_hand": lh}
-    steps.append(PlanStep(held, ContactChange("remove", "right_foot", None, "ground"), path, times))
-
-    st3 = Stance([mk("left_foot", lf0), mk("right_hand", rh), mk("left_hand", lh)])
-
-    def swing_r(s: float) -> Stance:
-        return st3.with_contact(
-            mk("right_foot", pin.SE3(np.eye(3), _bezier_step(rf0.translation, rf1.translation, 0.08, s)))
-        )
-
-    path, times = track(path[-1], swing_r, lambda s: cb, com3)
-    held = {"left_foot": lf0, "right_hand": rh, "left_hand": lh}
-    steps.append(PlanStep(held, ContactChange("add", "right_foot", rf1, "rung 0"), path, times))
-
-    st4 = Stance([mk("left_foot", lf0), mk("right_foot", rf1), mk("right_hand", rh), mk("left_hand", lh)])
-    cc = np.r_[cb[0] + com_forward * (rf1.translation[0] - cb[0]), cb[1] + 0.5 * (-0.05 - cb[1]), cb[2] + 0.05]
-    path, times = track(path[-1], lambda s: st4, lambda s: cb + s * (cc - cb), com3)
-    held = {"left_foot": lf0, "right_foot": rf1, "right_hand": rh, "left_hand": lh}
-    steps.append(PlanStep(held, ContactChange("remove", "left_foot", None, "ground"), path, times))
-
-    st5 = Stance([mk("right_foot", rf1), mk("right_hand", rh), mk("left_hand", lh)])
-    cd = np.r_[rf1.translation[0] - com_back, 0.0, cb[2] + (rf1.translation[2] - rf0.translation[2])]
-
-    def swing_l(s: float) -> Stance:
-        return st5.with_contact(
-            mk("left_foot", pin.SE3(np.eye(3), _bezier_step(lf0.translation, lf1.translation, 0.08, s)))
-        )
-
-    path, times = track(path[-1], swing_l, lambda s: cc + s * (cd - cc), com3)
-    held = {"right_foot": rf1, "right_hand": rh, "left_hand": lh}
-    steps.append(PlanStep(held, ContactChange("add", "left_foot", lf1, "rung 0"), path, times))
+    poses = _rung_poses(terrain.ladder, hand_rung, hand_spread, foot_back)
+    steps, q = _grasp_rung(robot, track, com2, q0, feet, poses, f"rung {hand_rung}")
+    steps += _feet_onto_rung(robot, track, com3, q, feet, poses, com_forward=com_forward, com_back=com_back)
     return _plan(robot, terrain, steps)
