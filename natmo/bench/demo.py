@@ -10,7 +10,9 @@ course), it
    per-step limit on these machines, and 200 s per plan), and validates every Plan in MuJoCo
    physics (video where rendering is available) -- the runs are independent and share the
    machine's cores (:func:`natmo.parallel.run_tasks`), so the wall time is that of the longest;
-4. writes a report folder: ``summary.md`` (time, samples, success, motion quality, validation),
+   these runs are benchmark suites (:data:`DEMO_SUITES`, one seed each) run by the bench runner
+   (:func:`natmo.bench.runner.run_rows`), so the demo's rows are the runner's (:data:`~natmo.bench.runner.COLUMNS`);
+3. writes a report folder: ``summary.md`` (time, samples, success, motion quality, validation),
    ``summary.json``, plots, the Plan files and the videos,
 
 and prints where the report is, with progress output throughout.
@@ -46,6 +48,21 @@ def build_library(robot, *, folder: Path | None = None, progress: bool = True):
     return shipped_library(robot, folder=folder, progress=report)
 
 
+#: The demo's runs as benchmark suites (:func:`natmo.bench.suite.suite_from_dict`), one per terrain:
+#: :func:`demo_tasks` adds the seed, samplers and budgets of :func:`run_demo`'s arguments and sets the
+#: ladder's climb on its tasks; :func:`natmo.bench.runner.run_rows` runs them.
+DEMO_SUITES = (
+    {
+        "format": 1,
+        "name": "ladder",
+        "description": "the shipped 6-rung ladder, its uneven rungs drawn from the seed",
+        "terrain": "ladder",
+        "validate": True,
+    },
+    {"format": 1, "name": "flat", "description": "the shipped flat course", "terrain": "flat", "validate": True},
+)
+
+
 def run_demo(
     *,
     out: str | Path = "natmo-demo",
@@ -72,15 +89,41 @@ def run_demo(
         video: Write a video of each validation where rendering works.
         library: Primitive-library folder (default: the cache).
     """
+    from natmo.bench.runner import run_rows
+    from natmo.robot import Robot
+
+    # every argument, before any work (a configuration error is an error, not a report of failed runs)
+    budgets = _check_args(out, seed, samplers, climb, time_limit, total_time, max_samples, video, library)
+    t_start = time.perf_counter()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    robot = Robot.load("hrp2")
+    _say(f"natmo demo: robot {robot.config.name} ({robot.mass:.1f} kg, {robot.n_joints} joints), seed {seed}")
+    _say("[1/3] primitive library")
+    t0 = time.perf_counter()
+    lib, statuses = build_library(robot, folder=None if library is None else Path(library))
+    _say(f"    {len(lib.names())} primitives ready in {time.perf_counter() - t0:.1f} s ({lib.folder})")
+    tasks = demo_tasks(**budgets, out=out, library=lib.folder, video=video)
+    _say_terrains(tasks)
+    workers = max(1, min(len(tasks), os.cpu_count() or 1))
+    _say(f"[3/3] planning and validation in MuJoCo: {len(tasks)} runs on {workers} processes")
+    runs = run_rows(tasks, workers=workers, desc="natmo demo")
+    for row in runs:
+        _say_row(row)
+    total = time.perf_counter() - t_start
+    _write_report(out, runs, seed=budgets["seed"], total=total, library=lib, statuses=statuses)
+    _say(f"natmo demo finished in {total:.0f} s; report: {(out / 'summary.md').resolve()}")
+    return out
+
+
+def _check_args(out, seed, samplers, climb, time_limit, total_time, max_samples, video, library) -> dict[str, Any]:
+    """run_demo's arguments checked (errors name the parameter); the budgets for :func:`demo_tasks`."""
     from natmo import checks
     from natmo.errors import ConfigError
     from natmo.io import read_yaml
-    from natmo.parallel import run_tasks
-    from natmo.planner import SAMPLERS, load_terrain
-    from natmo.robot import Robot
+    from natmo.planner import SAMPLERS
     from natmo.world.terrain import builtin_terrain
 
-    # every argument, before any work (a configuration error is an error, not a report of failed runs)
     checks.writable_dir("out", out)
     seed = checks.nonneg_int("seed", seed)
     samplers = tuple(samplers) if not isinstance(samplers, str) else (samplers,)
@@ -97,111 +140,47 @@ def run_demo(
         raise ConfigError(f"video: must be True or False, got {video!r}")
     if library is not None:
         checks.existing_dir("library", library)
-    t_start = time.perf_counter()
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    robot = Robot.load("hrp2")
-    _say(f"natmo demo: robot {robot.config.name} ({robot.mass:.1f} kg, {robot.n_joints} joints), seed {seed}")
-    _say("[1/3] primitive library")
-    t0 = time.perf_counter()
-    lib, statuses = build_library(robot, folder=None if library is None else Path(library))
-    _say(f"    {len(lib.names())} primitives ready in {time.perf_counter() - t0:.1f} s ({lib.folder})")
-    ladder_cfg = read_yaml(builtin_terrain("ladder"), what="terrain config file")
-    ladder_cfg.setdefault("goal", {})["climb_rungs"] = climb
-    terrains = {"ladder": load_terrain(ladder_cfg, seed=seed), "flat": load_terrain("flat", seed=seed)}
-    lad = terrains["ladder"].ladder
+    return dict(
+        seed=seed, samplers=samplers, climb=climb, time_limit=time_limit, total_time=total_time, max_samples=max_samples
+    )
+
+
+def demo_tasks(
+    *, seed, samplers, climb, time_limit, total_time, max_samples, out, library, video
+) -> list[dict[str, Any]]:
+    """The runner's tasks of the demo: :data:`DEMO_SUITES` with one seed, the ladder climbing ``climb`` rungs.
+
+    Each run's files are named ``<terrain>_<sampler>`` (``plans/ladder_primitive.plan.json``,
+    ``videos/ladder_primitive.mp4``); no OMPL step logs.
+    """
+    from natmo.bench.suite import suite_from_dict
+
+    budgets = dict(
+        seeds=[seed], samplers=list(samplers), time_limit=time_limit, total_time=total_time, max_samples=max_samples
+    )
+    tasks = []
+    for raw in DEMO_SUITES:
+        for task in suite_from_dict(dict(raw, **budgets)).tasks():
+            if raw["terrain"] == "ladder":
+                task["terrain"].setdefault("goal", {})["climb_rungs"] = climb
+            name = f"{task['suite']}_{task['sampler']}"
+            tasks.append(dict(task, out=str(out), library=str(library), name=name, step_log=False, video=video))
+    return tasks
+
+
+def _say_terrains(tasks: list[dict[str, Any]]) -> None:
+    from natmo.planner import load_terrain
+
+    terrains = {t["suite"]: load_terrain(t["terrain"], seed=t["seed"]) for t in tasks}
     _say(
         "[2/3] terrains: uneven ladder, rung offsets "
-        + ", ".join(f"{100 * o:+.1f}" for o in lad.offsets)
+        + ", ".join(f"{100 * o:+.1f}" for o in terrains["ladder"].ladder.offsets)
         + f" cm, climb {terrains['ladder'].climb_rungs} rungs; flat course of {terrains['flat'].goal_distance:g} m"
     )
-    tasks = [
-        {
-            "terrain_name": tname,
-            "terrain": terrain.to_dict(),
-            "sampler": sampler,
-            "seed": seed,
-            "time_limit": time_limit,
-            "total_time": total_time,
-            "max_samples": max_samples,
-            "library": str(lib.folder),
-            "out": str(out),
-            "video": video,
-        }
-        for tname, terrain in terrains.items()
-        for sampler in samplers
-    ]
-    workers = max(1, min(len(tasks), os.cpu_count() or 1))
-    _say(f"[3/3] planning and validation in MuJoCo: {len(tasks)} runs on {workers} processes")
-    runs = []
-    for task, res in zip(tasks, run_tasks(_demo_run, tasks, workers=workers, desc="natmo demo"), strict=True):
-        row = res.value if res.ok else {
-            "terrain": task["terrain_name"], "sampler": task["sampler"], "success": False, "error": res.error,
-        }  # fmt: skip
-        runs.append(row)
-        _say_row(row)
-    total = time.perf_counter() - t_start
-    _write_report(out, runs, seed=seed, total=total, library=lib, statuses=statuses)
-    _say(f"natmo demo finished in {total:.0f} s; report: {(out / 'summary.md').resolve()}")
-    return out
-
-
-def _demo_run(task: dict[str, Any]) -> dict[str, Any]:
-    """One demo run (a top-level function for :func:`natmo.parallel.run_tasks`): plan, then validate."""
-    from natmo.bench.metrics import plan_metrics
-    from natmo.envs.validation import validate
-    from natmo.planner import PlannerOptions, plan_sequence
-    from natmo.robot import Robot
-    from natmo.world.terrain import terrain_from_dict
-
-    robot = Robot.load("hrp2")
-    terrain = terrain_from_dict(task["terrain"])
-    tname, sampler, out = task["terrain_name"], task["sampler"], Path(task["out"])
-    row: dict[str, Any] = {"terrain": tname, "sampler": sampler}
-    t0 = time.perf_counter()
-    try:
-        plan = plan_sequence(
-            terrain,
-            robot=robot,
-            sampler=sampler,
-            time_limit=task["time_limit"],
-            total_time=task["total_time"],
-            seed=task["seed"],
-            library=task["library"],
-            options=PlannerOptions(max_samples=task["max_samples"]),
-        )
-    except Exception as exc:  # noqa: BLE001 -- a failed plan is a result of the demo
-        row.update(success=False, error=f"{type(exc).__name__}: {exc}", time_s=time.perf_counter() - t0)
-        return row
-    path = plan.save(out / "plans" / f"{tname}_{sampler}.plan.json")
-    row.update(
-        success=True,
-        time_s=time.perf_counter() - t0,
-        steps=len(plan.steps),
-        samples=int(plan.stats.get("samples", 0)),
-        validity_checks=int(plan.stats.get("validity_checks", 0)),
-        steps_without_primitive=int(plan.stats.get("steps_without_primitive", 0)),
-        plan=str(path.relative_to(out)),
-        **plan_metrics(plan, robot),
-    )
-    vpath = out / "videos" / f"{tname}_{sampler}.mp4" if task["video"] else None
-    t0 = time.perf_counter()
-    report = validate(plan, robot=robot, video=vpath, print_report=False)
-    row.update(
-        validated=bool(report.success),
-        validation_failures="; ".join(report.failures),
-        base_rise=report.base_rise,
-        foot_slip=report.foot_slip,
-        max_tracking_error=max(report.tracking_error, default=0.0),
-        video=str(report.video.relative_to(out)) if report.video else "",
-        video_message=report.video_message,
-        validation_s=time.perf_counter() - t0,
-    )
-    return row
 
 
 def _say_row(row: dict[str, Any]) -> None:
-    name = f"    {row['terrain']} / {row['sampler']}"
+    name = f"    {row['suite']} / {row['sampler']}"
     if not row.get("success"):
         _say(f"{name}: plan FAILED ({row.get('error')})")
         return
@@ -209,12 +188,12 @@ def _say_row(row: dict[str, Any]) -> None:
         f"{name}: {row['steps']} steps, {row['samples']} samples, planned in {row['time_s']:.1f} s; MuJoCo: "
         + ("success" if row["validated"] else "FAILED")
         + f" (base rise {row['base_rise']:+.2f} m, max tracking error {row['max_tracking_error']:.3f} rad)"
-        + ("" if row["validated"] else f" -- {row['validation_failures'][:160]}")
+        + ("" if row["validated"] else f" -- {row['error'][:160]}")
     )
 
 
 _COLUMNS = (
-    ("terrain", "terrain", "{}"),
+    ("suite", "terrain", "{}"),
     ("sampler", "sampler", "{}"),
     ("success", "planned", "{}"),
     ("time_s", "time [s]", "{:.1f}"),
@@ -251,10 +230,10 @@ def _write_report(out: Path, runs, *, seed: int, total: float, library, statuses
     lines += ["", "## Per run", ""]
     for row in runs:
         lines.append(
-            f"- **{row['terrain']} / {row['sampler']}**: "
+            f"- **{row['suite']} / {row['sampler']}**: "
             + (
                 f"plan `{row.get('plan', '')}`; validation {'succeeded' if row.get('validated') else 'failed'}"
-                + (f" ({row.get('validation_failures')})" if row.get("validation_failures") else "")
+                + (f" ({row.get('error')})" if row.get("error") else "")
                 + (f"; video `{row['video']}`" if row.get("video") else f"; no video ({row.get('video_message', '')})")
                 if row.get("success")
                 else f"planning failed: {row.get('error')}"
@@ -287,7 +266,7 @@ def _plot(out: Path, runs) -> None:
         ("ang_mom_peak", "peak |L| [kg m²/s]"),
     ]
     fig, axes = plt.subplots(1, len(keys), figsize=(3.2 * len(keys), 3.0))
-    labels = [f"{r['terrain']}\n{r['sampler']}" for r in ok]
+    labels = [f"{r['suite']}\n{r['sampler']}" for r in ok]
     colors = ["tab:blue" if r["sampler"] == "primitive" else "tab:orange" for r in ok]
     for ax, (k, title) in zip(axes, keys, strict=True):
         ax.bar(range(len(ok)), [r.get(k, 0) or 0 for r in ok], color=colors)

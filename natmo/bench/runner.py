@@ -30,9 +30,23 @@ import numpy as np
 from natmo.bench.metrics import MOTION_METRICS, plan_metrics
 from natmo.bench.suite import RUN_METRICS, Suite
 
-__all__ = ["run_task", "run_suite", "summarize", "COLUMNS"]
+__all__ = ["run_task", "run_rows", "run_suite", "summarize", "task_name", "COLUMNS", "VALIDATION_FIGURES"]
 
-COLUMNS = ("suite", "seed", "sampler") + RUN_METRICS + MOTION_METRICS + ("error", "plan")
+#: Figures of a run's MuJoCo validation (NaN when the run is not validated).
+VALIDATION_FIGURES = ("base_rise", "foot_slip", "max_tracking_error", "validation_s")
+COLUMNS = (
+    ("suite", "seed", "sampler")
+    + RUN_METRICS
+    + ("steps_without_primitive",)
+    + MOTION_METRICS
+    + VALIDATION_FIGURES
+    + ("error", "plan", "video", "video_message")
+)
+
+
+def task_name(task: dict[str, Any]) -> str:
+    """The file stem of a run's Plan, log and video: the task's ``name``, or ``<suite>_<sampler>_<seed>``."""
+    return task.get("name") or f"{task['suite']}_{task['sampler']}_{task['seed']:03d}"
 
 
 def run_task(task: dict[str, Any]) -> dict[str, Any]:
@@ -40,7 +54,9 @@ def run_task(task: dict[str, Any]) -> dict[str, Any]:
 
     Args:
         task: From :meth:`Suite.tasks`, plus ``out`` (the results folder) and optionally
-            ``library`` (a primitive-library folder for the prior).
+            ``library`` (a primitive-library folder for the prior), ``name`` (the file stem, see
+            :func:`task_name`), ``step_log`` (write the OMPL step log; default True) and ``video``
+            (a video of the validation in ``videos/<name>.mp4`` where rendering works; default False).
     """
     from dataclasses import replace
 
@@ -67,29 +83,49 @@ def run_task(task: dict[str, Any]) -> dict[str, Any]:
         row.update(time_s=time.perf_counter() - t0, error=f"{type(exc).__name__}: {exc}")
         return row
     row["time_s"] = time.perf_counter() - t0
+    _record_plan(row, plan, robot)
+    out, name = Path(task["out"]), task_name(task)
+    row["plan"] = str(plan.save(out / "plans" / f"{name}.plan.json").relative_to(out))
+    if task.get("step_log", True):
+        try:
+            from natmo.planner.benchmark import write_step_log
+
+            write_step_log(plan, out / "logs" / f"{name}.log", robot=robot)
+        except Exception as exc:  # a log problem must not lose the run
+            row["error"] = f"log: {exc}"
+    if task.get("validate"):
+        _validate_into(row, plan, robot, video=out / "videos" / f"{name}.mp4" if task.get("video") else None, out=out)
+    return row
+
+
+def _record_plan(row: dict[str, Any], plan, robot) -> None:
+    """The planning figures and motion-quality metrics of a planned run, into its row."""
     row["success"] = bool(plan.stats.get("success", True))
     for key in ("samples", "validity_checks"):
         row[key] = plan.stats.get(key, sum(s.stats.get(key, 0) for s in plan.steps))
     row["nodes"] = sum(s.stats.get("nodes", 0) for s in plan.steps)
     row["steps"] = len(plan.steps)
+    row["steps_without_primitive"] = int(plan.stats.get("steps_without_primitive", 0))
     row.update(plan_metrics(plan, robot))
-    out = Path(task["out"])
-    name = f"{task['suite']}_{task['sampler']}_{task['seed']:03d}"
-    row["plan"] = str(plan.save(out / "plans" / f"{name}.plan.json").relative_to(out))
-    try:
-        from natmo.planner.benchmark import write_step_log
 
-        write_step_log(plan, out / "logs" / f"{name}.log", robot=robot)
-    except Exception as exc:  # a log problem must not lose the run
-        row["error"] = f"log: {exc}"
-    if task.get("validate"):
-        from natmo.envs.validation import validate
 
-        report = validate(plan, robot=robot, print_report=False)
-        row["validated"] = bool(report.success)
-        if not report.success:
-            row["error"] = "; ".join(report.failures)[:300]
-    return row
+def _validate_into(row: dict[str, Any], plan, robot, *, video: Path | None, out: Path) -> None:
+    """Execute the Plan in MuJoCo (:func:`natmo.envs.validate`); its outcome and figures into the row."""
+    from natmo.envs.validation import validate
+
+    t0 = time.perf_counter()
+    report = validate(plan, robot=robot, video=video, print_report=False)
+    row.update(
+        validated=bool(report.success),
+        base_rise=report.base_rise,
+        foot_slip=report.foot_slip,
+        max_tracking_error=max(report.tracking_error, default=0.0),
+        validation_s=time.perf_counter() - t0,
+        video=str(report.video.relative_to(out)) if report.video else "",
+        video_message=report.video_message,
+    )
+    if not report.success:
+        row["error"] = "; ".join(report.failures)[:300]
 
 
 def _provider(task: dict[str, Any], robot):
@@ -105,8 +141,8 @@ def _provider(task: dict[str, Any], robot):
 def _failure_row(task: dict[str, Any], error: str) -> dict[str, Any]:
     """A row with no figures (NaN) and ``error``; run_task fills it in as the run goes."""
     row: dict[str, Any] = {k: task.get(k) for k in ("suite", "seed", "sampler")}
-    row.update({k: math.nan for k in RUN_METRICS + MOTION_METRICS})
-    row.update(success=False, validated=None, error=error[:500], plan="")
+    row.update({k: math.nan for k in RUN_METRICS + ("steps_without_primitive",) + MOTION_METRICS + VALIDATION_FIGURES})
+    row.update(success=False, validated=None, error=error[:500], plan="", video="", video_message="")
     return row
 
 
@@ -141,26 +177,40 @@ def run_suite(
         progress: Show a progress bar.
     """
     from natmo import checks
-    from natmo.parallel import run_tasks
 
     _check_suite_args(suite, out, workers=workers, backend=backend, library=library)
     out = Path(out)
     with checks.output_dir(out):  # removed again if nothing gets written (an interrupt, a refusal)
         tasks = [dict(t, out=str(out), library=None if library is None else str(library)) for t in suite.tasks()]
-        results = run_tasks(
-            _guarded,
-            tasks,
-            workers=workers,
-            backend=backend,
-            address=address,
-            progress=progress,
-            desc=f"suite {suite.name}",
+        rows = run_rows(
+            tasks, workers=workers, backend=backend, address=address, progress=progress, desc=f"suite {suite.name}"
         )
-        rows = []
-        for task, res in zip(tasks, results, strict=True):
-            rows.append(res.value if res.ok else _failure_row(task, f"crash: {res.error}"))
         write_results(suite, rows, out)
     return rows
+
+
+def run_rows(
+    tasks: list[dict[str, Any]],
+    *,
+    workers: int = 1,
+    backend: str = "local",
+    address: str | None = None,
+    progress: bool = True,
+    desc: str = "",
+) -> list[dict[str, Any]]:
+    """:func:`run_task` for every task on :func:`natmo.parallel.run_tasks`; one row per task, in order.
+
+    A crash (in the run, or of its worker) is that run's failure row; the other runs go on.
+    """
+    from natmo.parallel import run_tasks
+
+    results = run_tasks(
+        _guarded, tasks, workers=workers, backend=backend, address=address, progress=progress, desc=desc
+    )
+    return [
+        res.value if res.ok else _failure_row(task, f"crash: {res.error}")
+        for task, res in zip(tasks, results, strict=True)
+    ]
 
 
 def _check_suite_args(suite: Suite, out, *, workers: int, backend: str, library) -> None:
