@@ -204,40 +204,12 @@ def evaluate(
 
     side = lm.sidecar
     env = gymnasium.make(lm.env_id)
-    base = env.unwrapped
-    rec = EpisodeRecorder(base)
-    rows = []
+    rec = EpisodeRecorder(env.unwrapped)
     try:
-        for k in tqdm(range(episodes), desc="eval", disable=not progress):
-            ep_seed = seed + k
-            lm.model.set_random_seed(ep_seed)
-            obs, _ = env.reset(seed=ep_seed)
-            rec.reset()
-            total, n, info, t0 = 0.0, 0, {}, time.perf_counter()
-            done = False
-            while not done:
-                action, _ = lm.model.predict(obs, deterministic=deterministic)
-                obs, reward, terminated, truncated, info = env.step(action)
-                rec.step()
-                total += float(reward)
-                n += 1
-                done = terminated or truncated
-            rows.append(
-                result_row(
-                    method=lm.method,
-                    success=bool(info.get("success", False)),
-                    time_s=float(side["wall_time_s"]),
-                    samples=int(side["timesteps"]),
-                    budget=lm.budget,
-                    **rec.metrics(),
-                    seed=ep_seed,
-                    env=lm.env_id,
-                    **{"return": total},
-                    episode_length=n,
-                    fall_reason=str(info.get("fall_reason", "")),
-                    rollout_s=time.perf_counter() - t0,
-                )
-            )
+        rows = [
+            _episode_row(lm, env, rec, seed=seed + k, deterministic=deterministic)
+            for k in tqdm(range(episodes), desc="eval", disable=not progress)
+        ]
     finally:
         env.close()
     summary = result_row(
@@ -257,6 +229,37 @@ def evaluate(
         falls=sum(1 for r in rows if r["fall_reason"]),
     )
     return EvalResult(rows, summary)
+
+
+def _episode_row(lm: LoadedModel, env, rec: EpisodeRecorder, *, seed: int, deterministic: bool) -> dict:
+    """Roll out one episode (reset with ``seed``, the policy seeded with it too) and score it."""
+    side = lm.sidecar
+    lm.model.set_random_seed(seed)
+    obs, _ = env.reset(seed=seed)
+    rec.reset()
+    total, n, info, t0 = 0.0, 0, {}, time.perf_counter()
+    done = False
+    while not done:
+        action, _ = lm.model.predict(obs, deterministic=deterministic)
+        obs, reward, terminated, truncated, info = env.step(action)
+        rec.step()
+        total += float(reward)
+        n += 1
+        done = terminated or truncated
+    return result_row(
+        method=lm.method,
+        success=bool(info.get("success", False)),
+        time_s=float(side["wall_time_s"]),
+        samples=int(side["timesteps"]),
+        budget=lm.budget,
+        **rec.metrics(),
+        seed=seed,
+        env=lm.env_id,
+        **{"return": total},
+        episode_length=n,
+        fall_reason=str(info.get("fall_reason", "")),
+        rollout_s=time.perf_counter() - t0,
+    )
 
 
 def write_eval(path: str | Path, result: EvalResult, *, model: LoadedModel) -> Path:

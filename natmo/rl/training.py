@@ -277,6 +277,52 @@ def train(
         ConfigError: An unknown algorithm or environment id, a non-positive step count, bad
             ``n_envs``/``vec_env``/frequencies, or stable-baselines3 missing -- before anything is built.
     """
+    steps, seed, n_envs, eval_episodes, eval_freq, checkpoint_freq = _check_train_args(
+        env_id, algo, steps, seed, n_envs, eval_episodes, vec_env, eval_freq, checkpoint_freq
+    )
+    sb3 = require_sb3()
+    import torch
+    from stable_baselines3 import PPO, SAC
+
+    cls = {"ppo": PPO, "sac": SAC}[algo]
+    hp = _hyperparameters(cls, algo, steps=steps, n_envs=n_envs, overrides=hyperparameters)
+    out = Path(out) if out is not None else Path("out") / "rl" / f"{env_id.split('/')[-1]}-{algo}-s{seed}"
+    out.mkdir(parents=True, exist_ok=True)
+    torch.set_num_threads(1)
+    cb = dict(algo=algo, progress=progress, eval_freq=eval_freq, eval_episodes=eval_episodes)
+    model, run = _learn(
+        cls, hp, out, env_id=env_id, n_envs=n_envs, seed=seed, vec_env=vec_env, steps=steps,
+        tensorboard=tensorboard, callbacks=cb | {"checkpoint_freq": checkpoint_freq},
+    )  # fmt: skip
+    wall, last_eval = run["wall_time_s"], run["last_eval"]
+    body = {
+        "env_id": env_id,
+        "observation_shape": list(run["observation_shape"]),
+        "action_shape": list(run["action_shape"]),
+        "algo": algo,
+        "steps": steps,
+        "timesteps": int(model.num_timesteps),
+        "seed": seed,
+        "n_envs": n_envs,
+        "vec_env": vec_env,
+        "wall_time_s": wall,
+        "hyperparameters": hp,
+        "last_eval_return": None if math.isnan(last_eval) else last_eval,
+        "created_utc": datetime.now(UTC).isoformat(timespec="seconds"),
+        "versions": {
+            n: m.__version__ for n, m in (("stable_baselines3", sb3), ("torch", torch), ("gymnasium", gymnasium))
+        },
+    }
+    model_path, sidecar = _save_model_and_sidecars(model, out, body, robot_hash=run["robot_hash"])
+    curve = plot_learning_curve(
+        out, title=f"{algo.upper()} on {env_id}, seed {seed}: {int(model.num_timesteps)} steps, {wall:.0f} s"
+    )
+    return TrainResult(out, model_path, sidecar, curve, int(model.num_timesteps), wall, last_eval)
+
+
+def _check_train_args(env_id, algo, steps, seed, n_envs, eval_episodes, vec_env, eval_freq, checkpoint_freq):
+    """train's arguments checked, before anything is built; (steps, seed, n_envs, eval_episodes,
+    eval_freq, checkpoint_freq) with the frequencies' defaults filled in."""
     if algo not in ALGORITHMS:
         raise ConfigError(f"algo: unknown algorithm {algo!r}; choose one of {list(ALGORITHMS)}")
     check_env_id(env_id)
@@ -290,25 +336,28 @@ def train(
     checkpoint_freq = (
         _check_int(checkpoint_freq, "checkpoint_freq", 1) if checkpoint_freq is not None else max(steps // 4, 1)
     )
-    sb3 = require_sb3()
-    import torch
-    from stable_baselines3 import PPO, SAC
-    from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
-    from stable_baselines3.common.env_util import make_vec_env
-    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+    return steps, seed, n_envs, eval_episodes, eval_freq, checkpoint_freq
 
+
+def _hyperparameters(cls, algo: str, *, steps: int, n_envs: int, overrides) -> dict[str, Any]:
+    """:func:`default_hyperparameters` with ``overrides`` (each a parameter of the algorithm ``cls``)."""
     hp = default_hyperparameters(algo, steps=steps, n_envs=n_envs)
-    if hyperparameters:
-        unknown = sorted(set(hyperparameters) - set(hp) - {"policy_kwargs"})
-        accepted = set(inspect.signature({"ppo": PPO, "sac": SAC}[algo].__init__).parameters)
+    if overrides:
+        unknown = sorted(set(overrides) - set(hp) - {"policy_kwargs"})
+        accepted = set(inspect.signature(cls.__init__).parameters)
         bad = [k for k in unknown if k not in accepted]
         if bad:
             raise ConfigError(f"hyperparameters: unknown for {algo}: {bad}")
-        hp.update(hyperparameters)
+        hp.update(overrides)
+    return hp
 
-    out = Path(out) if out is not None else Path("out") / "rl" / f"{env_id.split('/')[-1]}-{algo}-s{seed}"
-    out.mkdir(parents=True, exist_ok=True)
-    torch.set_num_threads(1)
+
+def _make_envs(env_id: str, *, n_envs: int, seed: int, vec_env: str, out: Path):
+    """The training environments (seeds ``seed + i``, Monitor logs in ``out/monitor``) and the
+    evaluation environment (seed ``seed + 10000``)."""
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
     vec_cls = SubprocVecEnv if vec_env == "subproc" else DummyVecEnv
     vec_kwargs = {"start_method": "forkserver"} if vec_env == "subproc" else None
     venv = make_vec_env(
@@ -321,8 +370,14 @@ def train(
         vec_env_kwargs=vec_kwargs,
     )
     eval_env = make_vec_env(env_id, n_envs=1, seed=seed + 10_000, wrapper_class=_SuccessInfo)
+    return venv, eval_env
+
+
+def _learn(cls, hp: dict[str, Any], out: Path, *, env_id, n_envs, seed, vec_env, steps, tensorboard, callbacks):
+    """Build the environments and the model, learn for ``steps`` steps, close the environments;
+    (model, facts of the run: observation and action shapes, wall time, last evaluation, robot hash)."""
+    venv, eval_env = _make_envs(env_id, n_envs=n_envs, seed=seed, vec_env=vec_env, out=out)
     try:
-        cls = {"ppo": PPO, "sac": SAC}[algo]
         model = cls(
             "MlpPolicy",
             venv,
@@ -332,54 +387,47 @@ def train(
             tensorboard_log=str(tensorboard) if tensorboard is not None else None,
             **hp,
         )
-        callbacks = [
-            CheckpointCallback(
-                save_freq=max(checkpoint_freq // n_envs, 1), save_path=str(out / "checkpoints"), name_prefix=algo
-            ),
-            EvalCallback(
-                eval_env,
-                n_eval_episodes=eval_episodes,
-                eval_freq=max(eval_freq // n_envs, 1),
-                log_path=str(out / "eval"),
-                best_model_save_path=str(out / "best"),
-                deterministic=True,
-                verbose=0,
-            ),
-            _progress_callback(steps, progress),
-        ]
+        cbs = _callbacks(eval_env, out, n_envs=n_envs, steps=steps, **callbacks)
         t0 = time.perf_counter()
-        model.learn(total_timesteps=steps, callback=callbacks)
-        wall = time.perf_counter() - t0
-        obs_shape = tuple(int(x) for x in venv.observation_space.shape)
-        act_shape = tuple(int(x) for x in venv.action_space.shape)
-        robot_hash = venv.env_method("get_wrapper_attr", "robot", indices=0)[0].model_hash
-        last_eval = float(callbacks[1].last_mean_reward) if callbacks[1].evaluations_timesteps else math.nan
+        model.learn(total_timesteps=steps, callback=cbs)
+        run = {
+            "wall_time_s": time.perf_counter() - t0,
+            "observation_shape": tuple(int(x) for x in venv.observation_space.shape),
+            "action_shape": tuple(int(x) for x in venv.action_space.shape),
+            "robot_hash": venv.env_method("get_wrapper_attr", "robot", indices=0)[0].model_hash,
+            "last_eval": float(cbs[1].last_mean_reward) if cbs[1].evaluations_timesteps else math.nan,
+        }
     finally:
         venv.close()
         eval_env.close()
+    return model, run
 
+
+def _callbacks(eval_env, out: Path, *, algo, n_envs, steps, progress, eval_freq, eval_episodes, checkpoint_freq):
+    """[checkpoints in ``out/checkpoints``, evaluations (``out/eval``, best policy in ``out/best``), progress]."""
+    from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
+
+    return [
+        CheckpointCallback(
+            save_freq=max(checkpoint_freq // n_envs, 1), save_path=str(out / "checkpoints"), name_prefix=algo
+        ),
+        EvalCallback(
+            eval_env,
+            n_eval_episodes=eval_episodes,
+            eval_freq=max(eval_freq // n_envs, 1),
+            log_path=str(out / "eval"),
+            best_model_save_path=str(out / "best"),
+            deterministic=True,
+            verbose=0,
+        ),
+        _progress_callback(steps, progress),
+    ]
+
+
+def _save_model_and_sidecars(model, out: Path, body: dict[str, Any], *, robot_hash: str) -> tuple[Path, Path]:
+    """``out/model.zip`` and its sidecar; the sidecar of EvalCallback's best policy where there is one."""
     model_path = out / "model.zip"
     _save_model_atomic(model, model_path)
-    body = {
-        "env_id": env_id,
-        "observation_shape": list(obs_shape),
-        "action_shape": list(act_shape),
-        "algo": algo,
-        "steps": steps,
-        "timesteps": int(model.num_timesteps),
-        "seed": seed,
-        "n_envs": n_envs,
-        "vec_env": vec_env,
-        "wall_time_s": wall,
-        "hyperparameters": hp,
-        "last_eval_return": None if math.isnan(last_eval) else last_eval,
-        "created_utc": datetime.now(UTC).isoformat(timespec="seconds"),
-        "versions": {
-            "stable_baselines3": sb3.__version__,
-            "torch": torch.__version__,
-            "gymnasium": gymnasium.__version__,
-        },
-    }
     sidecar = _write_sidecar(model_path, body, robot_hash=robot_hash)
     best = out / "best" / "best_model.zip"
     if best.is_file():  # EvalCallback's best policy: the same run's budget, chosen at an evaluation
@@ -387,7 +435,4 @@ def train(
         k = int(np.argmax(ev["results"].mean(axis=1)))
         extra = {"best_at_timesteps": int(ev["timesteps"][k]), "best_eval_return": float(ev["results"][k].mean())}
         _write_sidecar(best, {**body, **extra}, robot_hash=robot_hash)
-    curve = plot_learning_curve(
-        out, title=f"{algo.upper()} on {env_id}, seed {seed}: {int(model.num_timesteps)} steps, {wall:.0f} s"
-    )
-    return TrainResult(out, model_path, sidecar, curve, int(model.num_timesteps), wall, last_eval)
+    return model_path, sidecar
