@@ -48,38 +48,17 @@ def register(subparsers) -> None:
 def _cmd_plan(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
-    from natmo.planner import SAMPLERS, PlannerOptions, load_terrain, plan_sequence
+    from natmo.planner import PlannerOptions, plan_sequence
     from natmo.planner.benchmark import write_step_log
 
-    from natmo import checks
     from natmo.robot import Robot
-    from natmo.world.terrain import terrain_from_dict
 
-    seed = checks.nonneg_int("--seed", args.seed)
-    checks.choice("--prior", args.prior, SAMPLERS)
-    checks.positive_float("--time-limit", args.time_limit)
-    if args.total_time is not None:
-        checks.positive_float("--total-time", args.total_time)
-    checks.positive_int("--max-samples", args.max_samples)
-    if args.climb is not None:
-        checks.positive_int("--climb", args.climb)
-    if args.library is not None:
-        checks.existing_dir("--library", args.library)
-    if args.out is not None:
-        checks.writable_file("--out", args.out)
-    if args.log is not None:
-        checks.writable_file("--log", args.log)
-    terrain = load_terrain(args.terrain, seed=seed)
-    if args.climb is not None:
-        src = dict(terrain.source)
-        src["goal"] = {**src.get("goal", {}), "climb_rungs": args.climb}
-        terrain = terrain_from_dict({**terrain.to_dict(), "source": src})
-    out = checks.writable_file("--out", args.out or f"plan-{terrain.kind}-{seed}.json")
+    terrain, out = _checked_terrain_and_out(args)
     robot = Robot.load("hrp2")
     options = replace(PlannerOptions(), max_samples=args.max_samples)
     t0 = time.perf_counter()
     print(
-        f"planning on {terrain.kind} terrain {args.terrain!r} (seed {seed}, fingerprint {terrain.fingerprint}) "
+        f"planning on {terrain.kind} terrain {args.terrain!r} (seed {args.seed}, fingerprint {terrain.fingerprint}) "
         f"with sampler {args.prior!r}, {args.time_limit:g} s per step",
         flush=True,
     )
@@ -127,3 +106,33 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         print(f"benchmark log: {path} (ompl.tools.readBenchmarkLog turns it into a Planner Arena database)")
     sys.stdout.flush()
     return 0
+
+
+def _checked_terrain_and_out(args: argparse.Namespace):
+    """Every option checked (the outputs' writability included) before planning; the terrain (with
+    ``--climb`` applied) and the Plan's path."""
+    from natmo.planner import SAMPLERS, load_terrain
+
+    from natmo import checks
+    from natmo.world.terrain import terrain_from_dict
+
+    seed = checks.nonneg_int("--seed", args.seed)
+    checks.choice("--prior", args.prior, SAMPLERS)
+    checks.positive_float("--time-limit", args.time_limit)
+    if args.total_time is not None:
+        checks.positive_float("--total-time", args.total_time)
+    checks.positive_int("--max-samples", args.max_samples)
+    if args.climb is not None:
+        checks.positive_int("--climb", args.climb)
+    if args.library is not None:
+        checks.existing_dir("--library", args.library)
+    if args.out is not None:
+        checks.writable_file("--out", args.out)
+    if args.log is not None:
+        checks.writable_file("--log", args.log)
+    terrain = load_terrain(args.terrain, seed=seed)
+    if args.climb is not None:
+        src = dict(terrain.source)
+        src["goal"] = {**src.get("goal", {}), "climb_rungs": args.climb}
+        terrain = terrain_from_dict({**terrain.to_dict(), "source": src})
+    return terrain, checks.writable_file("--out", args.out or f"plan-{terrain.kind}-{seed}.json")
