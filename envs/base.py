@@ -45,7 +45,7 @@ than a sole or a hand touching the floor; a non-finite state (diverged simulatio
 goal stance (task specific, see the subclasses).
 
 Rendering: ``render_mode="rgb_array"`` returns frames from a fixed camera (headless, see
-:mod:`natmo.envs.render`); ``"human"`` opens MuJoCo's viewer, and where there is no display it
+:mod:`natmo.envs.render`); ``"human"`` opens Gymnasium's MuJoCo window, and where there is no display it
 warns once and goes on without a window.
 """
 
@@ -78,10 +78,31 @@ def _segment_distance(p: np.ndarray, center: np.ndarray, half_length: float) -> 
     return float(math.sqrt(d[0] ** 2 + (d[1] - y) ** 2 + d[2] ** 2))
 
 
+def _check_arguments(a: dict) -> None:
+    """Refuse bad constructor arguments (ConfigError) before anything is built."""
+    frame_skip = a["frame_skip"]
+    if not isinstance(frame_skip, int) or frame_skip < 1:
+        raise ConfigError(f"frame_skip must be an integer >= 1, got {frame_skip!r}")
+    for name in ("reset_noise_scale", "grasp_tolerance", "grasp_speed", "min_base_height"):
+        value = a[name]
+        if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
+            raise ConfigError(f"{name} must be a finite number >= 0, got {value!r}")
+    if a["render_mode"] not in (None, "human", "rgb_array"):
+        raise ConfigError(f"render_mode must be None, 'human' or 'rgb_array', got {a['render_mode']!r}")
+
+
 class HumanoidEnv(gym.Env, EzPickle):
     """A humanoid (natmo's robot) in a MuJoCo scene built from a planner terrain.
 
     Subclasses set the task: :meth:`_progress`, :meth:`_targets`, :meth:`_success`.
+
+    Besides Gymnasium's API, a controller may drive the physics directly (the Plan validator,
+    :mod:`natmo.envs.validation`, does, at every physics step): :meth:`apply_torques` (motor
+    actuation), :meth:`apply_base_force`, :meth:`step_physics`, :meth:`set_grasp` (attach/release a
+    hand's weld); and query it: :meth:`state`, :meth:`base_pose`, :meth:`base_height`,
+    :meth:`base_tilt`, :meth:`site_pose`, :meth:`foot_contacts` (touchdown), :meth:`grasped`,
+    :meth:`grasp_wrenches`, :meth:`centers_of_pressure`, :meth:`friction_ratio`,
+    :meth:`fall_reason`, :meth:`diverged`, :attr:`robot_geoms`, :meth:`foot_of_geom`.
 
     Args:
         robot: Shipped robot name or robot YAML path (or a loaded :class:`~natmo.robot.Robot`).
@@ -136,69 +157,45 @@ class HumanoidEnv(gym.Env, EzPickle):
         height: int = 480,
         camera: str = "side",
     ):
-        EzPickle.__init__(
-            self,
-            robot=robot,
-            terrain=terrain,
-            frame_skip=frame_skip,
-            gains=gains,
-            posture=posture,
-            reset_noise_scale=reset_noise_scale,
-            grasp_tolerance=grasp_tolerance,
-            grasp_speed=grasp_speed,
-            grasp_torquescale=grasp_torquescale,
-            actuation=actuation,
-            min_base_height=min_base_height,
-            max_tilt_deg=max_tilt_deg,
-            progress_weight=progress_weight,
-            alive_reward=alive_reward,
-            torque_cost_weight=torque_cost_weight,
-            angular_momentum_cost_weight=angular_momentum_cost_weight,
-            success_reward=success_reward,
-            render_mode=render_mode,
-            width=width,
-            height=height,
-            camera=camera,
-        )
-        if not isinstance(frame_skip, int) or frame_skip < 1:
-            raise ConfigError(f"frame_skip must be an integer >= 1, got {frame_skip!r}")
-        for name, value in (
-            ("reset_noise_scale", reset_noise_scale),
-            ("grasp_tolerance", grasp_tolerance),
-            ("grasp_speed", grasp_speed),
-            ("min_base_height", min_base_height),
-        ):
-            if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
-                raise ConfigError(f"{name} must be a finite number >= 0, got {value!r}")
-        if render_mode not in (None, "human", "rgb_array"):
-            raise ConfigError(f"render_mode must be None, 'human' or 'rgb_array', got {render_mode!r}")
-        self.robot = robot if isinstance(robot, Robot) else Robot.load(robot)
-        self.terrain_config = terrain
-        self.terrain = self._initial_terrain(terrain)
-        self.frame_skip = frame_skip
-        self.gains = gains if gains is not None else PDGains()
-        self.reset_noise_scale = float(reset_noise_scale)
-        self.grasp_tolerance = float(grasp_tolerance)
-        self.grasp_speed = float(grasp_speed)
-        self.actuation = actuation
-        self.grasp_torquescale = float(grasp_torquescale)
-        self.min_base_height = float(min_base_height)
-        self.max_tilt = math.radians(max_tilt_deg)
-        self.progress_weight = progress_weight
-        self.alive_reward = alive_reward
-        self.torque_cost_weight = torque_cost_weight
-        self.angular_momentum_cost_weight = angular_momentum_cost_weight
-        self.success_reward = success_reward
-        self.render_mode = render_mode
-        self.width, self.height, self.camera = width, height, camera
+        args = dict(locals())
+        args.pop("self")
+        args.pop("__class__", None)
+        EzPickle.__init__(self, **args)
+        _check_arguments(args)
+        self._set_options(args)
+        self._build_scene(posture)
+        self._init_runtime_state()
 
+    def _set_options(self, a: dict) -> None:
+        """Store the (checked) constructor arguments as attributes."""
+        self.robot = a["robot"] if isinstance(a["robot"], Robot) else Robot.load(a["robot"])
+        self.terrain_config = a["terrain"]
+        self.terrain = self._initial_terrain(a["terrain"])
+        self.frame_skip = a["frame_skip"]
+        self.gains = a["gains"] if a["gains"] is not None else PDGains()
+        self.reset_noise_scale = float(a["reset_noise_scale"])
+        self.grasp_tolerance = float(a["grasp_tolerance"])
+        self.grasp_speed = float(a["grasp_speed"])
+        self.actuation = a["actuation"]
+        self.grasp_torquescale = float(a["grasp_torquescale"])
+        self.min_base_height = float(a["min_base_height"])
+        self.max_tilt = math.radians(a["max_tilt_deg"])
+        self.progress_weight = a["progress_weight"]
+        self.alive_reward = a["alive_reward"]
+        self.torque_cost_weight = a["torque_cost_weight"]
+        self.angular_momentum_cost_weight = a["angular_momentum_cost_weight"]
+        self.success_reward = a["success_reward"]
+        self.render_mode = a["render_mode"]
+        self.width, self.height, self.camera = a["width"], a["height"], a["camera"]
+
+    def _build_scene(self, posture: str) -> None:
+        """Compile the MuJoCo scene, index it, and size the action and observation spaces."""
         self.model, self.names = self._build_model()
         self.data = mujoco.MjData(self.model)
-        self.dt = self.model.opt.timestep * frame_skip
+        self.dt = self.model.opt.timestep * self.frame_skip
         self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.dt))}
         self.q_nominal = self.robot.posture(posture)
         self._index_model()
-
         r = self.robot
         self.n_joints = r.n_joints
         self.grasps = tuple(n for n in r.contact_names if isinstance(r.contact_spec(n), GraspSpec))
@@ -206,15 +203,17 @@ class HumanoidEnv(gym.Env, EzPickle):
         self.action_space = spaces.Box(-1.0, 1.0, shape=(r.n_joints + len(self.grasps),), dtype=np.float32)
         obs_size = 7 + r.n_joints + 6 + r.n_joints + len(r.contact_names) + 3 * self.n_targets
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(obs_size,), dtype=np.float64)
+
+    def _init_runtime_state(self) -> None:
         self._renderer: OffscreenRenderer | None = None
         self._viewer: HumanViewer | None = None
         self._viewer_failed = False
-        self._grasp_pose: dict[str, int | None] = {}
         self._last_refused: list[str] = []
         self.grasp_refusal: dict[str, str] = {}  # hand -> why its last closing did not attach
         self._n_physics = 0  # counts resets and physics steps (cache key)
         self._fc_key: tuple | None = None
         self._fc_value: dict[str, set[int]] = {}
+        self._pin_data = self.robot.model.createData()  # workspace of grasp_wrenches
 
     # ------------------------------------------------------------------ task hooks
     n_targets: int = 1
@@ -288,6 +287,157 @@ class HumanoidEnv(gym.Env, EzPickle):
     def site_position(self, contact: str) -> np.ndarray:
         """World position of a contact's frame (sole or grasp site) [m]."""
         return self.data.site_xpos[self._sole_site[contact]].copy()
+
+    def base_height(self) -> float:
+        """Height of the floating base (``WAIST``) [m]."""
+        return float(self.data.xpos[self._base_body][2])
+
+    def base_tilt(self) -> float:
+        """Angle of the base's z axis from vertical [rad]."""
+        return math.acos(max(-1.0, min(1.0, self.data.xmat[self._base_body][8])))
+
+    def site_pose(self, contact: str) -> pin.SE3:
+        """World placement of a contact's frame (sole or grasp site)."""
+        sid = self._sole_site[contact]
+        return pin.SE3(self.data.site_xmat[sid].reshape(3, 3).copy(), self.data.site_xpos[sid].copy())
+
+    @property
+    def time(self) -> float:
+        """Simulated time since the last reset [s]."""
+        return float(self.data.time)
+
+    @property
+    def physics_dt(self) -> float:
+        """The physics time step [s] (one :meth:`step_physics`)."""
+        return float(self.model.opt.timestep)
+
+    @property
+    def floor_geom(self) -> int:
+        """MuJoCo id of the floor geom."""
+        return self._floor
+
+    @property
+    def rung_geoms(self) -> np.ndarray:
+        """MuJoCo ids of the rung geoms, bottom up (empty on flat ground)."""
+        return self._rung_geoms
+
+    @property
+    def robot_geoms(self) -> np.ndarray:
+        """Boolean mask over the scene's geoms: True for the robot's (read-only)."""
+        view = self._robot_geom.view()
+        view.flags.writeable = False
+        return view
+
+    def foot_of_geom(self, geom: int) -> str | None:
+        """The foot contact whose sole a geom belongs to, or None."""
+        k = int(self._foot_of_geom[geom])
+        return self.feet[k] if k >= 0 else None
+
+    # ------------------------------------------------------------------ physics (also the Plan validator's API)
+    def apply_torques(self, tau: np.ndarray) -> None:
+        """Set the joint torques [N m] (joints in Pinocchio order) of ``actuation="motor"`` for the next
+        physics steps; the actuators clip them to the torque limits."""
+        if self.actuation != "motor":
+            raise ConfigError(f"apply_torques needs actuation='motor', this environment has {self.actuation!r}")
+        self.data.ctrl[:] = tau
+
+    def apply_base_force(self, force) -> None:
+        """Apply an external force [N] (world axes) at the base's centre of mass until changed (0 to stop)."""
+        self.data.xfrc_applied[self._base_body, :3] = force
+
+    def step_physics(self, n: int = 1) -> None:
+        """Advance the simulation ``n`` physics steps (:attr:`physics_dt` each) with the current controls.
+
+        The environment's own :meth:`step` is ``frame_skip`` of these; a controller that sets the
+        torques every physics step (the Plan validator) calls this directly.
+        """
+        for _ in range(n):
+            mujoco.mj_step(self.model, self.data)
+            self._n_physics += 1
+
+    def joint_torques(self) -> np.ndarray:
+        """The actuators' joint torques of the last physics step [N m] (joints in Pinocchio order)."""
+        return self.data.actuator_force.copy()
+
+    def diverged(self) -> bool:
+        """Whether the simulated state is not finite."""
+        return not (np.all(np.isfinite(self.data.qpos)) and np.all(np.isfinite(self.data.qvel)))
+
+    def _robot_terrain_contacts(self):
+        """(contact index, contact) of MuJoCo's contacts between a robot geom and a terrain geom."""
+        d = self.data
+        for i in range(d.ncon):
+            c = d.contact[i]
+            if self._robot_geom[c.geom[0]] != self._robot_geom[c.geom[1]]:
+                yield i, c
+
+    def friction_ratio(self, min_force: float = 0.0) -> float:
+        """Largest ``|f_t| / (mu f_n)`` over the robot-terrain contacts carrying more than ``min_force`` [N]
+        (MuJoCo's contact forces; 0 without such contacts)."""
+        worst = 0.0
+        f6 = np.zeros(6)
+        friction = self.model.geom_friction[:, 0]
+        for i, c in self._robot_terrain_contacts():
+            mujoco.mj_contactForce(self.model, self.data, i, f6)
+            fn = f6[0]
+            if fn <= max(min_force, 1e-6):
+                continue
+            mu = c.friction[0] if c.friction[0] > 0 else max(friction[c.geom[0]], friction[c.geom[1]])
+            worst = max(worst, float(math.hypot(f6[1], f6[2]) / (mu * fn)))
+        return worst
+
+    def centers_of_pressure(self) -> dict[str, tuple[np.ndarray, float]]:
+        """Foot -> (centre of pressure (x, y) in its sole frame [m], total normal force [N]) of the soles
+        pressing on the terrain now (MuJoCo's contact forces)."""
+        d = self.data
+        acc: dict[str, list] = {}
+        f6 = np.zeros(6)
+        for i, c in self._robot_terrain_contacts():
+            k = max(self._foot_of_geom[c.geom[0]], self._foot_of_geom[c.geom[1]])
+            if k < 0:
+                continue
+            mujoco.mj_contactForce(self.model, self.data, i, f6)
+            if f6[0] <= 0:
+                continue
+            s = acc.setdefault(self.feet[k], [np.zeros(3), 0.0])
+            s[0] += f6[0] * c.pos
+            s[1] += f6[0]
+        out = {}
+        for foot, (moment, fn) in acc.items():
+            sid = self._sole_site[foot]
+            local = d.site_xmat[sid].reshape(3, 3).T @ (moment / fn - d.site_xpos[sid])
+            out[foot] = (local[:2], float(fn))
+        return out
+
+    def grasp_wrenches(self, q: np.ndarray | None = None) -> dict[str, np.ndarray]:
+        """Hand -> the wrench its grasp weld exerts on it, at the grasp frame, in grasp-frame axes [N, N m]
+        (attached hands only).
+
+        The weld's constraint forces are mapped to generalized forces (``J^T f``, MuJoCo), converted to
+        Pinocchio's convention and explained as one wrench at the grasp frame (exact: the weld acts
+        on the hand's body only).
+
+        Args:
+            q: The robot's configuration (default: :meth:`state`'s).
+        """
+        d, m, r = self.data, self.model, self.robot
+        out: dict[str, np.ndarray] = {}
+        if d.nefc == 0:
+            return out
+        if q is None:
+            q = self.state()[0]
+        is_eq = d.efc_type[: d.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY
+        for hand, wid in self._weld.items():
+            rows = is_eq & (d.efc_id[: d.nefc] == wid)
+            if not d.eq_active[wid] or not rows.any():
+                continue
+            gen = np.zeros(m.nv)
+            mujoco.mj_mulJacTVec(m, d, gen, np.where(rows, d.efc_force[: d.nefc], 0.0))
+            tau = r.tau_from_mujoco(q, gen[: r.nv])
+            fid = r.frame_id(r.contact_spec(hand).frame)
+            jac = pin.computeFrameJacobian(r.model, self._pin_data, q, fid, pin.ReferenceFrame.LOCAL)
+            out[hand] = np.linalg.lstsq(jac.T, tau, rcond=None)[0]
+        return out
 
     def foot_contacts(self) -> dict[str, set[int]]:
         """Foot contact name -> ids of the terrain geoms its sole touches now."""
@@ -371,14 +521,14 @@ class HumanoidEnv(gym.Env, EzPickle):
     def fall_reason(self) -> str | None:
         """Why the robot counts as fallen now (None if it stands; see the module docstring)."""
         d = self.data
-        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+        if self.diverged():
             return "non-finite state (simulation diverged)"
         if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:  # MuJoCo reset the state after a blow-up
             return "non-finite state (simulation diverged: MuJoCo's bad-qacc warning)"
-        z = d.xpos[self._base_body][2]
+        z = self.base_height()
         if z < self.min_base_height:
             return f"base height {z:.3f} m < {self.min_base_height:g} m"
-        tilt = math.acos(max(-1.0, min(1.0, d.xmat[self._base_body][8])))
+        tilt = self.base_tilt()
         if tilt > self.max_tilt:
             return f"base tilt {math.degrees(tilt):.1f} deg > {math.degrees(self.max_tilt):g} deg"
         if d.ncon:
@@ -458,21 +608,19 @@ class HumanoidEnv(gym.Env, EzPickle):
 
     def step(self, action):
         a = self._check_action(action)
-        m, d = self.model, self.data
         self._last_refused = []
         for k, hand in enumerate(self.grasps):
             close = a[self.n_joints + k] > 0.0
             if not self.set_grasp(hand, close) and close:
                 self._last_refused.append(hand)
         if self.actuation == "position":
-            d.ctrl[:] = self.action_to_targets(a)
+            self.data.ctrl[:] = self.action_to_targets(a)
         else:  # motor actuators: the joint part of the action is the torque over its limit
-            d.ctrl[:] = a[: self.n_joints] * self._limit
+            self.apply_torques(a[: self.n_joints] * self._limit)
         torque_cost = 0.0
         for _ in range(self.frame_skip):
-            mujoco.mj_step(m, d)
-            self._n_physics += 1
-            f = d.actuator_force
+            self.step_physics()
+            f = self.joint_torques()
             torque_cost += float(f @ (f * self._inv_limit2))
         torque_cost /= self.frame_skip * self.n_joints
         fall = self.fall_reason()
@@ -502,7 +650,7 @@ class HumanoidEnv(gym.Env, EzPickle):
             "fall_reason": fall or "",
             "success": bool(success),
             "progress": float(self._progress_value),
-            "base_height": float(self.data.xpos[self._base_body][2]),
+            "base_height": self.base_height(),
             "foot_contacts": {f: sorted(g) for f, g in contacts.items()},
             "grasped": self.grasped(),
             "grasp_refused": list(self._last_refused),
@@ -518,8 +666,10 @@ class HumanoidEnv(gym.Env, EzPickle):
     def render(self):
         if self.render_mode == "rgb_array":
             if self._renderer is None:
-                self._renderer = OffscreenRenderer(self.model, width=self.width, height=self.height, camera=self.camera)
-            return self._renderer.render(self.data)
+                self._renderer = OffscreenRenderer(
+                    self.model, self.data, width=self.width, height=self.height, camera=self.camera
+                )
+            return self._renderer.render()
         if self.render_mode == "human":
             if self._viewer is None and not self._viewer_failed:
                 try:

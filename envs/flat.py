@@ -36,14 +36,14 @@ class FlatWalkEnv(HumanoidEnv):
 
     def _progress(self) -> float:
         goal = np.array([self.terrain.goal_distance, 0.0])
-        return -float(np.linalg.norm(self.data.xpos[self._base_body][:2] - goal))
+        return -float(np.linalg.norm(self.base_pose().translation[:2] - goal))
 
     def _targets(self, base: pin.SE3) -> np.ndarray:
         return base.actInv(np.array([self.terrain.goal_distance, 0.0, 0.0]))[None, :]
 
     def _success(self) -> bool:
         contacts = self.foot_contacts()
-        if not all(self._floor in contacts[f] for f in self.feet):
+        if not all(self.floor_geom in contacts[f] for f in self.feet):
             return False
-        mid = np.mean([self.data.site_xpos[self._sole_site[f]][:2] for f in self.feet], axis=0)
+        mid = np.mean([self.site_position(f)[:2] for f in self.feet], axis=0)
         return bool(np.linalg.norm(mid - [self.terrain.goal_distance, 0.0]) <= self.terrain.goal_tolerance)

@@ -69,15 +69,15 @@ class LadderClimbEnv(HumanoidEnv):
                 self.terrain = load_terrain(self._source, seed=seed)
             else:
                 self.terrain = load_terrain(self._source, offsets=offsets)
-        for gid, rung in zip(self._rung_geoms, self.terrain.ladder.rungs, strict=True):
+        for gid, rung in zip(self.rung_geoms, self.terrain.ladder.rungs, strict=True):
             self.model.geom_pos[gid] = rung.center
 
     def _progress(self) -> float:
-        return float(self.data.xpos[self._base_body][2])
+        return self.base_height()
 
     def _targets(self, base: pin.SE3) -> np.ndarray:
         rungs = self.terrain.ladder.rungs
-        top = max(self.data.site_xpos[self._sole_site[f]][2] for f in self.feet)
+        top = max(self.site_position(f)[2] for f in self.feet)
         above = [r for r in rungs if r.center[2] - r.radius > top + 0.02]
         if not above:
             above = [rungs[-1]]
@@ -89,6 +89,6 @@ class LadderClimbEnv(HumanoidEnv):
         return self.terrain.climb_rungs - 1
 
     def _success(self) -> bool:
-        gid = int(self._rung_geoms[self.goal_rung()])
+        gid = int(self.rung_geoms[self.goal_rung()])
         contacts = self.foot_contacts()
         return all(gid in contacts[f] for f in self.feet)

@@ -1,12 +1,19 @@
-"""Rendering: headless offscreen frames (EGL, falling back to OSMesa) and MuJoCo's interactive viewer.
+"""Rendering through Gymnasium's MuJoCo renderer (``gymnasium.envs.mujoco.mujoco_rendering``):
+headless offscreen frames (EGL, falling back to OSMesa) and its interactive window.
 
 MuJoCo picks its OpenGL backend from ``MUJOCO_GL`` when it is first imported. Where that
 variable was not set and there is no display, :func:`select_gl_backend` chooses one the first
 time a frame is asked for: it tries EGL (Debian: ``libegl1 libegl-mesa0 libgl1-mesa-dri``) and then
 OSMesa (``libosmesa6``), each in a short probe subprocess (so that a failing backend does not
-leave this process half-initialized), and re-imports MuJoCo's GL context module with the one that
-works. Without any GL library, asking for a frame raises :class:`RenderError` with a message
-saying what to install; nothing else breaks.
+leave this process half-initialized), sets ``MUJOCO_GL`` (which Gymnasium's
+``OffScreenViewer`` reads) and re-imports MuJoCo's GL context module with the one that works.
+Without any GL library, asking for a frame raises :class:`RenderError` with a message saying what
+to install; nothing else breaks.
+
+:class:`OffscreenRenderer` and :class:`HumanViewer` are thin layers over Gymnasium's
+``MujocoRenderer``: the scene's named cameras, natmo's frame sizes (at most the model's offscreen
+buffer), no shadows or reflections, MuJoCo's contact-force arrows and extra arrows (the grasp
+welds' forces in the validation video), and errors as :class:`RenderError`.
 """
 
 from __future__ import annotations
@@ -19,6 +26,7 @@ import sys
 
 import mujoco
 import numpy as np
+from gymnasium.envs.mujoco.mujoco_rendering import MujocoRenderer
 
 from natmo.errors import NatmoError
 
@@ -82,22 +90,49 @@ def rendering_available() -> tuple[bool, str]:
         return False, str(exc)
 
 
+def _camera_id(model: mujoco.MjModel, camera: str | int) -> int:
+    if not isinstance(camera, str):
+        return int(camera)
+    cam = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
+    if cam < 0:
+        names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_CAMERA, i) for i in range(model.ncam)]
+        raise RenderError(f"unknown camera {camera!r}; the scene has {names}")
+    return cam
+
+
+def _arrow_marker(start, end, rgba) -> dict:
+    """Gymnasium marker parameters of an arrow from ``start`` to ``end`` (MuJoCo's connector geometry)."""
+    g = mujoco.MjvGeom()
+    mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_ARROW, np.zeros(3), np.zeros(3), np.zeros(9), np.zeros(4, np.float32))
+    mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_ARROW, 0.012, np.asarray(start, float), np.asarray(end, float))
+    return {
+        "type": mujoco.mjtGeom.mjGEOM_ARROW,
+        "size": np.array(g.size),
+        "pos": np.array(g.pos),
+        "mat": np.array(g.mat).ravel(),
+        "rgba": np.asarray(rgba, np.float32),
+    }
+
+
 class OffscreenRenderer:
-    """RGB frames of a model from one of its cameras, headless.
+    """RGB frames of a model from one of its cameras, headless (Gymnasium's ``MujocoRenderer``).
 
     Args:
         model: The compiled MuJoCo model.
+        data: The simulation state it draws.
         width, height: Frame size [pixels] (at most the model's offscreen buffer, 1280 x 960 in natmo scenes).
         camera: Camera name or id.
-        contact_forces: Draw MuJoCo's contact points and contact-force arrows.
+        contact_forces: Draw MuJoCo's contact points and contact-force arrows (length:
+            ``model.vis.map.force`` m/N).
 
     Raises:
-        RenderError: No GL backend, or an unknown camera.
+        RenderError: No GL backend, an unknown camera, or a frame larger than the offscreen buffer.
     """
 
     def __init__(
         self,
         model: mujoco.MjModel,
+        data: mujoco.MjData,
         *,
         width: int = 640,
         height: int = 480,
@@ -105,49 +140,35 @@ class OffscreenRenderer:
         contact_forces: bool = False,
     ):
         select_gl_backend()
-        self.option = mujoco.MjvOption()
-        if contact_forces:  # MuJoCo's contact-force arrows (length: model.vis.map.force m/N)
-            self.option.flags[mujoco.mjtVisFlag.mjVIS_CONTACTFORCE] = True
-            self.option.flags[mujoco.mjtVisFlag.mjVIS_CONTACTPOINT] = True
-        if isinstance(camera, str):
-            cam = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
-            if cam < 0:
-                names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_CAMERA, i) for i in range(model.ncam)]
-                raise RenderError(f"unknown camera {camera!r}; the scene has {names}")
-        else:
-            cam = int(camera)
-        self.camera = cam
+        cam = _camera_id(model, camera)
+        buf = model.vis.global_
+        if width > buf.offwidth or height > buf.offheight:
+            raise RenderError(f"frame {width}x{height} larger than the offscreen buffer {buf.offwidth}x{buf.offheight}")
+        flags = {}
+        if contact_forces:
+            flags = {mujoco.mjtVisFlag.mjVIS_CONTACTFORCE: True, mujoco.mjtVisFlag.mjVIS_CONTACTPOINT: True}
+        self._renderer = MujocoRenderer(
+            model, data, width=width, height=height, camera_id=cam, max_geom=10000, visual_options=flags
+        )
         try:
-            self._renderer = mujoco.Renderer(model, height, width)
+            viewer = self._renderer._get_viewer("rgb_array")  # creates the GL context now, errors included
         except Exception as exc:  # GL errors surface as ImportError/RuntimeError/mujoco.FatalError
             backend = os.environ.get("MUJOCO_GL")
             raise RenderError(f"cannot create an offscreen renderer (MUJOCO_GL={backend}): {exc}") from exc
-        opt = self._renderer.scene.flags
-        opt[mujoco.mjtRndFlag.mjRND_SHADOW] = False
-        opt[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
+        viewer.scn.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
+        viewer.scn.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
+        self._viewer = viewer
 
-    def render(self, data: mujoco.MjData, *, arrows=()) -> np.ndarray:
+    def render(self, *, arrows=()) -> np.ndarray:
         """The current frame, ``uint8`` array of shape ``(height, width, 3)``.
 
         Args:
-            data: The simulation state.
             arrows: Extra arrows to draw, each ``(start, end, rgba)`` in world coordinates [m]
                 (e.g. the grasp welds' forces, which MuJoCo's contact-force view does not show).
         """
-        self._renderer.update_scene(data, camera=self.camera, scene_option=self.option)
-        scene = self._renderer.scene
         for start, end, rgba in arrows:
-            if scene.ngeom >= scene.maxgeom:
-                break
-            g = scene.geoms[scene.ngeom]
-            mujoco.mjv_initGeom(
-                g, mujoco.mjtGeom.mjGEOM_ARROW, np.zeros(3), np.zeros(3), np.zeros(9), np.asarray(rgba, np.float32)
-            )
-            mujoco.mjv_connector(
-                g, mujoco.mjtGeom.mjGEOM_ARROW, 0.012, np.asarray(start, float), np.asarray(end, float)
-            )
-            scene.ngeom += 1
-        return self._renderer.render().copy()
+            self._viewer.add_marker(**_arrow_marker(start, end, rgba))
+        return np.ascontiguousarray(self._renderer.render("rgb_array"))
 
     def close(self) -> None:
         """Free the GL context."""
@@ -157,29 +178,29 @@ class OffscreenRenderer:
 
 
 class HumanViewer:
-    """MuJoCo's interactive viewer (``mujoco.viewer.launch_passive``), synced after each step.
+    """Gymnasium's MuJoCo window (``MujocoRenderer`` in ``"human"`` mode), drawn after each step.
 
     Raises:
-        RenderError: The viewer cannot open a window (no display).
+        RenderError: The window cannot open (no display).
     """
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData):
         if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")) and sys.platform.startswith("linux"):
             raise RenderError('render_mode="human" needs a display (DISPLAY is unset); use render_mode="rgb_array"')
-        import mujoco.viewer
-
+        self._renderer = MujocoRenderer(model, data, camera_id=-1)  # a free camera the mouse moves
         try:
-            self._viewer = mujoco.viewer.launch_passive(model, data)
+            self._renderer._get_viewer("human")
         except Exception as exc:
-            raise RenderError(f"cannot open MuJoCo's viewer: {exc}") from exc
+            self._renderer = None
+            raise RenderError(f"cannot open MuJoCo's window: {exc}") from exc
 
     def sync(self) -> None:
         """Show the current state."""
-        if self._viewer is not None and self._viewer.is_running():
-            self._viewer.sync()
+        if self._renderer is not None:
+            self._renderer.render("human")
 
     def close(self) -> None:
         """Close the window."""
-        v, self._viewer = getattr(self, "_viewer", None), None
-        if v is not None:
-            v.close()
+        r, self._renderer = getattr(self, "_renderer", None), None
+        if r is not None:
+            r.close()

@@ -40,9 +40,11 @@ the controller's model).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import tempfile
+import time
 from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -63,7 +65,7 @@ if TYPE_CHECKING:
     from natmo.world.plan import Plan
     from natmo.world.terrain import Terrain
 
-__all__ = ["validate", "ValidationReport", "StepReport", "Push"]
+__all__ = ["validate", "ValidateOptions", "ValidationReport", "StepReport", "Push"]
 
 RUNG_FRICTION = 1.0  # fraction of a sole's friction the controller assumes on a round rung (the planner: 1)
 
@@ -294,7 +296,7 @@ class _VideoWriter:
             env.model.vis.scale.forcewidth = 0.04
             env.model.vis.rgba.contactforce = (1.0, 0.25, 0.1, 1.0)
         self.renderer = OffscreenRenderer(
-            env.model, width=width, height=height, camera=camera, contact_forces=contact_forces
+            env.model, env.data, width=width, height=height, camera=camera, contact_forces=contact_forces
         )
         self.every = max(1, int(round(1.0 / (fps * env.model.opt.timestep))))
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -312,7 +314,7 @@ class _VideoWriter:
                 for hand, f in grasp_forces.items():
                     p = env.site_position(hand)
                     arrows.append((p, p + self.force_scale * f, (0.2, 0.5, 1.0, 1.0)))
-            self.writer.append_data(self.renderer.render(env.data, arrows=arrows))
+            self.writer.append_data(self.renderer.render(arrows=arrows))
             self.frames += 1
 
     def finish(self) -> Path | None:
@@ -355,57 +357,26 @@ class _Limb:
         self.pose = pose  # frame placement where it was loaded (the controller holds it there)
 
 
-def validate(
-    plan,
-    *,
-    robot: Robot | None = None,
-    terrain: Terrain | None = None,
-    video: str | Path | None = None,
-    camera: str = "side",
-    width: int = 640,
-    height: int = 480,
-    fps: int = 25,
-    contact_forces: bool = True,
-    settle: float = 0.5,
-    grasp_tolerance: float = 0.03,
-    grasp_speed: float = 0.1,
-    grasp_torquescale: float = 1.0,
-    foot_tolerance: float = 0.03,
-    climb_tolerance: float = 0.05,
-    touchdown: float = 0.5,
-    ramp: float = 0.2,
-    settings: WBCSettings | None = None,
-    solver: str = "daqp",
-    time_scale: float = 1.0,
-    smoothing: float = 0.1,
-    push: Push | None = None,
-    mass_scale: float = 1.0,
-    mass_noise: float = 0.0,
-    mass_seed: int = 0,
-    print_report: bool = True,
-) -> ValidationReport:
-    """Execute a Plan in MuJoCo physics with the whole-body controller and report how it went.
+@dataclass(frozen=True)
+class ValidateOptions:
+    """How :func:`validate` executes a Plan; each field is also a keyword argument of :func:`validate`.
 
-    Args:
-        plan: A :class:`~natmo.world.plan.Plan` or the path of a plan file.
-        robot: The robot (default: the shipped ``hrp2``); the plan must have been made for it.
-        terrain: If given, the plan must have been made on it (same fingerprint); the scene always
-            comes from the plan's own terrain description.
+    Attributes:
         video: Write an ``.mp4`` or ``.gif`` of the run here (skipped with a message where no GL
             backend renders).
         camera, width, height, fps: Video camera (``side``, ``oblique``, ``back``, ``track``), size
             [pixels] and frame rate [1/s].
-        contact_forces: Draw MuJoCo's contact forces in the video (the robot's weight is 0.3 m).
+        contact_forces: Draw MuJoCo's contact forces in the video (the robot's weight is a 2 m arrow).
         settle: Time the final configuration is held after the last step [s].
         grasp_tolerance: Largest grasp-frame distance to a rung axis for a grasp to attach [m].
         grasp_speed: Largest grasp-frame speed relative to the rung for a grasp to attach [m/s].
         grasp_torquescale: How firmly a grasp weld holds the hand's orientation (1 as its position,
             0 not at all).
         foot_tolerance: Largest sole-frame distance to its planned placement for a foot contact [m].
+        climb_tolerance: Allowed shortfall of the base rise against the climbed height [m].
         touchdown: A placed foot must touch the terrain, a reaching hand attach, within this time
             after its step ends [s].
         ramp: Duration of the load ramps at contact changes [s] (unloading ends with the step).
-        climb_tolerance: Allowed shortfall of the base rise against the climbed height [m].
         settings: Gains and weights of the whole-body controller.
         solver: QP solver of the controller (``"daqp"``, or a qpsolvers name).
         time_scale: Execute every step this many times slower than its time stamps (> 0; 1 = as
@@ -418,368 +389,554 @@ def validate(
             the nominal ones).
         mass_noise: Relative per-link mass error, uniform in ``+-mass_noise`` (seeded by ``mass_seed``).
         mass_seed: Seed of ``mass_noise``.
+    """
+
+    video: str | Path | None = None
+    camera: str = "side"
+    width: int = 640
+    height: int = 480
+    fps: int = 25
+    contact_forces: bool = True
+    settle: float = 0.5
+    grasp_tolerance: float = 0.03
+    grasp_speed: float = 0.1
+    grasp_torquescale: float = 1.0
+    foot_tolerance: float = 0.03
+    climb_tolerance: float = 0.05
+    touchdown: float = 0.5
+    ramp: float = 0.2
+    settings: WBCSettings | None = None
+    solver: str = "daqp"
+    time_scale: float = 1.0
+    smoothing: float = 0.1
+    push: Push | None = None
+    mass_scale: float = 1.0
+    mass_noise: float = 0.0
+    mass_seed: int = 0
+
+    def check(self) -> None:
+        """Refuse bad values (:class:`~natmo.errors.ConfigError`)."""
+        from natmo import checks
+
+        for name in ("time_scale", "ramp", "touchdown"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+                raise ConfigError(f"validate: {name} must be a number > 0, got {value!r}")
+        checks.nonneg_float("validate: settle", self.settle)
+        checks.positive_float("validate: mass_scale", self.mass_scale)
+        checks.fraction("validate: mass_noise", self.mass_noise)
+        checks.nonneg_int("validate: mass_seed", self.mass_seed)
+
+
+def _options(options: ValidateOptions | None, overrides: dict[str, Any]) -> ValidateOptions:
+    base = options if options is not None else ValidateOptions()
+    if not isinstance(base, ValidateOptions):
+        raise ConfigError(f"validate: options must be a ValidateOptions, got {type(base).__name__}")
+    unknown = sorted(set(overrides) - {f.name for f in dataclasses.fields(ValidateOptions)})
+    if unknown:
+        raise TypeError(f"validate() got unexpected keyword argument(s) {unknown}; see ValidateOptions")
+    return dataclasses.replace(base, **overrides) if overrides else base
+
+
+def validate(
+    plan,
+    *,
+    robot: Robot | None = None,
+    terrain: Terrain | None = None,
+    options: ValidateOptions | None = None,
+    print_report: bool = True,
+    **overrides: Any,
+) -> ValidationReport:
+    """Execute a Plan in MuJoCo physics with the whole-body controller and report how it went.
+
+    Args:
+        plan: A :class:`~natmo.world.plan.Plan` or the path of a plan file.
+        robot: The robot (default: the shipped ``hrp2``); the plan must have been made for it.
+        terrain: If given, the plan must have been made on it (same fingerprint); the scene always
+            comes from the plan's own terrain description.
+        options: How to execute it (:class:`ValidateOptions`; default: its defaults).
         print_report: Print the report.
+        **overrides: :class:`ValidateOptions` fields (``video=...``, ``push=...``), over ``options``.
 
     Raises:
         LibraryError: The plan (file) is for another robot model or another terrain, or corrupt.
         ConfigError: Not a plan, an empty plan, malformed trajectories or options.
+        TypeError: A keyword that is no :class:`ValidateOptions` field.
     """
-    import time
-
-    from natmo.envs.flat import FlatWalkEnv
-    from natmo.envs.ladder import LadderClimbEnv
-
-    from natmo.robot.balance import Equilibrium
-    from natmo.robot.contacts import Stance, make_contact
-
-    plan, robot, terr = _load(plan, robot, terrain)
-    for name, value in (("time_scale", time_scale), ("ramp", ramp), ("touchdown", touchdown)):
-        if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-            raise ConfigError(f"validate: {name} must be a number > 0, got {value!r}")
-    from natmo import checks
     from natmo.world.plan import plan_problems
 
-    checks.nonneg_float("validate: settle", settle)
-    checks.positive_float("validate: mass_scale", mass_scale)
-    checks.fraction("validate: mass_noise", mass_noise)
-    checks.nonneg_int("validate: mass_seed", mass_seed)
+    opts = _options(options, overrides)
+    plan, robot, terr = _load(plan, robot, terrain)
+    opts.check()
     problems = plan_problems(plan, robot)
     if problems:
         more = f" (and {len(problems) - 1} more problems)" if len(problems) > 1 else ""
         raise ConfigError(f"validate: malformed plan: {problems[0]}{more}")
-    cls = LadderClimbEnv if terr.kind == "ladder" else FlatWalkEnv
-    env = cls(
-        robot=robot,
-        terrain=terr,
-        reset_noise_scale=0.0,
-        grasp_tolerance=grasp_tolerance,
-        grasp_speed=grasp_speed,
-        grasp_torquescale=grasp_torquescale,
-        actuation="motor",
-    )
-    m, d = env.model, env.data
-    if mass_scale != 1.0 or mass_noise != 0.0:
-        _perturb_masses(m, robot.mj_model.nbody, float(mass_scale), float(mass_noise), int(mass_seed))
-    wbc = WholeBodyController(robot, settings=settings, solver=solver)
-    trajectories = [
-        Trajectory(robot, np.asarray(s.times) * time_scale, s.path, smoothing=smoothing) for s in plan.steps
-    ]
-    env.reset(seed=0, options={"q": trajectories[0].q0})
-    writer, video_message = None, ""
-    if video is not None:
-        try:
-            writer = _VideoWriter(
-                env, Path(video), fps=fps, width=width, height=height, camera=camera, contact_forces=contact_forces
-            )
-        except RenderError as exc:
-            video_message = str(exc)
-    n_j = robot.n_joints
-    peak = np.zeros(n_j)
-    failures: list[str] = []
-    reports: list[StepReport] = []
-    fell = ""
-    k_phys = 0
-    base0 = float(d.xpos[env._base_body][2])
-    dt = m.opt.timestep
-    frictions = _geom_friction(m)
-    weight = robot.mass * 9.81
-    feet_names = {n for n in robot.contact_names if isinstance(robot.contact_spec(n), FootSpec)}
-    bounds = {
-        n: np.concatenate([s.force_limit, s.moment_limit])
-        for n in robot.contact_names
-        if isinstance(s := robot.contact_spec(n), GraspSpec)
-    }
-    grasp_hist: dict[str, deque] = {h: deque(maxlen=10) for h in bounds}
-    over_reported: set[tuple[int, str]] = set()
-    sole_box = {f: _sole_box(robot, f) for f in feet_names}
-
-    last_grasp_world: dict[str, np.ndarray] = {}  # hand -> weld force on it, world axes [N] (for the video)
-    held: dict[str, _Limb] = {}
-    pending: dict[str, tuple[int, float, Any, Any]] = {}  # name -> (step, deadline [s], contact, target pose)
-
-    def site_pose(name: str) -> pin.SE3:
-        sid = env._sole_site[name]
-        return pin.SE3(d.site_xmat[sid].reshape(3, 3).copy(), d.site_xpos[sid].copy())
-
-    first = _physical_stance(plan.steps[0].stance(robot), terr)
-    for c in first.contacts:
-        if c.name in bounds and not env.set_grasp(c.name, True):
-            continue  # reported as missing by the first step
-        held[c.name] = _Limb(c, 1.0, 0.0, env.site_position(c.name)[:2], site_pose(c.name))
-    q, v = env.state()
-    wall0 = time.perf_counter()
-    equilibria: dict[tuple, Any] = {}
-
-    def frame_id(name: str) -> int:
-        return robot.frame_id(robot.contact_spec(name).frame)
-
-    def load_limb(name: str, contact, rep_index: int) -> None:
-        limb = _Limb(contact, 0.0, float(d.time), env.site_position(name)[:2], site_pose(name))
-        limb.rate = 1.0 / ramp
-        held[name] = limb
-        if reports[rep_index].contact_made is None:
-            reports[rep_index].contact_made = True
-
-    def not_made(k_step: int, name: str, why: str) -> None:
-        rep_k = reports[k_step]
-        rep_k.contact_made = False
-        rep_k.message = f"planned contact not made: {name} {why}"
-        failures.append(f"step {k_step}: {rep_k.message}")
-
-    def check_pending() -> None:
-        touching = env.foot_contacts()
-        for name, (k_step, deadline, contact, _) in list(pending.items()):
-            if name in feet_names:
-                made = bool(touching.get(name))
-            else:
-                made = env.set_grasp(name, True)
-            if made:
-                del pending[name]
-                load_limb(name, contact, k_step)
-            elif d.time > deadline:
-                del pending[name]
-                why = (
-                    f"placed but not touching within {touchdown} s"
-                    if name in feet_names
-                    else f"did not attach within {touchdown} s ({env.grasp_refusal.get(name, 'refused')})"
-                )
-                not_made(k_step, name, why)
-
-    def run(
-        traj: Trajectory, duration: float, rep: StepReport, *, moving: str | None, unload: str | None, target=None
-    ) -> bool:
-        nonlocal k_phys, fell, q, v
-        sq, count = 0.0, 0
-        n = int(math.ceil(duration / dt - 1e-9))
-        ramp_eff = min(ramp, 0.5 * duration)
-        t_unload = duration - ramp_eff
-        f0, r0 = wbc.failures, wbc.relaxations
-        moving_fid = [frame_id(moving)] if moving is not None and moving not in held else []
-        for i in range(n):
-            t = i * dt
-            ref = traj(traj.t0 + t)
-            if unload is not None and unload in held and t >= t_unload and held[unload].rate >= 0:
-                held[unload].rate = -1.0 / ramp_eff
-            for limb in held.values():
-                if limb.rate:
-                    limb.load = min(1.0, max(0.0, limb.load + limb.rate * dt))
-                    if limb.load in (0.0, 1.0) and limb.rate > 0:
-                        limb.rate = 0.0
-            if moving_fid and moving in held:
-                moving_fid = []
-            c_ref, vc_ref, ac_ref, swing = wbc.reference(ref.q, ref.v, ref.a, moving_fid)
-            for name, (_, deadline, _, target) in pending.items():
-                pose = target.copy()
-                if name in feet_names:  # press a placed foot gently down until it touches
-                    pose.translation = pose.translation - [0.0, 0.0, min(0.02, 0.05 * (d.time - deadline + touchdown))]
-                swing.append(SwingTarget(frame_id(name), pose, np.zeros(6), np.zeros(6)))
-            try:
-                res = wbc.compute(
-                    q,
-                    v,
-                    ref.q,
-                    ref.v,
-                    ref.a,
-                    [ContactLoad(limb.contact, limb.load, limb.pose) for limb in held.values()],
-                    swing,
-                    (c_ref, vc_ref, ac_ref),
-                )
-            except Exception as exc:  # a bad state must end the validation with a reason, not a crash
-                fell = f"controller error during step {rep.index} at t = {d.time:.2f} s: {exc}"
+    run = _Run(plan, robot, terr, opts)
+    try:
+        for idx, (step, traj) in enumerate(zip(plan.steps, run.trajectories, strict=True)):
+            if not run.execute_step(idx, step, traj):
                 break
-            if not res.ok and not rep.message:
-                rep.message = f"{res.message} at t = {d.time:.2f} s"
-            d.ctrl[:n_j] = res.tau
-            if push is not None:
-                on = push.time <= d.time < push.time + push.duration
-                d.xfrc_applied[env._base_body, :3] = np.asarray(push.impulse, float) / push.duration if on else 0.0
-            mujoco.mj_step(m, d)
-            k_phys += 1
-            env._n_physics += 1
-            if writer is not None:
-                writer.maybe(env, k_phys, last_grasp_world)
-            if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
-                fell = f"fell during step {rep.index} at t = {d.time:.2f} s: {env.fall_reason()}"
-                break
-            q, v = env.state()
-            err = ref.q[7:] - q[7:]
-            sq += float(err @ err)
-            count += n_j
-            rep.max_joint_error = max(rep.max_joint_error, float(np.max(np.abs(err))))
-            rep.max_base_error = max(rep.max_base_error, float(np.linalg.norm(ref.q[:3] - q[:3])))
-            rep.max_com_error = max(rep.max_com_error, float(np.linalg.norm(c_ref - wbc.data.com[0])))
-            tilt = math.degrees(math.acos(max(-1.0, min(1.0, d.xmat[env._base_body][8]))))
-            rep.max_tilt_deg = max(rep.max_tilt_deg, tilt)
-            tau = np.abs(d.actuator_force[:n_j])
-            np.maximum(peak, tau, out=peak)
-            ratio = tau / robot.torque_limit
-            j = int(np.argmax(ratio))
-            if ratio[j] > rep.peak_torque_ratio:
-                rep.peak_torque_ratio, rep.peak_torque_joint = float(ratio[j]), robot.joint_names[j]
-                rep.peak_torque = float(tau[j])
-            if pending:
-                check_pending()
-            if moving_fid and moving in feet_names and i % 5 == 0 and env.foot_contacts().get(moving):
-                # touchdown before the step's end: the foot is loaded once it is near its placement
-                if np.linalg.norm(env.site_position(moving) - target.translation) <= foot_tolerance:
-                    placed = _physical_stance(Stance([make_contact(robot, moving, target)]), terr).contacts[0]
-                    load_limb(moving, placed, rep.index)
-                    moving_fid = []
-            if i % 2 == 0:
-                last_grasp_world.clear()
-                for h, w in _grasp_wrenches(env, wbc, robot, q).items():
-                    sid = env._sole_site[h]
-                    last_grasp_world[h] = d.site_xmat[sid].reshape(3, 3) @ w[:3]
-                    grasp_hist[h].append(w)
-                    mean = np.mean(grasp_hist[h], axis=0)
-                    use = np.abs(mean) / bounds[h]
-                    rep.grasp_margin = min(rep.grasp_margin, 1.0 - float(use.max()))
-                    rep.max_grasp_force = max(rep.max_grasp_force, float(np.max(np.abs(w[:3]))))
-                    if use.max() > 1.0 and (rep.index, h) not in over_reported:
-                        over_reported.add((rep.index, h))
-                        axis = int(np.argmax(use))
-                        what = ("force", "moment")[axis // 3] + " " + "xyz"[axis % 3]
-                        unit = "N" if axis < 3 else "N m"
-                        failures.append(
-                            f"step {rep.index}: {h}'s grasp carries {what} {abs(mean[axis]):.1f} {unit} > its bound "
-                            f"{bounds[h][axis]:g} {unit} (20 ms mean, t = {d.time:.2f} s)"
-                        )
-            if i % 5 == 0:
-                fr = _friction_ratio(env, frictions, 0.05 * weight)
-                rep.friction_ratio = max(rep.friction_ratio, fr)
-                rep.friction_margin = 1.0 - rep.friction_ratio
-                for f, (cop, fn) in _sole_cops(env).items():
-                    limb = held.get(f)
-                    if limb is not None and limb.load >= 1.0 and limb.rate == 0.0 and fn > 0.05 * weight:
-                        rep.cop_margin = min(rep.cop_margin, _box_margin(sole_box[f], cop))
-                for f, limb in held.items():
-                    if f in feet_names:
-                        slip = float(np.linalg.norm(env.site_position(f)[:2] - limb.anchor))
-                        if slip > rep.foot_slip:
-                            rep.foot_slip, rep.slip_foot = slip, f
-                reason = env.fall_reason()
-                if reason:
-                    fell = f"fell during step {rep.index} at t = {d.time:.2f} s: {reason}"
-                    break
-        rep.rms_joint_error = math.sqrt(sq / max(count, 1))
-        rep.qp_failures = rep.feedforward_failures = wbc.failures - f0
-        rep.qp_relaxed = wbc.relaxations - r0
-        if rep.qp_failures:
-            failures.append(f"step {rep.index}: {rep.qp_failures} control steps without a QP solution ({rep.message})")
-        return not fell
-
-    for idx, (step, traj) in enumerate(zip(plan.steps, trajectories, strict=True)):
-        ch = step.change
-        rep = StepReport(idx, f"{ch.kind} {ch.name}" + (f" ({ch.target})" if ch.target else ""), traj.duration)
-        reports.append(rep)
-        stance = _physical_stance(step.stance(robot), terr)
-        missing = []
-        for c in stance.contacts:
-            if c.name in held:
-                held[c.name].contact = c
-            elif c.name not in pending:
-                if c.name in bounds and env.set_grasp(c.name, True):
-                    load_limb(c.name, c, idx)
-                else:
-                    missing.append(c.name)
-        for name in [n for n in held if n not in stance]:  # held but not in the plan's stance: released
-            _release(env, held, name, bounds)
-        if missing:
-            rep.message = f"stance contact(s) not in place at the start: {', '.join(missing)}"
-            failures.append(f"step {idx}: {rep.message}")
-        key = tuple(sorted(stance.names))
-        eq_res = _equilibrium(Equilibrium, robot, stance, step.path[0], equilibria, key)
-        if eq_res is not None and not eq_res.feasible:
-            msg = (
-                f"the stance {list(stance.names)} cannot hold the robot: {eq_res.limiting} (margin {eq_res.margin:.3f})"
-            )
-            rep.message = rep.message or msg
-            failures.append(f"step {idx}: {msg}")
-        moving = ch.name if ch.kind == "add" else None
-        unload = ch.name if ch.kind == "remove" and ch.name in held else None
-        target = None
-        if ch.kind == "add":
-            frame = robot.contact_spec(ch.name).frame
-            target = ch.pose if ch.pose is not None else robot.frame_placement(step.path[-1], frame)
-        if not run(traj, traj.duration, rep, moving=moving, unload=unload, target=target):
-            failures.append(fell)
-            break
-        if ch.kind == "remove":
-            _release(env, held, ch.name, bounds)
-            continue
-        contact = _physical_stance(Stance([make_contact(robot, ch.name, target)]), terr).contacts[0]
-        if ch.name in held:
-            held[ch.name].contact = contact
-            rep.contact_made = True
-            continue
-        gap = float(np.linalg.norm(env.site_position(ch.name) - target.translation))
-        if ch.name in feet_names:
-            if gap > foot_tolerance:
-                touching = ", touching" if env.foot_contacts().get(ch.name) else ", not touching"
-                not_made(idx, ch.name, f"at {ch.target or 'its pose'} (its frame is {gap:.3f} m away{touching})")
-            elif env.foot_contacts().get(ch.name):
-                load_limb(ch.name, contact, idx)
-            else:
-                pending[ch.name] = (idx, float(d.time) + touchdown, contact, target)
-        else:
-            if gap > grasp_tolerance:
-                not_made(
-                    idx, ch.name, f"at {ch.target or 'its pose'} (its frame is {gap:.3f} m from the planned grasp)"
-                )
-            elif env.set_grasp(ch.name, True):
-                load_limb(ch.name, contact, idx)
-            else:
-                pending[ch.name] = (idx, float(d.time) + touchdown, contact, target)
-    if not fell and settle > 0:
-        last = plan.steps[-1]
-        rep = StepReport(len(plan.steps), "settle (hold the last posture)", settle)
-        reports.append(rep)
-        hold = Trajectory(robot, [0.0], [last.path[-1]])
-        if not run(hold, settle, rep, moving=None, unload=None):
-            failures.append(fell)
-    wall = time.perf_counter() - wall0
-    for name, (k_step, _, _, _) in pending.items():
-        if not fell:
-            not_made(k_step, name, f"placed but not in contact within {touchdown} s (the run ended)")
-    rise = float(d.xpos[env._base_body][2]) - base0
-    climb = _climb_required(robot, plan) if terr.kind == "ladder" else 0.0
-    planned_rise = float(plan.steps[-1].path[-1][2] - plan.steps[0].path[0][2])
-    if terr.kind == "ladder" and climb > 0 and rise < climb - climb_tolerance:
-        failures.append(
-            f"the base rose {rise:.3f} m, the plan climbs {climb:.3f} m (tolerance {climb_tolerance} m; "
-            f"the plan's own base rises {planned_rise:.3f} m)"
-        )
-    video_path = writer.finish() if writer is not None else None
-    if video is not None and video_path is None and not video_message:
-        video_message = "no frames"
-    report = ValidationReport(
-        success=not failures,
-        failures=failures,
-        steps=reports,
-        fell=fell,
-        simulated_time=float(d.time),
-        wall_time=wall,
-        base_rise=rise,
-        planned_base_rise=planned_rise,
-        climb_required=climb,
-        peak_torques={
-            j: (float(p), float(lim)) for j, p, lim in zip(robot.joint_names, peak, robot.torque_limit, strict=True)
-        },
-        final_positions={c: env.site_position(c).tolist() for c in robot.contact_names},
-        controller=f"whole-body QP ({solver}) at {1.0 / dt:.0f} Hz, torque actuators",
-        video=video_path,
-        video_message=video_message,
-    )
-    env.close()
+        if not run.fell and opts.settle > 0:
+            run.settle(plan.steps[-1].path[-1])
+        report = run.report()
+    finally:
+        run.env.close()
     if print_report:
         print(report)
     return report
 
 
-def _release(env, held: dict, name: str, bounds: dict) -> None:
-    held.pop(name, None)
-    if name in bounds:
-        env.set_grasp(name, False)
+def _make_env(robot: Robot, terr: Terrain, opts: ValidateOptions):
+    """The task's environment with torque actuators, the simulated masses perturbed as asked."""
+    from natmo.envs.flat import FlatWalkEnv
+    from natmo.envs.ladder import LadderClimbEnv
+
+    cls = LadderClimbEnv if terr.kind == "ladder" else FlatWalkEnv
+    env = cls(
+        robot=robot,
+        terrain=terr,
+        reset_noise_scale=0.0,
+        grasp_tolerance=opts.grasp_tolerance,
+        grasp_speed=opts.grasp_speed,
+        grasp_torquescale=opts.grasp_torquescale,
+        actuation="motor",
+    )
+    if opts.mass_scale != 1.0 or opts.mass_noise != 0.0:
+        scale, noise = float(opts.mass_scale), float(opts.mass_noise)
+        _perturb_masses(env.model, robot.mj_model.nbody, scale, noise, int(opts.mass_seed))
+    return env
+
+
+def _open_video(env, opts: ValidateOptions) -> tuple[_VideoWriter | None, str]:
+    """The video writer (or None) and why there is none where one was asked for."""
+    if opts.video is None:
+        return None, ""
+    try:
+        writer = _VideoWriter(
+            env,
+            Path(opts.video),
+            fps=opts.fps,
+            width=opts.width,
+            height=opts.height,
+            camera=opts.camera,
+            contact_forces=opts.contact_forces,
+        )
+    except RenderError as exc:
+        return None, str(exc)
+    return writer, ""
+
+
+@dataclass
+class _Phase:
+    """One executed Plan step (or the final hold): its reference, its limb changes, its running sums."""
+
+    traj: Trajectory
+    rep: StepReport
+    n: int  # physics steps
+    ramp: float  # the unloading ramp [s]
+    t_unload: float  # when the unloading starts [s]
+    moving: str | None  # the limb being added
+    unload: str | None  # the contact being removed
+    target: pin.SE3 | None  # the moving limb's planned placement
+    moving_fid: list[int]  # its frame while it swings (empty once loaded)
+    f0: int  # the controller's QP failure count at the start
+    r0: int  # ... and relaxation count
+    sq: float = 0.0  # sum of squared joint errors
+    count: int = 0
+
+
+@dataclass
+class _GraspWatch:
+    """The grasp welds' wrenches against their bounds (20 ms means), for the step reports."""
+
+    bounds: dict[str, np.ndarray]  # hand -> |wrench| bounds (force, moment)
+    hist: dict[str, deque] = field(default_factory=dict)
+    reported: set[tuple[int, str]] = field(default_factory=set)  # (step, hand) already over its bounds
+    world: dict[str, np.ndarray] = field(default_factory=dict)  # hand -> weld force, world axes [N] (video)
+
+    def __post_init__(self):
+        self.hist = {h: deque(maxlen=10) for h in self.bounds}
+
+    def measure(self, env, q, rep: StepReport, failures: list[str]) -> None:
+        self.world.clear()
+        for h, w in env.grasp_wrenches(q).items():
+            self.world[h] = env.site_pose(h).rotation @ w[:3]
+            self.hist[h].append(w)
+            mean = np.mean(self.hist[h], axis=0)
+            use = np.abs(mean) / self.bounds[h]
+            rep.grasp_margin = min(rep.grasp_margin, 1.0 - float(use.max()))
+            rep.max_grasp_force = max(rep.max_grasp_force, float(np.max(np.abs(w[:3]))))
+            if use.max() > 1.0 and (rep.index, h) not in self.reported:
+                self.reported.add((rep.index, h))
+                axis = int(np.argmax(use))
+                what = ("force", "moment")[axis // 3] + " " + "xyz"[axis % 3]
+                unit = "N" if axis < 3 else "N m"
+                failures.append(
+                    f"step {rep.index}: {h}'s grasp carries {what} {abs(mean[axis]):.1f} {unit} > its bound "
+                    f"{self.bounds[h][axis]:g} {unit} (20 ms mean, t = {env.time:.2f} s)"
+                )
+
+
+class _Run:
+    """One validation: the environment, the controller and the contacts' state, advanced step by step.
+
+    A contact is *held* (a :class:`_Limb`, loaded by a factor that ramps), *pending* (placed, waiting
+    for touchdown or for its grasp to attach: ``name -> (step, deadline [s], contact, target pose)``)
+    or free.
+    """
+
+    def __init__(self, plan: Plan, robot: Robot, terr: Terrain, opts: ValidateOptions):
+        self.plan, self.robot, self.terr, self.opts = plan, robot, terr, opts
+        self.env = env = _make_env(robot, terr, opts)
+        self.wbc = WholeBodyController(robot, settings=opts.settings, solver=opts.solver)
+        self.trajectories = [
+            Trajectory(robot, np.asarray(s.times) * opts.time_scale, s.path, smoothing=opts.smoothing)
+            for s in plan.steps
+        ]
+        env.reset(seed=0, options={"q": self.trajectories[0].q0})
+        self.writer, self.video_message = _open_video(env, opts)
+        self.peak = np.zeros(robot.n_joints)
+        self.failures: list[str] = []
+        self.reports: list[StepReport] = []
+        self.fell = ""
+        self.k_phys = 0
+        self.base0 = env.base_height()
+        self.dt = env.physics_dt
+        self.weight = robot.mass * 9.81
+        self.feet = {n for n in robot.contact_names if isinstance(robot.contact_spec(n), FootSpec)}
+        self.grasps = _GraspWatch(
+            {
+                n: np.concatenate([s.force_limit, s.moment_limit])
+                for n in robot.contact_names
+                if isinstance(s := robot.contact_spec(n), GraspSpec)
+            }
+        )
+        self.sole_box = {f: _sole_box(robot, f) for f in self.feet}
+        self.held: dict[str, _Limb] = {}
+        self.pending: dict[str, tuple[int, float, Any, Any]] = {}
+        self.equilibria: dict[tuple, Any] = {}
+        for c in _physical_stance(plan.steps[0].stance(robot), terr).contacts:
+            if c.name in self.grasps.bounds and not env.set_grasp(c.name, True):
+                continue  # reported as missing by the first step
+            self.held[c.name] = _Limb(c, 1.0, 0.0, env.site_position(c.name)[:2], env.site_pose(c.name))
+        self.q, self.v = env.state()
+        self.wall0 = time.perf_counter()
+
+    # ------------------------------------------------------------------ contacts
+    def frame_id(self, name: str) -> int:
+        return self.robot.frame_id(self.robot.contact_spec(name).frame)
+
+    def load_limb(self, name: str, contact, rep_index: int) -> None:
+        """Hold a contact from now on, its load ramping up from 0."""
+        env = self.env
+        limb = _Limb(contact, 0.0, env.time, env.site_position(name)[:2], env.site_pose(name))
+        limb.rate = 1.0 / self.opts.ramp
+        self.held[name] = limb
+        if self.reports[rep_index].contact_made is None:
+            self.reports[rep_index].contact_made = True
+
+    def release(self, name: str) -> None:
+        self.held.pop(name, None)
+        if name in self.grasps.bounds:
+            self.env.set_grasp(name, False)
+
+    def not_made(self, k_step: int, name: str, why: str) -> None:
+        rep = self.reports[k_step]
+        rep.contact_made = False
+        rep.message = f"planned contact not made: {name} {why}"
+        self.failures.append(f"step {k_step}: {rep.message}")
+
+    def check_pending(self) -> None:
+        """Load the pending contacts that touched down or attached; fail those past their deadline."""
+        touching = self.env.foot_contacts()
+        for name, (k_step, deadline, contact, _) in list(self.pending.items()):
+            made = bool(touching.get(name)) if name in self.feet else self.env.set_grasp(name, True)
+            if made:
+                del self.pending[name]
+                self.load_limb(name, contact, k_step)
+            elif self.env.time > deadline:
+                del self.pending[name]
+                limit = self.opts.touchdown
+                why = (
+                    f"placed but not touching within {limit} s"
+                    if name in self.feet
+                    else f"did not attach within {limit} s ({self.env.grasp_refusal.get(name, 'refused')})"
+                )
+                self.not_made(k_step, name, why)
+
+    def _placed(self, name: str, pose: pin.SE3):
+        from natmo.robot.contacts import Stance, make_contact
+
+        return _physical_stance(Stance([make_contact(self.robot, name, pose)]), self.terr).contacts[0]
+
+    # ------------------------------------------------------------------ one Plan step
+    def execute_step(self, idx: int, step, traj: Trajectory) -> bool:
+        """Run one Plan step: enter its stance, execute its motion, realize its contact change.
+
+        Returns:
+            False when the robot fell (or the controller failed): the validation stops.
+        """
+        ch = step.change
+        rep = StepReport(idx, f"{ch.kind} {ch.name}" + (f" ({ch.target})" if ch.target else ""), traj.duration)
+        self.reports.append(rep)
+        stance = _physical_stance(step.stance(self.robot), self.terr)
+        self._enter_stance(idx, stance, rep)
+        self._check_equilibrium(idx, stance, step.path[0], rep)
+        target = None
+        if ch.kind == "add":
+            frame = self.robot.contact_spec(ch.name).frame
+            target = ch.pose if ch.pose is not None else self.robot.frame_placement(step.path[-1], frame)
+        unload = ch.name if ch.kind == "remove" and ch.name in self.held else None
+        if not self.drive(
+            traj, traj.duration, rep, moving=ch.name if ch.kind == "add" else None, unload=unload, target=target
+        ):
+            self.failures.append(self.fell)
+            return False
+        if ch.kind == "remove":
+            self.release(ch.name)
+        else:
+            self._realize(idx, ch, target, rep)
+        return True
+
+    def _enter_stance(self, idx: int, stance, rep: StepReport) -> None:
+        """Hold the stance's contacts (grasps attach now), release those it lacks, report missing ones."""
+        missing = []
+        for c in stance.contacts:
+            if c.name in self.held:
+                self.held[c.name].contact = c
+            elif c.name not in self.pending:
+                if c.name in self.grasps.bounds and self.env.set_grasp(c.name, True):
+                    self.load_limb(c.name, c, idx)
+                else:
+                    missing.append(c.name)
+        for name in [n for n in self.held if n not in stance]:  # held but not in the plan's stance: released
+            self.release(name)
+        if missing:
+            rep.message = f"stance contact(s) not in place at the start: {', '.join(missing)}"
+            self.failures.append(f"step {idx}: {rep.message}")
+
+    def _check_equilibrium(self, idx: int, stance, q, rep: StepReport) -> None:
+        from natmo.robot.balance import Equilibrium
+
+        eq_res = _equilibrium(Equilibrium, self.robot, stance, q, self.equilibria, tuple(sorted(stance.names)))
+        if eq_res is not None and not eq_res.feasible:
+            msg = (
+                f"the stance {list(stance.names)} cannot hold the robot: {eq_res.limiting} (margin {eq_res.margin:.3f})"
+            )
+            rep.message = rep.message or msg
+            self.failures.append(f"step {idx}: {msg}")
+
+    def _realize(self, idx: int, ch, target: pin.SE3, rep: StepReport) -> None:
+        """At the end of an ``add`` step: load the contact if it is in place, or wait for it (pending)."""
+        env, name = self.env, ch.name
+        contact = self._placed(name, target)
+        if name in self.held:
+            self.held[name].contact = contact
+            rep.contact_made = True
+            return
+        gap = float(np.linalg.norm(env.site_position(name) - target.translation))
+        where = ch.target or "its pose"
+        if name in self.feet:
+            if gap > self.opts.foot_tolerance:
+                touching = ", touching" if env.foot_contacts().get(name) else ", not touching"
+                self.not_made(idx, name, f"at {where} (its frame is {gap:.3f} m away{touching})")
+                return
+            made = bool(env.foot_contacts().get(name))
+        else:
+            if gap > self.opts.grasp_tolerance:
+                self.not_made(idx, name, f"at {where} (its frame is {gap:.3f} m from the planned grasp)")
+                return
+            made = env.set_grasp(name, True)
+        if made:
+            self.load_limb(name, contact, idx)
+        else:
+            self.pending[name] = (idx, env.time + self.opts.touchdown, contact, target)
+
+    def settle(self, q) -> None:
+        """Hold the final configuration for ``settle`` seconds."""
+        rep = StepReport(len(self.plan.steps), "settle (hold the last posture)", self.opts.settle)
+        self.reports.append(rep)
+        if not self.drive(Trajectory(self.robot, [0.0], [q]), self.opts.settle, rep, moving=None, unload=None):
+            self.failures.append(self.fell)
+
+    # ------------------------------------------------------------------ the physics loop
+    def drive(self, traj: Trajectory, duration: float, rep: StepReport, *, moving, unload, target=None) -> bool:
+        """Track ``traj`` for ``duration`` seconds, the controller acting every physics step; False on a fall."""
+        ramp = min(self.opts.ramp, 0.5 * duration)
+        ph = _Phase(
+            traj,
+            rep,
+            n=int(math.ceil(duration / self.dt - 1e-9)),
+            ramp=ramp,
+            t_unload=duration - ramp,
+            moving=moving,
+            unload=unload,
+            target=target,
+            moving_fid=[self.frame_id(moving)] if moving is not None and moving not in self.held else [],
+            f0=self.wbc.failures,
+            r0=self.wbc.relaxations,
+        )
+        for i in range(ph.n):
+            if not self._control_step(ph, i):
+                break
+        rep.rms_joint_error = math.sqrt(ph.sq / max(ph.count, 1))
+        rep.qp_failures = rep.feedforward_failures = self.wbc.failures - ph.f0
+        rep.qp_relaxed = self.wbc.relaxations - ph.r0
+        if rep.qp_failures:
+            self.failures.append(
+                f"step {rep.index}: {rep.qp_failures} control steps without a QP solution ({rep.message})"
+            )
+        return not self.fell
+
+    def _update_loads(self, ph: _Phase, t: float) -> None:
+        """Ramp the held contacts' loads; start unloading the contact to remove."""
+        if ph.unload is not None and ph.unload in self.held and t >= ph.t_unload and self.held[ph.unload].rate >= 0:
+            self.held[ph.unload].rate = -1.0 / ph.ramp
+        for limb in self.held.values():
+            if limb.rate:
+                limb.load = min(1.0, max(0.0, limb.load + limb.rate * self.dt))
+                if limb.load in (0.0, 1.0) and limb.rate > 0:
+                    limb.rate = 0.0
+        if ph.moving_fid and ph.moving in self.held:
+            ph.moving_fid = []
+
+    def _pending_targets(self, ph: _Phase) -> list[SwingTarget]:
+        """Swing targets holding the pending limbs at their placements (a placed foot pressed gently down)."""
+        out = []
+        for name, (_, deadline, _, target) in self.pending.items():
+            pose = target.copy()
+            if name in self.feet:
+                pose.translation = pose.translation - [
+                    0.0,
+                    0.0,
+                    min(0.02, 0.05 * (self.env.time - deadline + self.opts.touchdown)),
+                ]
+            out.append(SwingTarget(self.frame_id(name), pose, np.zeros(6), np.zeros(6)))
+            # as before the refactor: the early-touchdown test of this step's moving foot then
+            # compares with the last pending limb's target
+            ph.target = target
+        return out
+
+    def _control_step(self, ph: _Phase, i: int) -> bool:
+        """One physics step: the controller's torques, the step, the measurements; False to stop."""
+        env, rep = self.env, ph.rep
+        ref = ph.traj(ph.traj.t0 + i * self.dt)
+        self._update_loads(ph, i * self.dt)
+        c_ref, vc_ref, ac_ref, swing = self.wbc.reference(ref.q, ref.v, ref.a, ph.moving_fid)
+        swing += self._pending_targets(ph)
+        loads = [ContactLoad(limb.contact, limb.load, limb.pose) for limb in self.held.values()]
+        try:
+            res = self.wbc.compute(self.q, self.v, ref.q, ref.v, ref.a, loads, swing, (c_ref, vc_ref, ac_ref))
+        except Exception as exc:  # a bad state must end the validation with a reason, not a crash
+            self.fell = f"controller error during step {rep.index} at t = {env.time:.2f} s: {exc}"
+            return False
+        if not res.ok and not rep.message:
+            rep.message = f"{res.message} at t = {env.time:.2f} s"
+        env.apply_torques(res.tau)
+        push = self.opts.push
+        if push is not None:
+            on = push.time <= env.time < push.time + push.duration
+            env.apply_base_force(np.asarray(push.impulse, float) / push.duration if on else 0.0)
+        env.step_physics()
+        self.k_phys += 1
+        if self.writer is not None:
+            self.writer.maybe(env, self.k_phys, self.grasps.world)
+        if env.diverged():
+            self.fell = f"fell during step {rep.index} at t = {env.time:.2f} s: {env.fall_reason()}"
+            return False
+        self.q, self.v = env.state()
+        self._track(ph, ref.q, c_ref)
+        if self.pending:
+            self.check_pending()
+        if ph.moving_fid and ph.moving in self.feet and i % 5 == 0 and env.foot_contacts().get(ph.moving):
+            self._early_touchdown(ph)
+        if i % 2 == 0:
+            self.grasps.measure(env, self.q, rep, self.failures)
+        return i % 5 != 0 or self._watch_contacts(rep)
+
+    def _track(self, ph: _Phase, q_ref: np.ndarray, c_ref: np.ndarray) -> None:
+        """Tracking errors, tilt and peak torques of the state just reached."""
+        rep, q = ph.rep, self.q
+        err = q_ref[7:] - q[7:]
+        ph.sq += float(err @ err)
+        ph.count += self.robot.n_joints
+        rep.max_joint_error = max(rep.max_joint_error, float(np.max(np.abs(err))))
+        rep.max_base_error = max(rep.max_base_error, float(np.linalg.norm(q_ref[:3] - q[:3])))
+        rep.max_com_error = max(rep.max_com_error, float(np.linalg.norm(c_ref - self.wbc.data.com[0])))
+        rep.max_tilt_deg = max(rep.max_tilt_deg, math.degrees(self.env.base_tilt()))
+        tau = np.abs(self.env.joint_torques())
+        np.maximum(self.peak, tau, out=self.peak)
+        ratio = tau / self.robot.torque_limit
+        j = int(np.argmax(ratio))
+        if ratio[j] > rep.peak_torque_ratio:
+            rep.peak_torque_ratio, rep.peak_torque_joint = float(ratio[j]), self.robot.joint_names[j]
+            rep.peak_torque = float(tau[j])
+
+    def _early_touchdown(self, ph: _Phase) -> None:
+        """The swinging foot touched the terrain before the step's end: load it once near its placement."""
+        if np.linalg.norm(self.env.site_position(ph.moving) - ph.target.translation) <= self.opts.foot_tolerance:
+            self.load_limb(ph.moving, self._placed(ph.moving, ph.target), ph.rep.index)
+            ph.moving_fid = []
+
+    def _watch_contacts(self, rep: StepReport) -> bool:
+        """Friction, centre-of-pressure and slip of the contacts, and the fall criteria; False on a fall."""
+        env, light = self.env, 0.05 * self.weight
+        rep.friction_ratio = max(rep.friction_ratio, env.friction_ratio(light))
+        rep.friction_margin = 1.0 - rep.friction_ratio
+        for f, (cop, fn) in env.centers_of_pressure().items():
+            limb = self.held.get(f)
+            if limb is not None and limb.load >= 1.0 and limb.rate == 0.0 and fn > light:
+                rep.cop_margin = min(rep.cop_margin, _box_margin(self.sole_box[f], cop))
+        for f, limb in self.held.items():
+            if f in self.feet:
+                slip = float(np.linalg.norm(env.site_position(f)[:2] - limb.anchor))
+                if slip > rep.foot_slip:
+                    rep.foot_slip, rep.slip_foot = slip, f
+        reason = env.fall_reason()
+        if reason:
+            self.fell = f"fell during step {rep.index} at t = {env.time:.2f} s: {reason}"
+            return False
+        return True
+
+    # ------------------------------------------------------------------ the outcome
+    def report(self) -> ValidationReport:
+        """The report; contacts still pending count as not made, a ladder climb must have happened."""
+        wall = time.perf_counter() - self.wall0
+        env, robot, plan, opts = self.env, self.robot, self.plan, self.opts
+        for name, (k_step, _, _, _) in self.pending.items():
+            if not self.fell:
+                self.not_made(k_step, name, f"placed but not in contact within {opts.touchdown} s (the run ended)")
+        rise = env.base_height() - self.base0
+        ladder = self.terr.kind == "ladder"
+        climb = _climb_required(robot, plan) if ladder else 0.0
+        planned_rise = float(plan.steps[-1].path[-1][2] - plan.steps[0].path[0][2])
+        if ladder and climb > 0 and rise < climb - opts.climb_tolerance:
+            self.failures.append(
+                f"the base rose {rise:.3f} m, the plan climbs {climb:.3f} m (tolerance {opts.climb_tolerance} m; "
+                f"the plan's own base rises {planned_rise:.3f} m)"
+            )
+        video_path = self.writer.finish() if self.writer is not None else None
+        video_message = self.video_message
+        if opts.video is not None and video_path is None and not video_message:
+            video_message = "no frames"
+        limits = zip(robot.joint_names, self.peak, robot.torque_limit, strict=True)
+        return ValidationReport(
+            success=not self.failures,
+            failures=self.failures,
+            steps=self.reports,
+            fell=self.fell,
+            simulated_time=env.time,
+            wall_time=wall,
+            base_rise=rise,
+            planned_base_rise=planned_rise,
+            climb_required=climb,
+            peak_torques={j: (float(p), float(lim)) for j, p, lim in limits},
+            final_positions={c: env.site_position(c).tolist() for c in robot.contact_names},
+            controller=f"whole-body QP ({opts.solver}) at {1.0 / self.dt:.0f} Hz, torque actuators",
+            video=video_path,
+            video_message=video_message,
+        )
 
 
 def _equilibrium(cls, robot, stance, q, cache: dict, key):
@@ -803,66 +960,6 @@ def _sole_box(robot, foot: str) -> np.ndarray:
 
 def _box_margin(box: np.ndarray, p: np.ndarray) -> float:
     return float(min(p[0] - box[0], box[1] - p[0], p[1] - box[2], box[3] - p[1]))
-
-
-def _sole_cops(env) -> dict[str, tuple[np.ndarray, float]]:
-    """Foot -> (centre of pressure in the sole frame (x, y) [m], total normal force [N]) from MuJoCo's contacts."""
-    d, m = env.data, env.model
-    acc: dict[str, list] = {}
-    f6 = np.zeros(6)
-    for i in range(d.ncon):
-        c = d.contact[i]
-        g0, g1 = int(c.geom[0]), int(c.geom[1])
-        k = (
-            env._foot_of_geom[g0]
-            if not env._robot_geom[g1]
-            else env._foot_of_geom[g1]
-            if not env._robot_geom[g0]
-            else -1
-        )
-        if k < 0:
-            continue
-        mujoco.mj_contactForce(m, d, i, f6)
-        if f6[0] <= 0:
-            continue
-        s = acc.setdefault(env.feet[k], [np.zeros(3), 0.0])
-        s[0] += f6[0] * c.pos
-        s[1] += f6[0]
-    out = {}
-    for foot, (moment, fn) in acc.items():
-        sid = env._sole_site[foot]
-        p = moment / fn
-        local = d.site_xmat[sid].reshape(3, 3).T @ (p - d.site_xpos[sid])
-        out[foot] = (local[:2], float(fn))
-    return out
-
-
-def _grasp_wrenches(env, wbc, robot, q) -> dict[str, np.ndarray]:
-    """Hand -> wrench its weld exerts on it, at the grasp frame, in grasp-frame axes [N, N m].
-
-    The weld's constraint forces are mapped to generalized forces (``J^T f``, MuJoCo), converted to
-    Pinocchio's convention, and explained as one wrench at the grasp frame (exact: the weld acts on
-    the hand's body only). Uses the controller's kinematics of the current step.
-    """
-    d, m = env.data, env.model
-    out = {}
-    if d.nefc == 0:
-        return out
-    is_eq = d.efc_type[: d.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY
-    for hand, wid in env._weld.items():
-        if not d.eq_active[wid]:
-            continue
-        rows = is_eq & (d.efc_id[: d.nefc] == wid)
-        if not rows.any():
-            continue
-        vec = np.where(rows, d.efc_force[: d.nefc], 0.0)
-        gen = np.zeros(m.nv)
-        mujoco.mj_mulJacTVec(m, d, gen, vec)
-        tau = robot.tau_from_mujoco(q, gen[: robot.nv])
-        fid = robot.frame_id(robot.contact_spec(hand).frame)
-        jac = pin.computeFrameJacobian(robot.model, wbc.ref_data, q, fid, pin.ReferenceFrame.LOCAL)
-        out[hand] = np.linalg.lstsq(jac.T, tau, rcond=None)[0]
-    return out
 
 
 def _physical_stance(stance, terrain):
@@ -892,28 +989,6 @@ def _physical_stance(stance, terrain):
                     break
         out.append(c)
     return Stance(out) if changed else stance
-
-
-def _geom_friction(model: mujoco.MjModel) -> np.ndarray:
-    return model.geom_friction[:, 0].copy()
-
-
-def _friction_ratio(env, friction: np.ndarray, min_force: float = 0.0) -> float:
-    """Largest |f_t| / (mu f_n) over contacts between the robot and the terrain carrying > ``min_force`` [N]."""
-    d, m = env.data, env.model
-    worst = 0.0
-    f6 = np.zeros(6)
-    for i in range(d.ncon):
-        c = d.contact[i]
-        if env._robot_geom[c.geom[0]] == env._robot_geom[c.geom[1]]:
-            continue
-        mujoco.mj_contactForce(m, d, i, f6)
-        fn = f6[0]
-        if fn <= max(min_force, 1e-6):
-            continue
-        mu = c.friction[0] if c.friction[0] > 0 else max(friction[c.geom[0]], friction[c.geom[1]])
-        worst = max(worst, float(math.hypot(f6[1], f6[2]) / (mu * fn)))
-    return worst
 
 
 def _climb_required(robot: Robot, plan: Plan) -> float:

@@ -116,9 +116,8 @@ def test_a_push_makes_a_detected_fall():
     env.reset(seed=0)
     u = env.unwrapped
     zero = np.zeros(env.action_space.shape, np.float32)
-    base = u._base_body
     for k in range(150):
-        u.data.xfrc_applied[base, :3] = [0.0, 600.0, 0.0] if k < 15 else 0.0  # 600 N sideways for 0.3 s
+        u.apply_base_force([0.0, 600.0, 0.0] if k < 15 else 0.0)  # 600 N sideways for 0.3 s
         _, reward, term, _, info = env.step(zero)
         if term:
             break
