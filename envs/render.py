@@ -5,8 +5,8 @@ MuJoCo picks its OpenGL backend from ``MUJOCO_GL`` when it is first imported. Wh
 variable was not set and there is no display, :func:`select_gl_backend` chooses one the first
 time a frame is asked for: it tries EGL (Debian: ``libegl1 libegl-mesa0 libgl1-mesa-dri``) and then
 OSMesa (``libosmesa6``), each in a short probe subprocess (so that a failing backend does not
-leave this process half-initialized), sets ``MUJOCO_GL`` (which Gymnasium's
-``OffScreenViewer`` reads) and re-imports MuJoCo's GL context module with the one that works.
+leave this process half-initialized), and sets ``MUJOCO_GL`` (and ``PYOPENGL_PLATFORM``) to the one
+that works, which Gymnasium's ``OffScreenViewer`` reads when it creates its GL context.
 Without any GL library, asking for a frame raises :class:`RenderError` with a message saying what
 to install; nothing else breaks.
 
@@ -19,14 +19,12 @@ welds' forces in the validation video), and errors as :class:`RenderError`.
 from __future__ import annotations
 
 import functools
-import importlib
 import os
 import subprocess
 import sys
 
 import mujoco
 import numpy as np
-from gymnasium.envs.mujoco.mujoco_rendering import MujocoRenderer
 
 from natmo.errors import NatmoError
 
@@ -41,10 +39,6 @@ _PROBE = (
 
 class RenderError(NatmoError, RuntimeError):
     """No OpenGL backend can render here (or the viewer cannot open a window)."""
-
-
-def _gl_module():
-    return importlib.import_module("mujoco.rendering.classic.gl_context")
 
 
 @functools.lru_cache(maxsize=1)
@@ -72,7 +66,6 @@ def select_gl_backend() -> str:
         if res.returncode == 0:
             os.environ["MUJOCO_GL"] = backend
             os.environ["PYOPENGL_PLATFORM"] = backend
-            importlib.reload(_gl_module())
             return backend
         last = (res.stderr.strip().splitlines() or ["failed"])[-1]
         errors.append(f"{backend}: {last}")
@@ -88,6 +81,15 @@ def rendering_available() -> tuple[bool, str]:
         return True, select_gl_backend()
     except RenderError as exc:
         return False, str(exc)
+
+
+def _gymnasium_renderer(*args, **kwargs):
+    """Gymnasium's ``MujocoRenderer`` (imported on first use: it loads GLFW)."""
+    try:
+        from gymnasium.envs.mujoco.mujoco_rendering import MujocoRenderer
+    except ImportError as exc:
+        raise RenderError(f"cannot import Gymnasium's MuJoCo renderer: {exc}") from exc
+    return MujocoRenderer(*args, **kwargs)
 
 
 def _camera_id(model: mujoco.MjModel, camera: str | int) -> int:
@@ -147,7 +149,7 @@ class OffscreenRenderer:
         flags = {}
         if contact_forces:
             flags = {mujoco.mjtVisFlag.mjVIS_CONTACTFORCE: True, mujoco.mjtVisFlag.mjVIS_CONTACTPOINT: True}
-        self._renderer = MujocoRenderer(
+        self._renderer = _gymnasium_renderer(
             model, data, width=width, height=height, camera_id=cam, max_geom=10000, visual_options=flags
         )
         try:
@@ -187,7 +189,7 @@ class HumanViewer:
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData):
         if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")) and sys.platform.startswith("linux"):
             raise RenderError('render_mode="human" needs a display (DISPLAY is unset); use render_mode="rgb_array"')
-        self._renderer = MujocoRenderer(model, data, camera_id=-1)  # a free camera the mouse moves
+        self._renderer = _gymnasium_renderer(model, data, camera_id=-1)  # a free camera the mouse moves
         try:
             self._renderer._get_viewer("human")
         except Exception as exc:

@@ -9,7 +9,7 @@ import pytest
 from natmo.envs import plans
 from natmo.envs.control import Trajectory
 from natmo.envs.render import rendering_available
-from natmo.envs.validation import validate
+from natmo.envs.validation import ValidateOptions, validate
 
 from natmo.cli import main
 from natmo.errors import ConfigError, LibraryError
@@ -168,3 +168,23 @@ def test_natmo_envs_validate_is_the_function_even_after_its_module_is_imported()
     import natmo.envs.validation  # noqa: F401 -- importing the module must not shadow the function
 
     assert callable(natmo.envs.validate) and natmo.envs.validate is validate
+
+
+def test_options_and_keywords_are_the_same_settings(robot, flat):
+    plan = plans.stand_plan(robot, flat, duration=0.4)
+    by_options = validate(plan, robot=robot, options=ValidateOptions(settle=0.1, ramp=0.1), print_report=False)
+    by_keywords = validate(plan, robot=robot, settle=0.1, ramp=0.1, print_report=False)
+    a, b = by_options.to_dict(), by_keywords.to_dict()
+    for d in (a, b):
+        del d["wall_time"], d["real_time_factor"]
+    assert a == b and by_options.success
+    assert by_options.simulated_time == pytest.approx(0.5, abs=0.003)
+    # keywords override the options
+    longer = validate(plan, robot=robot, options=ValidateOptions(settle=0.3), settle=0.0, print_report=False)
+    assert longer.simulated_time == pytest.approx(0.4, abs=0.003) and len(longer.steps) == len(plan.steps)
+    with pytest.raises(TypeError, match="unexpected keyword argument.*'setle'"):
+        validate(plan, robot=robot, setle=0.1, print_report=False)
+    with pytest.raises(ConfigError, match="options must be a ValidateOptions"):
+        validate(plan, robot=robot, options={"settle": 0.1}, print_report=False)
+    with pytest.raises(ConfigError, match="ramp must be a number > 0"):
+        validate(plan, robot=robot, options=ValidateOptions(ramp=0.0), print_report=False)
