@@ -16,7 +16,15 @@ from __future__ import annotations
 
 import gymnasium
 
-__all__ = ["LadderClimbEnv", "FlatWalkEnv", "HumanoidEnv", "validate", "ValidationReport", "register_envs"]
+__all__ = [
+    "LadderClimbEnv",
+    "FlatWalkEnv",
+    "HumanoidEnv",
+    "validate",
+    "ValidateOptions",
+    "ValidationReport",
+    "register_envs",
+]
 
 ENV_IDS = {
     "LadderClimb-v0": ("natmo.envs.ladder:LadderClimbEnv", 1000),
@@ -39,6 +47,7 @@ _LAZY = {
     "FlatWalkEnv": "natmo.envs.flat",
     "HumanoidEnv": "natmo.envs.base",
     "validate": "natmo.envs.validation",
+    "ValidateOptions": "natmo.envs.validation",
     "ValidationReport": "natmo.envs.validation",
 }
 

@@ -36,6 +36,11 @@ pressure to the sole's edge [m]) and grasp (``1 - max_i |w_i|/bound_i`` of the w
 and the controller's QP failures and relaxations. Robustness probes: ``push`` (an impulse on the
 base at a given time) and ``mass_scale``/``mass_noise`` (the simulated link masses differ from
 the controller's model).
+
+The settings are a :class:`ValidateOptions` (``validate(plan, options=...)``), each field also a
+keyword of :func:`validate`. The validator drives the environment only through its public API
+(:class:`natmo.envs.base.HumanoidEnv`: torques, physics steps, grasp welds, contact queries);
+:class:`_Run` holds one validation's state and executes the Plan step by step.
 """
 
 from __future__ import annotations
