@@ -291,14 +291,7 @@ def optimize_postures(
     Raises:
         ConfigError: No via points, a name not among a via point's coordinates, or non-increasing times.
     """
-    if len(via_points) < 1:
-        raise ConfigError("via_points: at least one via point is needed")
-    times = np.array([vp.time for vp in via_points], dtype=float)
-    if np.any(np.diff(times) <= 0):
-        raise ConfigError("via_points: times must increase strictly")
-    both = set(torque_vars) & set(momentum_vars)
-    if both:
-        raise ConfigError(f"coordinates in both variable sets: {sorted(both)}")
+    times = _via_point_times(via_points, torque_vars, momentum_vars)
     cfg = _Settings(
         list(torque_vars), list(momentum_vars), dict(bounds or {}), max_change, equilibrium, regularization, max_iter
     )
@@ -306,10 +299,8 @@ def optimize_postures(
     opt.q_init = robot.check_q(q_init, "q_init").copy()
     opt.admissible = admissible
     t0 = time.perf_counter()
-    qs, etas, stats, failures = [], [], [], []
-    tau_sq, mom, margin = [], [], []
-    q_prev: np.ndarray | None = None
-    q_start = opt.q_init.copy()
+    qs, etas, stats, failures, tau_sq, mom, margin = [], [], [], [], [], [], []
+    q_prev, q_start = None, opt.q_init.copy()
     offset: dict[str, float] = {}
     for k, vp in enumerate(via_points):
         s = _ViaSolver(opt, vp, q_prev, times[k] - times[k - 1] if k else 1.0, q_start)
@@ -338,6 +329,19 @@ def optimize_postures(
         failures,
         time.perf_counter() - t0,
     )
+
+
+def _via_point_times(via_points: list[ViaPoint], torque_vars, momentum_vars) -> np.ndarray:
+    """The via points' times, checked (at least one, strictly increasing; disjoint variable sets)."""
+    if len(via_points) < 1:
+        raise ConfigError("via_points: at least one via point is needed")
+    times = np.array([vp.time for vp in via_points], dtype=float)
+    if np.any(np.diff(times) <= 0):
+        raise ConfigError("via_points: times must increase strictly")
+    both = set(torque_vars) & set(momentum_vars)
+    if both:
+        raise ConfigError(f"coordinates in both variable sets: {sorted(both)}")
+    return times
 
 
 @dataclass(frozen=True)
