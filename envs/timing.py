@@ -9,7 +9,7 @@ wrenches within :attr:`~natmo.envs.wbc.WBCSettings.grasp_safety` of their bounds
 
 :func:`retime` stretches each infeasible step by the smallest factor of a list that makes it
 feasible (accelerations fall with the square of the factor) and writes the new time stamps into
-the Plan, each step's factor in its ``stats["retime_factor"]`` -- a stored, visible timing, not a
+the Plan, each step's factor in its ``stats.retime_factor`` -- a stored, visible timing, not a
 hidden slow-down. A step that is infeasible even statically keeps the largest factor and is
 reported (``feasible`` False): no timing makes it hold. ``natmo retime PLAN_FILE`` does this on a
 file.
@@ -134,11 +134,11 @@ def retime(plan: Plan, robot: Robot, **kwargs) -> tuple[Plan, list[StepTiming]]:
     """A copy of the Plan whose steps are stretched to feasible timings (see :func:`timing_feasibility`).
 
     Returns:
-        The retimed Plan (each step's ``stats["retime_factor"]`` set) and the per-step verdicts.
+        The retimed Plan (each step's ``stats.retime_factor`` set) and the per-step verdicts.
     """
     verdicts = timing_feasibility(plan, robot, **kwargs)
     steps = [
-        replace(s, times=np.asarray(s.times, float) * v.factor, stats={**s.stats, "retime_factor": v.factor})
+        replace(s, times=np.asarray(s.times, float) * v.factor, stats=replace(s.stats, retime_factor=v.factor))
         for s, v in zip(plan.steps, verdicts, strict=True)
     ]
     return replace(plan, steps=steps), verdicts

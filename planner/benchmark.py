@@ -115,7 +115,7 @@ def write_step_log(plan: Plan, path: Path, *, robot: Robot | None = None) -> Pat
     path = Path(path)
     if path.suffix != ".log":
         path = path / f"natmo_{plan.sampler}_seed{plan.seed}.log"
-    records = plan.stats.get("step_records", [])
+    records = plan.stats.step_records
     src = plan.terrain.get("source", {})
     setup = f"natmo step planning, terrain {src.get('type', '?')} seed {plan.terrain.get('seed')}"
     if robot is not None:
@@ -124,10 +124,10 @@ def write_step_log(plan: Plan, path: Path, *, robot: Robot | None = None) -> Pat
         path,
         experiment=f"natmo_{src.get('type', 'terrain')}",
         planners={f"natmo_{plan.sampler}": records},
-        time_limit=float(plan.stats.get("time_limit", 0.0)),
+        time_limit=float(plan.stats.time_limit),
         seed=int(plan.seed or 0),
         setup=setup,
-        total_time=float(plan.stats.get("time", 0.0)),
+        total_time=float(plan.stats.time),
     )
 
 
@@ -225,7 +225,7 @@ def resolve_step(
         nominal=nominal, rng=np.random.default_rng([seed, problem.index]), time_limit=time_limit,
         base_box=problem.base_box, max_samples=max_samples,
     )  # fmt: skip
-    run = dict(outcome.stats)
+    run = outcome.stats.to_dict()
     run["success"] = outcome.success
     run["step"] = problem.index
     run["still_limbs"] = limb_travel(robot, path, problem.step.change.name)["still_limbs"] if path is not None else None

@@ -67,8 +67,8 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         st = step.stats
         print(
             f"  step {i:3d}  {step.change.kind:6s} {step.change.name:10s} {step.change.target:8s}  "
-            f"samples {st['samples']:5d}  checks {st['validity_checks']:6d}  nodes {st['nodes']:4d}  "
-            f"plan {st['time']:6.2f} s  path {len(step.path):3d} pts {step.duration:5.2f} s  "
+            f"samples {st.samples:5d}  checks {st.validity_checks:6d}  nodes {st.nodes:4d}  "
+            f"plan {st.time:6.2f} s  path {len(step.path):3d} pts {step.duration:5.2f} s  "
             f"[{time.perf_counter() - t0:6.1f} s]",
             flush=True,
         )
@@ -88,7 +88,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     except Exception as exc:
         plan = getattr(exc, "plan", None)
         if plan is not None and plan.steps:
-            plan.stats = {**plan.stats, "success": False, "partial": True, "error": str(exc)}
+            plan.stats = replace(plan.stats, success=False, partial=True, error=str(exc))
             partial = plan.save(out.with_name(f"{out.stem}.partial{out.suffix or '.json'}"))
             print(f"partial plan: the {len(plan.steps)} steps planned before the failure, in {partial}", flush=True)
         if plan is not None and args.log:
@@ -97,9 +97,9 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     plan.save(out)
     s = plan.stats
     print(
-        f"done: {s['steps']} steps ({s['attempted_steps']} attempted), {s['samples']} samples, "
-        f"{s['validity_checks']} validity checks, {s['time']:.1f} s planning, motion {plan.duration:.1f} s; "
-        f"{s['steps_without_primitive']} steps without a primitive; wrote {out}"
+        f"done: {s.steps} steps ({s.attempted_steps} attempted), {s.samples} samples, "
+        f"{s.validity_checks} validity checks, {s.time:.1f} s planning, motion {plan.duration:.1f} s; "
+        f"{s.steps_without_primitive} steps without a primitive; wrote {out}"
     )
     if args.log:
         path = write_step_log(plan, Path(args.log), robot=robot)

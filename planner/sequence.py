@@ -38,7 +38,7 @@ from natmo.errors import ConfigError, InfeasibleError, ProjectionError
 from natmo.robot.contacts import FootContact, Stance, make_contact
 from natmo.robot.coordinates import CoM, CoordinateSet
 from natmo.robot.ik import project
-from natmo.world.plan import ContactChange, Plan, PlanStep
+from natmo.world.plan import ContactChange, Plan, PlanStats, PlanStep
 from natmo.world.prior import StepContext
 from natmo.world.types import GROUND, ChangeKind, TerrainKind, surface_name
 from natmo.world.validity import CollisionChecker, StepValidity, Swing
@@ -157,7 +157,7 @@ def plan_sequence(
         seed: Seed of every random choice (same seed, same plan, unless a time limit cuts a search).
         nominal: Provider of a step's nominal path; called with a :class:`StepContext`; returning
             None uses :func:`~natmo.planner.samplers.interpolated_nominal_path` (the step is
-            counted in ``plan.stats["steps_without_primitive"]``). Default for ``"primitive"`` and
+            counted in ``plan.stats.steps_without_primitive``). Default for ``"primitive"`` and
             ``"fixed"``: :func:`natmo.primitives.provider.library_provider` of ``library``.
         library: A :class:`~natmo.primitives.library.PrimitiveLibrary` or its folder (default: the
             shipped primitives in the cache, ``$NATMO_CACHE/primitives/<robot hash>``, built
@@ -166,7 +166,7 @@ def plan_sequence(
         progress: Called as ``progress(index, step)`` after each planned step.
 
     Returns:
-        The :class:`~natmo.planner.Plan` (``plan.stats["success"]`` is True).
+        The :class:`~natmo.planner.Plan` (``plan.stats.success`` is True).
 
     Raises:
         ConfigError: Unknown sampler, non-positive time limit, or a terrain that is not a Terrain.
@@ -240,21 +240,21 @@ def _library_provider(robot: Robot, library) -> Callable[[StepContext], NominalP
     return library_provider(library, robot=robot)
 
 
-def _plan_stats(search: _Search, ok: bool, elapsed: float, time_limit: float) -> dict[str, Any]:
+def _plan_stats(search: _Search, ok: bool, elapsed: float, time_limit: float) -> PlanStats:
     """The whole Plan's statistics, summed over its steps."""
     steps = search.steps
-    return {
-        "success": bool(ok),
-        "time": elapsed,
-        "steps": len(steps),
-        "attempted_steps": search.attempts,
-        "samples": int(sum(s.stats.get("samples", 0) for s in steps)),
-        "validity_checks": int(sum(s.stats.get("validity_checks", 0) for s in steps)),
-        "step_records": search.records,
-        "steps_without_primitive": sum(1 for st in steps if st.stats.get("nominal") == "interpolated"),
-        "primitives_used": sorted({st.stats["nominal"] for st in steps} - {"interpolated"}),
-        "time_limit": float(time_limit),
-    }
+    return PlanStats(
+        success=bool(ok),
+        time=elapsed,
+        time_limit=float(time_limit),
+        steps=len(steps),
+        attempted_steps=search.attempts,
+        samples=int(sum(s.stats.samples for s in steps)),
+        validity_checks=int(sum(s.stats.validity_checks for s in steps)),
+        steps_without_primitive=sum(1 for st in steps if st.stats.nominal == "interpolated"),
+        primitives_used=sorted({st.stats.nominal for st in steps} - {"interpolated"}),
+        step_records=search.records,
+    )
 
 
 @dataclass(frozen=True)
@@ -591,18 +591,20 @@ def _plan_step(
         keep_nominal=s.options.keep_nominal,
     )  # fmt: skip
     record = {"step": index, "change": f"{change.kind} {change.name} {change.target}", "sampler": s.sampler}
-    record.update(outcome.stats)
+    record.update(outcome.stats.to_dict())
     record["success"] = outcome.success
     record["nominal"] = origin
     s.records.append(record)
     if path is None:
         s.failures.append(f"step {index} ({change.kind} {change.name} {change.target}): {outcome.reason}")
         return None
-    stats = {k: (float(v) if isinstance(v, float) else v) for k, v in outcome.stats.items()}
-    stats["total_time"] = time.perf_counter() - t0
-    stats["validity_checks_total"] = validity.checks
-    stats["nominal"] = origin
-    stats["limb_travel"] = limb_travel(robot, path, limb)
+    stats = replace(
+        outcome.stats,
+        total_time=time.perf_counter() - t0,
+        validity_checks_total=validity.checks,
+        nominal=origin,
+        limb_travel=limb_travel(robot, path, limb),
+    )
     step = PlanStep({n: h.contact.pose.copy() for n, h in contacts.items()}, change, path, times, stats)
     s.steps.append(step)
     if s.progress is not None:

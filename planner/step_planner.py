@@ -38,6 +38,7 @@ from natmo.planner.constraint import StanceSpace
 from natmo.planner.samplers import NominalPath, PriorSampler, Sampler, UniformSampler, adapt_nominal_path
 
 from natmo.robot.configuration import q_from_x, x_from_q
+from natmo.world.plan import StepStats
 
 if TYPE_CHECKING:
     from natmo.robot.contacts import Stance
@@ -65,13 +66,13 @@ class StepOutcome:
     Attributes:
         success: A path was found.
         waypoints: Ambient vectors of the path, ``(N, n)`` (empty on failure).
-        stats: ``time`` [s], ``samples``, ``validity_checks``, ``nodes``, ``projections_failed``...
+        stats: What the planner measured (:class:`~natmo.world.plan.StepStats`).
         reason: Why it failed (``""`` on success).
     """
 
     success: bool
     waypoints: np.ndarray
-    stats: dict = field(default_factory=dict)
+    stats: StepStats = field(default_factory=lambda: StepStats())
     reason: str = ""
 
 
@@ -277,27 +278,37 @@ def solve_step(
             waypoints = _with_ends(adapt_nominal_path(nominal, space), q_start, q_goal)
             outcome = check_fixed_path(space, validity, waypoints)
             if sampler != "fixed" and not outcome.success:  # the prior: sample around the path
-                checks, rejected = outcome.stats["validity_checks"], outcome.reason
+                checks, rejected = outcome.stats.validity_checks, outcome.reason
                 outcome = run_planner(
                     space, validity, q_start, q_goal, PriorSampler(waypoints, space.low, space.high), rng=rng,
                     time_limit=time_limit, max_samples=max_samples,
                 )  # fmt: skip
-                outcome.stats["validity_checks"] += checks
-                outcome.stats["nominal_as_is"] = False
-                outcome.stats["nominal_rejected"] = rejected
+                outcome.stats.validity_checks += checks
+                outcome.stats.nominal_as_is = False
+                outcome.stats.nominal_rejected = rejected
             else:
-                outcome.stats["nominal_as_is"] = outcome.success
+                outcome.stats.nominal_as_is = outcome.success
         if not outcome.success:
             return outcome, None, None
         pts = outcome.waypoints
-        if sampler == "uniform" or not (keep_nominal and outcome.stats.get("nominal_as_is", False)):
+        if sampler == "uniform" or not (keep_nominal and outcome.stats.nominal_as_is):
             pts = shortcut(space, pts, rng=rng, attempts=shortcut_attempts)
         pts = densify(space, validity, pts)
         path = np.array([q_from_x(x) for x in pts])
         path[0], path[-1] = q_start, q_goal
+        if sampler != "uniform":
+            outcome.stats.nominal_distance = nominal_distance(path, waypoints)
         return outcome, path, time_parameterize(robot, path)
     finally:
         space.clear()
+
+
+def nominal_distance(path: np.ndarray, nominal: np.ndarray) -> float:
+    """RMS joint-space distance [rad] of a path ``(N, nq)`` from a nominal path of ambient vectors:
+    each point's distance to the nearest nominal waypoint's joints."""
+    joints = np.asarray(nominal)[:, 6:]
+    d = np.linalg.norm(np.asarray(path)[:, None, 7:] - joints[None, :, :], axis=2).min(axis=1)
+    return float(np.sqrt(np.mean(d**2)))
 
 
 def _with_ends(waypoints: np.ndarray, q_start, q_goal) -> np.ndarray:
@@ -321,22 +332,20 @@ def run_planner(
     _set_validity(space, validity)
     checks0 = validity.checks
     if np.linalg.norm(x_from_q(q_goal) - x_from_q(q_start)) < 1e-9:  # nothing to plan
-        stats = {"samples": 0, "projections_failed": 0, "iterations": 0, "nodes": 1, "time": 0.0}
-        stats["validity_checks"] = 0
-        return StepOutcome(True, np.array([x_from_q(q_start), x_from_q(q_goal)]), stats)
+        return StepOutcome(True, np.array([x_from_q(q_start), x_from_q(q_goal)]), StepStats(nodes=1))
     planner = SampledRRTConnect(space, sampler, rng, max_samples=max_samples)
     deadline = time.perf_counter() + float(time_limit)
     path = planner.plan(x_from_q(q_start), x_from_q(q_goal), lambda: time.perf_counter() > deadline)
-    stats = dict(planner.stats)
-    stats["validity_checks"] = validity.checks - checks0
-    stats["sampler_spread"] = float(np.mean(getattr(sampler, "sigma", np.array([math.nan]))))
+    stats = StepStats(
+        **planner.stats,
+        validity_checks=validity.checks - checks0,
+        sampler_spread=float(np.mean(getattr(sampler, "sigma", np.array([math.nan])))),
+    )
     ok = path is not None
     out = StepOutcome(ok, path if ok else np.empty((0, space.robot.nv)), stats)
     if not ok:
-        why = "sample budget" if max_samples is not None and stats["samples"] >= max_samples else "time limit"
-        out.reason = (
-            f"no path within the {why} ({stats['samples']} samples, {stats['nodes']} nodes, {stats['time']:.1f} s)"
-        )
+        why = "sample budget" if max_samples is not None and stats.samples >= max_samples else "time limit"
+        out.reason = f"no path within the {why} ({stats.samples} samples, {stats.nodes} nodes, {stats.time:.1f} s)"
     return out
 
 
@@ -356,13 +365,7 @@ def check_fixed_path(space: StanceSpace, validity: StepValidity, waypoints: np.n
             why = _motion_failure(space, validity, waypoints[i - 1], waypoints[i])
             reason = f"motion from waypoint {i - 1} to {i} invalid ({why})"
             break
-    stats = {
-        "time": time.perf_counter() - t0,
-        "samples": 0,
-        "nodes": len(waypoints),
-        "validity_checks": validity.checks - checks0,
-        "projections_failed": 0,
-    }
+    stats = StepStats(time=time.perf_counter() - t0, nodes=len(waypoints), validity_checks=validity.checks - checks0)
     ok = not reason
     return StepOutcome(ok, waypoints if ok else np.empty((0, space.robot.nv)), stats, reason)
 

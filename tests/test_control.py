@@ -163,11 +163,11 @@ def test_a_plan_too_fast_for_the_controller_completes_once_retimed(robot, flat, 
     assert not validate(fast, robot=robot, print_report=False).success
     slow, verdicts = retime(fast, robot)
     assert all(v.feasible and v.factor > 1 for v in verdicts)
-    assert [s.stats["retime_factor"] for s in slow.steps] == [v.factor for v in verdicts]  # stored in the Plan
+    assert [s.stats.retime_factor for s in slow.steps] == [v.factor for v in verdicts]  # stored in the Plan
     assert slow.duration == pytest.approx(sum(v.duration for v in verdicts))
     assert validate(slow, robot=robot, print_report=False).success
     from natmo.cli import main
 
     path = fast.save(tmp_path / "fast.json")
     assert main(["retime", str(path), "--out", str(tmp_path / "slow.json")]) == 0
-    assert Plan.load(tmp_path / "slow.json").steps[0].stats["retime_factor"] == verdicts[0].factor
+    assert Plan.load(tmp_path / "slow.json").steps[0].stats.retime_factor == verdicts[0].factor

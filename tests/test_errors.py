@@ -196,7 +196,7 @@ def test_partial_plan_written_as_such(capsys, tmp_path, monkeypatch, robot):
 
     def fails_after_steps(terrain, **kwargs):
         err = InfeasibleError("no contact sequence found (test)")
-        err.plan = Plan(done.robot_hash, terrain.to_dict(), done.steps[:1], "uniform", 0, {})
+        err.plan = Plan(done.robot_hash, terrain.to_dict(), done.steps[:1], "uniform", 0)
         raise err
 
     monkeypatch.setattr(natmo.planner, "plan_sequence", fails_after_steps)
@@ -205,7 +205,7 @@ def test_partial_plan_written_as_such(capsys, tmp_path, monkeypatch, robot):
     assert rc == 2 and "InfeasibleError" not in err and "no contact sequence" in err
     assert not out.exists()
     partial = Plan.load(tmp_path / "p.partial.json", robot=robot)
-    assert len(partial.steps) == 1 and partial.stats["partial"] is True and partial.stats["success"] is False
+    assert len(partial.steps) == 1 and partial.stats.partial is True and partial.stats.success is False
 
 
 # -- values accepted silently ------------------------------------------------------------------------

@@ -158,7 +158,7 @@ def test_prior_spread_grows_with_failures():
 # ---------------------------------------------------------------------------- plans
 def test_flat_walk_primitive_valid_and_reproducible(robot, flat_plan):
     plan = flat_plan
-    assert plan.stats["success"] and plan.sampler == "primitive"
+    assert plan.stats.success and plan.sampler == "primitive"
     feet = {}
     for step in plan.steps:
         if step.change.kind == "add":
@@ -177,15 +177,15 @@ def test_flat_walk_primitive_valid_and_reproducible(robot, flat_plan):
 @pytest.mark.parametrize("sampler", ["uniform", "fixed"])
 def test_flat_walk_other_samplers(robot, sampler):
     plan = plan_sequence(load_terrain("flat"), robot=robot, sampler=sampler, time_limit=10.0, seed=2)
-    assert plan.sampler == sampler and plan.stats["success"]
+    assert plan.sampler == sampler and plan.stats.success
     assert verify_plan(plan, robot) == []
     if sampler == "fixed":
-        assert plan.stats["samples"] == 0
+        assert plan.stats.samples == 0
 
 
 def test_ladder_primitive_valid(robot, ladder_plan):
     plan = ladder_plan
-    assert plan.stats["success"]
+    assert plan.stats.success
     last = {}
     for step in plan.steps:
         if step.change.kind == "add":
@@ -225,7 +225,7 @@ def test_plan_save_load_and_benchmark_log(robot, ladder_plan, tmp_path):
     with sqlite3.connect(db) as c:
         n = c.execute("SELECT COUNT(*) FROM runs").fetchone()[0]
         name = c.execute("SELECT name FROM plannerConfigs").fetchone()[0]
-    assert n == len(ladder_plan.stats["step_records"]) and name == "natmo_primitive"
+    assert n == len(ladder_plan.stats.step_records) and name == "natmo_primitive"
 
 
 def test_cli_plan(tmp_path, capsys):
@@ -293,7 +293,7 @@ def test_nominal_provider_is_adapted(robot):
         )
 
     plan = plan_sequence(_ladder(), robot=robot, sampler="primitive", time_limit=5.0, seed=3, nominal=provider)
-    assert calls and all(s.stats["nominal"] == "primitive" for s in plan.steps)
+    assert calls and all(s.stats.nominal == "primitive" for s in plan.steps)
     assert verify_plan(plan, robot) == []
 
 

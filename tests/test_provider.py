@@ -112,12 +112,12 @@ def test_one_rung_climb_planned_with_the_library_prior_within_a_sample_budget(ro
     options = PlannerOptions(max_samples=1500)
     kw = dict(robot=robot, time_limit=600.0, total_time=3000.0, seed=3, options=options)
     plan = plan_sequence(terrain, sampler="primitive", library=library, **kw)
-    assert plan.stats["success"]
-    used = set(plan.stats["primitives_used"])
+    assert plan.stats.success
+    used = set(plan.stats.primitives_used)
     assert {"ladder_right_hand_grasp", "ladder_right_foot_onto"} <= used
-    assert plan.stats["steps_without_primitive"] < plan.stats["steps"]
+    assert plan.stats.steps_without_primitive < plan.stats.steps
     again = plan_sequence(terrain, sampler="primitive", library=library, **kw)
-    assert again.stats["samples"] == plan.stats["samples"]  # the sample budget binds, not the clock
+    assert again.stats.samples == plan.stats.samples  # the sample budget binds, not the clock
     assert [len(s.path) for s in again.steps] == [len(s.path) for s in plan.steps]
 
 
@@ -133,5 +133,5 @@ def test_interpolated_sampler_never_uses_the_library(robot, library):
     plan = plan_sequence(
         terrain, robot=robot, sampler="interpolated", seed=0, nominal=spy, time_limit=600.0, total_time=3000.0
     )  # the sample budget binds, not the clock
-    assert plan.stats["success"] and not calls
-    assert plan.stats["steps_without_primitive"] == plan.stats["steps"]
+    assert plan.stats.success and not calls
+    assert plan.stats.steps_without_primitive == plan.stats.steps

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from natmo.errors import ConfigError, LibraryError
-from natmo.world.plan import ContactChange, Plan, PlanStep
+from natmo.world.plan import ContactChange, Plan, PlanStats, PlanStep, StepStats
 from natmo.world.terrain import load_terrain, terrain_from_dict
 
 
@@ -72,10 +72,10 @@ def _plan(robot, q_half):
         ContactChange("add", "right_foot", pose, "ground"),
         path,
         np.array([0.0, 0.5]),
-        {"samples": 3},
+        StepStats(samples=3, limb_travel={"left_leg": 0.5}),
     )
     terrain = load_terrain("ladder", seed=1)
-    return Plan(robot.model_hash, terrain.to_dict(), [step], "uniform", 1, {"time": 0.1}), terrain
+    return Plan(robot.model_hash, terrain.to_dict(), [step], "uniform", 1, PlanStats(time=0.1, samples=3)), terrain
 
 
 def test_plan_round_trips_and_refuses_other_robots_terrains_and_corruption(tmp_path, robot, q_half):
@@ -125,3 +125,16 @@ def test_kinds_are_enums_that_keep_their_strings(tmp_path, robot, q_half):
         Plan.load(tmp_path / "jump.json")
     with pytest.raises(ConfigError, match="terrain: no surface 'rung 99'"):
         terrain.surface_friction("rung 99")
+
+
+def test_statistics_are_typed_and_round_trip(tmp_path, robot, q_half):
+    plan, _ = _plan(robot, q_half)
+    back = Plan.load(plan.save(tmp_path / "p.json"))
+    assert back.stats == plan.stats
+    assert json.dumps(back.steps[0].stats.to_dict()) == json.dumps(plan.steps[0].stats.to_dict())  # NaN != NaN
+    assert back.steps[0].stats.samples == 3 and np.isnan(back.steps[0].stats.nominal_distance)
+    doc = json.loads((tmp_path / "p.json").read_text())
+    doc["steps"][0]["stats"]["sampels"] = 3  # a misspelt statistic is refused, not carried along
+    (tmp_path / "typo.json").write_text(json.dumps(doc))
+    with pytest.raises(LibraryError, match="unknown step statistics \\['sampels'\\]"):
+        Plan.load(tmp_path / "typo.json")

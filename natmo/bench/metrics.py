@@ -97,8 +97,8 @@ def plan_metrics(plan: Plan, robot: Robot, *, solver: str = "daqp") -> dict[str,
         ok = np.isfinite(tau_sq)
         if ok.sum() >= 2:
             torque_integral += float(np.trapezoid(tau_sq[ok], times[ok]))
-        if "nominal_distance" in step.stats:
-            nominal.append(float(step.stats["nominal_distance"]))
+        if np.isfinite(step.stats.nominal_distance):
+            nominal.append(float(step.stats.nominal_distance))
     peak, mean = angular_momentum_stats(np.reshape(momenta, (-1, 3)), np.concatenate(weights) if weights else 1.0)
     return {
         **travel,

@@ -100,12 +100,12 @@ def run_task(task: dict[str, Any]) -> dict[str, Any]:
 
 def _record_plan(row: dict[str, Any], plan, robot) -> None:
     """The planning figures and motion-quality metrics of a planned run, into its row."""
-    row["success"] = bool(plan.stats.get("success", True))
-    for key in ("samples", "validity_checks"):
-        row[key] = plan.stats.get(key, sum(s.stats.get(key, 0) for s in plan.steps))
-    row["nodes"] = sum(s.stats.get("nodes", 0) for s in plan.steps)
+    row["success"] = bool(plan.stats.success)
+    row["samples"] = plan.stats.samples
+    row["validity_checks"] = plan.stats.validity_checks
+    row["nodes"] = sum(s.stats.nodes for s in plan.steps)
     row["steps"] = len(plan.steps)
-    row["steps_without_primitive"] = int(plan.stats.get("steps_without_primitive", 0))
+    row["steps_without_primitive"] = int(plan.stats.steps_without_primitive)
     row.update(plan_metrics(plan, robot))
 
 

@@ -16,7 +16,8 @@ checks on Plan objects.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+import math
+from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -32,7 +33,16 @@ if TYPE_CHECKING:
     from natmo.robot.model import Robot
     from natmo.world.terrain import Terrain
 
-__all__ = ["ContactChange", "PlanStep", "Plan", "PLAN_FORMAT", "PLAN_VERSION", "plan_problems"]
+__all__ = [
+    "ContactChange",
+    "PlanStep",
+    "Plan",
+    "StepStats",
+    "PlanStats",
+    "PLAN_FORMAT",
+    "PLAN_VERSION",
+    "plan_problems",
+]
 
 PLAN_FORMAT = "natmo-plan"
 PLAN_VERSION = 1
@@ -70,6 +80,99 @@ class ContactChange:
 
 
 @dataclass
+class StepStats:
+    """What the planner measured on one step (stored with the step in the Plan file).
+
+    Attributes:
+        time: Planning time of the step's motion [s]; total_time: with the nominal path, the
+            shortcut and the time stamps [s].
+        samples: Samples drawn; nodes: tree nodes (or a checked path's waypoints); iterations:
+            RRT-Connect iterations; projections_failed: samples that did not project on the stance.
+        validity_checks: Validity checks of this step's planning; validity_checks_total: of the
+            whole search so far.
+        sampler_spread: Mean spread of the prior's Gaussians at the end [ambient units] (NaN: uniform).
+        nominal: The nominal path's origin: a primitive's name, ``"interpolated"`` or ``""`` (none).
+        nominal_as_is: The nominal path was valid as it is (0 samples).
+        nominal_rejected: Why the nominal path was not valid as it is.
+        nominal_distance: RMS joint-space distance of the path from the adapted nominal path [rad]
+            (NaN: not measured).
+        limb_travel: Joint travel per limb group [rad] (:func:`natmo.planner.sequence.limb_travel`).
+        retime_factor: How much the step's time stamps were stretched (``natmo retime``; 1: not).
+    """
+
+    time: float = 0.0
+    total_time: float = 0.0
+    samples: int = 0
+    nodes: int = 0
+    iterations: int = 0
+    projections_failed: int = 0
+    validity_checks: int = 0
+    validity_checks_total: int = 0
+    sampler_spread: float = math.nan
+    nominal: str = ""
+    nominal_as_is: bool = False
+    nominal_rejected: str = ""
+    nominal_distance: float = math.nan
+    limb_travel: dict[str, Any] = field(default_factory=dict)
+    retime_factor: float = 1.0
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> StepStats:
+        """From a Plan file's mapping (an unknown key is refused: ValueError)."""
+        return _typed(cls, d, "step statistics")
+
+
+@dataclass
+class PlanStats:
+    """Whole-Plan statistics of :func:`natmo.planner.plan_sequence` (stored in the Plan file).
+
+    Attributes:
+        success: The search reached the goal (False for a partial Plan).
+        time: Planning time of the whole search [s]; time_limit: the per-step limit it ran with [s].
+        steps: Steps in the Plan; attempted_steps: steps planned, backtracked ones included.
+        samples, validity_checks: Sums over the Plan's steps.
+        steps_without_primitive: Steps planned around the interpolated stand-in.
+        primitives_used: Names of the primitives whose paths the Plan's steps used.
+        step_records: One mapping per attempted step (its statistics, success, nominal origin),
+            for the OMPL benchmark log.
+        partial: The Plan holds the steps planned before a failure; error: that failure.
+    """
+
+    success: bool = True
+    time: float = 0.0
+    time_limit: float = 0.0
+    steps: int = 0
+    attempted_steps: int = 0
+    samples: int = 0
+    validity_checks: int = 0
+    steps_without_primitive: int = 0
+    primitives_used: list[str] = field(default_factory=list)
+    step_records: list[dict[str, Any]] = field(default_factory=list)
+    partial: bool = False
+    error: str = ""
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> PlanStats:
+        """From a Plan file's mapping (an unknown key is refused: ValueError)."""
+        return _typed(cls, d, "plan statistics")
+
+
+def _typed(cls, d: dict[str, Any], what: str):
+    if not isinstance(d, dict):
+        raise ValueError(f"{what} must be a mapping, got {type(d).__name__}")
+    unknown = sorted(set(d) - {f.name for f in fields(cls)})
+    if unknown:
+        raise ValueError(f"unknown {what} {unknown}")
+    return cls(**{k: (math.nan if v is None and isinstance(getattr(cls(), k), float) else v) for k, v in d.items()})
+
+
+@dataclass
 class PlanStep:
     """One step: a motion within a fixed stance, ending with one contact change.
 
@@ -78,14 +181,14 @@ class PlanStep:
         change: The contact change at the end of the step.
         path: Joint trajectory, shape ``(N, nq)`` (Pinocchio q).
         times: Time stamps of ``path`` [s], shape ``(N,)``, increasing from 0.
-        stats: Planner statistics (``time``, ``samples``, ``validity_checks``, ``nodes``...).
+        stats: What the planner measured (:class:`StepStats`).
     """
 
     contacts: dict[str, pin.SE3]
     change: ContactChange
     path: np.ndarray
     times: np.ndarray
-    stats: dict[str, Any] = field(default_factory=dict)
+    stats: StepStats = field(default_factory=lambda: StepStats())
 
     def stance(self, robot: Robot, terrain: Terrain | None = None) -> Stance:
         """The step's stance as a :class:`~natmo.robot.Stance`; with ``terrain``, each foot has the
@@ -115,7 +218,7 @@ class Plan:
         steps: The steps, in order.
         sampler: Name of the sampler used (``primitive``, ``uniform``, ``fixed``...).
         seed: The planner's seed.
-        stats: Whole-plan statistics.
+        stats: Whole-plan statistics (:class:`PlanStats`).
     """
 
     robot_hash: str
@@ -123,7 +226,7 @@ class Plan:
     steps: list[PlanStep]
     sampler: str = ""
     seed: int | None = None
-    stats: dict[str, Any] = field(default_factory=dict)
+    stats: PlanStats = field(default_factory=lambda: PlanStats())
 
     @property
     def terrain_fingerprint(self) -> str:
@@ -148,7 +251,7 @@ class Plan:
             "terrain_fingerprint": self.terrain_fingerprint,
             "sampler": self.sampler,
             "seed": self.seed,
-            "stats": self.stats,
+            "stats": self.stats.to_dict(),
             "steps": [
                 {
                     "contacts": {n: _se3_to_list(m) for n, m in s.contacts.items()},
@@ -160,7 +263,7 @@ class Plan:
                     },
                     "path": np.asarray(s.path),
                     "times": np.asarray(s.times),
-                    "stats": s.stats,
+                    "stats": s.stats.to_dict(),
                 }
                 for s in self.steps
             ],
@@ -196,13 +299,12 @@ class Plan:
                     ),
                     path=np.asarray(s["path"], dtype=float),
                     times=np.asarray(s["times"], dtype=float),
-                    stats=s.get("stats", {}),
+                    stats=StepStats.from_dict(s.get("stats", {})),
                 )
                 for s in doc["steps"]
             ]
-            plan = cls(
-                doc["robot_hash"], doc["terrain"], steps, doc.get("sampler", ""), doc.get("seed"), doc.get("stats", {})
-            )
+            stats = PlanStats.from_dict(doc.get("stats", {}))
+            plan = cls(doc["robot_hash"], doc["terrain"], steps, doc.get("sampler", ""), doc.get("seed"), stats)
         except (ConfigError, KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
             raise LibraryError(f"{path}: malformed plan ({type(exc).__name__}: {exc})") from None
         problems = plan_problems(plan, robot)
