@@ -19,6 +19,7 @@ import numpy as np
 import pinocchio as pin
 
 from natmo.robot import ContactDynamics, Equilibrium, Robot, Stance, project
+from natmo.robot.roles import resolve_roles
 
 
 def per_call_us(fn, n: int) -> float:
@@ -52,7 +53,7 @@ def main() -> None:
 
     rows.append(("forward kinematics + all joint Jacobians", per_call_us(fk_all, args.n)))
     arms_up = q.copy()
-    arms_up[7 + robot.joint_indices(["RARM_JOINT0", "LARM_JOINT0"])] = -2.5
+    arms_up[7 + robot.joint_indices(resolve_roles(robot, ["right_shoulder_pitch", "left_shoulder_pitch"]))] = -2.5
     stances = {
         "2 feet": (q, Stance.from_configuration(robot, q, ["left_foot", "right_foot"])),
         "2 feet + 2 hands": (

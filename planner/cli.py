@@ -25,6 +25,7 @@ def register(subparsers) -> None:
     """Add the ``plan`` subcommand to the ``natmo`` command."""
     p = subparsers.add_parser("plan", help="plan a contact sequence (ladder climb or flat walk) and write the Plan")
     p.add_argument("--terrain", default="ladder", help="terrain YAML file or shipped name (default: ladder)")
+    p.add_argument("--robot", default="hrp2", help="shipped robot name or robot YAML path (default: hrp2)")
     p.add_argument("--seed", type=int, default=0, help="seed of the terrain's uneven rungs and of the planner")
     p.add_argument(
         "--prior",
@@ -75,11 +76,12 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         src["goal"] = {**src.get("goal", {}), "climb_rungs": args.climb}
         terrain = terrain_from_dict({**terrain.to_dict(), "source": src})
     out = checks.writable_file("--out", args.out or f"plan-{terrain.kind}-{seed}.json")
-    robot = Robot.load("hrp2")
+    robot = Robot.load(args.robot)
     options = replace(PlannerOptions(), max_samples=args.max_samples)
     t0 = time.perf_counter()
     print(
-        f"planning on {terrain.kind} terrain {args.terrain!r} (seed {seed}, fingerprint {terrain.fingerprint}) "
+        f"planning for robot {robot.config.name!r} on {terrain.kind} terrain {args.terrain!r} "
+        f"(seed {seed}, fingerprint {terrain.fingerprint}) "
         f"with sampler {args.prior!r}, {args.time_limit:g} s per step",
         flush=True,
     )

@@ -38,6 +38,7 @@ from natmo.errors import ConfigError, InfeasibleError, ProjectionError
 from natmo.robot.contacts import FootContact, Stance, make_contact
 from natmo.robot.coordinates import CoM, CoordinateSet
 from natmo.robot.ik import project
+from natmo.robot.roles import joint_body_frame, role_joint, side_of
 from natmo.world.plan import ContactChange, Plan, PlanStep
 from natmo.world.prior import StepContext
 from natmo.world.validity import GROUND, CollisionChecker, StepValidity, Swing, surface_name
@@ -133,7 +134,7 @@ class _Search:
 def plan_sequence(
     terrain: Terrain,
     *,
-    robot: Robot | None = None,
+    robot: Robot | str | Path | None = None,
     sampler: str = "primitive",
     time_limit: float = 10.0,
     total_time: float | None = None,
@@ -147,7 +148,8 @@ def plan_sequence(
 
     Args:
         terrain: Flat ground or a ladder (:func:`natmo.planner.load_terrain`).
-        robot: The robot (default: ``Robot.load("hrp2")``); it starts in ``half_sitting`` at the origin.
+        robot: The robot, or a shipped robot's name or a robot YAML path (default: the shipped
+            ``hrp2``); it starts in ``half_sitting`` at the origin.
         sampler: ``"primitive"`` (the prior around the optimized primitives' adapted paths),
             ``"interpolated"`` (the same prior around the interpolated stand-in path),
             ``"uniform"`` (baseline) or ``"fixed"`` (the primitives' adapted paths as they are).
@@ -188,7 +190,7 @@ def plan_sequence(
         existing_dir("library", library)
     if not isinstance(terrain, Terrain):
         raise ConfigError(f"terrain: expected a Terrain (natmo.planner.load_terrain), got {type(terrain).__name__}")
-    robot = Robot.load("hrp2") if robot is None else robot
+    robot = robot if isinstance(robot, Robot) else Robot.load("hrp2" if robot is None else robot)
     options = PlannerOptions() if options is None else options
     if nominal is None and sampler in ("primitive", "fixed"):
         from natmo.primitives.library import PrimitiveLibrary, shipped_library
@@ -336,7 +338,8 @@ def _hand_target(s: _Search, hand: str, rung, q: np.ndarray) -> Target:
     robot = s.robot
     y = s.options.hand_y if hand == "left_hand" else -s.options.hand_y
     pos = rung.center + np.array([0.0, y, 0.0])
-    shoulder = robot.frame_placement(q, "LARM_JOINT0_link" if hand == "left_hand" else "RARM_JOINT0_link").translation
+    joint = role_joint(robot, f"{side_of(hand)}_shoulder_pitch")
+    shoulder = robot.frame_placement(q, joint_body_frame(robot, joint)).translation
     d = pos - shoulder
     phi = math.atan2(d[2], max(d[0], 1e-3))
     beta = -(math.pi / 2 + phi)

@@ -33,7 +33,7 @@ Every via point uses the 3-contact stance of the three holding limbs (the free l
 coordinate of that mode, prescribed on the rung at the first and last via points, where the
 schedule holds all four contacts). The other prescribed coordinates (``com_y``, body roll and yaw,
 waist yaw, head, grippers) blend from the start stance's posture to the end stance's. Optimized per
-via point, as in the paper: ``L^T L`` over ``(com_x, com_z, body_pitch, CHEST_JOINT1)`` subject to
+via point, as in the paper: ``L^T L`` over ``(com_x, com_z, body_pitch, waist_pitch)`` subject to
 static equilibrium with friction at every contact (:class:`natmo.robot.Equilibrium` margin >= 0:
 friction pyramids, grasp wrench bounds, torque limits). A free hand that is not the moving limb
 is described by its arm's joints, so it keeps its posture relative to the body.
@@ -50,6 +50,7 @@ from natmo.primitives.posture import PostureResult, ViaPoint, optimize_postures
 from natmo.errors import ConfigError, InfeasibleError, ProjectionError
 from natmo.robot import CoM, CoordinateSet, Equilibrium, Robot, Stance, coordinates_for, make_contact, project
 from natmo.robot.coordinates import Joints
+from natmo.robot.roles import resolve_roles, role_joint, side_of
 
 __all__ = [
     "ClimbingParams",
@@ -69,7 +70,7 @@ __all__ = [
 
 CLIMB_ORDER = ("left_hand", "right_hand", "left_foot", "right_foot")
 GROUND = -1
-DEFAULT_CLIMB_VARS = ("com_x", "com_z", "body_pitch", "CHEST_JOINT1")
+DEFAULT_CLIMB_VARS = ("com_x", "com_z", "body_pitch", "waist_pitch")  # joints by role (natmo.robot.roles)
 DEFAULT_CLIMB_BOUNDS = {"com_x": (-0.1, 0.1), "com_z": (-0.1, 0.1), "body_pitch": (-0.3, 0.3)}
 FEET = ("left_foot", "right_foot")
 # Projection seeds of a limb reaching its new contact: the leg's hip pitch/knee lifted, the arm raised forward [rad].
@@ -232,9 +233,9 @@ def _initial_guess(robot: Robot, stance: Stance, back: float = 0.05) -> np.ndarr
     if feet:
         shift = np.mean(feet, axis=0) - ref
         q[:3] += shift - np.array([back, 0.0, 0.0]) * (shift[2] > 0.05)
-    for hand, joint in (("right_hand", "RARM_JOINT0"), ("left_hand", "LARM_JOINT0")):
+    for hand in ("right_hand", "left_hand"):
         if hand in stance:
-            q[7 + robot.joint_index(joint)] = np.radians(-80.0)
+            q[7 + robot.joint_index(role_joint(robot, f"{side_of(hand)}_shoulder_pitch"))] = np.radians(-80.0)
     return q
 
 
@@ -453,9 +454,9 @@ def _optimize_move(
         robot,
         vps,
         q_init=q0,
-        momentum_vars=params.momentum_vars,
-        torque_vars=params.torque_vars,
-        bounds={n: (lo, hi) for n, lo, hi in params.bounds},
+        momentum_vars=resolve_roles(robot, params.momentum_vars),
+        torque_vars=resolve_roles(robot, params.torque_vars),
+        bounds={resolve_roles(robot, [n])[0]: (lo, hi) for n, lo, hi in params.bounds},
         equilibrium=True,
         regularization=params.regularization,
         max_change=params.max_change,

@@ -31,20 +31,22 @@ from natmo.robot import (
     coordinates_for,
     project,
 )
+from natmo.robot.roles import resolve_roles, role_joint
 
 __all__ = ["ReachingMetrics", "reaching_problem", "reaching_metrics", "compare_reaching", "DEFAULT_TARGET"]
 
 #: Right-hand target [m] relative to its half-sitting position: far forward and up.
 DEFAULT_TARGET = (0.40, -0.10, 0.35)
 
-_ETA2 = ("com_z", "body_roll", "body_pitch", "body_yaw", "CHEST_JOINT0", "CHEST_JOINT1", "rh_x", "rh_y", "rh_z")
+# joints by role (natmo.robot.roles)
+_ETA2 = ("com_z", "body_roll", "body_pitch", "body_yaw", "waist_yaw", "waist_pitch", "rh_x", "rh_y", "rh_z")
 
 
 @dataclass(frozen=True)
 class ReachingMetrics:
     """What Fig. 6 shows, in numbers."""
 
-    chest_twist: float  # peak |CHEST_JOINT0| [rad]
+    chest_twist: float  # peak |waist yaw| [rad]
     hand_deviation: float  # max distance of the hand from the straight segment / its length
     joint_travel: float  # sum of |dq| over the samples and actuated joints [rad]
     reached: float  # final distance of the hand from the target [m]
@@ -66,7 +68,8 @@ def reaching_problem(
     q0 = robot.posture("half_sitting")
     stance = Stance.from_configuration(robot, q0, ["left_foot", "right_foot"])
     coords0 = coordinates_for(robot, stance, arms="pose")
-    fixed = [n for n in coords0.names if n not in _ETA2]
+    eta2 = resolve_roles(robot, _ETA2)
+    fixed = [n for n in coords0.names if n not in eta2]
     coords = CoordinateSet(robot, coords0.items, fixed=fixed)
     start = coords.value(q0)
     target = start[coords.indices(["rh_x", "rh_y", "rh_z"])] + np.asarray(target_offset, dtype=float)
@@ -97,8 +100,9 @@ def reaching_problem(
 def reaching_metrics(result: TrajectoryResult, target: np.ndarray, problem: TrajectoryProblem) -> ReachingMetrics:
     """Chest twist, hand straightness, joint travel and reach error of a result."""
     robot = problem.robot
-    yaw = result.q[:, 7 + robot.joint_index("CHEST_JOINT0")]
-    hand = np.array([robot.frame_placement(q, "r_grasp").translation for q in result.q])
+    yaw = result.q[:, 7 + robot.joint_index(role_joint(robot, "waist_yaw"))]
+    frame = robot.contact_spec("right_hand").frame
+    hand = np.array([robot.frame_placement(q, frame).translation for q in result.q])
     seg = hand[-1] - hand[0]
     length = float(np.linalg.norm(seg))
     rel = hand - hand[0]

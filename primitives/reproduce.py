@@ -73,16 +73,14 @@ def table1_report() -> tuple[str, bool]:
     from natmo.primitives.sensitivity import choose_coordinates, sensitivity_table
 
     from natmo.robot import Robot, Stance, coordinates_for
+    from natmo.robot.roles import table1_columns
 
     robot = Robot.load("hrp2")
     q = robot.posture("half_sitting")
     stance = Stance.from_configuration(robot, q, ["left_foot", "right_foot"])
     coords = coordinates_for(robot, stance, arms="joints")
     table = sensitivity_table(robot, stance, coords, q)
-    cols = ["com_z", "body_roll", "body_pitch", "body_yaw", "CHEST_JOINT0", "CHEST_JOINT1"] + [
-        f"RARM_JOINT{i}" for i in range(6)
-    ]
-    prescribed = {"com_x", "com_y", "HEAD_JOINT0", "HEAD_JOINT1", "RARM_JOINT6", "LARM_JOINT6"}
+    cols, prescribed = table1_columns(robot, arm=robot.config.joint_groups["right_arm"])
     tau_choice, l_choice = choose_coordinates(table, candidates=[n for n in coords.names if n not in prescribed])
     holds = tau_choice.names[0] == "com_z"
     lines = [

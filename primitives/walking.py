@@ -21,7 +21,8 @@ Prescribed coordinates (``eta1``):
 
 Optimized (``eta2``), per via point by :func:`natmo.primitives.posture.optimize_postures`:
 ``torque_vars`` (default ``com_z``, eq. 10) and ``momentum_vars`` (default body roll and pitch,
-``CHEST_JOINT0``, both shoulder pitches and elbows, eq. 11). The *baseline* step
+the waist yaw, both shoulder pitches and elbows, eq. 11); a joint may be named by its role in the
+robot's YAML (``waist_yaw``, see :mod:`natmo.robot.roles`). The *baseline* step
 (``optimize=False``) holds them at their nominal values (``com_z`` at the half-sitting height).
 """
 
@@ -35,6 +36,7 @@ from natmo.primitives.posture import PostureResult, ViaPoint, optimize_postures
 
 from natmo.errors import ConfigError
 from natmo.robot import Equilibrium, Robot, Stance, coordinates_for, make_contact, project
+from natmo.robot.roles import resolve_roles, role_joint, side_of
 
 __all__ = [
     "WalkingParams",
@@ -47,24 +49,25 @@ __all__ = [
 ]
 
 DEFAULT_TORQUE_VARS = ("com_z",)
+# Joints by their role (natmo.robot.roles): walking_step maps them to the robot's joints.
 DEFAULT_MOMENTUM_VARS = (
     "body_roll",
     "body_pitch",
-    "CHEST_JOINT0",
-    "RARM_JOINT0",
-    "RARM_JOINT3",
-    "LARM_JOINT0",
-    "LARM_JOINT3",
+    "waist_yaw",
+    "right_shoulder_pitch",
+    "right_elbow",
+    "left_shoulder_pitch",
+    "left_elbow",
 )
 DEFAULT_BOUNDS = {
     "com_z": (-0.02, 0.03),  # keeps the stance knee >= ~15 deg, off the straight-leg singularity
     "body_roll": (-0.2, 0.2),
     "body_pitch": (-0.2, 0.2),
-    "CHEST_JOINT0": (-0.5, 0.5),
-    "RARM_JOINT0": (-1.0, 1.0),
-    "LARM_JOINT0": (-1.0, 1.0),
-    "RARM_JOINT3": (-1.0, 1.0),
-    "LARM_JOINT3": (-1.0, 1.0),
+    "waist_yaw": (-0.5, 0.5),
+    "right_shoulder_pitch": (-1.0, 1.0),
+    "left_shoulder_pitch": (-1.0, 1.0),
+    "right_elbow": (-1.0, 1.0),
+    "left_elbow": (-1.0, 1.0),
 }
 
 
@@ -80,8 +83,8 @@ class WalkingParams:
         via_points: Number of via points (evenly spaced over the step).
         com_shift: Fraction of the way from between the feet to over the stance foot's centre
             that the CoM moves sideways.
-        torque_vars: Coordinates minimizing ``tau^T tau``.
-        momentum_vars: Coordinates minimizing ``L^T L``.
+        torque_vars: Coordinates minimizing ``tau^T tau`` (joints by name or by role).
+        momentum_vars: Coordinates minimizing ``L^T L`` (joints by name or by role).
         bounds: Offsets ``(low, high)`` from nominal for the optimized coordinates [m, rad].
         regularization: See :func:`~natmo.primitives.posture.optimize_postures`; 0 (the default)
             is the paper's pure ``L^T L``: the least-squares solver then takes the smallest change
@@ -235,13 +238,13 @@ def walking_step(robot: Robot, *, side: str, params: WalkingParams | None = None
     """
     params = params or WalkingParams()
     vps, q0, anchor = walking_via_points(robot, side=side, params=params)
-    bounds = {n: (lo, hi) for n, lo, hi in params.bounds}
+    bounds = {resolve_roles(robot, [n])[0]: (lo, hi) for n, lo, hi in params.bounds}
     res = optimize_postures(
         robot,
         vps,
         q_init=q0,
-        torque_vars=params.torque_vars if optimize else (),
-        momentum_vars=params.momentum_vars if optimize else (),
+        torque_vars=resolve_roles(robot, params.torque_vars) if optimize else (),
+        momentum_vars=resolve_roles(robot, params.momentum_vars) if optimize else (),
         bounds=bounds,
         regularization=params.regularization,
     )
@@ -262,13 +265,11 @@ def walking_metrics(robot: Robot, step: WalkingStep) -> dict[str, float]:
         included).
     """
     q = step.result.q
-    stance_leg = "RLEG" if step.stance_foot == "right_foot" else "LLEG"
-    swing_leg = "LLEG" if stance_leg == "RLEG" else "RLEG"
 
-    def joint(name):
-        return np.degrees(q[:, 7 + robot.joint_index(name)])
+    def joint(role):
+        return np.degrees(q[:, 7 + robot.joint_index(role_joint(robot, role))])
 
-    knee = joint(f"{stance_leg}_JOINT3")
+    knee = joint(f"{side_of(step.stance_foot)}_knee")
     tests: dict[int, Equilibrium] = {}
     margins = []
     for vp, qk in zip(step.via_points, q, strict=False):
@@ -280,10 +281,10 @@ def walking_metrics(robot: Robot, step: WalkingStep) -> dict[str, float]:
     return {
         "knee_mean_deg": float(knee.mean()),
         "knee_min_deg": float(knee.min()),
-        "swing_knee_mean_deg": float(joint(f"{swing_leg}_JOINT3").mean()),
-        "arm_swing_right_deg": float(np.ptp(joint("RARM_JOINT0"))),
-        "arm_swing_left_deg": float(np.ptp(joint("LARM_JOINT0"))),
-        "waist_yaw_ptp_deg": float(np.ptp(joint("CHEST_JOINT0"))),
+        "swing_knee_mean_deg": float(joint(f"{side_of(step.swing_foot)}_knee").mean()),
+        "arm_swing_right_deg": float(np.ptp(joint("right_shoulder_pitch"))),
+        "arm_swing_left_deg": float(np.ptp(joint("left_shoulder_pitch"))),
+        "waist_yaw_ptp_deg": float(np.ptp(joint("waist_yaw"))),
         "body_pitch_ptp_deg": float(np.ptp(pitch)),
         "com_z_mean": float(com_z.mean()),
         "L_peak": float(lnorm.max()),

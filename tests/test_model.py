@@ -14,6 +14,14 @@ from natmo.robot.config import builtin_config_dir
 
 from .conftest import random_state
 
+ROBOTS = ("hrp2", "hrp2-small")  # the shipped humanoids
+
+
+@pytest.fixture(scope="module", params=ROBOTS)
+def any_robot(request) -> Robot:
+    """Each shipped robot in turn (for the tests that hold for any humanoid)."""
+    return Robot.load(request.param)
+
 
 def test_hrp2_matches_published_figures(robot):
     s = robot.summary()
@@ -38,13 +46,25 @@ def test_hrp2_matches_published_figures(robot):
     }
 
 
-def test_half_sitting_puts_soles_flat_on_the_ground(robot, q_half):
+def test_hrp2_small_is_hrp2_scaled_by_085():
+    big, small = Robot.load("hrp2").summary(), Robot.load("hrp2-small").summary()
+    assert small.name == "hrp2-small" and small.model_hash != big.model_hash
+    assert small.mass == pytest.approx(big.mass * 0.85**3, rel=1e-5)
+    assert small.height == pytest.approx(big.height * 0.85, rel=1e-5)
+    assert (small.nq, small.joint_groups, small.contact_frames) == (big.nq, big.joint_groups, big.contact_frames)
+    a, b = Robot.load("hrp2"), Robot.load("hrp2-small")
+    assert np.allclose(b.torque_limit, a.torque_limit * 0.85**4, rtol=1e-5) and np.array_equal(b.lower, a.lower)
+
+
+def test_half_sitting_puts_soles_flat_on_the_ground(any_robot):
+    robot = any_robot
+    q_half = robot.posture("half_sitting")
     for frame in ("l_sole", "r_sole"):
         m = robot.frame_placement(q_half, frame)
         assert m.translation[2] == pytest.approx(0.0, abs=1e-12)
         assert np.allclose(m.rotation, np.eye(3), atol=1e-12)
     com = robot.com(q_half)
-    assert abs(com[1]) < 1e-9 and 0.6 < com[2] < 0.9
+    assert abs(com[1]) < 1e-9 and 0.43 < com[2] / robot.summary().height < 0.6
 
 
 def _mj_data(robot, q, v=None):
@@ -53,7 +73,8 @@ def _mj_data(robot, q, v=None):
     return d
 
 
-def test_engines_agree_on_mass_com_mass_matrix_and_inverse_dynamics(robot):
+def test_engines_agree_on_mass_com_mass_matrix_and_inverse_dynamics(any_robot):
+    robot = any_robot
     rng = np.random.default_rng(1)
     m = robot.mj_model
     assert m.body_mass.sum() == pytest.approx(robot.mass, abs=1e-9)
@@ -74,7 +95,8 @@ def test_engines_agree_on_mass_com_mass_matrix_and_inverse_dynamics(robot):
         assert np.allclose(robot.tau_from_mujoco(q, d.qfrc_inverse), tau_pin, atol=1e-9)
 
 
-def test_conversions_round_trip(robot):
+def test_conversions_round_trip(any_robot):
+    robot = any_robot
     rng = np.random.default_rng(2)
     q, v, a = random_state(robot, rng)
     assert np.allclose(robot.q_from_mujoco(robot.q_to_mujoco(q)), q, atol=1e-15)
@@ -93,7 +115,8 @@ def test_conversions_round_trip(robot):
     assert np.allclose(robot.q_to_mujoco(q90)[3:7], [np.cos(np.pi / 4), 0.0, 0.0, np.sin(np.pi / 4)])
 
 
-def test_mujoco_kinematics_of_sites_match_pinocchio(robot):
+def test_mujoco_kinematics_of_sites_match_pinocchio(any_robot):
+    robot = any_robot
     q, _, _ = random_state(robot, np.random.default_rng(3))
     d = _mj_data(robot, q)
     mujoco.mj_kinematics(robot.mj_model, d)
@@ -197,3 +220,30 @@ def test_cli_prints_the_summary(capsys):
     assert "mass 58.00 kg" in out and "30 joints" in out and "left_foot -> l_sole" in out
     assert main(["robot", "--robot", "nope"]) == 2
     assert "unknown robot 'nope'" in capsys.readouterr().err
+
+
+def test_joint_roles_name_the_robots_joints(robot, tmp_path):
+    from natmo.robot.roles import joint_body_frame, resolve_roles, role_joint
+
+    assert role_joint(robot, "waist_yaw") == "CHEST_JOINT0" and role_joint(robot, "left_knee") == "LLEG_JOINT3"
+    assert resolve_roles(robot, ["com_z", "right_elbow", "RARM_JOINT0"]) == ("com_z", "RARM_JOINT3", "RARM_JOINT0")
+    assert joint_body_frame(robot, role_joint(robot, "left_shoulder_pitch")) == "LARM_JOINT0_link"
+    with pytest.raises(ConfigError, match=r"hrp2.yaml: joint_roles: no joint has the role 'tail_wag'"):
+        role_joint(robot, "tail_wag")
+    with pytest.raises(ConfigError, match=r"joint_roles.left_knee: 'KNEE' is not a joint listed in joint_groups"):
+        Robot.load(_write_config(tmp_path, joint_roles={"left_knee": "KNEE"}))
+    without = Robot.load(_write_config(tmp_path, joint_roles=None))
+    with pytest.raises(ConfigError, match=r"no joint has the role 'waist_yaw'; declared roles: \[\]"):
+        role_joint(without, "waist_yaw")
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_the_generator_reproduces_the_shipped_models(name):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    tool = Path(__file__).resolve().parents[1] / "tools" / "make_hrp2_mjcf.py"
+    args = [] if name == "hrp2" else ["--scale", "0.85", "--name", name]
+    out = subprocess.run([sys.executable, str(tool), *args], capture_output=True, text=True, check=True).stdout
+    assert out == (builtin_config_dir() / f"{name}.xml").read_text()

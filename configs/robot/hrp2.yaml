@@ -17,6 +17,19 @@ joint_groups:
   right_leg: [RLEG_JOINT0, RLEG_JOINT1, RLEG_JOINT2, RLEG_JOINT3, RLEG_JOINT4, RLEG_JOINT5]
   left_leg: [LLEG_JOINT0, LLEG_JOINT1, LLEG_JOINT2, LLEG_JOINT3, LLEG_JOINT4, LLEG_JOINT5]
 
+# Joint roles: code names a joint by its role (natmo.robot.roles), never by this robot's joint names.
+joint_roles:
+  waist_yaw: CHEST_JOINT0
+  waist_pitch: CHEST_JOINT1
+  head_yaw: HEAD_JOINT0
+  head_pitch: HEAD_JOINT1
+  right_shoulder_pitch: RARM_JOINT0
+  left_shoulder_pitch: LARM_JOINT0
+  right_elbow: RARM_JOINT3
+  left_elbow: LARM_JOINT3
+  right_knee: RLEG_JOINT3
+  left_knee: LLEG_JOINT3
+
 # Limits. Position ranges and torque limits live in the MJCF (range, actuatorfrcrange); MJCF has
 # no velocity limit, so it is given here [rad/s], per group with a default.
 velocity_limits:

@@ -65,7 +65,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
     if args.bench is not None:
         checks.existing_dir("--bench", args.bench)
 
-    out = build_report(args.out, bench=args.bench, quick=args.quick, only=args.only)
+    out = build_report(args.out, bench=args.bench, quick=args.quick, only=args.only, robot=args.robot)
     print(f"report: {(out / 'report.md').resolve()} and {(out / 'report.html').resolve()}")
     return 0
 
@@ -98,5 +98,6 @@ def register(sub) -> None:
     p.add_argument("--out", default="natmo-report", help="output folder (default: natmo-report)")
     p.add_argument("--bench", default=None, help="a natmo bench or natmo demo folder for the planner comparison")
     p.add_argument("--quick", action="store_true", help="cheaper reaching optimization (smoke runs)")
+    p.add_argument("--robot", default="hrp2", help="shipped robot name or robot YAML path (default: hrp2)")
     p.add_argument("--only", nargs="+", default=None, help="sections: arm reaching table1 walking climbing planner")
     p.set_defaults(func=_cmd_report)

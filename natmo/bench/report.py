@@ -83,11 +83,12 @@ def arm_section() -> Section:
     )
 
 
-def reaching_section(*, quick: bool) -> Section:
+def reaching_section(*, quick: bool, robot_name: str = "hrp2") -> Section:
     from natmo.primitives.reaching import compare_reaching
     from natmo.robot import Robot
+    from natmo.robot.roles import role_joint
 
-    robot = Robot.load("hrp2")
+    robot = Robot.load(robot_name)
     kw = {"maxiter": 30, "samples": 10} if quick else {"maxiter": 100}
     out = compare_reaching(robot, **kw)
     twist = {n: m.chest_twist for n, (_, m) in out.items()}
@@ -103,7 +104,7 @@ def reaching_section(*, quick: bool) -> Section:
             f"| {name} | {np.degrees(m.chest_twist):.1f} | {m.hand_deviation:.3f} | {m.joint_travel:.2f} | "
             f"{res.iterations} | {res.seconds:.1f} |"
         )
-        ax.plot(res.times, np.degrees(res.q[:, 7 + robot.joint_index("CHEST_JOINT0")]), label=name)
+        ax.plot(res.times, np.degrees(res.q[:, 7 + robot.joint_index(role_joint(robot, "waist_yaw"))]), label=name)
     ax.set_xlabel("t [s]")
     ax.set_ylabel("waist yaw [deg]")
     ax.legend()
@@ -123,26 +124,17 @@ def reaching_section(*, quick: bool) -> Section:
     )
 
 
-def table1_section() -> Section:
+def table1_section(robot_name: str = "hrp2") -> Section:
     from natmo.primitives.sensitivity import choose_coordinates, sensitivity_table
     from natmo.robot import Robot, Stance, coordinates_for
+    from natmo.robot.roles import table1_columns
 
-    robot = Robot.load("hrp2")
+    robot = Robot.load(robot_name)
     q = robot.posture("half_sitting")
     stance = Stance.from_configuration(robot, q, ["left_foot", "right_foot"])
     coords = coordinates_for(robot, stance, arms="joints")
     table = sensitivity_table(robot, stance, coords, q)
-    cols = [
-        "com_z",
-        "body_roll",
-        "body_pitch",
-        "body_yaw",
-        "CHEST_JOINT0",
-        "CHEST_JOINT1",
-        "RARM_JOINT0",
-        "RARM_JOINT3",
-    ]
-    prescribed = {"com_x", "com_y", "HEAD_JOINT0", "HEAD_JOINT1", "RARM_JOINT6", "LARM_JOINT6"}
+    cols, prescribed = table1_columns(robot)
     tau_c, l_c = choose_coordinates(table, candidates=[n for n in coords.names if n not in prescribed])
     rows = ["| | " + " | ".join(cols) + " |", "|---|" + "---|" * len(cols)]
     rows.append("| tau'tau | " + " | ".join(f"{table.column(c)[0]:.4g}" for c in cols) + " |")
@@ -157,11 +149,12 @@ def table1_section() -> Section:
     )
 
 
-def walking_section() -> Section:
+def walking_section(robot_name: str = "hrp2") -> Section:
     from natmo.primitives.walking import walking_metrics, walking_step
     from natmo.robot import Robot
+    from natmo.robot.roles import role_joint
 
-    robot = Robot.load("hrp2")
+    robot = Robot.load(robot_name)
     t0 = time.perf_counter()
     opt = walking_step(robot, side="left", optimize=True)
     base = walking_step(robot, side="left", optimize=False)
@@ -182,8 +175,8 @@ def walking_section() -> Section:
     )
     plt = _plt()
     fig, axes = plt.subplots(1, 2, figsize=(8, 3))
-    knee = 7 + robot.joint_index("RLEG_JOINT3")
-    sh = 7 + robot.joint_index("RARM_JOINT0")
+    knee = 7 + robot.joint_index(role_joint(robot, "right_knee"))
+    sh = 7 + robot.joint_index(role_joint(robot, "right_shoulder_pitch"))
     for step, label in ((opt, "optimized"), (base, "baseline")):
         axes[0].plot(step.result.times, np.degrees(step.result.q[:, knee]), label=label)
         axes[1].plot(step.result.times, np.degrees(step.result.q[:, sh]), label=label)
@@ -201,12 +194,12 @@ def walking_section() -> Section:
     )
 
 
-def climbing_section() -> Section:
+def climbing_section(robot_name: str = "hrp2") -> Section:
     from natmo.primitives.climbing import CLIMB_ORDER, check_feasibility, climbing_step
     from natmo.robot import Robot
     from natmo.world.terrain import load_terrain
 
-    robot = Robot.load("hrp2")
+    robot = Robot.load(robot_name)
     ladder = load_terrain("ladder", offsets=np.zeros(6)).ladder
     rows = ["| limb | min equilibrium margin | max contact error | joint-limit violation [rad] |", "|---|---|---|---|"]
     ok = True
@@ -305,7 +298,9 @@ def _planner_rows(folder: Path) -> list[dict]:
     ]
 
 
-def build_report(out: str | Path, *, bench: str | Path | None = None, quick: bool = False, only=None) -> Path:
+def build_report(
+    out: str | Path, *, bench: str | Path | None = None, quick: bool = False, only=None, robot: str = "hrp2"
+) -> Path:
     """Compute every section and write ``report.md`` and ``report.html`` into ``out``.
 
     Args:
@@ -314,19 +309,22 @@ def build_report(out: str | Path, *, bench: str | Path | None = None, quick: boo
         quick: Cheaper reaching optimization (for smoke runs).
         only: Names of the sections to compute (``arm``, ``reaching``, ``table1``, ``walking``,
             ``climbing``, ``planner``); default all.
+        robot: Shipped robot name or robot YAML path of the reaching, Table I, walking and climbing sections.
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     makers = {
         "arm": arm_section,
-        "reaching": lambda: reaching_section(quick=quick),
-        "table1": table1_section,
-        "walking": walking_section,
-        "climbing": climbing_section,
+        "reaching": lambda: reaching_section(quick=quick, robot_name=robot),
+        "table1": lambda: table1_section(robot),
+        "walking": lambda: walking_section(robot),
+        "climbing": lambda: climbing_section(robot),
         "planner": lambda: planner_section(None if bench is None else Path(bench)),
     }
     from natmo.errors import ConfigError
+    from natmo.robot.config import resolve_robot_config
 
+    resolve_robot_config(robot)  # an unknown robot fails before any section runs
     names = list(makers) if only is None else list(only)
     bad = [n for n in names if n not in makers]
     if bad:

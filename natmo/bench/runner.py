@@ -49,7 +49,7 @@ def run_task(task: dict[str, Any]) -> dict[str, Any]:
     from natmo.robot import Robot
 
     row = _failure_row(task, "")
-    robot = Robot.load("hrp2")
+    robot = Robot.load(task.get("robot", "hrp2"))
     terrain = load_terrain(task["terrain"], seed=task["seed"])
     t0 = time.perf_counter()
     try:
@@ -187,7 +187,7 @@ def _check_suite_args(suite: Suite, out, *, workers: int, backend: str, library)
         from natmo.primitives.library import PrimitiveLibrary
         from natmo.robot import Robot
 
-        PrimitiveLibrary(library, Robot.load("hrp2")).load()  # refuses stale or corrupt files now
+        PrimitiveLibrary(library, Robot.load(suite.robot)).load()  # refuses stale or corrupt files now
 
 
 def write_results(suite: Suite, rows: list[dict[str, Any]], out: Path) -> None:

@@ -17,6 +17,7 @@ the planning budgets and the metrics to report::
     max_samples: 3000            # samples per step: a deterministic budget (results independent of load)
     validate: true               # execute each Plan in MuJoCo
     metrics: [joint_travel_arms, torque_integral]   # optional; default: all
+    robot: hrp2                  # optional: shipped robot name or robot YAML path (relative to the suite file)
 
 Every problem is refused at once with a :class:`~natmo.errors.ConfigError` naming it: an unknown
 suite, sampler or metric, a malformed file, a budget that is not a finite positive number, and a
@@ -64,6 +65,7 @@ class Suite:
     validate: bool
     metrics: tuple[str, ...]
     raw: dict = field(default_factory=dict, repr=False)
+    robot: str = "hrp2"
 
     def terrain_config(self, seed: int) -> dict[str, Any]:
         """The terrain mapping of one seed: the base config with the family's values drawn from the seed."""
@@ -91,6 +93,7 @@ class Suite:
                 "total_time": self.total_time,
                 "max_samples": self.max_samples,
                 "validate": self.validate,
+                "robot": self.robot,
             }
             for seed in self.seeds
             for sampler in self.samplers
@@ -141,6 +144,7 @@ def suite_from_dict(raw: Any, *, path: Path | None = None) -> Suite:
         "max_samples",
         "validate",
         "metrics",
+        "robot",
     }
     unknown = sorted(set(raw) - allowed)
     if unknown:
@@ -210,6 +214,7 @@ def suite_from_dict(raw: Any, *, path: Path | None = None) -> Suite:
         validate,
         tuple(metrics),
         raw,
+        _robot(raw.get("robot", "hrp2"), path, where),
     )
     for seed in suite.seeds:  # the family must produce a valid terrain for every seed
         try:
@@ -220,6 +225,21 @@ def suite_from_dict(raw: Any, *, path: Path | None = None) -> Suite:
             values = ", ".join(f"{k}={section.get(k)!r}" for k in sorted(family))
             raise ConfigError(f"{where}: seed {seed}: the family draws an invalid terrain ({values}): {exc}") from None
     return suite
+
+
+def _robot(value: Any, path: Path | None, where: str) -> str:
+    """The suite's ``robot``: a shipped robot name, or a YAML path (relative to the suite file)."""
+    from natmo.robot.config import resolve_robot_config
+
+    if not isinstance(value, str) or not value:
+        raise ConfigError(f"{where}: robot must name a shipped robot or a robot YAML file, got {value!r}")
+    if path is not None and (path.parent / value).is_file():
+        value = str((path.parent / value).resolve())
+    try:
+        resolve_robot_config(value)
+    except ConfigError as exc:
+        raise ConfigError(f"{where}: robot: {exc}") from None
+    return value
 
 
 def _positive(value: Any, where: str) -> float:

@@ -70,6 +70,8 @@ class RobotConfig:
         velocity_limits: Group name (or ``"default"``) -> velocity limit [rad/s].
         contacts: Contact name -> :class:`FootSpec` or :class:`GraspSpec`.
         postures: Posture name -> :class:`PostureSpec`.
+        joint_roles: Role (``waist_yaw``, ``right_knee``...) -> joint name: how code names a joint
+            without writing a robot's joint names (:mod:`natmo.robot.roles`).
     """
 
     path: Path
@@ -79,6 +81,7 @@ class RobotConfig:
     velocity_limits: dict[str, float]
     contacts: dict[str, FootSpec | GraspSpec]
     postures: dict[str, PostureSpec] = field(default_factory=dict)
+    joint_roles: dict[str, str] = field(default_factory=dict)
 
     @classmethod
     def from_file(cls, path: str | Path) -> RobotConfig:
@@ -99,7 +102,7 @@ class RobotConfig:
         _need(isinstance(raw, dict), f"{where}: expected a mapping at the top level")
         fmt = raw.get("format")
         _need(fmt == FORMAT_VERSION, f"{where}: format must be {FORMAT_VERSION}, got {fmt!r}")
-        known = {"format", "name", "model", "joint_groups", "velocity_limits", "contacts", "postures"}
+        known = {"format", "name", "model", "joint_groups", "velocity_limits", "contacts", "postures", "joint_roles"}
         unknown = sorted(set(raw) - known)
         _need(not unknown, f"{where}: unknown key(s) {unknown}; expected some of {sorted(known)}")
         name = _str(raw, "name", where)
@@ -166,7 +169,8 @@ class RobotConfig:
                 {str(j): float(np.deg2rad(_number(a, f"{key}.joints.{j}"))) for j, a in joints.items()},
                 tuple(stance),
             )
-        return cls(path, name, model.resolve(), groups, vel, contacts, postures)
+        roles = _roles(raw.get("joint_roles") or {}, groups, where)
+        return cls(path, name, model.resolve(), groups, vel, contacts, postures, roles)
 
 
 def builtin_config_dir() -> Path:
@@ -190,6 +194,15 @@ def resolve_robot_config(name_or_path: str | Path) -> Path:
         return shipped
     names = sorted(f.stem for f in builtin_config_dir().glob("*.yaml"))
     raise ConfigError(f"unknown robot {str(name_or_path)!r}: not a file, and not one of the shipped robots {names}")
+
+
+def _roles(raw: Any, groups: dict[str, tuple[str, ...]], where: str) -> dict[str, str]:
+    """``joint_roles``: role name -> a joint named in ``joint_groups``."""
+    _need(isinstance(raw, dict), f"{where}: joint_roles must map role names to joint names, got {raw!r}")
+    grouped = {j for joints in groups.values() for j in joints}
+    for role, joint in raw.items():
+        _need(joint in grouped, f"{where}: joint_roles.{role}: {joint!r} is not a joint listed in joint_groups")
+    return {str(r): str(j) for r, j in raw.items()}
 
 
 def _need(cond: bool, message: str) -> None:
