@@ -184,7 +184,11 @@ def test_bad_robot_descriptions_name_the_culprit(tmp_path):
     with pytest.raises(ConfigError, match=r"joint_groups.legs: unknown joint 'KNEE'"):
         Robot.load(
             _write_config(
-                tmp_path, joint_groups={"legs": ["KNEE"]}, velocity_limits={"default": 1.0}, postures={}, joint_roles=None
+                tmp_path,
+                joint_groups={"legs": ["KNEE"]},
+                velocity_limits={"default": 1.0},
+                postures={},
+                joint_roles=None,
             )
         )
     (tmp_path / "broken.yaml").write_text("format: [1\n")
