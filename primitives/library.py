@@ -43,6 +43,7 @@ import pinocchio as pin
 
 from natmo.errors import ConfigError, LibraryError, NatmoError
 from natmo.io import read_versioned_json, write_versioned_json
+from natmo.robot.roles import resolve_roles
 
 if TYPE_CHECKING:
     from natmo.primitives.spec import PrimitiveSpec
@@ -438,8 +439,8 @@ def _build_walking(robot: Robot, spec: PrimitiveSpec) -> Primitive:
         coordinates={
             "all": list(step.via_points[0].coords.names),
             "single_support": list(next(vp.coords.names for vp in step.via_points if vp.phase == "single_support")),
-            "torque_vars": list(params.torque_vars),
-            "momentum_vars": list(params.momentum_vars),
+            "torque_vars": list(resolve_roles(robot, params.torque_vars)),
+            "momentum_vars": list(resolve_roles(robot, params.momentum_vars)),
         },
         objective={
             "torque": "static tau^T tau per via point (eq. 10) over torque_vars",
@@ -507,7 +508,10 @@ def _build_climbing(robot: Robot, spec: PrimitiveSpec) -> Primitive:
         robot_hash=robot.model_hash,
         schedule=step.phases(),
         stances=_stance_poses([step.start_stance, step.via_points[0].stance, step.end_stance]),
-        coordinates={"all": list(step.via_points[0].coords.names), "momentum_vars": list(params.momentum_vars)},
+        coordinates={
+            "all": list(step.via_points[0].coords.names),
+            "momentum_vars": list(resolve_roles(robot, params.momentum_vars)),
+        },
         objective={
             "momentum": "L^T L per via point (eq. 11, backward differences) over momentum_vars, "
             "subject to static equilibrium with friction (margin >= 0)",

@@ -40,13 +40,13 @@ def arm_report() -> tuple[str, bool]:
     return "\n".join(lines), holds
 
 
-def reaching_report(*, maxiter: int = 100) -> tuple[str, bool]:
+def reaching_report(*, maxiter: int = 100, robot: str = "hrp2") -> tuple[str, bool]:
     """Reaching: chest twist, hand straightness and joint travel under the three objectives."""
     from natmo.primitives.reaching import compare_reaching
 
     from natmo.robot import Robot
 
-    robot = Robot.load("hrp2")
+    robot = Robot.load(robot)
     t0 = time.perf_counter()
     out = compare_reaching(robot, maxiter=maxiter, progress=lambda n: print(f"  optimizing {n} ...", flush=True))
     lines = ["Reaching (Fig. 6), both feet fixed, horizontal CoG fixed, eta2 = (z_g, phi_b, q_b, p_rh), 5 via points:"]
@@ -68,14 +68,14 @@ def reaching_report(*, maxiter: int = 100) -> tuple[str, bool]:
     return "\n".join(lines), holds
 
 
-def table1_report() -> tuple[str, bool]:
+def table1_report(robot: str = "hrp2") -> tuple[str, bool]:
     """Table I at the half-sitting posture in double support, and the automatic choice."""
     from natmo.primitives.sensitivity import choose_coordinates, sensitivity_table
 
     from natmo.robot import Robot, Stance, coordinates_for
     from natmo.robot.roles import table1_columns
 
-    robot = Robot.load("hrp2")
+    robot = Robot.load(robot)
     q = robot.posture("half_sitting")
     stance = Stance.from_configuration(robot, q, ["left_foot", "right_foot"])
     coords = coordinates_for(robot, stance, arms="joints")
@@ -100,8 +100,14 @@ def main(argv=None) -> int:
     """Run one reproduction and print it; exit code 0 when the paper's claim holds."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("which", choices=["arm", "reaching", "table1"])
+    parser.add_argument("--robot", default="hrp2", help="reaching, table1: shipped robot name or robot YAML path")
     args = parser.parse_args(argv)
-    text, holds = {"arm": arm_report, "reaching": reaching_report, "table1": table1_report}[args.which]()
+    reports = {
+        "arm": arm_report,
+        "reaching": lambda: reaching_report(robot=args.robot),
+        "table1": lambda: table1_report(args.robot),
+    }
+    text, holds = reports[args.which]()
     print(text)
     return 0 if holds else 1
 
