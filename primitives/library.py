@@ -445,7 +445,7 @@ def _build_walking(robot: Robot, spec: PrimitiveSpec) -> Primitive:
         objective={
             "torque": "static tau^T tau per via point (eq. 10) over torque_vars",
             "momentum": "L^T L per via point (eq. 11, backward differences) over momentum_vars",
-            "bounds": {n: [lo, hi] for n, lo, hi in params.bounds},
+            "bounds": {resolve_roles(robot, [n])[0]: [lo, hi] for n, lo, hi in params.bounds},
             "regularization": params.regularization,
         },
         parameters={
@@ -515,7 +515,7 @@ def _build_climbing(robot: Robot, spec: PrimitiveSpec) -> Primitive:
         objective={
             "momentum": "L^T L per via point (eq. 11, backward differences) over momentum_vars, "
             "subject to static equilibrium with friction (margin >= 0)",
-            "bounds": {n: [lo, hi] for n, lo, hi in params.bounds},
+            "bounds": {resolve_roles(robot, [n])[0]: [lo, hi] for n, lo, hi in params.bounds},
             "regularization": params.regularization,
         },
         parameters={

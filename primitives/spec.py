@@ -9,9 +9,10 @@ A spec file::
       side: left
       stride: 0.25
       via_points: 70
-    objective:                      # which coordinates minimize what (names from natmo.robot.coordinates_for)
-      torque_vars: [com_z]          # tau^T tau (eq. 10)
-      momentum_vars: [body_roll, body_pitch, CHEST_JOINT0, RARM_JOINT0, RARM_JOINT3, LARM_JOINT0, LARM_JOINT3]
+    objective:                      # which coordinates minimize what (names from natmo.robot.coordinates_for,
+      torque_vars: [com_z]          # joints by name or by their role in the robot YAML: natmo.robot.roles)
+      momentum_vars: [body_roll, body_pitch, waist_yaw, right_shoulder_pitch, right_elbow, left_shoulder_pitch,
+                      left_elbow]   # L^T L (eq. 11)
       bounds: {com_z: [-0.02, 0.03]}   # offsets from nominal [m, rad]
 
 Parameters per kind (every key optional, defaults from :class:`~natmo.primitives.walking.WalkingParams`
@@ -181,7 +182,7 @@ def known_coordinates(robot: Robot) -> set[str]:
         st = Stance.from_configuration(robot, q, [foot])
         for arms in ("pose", "joints"):
             names.update(coordinates_for(robot, st, arms=arms).names)
-    return names
+    return names | set(robot.config.joint_roles)  # joints by role (natmo.robot.roles)
 
 
 def parse_spec(raw: Any, *, source: str = "<dict>", robot: Robot | None = None) -> PrimitiveSpec:

@@ -92,3 +92,14 @@ def test_walking_metrics_use_the_roles(small):
     m = walking_metrics(small, step)
     knee = np.degrees(step.result.q[:, 7 + small.joint_index("RLEG_JOINT3")])
     assert m["knee_mean_deg"] == pytest.approx(knee.mean()) and m["knee_mean_deg"] > 10
+
+
+def test_gymnasium_env_takes_the_robot(small):
+    import gymnasium
+    import natmo.envs  # noqa: F401 -- registers the environments
+
+    env = gymnasium.make("natmo/FlatWalk-v0", robot="hrp2-small")
+    env.reset(seed=0)
+    assert env.unwrapped.robot.model_hash == small.model_hash
+    assert float(env.unwrapped.model.body_subtreemass[0]) == pytest.approx(small.mass)
+    env.close()

@@ -19,7 +19,7 @@ parameters:
   duration: 5.0            # [s]
   via_points: 30
 objective:
-  momentum_vars: [com_x, com_z, body_pitch, CHEST_JOINT1]
+  momentum_vars: [com_x, com_z, body_pitch, waist_pitch]
   # weight of |x - x_nominal|^2 [(kg m^2/s)^2 per unit^2]: L^T L trades evenly with staying near
   # the smooth nominal blend (an offset of ~5 cm costs ~1)
   regularization: 300.0

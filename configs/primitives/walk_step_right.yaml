@@ -13,6 +13,6 @@ parameters:
   com_shift: 1.0           # fraction of the way the CoM moves sideways over the stance foot
 objective:
   torque_vars: [com_z]     # static tau^T tau (eq. 10)
-  momentum_vars: [body_roll, body_pitch, CHEST_JOINT0, RARM_JOINT0, RARM_JOINT3, LARM_JOINT0, LARM_JOINT3]  # L^T L (eq. 11)
+  momentum_vars: [body_roll, body_pitch, waist_yaw, right_shoulder_pitch, right_elbow, left_shoulder_pitch, left_elbow]  # L^T L (eq. 11)
   bounds:                  # offsets from the nominal (half-sitting) values [m, rad]
     com_z: [-0.02, 0.03]   # the upper bound keeps the stance knee >= ~15 deg, off the straight-leg singularity
