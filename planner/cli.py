@@ -80,9 +80,8 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     options = replace(PlannerOptions(), max_samples=args.max_samples)
     t0 = time.perf_counter()
     print(
-        f"planning for robot {robot.config.name!r} on {terrain.kind} terrain {args.terrain!r} "
-        f"(seed {seed}, fingerprint {terrain.fingerprint}) "
-        f"with sampler {args.prior!r}, {args.time_limit:g} s per step",
+        f"planning on {terrain.kind} terrain {args.terrain!r} (seed {seed}, fingerprint {terrain.fingerprint}) "
+        f"for robot {robot.config.name!r} with sampler {args.prior!r}, {args.time_limit:g} s per step",
         flush=True,
     )
 

@@ -148,8 +148,7 @@ def plan_sequence(
 
     Args:
         terrain: Flat ground or a ladder (:func:`natmo.planner.load_terrain`).
-        robot: The robot, or a shipped robot's name or a robot YAML path (default: the shipped
-            ``hrp2``); it starts in ``half_sitting`` at the origin.
+        robot: The robot, or a shipped name or YAML path (default ``hrp2``); starts in ``half_sitting`` at the origin.
         sampler: ``"primitive"`` (the prior around the optimized primitives' adapted paths),
             ``"interpolated"`` (the same prior around the interpolated stand-in path),
             ``"uniform"`` (baseline) or ``"fixed"`` (the primitives' adapted paths as they are).

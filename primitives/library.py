@@ -414,6 +414,16 @@ def _stats(res, method: str) -> dict[str, Any]:
     }
 
 
+def _joints(robot: Robot, names) -> list[str]:
+    """Coordinate names with joints named by role replaced by the robot's joint names (what the file records)."""
+    return list(resolve_roles(robot, names))
+
+
+def _bounds(robot: Robot, bounds) -> dict[str, list[float]]:
+    """``(name, low, high)`` bounds as the file records them: joint name -> ``[low, high]``."""
+    return {_joints(robot, [n])[0]: [lo, hi] for n, lo, hi in bounds}
+
+
 def _build_walking(robot: Robot, spec: PrimitiveSpec) -> Primitive:
     from natmo.primitives.walking import walking_metrics, walking_step
 
@@ -439,13 +449,13 @@ def _build_walking(robot: Robot, spec: PrimitiveSpec) -> Primitive:
         coordinates={
             "all": list(step.via_points[0].coords.names),
             "single_support": list(next(vp.coords.names for vp in step.via_points if vp.phase == "single_support")),
-            "torque_vars": list(resolve_roles(robot, params.torque_vars)),
-            "momentum_vars": list(resolve_roles(robot, params.momentum_vars)),
+            "torque_vars": _joints(robot, params.torque_vars),
+            "momentum_vars": _joints(robot, params.momentum_vars),
         },
         objective={
             "torque": "static tau^T tau per via point (eq. 10) over torque_vars",
             "momentum": "L^T L per via point (eq. 11, backward differences) over momentum_vars",
-            "bounds": {resolve_roles(robot, [n])[0]: [lo, hi] for n, lo, hi in params.bounds},
+            "bounds": _bounds(robot, params.bounds),
             "regularization": params.regularization,
         },
         parameters={
@@ -496,7 +506,7 @@ def _build_climbing(robot: Robot, spec: PrimitiveSpec) -> Primitive:
         if step.clearance.get("failing_via_points"):
             ok = False
             res.failures.append((-1, f"clearance constraint: {step.clearance['first_failure']}"))
-    ladder = terrain.ladder
+    ladder, momentum = terrain.ladder, _joints(robot, params.momentum_vars)
     return Primitive(
         name=spec.name,
         kind="climbing",
@@ -508,14 +518,11 @@ def _build_climbing(robot: Robot, spec: PrimitiveSpec) -> Primitive:
         robot_hash=robot.model_hash,
         schedule=step.phases(),
         stances=_stance_poses([step.start_stance, step.via_points[0].stance, step.end_stance]),
-        coordinates={
-            "all": list(step.via_points[0].coords.names),
-            "momentum_vars": list(resolve_roles(robot, params.momentum_vars)),
-        },
+        coordinates={"all": list(step.via_points[0].coords.names), "momentum_vars": momentum},
         objective={
             "momentum": "L^T L per via point (eq. 11, backward differences) over momentum_vars, "
             "subject to static equilibrium with friction (margin >= 0)",
-            "bounds": {resolve_roles(robot, [n])[0]: [lo, hi] for n, lo, hi in params.bounds},
+            "bounds": _bounds(robot, params.bounds),
             "regularization": params.regularization,
         },
         parameters={

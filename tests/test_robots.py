@@ -50,7 +50,7 @@ def test_cli_plan_takes_the_robot(tmp_path, capsys):
     out = tmp_path / "small.json"
     argv = ["plan", "--robot", "hrp2-small", "--terrain", "flat", "--prior", "interpolated", "--max-samples", "300"]
     assert main([*argv, "--time-limit", "5", "--out", str(out)]) == 0
-    assert "planning for robot 'hrp2-small'" in capsys.readouterr().out
+    assert "for robot 'hrp2-small' with sampler 'interpolated'" in capsys.readouterr().out
     assert verify_plan(Plan.load(out), Robot.load("hrp2-small")) == []
 
 
