@@ -24,7 +24,7 @@ ladder_left_foot_up         left foot one rung up, to the right foot's rung
 On the ground with no hand holding, a foot's step uses ``walk_step_<side>``. ``add`` steps get the primitive's swing;
 ``remove`` steps (weight shifts) the part before its swing where it has one (the walking steps),
 else no primitive. A step with no matching primitive gets None, the planner falls back to its
-interpolated stand-in and counts the step (``plan.stats["nominal"]``).
+interpolated stand-in and counts the step (its ``stats.nominal`` is ``"interpolated"``).
 
 The primitive is computed for the ladder of its spec; the step's ladder differs (uneven rungs,
 another spacing or inclination). :func:`warp_path` adapts it (motion warping, after Witkin and

@@ -17,6 +17,7 @@ the planning budgets and the metrics to report::
     max_samples: 3000            # samples per step: a deterministic budget (results independent of load)
     validate: true               # execute each Plan in MuJoCo
     metrics: [joint_travel_arms, torque_integral]   # optional; default: all
+    robot: hrp2                  # optional: shipped robot name or robot YAML path (relative to the suite file)
 
 Every problem is refused at once with a :class:`~natmo.errors.ConfigError` naming it: an unknown
 suite, sampler or metric, a malformed file, a budget that is not a finite positive number, and a
@@ -79,6 +80,7 @@ class Suite:
     validate: bool
     metrics: tuple[str, ...]
     raw: dict = field(default_factory=dict, repr=False)
+    robot: str = "hrp2"
 
     def terrain_config(self, seed: int) -> dict[str, Any]:
         """The terrain mapping of one seed: the base config with the family's values drawn from the seed."""
@@ -106,6 +108,7 @@ class Suite:
                 "total_time": self.total_time,
                 "max_samples": self.max_samples,
                 "validate": self.validate,
+                "robot": self.robot,
             }
             for seed in self.seeds
             for sampler in self.samplers
@@ -153,6 +156,7 @@ def _suite_schema() -> Section:
             "max_samples": Num(integer=True, ge=1, default=3000),
             "validate": Bool(default=False),
             "metrics": ListOf(Str(choices=ALL_METRICS), min_len=1, default=list(ALL_METRICS)),
+            "robot": Str(default="hrp2", what="a shipped robot name or a robot YAML file"),
         }
     )
 
@@ -189,6 +193,7 @@ def suite_from_dict(raw: Any, *, path: Path | None = None) -> Suite:
         doc["validate"],
         tuple(doc["metrics"]),
         raw,
+        _robot(doc["robot"], path, where),
     )
     for seed in suite.seeds:  # the family must produce a valid terrain for every seed
         try:
@@ -199,3 +204,17 @@ def suite_from_dict(raw: Any, *, path: Path | None = None) -> Suite:
             values = ", ".join(f"{k}={section.get(k)!r}" for k in sorted(suite.family))
             raise ConfigError(f"{where}: seed {seed}: the family draws an invalid terrain ({values}): {exc}") from None
     return suite
+
+
+def _robot(value: Any, path: Path | None, where: str) -> str:
+    """The suite's ``robot``: a shipped robot name, or a YAML path (relative to the suite file)."""
+    from natmo.robot.config import resolve_robot_config
+
+    if path is not None and (path.parent / value).is_file():
+        value = str((path.parent / value).resolve())
+    try:
+        resolve_robot_config(value)
+    except ConfigError as exc:
+        fail(where, "robot", str(exc), value)
+    return value
+

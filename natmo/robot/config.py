@@ -53,6 +53,7 @@ ROBOT_SCHEMA = Section(
             default={},
             nullable=True,
         ),
+        "joint_roles": MapOf(Str(), default={}, nullable=True),
     }
 )
 
@@ -98,6 +99,8 @@ class RobotConfig:
         velocity_limits: Group name (or ``"default"``) -> velocity limit [rad/s].
         contacts: Contact name -> :class:`FootSpec` or :class:`GraspSpec`.
         postures: Posture name -> :class:`PostureSpec`.
+        joint_roles: Role (``waist_yaw``, ``right_knee``...) -> joint name: how code names a joint
+            without writing a robot's joint names (:mod:`natmo.robot.roles`).
     """
 
     path: Path
@@ -107,6 +110,7 @@ class RobotConfig:
     velocity_limits: dict[str, float]
     contacts: dict[str, FootSpec | GraspSpec]
     postures: dict[str, PostureSpec] = field(default_factory=dict)
+    joint_roles: dict[str, str] = field(default_factory=dict)
 
     @classmethod
     def from_file(cls, path: str | Path) -> RobotConfig:
@@ -150,7 +154,8 @@ class RobotConfig:
                     fail(where, f"postures.{pname}.stance[{i}]", f"not a contact name; known: {sorted(contacts)}", s)
             joints = {j: float(np.deg2rad(a)) for j, a in spec["joints"].items()}
             postures[pname] = PostureSpec(pname, joints, tuple(spec["stance"]))
-        return cls(path, doc["name"], model.resolve(), groups, vel, contacts, postures)
+        roles = _roles(doc["joint_roles"], groups, where)
+        return cls(path, doc["name"], model.resolve(), groups, vel, contacts, postures, roles)
 
 
 def builtin_config_dir() -> Path:
@@ -179,3 +184,12 @@ def resolve_robot_config(name_or_path: str | Path) -> Path:
 def _triple(value: float | list[float]) -> tuple[float, float, float]:
     """A wrench bound given as one number for all three axes, or as three numbers."""
     return tuple(value) if isinstance(value, list) else (value, value, value)  # type: ignore[return-value]
+
+
+def _roles(roles: dict[str, str], groups: dict[str, tuple[str, ...]], where: str) -> dict[str, str]:
+    """``joint_roles``: role name -> a joint named in ``joint_groups``."""
+    grouped = {j for joints in groups.values() for j in joints}
+    for role, joint in roles.items():
+        if joint not in grouped:
+            fail(where, f"joint_roles.{role}", "not a joint listed in joint_groups", joint)
+    return dict(roles)
