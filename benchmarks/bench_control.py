@@ -29,9 +29,10 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=2000, help="control steps per solver")
     ap.add_argument("--solvers", default="daqp,qpsolvers:daqp,osqp", help="comma-separated solver names")
     ap.add_argument("--robustness", action="store_true", help="pushes and link-mass errors instead")
+    ap.add_argument("--robot", default="hrp2", help="shipped robot name or robot YAML path (default: hrp2)")
     args = ap.parse_args()
     if args.robustness:
-        robustness()
+        robustness(args.robot)
         return
 
     import qpsolvers
@@ -42,7 +43,7 @@ def main() -> None:
     from natmo.robot import Robot
     from natmo.world.terrain import load_terrain
 
-    robot = Robot.load("hrp2")
+    robot = Robot.load(args.robot)
     ladder = load_terrain("ladder", seed=0)
     step = plans.climb_rung_plan(robot, ladder).steps[2]
     stance = step.stance(robot)
@@ -78,7 +79,7 @@ def main() -> None:
     )
 
 
-def robustness() -> None:
+def robustness(robot_name: str = "hrp2") -> None:
     """Largest survived pushes (bisection, 7 runs each) and link-mass errors."""
     from natmo.envs import plans
     from natmo.envs.validation import Push, validate
@@ -86,7 +87,7 @@ def robustness() -> None:
 
     from natmo.robot import Robot
 
-    robot = Robot.load("hrp2")
+    robot = Robot.load(robot_name)
     flat = load_terrain("flat")
     walk = plan_sequence(flat, robot=robot, sampler="primitive", seed=3)
     cases = {

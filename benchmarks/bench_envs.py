@@ -25,10 +25,12 @@ import numpy as np  # noqa: E402
 from natmo.envs.render import rendering_available  # noqa: E402
 
 
-def bench_env(env_id: str, seconds: float, *, render: bool, width: int, height: int) -> tuple[float, float]:
+def bench_env(
+    env_id: str, seconds: float, *, render: bool, width: int, height: int, robot: str = "hrp2"
+) -> tuple[float, float]:
     """Simulated seconds per wall second and per CPU second of ``env_id`` standing with zero action."""
     kwargs = {"render_mode": "rgb_array", "width": width, "height": height} if render else {}
-    env = gym.make(env_id, **kwargs)
+    env = gym.make(env_id, robot=robot, **kwargs)
     env.reset(seed=0)
     zero = np.zeros(env.action_space.shape, np.float32)
     if render:
@@ -46,7 +48,7 @@ def bench_env(env_id: str, seconds: float, *, render: bool, width: int, height: 
     return n * env.unwrapped.dt / wall, n * env.unwrapped.dt / cpu
 
 
-def bench_validate() -> tuple[float, float, float]:
+def bench_validate(robot_name: str = "hrp2") -> tuple[float, float, float]:
     """(simulated s, simulated s per wall s, per CPU s) of validating the foot-step Plan."""
     from natmo.envs import plans
     from natmo.envs.validation import validate
@@ -54,7 +56,7 @@ def bench_validate() -> tuple[float, float, float]:
     from natmo.robot import Robot
     from natmo.world.terrain import load_terrain
 
-    robot = Robot.load("hrp2")
+    robot = Robot.load(robot_name)
     plan = plans.foot_step_plan(robot, load_terrain("flat"))
     t, c = time.perf_counter(), time.process_time()
     rep = validate(plan, robot=robot, print_report=False)
@@ -68,6 +70,7 @@ def main() -> None:
     parser.add_argument("--width", type=int, default=640)
     parser.add_argument("--height", type=int, default=480)
     parser.add_argument("--no-render", action="store_true", help="skip the rendering measurements")
+    parser.add_argument("--robot", default="hrp2", help="shipped robot name or robot YAML path (default: hrp2)")
     args = parser.parse_args()
     ok, backend = (False, "skipped") if args.no_render else rendering_available()
     print(f"natmo environments, {args.seconds:g} s simulated each (physics 500 Hz, policy 50 Hz)")
@@ -75,14 +78,18 @@ def main() -> None:
     size = f"{args.width}x{args.height}"
     print(f"{'environment':24s} {'no render':>18s}   {'rgb_array ' + size + ' every step':>34s}")
     for env_id in ("natmo/LadderClimb-v0", "natmo/FlatWalk-v0"):
-        wall, cpu = bench_env(env_id, args.seconds, render=False, width=args.width, height=args.height)
+        wall, cpu = bench_env(
+            env_id, args.seconds, render=False, width=args.width, height=args.height, robot=args.robot
+        )
         if ok:
-            rw, rc = bench_env(env_id, min(args.seconds, 2.0), render=True, width=args.width, height=args.height)
+            rw, rc = bench_env(
+                env_id, min(args.seconds, 2.0), render=True, width=args.width, height=args.height, robot=args.robot
+            )
             r = f"{rw:6.2f}x ({rc:5.2f}x CPU, {backend})"
         else:
             r = f"n/a ({backend[:40]})"
         print(f"{env_id:24s} {wall:6.1f}x ({cpu:5.1f}x CPU)   {r:>34s}")
-    sim, wall, cpu = bench_validate()
+    sim, wall, cpu = bench_validate(args.robot)
     print(f"validate(foot-step plan, {sim:.1f} s simulated, whole-body QP every 2 ms): {wall:.1f}x ({cpu:.1f}x CPU)")
 
 

@@ -78,9 +78,10 @@ def main() -> None:
     parser.add_argument("--checks", type=int, default=2000, help="validity checks for the rate measurement")
     parser.add_argument("--log-dir", default="", help="write OMPL benchmark logs here")
     parser.add_argument("--library", default=None, help="primitive-library folder (default: the cache)")
+    parser.add_argument("--robot", default="hrp2", help="shipped robot name or robot YAML path (default: hrp2)")
     args = parser.parse_args()
 
-    robot = Robot.load("hrp2")
+    robot = Robot.load(args.robot)
     provider = library_provider(shipped_library(robot, folder=args.library)[0], robot=robot)
     samplers = [s for s in args.samplers.split(",") if s]
     runs: dict[str, list[dict]] = {s: [] for s in samplers}

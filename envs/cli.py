@@ -46,7 +46,7 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     from natmo.io import atomic_write_bytes
     from natmo.robot import Robot
 
-    robot = Robot.load(args.robot)
+    robot = None if args.robot is None else Robot.load(args.robot)  # None: the one the Plan names
     terrain = None
     if args.terrain is not None:
         from natmo.world.terrain import load_terrain
@@ -98,8 +98,8 @@ def _cmd_retime(args: argparse.Namespace) -> int:
     from natmo.robot import Robot
     from natmo.world.plan import Plan
 
-    robot = Robot.load(args.robot)
-    plan = Plan.load(args.plan, robot=robot)
+    plan = Plan.load(args.plan, robot=None if args.robot is None else Robot.load(args.robot))
+    robot = Robot.load(args.robot) if args.robot is not None else plan.load_robot()
     new, verdicts = retime(plan, robot)
     for v in verdicts:
         state = "feasible" if v.feasible else f"NOT feasible at any factor (first at t = {v.worst_time:.2f} s)"
@@ -139,7 +139,7 @@ def register(subparsers) -> None:
     p.add_argument("plan", help="plan file (JSON written by the planner)")
     p.add_argument("--video", default=None, help="write an .mp4 or .gif of the run (where rendering is available)")
     p.add_argument("--camera", default="side", choices=["side", "oblique", "back", "track"], help="video camera")
-    p.add_argument("--robot", default="hrp2", help="robot name or YAML path the plan was made for (default: hrp2)")
+    p.add_argument("--robot", default=None, help="robot name or YAML path (default: the robot the plan names)")
     p.add_argument("--terrain", default=None, help="refuse the plan unless made on this terrain (name or YAML)")
     p.add_argument("--seed", type=int, default=None, help="seed of --terrain's uneven rungs")
     p.add_argument("--settle", type=float, default=0.5, help="hold the last posture this long after the plan [s]")
@@ -159,7 +159,7 @@ def register(subparsers) -> None:
     r = subparsers.add_parser("retime", help="stretch a Plan's infeasible steps to timings the controller can follow")
     r.add_argument("plan", help="plan file")
     r.add_argument("--out", default=None, help="where to write the retimed Plan (default: over the input)")
-    r.add_argument("--robot", default="hrp2", help="robot name or YAML path the plan was made for (default: hrp2)")
+    r.add_argument("--robot", default=None, help="robot name or YAML path (default: the robot the plan names)")
     r.set_defaults(func=_cmd_retime)
     e = subparsers.add_parser("example-plan", help="write a small hand-made Plan (no planner) to try `natmo validate`")
     e.add_argument("kind", choices=_EXAMPLES)

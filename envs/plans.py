@@ -59,7 +59,7 @@ def _track(robot: Robot, q, stance_at, com_at, times, *, coordinates=None, max_i
 
 
 def _plan(robot: Robot, terrain: Terrain, steps: list[PlanStep]) -> Plan:
-    return Plan(robot.model_hash, terrain.to_dict(), steps, sampler="hand-made", seed=None)
+    return Plan(robot.model_hash, terrain.to_dict(), steps, sampler="hand-made", seed=None, robot=robot.config.name)
 
 
 def _feet_stance(robot: Robot, q) -> Stance:

@@ -94,9 +94,8 @@ def robot_spec(robot: Robot, *, gains: PDGains = PDGains(), actuation: str = "po
     return spec
 
 
-def flat_ground_scene(robot: Robot, *, friction: float = 0.8, gains: PDGains = PDGains()) -> mujoco.MjModel:
-    """The robot on an infinite flat floor at z = 0 (floor friction ``friction``)."""
-    spec = robot_spec(robot, gains=gains)
+def add_floor(spec: mujoco.MjSpec, friction: float):
+    """An infinite floor plane at z = 0 named ``floor`` (sliding friction ``friction``); returns its geom."""
     floor = spec.worldbody.add_geom()
     floor.name = "floor"
     floor.type = mujoco.mjtGeom.mjGEOM_PLANE
@@ -104,6 +103,13 @@ def flat_ground_scene(robot: Robot, *, friction: float = 0.8, gains: PDGains = P
     floor.contype = 1
     floor.conaffinity = 1
     floor.friction = [friction, 0.02, 0.001]
+    return floor
+
+
+def flat_ground_scene(robot: Robot, *, friction: float = 0.8, gains: PDGains = PDGains()) -> mujoco.MjModel:
+    """The robot on an infinite flat floor at z = 0 (floor friction ``friction``)."""
+    spec = robot_spec(robot, gains=gains)
+    add_floor(spec, friction)
     light = spec.worldbody.add_light()
     light.pos = [0.0, 0.0, 4.0]
     light.dir = [0.0, 0.0, -1.0]
@@ -233,14 +239,7 @@ def _add_floor_and_lights(spec: mujoco.MjSpec, terrain) -> None:
     mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "grid"
     mat.texrepeat = [8.0, 8.0]
     mat.reflectance = 0.0
-    floor = spec.worldbody.add_geom()
-    floor.name = "floor"
-    floor.type = mujoco.mjtGeom.mjGEOM_PLANE
-    floor.size = [0.0, 0.0, 0.05]
-    floor.contype = 1
-    floor.conaffinity = 1
-    floor.friction = [float(terrain.ground_friction), 0.02, 0.001]
-    floor.material = "grid"
+    add_floor(spec, float(terrain.ground_friction)).material = "grid"
     for pos, diffuse in (([0.0, -2.0, 4.0], 0.6), ([2.0, 2.0, 4.0], 0.4)):
         light = spec.worldbody.add_light()
         light.pos = pos

@@ -266,11 +266,12 @@ def _load(plan, robot: Robot | None, terrain: Terrain | None) -> tuple[Plan, Rob
     from natmo.robot.model import Robot as RobotCls
     from natmo.world.plan import Plan
 
-    robot = robot if robot is not None else RobotCls.load("hrp2")
     if isinstance(plan, str | Path):
         plan = Plan.load(plan, robot=robot, terrain=terrain)
     elif not isinstance(plan, Plan):
         raise ConfigError(f"validate: expected a Plan or a plan file path, got {type(plan).__name__}")
+    if robot is None:  # the robot the Plan names; older Plans name none: HRP-2
+        robot = plan.load_robot() if plan.robot else RobotCls.load("hrp2")
     if plan.robot_hash != robot.model_hash:
         raise LibraryError(
             f"plan made for robot model {plan.robot_hash!r}, not the loaded robot {robot.config.name!r} "
@@ -818,9 +819,6 @@ class _Run:
                     min(0.02, 0.05 * (self.env.time - deadline + self.opts.touchdown)),
                 ]
             out.append(SwingTarget(self.frame_id(name), pose, np.zeros(6), np.zeros(6)))
-            # as before the refactor: the early-touchdown test of this step's moving foot then
-            # compares with the last pending limb's target
-            ph.target = target
         return out
 
     def _control_step(self, ph: _Phase, i: int) -> bool:

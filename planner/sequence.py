@@ -198,7 +198,7 @@ def plan_sequence(
     contacts = {n: _Held(_contact(search, n, GROUND, q=q0), GROUND, -1.0) for n in FEET}
     ok = _dfs(search, contacts, q0, depth=0)
     stats = _plan_stats(search, ok, time.perf_counter() - t0, time_limit)
-    plan = Plan(robot.model_hash, terrain.to_dict(), list(search.steps), sampler, int(seed), stats)
+    plan = Plan(robot.model_hash, terrain.to_dict(), list(search.steps), sampler, int(seed), stats, robot.config.name)
     if not ok:
         why = search.failures[-1] if search.failures else "no candidate move"
         err = InfeasibleError(

@@ -237,7 +237,7 @@ def test_joint_roles_name_the_robots_joints(robot, tmp_path):
     assert joint_body_frame(robot, role_joint(robot, "left_shoulder_pitch")) == "LARM_JOINT0_link"
     with pytest.raises(ConfigError, match=r"hrp2.yaml: joint_roles: no joint has the role 'tail_wag'"):
         role_joint(robot, "tail_wag")
-    with pytest.raises(ConfigError, match=r"joint_roles.left_knee: 'KNEE' is not a joint listed in joint_groups"):
+    with pytest.raises(ConfigError, match=r"joint_roles.left_knee: not a joint listed in joint_groups, got 'KNEE'"):
         Robot.load(_write_config(tmp_path, joint_roles={"left_knee": "KNEE"}))
     without = Robot.load(_write_config(tmp_path, joint_roles=None))
     with pytest.raises(ConfigError, match=r"no joint has the role 'waist_yaw'; declared roles: \[\]"):

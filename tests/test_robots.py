@@ -8,7 +8,7 @@ import pytest
 import yaml
 from natmo.planner import Plan, load_terrain, plan_sequence, verify_plan
 
-from natmo.errors import ConfigError
+from natmo.errors import ConfigError, LibraryError
 from natmo.robot import Robot
 
 SHORT_FLAT = {"format": 1, "type": "flat", "ground": {"friction": 0.8}, "goal": {"distance": 0.4, "tolerance": 0.1}}
@@ -27,7 +27,7 @@ def test_hrp2_small_plans_a_short_flat_course_that_verifies(small):
     options = replace(PlannerOptions(), max_samples=300)
     kw = dict(robot="hrp2-small", sampler="interpolated", time_limit=5.0, total_time=60.0, seed=0, options=options)
     plan = plan_sequence(load_terrain(SHORT_FLAT), **kw)
-    assert plan.stats["success"] and plan.robot_hash == small.model_hash
+    assert plan.stats.success and plan.robot_hash == small.model_hash
     assert len(plan.steps) >= 4 and {s.change.name for s in plan.steps} == {"left_foot", "right_foot"}
     feet = {s.change.name: s.change.pose.translation for s in plan.steps if s.change.kind == "add"}
     assert abs((feet["left_foot"][0] + feet["right_foot"][0]) / 2 - 0.4) <= 0.1
@@ -51,7 +51,12 @@ def test_cli_plan_takes_the_robot(tmp_path, capsys):
     argv = ["plan", "--robot", "hrp2-small", "--terrain", "flat", "--prior", "interpolated", "--max-samples", "300"]
     assert main([*argv, "--time-limit", "5", "--out", str(out)]) == 0
     assert "for robot 'hrp2-small' with sampler 'interpolated'" in capsys.readouterr().out
-    assert verify_plan(Plan.load(out), Robot.load("hrp2-small")) == []
+    loaded = Plan.load(out)
+    assert loaded.robot == "hrp2-small" and loaded.load_robot().model_hash == loaded.robot_hash  # it names its robot
+    assert verify_plan(loaded, loaded.load_robot()) == []
+    loaded.robot = "hrp2"  # a Plan naming another robot than the one it was made for is refused
+    with pytest.raises(LibraryError, match="not the shipped 'hrp2'"):
+        loaded.load_robot()
 
 
 def test_suite_robot_key(tmp_path):

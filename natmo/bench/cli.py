@@ -28,6 +28,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
         climb=args.climb,
         video=not args.no_video,
         library=args.library,
+        robot=args.robot,
     )
     return 0
 
@@ -80,6 +81,7 @@ def register(sub) -> None:
     p.add_argument("--climb", type=int, default=2, help="rungs to climb on the 6-rung ladder (default: 2)")
     p.add_argument("--no-video", action="store_true", help="skip the validation videos")
     p.add_argument("--library", default=None, help="primitive-library folder (default: the cache)")
+    p.add_argument("--robot", default="hrp2", help="shipped robot name or robot YAML path (default: hrp2)")
     p.set_defaults(func=_cmd_demo)
     p = sub.add_parser("bench", help="run a benchmark suite (configs/bench/*.yaml or a file)")
     p.add_argument("suite", help="suite name (ladder, flat, tiny) or path to a suite file")

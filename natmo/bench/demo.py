@@ -74,6 +74,7 @@ def run_demo(
     total_time: float = 200.0,
     video: bool = True,
     library: str | Path | None = None,
+    robot: str = "hrp2",
 ) -> Path:
     """Run the main job and return the report folder.
 
@@ -88,22 +89,23 @@ def run_demo(
         total_time: Planning time per terrain and sampler [s].
         video: Write a video of each validation where rendering works.
         library: Primitive-library folder (default: the cache).
+        robot: Shipped robot name or robot YAML path.
     """
     from natmo.bench.runner import run_rows
     from natmo.robot import Robot
 
     # every argument, before any work (a configuration error is an error, not a report of failed runs)
     budgets = _check_args(out, seed, samplers, climb, time_limit, total_time, max_samples, video, library)
+    model = Robot.load(robot)
     t_start = time.perf_counter()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    robot = Robot.load("hrp2")
-    _say(f"natmo demo: robot {robot.config.name} ({robot.mass:.1f} kg, {robot.n_joints} joints), seed {seed}")
+    _say(f"natmo demo: robot {model.config.name} ({model.mass:.1f} kg, {model.n_joints} joints), seed {seed}")
     _say("[1/3] primitive library")
     t0 = time.perf_counter()
-    lib, statuses = build_library(robot, folder=None if library is None else Path(library))
+    lib, statuses = build_library(model, folder=None if library is None else Path(library))
     _say(f"    {len(lib.names())} primitives ready in {time.perf_counter() - t0:.1f} s ({lib.folder})")
-    tasks = demo_tasks(**budgets, out=out, library=lib.folder, video=video)
+    tasks = demo_tasks(**budgets, out=out, library=lib.folder, video=video, robot=str(robot))
     _say_terrains(tasks)
     workers = max(1, min(len(tasks), os.cpu_count() or 1))
     _say(f"[3/3] planning and validation in MuJoCo: {len(tasks)} runs on {workers} processes")
@@ -146,7 +148,7 @@ def _check_args(out, seed, samplers, climb, time_limit, total_time, max_samples,
 
 
 def demo_tasks(
-    *, seed, samplers, climb, time_limit, total_time, max_samples, out, library, video
+    *, seed, samplers, climb, time_limit, total_time, max_samples, out, library, video, robot="hrp2"
 ) -> list[dict[str, Any]]:
     """The runner's tasks of the demo: :data:`DEMO_SUITES` with one seed, the ladder climbing ``climb`` rungs.
 
@@ -156,7 +158,12 @@ def demo_tasks(
     from natmo.bench.suite import suite_from_dict
 
     budgets = dict(
-        seeds=[seed], samplers=list(samplers), time_limit=time_limit, total_time=total_time, max_samples=max_samples
+        seeds=[seed],
+        samplers=list(samplers),
+        time_limit=time_limit,
+        total_time=total_time,
+        max_samples=max_samples,
+        robot=robot,
     )
     tasks = []
     for raw in DEMO_SUITES:

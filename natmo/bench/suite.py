@@ -217,4 +217,3 @@ def _robot(value: Any, path: Path | None, where: str) -> str:
     except ConfigError as exc:
         fail(where, "robot", str(exc), value)
     return value
-

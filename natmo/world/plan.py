@@ -219,6 +219,8 @@ class Plan:
         sampler: Name of the sampler used (``primitive``, ``uniform``, ``fixed``...).
         seed: The planner's seed.
         stats: Whole-plan statistics (:class:`PlanStats`).
+        robot: Name of the robot it was planned for (its config's ``name``; ``""``: not recorded),
+            so that a Plan file says which robot to load (:meth:`load_robot`).
     """
 
     robot_hash: str
@@ -227,6 +229,31 @@ class Plan:
     sampler: str = ""
     seed: int | None = None
     stats: PlanStats = field(default_factory=lambda: PlanStats())
+    robot: str = ""
+
+    def load_robot(self) -> Robot:
+        """The robot this Plan was made for, loaded by its recorded name (a shipped robot).
+
+        Raises:
+            ConfigError: No robot recorded, or not a shipped one (load it from its YAML file instead).
+            LibraryError: The loaded robot's model is not the one the Plan was made for.
+        """
+        from natmo.robot.model import Robot
+
+        if not self.robot:
+            raise ConfigError("plan: it records no robot name; load the robot it was made for yourself")
+        try:
+            robot = Robot.load(self.robot)
+        except ConfigError as exc:
+            raise ConfigError(
+                f"plan: made for robot {self.robot!r}, which is not a shipped robot ({exc}); load it from its YAML file"
+            ) from None
+        if robot.model_hash != self.robot_hash:
+            raise LibraryError(
+                f"plan made for robot model {self.robot_hash!r}, not the shipped {self.robot!r} ({robot.model_hash}); "
+                "re-plan for this robot"
+            )
+        return robot
 
     @property
     def terrain_fingerprint(self) -> str:
@@ -249,6 +276,7 @@ class Plan:
         body = {
             "terrain": self.terrain,
             "terrain_fingerprint": self.terrain_fingerprint,
+            "robot": self.robot,
             "sampler": self.sampler,
             "seed": self.seed,
             "stats": self.stats.to_dict(),
@@ -304,7 +332,10 @@ class Plan:
                 for s in doc["steps"]
             ]
             stats = PlanStats.from_dict(doc.get("stats", {}))
-            plan = cls(doc["robot_hash"], doc["terrain"], steps, doc.get("sampler", ""), doc.get("seed"), stats)
+            plan = cls(
+                doc["robot_hash"], doc["terrain"], steps, doc.get("sampler", ""), doc.get("seed"), stats,
+                doc.get("robot", ""),
+            )  # fmt: skip
         except (ConfigError, KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
             raise LibraryError(f"{path}: malformed plan ({type(exc).__name__}: {exc})") from None
         problems = plan_problems(plan, robot)
