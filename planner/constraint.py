@@ -20,13 +20,12 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import ompl.base as ob
-import pinocchio as pin
 
 if TYPE_CHECKING:
     from natmo.robot.contacts import Stance
     from natmo.robot.model import Robot
 
-from natmo.robot.configuration import q_from_x, tangent_map
+from natmo.robot.configuration import Configuration, q_from_x, tangent_map
 
 __all__ = ["StanceConstraint", "StanceSpace"]
 
@@ -46,41 +45,36 @@ class StanceConstraint(ob.Constraint):
         self.setMaxIterations(max_iterations)
         self.robot = robot
         self.stance = stance
-        self._view = _KinematicsView(robot)  # own Pinocchio data: validity checks may run in between
+        self._config = Configuration(robot)  # own Pinocchio data: validity checks may run in between
         self._key: bytes | None = None
         self.calls = 0
 
-    def _kinematics(self, x) -> None:
-        key = np.asarray(x).tobytes()
+    def _configuration(self, x) -> Configuration | None:
+        """The configuration of ambient point ``x`` (kinematics rerun only for a new ``x``); None if not finite."""
+        x = np.asarray(x)
+        key = x.tobytes()
         if key != self._key:
-            self._q = q_from_x(x)
-            pin.computeJointJacobians(self._view.model, self._view.data, self._q)
+            if not np.all(np.isfinite(x)):
+                return None
+            self._config.update(q_from_x(x))
             self._key = key
+        return self._config
 
     def function(self, x, out) -> None:
-        """Stacked contact errors at ambient point ``x`` written into ``out``."""
+        """Stacked contact errors at ambient point ``x`` written into ``out`` (NaN at a non-finite ``x``)."""
         self.calls += 1
-        self._kinematics(x)
-        out[:] = self.stance.error(self._view, self._q, kinematics=False)
+        config = self._configuration(x)
+        out[:] = np.nan if config is None else self.stance.error(config)
 
     def jacobian(self, x, out) -> None:
-        """Jacobian of :meth:`function` with respect to ``x`` written into ``out``."""
-        self._kinematics(x)
-        out[:, :] = self.stance.jacobian(self._view, self._q, kinematics=False) @ tangent_map(np.asarray(x))
+        """Jacobian of :meth:`function` with respect to ``x`` written into ``out`` (NaN at a non-finite ``x``)."""
+        config = self._configuration(x)
+        out[:, :] = np.nan if config is None else self.stance.jacobian(config) @ tangent_map(np.asarray(x))
 
     def error(self, q: np.ndarray) -> float:
         """Largest contact error component of a Pinocchio configuration [m or rad]."""
-        return float(np.max(np.abs(self.stance.error(self.robot, q))))
-
-
-class _KinematicsView:
-    """What :class:`~natmo.robot.Stance` needs of a robot, with a Pinocchio data of its own."""
-
-    def __init__(self, robot: Robot):
-        self.model = robot.model
-        self.data = robot.model.createData()
-        self.nv = robot.nv
-        self.check_q = robot.check_q
+        self._key = None  # the configuration moves to q
+        return float(np.max(np.abs(self.stance.error(self._config.update(q)))))
 
 
 class StanceSpace:

@@ -51,7 +51,7 @@ def verify_plan(plan: Plan, robot: Robot, *, tol: float = 1e-4) -> list[str]:
         swing = step_swing(robot, step)
         check = StepValidity(robot, collision, stance, surfaces=surf, swing=swing)
         for k, q in enumerate(step.path):
-            err = float(np.max(np.abs(stance.error(robot, q))))
+            err = float(np.max(np.abs(stance.error(robot.work_configuration(q)))))
             if err > tol:
                 problems.append(f"step {i} config {k}: stance error {err:.2e} > {tol:g}")
             r = check.check(q)

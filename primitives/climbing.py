@@ -543,7 +543,7 @@ def check_feasibility(robot: Robot, step: ClimbingStep) -> dict[str, float]:
     moving = step.via_points[0].stance
     eq = Equilibrium(robot, moving)
     margins = [eq.check(qk).margin for qk in q]
-    err = max(float(np.max(np.abs(moving.error(robot, qk)))) for qk in q)
+    err = max(float(np.max(np.abs(moving.error(robot.work_configuration(qk))))) for qk in q)
     lim = max(float(np.max(np.maximum(robot.lower - qk[7:], qk[7:] - robot.upper))) for qk in q)
     end = min(
         Equilibrium(robot, step.start_stance).check(q[0]).margin,
@@ -551,8 +551,8 @@ def check_feasibility(robot: Robot, step: ClimbingStep) -> dict[str, float]:
     )
     err = max(
         err,
-        float(np.max(np.abs(step.start_stance.error(robot, q[0])))),
-        float(np.max(np.abs(step.end_stance.error(robot, q[-1])))),
+        float(np.max(np.abs(step.start_stance.error(robot.work_configuration(q[0]))))),
+        float(np.max(np.abs(step.end_stance.error(robot.work_configuration(q[-1]))))),
     )
     dq = np.abs(np.diff(q[:, 7:], axis=0)) if len(q) > 1 else np.zeros((1, robot.n_joints))
     dt = np.diff(step.result.times)[:, None] if len(q) > 1 else np.ones((1, 1))

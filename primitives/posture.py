@@ -200,7 +200,7 @@ class _ViaSolver:
     def dq_dx(self, q: np.ndarray, idx: np.ndarray) -> np.ndarray:
         """Columns of T^-1 (eq. 4) for the coordinates ``idx``: tangent directions of q, shape (nv, len(idx))."""
         robot, vp = self.opt.robot, self.vp
-        t = np.vstack([vp.coords.jacobian(q), vp.stance.jacobian(robot, q)])
+        t = np.vstack([vp.coords.jacobian(q), vp.stance.jacobian(robot.work_configuration(q))])
         rhs = np.zeros((robot.nv, len(idx)))
         rhs[idx, np.arange(len(idx))] = 1.0
         return np.linalg.lstsq(t, rhs, rcond=None)[0]

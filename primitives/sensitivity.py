@@ -76,7 +76,7 @@ def sensitivity_table(robot: Robot, stance: Stance, coords: CoordinateSet, q, *,
     if coords.dim + stance.dim != robot.nv:
         raise ConfigError(f"coordinates ({coords.dim}) + stance ({stance.dim}) must equal nv = {robot.nv}")
     q = robot.check_q(q)
-    t = np.vstack([coords.jacobian(q), stance.jacobian(robot, q)])
+    t = np.vstack([coords.jacobian(q), stance.jacobian(robot.configuration(q))])
     u = np.linalg.inv(t)
     dyn = ContactDynamics(robot, stance)
     z = np.zeros(robot.nv)

@@ -295,7 +295,7 @@ class TrajectoryOptimizer:
         robot, model, data, p = self.robot, self.robot.model, self.robot.data, self.p
         coords = p.coords
         if u is None:
-            t = np.vstack([coords.jacobian(q), p.stance.frame_jacobians(robot)])
+            t = np.vstack([coords.jacobian(q), p.stance.frame_jacobians(robot.work_configuration(q))])
             u = np.linalg.inv(t)
         ed = np.zeros(coords.dim)
         ed[self.idx2] = e2d

@@ -98,8 +98,8 @@ def test_stance_jacobian_matches_finite_differences(robot, q_half):
     rng = np.random.default_rng(6)
     stance = Stance.from_configuration(robot, q_half, ["left_foot", "right_foot", "right_hand"])
     q = perturb(robot, q_half, rng, 0.2)
-    jac = stance.jacobian(robot, q)
-    fd = _fd_jacobian(lambda x: stance.error(robot, x), robot, q)
+    jac = stance.jacobian(robot.configuration(q))
+    fd = _fd_jacobian(lambda x: stance.error(robot.configuration(x)), robot, q)
     assert np.allclose(jac, fd, atol=1e-6), np.abs(jac - fd).max()
 
 
@@ -116,7 +116,7 @@ def test_paper_coordinate_choice_makes_eq4_square(robot, q_half, contacts, arms)
     coords = coordinates_for(robot, stance, arms=arms)
     assert coords.dim + 6 * len(stance) == robot.nv
     q = perturb(robot, q_half, np.random.default_rng(7), 0.2)
-    t = np.vstack([coords.jacobian(q), stance.jacobian(robot, q)])
+    t = np.vstack([coords.jacobian(q), stance.jacobian(robot.configuration(q))])
     assert np.linalg.matrix_rank(t) == robot.nv
 
 
@@ -129,7 +129,7 @@ def test_torque_from_eta_realizes_the_requested_accelerations(robot, q_half, dou
     dyn = ContactDynamics(robot, double_support)
     a, res = torque_from_eta(dyn, coords, q_half, v, eta_ddot)
     assert np.allclose(coords.jacobian(q_half) @ a + coords.bias(q_half, v), eta_ddot, atol=1e-9)
-    assert np.allclose(double_support.jacobian(robot, q_half) @ a, 0.0, atol=1e-9)
+    assert np.allclose(double_support.jacobian(robot.configuration(q_half)) @ a, 0.0, atol=1e-9)
     assert res.base_residual < 1e-6
     # Raising the CoM needs more vertical force than the weight: m (g + z_ddot).
     total_z = sum(w[2] for w in res.wrenches.values())

@@ -320,7 +320,7 @@ def test_stock_prm_with_prior_valid_state_sampler(robot, flat_plan):
     state = space.space.allocState()
     assert vs.sample(state) and sampler.drawn >= 1
     q = q_from_x(space.x(state))
-    assert validity.check(q).ok and np.abs(problem.stance.error(robot, q)).max() < 1e-5
+    assert validity.check(q).ok and np.abs(problem.stance.error(robot.configuration(q))).max() < 1e-5
     del state
     space.clear()
     again = resolve_step(problem, robot, cc, sampler="uniform", seed=0, time_limit=5.0, max_samples=50)

@@ -63,7 +63,7 @@ def test_walking_step_swings_the_arms_and_lowers_L(walk_pair):
 def test_walking_step_keeps_the_feet(robot, walk_pair):
     opt, _, _, _ = walk_pair
     for vp, q in zip(opt.via_points, opt.result.q, strict=True):
-        assert np.max(np.abs(vp.stance.error(robot, q))) < 1e-6
+        assert np.max(np.abs(vp.stance.error(robot.configuration(q)))) < 1e-6
         assert np.all(q[7:] >= robot.lower - 1e-9) and np.all(q[7:] <= robot.upper + 1e-9)
     swing = robot.frame_placement(opt.result.q[-1], "l_sole").translation
     start = robot.frame_placement(opt.result.q[0], "l_sole").translation

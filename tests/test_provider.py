@@ -98,7 +98,7 @@ def test_warped_path_keeps_the_step_ends_and_the_primitive_shape(robot, library)
     lift = max(robot.frame_placement(q, frame).translation[2] for q in path)
     start = robot.frame_placement(q0, frame).translation[2]
     assert lift > start + 0.1  # the foot still rises over the rung, as in the primitive
-    err = max(float(np.abs(stance.error(robot, q)).max()) for q in path[1:-1])
+    err = max(float(np.abs(stance.error(robot.configuration(q))).max()) for q in path[1:-1])
     assert err < 1e-6  # inner points on the actual stance
 
 

@@ -7,12 +7,14 @@ Typical use::
     robot = Robot.load("hrp2")
     q = robot.posture("half_sitting")
     stance = Stance.from_configuration(robot, q, ["left_foot", "right_foot"])
+    error = stance.error(robot.configuration(q))  # kinematics in the configuration's own data
     result = ContactDynamics(robot, stance).inverse_dynamics(q, v, a)
     margin = Equilibrium(robot, stance).check(q).margin
 """
 
 from natmo.robot.balance import Equilibrium, EquilibriumResult
 from natmo.robot.config import RobotConfig
+from natmo.robot.configuration import Configuration
 from natmo.robot.contacts import Contact, FootContact, HandGrasp, Stance, make_contact
 from natmo.robot.coordinates import (
     CoM,
@@ -32,6 +34,7 @@ __all__ = [
     "Robot",
     "RobotConfig",
     "RobotSummary",
+    "Configuration",
     "Contact",
     "FootContact",
     "HandGrasp",

@@ -135,8 +135,7 @@ class Equilibrium:
         """
         robot = self.robot
         q = robot.check_q(q)
-        pin.computeJointJacobians(robot.model, robot.data, q)
-        jg = self.stance.frame_jacobians(robot).T @ self._g
+        jg = self.stance.frame_jacobians(robot.work_configuration(q)).T @ self._g
         grav = pin.computeGeneralizedGravity(robot.model, robot.data, q)
         n, w, k = self._n, self.weight, len(self._coupled)
         rows, lo, hi = self._rows, self._lo_dyn, self._hi_dyn

@@ -1,4 +1,8 @@
-"""Configurations as the planner's ambient vectors.
+"""Robot configurations: a :class:`Configuration` with its own kinematics, and the planner's ambient vectors.
+
+A :class:`Configuration` is a robot at one configuration ``q`` with a Pinocchio data of its own
+(as pink's and mink's configurations): its kinematics are computed once when ``q`` is set, and
+frame placements, frame Jacobians and the centre of mass are read from it.
 
 OMPL plans in R^n with ``x = (p, r, theta)``: base position ``p`` [m] (world frame), base
 orientation as a rotation vector ``r`` [rad] (``R = exp(r)``) and the joint angles ``theta``
@@ -7,10 +11,17 @@ orientation as a rotation vector ``r`` [rad] (``R = exp(r)``) and the joint angl
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 import pinocchio as pin
 
-__all__ = ["x_from_q", "q_from_x", "tangent_map"]
+from natmo.errors import FrameError
+
+if TYPE_CHECKING:
+    from natmo.robot.model import Robot
+
+__all__ = ["Configuration", "x_from_q", "q_from_x", "tangent_map"]
 
 
 def x_from_q(q: np.ndarray) -> np.ndarray:
@@ -34,3 +45,92 @@ def tangent_map(x: np.ndarray) -> np.ndarray:
     d[:3, :3] = pin.exp3(x[3:6]).T
     d[3:6, 3:6] = pin.Jexp3(x[3:6])
     return d
+
+
+class Configuration:
+    """A robot at one configuration, with its own Pinocchio data holding the kinematics of ``q``.
+
+    Setting the configuration (at construction or with :meth:`update`) runs the kinematics once:
+    joint placements, joint Jacobians and frame placements. The queries then read this object's
+    data, so two configurations of one robot never disturb each other and nothing else (validity
+    checks, dynamics) can overwrite what a query reads.
+
+    Args:
+        robot: The robot.
+        q: Pinocchio configuration (nq,); the robot's neutral configuration if None.
+
+    Attributes:
+        robot: The robot.
+        model: Its Pinocchio model.
+        data: The Pinocchio data of this configuration (do not run other algorithms on it).
+
+    Raises:
+        ConfigurationError: q of the wrong size, with NaN or a zero quaternion.
+    """
+
+    def __init__(self, robot: Robot, q=None):
+        self.robot = robot
+        self.model = robot.model
+        self.data = robot.model.createData()
+        self.update(robot.neutral() if q is None else q)
+
+    @property
+    def q(self) -> np.ndarray:
+        """The configuration (read-only; a unit quaternion)."""
+        return self._q
+
+    def update(self, q) -> Configuration:
+        """Move to configuration ``q`` and run its kinematics; returns ``self``.
+
+        Raises:
+            ConfigurationError: q of the wrong size, with NaN or a zero quaternion.
+        """
+        q = self.robot.check_q(q).copy()
+        q.setflags(write=False)
+        pin.computeJointJacobians(self.model, self.data, q)  # runs forward kinematics too
+        pin.updateFramePlacements(self.model, self.data)
+        self._q = q
+        self._com_ready = False
+        return self
+
+    def _fid(self, frame: str | int) -> int:
+        if isinstance(frame, str):
+            return self.robot.frame_id(frame)
+        if not 0 <= int(frame) < self.model.nframes:
+            raise FrameError(f"frame id {frame} out of range: robot {self.robot.config.name!r} has {self.model.nframes}")
+        return int(frame)
+
+    def frame_placement(self, frame: str | int) -> pin.SE3:
+        """World placement of a frame (name or Pinocchio frame id).
+
+        Raises:
+            FrameError: Unknown frame name.
+        """
+        return self.data.oMf[self._fid(frame)].copy()
+
+    def frame_jacobian(self, frame: str | int, reference=pin.ReferenceFrame.LOCAL) -> np.ndarray:
+        """Jacobian (6, nv) of a frame's twist (linear; angular) in ``reference`` (default LOCAL).
+
+        Raises:
+            FrameError: Unknown frame name.
+        """
+        return pin.getFrameJacobian(self.model, self.data, self._fid(frame), reference)
+
+    def _com(self) -> None:
+        if not self._com_ready:
+            pin.jacobianCenterOfMass(self.model, self.data)  # from the joint Jacobians already computed
+            self._com_ready = True
+
+    def com(self) -> np.ndarray:
+        """Centre of mass [m], world frame."""
+        self._com()
+        return self.data.com[0].copy()
+
+    def com_jacobian(self) -> np.ndarray:
+        """Jacobian (3, nv) of the centre of mass, world axes."""
+        self._com()
+        return self.data.Jcom.copy()
+
+    def integrate(self, dq) -> np.ndarray:
+        """The configuration reached from ``q`` along tangent ``dq`` (nv,) (this one is unchanged)."""
+        return pin.integrate(self.model, self._q, self.robot.check_v(dq, "dq"))

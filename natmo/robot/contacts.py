@@ -10,7 +10,8 @@ A :class:`Stance` is a set of contacts, each fixing one robot frame at a world p
   frame) lies in a box ``|f_i| <= force_limit_i``, ``|m_i| <= moment_limit_i``.
 
 The stance's kinematic constraint is the stacked SE(3) error ``log6(T_target^-1 T_frame(q))`` of
-its contacts (6 per contact, local frame), with its Jacobian from Pinocchio.
+its contacts (6 per contact, local frame), with its Jacobian from Pinocchio, both evaluated at a
+:class:`~natmo.robot.Configuration` (``stance.error(robot.configuration(q))``).
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from natmo.errors import ContactError
 from natmo.robot.config import FootSpec
 
 if TYPE_CHECKING:
+    from natmo.robot.configuration import Configuration
     from natmo.robot.model import Robot
 
 __all__ = ["Contact", "FootContact", "HandGrasp", "Stance", "make_contact"]
@@ -252,43 +254,27 @@ class Stance:
         return out
 
     # -------------------------------------------------------------- kinematic constraint
-    def error(self, robot: Robot, q, *, kinematics: bool = True) -> np.ndarray:
-        """Stacked SE(3) errors ``log6(T_target^-1 T(q))`` [m, rad], shape ``(6 * len(self),)``.
-
-        Args:
-            robot: The robot.
-            q: Configuration (checked).
-            kinematics: Run forward kinematics first; pass False when the caller just did for ``q``.
-        """
-        model, data = robot.model, robot.data
-        if kinematics:
-            pin.forwardKinematics(model, data, robot.check_q(q))
+    def error(self, config: Configuration) -> np.ndarray:
+        """Stacked SE(3) errors ``log6(T_target^-1 T(q))`` [m, rad] at a configuration, shape ``(dim,)``."""
+        data = config.data
         e = np.empty(self.dim)
         for i, c in enumerate(self.contacts):
-            m = pin.updateFramePlacement(model, data, c.frame_id)
-            e[6 * i : 6 * i + 6] = pin.log6(c.pose.actInv(m)).vector
+            e[6 * i : 6 * i + 6] = pin.log6(c.pose.actInv(data.oMf[c.frame_id])).vector
         return e
 
-    def jacobian(self, robot: Robot, q, *, kinematics: bool = True) -> np.ndarray:
+    def jacobian(self, config: Configuration) -> np.ndarray:
         """Jacobian of :meth:`error` with respect to the configuration tangent, shape ``(dim, nv)``."""
-        model, data = robot.model, robot.data
-        if kinematics:
-            pin.computeJointJacobians(model, data, robot.check_q(q))
-        jac = np.empty((self.dim, robot.nv))
+        model, data = config.model, config.data
+        jac = np.empty((self.dim, model.nv))
         for i, c in enumerate(self.contacts):
-            m = pin.updateFramePlacement(model, data, c.frame_id)
             j_local = pin.getFrameJacobian(model, data, c.frame_id, pin.ReferenceFrame.LOCAL)
-            jac[6 * i : 6 * i + 6] = pin.Jlog6(c.pose.actInv(m)) @ j_local
+            jac[6 * i : 6 * i + 6] = pin.Jlog6(c.pose.actInv(data.oMf[c.frame_id])) @ j_local
         return jac
 
-    def frame_jacobians(self, robot: Robot) -> np.ndarray:
-        """Local frame Jacobians of the contact frames, shape ``(dim, nv)``.
-
-        Assumes ``pin.computeJointJacobians`` was just called for the configuration of interest.
-        """
-        model, data = robot.model, robot.data
-        jac = np.empty((self.dim, robot.nv))
+    def frame_jacobians(self, config: Configuration) -> np.ndarray:
+        """Local frame Jacobians of the contact frames at a configuration, shape ``(dim, nv)``."""
+        model, data = config.model, config.data
+        jac = np.empty((self.dim, model.nv))
         for i, c in enumerate(self.contacts):
-            pin.updateFramePlacement(model, data, c.frame_id)
             jac[6 * i : 6 * i + 6] = pin.getFrameJacobian(model, data, c.frame_id, pin.ReferenceFrame.LOCAL)
         return jac

@@ -93,10 +93,8 @@ class ContactDynamics:
         )
 
     def _contact_terms(self, q) -> np.ndarray:
-        """``(J_c^T G)`` (nv, n_force) at q; runs kinematics for q."""
-        robot = self.robot
-        pin.computeJointJacobians(robot.model, robot.data, q)
-        return self.stance.frame_jacobians(robot).T @ self._g
+        """``(J_c^T G)`` (nv, n_force) at q."""
+        return self.stance.frame_jacobians(self.robot.work_configuration(q)).T @ self._g
 
     def inverse_dynamics(self, q, v, a) -> InverseDynamicsResult:
         """Joint torques and contact forces for the motion (q, v, a) under the stance.
@@ -164,8 +162,7 @@ def torque_from_eta(
     bias_eta = coords.bias(q, v)
     model, data = robot.model, robot.data
     pin.forwardKinematics(model, data, q, v, np.zeros(robot.nv))
-    pin.computeJointJacobians(model, data, q)
-    j_c = dyn.stance.frame_jacobians(robot)
+    j_c = dyn.stance.frame_jacobians(robot.work_configuration(q))
     bias_c = np.concatenate(
         [
             pin.getFrameAcceleration(model, data, c.frame_id, pin.ReferenceFrame.LOCAL).vector

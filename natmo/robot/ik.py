@@ -18,6 +18,7 @@ import pinocchio as pin
 from natmo.errors import ConfigurationError, ProjectionError
 
 if TYPE_CHECKING:
+    from natmo.robot.configuration import Configuration
     from natmo.robot.contacts import Stance
     from natmo.robot.coordinates import CoordinateSet
     from natmo.robot.model import Robot
@@ -74,21 +75,14 @@ def project(
         ConfigurationError: q0 of the wrong size or with NaN.
         ProjectionError: Not converged (the stance is out of reach from q0 or unreachable).
     """
-    model, data = robot.model, robot.data
     q = robot.check_q(q0, "q0").copy()
     lo, hi = robot.lower + limit_margin, robot.upper - limit_margin
     q[7:] = np.clip(q[7:], lo, hi)
-    if coordinates is not None:
-        targets = np.asarray(targets, dtype=float)
-        if targets.shape != (coordinates.dim,):
-            raise ConfigurationError(f"targets: expected shape ({coordinates.dim},), got {targets.shape}")
-    best = np.inf
-    stall = 0
+    targets = _check_targets(coordinates, targets)
+    best, stall = np.inf, 0
     for it in range(max_iter + 1):
-        pin.computeJointJacobians(model, data, q)
-        e = stance.error(robot, q, kinematics=False)
-        if coordinates is not None:
-            e = np.concatenate([e, coordinates.value(q) - targets])
+        config = robot.work_configuration(q)
+        e = _residual(config, stance, coordinates, targets)
         err = float(np.max(np.abs(e)))
         if err < tol:
             return ProjectionResult(q, it, err)
@@ -100,23 +94,14 @@ def project(
             stall += 1
             if stall >= 8:
                 break
-        jac = stance.jacobian(robot, q, kinematics=False)
+        jac = stance.jacobian(config)
         if coordinates is not None:
             jac = np.vstack([jac, coordinates.jacobian(q)])
-        err_norm = float(e @ e)
-        free = np.ones(robot.nv, dtype=bool)
-        for _ in range(3):  # second pass with the joints blocked at their limits removed
-            jf = jac * free  # columns of blocked joints zeroed
-            dq = -jf.T @ np.linalg.solve(jf @ jf.T + (damping + 1e-3 * err_norm) * np.eye(len(e)), e)
-            pushing_out = np.zeros(robot.nv, dtype=bool)
-            pushing_out[6:] = ((q[7:] <= lo + 1e-12) & (dq[6:] < 0)) | ((q[7:] >= hi - 1e-12) & (dq[6:] > 0))
-            if not pushing_out.any():
-                break
-            free &= ~pushing_out
+        dq = _step(jac, e, q, lo, hi, damping)
         n = np.linalg.norm(dq)
         if n > max_step:
             dq *= max_step / n
-        q = pin.integrate(model, q, dq)
+        q = pin.integrate(robot.model, q, dq)
         q[7:] = np.clip(q[7:], lo, hi)
     raise ProjectionError(
         f"projection onto {stance} did not converge: contact error {err:.3g} after {it} iterations "
@@ -124,3 +109,36 @@ def project(
         q=q,
         error=err,
     )
+
+
+def _check_targets(coordinates: CoordinateSet | None, targets) -> np.ndarray | None:
+    if coordinates is None:
+        return None
+    targets = np.asarray(targets, dtype=float)
+    if targets.shape != (coordinates.dim,):
+        raise ConfigurationError(f"targets: expected shape ({coordinates.dim},), got {targets.shape}")
+    return targets
+
+
+def _residual(config: Configuration, stance: Stance, coordinates: CoordinateSet | None, targets) -> np.ndarray:
+    """Stacked stance errors and coordinate errors at a configuration."""
+    e = stance.error(config)
+    if coordinates is None:
+        return e
+    return np.concatenate([e, coordinates.value(config.q) - targets])
+
+
+def _step(jac: np.ndarray, e: np.ndarray, q: np.ndarray, lo: np.ndarray, hi: np.ndarray, damping: float) -> np.ndarray:
+    """Damped least-norm correction ``dq`` (nv,); joints at a limit that it pushes outward are frozen."""
+    nv = jac.shape[1]
+    damp = (damping + 1e-3 * float(e @ e)) * np.eye(len(e))
+    free = np.ones(nv, dtype=bool)
+    for _ in range(3):  # second pass with the joints blocked at their limits removed
+        jf = jac * free  # columns of blocked joints zeroed
+        dq = -jf.T @ np.linalg.solve(jf @ jf.T + damp, e)
+        pushing_out = np.zeros(nv, dtype=bool)
+        pushing_out[6:] = ((q[7:] <= lo + 1e-12) & (dq[6:] < 0)) | ((q[7:] >= hi - 1e-12) & (dq[6:] > 0))
+        if not pushing_out.any():
+            break
+        free &= ~pushing_out
+    return dq

@@ -25,6 +25,7 @@ import pinocchio as pin
 
 from natmo.errors import ConfigError, ConfigurationError, FrameError, ModelError
 from natmo.robot.config import FootSpec, GraspSpec, RobotConfig, resolve_robot_config
+from natmo.robot.configuration import Configuration
 
 __all__ = ["Robot", "RobotSummary"]
 
@@ -60,7 +61,10 @@ class Robot:
     Attributes:
         config: The parsed robot description.
         model: Pinocchio model (free-flyer root; ``nq = 7 + n``, ``nv = 6 + n``).
-        data: A Pinocchio data for ``model`` (scratch space for natmo's own computations).
+        data: A Pinocchio data for ``model``: scratch space of the one-shot queries
+            (:meth:`frame_placement`, :meth:`com`...), each of which runs its own kinematics. Code
+            that reads kinematics after computing them uses a :class:`~natmo.robot.Configuration`
+            (:meth:`configuration`) instead.
         mj_model: MuJoCo model of the robot alone (no scene).
         joint_names: Names of the actuated 1-DOF joints, in Pinocchio order.
         lower, upper: Joint position limits [rad], shape ``(n,)``.
@@ -86,6 +90,7 @@ class Robot:
         if self.model.nq < 7 or self.model.joints[1].shortname() != "JointModelFreeFlyer":
             raise ModelError(f"{path}: the root body must have a <freejoint/>")
         self.data = self.model.createData()
+        self._work: Configuration | None = None
         self.nq, self.nv = self.model.nq, self.model.nv
         self.joint_names: tuple[str, ...] = tuple(self.model.names[i] for i in range(2, self.model.njoints))
         for i in range(2, self.model.njoints):
@@ -295,6 +300,26 @@ class Robot:
         return q
 
     # ------------------------------------------------------------------ kinematics
+    def configuration(self, q=None) -> Configuration:
+        """A :class:`~natmo.robot.Configuration` of this robot at ``q`` (neutral if None), own data.
+
+        Raises:
+            ConfigurationError: q of the wrong size, with NaN or a zero quaternion.
+        """
+        return Configuration(self, q)
+
+    def work_configuration(self, q) -> Configuration:
+        """This robot's reusable :class:`~natmo.robot.Configuration`, moved to ``q`` and returned.
+
+        For one-shot algorithms that update and read it within one call (the projection): a new
+        Pinocchio data costs more than a projection. The next call moves it; hold your own
+        (:meth:`configuration`) for kinematics that must persist.
+        """
+        if self._work is None:
+            self._work = Configuration(self, q)
+            return self._work
+        return self._work.update(q)
+
     def frame_placement(self, q, frame: str) -> pin.SE3:
         """World placement of a frame at configuration q (runs forward kinematics)."""
         q = self.check_q(q)
