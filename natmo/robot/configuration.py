@@ -97,7 +97,7 @@ class Configuration:
         if isinstance(frame, str):
             return self.robot.frame_id(frame)
         if not 0 <= int(frame) < self.model.nframes:
-            raise FrameError(f"frame id {frame} out of range: robot {self.robot.config.name!r} has {self.model.nframes}")
+            raise FrameError(f"frame id {frame} out of range: the model has {self.model.nframes} frames")
         return int(frame)
 
     def frame_placement(self, frame: str | int) -> pin.SE3:
