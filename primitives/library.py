@@ -43,6 +43,8 @@ import pinocchio as pin
 
 from natmo.errors import ConfigError, LibraryError, NatmoError
 from natmo.io import read_versioned_json, write_versioned_json
+from natmo.robot.placement import placement_from_list as _se3_from_list  # x y z qx qy qz qw
+from natmo.robot.placement import placement_to_list as _se3_to_list
 
 if TYPE_CHECKING:
     from natmo.primitives.spec import PrimitiveSpec
@@ -72,17 +74,6 @@ BUILD_REVISION = 4
 def build_digest(spec: PrimitiveSpec) -> str:
     """What a library file records to tell whether it is up to date for ``spec``."""
     return f"r{BUILD_REVISION}-{spec.digest}"
-
-
-def _se3_to_list(m: pin.SE3) -> list[float]:
-    return [*m.translation.tolist(), *pin.Quaternion(m.rotation).coeffs().tolist()]  # x y z qx qy qz qw
-
-
-def _se3_from_list(v) -> pin.SE3:
-    v = np.asarray(v, dtype=float)
-    if v.shape != (7,) or not np.all(np.isfinite(v)):
-        raise ValueError(f"a placement is 7 finite numbers (x y z qx qy qz qw), got {v.tolist()}")
-    return pin.SE3(pin.Quaternion(v[6], v[3], v[4], v[5]).normalized().toRotationMatrix(), v[:3])
 
 
 @dataclass

@@ -25,6 +25,8 @@ import pinocchio as pin
 
 from natmo.errors import LibraryError, NatmoError
 from natmo.io import read_versioned_json, write_versioned_json
+from natmo.robot.placement import placement_from_list as _se3_from_list  # x y z qx qy qz qw
+from natmo.robot.placement import placement_to_list as _se3_to_list
 
 if TYPE_CHECKING:
     from natmo.robot.contacts import Stance
@@ -35,15 +37,6 @@ __all__ = ["ContactChange", "PlanStep", "Plan", "PLAN_FORMAT", "PLAN_VERSION", "
 
 PLAN_FORMAT = "natmo-plan"
 PLAN_VERSION = 1
-
-
-def _se3_to_list(m: pin.SE3) -> list[float]:
-    return [*m.translation.tolist(), *pin.Quaternion(m.rotation).coeffs().tolist()]  # x y z qx qy qz qw
-
-
-def _se3_from_list(v) -> pin.SE3:
-    v = np.asarray(v, dtype=float)
-    return pin.SE3(pin.Quaternion(v[6], v[3], v[4], v[5]).normalized().toRotationMatrix(), v[:3])
 
 
 @dataclass(frozen=True)

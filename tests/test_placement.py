@@ -1,0 +1,58 @@
+"""Placements as x y z qx qy qz qw (Pinocchio's XYZQUAT): the Plan file format is unchanged."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from natmo.robot.placement import placement_from_list, placement_to_list
+from natmo.world.plan import Plan
+
+DATA = Path(__file__).parent / "data"
+SAVED = DATA / "plan_v1.json"  # written by the code before XYZQUAT (commit 58ee5e2)
+RESAVED = DATA / "plan_v1_resaved.json"  # SAVED loaded and saved again by that code
+
+
+def _old_style(v) -> pin.SE3:
+    """How the files were read before: quaternion (w, x, y, z) normalized, then its matrix."""
+    return pin.SE3(pin.Quaternion(v[6], v[3], v[4], v[5]).normalized().toRotationMatrix(), np.asarray(v[:3]))
+
+
+def test_saved_plan_loads_and_saves_byte_for_byte_as_before(tmp_path):
+    """The old reader and writer's numbers exactly (a load-save round trip moves quaternions by an
+    ulp, with the old code as with the new: RESAVED is the old code's round trip)."""
+    plan = Plan.load(SAVED)
+    doc = json.loads(SAVED.read_text())
+    step, stored = plan.steps[0], doc["steps"][0]
+    for name, v in stored["contacts"].items():
+        assert np.array_equal(step.contacts[name].homogeneous, _old_style(v).homogeneous)
+    assert np.array_equal(step.change.pose.homogeneous, _old_style(stored["change"]["pose"]).homogeneous)
+    assert abs(step.change.pose.rotation[0, 1]) > 0.1  # a real rotation, not the identity
+    again = plan.save(tmp_path / "again.json")
+    assert again.read_bytes() == RESAVED.read_bytes()
+    assert json.loads(again.read_text())["steps"][0]["path"] == stored["path"]
+
+
+def test_layout_and_round_trip():
+    m = pin.SE3(pin.utils.rpyToMatrix(0.3, -0.2, 1.1), np.array([1.0, 2.0, 3.0]))
+    v = placement_to_list(m)
+    quat = pin.Quaternion(m.rotation)
+    assert v == [1.0, 2.0, 3.0, quat.x, quat.y, quat.z, quat.w]
+    assert np.allclose(placement_from_list(v).homogeneous, m.homogeneous, atol=1e-15)
+    scaled = v[:3] + [2.0 * c for c in v[3:]]  # a non-unit quaternion still gives the rotation
+    assert np.allclose(placement_from_list(scaled).rotation, m.rotation, atol=1e-15)
+
+
+@pytest.mark.parametrize(
+    ("value", "message"),
+    [
+        ([0.0] * 6, "7 finite numbers"),
+        ([0, 0, 0, 0, 0, 0, np.nan], "7 finite numbers"),
+        ([1, 2, 3, 0, 0, 0, 0], "zero"),
+    ],
+)
+def test_bad_placements(value, message):
+    with pytest.raises(ValueError, match=message):
+        placement_from_list(value)
