@@ -25,6 +25,7 @@ if TYPE_CHECKING:
     from natmo.robot.contacts import Stance
     from natmo.robot.model import Robot
 
+from natmo.errors import ConfigurationError
 from natmo.robot.configuration import Configuration, q_from_x, tangent_map
 
 __all__ = ["StanceConstraint", "StanceSpace"]
@@ -51,12 +52,13 @@ class StanceConstraint(ob.Constraint):
 
     def _configuration(self, x) -> Configuration | None:
         """The configuration of ambient point ``x`` (kinematics rerun only for a new ``x``); None if not finite."""
-        x = np.asarray(x)
-        key = x.tobytes()
+        key = np.asarray(x).tobytes()
         if key != self._key:
-            if not np.all(np.isfinite(x)):
+            try:
+                self._config.update(q_from_x(x))
+            except ConfigurationError:  # OMPL's Newton iteration diverged
+                self._key = None
                 return None
-            self._config.update(q_from_x(x))
             self._key = key
         return self._config
 

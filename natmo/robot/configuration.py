@@ -50,10 +50,11 @@ def tangent_map(x: np.ndarray) -> np.ndarray:
 class Configuration:
     """A robot at one configuration, with its own Pinocchio data holding the kinematics of ``q``.
 
-    Setting the configuration (at construction or with :meth:`update`) runs the kinematics once:
-    joint placements, joint Jacobians and frame placements. The queries then read this object's
-    data, so two configurations of one robot never disturb each other and nothing else (validity
-    checks, dynamics) can overwrite what a query reads.
+    Setting the configuration (at construction or with :meth:`update`) runs the kinematics once
+    (joint placements and joint Jacobians); the queries read this object's data (a frame's
+    placement is its joint's times the frame's fixed offset, composed when asked for). So two
+    configurations of one robot never disturb each other, and nothing else (validity checks,
+    dynamics) can overwrite what a query reads.
 
     Args:
         robot: The robot.
@@ -62,7 +63,8 @@ class Configuration:
     Attributes:
         robot: The robot.
         model: Its Pinocchio model.
-        data: The Pinocchio data of this configuration (do not run other algorithms on it).
+        data: The Pinocchio data of this configuration: read it through the queries, run no other
+            algorithm on it.
 
     Raises:
         ConfigurationError: q of the wrong size, with NaN or a zero quaternion.
@@ -88,7 +90,6 @@ class Configuration:
         q = self.robot.check_q(q).copy()
         q.setflags(write=False)
         pin.computeJointJacobians(self.model, self.data, q)  # runs forward kinematics too
-        pin.updateFramePlacements(self.model, self.data)
         self._q = q
         self._com_ready = False
         return self
@@ -106,7 +107,11 @@ class Configuration:
         Raises:
             FrameError: Unknown frame name.
         """
-        return self.data.oMf[self._fid(frame)].copy()
+        return self.placement(self._fid(frame)).copy()
+
+    def placement(self, frame_id: int) -> pin.SE3:
+        """World placement of a frame by id, uncopied (valid until :meth:`update`; for hot loops)."""
+        return pin.updateFramePlacement(self.model, self.data, frame_id)  # joint placement x frame offset
 
     def frame_jacobian(self, frame: str | int, reference=pin.ReferenceFrame.LOCAL) -> np.ndarray:
         """Jacobian (6, nv) of a frame's twist (linear; angular) in ``reference`` (default LOCAL).

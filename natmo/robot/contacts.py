@@ -256,10 +256,9 @@ class Stance:
     # -------------------------------------------------------------- kinematic constraint
     def error(self, config: Configuration) -> np.ndarray:
         """Stacked SE(3) errors ``log6(T_target^-1 T(q))`` [m, rad] at a configuration, shape ``(dim,)``."""
-        data = config.data
         e = np.empty(self.dim)
         for i, c in enumerate(self.contacts):
-            e[6 * i : 6 * i + 6] = pin.log6(c.pose.actInv(data.oMf[c.frame_id])).vector
+            e[6 * i : 6 * i + 6] = pin.log6(c.pose.actInv(config.placement(c.frame_id))).vector
         return e
 
     def jacobian(self, config: Configuration) -> np.ndarray:
@@ -268,7 +267,7 @@ class Stance:
         jac = np.empty((self.dim, model.nv))
         for i, c in enumerate(self.contacts):
             j_local = pin.getFrameJacobian(model, data, c.frame_id, pin.ReferenceFrame.LOCAL)
-            jac[6 * i : 6 * i + 6] = pin.Jlog6(c.pose.actInv(data.oMf[c.frame_id])) @ j_local
+            jac[6 * i : 6 * i + 6] = pin.Jlog6(c.pose.actInv(config.placement(c.frame_id))) @ j_local
         return jac
 
     def frame_jacobians(self, config: Configuration) -> np.ndarray:

@@ -16,6 +16,7 @@ Joints are matched by name, so the two engines may order them differently.
 from __future__ import annotations
 
 import hashlib
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -242,6 +243,10 @@ class Robot:
         Raises:
             ConfigurationError: Wrong size, non-finite entries or a zero quaternion.
         """
+        if isinstance(q, np.ndarray) and q.dtype == np.float64 and q.shape == (self.nq,):  # fast path
+            x, y, z, w = q[3:7].tolist()
+            if math.isfinite(q.dot(q)) and abs(x * x + y * y + z * z + w * w - 1.0) <= 1e-12:
+                return q
         q = _vector(q, self.nq, name)
         quat = q[3:7]
         norm2 = float(quat @ quat)
