@@ -99,5 +99,7 @@ def test_bad_input(robot, q_half):
         config.frame_placement("no_such_site")
     with pytest.raises(FrameError, match="out of range"):
         config.frame_jacobian(robot.model.nframes)
+    with pytest.raises(FrameError, match="out of range"):
+        config.placement(-1)
     with pytest.raises(ConfigurationError, match="dq"):
         config.integrate(np.zeros(3))

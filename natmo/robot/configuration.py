@@ -97,7 +97,7 @@ class Configuration:
     def _fid(self, frame: str | int) -> int:
         if isinstance(frame, str):
             return self.robot.frame_id(frame)
-        if not 0 <= int(frame) < self.model.nframes:
+        if not 0 <= int(frame) < self.model.nframes:  # Pinocchio would read out of bounds
             raise FrameError(f"frame id {frame} out of range: the model has {self.model.nframes} frames")
         return int(frame)
 
@@ -110,7 +110,13 @@ class Configuration:
         return self.placement(self._fid(frame)).copy()
 
     def placement(self, frame_id: int) -> pin.SE3:
-        """World placement of a frame by id, uncopied (valid until :meth:`update`; for hot loops)."""
+        """World placement of a frame by id, uncopied (valid until :meth:`update`; for hot loops).
+
+        Raises:
+            FrameError: Frame id out of range.
+        """
+        if not 0 <= frame_id < self.model.nframes:  # Pinocchio would read out of bounds
+            raise FrameError(f"frame id {frame_id} out of range: the model has {self.model.nframes} frames")
         return pin.updateFramePlacement(self.model, self.data, frame_id)  # joint placement x frame offset
 
     def frame_jacobian(self, frame: str | int, reference=pin.ReferenceFrame.LOCAL) -> np.ndarray:
