@@ -20,7 +20,7 @@ def _old_style(v) -> pin.SE3:
     return pin.SE3(pin.Quaternion(v[6], v[3], v[4], v[5]).normalized().toRotationMatrix(), np.asarray(v[:3]))
 
 
-def test_saved_plan_loads_and_saves_byte_for_byte_as_before(tmp_path):
+def test_saved_plan_loads_and_saves_its_numbers_as_before(tmp_path):
     """The old reader and writer's numbers exactly (a load-save round trip moves quaternions by an
     ulp, with the old code as with the new: RESAVED is the old code's round trip)."""
     plan = Plan.load(SAVED)
@@ -30,9 +30,14 @@ def test_saved_plan_loads_and_saves_byte_for_byte_as_before(tmp_path):
         assert np.array_equal(step.contacts[name].homogeneous, _old_style(v).homogeneous)
     assert np.array_equal(step.change.pose.homogeneous, _old_style(stored["change"]["pose"]).homogeneous)
     assert abs(step.change.pose.rotation[0, 1]) > 0.1  # a real rotation, not the identity
-    again = plan.save(tmp_path / "again.json")
-    assert again.read_bytes() == RESAVED.read_bytes()
-    assert json.loads(again.read_text())["steps"][0]["path"] == stored["path"]
+    again = json.loads(plan.save(tmp_path / "again.json").read_text())
+    resaved = json.loads(RESAVED.read_text())
+    for key in ("contacts", "path", "times"):  # the numbers exactly as the old code's round trip wrote them
+        assert again["steps"][0][key] == resaved["steps"][0][key]
+    assert again["steps"][0]["change"] == resaved["steps"][0]["change"]
+    assert again["steps"][0]["path"] == stored["path"]
+    # what the format gained since: the robot's name (none recorded in an old file), typed statistics
+    assert again["robot"] == "" and again["steps"][0]["stats"]["samples"] == stored["stats"]["samples"]
 
 
 def test_layout_and_round_trip():
