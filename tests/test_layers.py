@@ -133,3 +133,12 @@ def test_an_env_and_a_plan_file_run_without_ompl(tmp_path):
     mods = loaded(code)
     assert "mujoco" in mods and "gymnasium" in mods  # it did run
     assert "ompl" not in mods
+
+
+def test_no_library_function_is_over_80_lines():
+    long = []
+    for path, module in library_modules():
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef) and node.end_lineno - node.lineno >= 80:
+                long.append(f"{module}.{node.name} ({node.end_lineno - node.lineno + 1} lines)")
+    assert not long, long
