@@ -1,0 +1,73 @@
+"""Where a Plan's torque goes: per step, its duration, integral and mean of tau^T tau and the joints that carry it.
+
+    python benchmarks/plan_torques.py PLAN.json [PLAN2.json ...] [--top 4] [--robot NAME|PATH]
+
+For each Plan (natmo's inverse dynamics with contact forces under each step's stance, on the Plan's
+own time stamps, as ``natmo bench`` computes its ``torque_integral``): the whole Plan's duration,
+integral and mean of ``tau^T tau``, still-limb travel and peak |L|, then one line per step with its
+nominal path's origin and the ``--top`` joints by mean ``tau_j^2``. Comparing two Plans of the same
+terrain shows which steps and joints make one costlier.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from natmo.bench.metrics import path_derivatives, plan_metrics
+from natmo.errors import InfeasibleError
+from natmo.robot import ContactDynamics, Robot
+from natmo.world import Plan
+
+
+def step_torques(robot: Robot, step) -> np.ndarray:
+    """``tau_j^2`` per sample of a step, ``(N, n_joints)``; NaN rows where no contact force balances it."""
+    path, times = np.asarray(step.path), np.asarray(step.times)
+    v, a = path_derivatives(robot, path, times)
+    dyn = ContactDynamics(robot, step.stance(robot), solver="daqp")
+    out = np.full((len(path), robot.n_joints), np.nan)
+    for k in range(len(path)):
+        try:
+            out[k] = dyn.inverse_dynamics(path[k], v[k], a[k]).tau ** 2
+        except InfeasibleError:
+            pass
+    return out
+
+
+def report(path: str, robot_name: str | None, top: int) -> None:
+    plan = Plan.load(path)
+    robot = Robot.load(robot_name) if robot_name else plan.load_robot() if plan.robot else Robot.load("hrp2")
+    m = plan_metrics(plan, robot)
+    print(
+        f"{path}: {len(plan.steps)} steps, {plan.duration:.1f} s; integral tau^T tau {m['torque_integral']:.3g}, "
+        f"mean {m['torque_integral'] / plan.duration:.4g} N^2 m^2; still-limb travel {m['still_limb_travel']:.1f} rad; "
+        f"peak |L| {m['ang_mom_peak']:.2f}"
+    )
+    for k, step in enumerate(plan.steps):
+        sq = step_torques(robot, step)
+        ok = np.all(np.isfinite(sq), axis=1)
+        total = sq[ok].sum(axis=1)
+        integral = float(np.trapezoid(total, np.asarray(step.times)[ok])) if ok.sum() > 1 else float("nan")
+        per_joint = sq[ok].mean(axis=0) if ok.any() else np.zeros(robot.n_joints)
+        worst = np.argsort(-per_joint)[:top]
+        joints = ", ".join(f"{robot.joint_names[j]} {per_joint[j]:.0f}" for j in worst)
+        c = step.change
+        print(
+            f"  {k:2d} {c.kind:6s} {c.name:10s} {c.target:7s} {step.duration:5.2f} s  integral {integral:9.3g}  "
+            f"mean {integral / max(step.duration, 1e-9):8.4g}  [{step.stats.nominal or '-'}]  {joints}"
+        )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("plans", nargs="+", help="Plan files")
+    parser.add_argument("--top", type=int, default=4, help="joints listed per step (default 4)")
+    parser.add_argument("--robot", default=None, help="robot name or YAML path (default: the one the Plan names)")
+    args = parser.parse_args()
+    for path in args.plans:
+        report(path, args.robot, args.top)
+
+
+if __name__ == "__main__":
+    main()
