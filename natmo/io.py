@@ -10,8 +10,10 @@ says which and why.
 from __future__ import annotations
 
 import json
+import math
 import os
 import tempfile
+from dataclasses import fields
 from pathlib import Path
 from typing import Any
 
@@ -19,7 +21,14 @@ import numpy as np
 
 from natmo.errors import LibraryError
 
-__all__ = ["atomic_write_bytes", "write_versioned_json", "read_versioned_json", "to_jsonable", "read_yaml"]
+__all__ = [
+    "atomic_write_bytes",
+    "write_versioned_json",
+    "read_versioned_json",
+    "to_jsonable",
+    "read_yaml",
+    "dataclass_from_dict",
+]
 
 
 def read_yaml(path: str | Path, *, what: str = "file") -> Any:
@@ -127,3 +136,19 @@ def read_versioned_json(path: str | Path, *, fmt: str, version: int, robot_hash:
             "it is stale: rebuild it"
         )
     return doc
+
+
+def dataclass_from_dict(cls, d: Any, what: str):
+    """A dataclass (of defaulted fields) from a file's mapping: unknown keys refused, ``None`` read back
+    as NaN for a float field (JSON has no NaN of its own).
+
+    Raises:
+        ValueError: Not a mapping, or a key ``cls`` has no field for (the message names ``what``).
+    """
+    if not isinstance(d, dict):
+        raise ValueError(f"{what} must be a mapping, got {type(d).__name__}")
+    unknown = sorted(set(d) - {f.name for f in fields(cls)})
+    if unknown:
+        raise ValueError(f"unknown {what} {unknown}")
+    defaults = cls()
+    return cls(**{k: (math.nan if v is None and isinstance(getattr(defaults, k), float) else v) for k, v in d.items()})

@@ -140,7 +140,7 @@ def _cmd_show(args: argparse.Namespace) -> int:
     print("  parameters: " + ", ".join(f"{k}={v}" for k, v in prim.parameters.items()))
     print("  cost: " + ", ".join(f"{k}={v:.4g}" for k, v in prim.cost.items()))
     st = prim.stats
-    print(f"  solver: {st.get('method')}; {st.get('nfev')} evaluations, {st.get('wall_time_s', 0):.2f} s")
+    print(f"  solver: {st.method}; {st.evaluations} evaluations, {st.wall_time_s:.2f} s")
     png = Path(args.png) if args.png else Path(f"{prim.name}.png")
     plot_primitive(robot, prim, png)
     print(f"  plot: {png}")

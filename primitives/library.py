@@ -31,10 +31,11 @@ The default folder is ``$NATMO_CACHE/primitives/<robot hash>`` with ``NATMO_CACH
 
 from __future__ import annotations
 
+import math
 import os
 import time
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -42,7 +43,7 @@ import numpy as np
 import pinocchio as pin
 
 from natmo.errors import ConfigError, LibraryError, NatmoError
-from natmo.io import read_versioned_json, write_versioned_json
+from natmo.io import dataclass_from_dict, read_versioned_json, write_versioned_json
 from natmo.robot.placement import placement_from_list as _se3_from_list  # x y z qx qy qz qw
 from natmo.robot.placement import placement_to_list as _se3_to_list
 from natmo.robot.roles import resolve_roles
@@ -54,6 +55,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "Primitive",
+    "PrimitiveStats",
     "PrimitiveLibrary",
     "PRIMITIVE_FORMAT",
     "PRIMITIVE_VERSION",
@@ -66,7 +68,7 @@ __all__ = [
 ]
 
 PRIMITIVE_FORMAT = "natmo-primitive"
-PRIMITIVE_VERSION = 1
+PRIMITIVE_VERSION = 2  # 2: typed statistics (PrimitiveStats)
 # Revision of the builders' algorithms: bump it when a change to the optimization should make
 # every library file out of date (the spec digest covers the spec and its resolved parameters).
 BUILD_REVISION = 4
@@ -75,6 +77,44 @@ BUILD_REVISION = 4
 def build_digest(spec: PrimitiveSpec) -> str:
     """What a library file records to tell whether it is up to date for ``spec``."""
     return f"r{BUILD_REVISION}-{spec.digest}"
+
+
+@dataclass
+class PrimitiveStats:
+    """How a primitive's optimization went (stored in its library file).
+
+    Attributes:
+        method: The optimization method.
+        evaluations: Objective (or residual) evaluations.
+        iterations: Solver iterations (trajectory optimization; 0 for the posture optimizations).
+        wall_time_s: Wall time of the optimization [s].
+        via_points: Via points.
+        failures: Why it failed where it did (empty: it did not).
+        statuses: The posture solves' distinct statuses.
+        message: The trajectory optimizer's final message.
+        balanced: Every sample's contact forces were feasible (trajectory optimization).
+        min_joint_margin: Smallest joint-limit margin of the path [rad] (trajectory optimization;
+            NaN otherwise).
+    """
+
+    method: str = ""
+    evaluations: int = 0
+    iterations: int = 0
+    wall_time_s: float = 0.0
+    via_points: int = 0
+    failures: list[str] = field(default_factory=list)
+    statuses: list[str] = field(default_factory=list)
+    message: str = ""
+    balanced: bool = True
+    min_joint_margin: float = math.nan
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> PrimitiveStats:
+        """From a library file's mapping (an unknown key is refused: ValueError)."""
+        return dataclass_from_dict(cls, d, "primitive statistics")
 
 
 @dataclass
@@ -97,9 +137,9 @@ class Primitive:
         objective: The objective (names of what was minimized, over which sets, bounds).
         parameters: The primitive's parameters (step length, rung spacing...).
         cost: Costs and figures (``torque_integral``, ``L_peak``...).
-        stats: Solver statistics (evaluations, wall time, method, failures).
+        stats: Solver statistics (:class:`PrimitiveStats`).
         spec_digest: Hash of the spec it was built from (to tell an up-to-date file).
-        success: False when the optimization failed somewhere (``stats["failures"]`` says why).
+        success: False when the optimization failed somewhere (``stats.failures`` says why).
     """
 
     name: str
@@ -116,7 +156,7 @@ class Primitive:
     objective: dict[str, Any] = field(default_factory=dict)
     parameters: dict[str, Any] = field(default_factory=dict)
     cost: dict[str, float] = field(default_factory=dict)
-    stats: dict[str, Any] = field(default_factory=dict)
+    stats: PrimitiveStats = field(default_factory=lambda: PrimitiveStats())
     spec_digest: str = ""
     success: bool = True
 
@@ -153,7 +193,7 @@ class Primitive:
             "objective": self.objective,
             "parameters": self.parameters,
             "cost": self.cost,
-            "stats": self.stats,
+            "stats": self.stats.to_dict(),
             "spec_digest": self.spec_digest,
             "success": self.success,
         }
@@ -198,7 +238,7 @@ class Primitive:
                 objective=doc.get("objective", {}),
                 parameters=doc.get("parameters", {}),
                 cost=doc.get("cost", {}),
-                stats=doc.get("stats", {}),
+                stats=PrimitiveStats.from_dict(doc.get("stats", {})),
                 spec_digest=doc.get("spec_digest", ""),
                 success=bool(doc.get("success", True)),
             )
@@ -257,9 +297,7 @@ class PrimitiveLibrary:
             LibraryError: A failed primitive, or one made for another robot model.
         """
         if not primitive.success:
-            raise LibraryError(
-                f"primitive {primitive.name!r} failed and is not stored: {primitive.stats.get('failures', [])[:3]}"
-            )
+            raise LibraryError(f"primitive {primitive.name!r} failed and is not stored: {primitive.stats.failures[:3]}")
         if primitive.robot_hash != self.robot.model_hash:
             raise LibraryError(
                 f"primitive {primitive.name!r} was made for robot model {primitive.robot_hash}, "
@@ -332,7 +370,7 @@ class PrimitiveLibrary:
                         self.add(prim, save=True)
                         status = f"built in {time.perf_counter() - t0:.1f} s"
                     else:
-                        status = f"failed: {prim.stats.get('failures', [])[:2]}"
+                        status = f"failed: {prim.stats.failures[:2]}"
             out[spec.name] = status
             if progress is not None:
                 progress(spec.name, status)
@@ -368,7 +406,7 @@ def build_primitive(robot: Robot, spec: PrimitiveSpec) -> Primitive:
     """Compute the primitive a spec describes.
 
     Returns:
-        The primitive; ``success`` is False (with the solver's reasons in ``stats["failures"]``)
+        The primitive; ``success`` is False (with the solver's reasons in ``stats.failures``)
         when some via point failed.
 
     Raises:
@@ -394,15 +432,15 @@ def _unique_stances(via_points) -> list:
     return out
 
 
-def _stats(res, method: str) -> dict[str, Any]:
-    return {
-        "method": method,
-        "nfev": res.nfev,
-        "wall_time_s": res.wall_time,
-        "via_points": len(res.times),
-        "failures": [f"{k}: {msg}" for k, msg in res.failures],
-        "statuses": sorted({s.torque_status for s in res.stats} | {s.momentum_status for s in res.stats}),
-    }
+def _stats(res, method: str) -> PrimitiveStats:
+    return PrimitiveStats(
+        method=method,
+        evaluations=res.nfev,
+        wall_time_s=res.wall_time,
+        via_points=len(res.times),
+        failures=[f"{k}: {msg}" for k, msg in res.failures],
+        statuses=sorted({s.torque_status for s in res.stats} | {s.momentum_status for s in res.stats}),
+    )
 
 
 def _joints(robot: Robot, names) -> list[str]:

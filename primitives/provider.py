@@ -21,7 +21,8 @@ ladder_right_foot_up        right foot one rung up, the left foot on the same ru
 ladder_left_foot_up         left foot one rung up, to the right foot's rung
 ==========================  =================================================================
 
-On the ground with no hand holding, a foot's step uses ``walk_step_<side>``. ``add`` steps get the primitive's swing;
+On the ground with no hand holding, a foot's step uses the walking primitive that moves that foot
+(``walk_step_<side>`` in the shipped library). ``add`` steps get the primitive's swing;
 ``remove`` steps (weight shifts) the part before its swing where it has one (the walking steps),
 else no primitive. A step with no matching primitive gets None, the planner falls back to its
 interpolated stand-in and counts the step (its ``stats.nominal`` is ``"interpolated"``).
@@ -45,7 +46,7 @@ import numpy as np
 import pinocchio as pin
 
 from natmo.errors import ProjectionError
-from natmo.world.types import GROUND_LEVEL, ChangeKind, surface_level
+from natmo.world.types import GROUND, GROUND_LEVEL, ChangeKind, surface_level
 
 if TYPE_CHECKING:
     from natmo.primitives.library import Primitive, PrimitiveLibrary
@@ -115,15 +116,23 @@ def primitive_signature(prim: Primitive) -> tuple[str, str, str, str] | None:
 def primitive_for_step(ctx: StepContext, library: PrimitiveLibrary | None = None) -> str | None:
     """The library name of the primitive that matches a step, or None.
 
-    Ground steps: ``walk_step_<side>`` (its swing for ``add``, its weight shift for ``remove``).
-    Ladder ``add`` steps: the climbing primitive of ``library`` with the step's signature.
+    Ground steps of a foot with no hand holding: the walking primitive of ``library`` that moves
+    that foot (its swing for ``add``, its weight shift for ``remove``). Ladder ``add`` steps: the
+    climbing primitive of ``library`` with the step's signature. Matched by what a primitive
+    states (kind, moving contact, start and target levels), not by its name.
     """
-    side, _, limb = ctx.contact.partition("_")
-    walking = not any(n.endswith("hand") for n in ctx.stance.names)
-    if limb == "foot" and ctx.target == "ground" and ctx.source in (None, "ground") and walking:
-        return f"walk_step_{side}"
     if library is None:
         return None
+    walking = not any(n.endswith("hand") for n in ctx.stance.names)
+    if ctx.contact.endswith("foot") and ctx.target == GROUND and ctx.source in (None, GROUND) and walking:
+        return next(
+            (
+                n
+                for n in library.names()
+                if library.get(n).kind == "walking" and library.get(n).moving_contact == ctx.contact
+            ),
+            None,
+        )
     sig = step_signature(ctx)
     if sig is None:
         return None

@@ -150,7 +150,7 @@ def build_reaching_primitive(robot: Robot, spec):
     ``objective`` (one of :data:`~natmo.primitives.trajopt.OBJECTIVES`, default ``os_accel``: the
     paper's choice for reaching).
     """
-    from natmo.primitives.library import Primitive
+    from natmo.primitives.library import Primitive, PrimitiveStats
 
     p = dict(spec.parameters)
     objective = (spec.objective or {}).get("objective", "os_accel")
@@ -200,16 +200,17 @@ def build_reaching_primitive(robot: Robot, spec):
             "joint_travel": m.joint_travel,
             "reach_error": m.reached,
         },
-        stats={
-            "method": "SLSQP over via points",
-            "iterations": res.iterations,
-            "evaluations": res.evaluations,
-            "wall_time_s": res.seconds,
-            "message": res.message,
-            "balanced": res.balanced,
-            **res.stats,
-        },
-        success=bool(res.balanced and m.reached < 1e-6 and res.stats["min_joint_margin"] > -1e-3),
+        stats=PrimitiveStats(
+            method="SLSQP over via points",
+            evaluations=res.evaluations,
+            iterations=res.iterations,
+            wall_time_s=res.seconds,
+            via_points=problem.n_via,
+            message=res.message,
+            balanced=res.balanced,
+            min_joint_margin=res.min_joint_margin,
+        ),
+        success=bool(res.balanced and m.reached < 1e-6 and res.min_joint_margin > -1e-3),
     )
 
 

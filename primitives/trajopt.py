@@ -29,7 +29,7 @@ differences.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -148,7 +148,7 @@ class TrajectoryResult:
     evaluations: int
     seconds: float
     balanced: bool
-    stats: dict = field(default_factory=dict)
+    min_joint_margin: float = float("nan")
 
 
 class TrajectoryOptimizer:
@@ -445,7 +445,7 @@ class TrajectoryOptimizer:
             evaluations=self.evaluations,
             seconds=time.perf_counter() - t0,
             balanced=ev.balanced,
-            stats={"min_joint_margin": float(ev.cons.min())},
+            min_joint_margin=float(ev.cons.min()),
         )
 
     def _torques(self, ev: Evaluation) -> tuple[np.ndarray, bool]:

@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pinocchio as pin
 import pytest
-from natmo.primitives.library import PRIMITIVE_VERSION, Primitive, PrimitiveLibrary, build_primitive
+from natmo.primitives.library import PRIMITIVE_VERSION, Primitive, PrimitiveLibrary, PrimitiveStats, build_primitive
 from natmo.primitives.spec import builtin_specs, load_spec, parse_spec
 
 from natmo.cli import main
@@ -65,7 +65,7 @@ def test_build_writes_a_file_that_round_trips(robot, built):
     assert again.robot_hash == robot.model_hash
     assert [ph["phase"] for ph in again.schedule] == ["double_support_1", "single_support", "double_support_2"]
     assert again.coordinates["torque_vars"] == ["com_z"]
-    assert again.cost["L_peak"] >= 0 and again.stats["nfev"] > 0
+    assert again.cost["L_peak"] >= 0 and again.stats.evaluations > 0
     assert "walk_test" in PrimitiveLibrary(lib.folder, robot).load().names()
 
 
@@ -91,6 +91,10 @@ def test_stale_corrupt_and_wrong_version_files_are_refused(robot, built, tmp_pat
     old.write_text(json.dumps({**doc, "version": PRIMITIVE_VERSION + 1}))
     with pytest.raises(LibraryError, match="version"):
         Primitive.load(old, robot=robot)
+    typo = tmp_path / "typo.json"  # statistics are typed: a misspelt one is refused, not carried along
+    typo.write_text(json.dumps({**doc, "stats": {**doc["stats"], "nfev": 3}}))
+    with pytest.raises(LibraryError, match="unknown primitive statistics \\['nfev'\\]"):
+        Primitive.load(typo, robot=robot)
     bad_shape = tmp_path / "shape.json"
     bad_shape.write_text(json.dumps({**doc, "times": doc["times"][:-1]}))
     with pytest.raises(LibraryError, match="times"):
@@ -116,7 +120,9 @@ def test_add_primitive_from_a_computed_trajectory(robot, tmp_path):
     lib = PrimitiveLibrary(tmp_path, robot)
     lib.add(prim, save=True)
     assert PrimitiveLibrary(tmp_path, robot).get("still").path.shape == (3, robot.nq)
-    failed = Primitive(**{**prim.__dict__, "name": "bad", "success": False, "stats": {"failures": ["3: no"]}})
+    failed = Primitive(
+        **{**prim.__dict__, "name": "bad", "success": False, "stats": PrimitiveStats(failures=["3: no"])}
+    )
     with pytest.raises(LibraryError, match="failed"):
         lib.add(failed)
     other = Primitive(**{**prim.__dict__, "name": "other", "robot_hash": "feedfacefeedface"})

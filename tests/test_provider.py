@@ -62,7 +62,7 @@ def test_every_ladder_primitive_builds_balanced_and_clear_of_the_rungs(library):
     assert len(ladder) == 8
     for name in ladder:
         prim = library.get(name)
-        assert prim.success, (name, prim.stats.get("failures"))
+        assert prim.success, (name, prim.stats.failures)
         assert prim.cost["min_margin"] >= 0.0 and prim.cost["end_margin"] >= 0.0, name
         assert prim.cost["via_points_refused_by_planner"] == 0, name
         assert prim.cost["max_contact_error"] < 1e-6, name

@@ -68,7 +68,7 @@ def test_reaching_os_acceleration_twists_the_chest_least(robot):
     out = compare_reaching(robot, objectives=("torque_gc", "os_accel"), maxiter=25, samples=8)
     (tq, m_tq), (os_, m_os) = out["torque_gc"], out["os_accel"]
     for res, m in ((tq, m_tq), (os_, m_os)):
-        assert m.reached < 1e-6 and res.balanced and res.stats["min_joint_margin"] > -1e-3
+        assert m.reached < 1e-6 and res.balanced and res.min_joint_margin > -1e-3
     assert m_os.chest_twist < 0.5 * m_tq.chest_twist
     assert m_os.hand_deviation < 0.5 * m_tq.hand_deviation
     # Each optimum is best under its own objective.

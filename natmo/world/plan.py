@@ -17,7 +17,7 @@ checks on Plan objects.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -25,7 +25,7 @@ import numpy as np
 import pinocchio as pin
 
 from natmo.errors import ConfigError, LibraryError, NatmoError
-from natmo.io import read_versioned_json, write_versioned_json
+from natmo.io import dataclass_from_dict, read_versioned_json, write_versioned_json
 from natmo.robot.placement import placement_from_list as _se3_from_list  # x y z qx qy qz qw
 from natmo.robot.placement import placement_to_list as _se3_to_list
 from natmo.world.types import ChangeKind
@@ -115,7 +115,7 @@ class StepStats:
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> StepStats:
         """From a Plan file's mapping (an unknown key is refused: ValueError)."""
-        return _typed(cls, d, "step statistics")
+        return dataclass_from_dict(cls, d, "step statistics")
 
 
 @dataclass
@@ -153,16 +153,7 @@ class PlanStats:
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> PlanStats:
         """From a Plan file's mapping (an unknown key is refused: ValueError)."""
-        return _typed(cls, d, "plan statistics")
-
-
-def _typed(cls, d: dict[str, Any], what: str):
-    if not isinstance(d, dict):
-        raise ValueError(f"{what} must be a mapping, got {type(d).__name__}")
-    unknown = sorted(set(d) - {f.name for f in fields(cls)})
-    if unknown:
-        raise ValueError(f"unknown {what} {unknown}")
-    return cls(**{k: (math.nan if v is None and isinstance(getattr(cls(), k), float) else v) for k, v in d.items()})
+        return dataclass_from_dict(cls, d, "plan statistics")
 
 
 @dataclass
