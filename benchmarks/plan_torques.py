@@ -1,12 +1,12 @@
 """Where a Plan's torque goes: per step, its duration, integral and mean of tau^T tau and the joints that carry it.
 
-    python benchmarks/plan_torques.py PLAN.json [PLAN2.json ...] [--top 4] [--robot NAME|PATH]
+    python benchmarks/plan_torques.py PLAN.json [PLAN2.json ...] [--top 4] [--joints J1,J2] [--robot NAME|PATH]
 
 For each Plan (natmo's inverse dynamics with contact forces under each step's stance, on the Plan's
 own time stamps, as ``natmo bench`` computes its ``torque_integral``): the whole Plan's duration,
 integral and mean of ``tau^T tau``, still-limb travel and peak |L|, then one line per step with its
-nominal path's origin and the ``--top`` joints by mean ``tau_j^2``. Comparing two Plans of the same
-terrain shows which steps and joints make one costlier.
+nominal path's origin, the ``--top`` joints by mean ``tau_j^2`` and the range [deg] of each of
+``--joints``. Comparing two Plans of the same terrain shows which steps and joints make one costlier.
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ def step_torques(robot: Robot, step) -> np.ndarray:
     return out
 
 
-def report(path: str, robot_name: str | None, top: int) -> None:
+def report(path: str, robot_name: str | None, top: int, watch: list[str]) -> None:
     plan = Plan.load(path)
     robot = Robot.load(robot_name) if robot_name else plan.load_robot() if plan.robot else Robot.load("hrp2")
     m = plan_metrics(plan, robot)
@@ -52,6 +52,9 @@ def report(path: str, robot_name: str | None, top: int) -> None:
         per_joint = sq[ok].mean(axis=0) if ok.any() else np.zeros(robot.n_joints)
         worst = np.argsort(-per_joint)[:top]
         joints = ", ".join(f"{robot.joint_names[j]} {per_joint[j]:.0f}" for j in worst)
+        for name in watch:
+            angle = np.degrees(np.asarray(step.path)[:, 7 + robot.joint_index(name)])
+            joints += f"; {name} {angle.min():.0f}..{angle.max():.0f} deg"
         c = step.change
         print(
             f"  {k:2d} {c.kind:6s} {c.name:10s} {c.target:7s} {step.duration:5.2f} s  integral {integral:9.3g}  "
@@ -63,10 +66,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("plans", nargs="+", help="Plan files")
     parser.add_argument("--top", type=int, default=4, help="joints listed per step (default 4)")
+    parser.add_argument("--joints", default="", help="comma-separated joints whose range to print per step")
     parser.add_argument("--robot", default=None, help="robot name or YAML path (default: the one the Plan names)")
     args = parser.parse_args()
     for path in args.plans:
-        report(path, args.robot, args.top)
+        report(path, args.robot, args.top, [j for j in args.joints.split(",") if j])
 
 
 if __name__ == "__main__":
