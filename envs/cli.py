@@ -1,9 +1,10 @@
 """Subcommands of the environments: ``natmo validate`` and ``natmo example-plan``.
 
-natmo validate PLAN_FILE [--video out.mp4|out.gif] [--camera side] [--robot hrp2] [--json FILE]
+natmo validate PLAN_FILE [--video out.mp4|out.gif] [--camera side] [--robot NAME|PATH] [--json FILE]
                [--solver daqp] [--push T,JX,JY,JZ] [--mass-scale K] [--mass-noise E]
     Execute a Plan in MuJoCo physics with the whole-body torque controller; print the report; exit
     0 on success, 1 when the plan fails in physics, 2 on a natmo error (wrong robot or terrain...).
+    The robot is the one the Plan names unless --robot says otherwise.
 natmo retime PLAN_FILE [--out FILE]
     Check every step's timing against the whole-body controller's contact model and stretch the
     infeasible ones (natmo.envs.timing); write the retimed Plan (default: over PLAN_FILE).
