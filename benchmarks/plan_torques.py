@@ -36,8 +36,10 @@ def step_torques(robot: Robot, step) -> np.ndarray:
 
 
 def report(path: str, robot_name: str | None, top: int, watch: list[str]) -> None:
-    plan = Plan.load(path)
-    robot = Robot.load(robot_name) if robot_name else plan.load_robot() if plan.robot else Robot.load("hrp2")
+    robot = Robot.load(robot_name) if robot_name else None
+    plan = Plan.load(path, robot=robot)  # with --robot: the Plan must have been made for it
+    if robot is None:
+        robot = plan.load_robot() if plan.robot else Robot.load("hrp2")
     m = plan_metrics(plan, robot)
     print(
         f"{path}: {len(plan.steps)} steps, {plan.duration:.1f} s; integral tau^T tau {m['torque_integral']:.3g}, "

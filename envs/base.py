@@ -272,7 +272,6 @@ class HumanoidEnv(gym.Env, EzPickle):
         self._limit = r.torque_limit
         self._inv_limit2 = 1.0 / r.torque_limit**2
         self._lower, self._upper = r.lower, r.upper
-        self._act_joint = np.arange(r.n_joints)  # actuators are added in joint order by robot_spec
 
     # ------------------------------------------------------------------ state helpers
     def state(self) -> tuple[np.ndarray, np.ndarray]:

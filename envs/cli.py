@@ -99,8 +99,10 @@ def _cmd_retime(args: argparse.Namespace) -> int:
     from natmo.robot import Robot
     from natmo.world.plan import Plan
 
-    plan = Plan.load(args.plan, robot=None if args.robot is None else Robot.load(args.robot))
-    robot = Robot.load(args.robot) if args.robot is not None else plan.load_robot()
+    robot = None if args.robot is None else Robot.load(args.robot)
+    plan = Plan.load(args.plan, robot=robot)
+    if robot is None:  # the robot the Plan names; older Plans name none: HRP-2
+        robot = plan.load_robot() if plan.robot else Robot.load("hrp2")
     new, verdicts = retime(plan, robot)
     for v in verdicts:
         state = "feasible" if v.feasible else f"NOT feasible at any factor (first at t = {v.worst_time:.2f} s)"

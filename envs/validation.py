@@ -323,6 +323,11 @@ class _VideoWriter:
             self.writer.append_data(self.renderer.render(arrows=arrows))
             self.frames += 1
 
+    def abort(self) -> None:
+        """Close the video and delete it (a validation that ended in an error)."""
+        self.frames = 0
+        self.finish()
+
     def finish(self) -> Path | None:
         """Close the video; rename it over the target if it has frames (else delete it)."""
         self.renderer.close()
@@ -352,13 +357,12 @@ def _perturb_masses(model: mujoco.MjModel, n_robot_bodies: int, scale: float, no
 class _Limb:
     """The controller-side state of one contact: held (with a load factor), pending, or free."""
 
-    __slots__ = ("contact", "load", "rate", "since", "anchor", "pose")
+    __slots__ = ("contact", "load", "rate", "anchor", "pose")
 
-    def __init__(self, contact, load: float, since: float, anchor, pose=None):
+    def __init__(self, contact, load: float, anchor, pose=None):
         self.contact = contact
         self.load = load
         self.rate = 0.0  # d(load)/dt [1/s]
-        self.since = since
         self.anchor = anchor  # sole xy where it was loaded (slip reference)
         self.pose = pose  # frame placement where it was loaded (the controller holds it there)
 
@@ -424,6 +428,9 @@ class ValidateOptions:
         """Refuse bad values (:class:`~natmo.errors.ConfigError`)."""
         from natmo import checks
 
+        for name in ("fps", "width", "height"):
+            checks.positive_int(f"validate: {name}", getattr(self, name))
+
         for name in ("time_scale", "ramp", "touchdown"):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
@@ -457,7 +464,8 @@ def validate(
 
     Args:
         plan: A :class:`~natmo.world.plan.Plan` or the path of a plan file.
-        robot: The robot (default: the shipped ``hrp2``); the plan must have been made for it.
+        robot: The robot (default: the one the Plan names, :meth:`~natmo.world.plan.Plan.load_robot`;
+            ``hrp2`` for a Plan that names none); the plan must have been made for it.
         terrain: If given, the plan must have been made on it (same fingerprint); the scene always
             comes from the plan's own terrain description.
         options: How to execute it (:class:`ValidateOptions`; default: its defaults).
@@ -487,7 +495,7 @@ def validate(
             run.settle(plan.steps[-1].path[-1])
         report = run.report()
     finally:
-        run.env.close()
+        run.close()
     if print_report:
         print(report)
     return report
@@ -594,12 +602,12 @@ class _Run:
 
     def __init__(self, plan: Plan, robot: Robot, terr: Terrain, opts: ValidateOptions):
         self.plan, self.robot, self.terr, self.opts = plan, robot, terr, opts
-        self.env = env = _make_env(robot, terr, opts)
         self.wbc = WholeBodyController(robot, settings=opts.settings, solver=opts.solver)
         self.trajectories = [
             Trajectory(robot, np.asarray(s.times) * opts.time_scale, s.path, smoothing=opts.smoothing)
             for s in plan.steps
         ]
+        self.env = env = _make_env(robot, terr, opts)  # last: nothing after it can fail but the reset
         env.reset(seed=0, options={"q": self.trajectories[0].q0})
         self.writer, self.video_message = _open_video(env, opts)
         self.peak = np.zeros(robot.n_joints)
@@ -625,18 +633,26 @@ class _Run:
         for c in _physical_stance(plan.steps[0].stance(robot), terr).contacts:
             if c.name in self.grasps.bounds and not env.set_grasp(c.name, True):
                 continue  # reported as missing by the first step
-            self.held[c.name] = _Limb(c, 1.0, 0.0, env.site_position(c.name)[:2], env.site_pose(c.name))
+            self.held[c.name] = _Limb(c, 1.0, env.site_position(c.name)[:2], env.site_pose(c.name))
         self.q, self.v = env.state()
         self.wall0 = time.perf_counter()
 
     # ------------------------------------------------------------------ contacts
+
+    def close(self) -> None:
+        """Release the video (deleted if unfinished) and the environment."""
+        if self.writer is not None:
+            self.writer.abort()
+            self.writer = None
+        self.env.close()
+
     def frame_id(self, name: str) -> int:
         return self.robot.frame_id(self.robot.contact_spec(name).frame)
 
     def load_limb(self, name: str, contact, rep_index: int) -> None:
         """Hold a contact from now on, its load ramping up from 0."""
         env = self.env
-        limb = _Limb(contact, 0.0, env.time, env.site_position(name)[:2], env.site_pose(name))
+        limb = _Limb(contact, 0.0, env.site_position(name)[:2], env.site_pose(name))
         limb.rate = 1.0 / self.opts.ramp
         self.held[name] = limb
         if self.reports[rep_index].contact_made is None:
@@ -920,6 +936,7 @@ class _Run:
                 f"the plan's own base rises {planned_rise:.3f} m)"
             )
         video_path = self.writer.finish() if self.writer is not None else None
+        self.writer = None
         video_message = self.video_message
         if opts.video is not None and video_path is None and not video_message:
             video_message = "no frames"

@@ -113,7 +113,7 @@ def primitive_signature(prim: Primitive) -> tuple[str, str, str, str] | None:
     return signature(limb, start.get(limb), int(to), start.get(_pair(limb)))
 
 
-def primitive_for_step(ctx: StepContext, library: PrimitiveLibrary | None = None) -> str | None:
+def primitive_for_step(ctx: StepContext, library: PrimitiveLibrary) -> str | None:
     """The library name of the primitive that matches a step, or None.
 
     Ground steps of a foot with no hand holding: the walking primitive of ``library`` that moves
@@ -121,8 +121,6 @@ def primitive_for_step(ctx: StepContext, library: PrimitiveLibrary | None = None
     climbing primitive of ``library`` with the step's signature. Matched by what a primitive
     states (kind, moving contact, start and target levels), not by its name.
     """
-    if library is None:
-        return None
     walking = not any(n.endswith("hand") for n in ctx.stance.names)
     if ctx.contact.endswith("foot") and ctx.target == GROUND and ctx.source in (None, GROUND) and walking:
         return next(

@@ -67,7 +67,6 @@ if TYPE_CHECKING:
 __all__ = ["PrimitiveSpec", "load_spec", "parse_spec", "builtin_specs", "SPEC_FORMAT", "KINDS", "known_coordinates"]
 
 SPEC_FORMAT = 1
-KINDS = ("walking", "climbing", "reaching")
 
 _NUM = Num(default=OPTIONAL)
 _COUNT = Num(integer=True, ge=0, default=OPTIONAL)
@@ -119,6 +118,8 @@ SPEC_SCHEMA = Tagged(
         ),
     },
 )
+#: The primitive kinds a spec may state (one schema section each).
+KINDS = tuple(SPEC_SCHEMA.variants)
 
 
 @dataclass(frozen=True)

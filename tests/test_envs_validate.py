@@ -188,3 +188,6 @@ def test_options_and_keywords_are_the_same_settings(robot, flat):
         validate(plan, robot=robot, options={"settle": 0.1}, print_report=False)
     with pytest.raises(ConfigError, match="ramp must be a number > 0"):
         validate(plan, robot=robot, options=ValidateOptions(ramp=0.0), print_report=False)
+    for name in ("fps", "width", "height"):  # refused before any frame is drawn (fps 0 divided by zero)
+        with pytest.raises(ConfigError, match=f"validate: {name}"):
+            validate(plan, robot=robot, print_report=False, **{name: 0})

@@ -181,6 +181,12 @@ def test_flat_walk_other_samplers(robot, sampler):
     assert verify_plan(plan, robot) == []
     if sampler == "fixed":
         assert plan.stats.samples == 0
+    # how far the path stays from the prior's nominal path: measured where there is one, not for uniform
+    distances = np.array([s.stats.nominal_distance for s in plan.steps])
+    if sampler == "uniform":
+        assert np.all(np.isnan(distances))
+    else:
+        assert np.all(np.isfinite(distances)) and np.all(distances >= 0) and np.all(distances < 0.5)
 
 
 def test_ladder_primitive_valid(robot, ladder_plan):

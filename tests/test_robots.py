@@ -108,3 +108,17 @@ def test_gymnasium_env_takes_the_robot(small):
     assert env.unwrapped.robot.model_hash == small.model_hash
     assert float(env.unwrapped.model.body_subtreemass[0]) == pytest.approx(small.mass)
     env.close()
+
+
+def test_validate_and_retime_load_the_robot_the_plan_names(tmp_path, capsys):
+    from natmo.envs import plans
+
+    from natmo.cli import main
+
+    plan = plans.stand_plan(Robot.load("hrp2-small"), load_terrain("flat"), duration=0.5)
+    assert plan.robot == "hrp2-small"
+    path = plan.save(tmp_path / "stand.json")
+    assert main(["retime", str(path), "--out", str(tmp_path / "r.json")]) == 0  # no --robot: the Plan's
+    assert Plan.load(tmp_path / "r.json").robot_hash == Robot.load("hrp2-small").model_hash
+    assert main(["retime", str(path), "--robot", "hrp2", "--out", str(tmp_path / "x.json")]) == 2
+    assert "made for robot model" in capsys.readouterr().err

@@ -11,6 +11,7 @@ orientation as a rotation vector ``r`` [rad] (``R = exp(r)``) and the joint angl
 
 from __future__ import annotations
 
+import operator
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -97,9 +98,13 @@ class Configuration:
     def _fid(self, frame: str | int) -> int:
         if isinstance(frame, str):
             return self.robot.frame_id(frame)
-        if not 0 <= int(frame) < self.model.nframes:  # Pinocchio would read out of bounds
-            raise FrameError(f"frame id {frame} out of range: the model has {self.model.nframes} frames")
-        return int(frame)
+        try:
+            fid = operator.index(frame)  # an integer, not a float that int() would round
+        except TypeError:
+            raise FrameError(f"frame: expected a frame name or an integer id, got {frame!r}") from None
+        if not 0 <= fid < self.model.nframes:  # Pinocchio would read out of bounds
+            raise FrameError(f"frame id {fid} out of range: the model has {self.model.nframes} frames")
+        return fid
 
     def frame_placement(self, frame: str | int) -> pin.SE3:
         """World placement of a frame (name or Pinocchio frame id).
@@ -115,9 +120,8 @@ class Configuration:
         Raises:
             FrameError: Frame id out of range.
         """
-        if not 0 <= frame_id < self.model.nframes:  # Pinocchio would read out of bounds
-            raise FrameError(f"frame id {frame_id} out of range: the model has {self.model.nframes} frames")
-        return pin.updateFramePlacement(self.model, self.data, frame_id)  # joint placement x frame offset
+        fid = self._fid(frame_id)
+        return pin.updateFramePlacement(self.model, self.data, fid)  # joint placement x frame offset
 
     def frame_jacobian(self, frame: str | int, reference=pin.ReferenceFrame.LOCAL) -> np.ndarray:
         """Jacobian (6, nv) of a frame's twist (linear; angular) in ``reference`` (default LOCAL).

@@ -12,8 +12,8 @@ Layers, each importing only those below it::
     natmo.errors, natmo.io, natmo.checks   (no robotics)
     natmo.robot                            (Pinocchio: model, contacts, balance, IK)
     natmo.world                            (terrain, Plan, validity, the prior interface)
-    natmo.primitives  natmo.planner  natmo.envs   (side by side; only the planner loads OMPL,
-                                                   only the envs load Gymnasium)
+    natmo.primitives  natmo.envs           (side by side; only the envs load Gymnasium)
+    natmo.planner                          (the only OMPL user; loads the primitive library)
     natmo.bench  natmo.rl  natmo.cli       (runs, reports, the RL baseline, commands)
 """
 

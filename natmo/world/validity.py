@@ -34,7 +34,7 @@ if TYPE_CHECKING:
     from natmo.robot.model import Robot
     from natmo.world.terrain import Terrain
 
-__all__ = ["CollisionChecker", "StepValidity", "Swing", "ValidityResult", "surface_name"]
+__all__ = ["CollisionChecker", "StepValidity", "Swing", "ValidityResult"]
 
 
 class CollisionChecker:
