@@ -13,9 +13,9 @@ import json
 import math
 import os
 import tempfile
-from dataclasses import fields
+from dataclasses import asdict, fields
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar, Self
 
 import numpy as np
 
@@ -28,6 +28,7 @@ __all__ = [
     "to_jsonable",
     "read_yaml",
     "dataclass_from_dict",
+    "FileRecord",
 ]
 
 
@@ -152,3 +153,18 @@ def dataclass_from_dict(cls, d: Any, what: str):
         raise ValueError(f"unknown {what} {unknown}")
     defaults = cls()
     return cls(**{k: (math.nan if v is None and isinstance(getattr(defaults, k), float) else v) for k, v in d.items()})
+
+
+class FileRecord:
+    """Mixin of the dataclasses natmo stores in its files (statistics): :meth:`to_dict` and a
+    :meth:`from_dict` that refuses unknown keys; a subclass names itself in ``RECORD``."""
+
+    RECORD: ClassVar[str] = "record"
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> Self:
+        """From a file's mapping (an unknown key is refused: ValueError)."""
+        return dataclass_from_dict(cls, d, cls.RECORD)

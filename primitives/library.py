@@ -35,15 +35,15 @@ import math
 import os
 import time
 from collections.abc import Callable, Iterable
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 import pinocchio as pin
 
 from natmo.errors import ConfigError, LibraryError, NatmoError
-from natmo.io import dataclass_from_dict, read_versioned_json, write_versioned_json
+from natmo.io import FileRecord, read_versioned_json, write_versioned_json
 from natmo.robot.placement import placement_from_list as _se3_from_list  # x y z qx qy qz qw
 from natmo.robot.placement import placement_to_list as _se3_to_list
 from natmo.robot.roles import resolve_roles
@@ -80,7 +80,7 @@ def build_digest(spec: PrimitiveSpec) -> str:
 
 
 @dataclass
-class PrimitiveStats:
+class PrimitiveStats(FileRecord):
     """How a primitive's optimization went (stored in its library file).
 
     Attributes:
@@ -97,6 +97,8 @@ class PrimitiveStats:
             NaN otherwise).
     """
 
+    RECORD: ClassVar[str] = "primitive statistics"
+
     method: str = ""
     evaluations: int = 0
     iterations: int = 0
@@ -107,14 +109,6 @@ class PrimitiveStats:
     message: str = ""
     balanced: bool = True
     min_joint_margin: float = math.nan
-
-    def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> PrimitiveStats:
-        """From a library file's mapping (an unknown key is refused: ValueError)."""
-        return dataclass_from_dict(cls, d, "primitive statistics")
 
 
 @dataclass

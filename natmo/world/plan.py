@@ -17,15 +17,15 @@ checks on Plan objects.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 import pinocchio as pin
 
 from natmo.errors import ConfigError, LibraryError, NatmoError
-from natmo.io import dataclass_from_dict, read_versioned_json, write_versioned_json
+from natmo.io import FileRecord, read_versioned_json, write_versioned_json
 from natmo.robot.placement import placement_from_list as _se3_from_list  # x y z qx qy qz qw
 from natmo.robot.placement import placement_to_list as _se3_to_list
 from natmo.world.types import ChangeKind
@@ -73,7 +73,7 @@ class ContactChange:
 
 
 @dataclass
-class StepStats:
+class StepStats(FileRecord):
     """What the planner measured on one step (stored with the step in the Plan file).
 
     Attributes:
@@ -93,6 +93,8 @@ class StepStats:
         retime_factor: How much the step's time stamps were stretched (``natmo retime``; 1: not).
     """
 
+    RECORD: ClassVar[str] = "step statistics"
+
     time: float = 0.0
     total_time: float = 0.0
     samples: int = 0
@@ -109,17 +111,9 @@ class StepStats:
     limb_travel: dict[str, Any] = field(default_factory=dict)
     retime_factor: float = 1.0
 
-    def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> StepStats:
-        """From a Plan file's mapping (an unknown key is refused: ValueError)."""
-        return dataclass_from_dict(cls, d, "step statistics")
-
 
 @dataclass
-class PlanStats:
+class PlanStats(FileRecord):
     """Whole-Plan statistics of :func:`natmo.planner.plan_sequence` (stored in the Plan file).
 
     Attributes:
@@ -134,6 +128,8 @@ class PlanStats:
         partial: The Plan holds the steps planned before a failure; error: that failure.
     """
 
+    RECORD: ClassVar[str] = "plan statistics"
+
     success: bool = True
     time: float = 0.0
     time_limit: float = 0.0
@@ -146,14 +142,6 @@ class PlanStats:
     step_records: list[dict[str, Any]] = field(default_factory=list)
     partial: bool = False
     error: str = ""
-
-    def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> PlanStats:
-        """From a Plan file's mapping (an unknown key is refused: ValueError)."""
-        return dataclass_from_dict(cls, d, "plan statistics")
 
 
 @dataclass
