@@ -36,13 +36,14 @@ from natmo.planner.step_planner import solve_step
 
 from natmo.errors import ConfigError, InfeasibleError, ProjectionError
 from natmo.robot.contacts import FootContact, Stance, make_contact
-from natmo.robot.coordinates import CoM, CoordinateSet
-from natmo.robot.ik import project
+from natmo.robot.coordinates import CoM, CoordinateSet, FramePosition
+from natmo.robot.configuration import base_rotation
+from natmo.robot.ik import Posture, project
 from natmo.robot.roles import joint_body_frame, role_joint, side_of
 from natmo.world.plan import ContactChange, Plan, PlanStats, PlanStep
 from natmo.world.prior import StepContext
 from natmo.world.types import GROUND, ChangeKind, TerrainKind, surface_name
-from natmo.world.validity import CollisionChecker, StepValidity, Swing
+from natmo.world.validity import MAX_BASE_TILT_DEG, CollisionChecker, StepValidity, Swing
 
 if TYPE_CHECKING:
     from collections.abc import Callable
@@ -412,7 +413,15 @@ def _validity(
 ):
     surfaces = {n: h.surface for n, h in contacts.items()}
     surfaces.update(extra or {})
-    return StepValidity(s.robot, s.collision, balance, surfaces=surfaces, min_margin=s.options.min_margin, swing=swing)
+    return StepValidity(
+        s.robot,
+        s.collision,
+        balance,
+        surfaces=surfaces,
+        min_margin=s.options.min_margin,
+        swing=swing,
+        max_tilt_deg=MAX_BASE_TILT_DEG[s.terrain.kind],
+    )
 
 
 def _rng(s: _Search, *tags: int) -> np.random.Generator:
@@ -439,13 +448,15 @@ def _transition_remove(s: _Search, contacts, q, limb: str, target: Target) -> np
         source = contacts[limb].surface
         ctx = StepContext(len(s.steps), ChangeKind.ADD, limb, target.surface, _stance(rest), q, q, source, surfaces)
         q_hint = hint(ctx)
-        if q_hint is not None:
-            try:
-                q_t = project(robot, q_hint, stance, limit_margin=LIMIT_MARGIN).q
-            except ProjectionError:
-                q_t = None
-            if q_t is not None and check.check(q_t).ok:
-                return q_t
+        if q_hint is not None:  # the primitive's start: its posture is the reference
+            ref = Posture(q_hint[7:], rotation=base_rotation(q_hint))
+            for posture in (ref, None):
+                try:
+                    q_t = project(robot, q_hint, stance, limit_margin=LIMIT_MARGIN, posture=posture).q
+                except ProjectionError:
+                    continue
+                if check.check(q_t).ok:
+                    return q_t
     feet = [h.contact.pose.translation for n, h in rest.items() if n in FEET]
     support = [h.contact.pose.translation for h in rest.values()]
     # CoM over the remaining feet first (the robust weight shift), then other compromises.
@@ -457,16 +468,21 @@ def _transition_remove(s: _Search, contacts, q, limb: str, target: Target) -> np
         targets.append(0.5 * (np.mean(feet, axis=0)[:2] + robot.com(q)[:2]))
     targets.append(None)
     com = CoordinateSet(robot, [CoM("xy")])
-    for tgt in targets:
-        try:
-            if tgt is None:
-                q_t = project(robot, q, stance, limit_margin=LIMIT_MARGIN).q
-            else:
-                q_t = project(robot, q, stance, coordinates=com, targets=tgt, limit_margin=LIMIT_MARGIN).q
-        except ProjectionError:
-            continue
-        if check.check(q_t).ok:
-            return q_t
+    # Regularized toward the nominal posture first, so that a Plan's posture does not drift step
+    # after step; the least-norm projections from q only where no regularized one is valid.
+    for posture in (nominal_posture(robot), None):
+        for tgt in targets:
+            try:
+                if tgt is None:
+                    q_t = project(robot, q, stance, limit_margin=LIMIT_MARGIN, posture=posture).q
+                else:
+                    q_t = project(
+                        robot, q, stance, coordinates=com, targets=tgt, limit_margin=LIMIT_MARGIN, posture=posture
+                    ).q
+            except ProjectionError:
+                continue
+            if check.check(q_t).ok:
+                return q_t
     s.failures.append(f"step {len(s.steps)}: no configuration balanced without {limb} ({_top(check)})")
     return None
 
@@ -498,30 +514,45 @@ def _transition_add(s: _Search, contacts, q, limb: str, new: _Held, moving) -> n
         qs[7:] = np.clip(qs[7:], robot.lower, robot.upper)
         seeds.append(qs)
     targets: list[tuple[CoordinateSet | None, np.ndarray | None]] = []
-    if (
-        s.terrain.kind == TerrainKind.LADDER
-    ):  # upright first: the CoM as high above the feet as in half sitting, or nearly
+    if s.terrain.kind == TerrainKind.LADDER:  # upright first: the base as high above the feet as in half sitting
         top = max(c.pose.translation[2] for c in both.contacts if c.name in FEET)
-        stand = robot.com(robot.posture("half_sitting"))[2]
+        stand = robot.posture("half_sitting")[2]  # its soles are at z = 0
+        base_z = CoordinateSet(robot, [FramePosition(robot.base_frame, "base", "z")])
+        targets += [(base_z, np.array([top + stand - d])) for d in (0.0, 0.03, 0.06)]
         com3 = CoordinateSet(robot, [CoM()])
-        targets += [(com3, np.array([*com_xy, top + stand - d])) for d in (0.0, 0.05, 0.10)]
+        targets += [(com3, np.array([*com_xy, top + robot.com(robot.posture())[2] - d])) for d in (0.05, 0.10)]
     targets += [(None, None), (com, com_xy)]
     if feet:
         targets.append((com, np.mean(feet, axis=0)[:2]))
-    for seed_q in seeds:
-        for coords, tgt in targets:
-            try:
-                q_t = project(
-                    robot, seed_q, both, coordinates=coords, targets=tgt, max_iter=150, limit_margin=LIMIT_MARGIN
-                ).q
-            except ProjectionError:
-                continue
-            if check.check(q_t).ok:
-                return q_t
+    # Regularized toward the nominal posture first (from the first seed: the result hardly
+    # depends on it), then the least-norm projections from every seed.
+    for posture, starts in ((nominal_posture(robot), seeds[:2]), (None, seeds)):
+        for seed_q in starts:
+            for coords, tgt in targets:
+                try:
+                    q_t = project(
+                        robot,
+                        seed_q,
+                        both,
+                        coordinates=coords,
+                        targets=tgt,
+                        max_iter=150,
+                        limit_margin=LIMIT_MARGIN,
+                        posture=posture,
+                    ).q
+                except ProjectionError:
+                    continue
+                if check.check(q_t).ok:
+                    return q_t
     s.failures.append(
         f"step {len(s.steps)}: no transition configuration to put {limb} on {new.surface} ({_top(check)})"
     )
     return None
+
+
+def nominal_posture(robot: Robot) -> Posture:
+    """The posture every transition is regularized toward: half sitting with the base upright."""
+    return Posture(robot.posture("half_sitting")[7:])
 
 
 def _reach_preset(robot: Robot, limb: str) -> np.ndarray | None:

@@ -4,7 +4,9 @@
 and checks every configuration of every step's path: contact error ``<= tol`` [m, rad], joint
 limits, collisions (the planner's :class:`~natmo.world.validity.CollisionChecker` with the
 step's contact surfaces ignored), a swinging foot's clearance and static equilibrium under the step's stance (the last
-configuration of a ``remove`` step also without the removed contact).
+configuration of a ``remove`` step also without the removed contact), and the base's tilt
+within :data:`MAX_BASE_TILT_DEG` for the terrain's kind (a posture that drifts step after step
+is refused, although each configuration may be valid).
 """
 
 from __future__ import annotations
@@ -14,17 +16,20 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from natmo.world.types import ChangeKind, surface_name
-from natmo.world.validity import CollisionChecker, StepValidity, Swing
+from natmo.world.validity import MAX_BASE_TILT_DEG, CollisionChecker, StepValidity, Swing
 
 if TYPE_CHECKING:
     from natmo.robot.model import Robot
     from natmo.world.plan import Plan
 
-__all__ = ["verify_plan", "step_surfaces", "step_swing"]
+__all__ = ["MAX_BASE_TILT_DEG", "verify_plan", "step_surfaces", "step_swing"]
 
 
-def verify_plan(plan: Plan, robot: Robot, *, tol: float = 1e-4) -> list[str]:
+def verify_plan(plan: Plan, robot: Robot, *, tol: float = 1e-4, max_tilt_deg: float | None = None) -> list[str]:
     """Problems found in a plan (an empty list when every configuration is valid).
+
+    ``max_tilt_deg`` bounds the base's tilt (default: :data:`MAX_BASE_TILT_DEG` of the terrain's
+    kind); each configuration past it is named with its value.
 
     A structurally malformed plan (:func:`~natmo.world.plan.plan_problems`: ``times`` not as
     long as ``path``, unknown contact names...) returns those problems without checking further.
@@ -39,18 +44,21 @@ def verify_plan(plan: Plan, robot: Robot, *, tol: float = 1e-4) -> list[str]:
     if not isinstance(plan, Plan):
         raise ConfigError(f"plan: expected a Plan (Plan.load), got {type(plan).__name__}")
     checks.positive_float("tol", tol)
+    if max_tilt_deg is not None:
+        checks.positive_float("max_tilt_deg", max_tilt_deg)
     structural = plan_problems(plan, robot)
     if structural:
         return structural
     terrain = plan.terrain_object()
     collision = CollisionChecker(robot, terrain)
     problems: list[str] = []
+    tilt_limit = MAX_BASE_TILT_DEG[terrain.kind] if max_tilt_deg is None else max_tilt_deg
     surfaces = step_surfaces(plan)
     for i, step in enumerate(plan.steps):
         stance = step.stance(robot, terrain)
         surf = surfaces[i]
         swing = step_swing(robot, step)
-        check = StepValidity(robot, collision, stance, surfaces=surf, swing=swing)
+        check = StepValidity(robot, collision, stance, surfaces=surf, swing=swing, max_tilt_deg=tilt_limit)
         for k, q in enumerate(step.path):
             err = float(np.max(np.abs(stance.error(robot.work_configuration(q)))))
             if err > tol:

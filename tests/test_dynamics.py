@@ -10,7 +10,8 @@ from natmo.envs.scene import flat_ground_scene
 from scipy.optimize import linprog
 
 from natmo.errors import ConfigError, ContactError, InfeasibleError, ProjectionError
-from natmo.robot import CoM, ContactDynamics, CoordinateSet, Equilibrium, Stance, make_contact, project
+from natmo.robot import CoM, ContactDynamics, CoordinateSet, Equilibrium, Posture, Stance, make_contact, project
+from natmo.robot.configuration import base_tilt
 
 from .conftest import perturb
 
@@ -143,6 +144,33 @@ def test_projection_reaches_the_stance_from_random_perturbations(robot, q_half):
         for c in stance.contacts:
             assert np.linalg.norm(robot.frame_placement(res.q, c.frame).translation - c.pose.translation) < 1e-6
         assert np.all(res.q[7:] >= robot.lower) and np.all(res.q[7:] <= robot.upper)
+
+
+def test_posture_regularized_projection_forgets_where_it_started(robot, q_half):
+    """With a Posture the result is the stance's configuration nearest the posture, whatever the
+    start: a chain of projections cannot drift. Without one it stays near each start."""
+    rng = np.random.default_rng(11)
+    stance = Stance.from_configuration(robot, q_half, ["left_foot", "right_foot"])
+    com = CoordinateSet(robot, [CoM("xy")])
+    target = stance["left_foot"].pose.translation[:2]  # the CoM over the left sole
+    posture = Posture(q_half[7:])
+    kw = dict(coordinates=com, targets=target, limit_margin=0.01)
+    starts = [perturb(robot, q_half, rng, 0.15) for _ in range(4)]
+    plain = [project(robot, q, stance, **kw).q for q in starts]
+    held = [project(robot, q, stance, posture=posture, **kw).q for q in starts]
+    for q in held:
+        assert float(np.abs(stance.error(robot.configuration(q))).max()) < 1e-8
+        assert np.linalg.norm(com.value(q) - target) < 1e-8
+        assert np.linalg.norm(q[7:] - held[0][7:]) < 0.02  # one posture from every start
+        assert np.degrees(base_tilt(q)) < 6.0
+    spread = max(np.linalg.norm(q[7:] - plain[0][7:]) for q in plain)
+    assert spread > 0.2  # the least-norm projection remembers its start
+    # chained: each projection starts from the last one's result, with the base tilted 5 deg more
+    q = q_half
+    for _ in range(6):
+        q = pin.integrate(robot.model, q, np.r_[0, 0, 0, 0, np.radians(5.0), 0, np.zeros(robot.n_joints)])
+        q = project(robot, q, stance, posture=posture, **kw).q
+    assert np.degrees(base_tilt(q)) < 6.0
 
 
 def test_unreachable_stance_is_a_projection_error(robot, q_half):

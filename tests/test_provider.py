@@ -135,3 +135,45 @@ def test_interpolated_sampler_never_uses_the_library(robot, library):
     )  # the sample budget binds, not the clock
     assert plan.stats.success and not calls
     assert plan.stats.steps_without_primitive == plan.stats.steps
+
+
+def _with_goal(name: str, seed: int, goal: dict):
+    from natmo.world.terrain import terrain_from_dict
+
+    terrain = load_terrain(name, seed=seed)
+    src = dict(terrain.source)
+    src["goal"] = {**src["goal"], **goal} if name == "flat" else goal
+    return terrain_from_dict({**terrain.to_dict(), "source": src})
+
+
+def _tilts(plan) -> list[float]:
+    from natmo.robot.configuration import base_tilt
+
+    return [float(np.degrees(max(base_tilt(q) for q in step.path))) for step in plan.steps]
+
+
+def test_a_4m_walk_keeps_its_posture_upright(robot, library):
+    """No drift: the base tilt of a 40-step walk stays what it is after the first stride."""
+    from natmo.planner import verify_plan
+
+    terrain = _with_goal("flat", 6, {"distance": 4.0})
+    options = PlannerOptions(max_samples=1500)
+    plan = plan_sequence(terrain, robot=robot, sampler="primitive", library=library, seed=6, time_limit=600.0,
+                         total_time=3000.0, options=options)  # fmt: skip
+    tilts = _tilts(plan)
+    assert len(plan.steps) >= 36 and max(tilts) <= 10.0, tilts
+    assert max(tilts[-8:]) <= max(tilts[:8]) + 1.0, tilts  # the last strides lean no more than the first
+    assert verify_plan(plan, robot) == []
+    assert verify_plan(plan, robot, max_tilt_deg=max(tilts) - 0.5)[0].startswith("step ")  # refused past the limit
+
+
+def test_a_4_rung_climb_does_not_lean_more_rung_after_rung(robot, library):
+    terrain = _with_goal("ladder", 8, {"climb_rungs": 4})
+    options = PlannerOptions(max_samples=1500)
+    plan = plan_sequence(terrain, robot=robot, sampler="primitive", library=library, seed=8, time_limit=600.0,
+                         total_time=3000.0, options=options)  # fmt: skip
+    tilts = _tilts(plan)
+    cycle = 8  # one rung: four limbs, a weight shift and a move each; the first is onto rung 0
+    per_rung = [max(tilts[i : i + cycle]) for i in range(2 + cycle, len(tilts), cycle)]
+    assert len(per_rung) >= 2 and max(tilts) <= 35.0, tilts
+    assert max(per_rung[1:]) <= per_rung[0] + 3.0, per_rung  # rung after rung, the climb leans no more

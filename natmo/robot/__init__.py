@@ -26,7 +26,7 @@ from natmo.robot.coordinates import (
     coordinates_for,
 )
 from natmo.robot.dynamics import ContactDynamics, InverseDynamicsResult, torque_from_eta
-from natmo.robot.ik import ProjectionResult, project
+from natmo.robot.ik import Posture, ProjectionResult, project
 from natmo.robot.model import Robot, RobotSummary
 from natmo.robot.qp import available_solvers
 
@@ -52,6 +52,7 @@ __all__ = [
     "torque_from_eta",
     "Equilibrium",
     "EquilibriumResult",
+    "Posture",
     "ProjectionResult",
     "project",
     "available_solvers",

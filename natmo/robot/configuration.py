@@ -22,7 +22,17 @@ from natmo.errors import FrameError
 if TYPE_CHECKING:
     from natmo.robot.model import Robot
 
-__all__ = ["Configuration", "x_from_q", "q_from_x", "tangent_map"]
+__all__ = ["Configuration", "base_rotation", "base_tilt", "x_from_q", "q_from_x", "tangent_map"]
+
+
+def base_rotation(q: np.ndarray) -> np.ndarray:
+    """The base's world orientation (3x3) of a Pinocchio configuration (quaternion ``xyzw``)."""
+    return pin.Quaternion(q[6], q[3], q[4], q[5]).normalized().toRotationMatrix()
+
+
+def base_tilt(q: np.ndarray) -> float:
+    """Angle between the base's z axis and the world's vertical [rad] (roll and pitch together)."""
+    return float(np.arccos(np.clip(base_rotation(q)[2, 2], -1.0, 1.0)))
 
 
 def x_from_q(q: np.ndarray) -> np.ndarray:

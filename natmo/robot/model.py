@@ -91,6 +91,10 @@ class Robot:
         if self.model.nq < 7 or self.model.joints[1].shortname() != "JointModelFreeFlyer":
             raise ModelError(f"{path}: the root body must have a <freejoint/>")
         self.data = self.model.createData()
+        #: The free-flyer's frame: its placement is the base's (``q[:7]``).
+        self.base_frame: str = next(
+            f.name for f in self.model.frames if f.parentJoint == 1 and f.type == pin.FrameType.JOINT
+        )
         self._work: Configuration | None = None
         self.nq, self.nv = self.model.nq, self.model.nv
         self.joint_names: tuple[str, ...] = tuple(self.model.names[i] for i in range(2, self.model.njoints))

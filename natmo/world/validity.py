@@ -27,14 +27,18 @@ import pinocchio as pin
 
 from natmo.robot.balance import Equilibrium
 from natmo.robot.config import FootSpec
-from natmo.world.types import GROUND, surface_name
+from natmo.world.types import GROUND, TerrainKind, surface_name
 
 if TYPE_CHECKING:
     from natmo.robot.contacts import Stance
     from natmo.robot.model import Robot
     from natmo.world.terrain import Terrain
 
-__all__ = ["CollisionChecker", "StepValidity", "Swing", "ValidityResult"]
+__all__ = ["MAX_BASE_TILT_DEG", "CollisionChecker", "StepValidity", "Swing", "ValidityResult"]
+
+#: The largest base tilt (from the vertical) a Plan may have, per terrain kind [deg]. On a ladder
+#: the climbing primitives lean the body toward the rungs (up to ~30 deg); walking stays upright.
+MAX_BASE_TILT_DEG = {TerrainKind.FLAT: 10.0, TerrainKind.LADDER: 35.0}
 
 
 class CollisionChecker:
@@ -187,6 +191,8 @@ class StepValidity:
         surfaces: Contact name -> surface it touches or moves to (collisions against it ignored).
         min_margin: Smallest admissible equilibrium margin.
         swing: A foot moving to a new contact, kept off the surfaces it leaves and goes to.
+        max_tilt_deg: Largest tilt of the base from the vertical [deg] (None: unbounded; the
+            planner and ``verify_plan`` use :data:`MAX_BASE_TILT_DEG` of the terrain's kind).
 
     Attributes:
         checks: Number of checks made.
@@ -202,8 +208,12 @@ class StepValidity:
         surfaces: dict[str, str | tuple[str, ...]],
         min_margin: float = 0.0,
         swing: Swing | None = None,
+        max_tilt_deg: float | None = None,
     ):
         self.robot = robot
+        self.max_tilt_deg = max_tilt_deg
+        # the base's z axis has world z component 1 - 2 (x^2 + y^2) of its quaternion (x, y, z, w)
+        self._min_up = -np.inf if max_tilt_deg is None else math.cos(math.radians(max_tilt_deg))
         self.collision = collision
         self.stance = stance
         self.equilibrium = Equilibrium(robot, stance)
@@ -247,6 +257,10 @@ class StepValidity:
         if np.any(theta < robot.lower - 1e-9) or np.any(theta > robot.upper + 1e-9):
             j = int(np.argmax(np.maximum(robot.lower - theta, theta - robot.upper)))
             return ValidityResult(False, f"joint limit: {robot.joint_names[j]}")
+        up = 1.0 - 2.0 * (q[3] ** 2 + q[4] ** 2) / float(q[3:7] @ q[3:7])
+        if up < self._min_up:
+            tilt = math.degrees(math.acos(max(-1.0, min(1.0, up))))
+            return ValidityResult(False, f"base tilt: {tilt:.1f} deg > {self.max_tilt_deg:g} deg")
         pin.framesForwardKinematics(robot.model, self._data, q)
         low = min(self._data.oMf[f].translation[2] for f in self._corners)
         if low < -1e-3:
