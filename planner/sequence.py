@@ -524,26 +524,21 @@ def _transition_add(s: _Search, contacts, q, limb: str, new: _Held, moving) -> n
     targets += [(None, None), (com, com_xy)]
     if feet:
         targets.append((com, np.mean(feet, axis=0)[:2]))
-    # Regularized toward the nominal posture first (from the first seed: the result hardly
-    # depends on it), then the least-norm projections from every seed.
-    for posture, starts in ((nominal_posture(robot), seeds[:2]), (None, seeds)):
-        for seed_q in starts:
-            for coords, tgt in targets:
-                try:
-                    q_t = project(
-                        robot,
-                        seed_q,
-                        both,
-                        coordinates=coords,
-                        targets=tgt,
-                        max_iter=150,
-                        limit_margin=LIMIT_MARGIN,
-                        posture=posture,
-                    ).q
-                except ProjectionError:
-                    continue
-                if check.check(q_t).ok:
-                    return q_t
+    # Each target regularized toward the nominal posture (the result hardly depends on the seed),
+    # then toward the current joints with the base upright (on a ladder the half-sitting arms can
+    # put a shin against the rung above); last, the least-norm projections from every seed.
+    postures = (nominal_posture(robot), Posture(q[7:]))
+    regularized = [(posture, q, c, t) for c, t in targets for posture in postures]
+    plain = [(None, seed_q, c, t) for seed_q in seeds for c, t in targets]
+    for posture, seed_q, coords, tgt in regularized + plain:
+        try:
+            q_t = project(
+                robot, seed_q, both, coordinates=coords, targets=tgt, max_iter=150, limit_margin=LIMIT_MARGIN, posture=posture
+            ).q
+        except ProjectionError:
+            continue
+        if check.check(q_t).ok:
+            return q_t
     s.failures.append(
         f"step {len(s.steps)}: no transition configuration to put {limb} on {new.surface} ({_top(check)})"
     )
