@@ -64,6 +64,7 @@ from natmo.envs.wbc import ContactLoad, SwingTarget, WBCSettings, WholeBodyContr
 
 from natmo.errors import ConfigError, LibraryError
 from natmo.robot.config import FootSpec, GraspSpec
+from natmo.world.measures import EXECUTED_RATE, MEASURES, MotionRecorder, measure, plan_measures
 
 if TYPE_CHECKING:
     from natmo.robot.model import Robot
@@ -162,6 +163,9 @@ class ValidationReport:
         final_positions: Contact name -> world position of its frame at the end [m].
         controller: The controller and its settings, as text.
         video: Path of the written video, or None; ``video_message`` says why not.
+        measures: The executed motion's measures (:data:`natmo.world.measures.MEASURES`: the
+            simulated states at 50 Hz and MuJoCo's applied torques, over the executed steps; the final
+            hold is not counted); ``planned_measures``: the same measures of the Plan as planned.
     """
 
     success: bool
@@ -178,6 +182,8 @@ class ValidationReport:
     controller: str = ""
     video: Path | None = None
     video_message: str = ""
+    measures: dict[str, float] = field(default_factory=dict)
+    planned_measures: dict[str, float] = field(default_factory=dict)
 
     @property
     def tracking_error(self) -> list[float]:
@@ -258,6 +264,10 @@ class ValidationReport:
         )
         worst = sorted(self.peak_torques.items(), key=lambda kv: -kv[1][0] / kv[1][1])[:3]
         lines.append("  peak torques: " + ", ".join(f"{j} {p:.1f}/{lim:.0f} N m" for j, (p, lim) in worst))
+        if self.measures:
+            lines.append("  measure               planned    executed")
+            pl, ex = self.planned_measures, self.measures
+            lines += [f"  {m:18s}  {pl.get(m, math.nan):10.4g}  {ex[m]:10.4g}" for m in MEASURES if m in ex]
         lines.append(f"  video: {self.video}" if self.video else f"  video: none ({self.video_message or 'not asked'})")
         return "\n".join(lines)
 
@@ -568,17 +578,20 @@ class _GraspWatch:
     hist: dict[str, deque] = field(default_factory=dict)
     reported: set[tuple[int, str]] = field(default_factory=set)  # (step, hand) already over its bounds
     world: dict[str, np.ndarray] = field(default_factory=dict)  # hand -> weld force, world axes [N] (video)
+    load: float = 0.0  # the latest largest |w_i| / bound_i of the welds (20 ms means) [-]
 
     def __post_init__(self):
         self.hist = {h: deque(maxlen=10) for h in self.bounds}
 
     def measure(self, env, q, rep: StepReport, failures: list[str]) -> None:
         self.world.clear()
+        self.load = 0.0
         for h, w in env.grasp_wrenches(q).items():
             self.world[h] = env.site_pose(h).rotation @ w[:3]
             self.hist[h].append(w)
             mean = np.mean(self.hist[h], axis=0)
             use = np.abs(mean) / self.bounds[h]
+            self.load = max(self.load, float(use.max()))
             rep.grasp_margin = min(rep.grasp_margin, 1.0 - float(use.max()))
             rep.max_grasp_force = max(rep.max_grasp_force, float(np.max(np.abs(w[:3]))))
             if use.max() > 1.0 and (rep.index, h) not in self.reported:
@@ -617,6 +630,8 @@ class _Run:
         self.k_phys = 0
         self.base0 = env.base_height()
         self.dt = env.physics_dt
+        self.trace = MotionRecorder()  # the executed motion, for the measures
+        self.record_every = max(1, round(1.0 / (EXECUTED_RATE * self.dt)))
         self.weight = robot.mass * 9.81
         self.feet = {n for n in robot.contact_names if isinstance(robot.contact_spec(n), FootSpec)}
         self.grasps = _GraspWatch(
@@ -710,9 +725,11 @@ class _Run:
             frame = self.robot.contact_spec(ch.name).frame
             target = ch.pose if ch.pose is not None else self.robot.frame_placement(step.path[-1], frame)
         unload = ch.name if ch.kind == "remove" and ch.name in self.held else None
-        if not self.drive(
+        ok = self.drive(
             traj, traj.duration, rep, moving=ch.name if ch.kind == "add" else None, unload=unload, target=target
-        ):
+        )
+        self.trace.cut(ch.name)
+        if not ok:
             self.failures.append(self.fell)
             return False
         if ch.kind == "remove":
@@ -866,6 +883,8 @@ class _Run:
             return False
         self.q, self.v = env.state()
         self._track(ph, ref.q, c_ref)
+        if self.k_phys % self.record_every == 0:
+            self.trace.append(env.time, self.q, self.v, env.joint_torques(), self.grasps.load)
         if self.pending:
             self.check_pending()
         if ph.moving_fid and ph.moving in self.feet and i % 5 == 0 and env.foot_contacts().get(ph.moving):
@@ -956,6 +975,8 @@ class _Run:
             controller=f"whole-body QP ({opts.solver}) at {1.0 / self.dt:.0f} Hz, torque actuators",
             video=video_path,
             video_message=video_message,
+            measures=measure(robot, self.trace.motions),
+            planned_measures=plan_measures(plan, robot),
         )
 
 

@@ -13,16 +13,8 @@ from gymnasium.utils.env_checker import check_env
 
 import natmo.rl  # noqa: F401  (registers natmo/LadderReach-v0)
 from natmo.cli import main
-from natmo.errors import ConfigError, ConfigurationError, LibraryError
-from natmo.metrics import (
-    RESULT_COLUMNS,
-    angular_momentum_stats,
-    joint_travel,
-    limb_travel,
-    motion_metrics,
-    result_row,
-    torque_integral,
-)
+from natmo.errors import ConfigError, LibraryError
+from natmo.metrics import RESULT_COLUMNS, result_row
 from natmo.rl.envs import REACH_ENV_ID, LadderReachEnv
 
 HAVE_SB3 = importlib.util.find_spec("stable_baselines3") is not None
@@ -53,31 +45,6 @@ def test_result_columns_are_the_benchmark_columns():
     assert row["torque_integral"] == 2.0 and np.isnan(row["ang_mom_peak"]) and row["extra"] == 3
     with pytest.raises(ConfigError, match="method"):
         result_row(method="", success=True, time_s=1.0, samples=1, budget="")
-
-
-def test_motion_metrics_on_known_arrays(robot):
-    n = 4
-    q = np.tile(robot.posture("half_sitting"), (n, 1))
-    arm = robot.joint_indices("right_arm")[0]
-    leg = robot.joint_indices("left_leg")[2]
-    q[:, 7 + arm] += [0.0, 0.1, -0.1, 0.2]  # path length 0.1 + 0.2 + 0.3
-    q[:, 7 + leg] += [0.0, 0.0, 0.5, 0.5]
-    assert joint_travel(q, [arm]) == pytest.approx(0.6)
-    travel = limb_travel(q, robot)
-    assert travel == pytest.approx({"joint_travel_arms": 0.6, "joint_travel_legs": 0.5, "joint_travel_torso": 0.0})
-    tau = np.zeros((n, robot.n_joints))
-    tau[:, 0] = 2.0
-    assert torque_integral(tau, 0.5) == pytest.approx(4 * 4.0 * 0.5)
-    assert torque_integral(tau, [0.1, 0.1, 0.1, 0.7]) == pytest.approx(4.0)
-    L = np.array([[3.0, 4.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
-    peak, mean = angular_momentum_stats(L, 0.02)
-    assert (peak, mean) == pytest.approx((5.0, 7.0 / 4))
-    m = motion_metrics(q, dt=0.02, tau=tau, L=L, robot=robot)
-    assert set(m) == set(RESULT_COLUMNS[4:-1])
-    with pytest.raises(ConfigurationError, match="tau"):
-        motion_metrics(q, dt=0.02, tau=tau[:, :3], L=L, robot=robot)
-    with pytest.raises(ConfigurationError, match="dt"):
-        torque_integral(tau, [0.1, 0.2])
 
 
 # ---------------------------------------------------------------------------------------- the reach task

@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from natmo.bench.metrics import MOTION_METRICS, plan_metrics
+from natmo.bench.metrics import EXECUTED_METRICS, MOTION_METRICS, executed_metrics, plan_metrics
 from natmo.bench.suite import RUN_METRICS, Suite
 
 __all__ = ["run_task", "run_rows", "run_suite", "summarize", "task_name", "COLUMNS", "VALIDATION_FIGURES"]
@@ -39,6 +39,7 @@ COLUMNS = (
     + RUN_METRICS
     + ("steps_without_primitive",)
     + MOTION_METRICS
+    + EXECUTED_METRICS
     + VALIDATION_FIGURES
     + ("error", "plan", "video", "video_message")
 )
@@ -123,6 +124,7 @@ def _validate_into(row: dict[str, Any], plan, robot, *, video: Path | None, out:
         validation_s=time.perf_counter() - t0,
         video=str(report.video.relative_to(out)) if report.video else "",
         video_message=report.video_message,
+        **executed_metrics(report.measures),
     )
     if not report.success:
         row["error"] = "; ".join(report.failures)[:300]
@@ -141,7 +143,8 @@ def _provider(task: dict[str, Any], robot):
 def _failure_row(task: dict[str, Any], error: str) -> dict[str, Any]:
     """A row with no figures (NaN) and ``error``; run_task fills it in as the run goes."""
     row: dict[str, Any] = {k: task.get(k) for k in ("suite", "seed", "sampler")}
-    row.update({k: math.nan for k in RUN_METRICS + ("steps_without_primitive",) + MOTION_METRICS + VALIDATION_FIGURES})
+    nan = RUN_METRICS + ("steps_without_primitive",) + MOTION_METRICS + EXECUTED_METRICS + VALIDATION_FIGURES
+    row.update({k: math.nan for k in nan})
     row.update(success=False, validated=None, error=error[:500], plan="", video="", video_message="")
     return row
 
@@ -281,7 +284,9 @@ def _stat(values: np.ndarray) -> str:
 def summarize(suite: Suite, rows: list[dict[str, Any]]) -> str:
     """Markdown: per sampler the success rate and median [IQR] of every metric; prior/uniform ratios."""
     samplers = list(dict.fromkeys(r["sampler"] for r in rows))
-    keys = [m for m in suite.metrics if m not in ("success", "validated")]
+    keys = [
+        m for m in suite.metrics if m not in ("success", "validated") and (suite.validate or m not in EXECUTED_METRICS)
+    ]
     out = [f"# Benchmark `{suite.name}`", "", suite.raw.get("description", ""), ""]
     out.append(
         f"{len(suite.seeds)} seeds x {len(samplers)} samplers; time limit {suite.time_limit:g} s per step, "

@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from natmo.bench.metrics import MOTION_METRICS
+from natmo.bench.metrics import EXECUTED_METRICS, MOTION_METRICS
 from natmo.errors import ConfigError
 from natmo.io import read_yaml
 from natmo.schema import (
@@ -56,7 +56,7 @@ __all__ = ["Suite", "load_suite", "builtin_suites", "RUN_METRICS", "ALL_METRICS"
 
 #: Figures every run has.
 RUN_METRICS = ("success", "time_s", "samples", "validity_checks", "nodes", "steps", "validated")
-ALL_METRICS = RUN_METRICS + MOTION_METRICS
+ALL_METRICS = RUN_METRICS + MOTION_METRICS + EXECUTED_METRICS
 
 _FAMILY_KEYS = {
     "ladder": {"uneven", "spacing", "inclination_deg", "first_height", "distance", "rung_radius", "width"},

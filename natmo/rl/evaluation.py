@@ -8,8 +8,10 @@ with a message naming the file and both values.
 
 Episode ``k`` is reset with ``seed + k`` (the ladder's rungs are drawn from it), so the same model,
 seed and episode count give the same rows. Each episode gives a result row in
-:data:`natmo.metrics.RESULT_COLUMNS` (plus ``seed``, ``return``, ``episode_length``,
-``fall_reason``, ``env``); the summary row averages them (``success`` is then the success rate).
+:data:`natmo.metrics.RESULT_COLUMNS` (plus every measure of :mod:`natmo.world.measures`, under its
+name and as ``<measure>_executed`` -- a policy's motion is its executed one --, and ``seed``,
+``return``, ``episode_length``, ``fall_reason``, ``env``); the summary row averages them
+(``success`` is then the success rate).
 For the RL rows, ``time_s`` is the *training* wall time and ``samples`` the training environment
 steps: the offline budget that bought the policy, stated again in ``budget``.
 """
@@ -31,6 +33,7 @@ from natmo.metrics import RESULT_COLUMNS, result_row
 from natmo.rl import ALGORITHMS, require_sb3
 from natmo.rl.metrics import EpisodeRecorder
 from natmo.rl.training import MODEL_FORMAT, MODEL_VERSION, check_env_id, sha256_file
+from natmo.world.measures import MEASURES, executed
 
 __all__ = [
     "LoadedModel",
@@ -45,6 +48,10 @@ __all__ = [
 
 EVAL_FORMAT = "natmo-rl-eval"
 EVAL_VERSION = 1
+
+#: The measure columns of an episode row, averaged by the summary: the result columns' and every
+#: measure of :mod:`natmo.world.measures`, planned names and ``_executed`` alike (the same values).
+_MEASURE_COLUMNS = tuple(dict.fromkeys(RESULT_COLUMNS[4:-1] + MEASURES + tuple(executed(m) for m in MEASURES)))
 
 
 @dataclass
@@ -218,7 +225,7 @@ def evaluate(
         time_s=float(side["wall_time_s"]),
         samples=int(side["timesteps"]),
         budget=lm.budget,
-        **{c: _mean([r[c] for r in rows]) for c in RESULT_COLUMNS[4:-1]},
+        **{c: _mean([r.get(c) for r in rows]) for c in _MEASURE_COLUMNS},
         env=lm.env_id,
         episodes=episodes,
         first_seed=seed,
