@@ -2,8 +2,8 @@
 
     python benchmarks/plan_torques.py PLAN.json [PLAN2.json ...] [--top 4] [--joints J1,J2] [--robot NAME|PATH]
 
-For each Plan (natmo's inverse dynamics with contact forces under each step's stance, on the Plan's
-own time stamps, as ``natmo bench`` computes its ``torque_integral``): the whole Plan's duration,
+For each Plan (its planned torques and ``torque_integral`` as :mod:`natmo.world.measures` defines
+them, the ones ``natmo bench`` reports): the whole Plan's duration,
 integral and mean of ``tau^T tau``, still-limb travel and peak |L|, then one line per step with its
 nominal path's origin, the ``--top`` joints by mean ``tau_j^2`` and the range [deg] of each of
 ``--joints``. Comparing two Plans of the same terrain shows which steps and joints make one costlier.
@@ -15,24 +15,10 @@ import argparse
 
 import numpy as np
 
-from natmo.bench.metrics import path_derivatives, plan_metrics
-from natmo.errors import InfeasibleError
-from natmo.robot import ContactDynamics, Robot
+from natmo.bench.metrics import plan_metrics
+from natmo.robot import Robot
 from natmo.world import Plan
-
-
-def step_torques(robot: Robot, step) -> np.ndarray:
-    """``tau_j^2`` per sample of a step, ``(N, n_joints)``; NaN rows where no contact force balances it."""
-    path, times = np.asarray(step.path), np.asarray(step.times)
-    v, a = path_derivatives(robot, path, times)
-    dyn = ContactDynamics(robot, step.stance(robot), solver="daqp")
-    out = np.full((len(path), robot.n_joints), np.nan)
-    for k in range(len(path)):
-        try:
-            out[k] = dyn.inverse_dynamics(path[k], v[k], a[k]).tau ** 2
-        except InfeasibleError:
-            pass
-    return out
+from natmo.world.measures import plan_motions, torque_integral
 
 
 def report(path: str, robot_name: str | None, top: int, watch: list[str]) -> None:
@@ -46,11 +32,11 @@ def report(path: str, robot_name: str | None, top: int, watch: list[str]) -> Non
         f"mean {m['torque_integral'] / plan.duration:.4g} N^2 m^2; still-limb travel {m['still_limb_travel']:.1f} rad; "
         f"peak |L| {m['ang_mom_peak']:.2f}"
     )
-    for k, step in enumerate(plan.steps):
-        sq = step_torques(robot, step)
+    steps = [s for s in plan.steps if len(s.path) >= 2]  # plan_motions' steps
+    for k, (step, motion) in enumerate(zip(steps, plan_motions(plan, robot), strict=True)):
+        sq = motion.tau**2  # natmo.world.measures' planned torques (static ones where the motion has no forces)
         ok = np.all(np.isfinite(sq), axis=1)
-        total = sq[ok].sum(axis=1)
-        integral = float(np.trapezoid(total, np.asarray(step.times)[ok])) if ok.sum() > 1 else float("nan")
+        integral = torque_integral(motion.times, motion.tau)
         per_joint = sq[ok].mean(axis=0) if ok.any() else np.zeros(robot.n_joints)
         worst = np.argsort(-per_joint)[:top]
         joints = ", ".join(f"{robot.joint_names[j]} {per_joint[j]:.0f}" for j in worst)

@@ -210,7 +210,10 @@ _COLUMNS = (
     ("joint_travel_legs", "leg travel [rad]", "{:.1f}"),
     ("joint_travel_torso", "torso travel [rad]", "{:.2f}"),
     ("torque_integral", "∫τᵀτ dt", "{:.3g}"),
+    ("torque_integral_executed", "∫τᵀτ dt in MuJoCo", "{:.3g}"),
     ("ang_mom_peak", "peak |L|", "{:.2f}"),
+    ("ang_mom_peak_executed", "peak |L| in MuJoCo", "{:.2f}"),
+    ("still_limb_travel", "still-limb travel [rad]", "{:.1f}"),
     ("validated", "MuJoCo", "{}"),
 )
 

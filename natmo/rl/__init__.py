@@ -2,8 +2,8 @@
 
 * :func:`natmo.rl.training.train` / ``natmo rl train``: PPO or SAC on vectorized environments, with
   checkpoints, periodic evaluation, a model zip beside a versioned JSON sidecar, and a learning curve.
-* :func:`natmo.rl.evaluation.evaluate` / ``natmo rl eval``: seeded episodes scored with the motion
-  figures of :mod:`natmo.metrics`, as result rows in :data:`RESULT_COLUMNS`.
+* :func:`natmo.rl.evaluation.evaluate` / ``natmo rl eval``: seeded episodes scored with the measures
+  of :mod:`natmo.world.measures`, as result rows in :data:`RESULT_COLUMNS`.
 * :mod:`natmo.rl.envs`: ``natmo/LadderReach-v0`` (one step of the climb), registered on import.
 
 Importing this package needs only Gymnasium; stable-baselines3 and torch are imported when
