@@ -161,12 +161,19 @@ class _ViaSolver:
         self.nfev = 0
         self.eta = vp.targets.copy()
         self._cache: tuple[bytes, np.ndarray | None] | None = None
+        self._solved: dict[bytes, np.ndarray | None] = {}  # every eta projected at this via point
 
     def q_of(self, eta: np.ndarray) -> np.ndarray | None:
+        """The posture at ``eta`` (None: out of reach): a pure function of ``eta`` (the projection always
+        starts from the same configurations), so each eta is projected once; ``nfev`` counts the
+        evaluations as if only the last one were remembered."""
         key = eta.tobytes()
         if self._cache is not None and self._cache[0] == key:
             return self._cache[1]
         self.nfev += 1
+        if key in self._solved:
+            self._cache = (key, self._solved[key])
+            return self._cache[1]
         q = None
         # Start from the previous via point's posture (continuity: the same IK branch), then from the
         # primitive's initial configuration.
@@ -180,6 +187,7 @@ class _ViaSolver:
             except ProjectionError:
                 continue
         self._cache = (key, q)
+        self._solved[key] = q
         return q
 
     def with_vars(self, idx: np.ndarray, x: np.ndarray) -> np.ndarray:
@@ -466,9 +474,14 @@ def _solve_momentum_balanced(s: _ViaSolver, idx, lo, hi, reg: float, max_iter: i
     eq = s.opt.equilibrium(s.vp.stance)
     admissible = s.opt.admissible
 
+    margins: dict[bytes, float] = {}  # x -> its margin (a pure function of x, asked for again and again)
+
     def margin(x):
-        q = s.q_of(s.with_vars(idx, x))
-        return -1.0 if q is None else eq.check(q).margin
+        key = np.asarray(x, dtype=float).tobytes()
+        if key not in margins:
+            q = s.q_of(s.with_vars(idx, x))
+            margins[key] = -1.0 if q is None else eq.check(q).margin
+        return margins[key]
 
     def good(x):
         if margin(x) < 0:
