@@ -210,9 +210,9 @@ def resolve_step(
     ``still_limbs``: joint travel [rad] of the arms and legs that keep their contact.
     """
     from natmo.planner.samplers import interpolated_nominal_path
-    from natmo.planner.sequence import limb_travel
     from natmo.planner.step_planner import solve_step
 
+    from natmo.world.measures import still_limb_travel
     from natmo.world.validity import StepValidity
 
     validity = StepValidity(robot, collision, problem.stance, surfaces=problem.surfaces, swing=problem.swing)
@@ -228,7 +228,7 @@ def resolve_step(
     run = outcome.stats.to_dict()
     run["success"] = outcome.success
     run["step"] = problem.index
-    run["still_limbs"] = limb_travel(robot, path, problem.step.change.name)["still_limbs"] if path is not None else None
+    run["still_limbs"] = still_limb_travel(robot, path, problem.step.change.name) if path is not None else None
     return run
 
 
