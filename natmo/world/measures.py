@@ -47,6 +47,7 @@ import numpy as np
 import pinocchio as pin
 
 from natmo.errors import ConfigurationError, InfeasibleError
+from natmo.robot.configuration import base_tilt
 
 if TYPE_CHECKING:
     from natmo.robot import Robot
@@ -196,9 +197,8 @@ def still_limb_travel(robot: Robot, q, moving: str | None) -> float:
 
 def base_tilt_deg(q) -> np.ndarray:
     """Angle between the base's z axis and the world's z axis at each sample [deg]."""
-    quat = np.asarray(q, dtype=float).reshape(-1, np.shape(q)[-1])[:, 3:7]
-    x, y, z, w = (quat / np.linalg.norm(quat, axis=1, keepdims=True)).T
-    return np.degrees(np.arccos(np.clip(1.0 - 2.0 * (x * x + y * y), -1.0, 1.0)))
+    q = np.asarray(q, dtype=float)
+    return np.degrees([base_tilt(qk) for qk in q.reshape(-1, q.shape[-1])])
 
 
 def grasp_load(robot: Robot, wrenches: dict[str, np.ndarray]) -> float:

@@ -27,6 +27,7 @@ import pinocchio as pin
 
 from natmo.robot.balance import Equilibrium
 from natmo.robot.config import FootSpec
+from natmo.robot.configuration import base_tilt
 from natmo.world.types import GROUND, TerrainKind, surface_name
 
 if TYPE_CHECKING:
@@ -212,8 +213,6 @@ class StepValidity:
     ):
         self.robot = robot
         self.max_tilt_deg = max_tilt_deg
-        # the base's z axis has world z component 1 - 2 (x^2 + y^2) of its quaternion (x, y, z, w)
-        self._min_up = -np.inf if max_tilt_deg is None else math.cos(math.radians(max_tilt_deg))
         self.collision = collision
         self.stance = stance
         self.equilibrium = Equilibrium(robot, stance)
@@ -257,9 +256,7 @@ class StepValidity:
         if np.any(theta < robot.lower - 1e-9) or np.any(theta > robot.upper + 1e-9):
             j = int(np.argmax(np.maximum(robot.lower - theta, theta - robot.upper)))
             return ValidityResult(False, f"joint limit: {robot.joint_names[j]}")
-        up = 1.0 - 2.0 * (q[3] ** 2 + q[4] ** 2) / float(q[3:7] @ q[3:7])
-        if up < self._min_up:
-            tilt = math.degrees(math.acos(max(-1.0, min(1.0, up))))
+        if self.max_tilt_deg is not None and (tilt := math.degrees(base_tilt(q))) > self.max_tilt_deg:
             return ValidityResult(False, f"base tilt: {tilt:.1f} deg > {self.max_tilt_deg:g} deg")
         pin.framesForwardKinematics(robot.model, self._data, q)
         low = min(self._data.oMf[f].translation[2] for f in self._corners)
