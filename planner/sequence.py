@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections import Counter
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -41,7 +42,7 @@ from natmo.robot.ik import project
 from natmo.robot.roles import joint_body_frame, role_joint, side_of
 from natmo.world.plan import ContactChange, Plan, PlanStats, PlanStep
 from natmo.world.prior import StepContext
-from natmo.world.types import GROUND, ChangeKind, TerrainKind, surface_name
+from natmo.world.types import GROUND, ChangeKind, Failure, TerrainKind, surface_name
 from natmo.world.validity import CollisionChecker, StepValidity, Swing
 
 if TYPE_CHECKING:
@@ -128,6 +129,7 @@ class _Search:
     deadline: float
     steps: list[PlanStep] = field(default_factory=list)
     failures: list[str] = field(default_factory=list)
+    causes: list[Failure] = field(default_factory=list)  # one record per failure, beside its message
     attempts: int = 0
     records: list[dict] = field(default_factory=list)
 
@@ -203,10 +205,11 @@ def plan_sequence(
         why = search.failures[-1] if search.failures else "no candidate move"
         err = InfeasibleError(
             f"no contact sequence found on {terrain.kind} terrain with sampler {sampler!r} "
-            f"after {search.attempts} attempted steps; last failure: {why}"
+            f"after {search.attempts} attempted steps; {_most_often(search.causes)}last failure: {why}"
         )
         err.plan = plan
         err.failures = list(search.failures)
+        err.causes = tuple(search.causes)
         raise err
     return plan
 
@@ -467,7 +470,7 @@ def _transition_remove(s: _Search, contacts, q, limb: str, target: Target) -> np
             continue
         if check.check(q_t).ok:
             return q_t
-    s.failures.append(f"step {len(s.steps)}: no configuration balanced without {limb} ({_top(check)})")
+    s.failures.append(f"step {len(s.steps)}: no configuration balanced without {limb} ({_top(s, check)})")
     return None
 
 
@@ -519,7 +522,7 @@ def _transition_add(s: _Search, contacts, q, limb: str, new: _Held, moving) -> n
             if check.check(q_t).ok:
                 return q_t
     s.failures.append(
-        f"step {len(s.steps)}: no transition configuration to put {limb} on {new.surface} ({_top(check)})"
+        f"step {len(s.steps)}: no transition configuration to put {limb} on {new.surface} ({_top(s, check)})"
     )
     return None
 
@@ -536,11 +539,28 @@ def _limits(robot: Robot, limb: str) -> tuple[np.ndarray, np.ndarray]:
     return robot.lower[g], robot.upper[g]
 
 
-def _top(check: StepValidity) -> str:
-    if not check.failures:
-        return "projection failed"
-    k = max(check.failures, key=check.failures.get)
-    return f"most often {k}"
+def _top(s: _Search, check: StepValidity) -> str:
+    """Why a step's or a transition's candidates failed: their most frequent failure
+    (:meth:`StepValidity.top`), recorded in ``s.causes`` with the step's index."""
+    top = check.top()
+    if top is None:
+        s.causes.append(Failure("projection", "", math.nan, len(s.steps)))
+        return "every projection failed"
+    failure, n = top
+    s.causes.append(replace(failure, step=len(s.steps)))
+    at = f" at {failure.where}" if failure.where else ""
+    return f"most often {failure.kind}{at}: {n} of {sum(check.failures.values())} failed checks"
+
+
+def _most_often(causes: list[Failure]) -> str:
+    """``"most often friction at left_foot (9 of 12 failures); "``: the kind most failures had."""
+    if not causes:
+        return ""
+    kinds = Counter(c.kind for c in causes)
+    kind = max(kinds, key=lambda k: (kinds[k], -list(kinds).index(k)))
+    names = sorted({n for c in causes if c.kind == kind for n in c.where.split(", ") if n})
+    at = f" at {', '.join(names)}" if names else ""
+    return f"most often {kind}{at} ({kinds[kind]} of {len(causes)} failures); "
 
 
 def _base_box(contacts: dict[str, _Held], extra: pin.SE3 | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -598,7 +618,8 @@ def _plan_step(
     record["nominal"] = origin
     s.records.append(record)
     if path is None:
-        s.failures.append(f"step {index} ({change.kind} {change.name} {change.target}): {outcome.reason}")
+        why = f"{outcome.reason} ({_top(s, validity)})" if validity.failures else outcome.reason
+        s.failures.append(f"step {index} ({change.kind} {change.name} {change.target}): {why}")
         return None
     stats = replace(
         outcome.stats,

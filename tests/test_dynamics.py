@@ -75,7 +75,7 @@ def test_a_robot_hanging_from_its_hands_pulls_on_the_grasps(robot, q_half):
     assert Equilibrium(robot, hands).check(q).feasible  # 2 x 400 N of grip hold 569 N
     one = Stance([hands["left_hand"]])
     res = Equilibrium(robot, one).check(q)
-    assert not res.feasible and res.limiting.startswith("grasp bound left_hand")  # 400 N < 569 N
+    assert not res.feasible and (res.cause.kind, res.cause.where) == ("grasp bound", "left_hand")  # 400 N < 569 N
 
 
 def test_equilibrium_cog_inside_passes_outside_fails(robot, q_half, double_support):
@@ -87,7 +87,7 @@ def test_equilibrium_cog_inside_passes_outside_fails(robot, q_half, double_suppo
     assert margins[0.0] > margins[0.08] > 0 and margins[-0.08] > 0
     assert margins[0.16] < 0 and margins[-0.16] < 0
     sideways = eq.check(_project_com(robot, q_half, double_support, [0.0, 0.2]))
-    assert not sideways.feasible and sideways.limiting.startswith("friction")
+    assert not sideways.feasible and sideways.cause.kind == "sole edge"  # beyond the soles' outer edges
 
 
 def test_equilibrium_margin_is_the_lp_optimum(robot, q_half, double_support):
@@ -131,7 +131,7 @@ def test_equilibrium_respects_torque_limits(fresh_robot, q_half):
     assert Equilibrium(fresh_robot, stance).check(q_half).feasible
     fresh_robot.torque_limit[fresh_robot.joint_indices(["LLEG_JOINT3", "RLEG_JOINT3"])] = 5.0  # knees: 5 N m
     res = Equilibrium(fresh_robot, stance).check(q_half)
-    assert not res.feasible and res.limiting in ("torque LLEG_JOINT3", "torque RLEG_JOINT3")
+    assert not res.feasible and (res.cause.kind, res.cause.where) == ("torque limit", "LLEG_JOINT3, RLEG_JOINT3")
     assert Equilibrium(fresh_robot, stance, torque_limits=False).check(q_half).feasible
 
 

@@ -7,25 +7,75 @@ such that every admissible-force row and every torque limit holds with slack ``s
 measured in its own scale (friction rows in units of the robot's weight, grasp bounds and torque
 limits as fractions of the bound). ``margin >= 0`` means in equilibrium; the more negative, the
 farther from it. It is the LP ``max s`` (solved as a QP with a small regularization).
+
+**What binds** is read from the LP's multipliers, not from the smallest slack (at a max-min
+optimum many rows tie, and which one is smallest is floating-point noise). Every inequality row
+has the coefficient 1 on ``s``, so the multipliers' magnitudes sum to 1 at the optimum: each is
+that row's share of the margin, ``d margin / d (slack of that row)``. Summed per *group* they say
+how much relaxing that group would raise the margin (:attr:`EquilibriumResult.limits`):
+
+* ``friction`` / ``sole edge`` of a foot: a corner's pyramid rows come in pairs
+  ``mu' f_z -+ f_t >= ...``; the part of a pair's weight on one side only is the tangential
+  force the friction cannot carry (``friction``), the part on both sides alike is the corner's
+  normal force that would have to pull (the centre of pressure at the sole's edge: ``sole edge``);
+* ``grasp bound`` of a hand (its six axes);
+* ``torque limit`` of a joint.
+
+:meth:`Equilibrium.relaxed_margin` re-solves with one group relaxed: the check of the
+multipliers, and the diagnosis where a solver gives none (qpsolvers back ends).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from functools import cached_property
 from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
 
-from natmo.robot.contacts import HandGrasp, Stance
+from natmo.robot.contacts import FootContact, HandGrasp, Stance
 from natmo.robot.qp import StructuredQP
 
 if TYPE_CHECKING:
     from natmo.robot.model import Robot
 
-__all__ = ["Equilibrium", "EquilibriumResult"]
+__all__ = [
+    "Equilibrium",
+    "EquilibriumResult",
+    "Limit",
+    "binding",
+    "KINDS",
+    "FRICTION",
+    "SOLE_EDGE",
+    "GRASP_BOUND",
+    "TORQUE_LIMIT",
+]
 
 _REG = 1e-5
+FRICTION, SOLE_EDGE, GRASP_BOUND, TORQUE_LIMIT = "friction", "sole edge", "grasp bound", "torque limit"
+#: The kinds of constraint group, in the order ties between kinds are broken.
+KINDS = (FRICTION, SOLE_EDGE, GRASP_BOUND, TORQUE_LIMIT)
+
+
+@dataclass(frozen=True)
+class Limit:
+    """A group of the equilibrium constraints and its share of the margin.
+
+    Attributes:
+        kind: ``"friction"``, ``"sole edge"``, ``"grasp bound"`` or ``"torque limit"``.
+        where: The contact (``"left_foot"``) or joint (``"RLEG_JOINT3"``); for
+            :attr:`EquilibriumResult.cause`, the names that share the kind's weight, comma-separated.
+        share: Its share of the margin's multipliers (0..1; the shares of a result sum to 1): how
+            much a uniform relaxation of the group by ``d`` raises the margin, per ``d``.
+    """
+
+    kind: str
+    where: str
+    share: float
+
+    def __str__(self) -> str:
+        return f"{self.kind} {self.where}"
 
 
 @dataclass(frozen=True)
@@ -37,6 +87,8 @@ class EquilibriumResult:
         margin: Largest uniform slack of the force and torque constraints (see the module doc).
         forces: Contact force variables at the max-margin solution [N].
         tau: Joint torques at that solution [N m].
+        q: The configuration tested.
+        duals: The LP's multipliers (None where the solver gives none).
     """
 
     feasible: bool
@@ -44,14 +96,39 @@ class EquilibriumResult:
     forces: np.ndarray
     tau: np.ndarray
     test: Equilibrium = field(repr=False, compare=False)
+    q: np.ndarray | None = field(default=None, repr=False, compare=False)
+    duals: np.ndarray | None = field(default=None, repr=False, compare=False)
 
     def __bool__(self) -> bool:
         return self.feasible
 
+    @cached_property
+    def limits(self) -> tuple[Limit, ...]:
+        """Every constraint group with a share of the margin, largest first (computed on first use)."""
+        return self.test._limits(self)
+
+    @cached_property
+    def cause(self) -> Limit:
+        """The kind of constraint that binds, with the contacts or joints that carry it.
+
+        The kind whose groups hold the largest share (ties within 1e-6 broken in :data:`KINDS`'
+        order); ``where`` lists its groups holding at least half of the kind's largest group
+        share (sorted by name), so that two feet bound alike are both named whatever the noise.
+        A foot's pyramid rows hold both its friction and its centre of pressure; when they bind,
+        the feet named are tested physically (:meth:`Equilibrium.foot_gains`): ``"sole edge"``
+        when a 1.5x larger sole raises the margin more than a 4x larger friction coefficient.
+        """
+        cause = binding(self.limits)
+        if cause.kind == FRICTION and self.q is not None:
+            friction, sole = self.test.foot_gains(self.q, cause.where.split(", "), self.margin)
+            if sole > friction:
+                return Limit(SOLE_EDGE, cause.where, cause.share)
+        return cause
+
     @property
     def limiting(self) -> str:
-        """The tightest constraint (``"friction left_foot corner 2"``, ``"torque RLEG_JOINT3"``...)."""
-        return self.test._limiting(self.forces, self.tau)
+        """What binds, as text (``"friction left_foot, right_foot"``, ``"torque limit RLEG_JOINT3"``)."""
+        return str(self.cause)
 
 
 class Equilibrium:
@@ -73,19 +150,20 @@ class Equilibrium:
         self.weight = robot.mass * 9.81
         self._g = stance.wrench_map()
         c, lo, hi = self._force_rows = stance.force_rows()
-        self._row_label = self._force_labels()
         self._row_scale = np.where(np.isfinite(lo) & np.isfinite(hi), (hi - lo) / 2.0, self.weight)
         # Each admissible-force row l <= c f <= u gives "(u - c f)/scale >= s" and/or
         # "(c f - l)/scale >= s"; with x = f / weight and y = (x, s) these are rows  A y >= lower.
-        coefs, lower = [], []
+        coefs, lower, lp_row = [], [], []
         w = self.weight
-        for ci, li, ui, si in zip(c, lo, hi, self._row_scale, strict=True):
+        for r, (ci, li, ui, si) in enumerate(zip(c, lo, hi, self._row_scale, strict=True)):
             if np.isfinite(ui):
                 coefs.append(np.append(-ci * w / si, -1.0))
                 lower.append(-ui / si)
+                lp_row.append(r)
             if np.isfinite(li):
                 coefs.append(np.append(ci * w / si, -1.0))
                 lower.append(li / si)
+                lp_row.append(r)
         n = stance.n_force
         # Only joints on a chain from the base to a contact feel the contact forces; the others'
         # torque is their gravity torque alone, and they bound s through one row.
@@ -115,17 +193,34 @@ class Equilibrium:
         if torque_limits:
             self._rows[6:, n] = 1.0
             self._tl = robot.torque_limit[self._coupled]
+        self._index_groups(np.array(lp_row, dtype=int))
+        self._variants: dict[tuple, Equilibrium] = {}
 
-    def _force_labels(self) -> list[str]:
-        labels = []
-        for ct in self.stance.contacts:
-            c, _, _ = ct.force_rows()
-            for r in range(c.shape[0]):
-                if isinstance(ct, HandGrasp):
-                    labels.append(f"grasp bound {ct.name} {'fx fy fz mx my mz'.split()[r]}")
-                else:
-                    labels.append(f"friction {ct.name} corner {r // 4}")
-        return labels
+    def _index_groups(self, lp_row: np.ndarray) -> None:
+        """The constraint groups (:class:`Limit`) and, per LP row, where its multiplier goes."""
+        groups: list[tuple[str, str]] = []
+
+        def group(kind: str, where: str) -> int:
+            if (kind, where) not in groups:
+                groups.append((kind, where))
+            return groups.index((kind, where))
+
+        owner = []  # force row -> contact index
+        for k, ct in enumerate(self.stance.contacts):
+            owner += [k] * ct.force_rows()[0].shape[0]
+        owner = np.array(owner, dtype=int)
+        nd = self._qp.n_dynamic
+        rows, gids = [], []
+        for k, ct in enumerate(self.stance.contacts):
+            mine = nd + np.flatnonzero(owner[lp_row] == k)  # this contact's LP rows
+            rows += list(mine)
+            gids += [group(GRASP_BOUND if isinstance(ct, HandGrasp) else FRICTION, ct.name)] * len(mine)
+        self._force_lp_rows, self._force_gid = np.array(rows, dtype=int), np.array(gids, dtype=int)
+        names = self.robot.joint_names
+        self._torque_gid = np.array([group(TORQUE_LIMIT, names[j]) for j in self._coupled], dtype=int)
+        self._unc_gid = {j: group(TORQUE_LIMIT, names[j]) for j in self._uncoupled} if self.torque_limits else {}
+        self._groups = groups
+        self._lp_row = lp_row  # LP static row -> force row
 
     def check(self, q) -> EquilibriumResult:
         """Test configuration q (at rest) for static equilibrium.
@@ -133,6 +228,53 @@ class Equilibrium:
         Raises:
             ConfigurationError: q of the wrong size or with NaN.
         """
+        return self._solve(q)
+
+    def relaxed_margin(self, q, kind: str, where: str | None = None, *, delta: float = 1e-3) -> float:
+        """The margin with one group relaxed: every row of it given ``delta`` more slack.
+
+        Args:
+            q: Configuration.
+            kind: ``"friction"`` (a foot's pyramid rows), ``"grasp bound"`` or ``"torque limit"``.
+            where: A contact or joint name; None: every group of that kind.
+            delta: The relaxation, in the margin's units.
+
+        Returns:
+            The relaxed LP's margin (``(relaxed - margin) / delta`` is the group's gain).
+        """
+        nd = self._qp.n_dynamic
+        static = np.zeros(len(self._lp_row))
+        dyn = np.zeros(nd)
+        if kind in (FRICTION, SOLE_EDGE, GRASP_BOUND):
+            want = FRICTION if kind != GRASP_BOUND else GRASP_BOUND
+            hit = [k for k, (gk, gw) in enumerate(self._groups) if gk == want and where in (None, gw)]
+            static[self._force_lp_rows[np.isin(self._force_gid, hit)] - nd] = delta
+        elif kind == TORQUE_LIMIT and self.torque_limits:
+            names = self.robot.joint_names
+            k = len(self._coupled)
+            sel = np.array([where in (None, names[j]) for j in self._coupled], dtype=bool)
+            dyn[6 : 6 + k][sel] = delta
+            dyn[6 + k : 6 + 2 * k][sel] = delta
+            dyn[-1] = delta if where is None or where in [names[j] for j in self._uncoupled] else 0.0
+        return self._solve(q, static_relax=static, dynamic_relax=dyn).margin
+
+    def foot_gains(self, q, feet, margin: float) -> tuple[float, float]:
+        """How much the margin rises with the named feet's friction x4, and with their soles x1.5.
+
+        Each variant is an :class:`Equilibrium` of its own, built on first use and kept.
+        """
+        gains = []
+        for change in ("friction", "sole"):
+            key = (change, tuple(feet))
+            if key not in self._variants:
+                contacts = [_enlarged(c, change) if c.name in feet else c for c in self.stance.contacts]
+                self._variants[key] = Equilibrium(
+                    self.robot, Stance(contacts), solver=self._qp.solver, torque_limits=self.torque_limits
+                )
+            gains.append(self._variants[key].check(q).margin - margin)
+        return gains[0], gains[1]
+
+    def _solve(self, q, *, static_relax=None, dynamic_relax=None) -> EquilibriumResult:
         robot = self.robot
         q = robot.check_q(q)
         jg = self.stance.frame_jacobians(robot.work_configuration(q)).T @ self._g
@@ -151,21 +293,63 @@ class Equilibrium:
             hi[6 + k : 6 + 2 * k] = 1.0 + g_rel
             g_unc = grav[6 + self._uncoupled] / robot.torque_limit[self._uncoupled]
             hi[-1] = 1.0 - np.abs(g_unc).max(initial=0.0)
-        y = self._qp.solve(rows, lo, hi, self._cost)
+        if static_relax is None:
+            y = self._qp.solve(rows, lo, hi, self._cost)
+        else:
+            y = self._qp.solve_relaxed(rows, lo, hi + dynamic_relax, self._cost, static_lower_shift=-static_relax)
         x, s = y[:n], float(y[n])
         f = x * w
         tau = grav[6:] - jg[6:] @ f
-        return EquilibriumResult(s >= 0.0, s, f, tau, self)
+        return EquilibriumResult(s >= 0.0, s, f, tau, self, q, self._qp.duals)
 
-    def _limiting(self, f: np.ndarray, tau: np.ndarray) -> str:
-        c, lo, hi = self._force_rows
-        cf = c @ f
-        slack = np.minimum(np.where(np.isfinite(hi), hi - cf, np.inf), np.where(np.isfinite(lo), cf - lo, np.inf))
-        slack = slack / self._row_scale
-        best, label = float(np.min(slack)), self._row_label[int(np.argmin(slack))]
+    def _limits(self, res: EquilibriumResult) -> tuple[Limit, ...]:
+        """Each group's share of the multipliers (see the module doc), largest first."""
+        if res.duals is None:
+            return self._limits_by_relaxation(res)
+        lam = np.abs(res.duals)
+        weight = np.bincount(self._force_gid, lam[self._force_lp_rows], len(self._groups))
         if self.torque_limits:
-            ts = 1.0 - np.abs(tau) / self.robot.torque_limit
-            j = int(np.argmin(ts))
-            if ts[j] < best:
-                label = f"torque {self.robot.joint_names[j]}"
-        return label
+            k = len(self._coupled)
+            weight[self._torque_gid] += lam[6 : 6 + k] + lam[6 + k : 6 + 2 * k]
+            if self._unc_gid:
+                g_unc = np.abs(res.tau[self._uncoupled]) / self.robot.torque_limit[self._uncoupled]
+                weight[self._unc_gid[int(self._uncoupled[int(np.argmax(g_unc))])]] += lam[-1]
+        return self._as_limits(weight)
+
+    def _limits_by_relaxation(self, res: EquilibriumResult, delta: float = 1e-3) -> tuple[Limit, ...]:
+        """Shares from re-solving with each contact's rows, or each joint's limit, relaxed (no multipliers)."""
+        weight = np.zeros(len(self._groups))
+        for g, (kind, where) in enumerate(self._groups):
+            weight[g] = max(self.relaxed_margin(res.q, kind, where, delta=delta) - res.margin, 0.0) / delta
+        return self._as_limits(weight)
+
+    def _as_limits(self, weight: np.ndarray) -> tuple[Limit, ...]:
+        total = float(weight.sum())
+        if total <= 0.0:
+            return ()
+        some = np.flatnonzero(weight > 1e-9 * total)
+        some = some[np.argsort(-weight[some], kind="stable")]
+        return tuple(Limit(*self._groups[g], float(weight[g] / total)) for g in some)
+
+
+def _enlarged(contact, change: str):
+    """A foot with 4x its friction coefficient (``"friction"``) or its corners 1.5x farther out (``"sole"``)."""
+    if not isinstance(contact, FootContact):
+        return contact
+    if change == "friction":
+        return replace(contact, friction=4.0 * contact.friction)
+    return replace(contact, corners=1.5 * contact.corners)
+
+
+def binding(limits: tuple[Limit, ...]) -> Limit:
+    """The binding kind of :attr:`EquilibriumResult.limits`, from the multipliers alone (see
+    :attr:`EquilibriumResult.cause`, which adds the physical sole-edge test)."""
+    if not limits:
+        return Limit("none", "", 0.0)
+    per_kind = {k: sum(x.share for x in limits if x.kind == k) for k in KINDS}
+    top = max(per_kind.values())
+    kind = next(k for k in KINDS if per_kind[k] >= top - 1e-6)
+    mine = [x for x in limits if x.kind == kind]
+    best = max(x.share for x in mine)
+    names = [x.where for x in mine if x.share >= 0.5 * best]
+    return Limit(kind, ", ".join(sorted(names)), per_kind[kind])

@@ -14,6 +14,10 @@ Two back ends, chosen by name:
   Cold-started: warm-starting from the previous active set was measured slower here.
 * any other name: a solver known to ``qpsolvers`` (``"proxqp"``, ``"quadprog"``...), called
   through ``qpsolvers.solve_qp`` on the dense problem.
+
+After a solve, :attr:`StructuredQP.duals` holds the constraint multipliers (DAQP's ``info["lam"]``,
+OSQP's ``y``: positive where an upper bound binds, negative where a lower one does; None through
+qpsolvers), one per row of ``[dynamic rows; static rows]``.
 """
 
 from __future__ import annotations
@@ -76,6 +80,7 @@ class StructuredQP:
         self._sense = np.zeros(n_dynamic + len(self._cl), dtype=np.int32)
         self._sense[:n_equality] = 5  # DAQP: equality constraint
         self._daqp_a = None
+        self.duals: np.ndarray | None = None  # the last solve's multipliers (DAQP, OSQP), rows as in A
         if solver == "osqp":
             self._setup_osqp()
 
@@ -136,10 +141,20 @@ class StructuredQP:
             status = res.info.status
             if status not in ("solved", "solved inaccurate") or res.x is None or not np.all(np.isfinite(res.x)):
                 raise InfeasibleError(f"contact-force QP: OSQP status {status!r}")
+            self.duals = None if res.y is None else np.array(res.y, dtype=float)
             return np.asarray(res.x, dtype=float)
         if self.solver == "daqp":
             return self._solve_daqp(dyn_rows, dyn_lower, dyn_upper, cost)
         return self._solve_qpsolvers(dyn_rows, dyn_lower, dyn_upper, cost)
+
+    def solve_relaxed(self, dyn_rows, dyn_lower, dyn_upper, cost, *, static_lower_shift: np.ndarray) -> np.ndarray:
+        """:meth:`solve` with the static rows' lower bounds moved by ``static_lower_shift`` (this call only)."""
+        cl = self._cl
+        self._cl, self._daqp_a = cl + static_lower_shift, None  # the DAQP buffers are rebuilt
+        try:
+            return self.solve(dyn_rows, dyn_lower, dyn_upper, cost)
+        finally:
+            self._cl, self._daqp_a = cl, None
 
     def _solve_daqp(self, dyn_rows, dyn_lower, dyn_upper, cost) -> np.ndarray:
         import daqp
@@ -153,9 +168,10 @@ class StructuredQP:
         a[:nd] = dyn_rows
         np.maximum(dyn_lower, -_INF, out=lo[:nd])
         np.minimum(dyn_upper, _INF, out=hi[:nd])
-        x, _, flag, _ = daqp.solve(self._P, cost, a, hi, lo, self._sense)
+        x, _, flag, info = daqp.solve(self._P, cost, a, hi, lo, self._sense)
         if flag < 1 or not np.isfinite(x).all():
             raise InfeasibleError(f"contact-force QP: DAQP exit flag {flag}")
+        self.duals = info["lam"]
         return np.asarray(x, dtype=float)
 
     def _solve_qpsolvers(self, dyn_rows, dyn_lower, dyn_upper, cost) -> np.ndarray:

@@ -3,16 +3,20 @@
 The enums are :class:`enum.StrEnum` s: a member equals its value (``ChangeKind.ADD == "add"``), so
 Plan files, CSV rows and YAML keep their plain strings while code names the kind. A surface is
 named ``"ground"`` or ``"rung i"``; :func:`surface_name` writes such a name and
-:func:`surface_level` reads it back (the one place that parses it).
+:func:`surface_level` reads it back (the one place that parses it). A :class:`Failure` is why a
+check, a step or a terrain failed, as a record that counters and tests read (never a string
+parsed back).
 """
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
 from enum import StrEnum
 
 from natmo.errors import ConfigError
 
-__all__ = ["ChangeKind", "TerrainKind", "GROUND", "GROUND_LEVEL", "surface_name", "surface_level"]
+__all__ = ["ChangeKind", "TerrainKind", "Failure", "GROUND", "GROUND_LEVEL", "surface_name", "surface_level"]
 
 GROUND = "ground"
 GROUND_LEVEL = -1  # the ground's level: rungs are 0, 1, ...
@@ -30,6 +34,34 @@ class TerrainKind(StrEnum):
 
     FLAT = "flat"
     LADDER = "ladder"
+
+
+@dataclass(frozen=True)
+class Failure:
+    """Why a validity check, a step or a terrain failed.
+
+    Attributes:
+        kind: What failed: a validity check's ``"joint limit"``, ``"ground"``, ``"swing clearance"``,
+            ``"collision"``; an equilibrium's binding constraint ``"friction"``, ``"sole edge"``,
+            ``"grasp bound"``, ``"torque limit"`` (:class:`natmo.robot.balance.Limit`); a terrain's
+            ``"reach"``, ``"rung width"``, ``"rung overlap"``; a step's ``"projection"``, ``"path"``.
+        where: The contact, joint, collision pair or surface (``""`` when none).
+        value: The number behind it (an equilibrium margin, a height [m], a distance [m]; NaN if none).
+        step: Index of the step in the plan (None: not a step's).
+    """
+
+    kind: str
+    where: str = ""
+    value: float = math.nan
+    step: int | None = None
+
+    @property
+    def key(self) -> tuple[str, str]:
+        """``(kind, where)``: what counters count."""
+        return (self.kind, self.where)
+
+    def __str__(self) -> str:
+        return f"{self.kind} {self.where}".strip()
 
 
 def surface_name(kind: str | int, index: int | None = None) -> str:

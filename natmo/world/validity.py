@@ -13,21 +13,28 @@
   1 cm of clearance away from its two ends (:class:`Swing`), so it is lifted, not dragged.
 * **Static equilibrium** under the step's stance (:class:`natmo.robot.Equilibrium`: friction
   pyramids, grasp wrench bounds and joint torque limits), margin ``>= min_margin``.
+
+A failed check carries a :class:`~natmo.world.types.Failure` record (kind, contact/joint/pair,
+value); an equilibrium failure is named by the LP's multipliers
+(:attr:`natmo.robot.balance.EquilibriumResult.limits`), not by the smallest slack.
+:class:`StepValidity` counts its failures by ``(kind, where)`` and :meth:`StepValidity.top` names
+the most frequent kind.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections import Counter
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import coal
 import numpy as np
 import pinocchio as pin
 
-from natmo.robot.balance import Equilibrium
+from natmo.robot.balance import FRICTION, KINDS, SOLE_EDGE, Equilibrium, EquilibriumResult, binding
 from natmo.robot.config import FootSpec
-from natmo.world.types import GROUND, surface_name
+from natmo.world.types import GROUND, Failure, surface_name
 
 if TYPE_CHECKING:
     from natmo.robot.contacts import Stance
@@ -165,13 +172,27 @@ class Swing:
         return float(min(self.start[2], self.goal[2]))
 
 
+#: The order in which a tie between failure kinds is broken (the checks' order, then the balance's).
+FAILURE_KINDS = ("joint limit", "ground", "swing clearance", "collision", *KINDS)
+
+
 @dataclass(frozen=True)
 class ValidityResult:
-    """Outcome of one validity check: ``ok`` and the first reason it failed (``""`` if valid)."""
+    """Outcome of one validity check.
+
+    Attributes:
+        ok: Valid.
+        reason: The first violated condition, for people (``""`` if valid).
+        margin: The equilibrium margin (NaN when the check stopped before the equilibrium test).
+        failure: The first violated condition as a record (None if valid).
+        equilibrium: The failed equilibrium test, for a closer look (:attr:`EquilibriumResult.cause`).
+    """
 
     ok: bool
     reason: str = ""
     margin: float = math.nan
+    failure: Failure | None = None
+    equilibrium: EquilibriumResult | None = field(default=None, repr=False, compare=False)
 
     def __bool__(self) -> bool:
         return self.ok
@@ -190,7 +211,7 @@ class StepValidity:
 
     Attributes:
         checks: Number of checks made.
-        failures: Failure reason -> count.
+        failures: ``(kind, where)`` of each failed check -> count (:attr:`Failure.key`).
     """
 
     def __init__(
@@ -228,29 +249,61 @@ class StepValidity:
         ]
         self._data = robot.model.createData()
         self.checks = 0
-        self.failures: dict[str, int] = {}
+        self.failures: Counter[tuple[str, str]] = Counter()
+        self._worst: dict[str, ValidityResult] = {}  # kind -> its failure with the lowest value
 
     def check(self, q: np.ndarray) -> ValidityResult:
         """Check a Pinocchio configuration; the result names the first violated condition."""
         self.checks += 1
         r = self._check(q)
         if not r.ok:
-            key = r.reason.split(":")[0]
-            if key == "equilibrium" and "(" in r.reason:  # name the binding kind and contact
-                key += " (" + " ".join(r.reason.split("(", 1)[1].rstrip(")").split()[:2]) + ")"
-            self.failures[key] = self.failures.get(key, 0) + 1
+            f = r.failure
+            self.failures[f.key] += 1
+            worst = self._worst.get(f.kind)
+            if worst is None or f.value < worst.failure.value:
+                self._worst[f.kind] = r
         return r
+
+    def top(self) -> tuple[Failure, int] | None:
+        """The kind that failed most often and how often (None if nothing failed).
+
+        Ties between kinds are broken in :data:`FAILURE_KINDS`' order. ``where`` names, sorted,
+        the contacts, joints or pairs that failed at least half as often as that kind's most
+        frequent one; ``value`` is the kind's worst (lowest) value. When the feet's pyramid rows
+        bind (``friction``), the worst such check decides between ``friction`` and ``sole edge``
+        (:attr:`~natmo.robot.balance.EquilibriumResult.cause`: computed here, once).
+        """
+        if not self.failures:
+            return None
+        by_kind: Counter[str] = Counter()
+        names: dict[str, Counter[str]] = {}
+        for (kind, where), n in self.failures.items():
+            by_kind[kind] += n
+            for name in where.split(", "):
+                names.setdefault(kind, Counter())[name] += n
+        order = {k: i for i, k in enumerate(FAILURE_KINDS)}
+        kind = min(by_kind, key=lambda k: (-by_kind[k], order.get(k, len(order)), k))
+        best = max(names[kind].values())
+        where = ", ".join(sorted(n for n, c in names[kind].items() if c >= best / 2 and n))
+        worst, count = self._worst[kind], by_kind[kind]
+        if kind == FRICTION and worst.equilibrium is not None and worst.equilibrium.cause.kind == SOLE_EDGE:
+            kind = SOLE_EDGE
+        return Failure(kind, where, worst.failure.value), count
 
     def _check(self, q: np.ndarray) -> ValidityResult:
         robot = self.robot
         theta = q[7:]
         if np.any(theta < robot.lower - 1e-9) or np.any(theta > robot.upper + 1e-9):
-            j = int(np.argmax(np.maximum(robot.lower - theta, theta - robot.upper)))
-            return ValidityResult(False, f"joint limit: {robot.joint_names[j]}")
+            over = np.maximum(robot.lower - theta, theta - robot.upper)
+            j = int(np.argmax(over))
+            name = robot.joint_names[j]
+            return ValidityResult(False, f"joint limit: {name}", failure=Failure("joint limit", name, -float(over[j])))
         pin.framesForwardKinematics(robot.model, self._data, q)
         low = min(self._data.oMf[f].translation[2] for f in self._corners)
         if low < -1e-3:
-            return ValidityResult(False, f"ground: a sole corner at z = {low:.3f} m")
+            return ValidityResult(
+                False, f"ground: a sole corner at z = {low:.3f} m", failure=Failure("ground", "", low)
+            )
         sw = self.swing
         geom = self.geom_data
         if sw is not None:
@@ -258,14 +311,18 @@ class StepValidity:
             if min(np.linalg.norm(p - sw.start), np.linalg.norm(p - sw.goal)) > sw.near:
                 z = min(self._data.oMf[f].translation[2] for f in self._swing_corners)
                 if z < sw.floor + sw.clearance:
-                    return ValidityResult(False, f"swing clearance: {sw.contact} sole {z - sw.floor:.3f} m up")
+                    up = z - sw.floor
+                    why = Failure("swing clearance", sw.contact, up)
+                    return ValidityResult(False, f"swing clearance: {sw.contact} sole {up:.3f} m up", failure=why)
                 geom = self._geom_far
         hit = self.collision.first_collision(q, geom)
         if hit is not None:
-            return ValidityResult(False, f"collision: {hit}")
+            return ValidityResult(False, f"collision: {hit}", failure=Failure("collision", hit))
         eq = self.equilibrium.check(q)
         if eq.margin < self.min_margin:
-            return ValidityResult(False, f"equilibrium: margin {eq.margin:.3f} ({eq.limiting})", eq.margin)
+            b = binding(eq.limits)  # the multipliers' verdict (cheap); eq.cause adds the sole-edge test
+            why = Failure(b.kind, b.where, eq.margin)
+            return ValidityResult(False, f"equilibrium: margin {eq.margin:.3f} ({b})", eq.margin, why, eq)
         return ValidityResult(True, "", eq.margin)
 
     def __call__(self, q: np.ndarray) -> bool:
