@@ -42,7 +42,7 @@ from natmo.robot.ik import project
 from natmo.robot.roles import joint_body_frame, role_joint, side_of
 from natmo.world.plan import ContactChange, Plan, PlanStats, PlanStep
 from natmo.world.prior import StepContext
-from natmo.world.types import GROUND, ChangeKind, Failure, TerrainKind, surface_name
+from natmo.world.types import GROUND, GROUND_LEVEL, ChangeKind, Failure, TerrainKind, surface_name
 from natmo.world.validity import CollisionChecker, StepValidity, Swing
 
 if TYPE_CHECKING:
@@ -173,13 +173,17 @@ def plan_sequence(
 
     Raises:
         ConfigError: Unknown sampler, non-positive time limit, or a terrain that is not a Terrain.
-        InfeasibleError: No contact sequence found; the message names the step and the reason.
+        InfeasibleError: A ladder that no sequence can climb (refused before the search: rungs
+            narrower than the limbs' spacing or beyond their reach; ``err.causes``), or no contact
+            sequence found; the message names the step and the reason, ``err.causes`` holds one
+            :class:`~natmo.world.types.Failure` per failed step or transition.
     """
     from natmo.robot.model import Robot
 
     seed = _check_arguments(terrain, sampler, time_limit, total_time, seed, options, library)
     robot = robot if isinstance(robot, Robot) else Robot.load("hrp2" if robot is None else robot)
     options = PlannerOptions() if options is None else options
+    _refuse_impossible(robot, terrain, options)
     if nominal is None and sampler in ("primitive", "fixed"):
         nominal = _library_provider(robot, library)
     total = 50.0 * time_limit if total_time is None else float(total_time)
@@ -212,6 +216,77 @@ def plan_sequence(
         err.causes = tuple(search.causes)
         raise err
     return plan
+
+
+def _refuse_impossible(robot: Robot, terrain: Terrain, o: PlannerOptions) -> None:
+    """Refuse a ladder that no contact sequence of this planner can climb, before searching.
+
+    Necessary conditions only (a refused ladder is impossible, an accepted one may still fail):
+    every limb's contact point on its rung (``|hand_y|``, ``|foot_y|`` < half the rung's length),
+    and every contact the sequence must make within the length of the kinematic chain
+    (:func:`~natmo.robot.reach.chain_length`) from the contacts held meanwhile: the first grasps
+    from both soles at their start, the first foot on rung 0 from the other sole at its start,
+    and each later rung from the one below it.
+
+    Raises:
+        InfeasibleError: Naming each cause; ``err.causes`` holds them as
+            :class:`~natmo.world.types.Failure` records (``rung width``, ``reach``).
+    """
+    lad = terrain.ladder
+    if lad is None:
+        return
+    causes, why = [], []
+    for limbs, y, option in (("hands grasp", o.hand_y, "hand_y"), ("feet stand", o.foot_y, "foot_y")):
+        if abs(y) >= lad.width / 2:
+            causes.append(Failure("rung width", limbs.split()[0], lad.width))
+            why.append(
+                f"the rungs are {lad.width:g} m long, and the {limbs} {abs(y):g} m off their centre "
+                f"(PlannerOptions.{option}): beyond the rung"
+            )
+    for failure, text in _reach_problems(robot, terrain, o):
+        causes.append(failure)
+        why.append(text)
+    if causes:
+        err = InfeasibleError(f"this ladder cannot be climbed: {'; '.join(why)}")
+        err.plan, err.failures, err.causes = None, why, tuple(causes)
+        raise err
+
+
+def _reach_problems(robot: Robot, terrain: Terrain, o: PlannerOptions) -> list[tuple[Failure, str]]:
+    """The contacts of a climb beyond reach (see :func:`_refuse_impossible`), with their messages."""
+    from natmo.robot.reach import chain_length
+
+    rungs, q0 = terrain.ladder.rungs, robot.posture("half_sitting")
+    frame = {n: robot.contact_spec(n).frame for n in (*FEET, *HANDS)}
+    sole = {f: robot.frame_placement(q0, frame[f]).translation for f in FEET}
+    legs = chain_length(robot, frame["left_foot"], frame["right_foot"])
+    out = []
+
+    def foothold(rung, f: str) -> np.ndarray:
+        return rung.top_pose().translation + [0.0, o.foot_y if f == "left_foot" else -o.foot_y, 0.0]
+
+    d = min(float(np.linalg.norm(foothold(rungs[0], f) - sole[g])) for f, g in (FEET, FEET[::-1]))
+    if d > legs:
+        text = f"rung 0's foothold is {d:.2f} m from the other sole, and the legs reach {legs:.2f} m at most"
+        out.append((Failure("reach", "rung 0", d), text))
+    for lo, hi in zip(rungs[: terrain.climb_rungs - 1], rungs[1 : terrain.climb_rungs], strict=True):
+        d = float(np.linalg.norm(foothold(hi, "right_foot") - foothold(lo, "left_foot")))
+        if d > legs:
+            text = f"rung {hi.index}'s foothold is {d:.2f} m from rung {lo.index}'s (the legs reach {legs:.2f} m)"
+            out.append((Failure("reach", f"rung {hi.index}", d), text))
+    for h in HANDS:  # the first grasps: both feet still where they started
+        y = o.hand_y if h == "left_hand" else -o.hand_y
+        arm = min(chain_length(robot, frame[f], frame[h]) for f in FEET)
+        cands = [r for r in rungs if r.index >= GROUND_LEVEL + o.min_hand_gap]
+        dist = [max(float(np.linalg.norm(r.center + [0.0, y, 0.0] - sole[f])) for f in FEET) for r in cands]
+        if cands and min(dist) > arm:
+            near = cands[int(np.argmin(dist))].index
+            text = (
+                f"no rung {h} may grasp first is within its reach from the soles "
+                f"(the nearest, rung {near}, is {min(dist):.2f} m away; the reach is {arm:.2f} m)"
+            )
+            out.append((Failure("reach", f"{h} rung {near}", min(dist)), text))
+    return out
 
 
 def _check_arguments(terrain, sampler, time_limit, total_time, seed, options, library) -> int:

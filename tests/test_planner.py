@@ -263,9 +263,10 @@ def test_bad_input_raises_typed_errors(robot):
 
 
 def test_rung_out_of_reach_is_infeasible(robot):
-    far = _ladder(distance=2.5)  # the ladder stands 2.5 m away: no grasp can be reached
-    with pytest.raises(InfeasibleError, match=r"step 0: no transition configuration to put right_hand on rung"):
+    far = _ladder(distance=2.5)  # the ladder stands 2.5 m away: no grasp can be reached (refused before search)
+    with pytest.raises(InfeasibleError, match=r"^this ladder cannot be climbed: rung 0's foothold is 2.59 m") as err:
         plan_sequence(far, robot=robot, sampler="primitive", time_limit=2.0, seed=0)
+    assert {c.kind for c in err.value.causes} == {"reach"} and err.value.plan is None
 
 
 def test_ladder_same_seed_same_plan(robot, ladder_plan):

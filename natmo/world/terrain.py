@@ -25,7 +25,7 @@ import pinocchio as pin
 from natmo.errors import ConfigError
 from natmo.io import read_yaml
 from natmo.schema import OPTIONAL, REQUIRED, Const, Num, Section, Tagged, fail, validate
-from natmo.world.types import GROUND_LEVEL, TerrainKind, surface_level
+from natmo.world.types import GROUND_LEVEL, Failure, TerrainKind, surface_level
 
 __all__ = ["Rung", "Ladder", "Terrain", "load_terrain", "builtin_terrain", "terrain_from_dict"]
 
@@ -247,9 +247,24 @@ def load_terrain(config: str | Path | dict, *, seed: int | None = None, offsets=
         center = np.array([distance + z / math.tan(theta), 0.0, z])
         rungs.append(Rung(i, center, lad["rung_radius"], lad["width"], rung_friction))
     ladder = Ladder(tuple(rungs), theta, lad["width"], distance, offs, spacing)
+    _refuse_overlaps(ladder, where)
     return Terrain(
         "ladder", friction, ladder=ladder, climb_rungs=climb, seed=seed if offsets is None else None, source=raw
     )
+
+
+def _refuse_overlaps(ladder: Ladder, where: str) -> None:
+    """ConfigError (with a ``rung overlap`` :class:`~natmo.world.types.Failure` in ``err.causes``)
+    when two neighbouring rungs' cylinders intersect."""
+    for a, b in zip(ladder.rungs, ladder.rungs[1:], strict=False):
+        gap = float(np.linalg.norm(b.center - a.center))
+        if gap < a.radius + b.radius:
+            err = ConfigError(
+                f"{where}: ladder: rungs {a.index} and {b.index} overlap: their axes are {gap:.3f} m apart, "
+                f"less than their radii's sum ({a.radius + b.radius:g} m)"
+            )
+            err.causes = (Failure("rung overlap", f"rung {a.index}, rung {b.index}", gap),)
+            raise err
 
 
 def terrain_from_dict(d: dict) -> Terrain:
