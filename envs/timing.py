@@ -58,7 +58,7 @@ def _controller_stance(robot: Robot, step, terrain, settings):
 
     from natmo.robot.contacts import HandGrasp, Stance
 
-    stance = _physical_stance(step.stance(robot), terrain)
+    stance = _physical_stance(step.stance(robot, terrain), terrain)
     out = []
     for c in stance.contacts:
         if isinstance(c, HandGrasp):

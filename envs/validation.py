@@ -630,7 +630,7 @@ class _Run:
         self.held: dict[str, _Limb] = {}
         self.pending: dict[str, tuple[int, float, Any, Any]] = {}
         self.equilibria: dict[tuple, Any] = {}
-        for c in _physical_stance(plan.steps[0].stance(robot), terr).contacts:
+        for c in _physical_stance(plan.steps[0].stance(robot, terr), terr).contacts:
             if c.name in self.grasps.bounds and not env.set_grasp(c.name, True):
                 continue  # reported as missing by the first step
             self.held[c.name] = _Limb(c, 1.0, env.site_position(c.name)[:2], env.site_pose(c.name))
@@ -689,8 +689,10 @@ class _Run:
 
     def _placed(self, name: str, pose: pin.SE3):
         from natmo.robot.contacts import Stance, make_contact
+        from natmo.world.terrain import with_friction
 
-        return _physical_stance(Stance([make_contact(self.robot, name, pose)]), self.terr).contacts[0]
+        contact = with_friction(make_contact(self.robot, name, pose), self.terr)
+        return _physical_stance(Stance([contact]), self.terr).contacts[0]
 
     # ------------------------------------------------------------------ one Plan step
     def execute_step(self, idx: int, step, traj: Trajectory) -> bool:
@@ -702,7 +704,7 @@ class _Run:
         ch = step.change
         rep = StepReport(idx, f"{ch.kind} {ch.name}" + (f" ({ch.target})" if ch.target else ""), traj.duration)
         self.reports.append(rep)
-        stance = _physical_stance(step.stance(self.robot), self.terr)
+        stance = _physical_stance(step.stance(self.robot, self.terr), self.terr)
         self._enter_stance(idx, stance, rep)
         self._check_equilibrium(idx, stance, step.path[0], rep)
         target = None

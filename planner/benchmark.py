@@ -162,7 +162,7 @@ def step_problems(plan: Plan, robot: Robot) -> list[StepProblem]:
     from natmo.planner.sequence import FEET, base_box
     from natmo.planner.verify import step_surfaces
 
-    out = []
+    out, terrain = [], plan.terrain_object()
     for i, (step, surf) in enumerate(zip(plan.steps, step_surfaces(plan), strict=True)):
         pts = [m.translation for m in step.contacts.values()]
         if step.change.pose is not None:
@@ -170,7 +170,8 @@ def step_problems(plan: Plan, robot: Robot) -> list[StepProblem]:
         swing = None
         if step.change.kind == ChangeKind.ADD and step.change.name in FEET:
             swing = robot.contact_spec(step.change.name).frame
-        out.append(StepProblem(i, step, step.stance(robot), surf, step.path[0], step.path[-1], base_box(pts), swing))
+        stance = step.stance(robot, terrain, surf)  # the planner's friction
+        out.append(StepProblem(i, step, stance, surf, step.path[0], step.path[-1], base_box(pts), swing))
     return out
 
 

@@ -36,12 +36,13 @@ from natmo.planner.samplers import (
 from natmo.planner.step_planner import solve_step
 
 from natmo.errors import ConfigError, InfeasibleError, ProjectionError
-from natmo.robot.contacts import FootContact, Stance, make_contact
+from natmo.robot.contacts import Stance, make_contact
 from natmo.robot.coordinates import CoM, CoordinateSet
 from natmo.robot.ik import project
 from natmo.robot.roles import joint_body_frame, role_joint, side_of
 from natmo.world.plan import ContactChange, Plan, PlanStats, PlanStep
 from natmo.world.prior import StepContext
+from natmo.world.terrain import with_friction
 from natmo.world.types import GROUND, GROUND_LEVEL, ChangeKind, Failure, TerrainKind, surface_name
 from natmo.world.validity import CollisionChecker, StepValidity, Swing
 
@@ -344,11 +345,8 @@ class _Held:
 
 
 def _contact(s: _Search, name: str, surface: str, *, pose=None, q=None):
-    """A contact on a terrain surface: a foot with that surface's friction."""
-    c = make_contact(s.robot, name, pose, q=q)
-    if isinstance(c, FootContact):
-        c = replace(c, friction=s.terrain.surface_friction(surface))
-    return c
+    """A contact on a terrain surface: a foot with that surface's friction (:func:`with_friction`)."""
+    return with_friction(make_contact(s.robot, name, pose, q=q), s.terrain, surface)
 
 
 def _stance(contacts: dict[str, _Held]) -> Stance:

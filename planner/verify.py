@@ -47,8 +47,8 @@ def verify_plan(plan: Plan, robot: Robot, *, tol: float = 1e-4) -> list[str]:
     problems: list[str] = []
     surfaces = step_surfaces(plan)
     for i, step in enumerate(plan.steps):
-        stance = step.stance(robot, terrain)
         surf = surfaces[i]
+        stance = step.stance(robot, terrain, surf)
         swing = step_swing(robot, step)
         check = StepValidity(robot, collision, stance, surfaces=surf, swing=swing)
         for k, q in enumerate(step.path):

@@ -51,7 +51,8 @@ from natmo.errors import ConfigError, InfeasibleError, ProjectionError
 from natmo.robot import CoM, CoordinateSet, Equilibrium, Robot, Stance, coordinates_for, make_contact, project
 from natmo.robot.coordinates import Joints
 from natmo.robot.roles import resolve_roles, role_joint, side_of
-from natmo.world.types import GROUND_LEVEL, surface_name
+from natmo.world.terrain import with_friction
+from natmo.world.types import GROUND, GROUND_LEVEL, surface_name
 
 __all__ = [
     "ClimbingParams",
@@ -200,11 +201,12 @@ def _rungs_for(params: ClimbingParams, stage: int) -> dict[str, int]:
     return rung
 
 
-def ladder_stance(robot: Robot, ladder, rungs: dict[str, int], *, params: ClimbingParams) -> Stance:
+def ladder_stance(robot: Robot, ladder, rungs: dict[str, int], *, params: ClimbingParams, terrain=None) -> Stance:
     """The stance with each named contact on the given rung of the ladder (feet: or :data:`GROUND_LEVEL`).
 
     A foot on the ground stands where it is in half sitting at the origin (where the planner
-    starts the robot).
+    starts the robot). With ``terrain`` (the ladder's), each foot has its surface's friction
+    (:func:`~natmo.world.terrain.with_friction`), else the robot file's.
 
     Raises:
         ConfigError: A rung number not on the ladder.
@@ -213,7 +215,7 @@ def ladder_stance(robot: Robot, ladder, rungs: dict[str, int], *, params: Climbi
     rot = pin.rpy.rpyToMatrix(0.0, params.grasp_pitch, 0.0)
     for name, i in rungs.items():
         if i == GROUND_LEVEL and name.endswith("foot"):
-            contacts.append(make_contact(robot, name, q=robot.posture("half_sitting")))
+            contacts.append(_on(make_contact(robot, name, q=robot.posture("half_sitting")), terrain, GROUND))
             continue
         if not 0 <= i < len(ladder.rungs):
             raise ConfigError(f"climbing: {name} on rung {i}, the ladder has rungs 0..{len(ladder.rungs) - 1}")
@@ -223,8 +225,12 @@ def ladder_stance(robot: Robot, ladder, rungs: dict[str, int], *, params: Climbi
             pose = pin.SE3(rot, rung.center + np.array([0.0, sign * params.hand_width / 2, 0.0]))
         else:
             pose = pin.SE3(np.eye(3), rung.center + np.array([0.0, sign * params.foot_width / 2, rung.radius]))
-        contacts.append(make_contact(robot, name, pose))
+        contacts.append(_on(make_contact(robot, name, pose), terrain, surface_name("rung", i)))
     return Stance(contacts)
+
+
+def _on(contact, terrain, surface: str):
+    return contact if terrain is None else with_friction(contact, terrain, surface)
 
 
 def _initial_guess(robot: Robot, stance: Stance, back: float = 0.05) -> np.ndarray:
@@ -259,8 +265,11 @@ def _balanced(robot: Robot, q: np.ndarray, stance: Stance, what, com_back: float
     return q
 
 
-def cycle_configurations(robot: Robot, ladder, *, params: ClimbingParams) -> list[tuple[Stance, np.ndarray]]:
-    """The five 4-contact stances of a climbing cycle and a configuration on each (by projection).
+def cycle_configurations(
+    robot: Robot, ladder, *, params: ClimbingParams, terrain=None
+) -> list[tuple[Stance, np.ndarray]]:
+    """The five 4-contact stances of a climbing cycle and a configuration on each (by projection;
+    with ``terrain``, the feet have its friction).
 
     Raises:
         InfeasibleError: A stance out of reach or not in static equilibrium (margin < 0).
@@ -269,7 +278,7 @@ def cycle_configurations(robot: Robot, ladder, *, params: ClimbingParams) -> lis
     q = None
     for stage in range(5):
         rungs = _rungs_for(params, stage)
-        st = ladder_stance(robot, ladder, rungs, params=params)
+        st = ladder_stance(robot, ladder, rungs, params=params, terrain=terrain)
         q = _balanced(robot, _initial_guess(robot, st) if q is None else q, st, rungs)
         out.append((st, q.copy()))
     return out
@@ -294,8 +303,8 @@ def move_configurations(robot: Robot, ladder, *, limb: str, params: ClimbingPara
     if limb in start and start[limb] >= params.to:
         raise ConfigError(f"climbing: {limb} starts on level {start[limb]}, not below its target rung {params.to}")
     end = {**start, limb: params.to}
-    st0 = ladder_stance(robot, ladder, start, params=params)
-    st1 = ladder_stance(robot, ladder, end, params=params)
+    st0 = ladder_stance(robot, ladder, start, params=params, terrain=terrain)
+    st1 = ladder_stance(robot, ladder, end, params=params, terrain=terrain)
     rungs = {n: (start.get(n), end.get(n)) for n in CLIMB_ORDER}
     free = _collision_free(robot, terrain, st0, rungs)
     preset = _LIMB_PRESET[limb]
@@ -404,7 +413,7 @@ def climbing_step(
         raise ConfigError(f"climbing: limb must be one of {list(CLIMB_ORDER)}, got {limb!r}")
     if params.start is None:
         stage = CLIMB_ORDER.index(limb)
-        cycle = cycle_configurations(robot, ladder, params=params)
+        cycle = cycle_configurations(robot, ladder, params=params, terrain=terrain)
         (st0, q0), (st1, q1) = cycle[stage], cycle[stage + 1]
         r0, r1 = _rungs_for(params, stage), _rungs_for(params, stage + 1)
         rungs = {n: (r0[n], r1[n]) for n in r0}
@@ -514,22 +523,13 @@ def move_validity(robot: Robot, terrain, moving: Stance, limb: str, levels, q0, 
     swing = None
     if limb in FEET:
         swing = Swing(limb, robot.frame_placement(q0, frame).translation, robot.frame_placement(q1, frame).translation)
-    surfaces = {n: _surface_at(terrain, moving[n].pose) for n in moving.names}
+    surfaces = {n: terrain.surface_at(moving[n].pose.translation) for n in moving.names}
     names = tuple(surface_name(v) for v in levels if v is not None)
     surfaces[limb] = names if len(names) > 1 else names[0]
     return StepValidity(robot, _checker(robot, terrain), moving, surfaces=surfaces, min_margin=-np.inf, swing=swing)
 
 
 _checkers: dict[tuple, object] = {}
-
-
-def _surface_at(terrain, pose: pin.SE3) -> str:
-    """The terrain surface a held contact is on (the nearest rung, or the ground)."""
-    p = pose.translation
-    if p[2] < 0.05:
-        return "ground"
-    d = [np.linalg.norm((p - r.center)[[0, 2]]) for r in terrain.ladder.rungs]
-    return f"rung {int(np.argmin(d))}"
 
 
 def check_feasibility(robot: Robot, step: ClimbingStep) -> dict[str, float]:

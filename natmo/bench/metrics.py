@@ -72,6 +72,7 @@ def plan_metrics(plan: Plan, robot: Robot, *, solver: str = "daqp") -> dict[str,
     still = 0.0
     torque_integral = 0.0
     momenta, weights, nominal = [], [], []
+    terrain = plan.terrain_object()  # the contacts' friction (their torques are those of the planned stances)
     for step in plan.steps:
         path, times = np.asarray(step.path), np.asarray(step.times)
         if len(path) < 2:
@@ -80,7 +81,7 @@ def plan_metrics(plan: Plan, robot: Robot, *, solver: str = "daqp") -> dict[str,
             travel[k] += value
         still += planner_limb_travel(robot, path, step.change.name)["still_limbs"]
         v, a = path_derivatives(robot, path, times)
-        dyn = ContactDynamics(robot, step.stance(robot), solver=solver)
+        dyn = ContactDynamics(robot, step.stance(robot, terrain), solver=solver)
         tau_sq = np.zeros(len(path))
         for k in range(len(path)):
             try:

@@ -17,7 +17,7 @@ checks on Plan objects.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, ClassVar
 
@@ -162,18 +162,15 @@ class PlanStep:
     times: np.ndarray
     stats: StepStats = field(default_factory=lambda: StepStats())
 
-    def stance(self, robot: Robot, terrain: Terrain | None = None) -> Stance:
+    def stance(self, robot: Robot, terrain: Terrain | None = None, surfaces: dict | None = None) -> Stance:
         """The step's stance as a :class:`~natmo.robot.Stance`; with ``terrain``, each foot has the
-        friction of the surface it is on (else the robot file's)."""
-        from natmo.robot.contacts import FootContact, Stance, make_contact
+        friction of the surface it is on (:func:`~natmo.world.terrain.with_friction`: the surface
+        ``surfaces`` names, else the one at its position), else the robot file's."""
+        from natmo.robot.contacts import Stance, make_contact
+        from natmo.world.terrain import stance_on
 
-        out = []
-        for n, pose in self.contacts.items():
-            c = make_contact(robot, n, pose)
-            if terrain is not None and isinstance(c, FootContact):
-                c = replace(c, friction=terrain.friction_at(pose.translation))
-            out.append(c)
-        return Stance(out)
+        stance = Stance([make_contact(robot, n, pose) for n, pose in self.contacts.items()])
+        return stance if terrain is None else stance_on(stance, terrain, surfaces)
 
     @property
     def duration(self) -> float:

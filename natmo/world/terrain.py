@@ -25,9 +25,18 @@ import pinocchio as pin
 from natmo.errors import ConfigError
 from natmo.io import read_yaml
 from natmo.schema import OPTIONAL, REQUIRED, Const, Num, Section, Tagged, fail, validate
-from natmo.world.types import GROUND_LEVEL, Failure, TerrainKind, surface_level
+from natmo.world.types import GROUND, GROUND_LEVEL, Failure, TerrainKind, surface_level
 
-__all__ = ["Rung", "Ladder", "Terrain", "load_terrain", "builtin_terrain", "terrain_from_dict"]
+__all__ = [
+    "Rung",
+    "Ladder",
+    "Terrain",
+    "load_terrain",
+    "builtin_terrain",
+    "terrain_from_dict",
+    "with_friction",
+    "stance_on",
+]
 
 FORMAT_VERSION = 1
 
@@ -175,19 +184,59 @@ class Terrain:
             return float(self.ladder.rungs[level].friction)
         raise ConfigError(f"terrain: no surface {surface!r} on this {self.kind} terrain")
 
-    def friction_at(self, point) -> float:
-        """Friction of the surface a contact at ``point`` [m] is on: the nearest rung, or the ground
-        for a point within 5 cm of it."""
+    def surface_at(self, point) -> str:
+        """The surface a contact at ``point`` [m] is on: the ground for a point within 5 cm of it,
+        else the rung whose axis is nearest (in the x-z plane)."""
         p = np.asarray(point, dtype=float)
         if self.ladder is None or p[2] < 0.05:
-            return float(self.ground_friction)
+            return GROUND
         rung = min(self.ladder.rungs, key=lambda r: float(np.linalg.norm((p - r.center)[[0, 2]])))
-        return float(rung.friction)
+        return f"rung {rung.index}"
+
+    def friction_at(self, point) -> float:
+        """Friction of the surface a contact at ``point`` [m] is on (:meth:`surface_at`)."""
+        return self.surface_friction(self.surface_at(point))
 
     @property
     def fingerprint(self) -> str:
         """Hex digest of the drawn geometry: equal for the same config and seed."""
         return hashlib.sha256(json.dumps(self.to_dict(), sort_keys=True).encode()).hexdigest()[:16]
+
+
+def with_friction(contact, terrain: Terrain, surface: str | None = None):
+    """The contact as it is on the terrain: a foot gets the friction of its surface.
+
+    The one place a contact gets its friction from the terrain (the planner, ``verify_plan``, the
+    validator's and the timing check's controller stances, the plan metrics and the climbing
+    primitives all come here). A grasp is returned as it is (its bounds are the hand's).
+
+    Args:
+        contact: A :class:`~natmo.robot.contacts.Contact`.
+        terrain: The terrain.
+        surface: The surface it is on (``"ground"``, ``"rung 2"``); None: the one at its position
+            (:meth:`Terrain.surface_at`).
+
+    Raises:
+        ConfigError: A surface the terrain does not have.
+    """
+    from dataclasses import replace
+
+    from natmo.robot.contacts import FootContact
+
+    if not isinstance(contact, FootContact):
+        return contact
+    surface = terrain.surface_at(contact.pose.translation) if surface is None else surface
+    return replace(contact, friction=terrain.surface_friction(surface))
+
+
+def stance_on(stance, terrain: Terrain, surfaces: dict | None = None):
+    """The stance with every contact as it is on the terrain (:func:`with_friction`); ``surfaces``
+    names a contact's surface (else its position tells)."""
+    from natmo.robot.contacts import Stance
+
+    surfaces = surfaces or {}
+    named = {n: s for n, s in surfaces.items() if isinstance(s, str)}
+    return Stance([with_friction(c, terrain, named.get(c.name)) for c in stance.contacts])
 
 
 def builtin_terrain(name: str) -> Path:
