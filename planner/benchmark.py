@@ -233,6 +233,23 @@ def resolve_step(
     return run
 
 
+def _solve_within(ss, time_limit: float, sampler, max_samples: int | None, chunk: float = 0.05):
+    """``ss.solve`` until ``time_limit`` [s] or an exact solution, or, with ``sampler``, until it
+    has drawn ``max_samples`` (checked every ``chunk`` [s]: the planner keeps its roadmap from one
+    ``solve`` to the next). A Python termination condition is not used: OMPL evaluates it on the
+    planner's own thread while ``solve`` holds the GIL, and they deadlock."""
+    import ompl.base as ob
+
+    if sampler is None:
+        return ss.solve(float(time_limit))
+    end = time.perf_counter() + float(time_limit)
+    while True:
+        status = ss.solve(max(min(chunk, end - time.perf_counter()), 1e-3))
+        exact = bool(status) and status.getStatus() == ob.PlannerStatus.PlannerStatusType.EXACT_SOLUTION
+        if exact or sampler.drawn >= max_samples or time.perf_counter() >= end:
+            return status
+
+
 def stock_step(
     problem: StepProblem,
     robot: Robot,
@@ -242,8 +259,13 @@ def stock_step(
     time_limit: float,
     sampler: str | None = None,
     seed: int = 0,
+    max_samples: int | None = None,
 ) -> dict:
     """Solve a step problem with a stock OMPL planner on the same constrained space; a run record.
+
+    ``max_samples`` (with a natmo sampler) stops the planner once that sampler has drawn so many
+    samples (to within what it draws in 0.05 s), whichever of it and ``time_limit`` [s] comes
+    first: a budget that does not depend on the machine's load.
 
     With ``sampler="primitive"`` or ``"uniform"`` the planner's valid state sampler (used by PRM,
     not by the RRT family) is that natmo sampler
@@ -289,7 +311,7 @@ def stock_step(
     ss.setStartAndGoalStates(space.state(x_from_q(problem.q_start)), space.state(x_from_q(problem.q_goal)))
     ss.setPlanner(stock_planner(planner, space.si))
     t0 = time.perf_counter()
-    status = ss.solve(float(time_limit))
+    status = _solve_within(ss, time_limit, natmo_sampler if max_samples is not None else None, max_samples)
     elapsed = time.perf_counter() - t0
     solved = bool(status) and status.getStatus() == ob.PlannerStatus.PlannerStatusType.EXACT_SOLUTION
     data = ob.PlannerData(space.si)

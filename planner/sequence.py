@@ -52,7 +52,17 @@ if TYPE_CHECKING:
     from natmo.robot.model import Robot
     from natmo.world.terrain import Terrain
 
-__all__ = ["Target", "StepContext", "PlannerOptions", "plan_sequence", "limb_travel", "base_box", "FEET", "HANDS"]
+__all__ = [
+    "Target",
+    "StepContext",
+    "PlannerOptions",
+    "plan_sequence",
+    "check_ladder",
+    "limb_travel",
+    "base_box",
+    "FEET",
+    "HANDS",
+]
 
 # Transition configurations keep their joints this far inside the limits [rad]: OMPL's
 # projections and geodesic motions near a configuration at a limit leave the bounds and fail.
@@ -184,7 +194,7 @@ def plan_sequence(
     seed = _check_arguments(terrain, sampler, time_limit, total_time, seed, options, library)
     robot = robot if isinstance(robot, Robot) else Robot.load("hrp2" if robot is None else robot)
     options = PlannerOptions() if options is None else options
-    _refuse_impossible(robot, terrain, options)
+    check_ladder(robot, terrain, options)
     if nominal is None and sampler in ("primitive", "fixed"):
         nominal = _library_provider(robot, library)
     total = 50.0 * time_limit if total_time is None else float(total_time)
@@ -207,19 +217,23 @@ def plan_sequence(
     stats = _plan_stats(search, ok, time.perf_counter() - t0, time_limit)
     plan = Plan(robot.model_hash, terrain.to_dict(), list(search.steps), sampler, int(seed), stats, robot.config.name)
     if not ok:
-        why = search.failures[-1] if search.failures else "no candidate move"
-        err = InfeasibleError(
-            f"no contact sequence found on {terrain.kind} terrain with sampler {sampler!r} "
-            f"after {search.attempts} attempted steps; {_most_often(search.causes)}last failure: {why}"
-        )
-        err.plan = plan
-        err.failures = list(search.failures)
-        err.causes = tuple(search.causes)
-        raise err
+        raise _no_sequence(search, plan)
     return plan
 
 
-def _refuse_impossible(robot: Robot, terrain: Terrain, o: PlannerOptions) -> None:
+def _no_sequence(search: _Search, plan: Plan) -> InfeasibleError:
+    """The search's failure: its most frequent cause and its last failure, with the partial plan
+    (``err.plan``), every failure's message (``err.failures``) and record (``err.causes``)."""
+    why = search.failures[-1] if search.failures else "no candidate move"
+    err = InfeasibleError(
+        f"no contact sequence found on {search.terrain.kind} terrain with sampler {search.sampler!r} "
+        f"after {search.attempts} attempted steps; {_most_often(search.causes)}last failure: {why}"
+    )
+    err.plan, err.failures, err.causes = plan, list(search.failures), tuple(search.causes)
+    return err
+
+
+def check_ladder(robot: Robot, terrain: Terrain, o: PlannerOptions | None = None) -> None:
     """Refuse a ladder that no contact sequence of this planner can climb, before searching.
 
     Necessary conditions only (a refused ladder is impossible, an accepted one may still fail):
@@ -233,7 +247,7 @@ def _refuse_impossible(robot: Robot, terrain: Terrain, o: PlannerOptions) -> Non
         InfeasibleError: Naming each cause; ``err.causes`` holds them as
             :class:`~natmo.world.types.Failure` records (``rung width``, ``reach``).
     """
-    lad = terrain.ladder
+    lad, o = terrain.ladder, PlannerOptions() if o is None else o
     if lad is None:
         return
     causes, why = [], []
@@ -254,7 +268,7 @@ def _refuse_impossible(robot: Robot, terrain: Terrain, o: PlannerOptions) -> Non
 
 
 def _reach_problems(robot: Robot, terrain: Terrain, o: PlannerOptions) -> list[tuple[Failure, str]]:
-    """The contacts of a climb beyond reach (see :func:`_refuse_impossible`), with their messages."""
+    """The contacts of a climb beyond reach (see :func:`check_ladder`), with their messages."""
     from natmo.robot.reach import chain_length
 
     rungs, q0 = terrain.ladder.rungs, robot.posture("half_sitting")
@@ -444,6 +458,7 @@ def _dfs(s: _Search, contacts: dict[str, _Held], q: np.ndarray, depth: int) -> b
         return True
     if time.perf_counter() > s.deadline or len(s.steps) >= s.options.max_steps:
         s.failures.append("search time or step budget exhausted")
+        s.causes.append(Failure("budget", "", math.nan, len(s.steps)))
         return False
     for limb, target in _moves(s, contacts, q):
         n_before = len(s.steps)
@@ -691,7 +706,11 @@ def _plan_step(
     record["nominal"] = origin
     s.records.append(record)
     if path is None:
-        why = f"{outcome.reason} ({_top(s, validity)})" if validity.failures else outcome.reason
+        if validity.failures:
+            why = f"{outcome.reason} ({_top(s, validity)})"
+        else:
+            why = outcome.reason
+            s.causes.append(Failure("path", "", math.nan, index))
         s.failures.append(f"step {index} ({change.kind} {change.name} {change.target}): {why}")
         return None
     stats = replace(

@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
+from collections import Counter
+
 import pytest
 from natmo.planner import PlannerOptions, load_terrain, plan_sequence, verify_plan
 
 from natmo.errors import ConfigError, InfeasibleError
 from natmo.robot import Robot
 from natmo.world.terrain import terrain_from_dict
+
+# The searches are bound by their sample budgets (options.max_samples); the clock is far off.
+CLOCK = {"time_limit": 600.0, "total_time": 3000.0}
 
 
 @pytest.fixture(scope="module")
@@ -33,17 +38,21 @@ def test_surface_friction_by_name_and_position():
 
 
 def test_low_terrain_friction_makes_the_climb_infeasible_and_says_friction(robot):
+    """The ladder passes the checks before search (friction is not geometry); the search's failures
+    are records, most of them friction (the multipliers' verdict), and the message says so."""
     options = PlannerOptions(max_samples=100)
     with pytest.raises(InfeasibleError) as err:
-        plan_sequence(_ladder(0.05), robot=robot, sampler="interpolated", seed=3, time_limit=60.0,
-                      total_time=120.0, options=options)  # fmt: skip
-    assert any("friction" in f for f in err.value.failures), err.value.failures
+        plan_sequence(_ladder(0.05), robot=robot, sampler="interpolated", seed=3, **CLOCK, options=options)
+    kinds = Counter(c.kind for c in err.value.causes)
+    assert kinds.most_common(1)[0][0] == "friction" and kinds["friction"] > len(err.value.causes) / 2, kinds
+    assert all(c.step is not None and c.where.endswith("foot") for c in err.value.causes if c.kind == "friction")
+    assert "; most often friction at left_foot" in str(err.value)
+    assert len(err.value.failures) == len(err.value.causes)  # one message per record
 
 
 def test_a_plan_verified_on_a_slipperier_terrain_fails_its_equilibrium(robot):
     options = PlannerOptions(max_samples=1000)
-    plan = plan_sequence(_ladder(0.8), robot=robot, sampler="interpolated", seed=3, time_limit=60.0,
-                         total_time=600.0, options=options)  # fmt: skip
+    plan = plan_sequence(_ladder(0.8), robot=robot, sampler="interpolated", seed=3, **CLOCK, options=options)
     assert verify_plan(plan, robot) == []
     # the same motions on rungs and ground with friction 0.05: the feet would slip
     plan.terrain = _ladder(0.05).to_dict()

@@ -22,6 +22,10 @@ from natmo.robot import Robot, Stance, make_contact
 from natmo.robot.configuration import q_from_x, tangent_map, x_from_q
 from natmo.world.validity import CollisionChecker, StepValidity
 
+# Searches are bound by their sample budget (PlannerOptions.max_samples, 3000 per step), never by
+# the clock: these limits are far off, so a plan does not depend on the machine's load.
+CLOCK = {"time_limit": 600.0, "total_time": 3000.0}
+
 
 @pytest.fixture(scope="module")
 def robot():
@@ -36,12 +40,12 @@ def _ladder(seed=3, rungs=4, climb=1, **changes):
 
 @pytest.fixture(scope="module")
 def flat_plan(robot):
-    return plan_sequence(load_terrain("flat"), robot=robot, sampler="primitive", time_limit=10.0, seed=5)
+    return plan_sequence(load_terrain("flat"), robot=robot, sampler="primitive", **CLOCK, seed=5)
 
 
 @pytest.fixture(scope="module")
 def ladder_plan(robot):
-    return plan_sequence(_ladder(), robot=robot, sampler="primitive", time_limit=10.0, seed=3)
+    return plan_sequence(_ladder(), robot=robot, sampler="primitive", **CLOCK, seed=3)
 
 
 # ---------------------------------------------------------------------------- constrained space
@@ -165,7 +169,7 @@ def test_flat_walk_primitive_valid_and_reproducible(robot, flat_plan):
             feet[step.change.name] = step.change.pose.translation
     assert abs((feet["left_foot"][0] + feet["right_foot"][0]) / 2 - 1.0) <= 0.1
     assert verify_plan(plan, robot) == []
-    again = plan_sequence(load_terrain("flat"), robot=robot, sampler="primitive", time_limit=10.0, seed=5)
+    again = plan_sequence(load_terrain("flat"), robot=robot, sampler="primitive", **CLOCK, seed=5)
     assert len(again.steps) == len(plan.steps)
     assert all(np.array_equal(a.path, b.path) for a, b in zip(plan.steps, again.steps, strict=True))
     for step in plan.steps:
@@ -176,7 +180,7 @@ def test_flat_walk_primitive_valid_and_reproducible(robot, flat_plan):
 
 @pytest.mark.parametrize("sampler", ["uniform", "fixed"])
 def test_flat_walk_other_samplers(robot, sampler):
-    plan = plan_sequence(load_terrain("flat"), robot=robot, sampler=sampler, time_limit=10.0, seed=2)
+    plan = plan_sequence(load_terrain("flat"), robot=robot, sampler=sampler, **CLOCK, seed=2)
     assert plan.sampler == sampler and plan.stats.success
     assert verify_plan(plan, robot) == []
     if sampler == "fixed":
@@ -205,7 +209,7 @@ def test_ladder_primitive_valid(robot, ladder_plan):
 def test_ladder_fixed_valid_or_named_failure(robot):
     """The nominal path as is succeeds only where it is feasible: a valid plan, or a failure naming the step."""
     try:
-        plan = plan_sequence(_ladder(), robot=robot, sampler="fixed", time_limit=5.0, seed=3)
+        plan = plan_sequence(_ladder(), robot=robot, sampler="fixed", **CLOCK, seed=3)
     except InfeasibleError as exc:
         assert "step" in str(exc) and exc.failures
         assert any("invalid" in f for f in exc.failures)
@@ -265,12 +269,12 @@ def test_bad_input_raises_typed_errors(robot):
 def test_rung_out_of_reach_is_infeasible(robot):
     far = _ladder(distance=2.5)  # the ladder stands 2.5 m away: no grasp can be reached (refused before search)
     with pytest.raises(InfeasibleError, match=r"^this ladder cannot be climbed: rung 0's foothold is 2.59 m") as err:
-        plan_sequence(far, robot=robot, sampler="primitive", time_limit=2.0, seed=0)
+        plan_sequence(far, robot=robot, sampler="primitive", **CLOCK, seed=0)
     assert {c.kind for c in err.value.causes} == {"reach"} and err.value.plan is None
 
 
 def test_ladder_same_seed_same_plan(robot, ladder_plan):
-    again = plan_sequence(_ladder(), robot=robot, sampler="primitive", time_limit=10.0, seed=3)
+    again = plan_sequence(_ladder(), robot=robot, sampler="primitive", **CLOCK, seed=3)
     assert [s.change.target for s in again.steps] == [s.change.target for s in ladder_plan.steps]
     assert all(np.array_equal(a.path, b.path) for a, b in zip(again.steps, ladder_plan.steps, strict=True))
 
@@ -299,7 +303,7 @@ def test_nominal_provider_is_adapted(robot):
             np.array(moved), nominal.times, nominal.anchor_contact, shift * nominal.anchor_pose
         )
 
-    plan = plan_sequence(_ladder(), robot=robot, sampler="primitive", time_limit=5.0, seed=3, nominal=provider)
+    plan = plan_sequence(_ladder(), robot=robot, sampler="primitive", **CLOCK, seed=3, nominal=provider)
     assert calls and all(s.stats.nominal == "primitive" for s in plan.steps)
     assert verify_plan(plan, robot) == []
 
@@ -309,7 +313,7 @@ def test_stock_prm_with_prior_valid_state_sampler(robot, flat_plan):
 
     cc = CollisionChecker(robot, load_terrain("flat"))
     problem = next(p for p in step_problems(flat_plan, robot) if p.step.change.kind == "add")
-    run = stock_step(problem, robot, cc, planner="PRM", time_limit=5.0, sampler="primitive", seed=0)
+    run = stock_step(problem, robot, cc, planner="PRM", time_limit=600.0, sampler="primitive", seed=0, max_samples=500)
     assert run["success"]  # (PRM may solve on its direct start-goal edge before its roadmap draws)
     # the valid state sampler PRM is given: draws from the natmo sampler, returns valid states on the stance
     from natmo.planner.constraint import StanceSpace
@@ -330,5 +334,5 @@ def test_stock_prm_with_prior_valid_state_sampler(robot, flat_plan):
     assert validity.check(q).ok and np.abs(problem.stance.error(robot.configuration(q))).max() < 1e-5
     del state
     space.clear()
-    again = resolve_step(problem, robot, cc, sampler="uniform", seed=0, time_limit=5.0, max_samples=50)
+    again = resolve_step(problem, robot, cc, sampler="uniform", seed=0, time_limit=600.0, max_samples=50)
     assert again["step"] == problem.index and again["samples"] <= 50

@@ -44,7 +44,6 @@ __all__ = [
     "Equilibrium",
     "EquilibriumResult",
     "Limit",
-    "binding",
     "KINDS",
     "FRICTION",
     "SOLE_EDGE",
@@ -103,9 +102,19 @@ class EquilibriumResult:
         return self.feasible
 
     @cached_property
+    def shares(self) -> np.ndarray:
+        """Each constraint group's share of the margin (``test.groups`` order; summing to 1)."""
+        return self.test._shares(self)
+
+    @cached_property
     def limits(self) -> tuple[Limit, ...]:
         """Every constraint group with a share of the margin, largest first (computed on first use)."""
-        return self.test._limits(self)
+        return self.test._as_limits(self.shares)
+
+    @cached_property
+    def binding(self) -> Limit:
+        """What binds by the multipliers alone (cheap): :attr:`cause` without its sole-edge test."""
+        return self.test._binding(self.shares)
 
     @cached_property
     def cause(self) -> Limit:
@@ -118,7 +127,7 @@ class EquilibriumResult:
         the feet named are tested physically (:meth:`Equilibrium.foot_gains`): ``"sole edge"``
         when a 1.5x larger sole raises the margin more than a 4x larger friction coefficient.
         """
-        cause = binding(self.limits)
+        cause = self.binding
         if cause.kind == FRICTION and self.q is not None:
             friction, sole = self.test.foot_gains(self.q, cause.where.split(", "), self.margin)
             if sole > friction:
@@ -220,6 +229,8 @@ class Equilibrium:
         self._torque_gid = np.array([group(TORQUE_LIMIT, names[j]) for j in self._coupled], dtype=int)
         self._unc_gid = {j: group(TORQUE_LIMIT, names[j]) for j in self._uncoupled} if self.torque_limits else {}
         self._groups = groups
+        self._group_kind = np.array([KINDS.index(kind) for kind, _ in groups], dtype=int)
+        self._kind_groups = [np.flatnonzero(self._group_kind == k) for k in range(len(KINDS))]
         self._lp_row = lp_row  # LP static row -> force row
 
     def check(self, q) -> EquilibriumResult:
@@ -255,7 +266,7 @@ class Equilibrium:
             sel = np.array([where in (None, names[j]) for j in self._coupled], dtype=bool)
             dyn[6 : 6 + k][sel] = delta
             dyn[6 + k : 6 + 2 * k][sel] = delta
-            dyn[-1] = delta if where is None or where in [names[j] for j in self._uncoupled] else 0.0
+            dyn[-1] = delta if where is None or where == self._uncoupled_binding(q) else 0.0
         return self._solve(q, static_relax=static, dynamic_relax=dyn).margin
 
     def foot_gains(self, q, feet, margin: float) -> tuple[float, float]:
@@ -273,6 +284,14 @@ class Equilibrium:
                 )
             gains.append(self._variants[key].check(q).margin - margin)
         return gains[0], gains[1]
+
+    def _uncoupled_binding(self, q) -> str | None:
+        """The uncoupled joint whose gravity torque bounds the margin (the one row they share)."""
+        if not len(self._uncoupled):
+            return None
+        robot = self.robot
+        grav = pin.computeGeneralizedGravity(robot.model, robot.data, robot.check_q(q))[6 + self._uncoupled]
+        return robot.joint_names[int(self._uncoupled[np.argmax(np.abs(grav) / robot.torque_limit[self._uncoupled])])]
 
     def _solve(self, q, *, static_relax=None, dynamic_relax=None) -> EquilibriumResult:
         robot = self.robot
@@ -302,10 +321,10 @@ class Equilibrium:
         tau = grav[6:] - jg[6:] @ f
         return EquilibriumResult(s >= 0.0, s, f, tau, self, q, self._qp.duals)
 
-    def _limits(self, res: EquilibriumResult) -> tuple[Limit, ...]:
-        """Each group's share of the multipliers (see the module doc), largest first."""
+    def _shares(self, res: EquilibriumResult) -> np.ndarray:
+        """Each group's share of the multipliers (see the module doc), normalized to sum 1."""
         if res.duals is None:
-            return self._limits_by_relaxation(res)
+            return self._shares_by_relaxation(res)
         lam = np.abs(res.duals)
         weight = np.bincount(self._force_gid, lam[self._force_lp_rows], len(self._groups))
         if self.torque_limits:
@@ -313,23 +332,35 @@ class Equilibrium:
             weight[self._torque_gid] += lam[6 : 6 + k] + lam[6 + k : 6 + 2 * k]
             if self._unc_gid:
                 g_unc = np.abs(res.tau[self._uncoupled]) / self.robot.torque_limit[self._uncoupled]
-                weight[self._unc_gid[int(self._uncoupled[int(np.argmax(g_unc))])]] += lam[-1]
-        return self._as_limits(weight)
+                weight[self._unc_gid[int(self._uncoupled[int(np.argmax(g_unc))])]] += lam[6 + 2 * k]
+        total = weight.sum()
+        return weight / total if total > 0.0 else weight
 
-    def _limits_by_relaxation(self, res: EquilibriumResult, delta: float = 1e-3) -> tuple[Limit, ...]:
+    def _shares_by_relaxation(self, res: EquilibriumResult, delta: float = 1e-3) -> np.ndarray:
         """Shares from re-solving with each contact's rows, or each joint's limit, relaxed (no multipliers)."""
         weight = np.zeros(len(self._groups))
         for g, (kind, where) in enumerate(self._groups):
             weight[g] = max(self.relaxed_margin(res.q, kind, where, delta=delta) - res.margin, 0.0) / delta
-        return self._as_limits(weight)
+        total = weight.sum()
+        return weight / total if total > 0.0 else weight
 
-    def _as_limits(self, weight: np.ndarray) -> tuple[Limit, ...]:
-        total = float(weight.sum())
-        if total <= 0.0:
-            return ()
-        some = np.flatnonzero(weight > 1e-9 * total)
-        some = some[np.argsort(-weight[some], kind="stable")]
-        return tuple(Limit(*self._groups[g], float(weight[g] / total)) for g in some)
+    def _as_limits(self, shares: np.ndarray) -> tuple[Limit, ...]:
+        some = np.flatnonzero(shares > 1e-9)
+        some = some[np.argsort(-shares[some], kind="stable")]
+        return tuple(Limit(*self._groups[g], float(shares[g])) for g in some)
+
+    def _binding(self, shares: np.ndarray) -> Limit:
+        """The kind with the largest share (ties within 1e-6 in :data:`KINDS`' order) and its groups
+        holding at least half of that kind's largest group share (see :attr:`EquilibriumResult.cause`)."""
+        per_kind = np.bincount(self._group_kind, shares, len(KINDS))
+        top = per_kind.max()
+        if top <= 0.0:
+            return Limit("none", "", 0.0)
+        k = int(np.argmax(per_kind >= top - 1e-6))
+        mine = self._kind_groups[k]
+        held = shares[mine]
+        names = sorted(self._groups[g][1] for g in mine[held >= 0.5 * held.max()])
+        return Limit(KINDS[k], ", ".join(names), float(per_kind[k]))
 
 
 def _enlarged(contact, change: str):
@@ -339,17 +370,3 @@ def _enlarged(contact, change: str):
     if change == "friction":
         return replace(contact, friction=4.0 * contact.friction)
     return replace(contact, corners=1.5 * contact.corners)
-
-
-def binding(limits: tuple[Limit, ...]) -> Limit:
-    """The binding kind of :attr:`EquilibriumResult.limits`, from the multipliers alone (see
-    :attr:`EquilibriumResult.cause`, which adds the physical sole-edge test)."""
-    if not limits:
-        return Limit("none", "", 0.0)
-    per_kind = {k: sum(x.share for x in limits if x.kind == k) for k in KINDS}
-    top = max(per_kind.values())
-    kind = next(k for k in KINDS if per_kind[k] >= top - 1e-6)
-    mine = [x for x in limits if x.kind == kind]
-    best = max(x.share for x in mine)
-    names = [x.where for x in mine if x.share >= 0.5 * best]
-    return Limit(kind, ", ".join(sorted(names)), per_kind[kind])

@@ -32,7 +32,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-from natmo.robot.balance import FRICTION, KINDS, SOLE_EDGE, Equilibrium, EquilibriumResult, binding
+from natmo.robot.balance import FRICTION, KINDS, SOLE_EDGE, Equilibrium, EquilibriumResult
 from natmo.robot.config import FootSpec
 from natmo.world.types import GROUND, Failure, surface_name
 
@@ -320,7 +320,7 @@ class StepValidity:
             return ValidityResult(False, f"collision: {hit}", failure=Failure("collision", hit))
         eq = self.equilibrium.check(q)
         if eq.margin < self.min_margin:
-            b = binding(eq.limits)  # the multipliers' verdict (cheap); eq.cause adds the sole-edge test
+            b = eq.binding  # the multipliers' verdict (cheap); eq.cause adds the sole-edge test
             why = Failure(b.kind, b.where, eq.margin)
             return ValidityResult(False, f"equilibrium: margin {eq.margin:.3f} ({b})", eq.margin, why, eq)
         return ValidityResult(True, "", eq.margin)
