@@ -100,6 +100,13 @@ def test_binding_group_from_multipliers_agrees_with_relaxing_each_group(robot):
             assert gain == pytest.approx(shares.get((group_kind, group_where), 0.0), abs=0.02), (name, group_where)
         assert (res.cause.kind, res.cause.where) == (kind, where), (name, res.cause)
         assert res.limiting == f"{kind} {where}"
+        # without multipliers (a qpsolvers back end) the shares come from relaxing each group
+        by_relaxation = replace(res, duals=None)
+        assert np.allclose(by_relaxation.shares, res.shares, atol=0.02), name
+        assert (by_relaxation.binding.kind, by_relaxation.binding.where) == (res.binding.kind, res.binding.where)
+        if name == "CoM beyond the toes":  # OSQP's multipliers say the same (it stalls on the others)
+            osqp = Equilibrium(rob, stance, solver="osqp").check(q)
+            assert (osqp.binding.kind, osqp.binding.where) == (res.binding.kind, res.binding.where)
 
 
 def test_the_slippery_ladder_stance_is_limited_by_friction_not_by_the_grasps(robot):

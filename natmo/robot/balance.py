@@ -158,7 +158,7 @@ class Equilibrium:
         self.torque_limits = torque_limits
         self.weight = robot.mass * 9.81
         self._g = stance.wrench_map()
-        c, lo, hi = self._force_rows = stance.force_rows()
+        c, lo, hi = stance.force_rows()
         self._row_scale = np.where(np.isfinite(lo) & np.isfinite(hi), (hi - lo) / 2.0, self.weight)
         # Each admissible-force row l <= c f <= u gives "(u - c f)/scale >= s" and/or
         # "(c f - l)/scale >= s"; with x = f / weight and y = (x, s) these are rows  A y >= lower.
@@ -319,7 +319,7 @@ class Equilibrium:
         x, s = y[:n], float(y[n])
         f = x * w
         tau = grav[6:] - jg[6:] @ f
-        return EquilibriumResult(s >= 0.0, s, f, tau, self, q, self._qp.duals)
+        return EquilibriumResult(s >= 0.0, s, f, tau, self, q.copy(), self._qp.duals)
 
     def _shares(self, res: EquilibriumResult) -> np.ndarray:
         """Each group's share of the multipliers (see the module doc), normalized to sum 1."""
