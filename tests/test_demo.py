@@ -52,7 +52,7 @@ def test_demo_tasks_are_the_runners_ladder_and_flat_runs(tmp_path):
 
 
 def test_demo_report_of_failed_runs(tmp_path, capsys):
-    out = run_demo(out=tmp_path / "demo", samplers=("uniform",), max_samples=1, climb=1, video=False, total_time=10.0)
+    out = run_demo(out=tmp_path / "demo", samplers=("uniform",), max_samples=1, climb=1, video=False, total_time=3000.0)
     console = capsys.readouterr().out
     assert "ladder / uniform: plan FAILED (InfeasibleError" in console and "flat / uniform: plan FAILED" in console
     doc = json.loads((out / "summary.json").read_text())

@@ -25,7 +25,7 @@ def test_hrp2_small_plans_a_short_flat_course_that_verifies(small):
     from natmo.planner import PlannerOptions
 
     options = replace(PlannerOptions(), max_samples=300)
-    kw = dict(robot="hrp2-small", sampler="interpolated", time_limit=30.0, total_time=300.0, seed=0, options=options)
+    kw = dict(robot="hrp2-small", sampler="interpolated", time_limit=600.0, total_time=3000.0, seed=0, options=options)
     plan = plan_sequence(load_terrain(SHORT_FLAT), **kw)
     assert plan.stats.success and plan.robot_hash == small.model_hash
     assert len(plan.steps) >= 4 and {s.change.name for s in plan.steps} == {"left_foot", "right_foot"}
@@ -49,7 +49,8 @@ def test_cli_plan_takes_the_robot(tmp_path, capsys):
     assert not (tmp_path / "p.json").exists()
     out = tmp_path / "small.json"
     argv = ["plan", "--robot", "hrp2-small", "--terrain", "flat", "--prior", "interpolated", "--max-samples", "300"]
-    assert main([*argv, "--time-limit", "30", "--out", str(out)]) == 0  # the sample budget binds, not the clock
+    clock = ["--time-limit", "600", "--total-time", "3000"]  # far off: the sample budget binds
+    assert main([*argv, *clock, "--out", str(out)]) == 0
     assert "for robot 'hrp2-small' with sampler 'interpolated'" in capsys.readouterr().out
     loaded = Plan.load(out)
     assert loaded.robot == "hrp2-small" and loaded.load_robot().model_hash == loaded.robot_hash  # it names its robot
