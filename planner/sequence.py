@@ -291,16 +291,20 @@ def _reach_problems(robot: Robot, terrain: Terrain, o: PlannerOptions) -> list[t
             out.append((Failure("reach", f"rung {hi.index}", d), text))
     for h in HANDS:  # the first grasps: both feet still where they started
         y = o.hand_y if h == "left_hand" else -o.hand_y
-        arm = min(chain_length(robot, frame[f], frame[h]) for f in FEET)
+        arm = {f: chain_length(robot, frame[f], frame[h]) for f in FEET}
         cands = [r for r in rungs if r.index >= GROUND_LEVEL + o.min_hand_gap]
-        dist = [max(float(np.linalg.norm(r.center + [0.0, y, 0.0] - sole[f])) for f in FEET) for r in cands]
-        if cands and min(dist) > arm:
-            near = cands[int(np.argmin(dist))].index
+        # per rung, the foot it is farthest beyond the reach of (a grasp needs both within reach)
+        worst = [
+            max((float(np.linalg.norm(r.center + [0.0, y, 0.0] - sole[f])) - arm[f], f) for f in FEET) for r in cands
+        ]
+        if cands and min(worst)[0] > 0.0:
+            k = worst.index(min(worst))
+            (excess, f), near = worst[k], cands[k].index
             text = (
-                f"no rung {h} may grasp first is within its reach from the soles "
-                f"(the nearest, rung {near}, is {min(dist):.2f} m away; the reach is {arm:.2f} m)"
+                f"no rung {h} may grasp first is within its reach from the soles (the nearest, rung {near}, "
+                f"is {excess + arm[f]:.2f} m from the {f.split('_')[0]} sole; the reach is {arm[f]:.2f} m)"
             )
-            out.append((Failure("reach", f"{h} rung {near}", min(dist)), text))
+            out.append((Failure("reach", f"{h} rung {near}", excess + arm[f]), text))
     return out
 
 
