@@ -12,7 +12,7 @@ Typical use::
     margin = Equilibrium(robot, stance).check(q).margin
 """
 
-from natmo.robot.balance import Equilibrium, EquilibriumResult
+from natmo.robot.balance import Equilibrium, EquilibriumResult, Limit
 from natmo.robot.config import RobotConfig
 from natmo.robot.configuration import Configuration
 from natmo.robot.contacts import Contact, FootContact, HandGrasp, Stance, make_contact
@@ -52,6 +52,7 @@ __all__ = [
     "torque_from_eta",
     "Equilibrium",
     "EquilibriumResult",
+    "Limit",
     "ProjectionResult",
     "project",
     "available_solvers",

@@ -19,8 +19,8 @@ Layers, each importing only those below it::
 
 from natmo.world.plan import ContactChange, Plan, PlanStep
 from natmo.world.prior import NominalPath, StepContext
-from natmo.world.terrain import Ladder, Rung, Terrain, load_terrain
-from natmo.world.types import GROUND, GROUND_LEVEL, ChangeKind, TerrainKind, surface_level, surface_name
+from natmo.world.terrain import Ladder, Rung, Terrain, load_terrain, stance_on, with_friction
+from natmo.world.types import GROUND, GROUND_LEVEL, ChangeKind, Failure, TerrainKind, surface_level, surface_name
 from natmo.world.validity import CollisionChecker, StepValidity, Swing
 
 __all__ = [
@@ -31,6 +31,7 @@ __all__ = [
     "surface_level",
     "CollisionChecker",
     "ContactChange",
+    "Failure",
     "Ladder",
     "NominalPath",
     "Plan",
@@ -41,5 +42,7 @@ __all__ = [
     "Swing",
     "Terrain",
     "load_terrain",
+    "stance_on",
     "surface_name",
+    "with_friction",
 ]
