@@ -9,15 +9,19 @@ limits as fractions of the bound). ``margin >= 0`` means in equilibrium; the mor
 farther from it. It is the LP ``max s`` (solved as a QP with a small regularization).
 
 **What binds** is read from the LP's multipliers, not from the smallest slack (at a max-min
-optimum many rows tie, and which one is smallest is floating-point noise). Every inequality row
-has the coefficient 1 on ``s``, so the multipliers' magnitudes sum to 1 at the optimum: each is
-that row's share of the margin, ``d margin / d (slack of that row)``. Summed per *group* they say
-how much relaxing that group would raise the margin (:attr:`EquilibriumResult.limits`):
+optimum many rows tie, and which one is smallest is floating-point noise). ``s`` enters every
+inequality row with a unit coefficient, so the multipliers' magnitudes sum to 1 at the optimum:
+each is that row's share of the margin, ``d margin / d (slack of that row)``. Summed per *group*
+they say how much relaxing that group alone would raise the margin
+(:attr:`EquilibriumResult.limits`):
 
-* ``friction`` / ``sole edge`` of a foot: a corner's pyramid rows come in pairs
-  ``mu' f_z -+ f_t >= ...``; the part of a pair's weight on one side only is the tangential
-  force the friction cannot carry (``friction``), the part on both sides alike is the corner's
-  normal force that would have to pull (the centre of pressure at the sole's edge: ``sole edge``);
+* ``friction`` of a foot: its corners' pyramid rows, which hold both its friction and its centre
+  of pressure (a corner that would have to pull binds both sides of its pyramid). The multipliers
+  cannot tell the two apart (measured: splitting each pyramid's weight into a one-sided part and
+  a both-sided part named 94 % "sole edge" on the slippery ladder's failing weight shifts, where a
+  1.5x larger sole gains nothing and friction 0.8 gains 0.07-0.15), so
+  :attr:`EquilibriumResult.cause` tests it physically (:meth:`Equilibrium.foot_gains`) and says
+  ``sole edge`` where a larger sole helps more than more friction;
 * ``grasp bound`` of a hand (its six axes);
 * ``torque limit`` of a joint.
 
