@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections import Counter
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -35,14 +36,15 @@ from natmo.planner.samplers import (
 from natmo.planner.step_planner import solve_step
 
 from natmo.errors import ConfigError, InfeasibleError, ProjectionError
-from natmo.robot.contacts import FootContact, Stance, make_contact
-from natmo.robot.coordinates import CoM, CoordinateSet, FramePosition
 from natmo.robot.configuration import base_rotation
+from natmo.robot.contacts import Stance, make_contact
+from natmo.robot.coordinates import CoM, CoordinateSet, FramePosition
 from natmo.robot.ik import Posture, project
 from natmo.robot.roles import joint_body_frame, role_joint, side_of
 from natmo.world.plan import ContactChange, Plan, PlanStats, PlanStep
 from natmo.world.prior import StepContext
-from natmo.world.types import GROUND, ChangeKind, TerrainKind, surface_name
+from natmo.world.terrain import with_friction
+from natmo.world.types import GROUND, GROUND_LEVEL, ChangeKind, Failure, TerrainKind, surface_name
 from natmo.world.validity import MAX_BASE_TILT_DEG, CollisionChecker, StepValidity, Swing
 
 if TYPE_CHECKING:
@@ -51,7 +53,17 @@ if TYPE_CHECKING:
     from natmo.robot.model import Robot
     from natmo.world.terrain import Terrain
 
-__all__ = ["Target", "StepContext", "PlannerOptions", "plan_sequence", "limb_travel", "base_box", "FEET", "HANDS"]
+__all__ = [
+    "Target",
+    "StepContext",
+    "PlannerOptions",
+    "plan_sequence",
+    "check_ladder",
+    "limb_travel",
+    "base_box",
+    "FEET",
+    "HANDS",
+]
 
 # Transition configurations keep their joints this far inside the limits [rad]: OMPL's
 # projections and geodesic motions near a configuration at a limit leave the bounds and fail.
@@ -129,6 +141,7 @@ class _Search:
     deadline: float
     steps: list[PlanStep] = field(default_factory=list)
     failures: list[str] = field(default_factory=list)
+    causes: list[Failure] = field(default_factory=list)  # one record per failure, beside its message
     attempts: int = 0
     records: list[dict] = field(default_factory=list)
 
@@ -172,13 +185,17 @@ def plan_sequence(
 
     Raises:
         ConfigError: Unknown sampler, non-positive time limit, or a terrain that is not a Terrain.
-        InfeasibleError: No contact sequence found; the message names the step and the reason.
+        InfeasibleError: A ladder that no sequence can climb (refused before the search: rungs
+            narrower than the limbs' spacing or beyond their reach; ``err.causes``), or no contact
+            sequence found; the message names the step and the reason, ``err.causes`` holds one
+            :class:`~natmo.world.types.Failure` per failed step or transition.
     """
     from natmo.robot.model import Robot
 
     seed = _check_arguments(terrain, sampler, time_limit, total_time, seed, options, library)
     robot = robot if isinstance(robot, Robot) else Robot.load("hrp2" if robot is None else robot)
     options = PlannerOptions() if options is None else options
+    check_ladder(robot, terrain, options)
     if nominal is None and sampler in ("primitive", "fixed"):
         nominal = _library_provider(robot, library)
     total = 50.0 * time_limit if total_time is None else float(total_time)
@@ -201,15 +218,95 @@ def plan_sequence(
     stats = _plan_stats(search, ok, time.perf_counter() - t0, time_limit)
     plan = Plan(robot.model_hash, terrain.to_dict(), list(search.steps), sampler, int(seed), stats, robot.config.name)
     if not ok:
-        why = search.failures[-1] if search.failures else "no candidate move"
-        err = InfeasibleError(
-            f"no contact sequence found on {terrain.kind} terrain with sampler {sampler!r} "
-            f"after {search.attempts} attempted steps; last failure: {why}"
-        )
-        err.plan = plan
-        err.failures = list(search.failures)
-        raise err
+        raise _no_sequence(search, plan)
     return plan
+
+
+def _no_sequence(search: _Search, plan: Plan) -> InfeasibleError:
+    """The search's failure: its most frequent cause and its last failure, with the partial plan
+    (``err.plan``), every failure's message (``err.failures``) and record (``err.causes``)."""
+    why = search.failures[-1] if search.failures else "no candidate move"
+    err = InfeasibleError(
+        f"no contact sequence found on {search.terrain.kind} terrain with sampler {search.sampler!r} "
+        f"after {search.attempts} attempted steps; {_most_often(search.causes)}last failure: {why}"
+    )
+    err.plan, err.failures, err.causes = plan, list(search.failures), tuple(search.causes)
+    return err
+
+
+def check_ladder(robot: Robot, terrain: Terrain, o: PlannerOptions | None = None) -> None:
+    """Refuse a ladder that no contact sequence of this planner can climb, before searching.
+
+    Necessary conditions only (a refused ladder is impossible, an accepted one may still fail):
+    every limb's contact point on its rung (``|hand_y|``, ``|foot_y|`` < half the rung's length),
+    and every contact the sequence must make within the length of the kinematic chain
+    (:func:`~natmo.robot.reach.chain_length`) from the contacts held meanwhile: the first grasps
+    from both soles at their start, the first foot on rung 0 from the other sole at its start,
+    and each later rung from the one below it.
+
+    Raises:
+        InfeasibleError: Naming each cause; ``err.causes`` holds them as
+            :class:`~natmo.world.types.Failure` records (``rung width``, ``reach``).
+    """
+    lad, o = terrain.ladder, PlannerOptions() if o is None else o
+    if lad is None:
+        return
+    causes, why = [], []
+    for limbs, y, option in (("hands grasp", o.hand_y, "hand_y"), ("feet stand", o.foot_y, "foot_y")):
+        if abs(y) >= lad.width / 2:
+            causes.append(Failure("rung width", limbs.split()[0], lad.width))
+            why.append(
+                f"the rungs are {lad.width:g} m long, and the {limbs} {abs(y):g} m off their centre "
+                f"(PlannerOptions.{option}): beyond the rung"
+            )
+    for failure, text in _reach_problems(robot, terrain, o):
+        causes.append(failure)
+        why.append(text)
+    if causes:
+        err = InfeasibleError(f"this ladder cannot be climbed: {'; '.join(why)}")
+        err.plan, err.failures, err.causes = None, why, tuple(causes)
+        raise err
+
+
+def _reach_problems(robot: Robot, terrain: Terrain, o: PlannerOptions) -> list[tuple[Failure, str]]:
+    """The contacts of a climb beyond reach (see :func:`check_ladder`), with their messages."""
+    from natmo.robot.reach import chain_length
+
+    rungs, q0 = terrain.ladder.rungs, robot.posture("half_sitting")
+    frame = {n: robot.contact_spec(n).frame for n in (*FEET, *HANDS)}
+    sole = {f: robot.frame_placement(q0, frame[f]).translation for f in FEET}
+    legs = chain_length(robot, frame["left_foot"], frame["right_foot"])
+    out = []
+
+    def foothold(rung, f: str) -> np.ndarray:
+        return rung.top_pose().translation + [0.0, o.foot_y if f == "left_foot" else -o.foot_y, 0.0]
+
+    d = min(float(np.linalg.norm(foothold(rungs[0], f) - sole[g])) for f, g in (FEET, FEET[::-1]))
+    if d > legs:
+        text = f"rung 0's foothold is {d:.2f} m from the other sole, and the legs reach {legs:.2f} m at most"
+        out.append((Failure("reach", "rung 0", d), text))
+    for lo, hi in zip(rungs[: terrain.climb_rungs - 1], rungs[1 : terrain.climb_rungs], strict=True):
+        d = float(np.linalg.norm(foothold(hi, "right_foot") - foothold(lo, "left_foot")))
+        if d > legs:
+            text = f"rung {hi.index}'s foothold is {d:.2f} m from rung {lo.index}'s (the legs reach {legs:.2f} m)"
+            out.append((Failure("reach", f"rung {hi.index}", d), text))
+    for h in HANDS:  # the first grasps: both feet still where they started
+        y = o.hand_y if h == "left_hand" else -o.hand_y
+        arm = {f: chain_length(robot, frame[f], frame[h]) for f in FEET}
+        cands = [r for r in rungs if r.index >= GROUND_LEVEL + o.min_hand_gap]
+        # per rung, the foot it is farthest beyond the reach of (a grasp needs both within reach)
+        worst = [
+            max((float(np.linalg.norm(r.center + [0.0, y, 0.0] - sole[f])) - arm[f], f) for f in FEET) for r in cands
+        ]
+        if cands and min(worst)[0] > 0.0:
+            k = worst.index(min(worst))
+            (excess, f), near = worst[k], cands[k].index
+            text = (
+                f"no rung {h} may grasp first is within its reach from the soles (the nearest, rung {near}, "
+                f"is {excess + arm[f]:.2f} m from the {f.split('_')[0]} sole; the reach is {arm[f]:.2f} m)"
+            )
+            out.append((Failure("reach", f"{h} rung {near}", excess + arm[f]), text))
+    return out
 
 
 def _check_arguments(terrain, sampler, time_limit, total_time, seed, options, library) -> int:
@@ -267,11 +364,8 @@ class _Held:
 
 
 def _contact(s: _Search, name: str, surface: str, *, pose=None, q=None):
-    """A contact on a terrain surface: a foot with that surface's friction."""
-    c = make_contact(s.robot, name, pose, q=q)
-    if isinstance(c, FootContact):
-        c = replace(c, friction=s.terrain.surface_friction(surface))
-    return c
+    """A contact on a terrain surface: a foot with that surface's friction (:func:`with_friction`)."""
+    return with_friction(make_contact(s.robot, name, pose, q=q), s.terrain, surface)
 
 
 def _stance(contacts: dict[str, _Held]) -> Stance:
@@ -369,6 +463,7 @@ def _dfs(s: _Search, contacts: dict[str, _Held], q: np.ndarray, depth: int) -> b
         return True
     if time.perf_counter() > s.deadline or len(s.steps) >= s.options.max_steps:
         s.failures.append("search time or step budget exhausted")
+        s.causes.append(Failure("budget", "", math.nan, len(s.steps)))
         return False
     for limb, target in _moves(s, contacts, q):
         n_before = len(s.steps)
@@ -483,7 +578,7 @@ def _transition_remove(s: _Search, contacts, q, limb: str, target: Target) -> np
                 continue
             if check.check(q_t).ok:
                 return q_t
-    s.failures.append(f"step {len(s.steps)}: no configuration balanced without {limb} ({_top(check)})")
+    s.failures.append(f"step {len(s.steps)}: no configuration balanced without {limb} ({_top(s, check)})")
     return None
 
 
@@ -533,14 +628,21 @@ def _transition_add(s: _Search, contacts, q, limb: str, new: _Held, moving) -> n
     for posture, seed_q, coords, tgt in regularized + plain:
         try:
             q_t = project(
-                robot, seed_q, both, coordinates=coords, targets=tgt, max_iter=150, limit_margin=LIMIT_MARGIN, posture=posture
+                robot,
+                seed_q,
+                both,
+                coordinates=coords,
+                targets=tgt,
+                max_iter=150,
+                limit_margin=LIMIT_MARGIN,
+                posture=posture,
             ).q
         except ProjectionError:
             continue
         if check.check(q_t).ok:
             return q_t
     s.failures.append(
-        f"step {len(s.steps)}: no transition configuration to put {limb} on {new.surface} ({_top(check)})"
+        f"step {len(s.steps)}: no transition configuration to put {limb} on {new.surface} ({_top(s, check)})"
     )
     return None
 
@@ -562,11 +664,28 @@ def _limits(robot: Robot, limb: str) -> tuple[np.ndarray, np.ndarray]:
     return robot.lower[g], robot.upper[g]
 
 
-def _top(check: StepValidity) -> str:
-    if not check.failures:
-        return "projection failed"
-    k = max(check.failures, key=check.failures.get)
-    return f"most often {k}"
+def _top(s: _Search, check: StepValidity) -> str:
+    """Why a step's or a transition's candidates failed: their most frequent failure
+    (:meth:`StepValidity.top`), recorded in ``s.causes`` with the step's index."""
+    top = check.top()
+    if top is None:
+        s.causes.append(Failure("projection", "", math.nan, len(s.steps)))
+        return "every projection failed"
+    failure, n = top
+    s.causes.append(replace(failure, step=len(s.steps)))
+    at = f" at {failure.where}" if failure.where else ""
+    return f"most often {failure.kind}{at}: {n} of {sum(check.failures.values())} failed checks"
+
+
+def _most_often(causes: list[Failure]) -> str:
+    """``"most often friction at left_foot (9 of 12 failures); "``: the kind most failures had."""
+    if not causes:
+        return ""
+    kinds = Counter(c.kind for c in causes)
+    kind = max(kinds, key=lambda k: (kinds[k], -list(kinds).index(k)))
+    names = sorted({n for c in causes if c.kind == kind for n in c.where.split(", ") if n})
+    at = f" at {', '.join(names)}" if names else ""
+    return f"most often {kind}{at} ({kinds[kind]} of {len(causes)} failures); "
 
 
 def _base_box(contacts: dict[str, _Held], extra: pin.SE3 | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -624,7 +743,12 @@ def _plan_step(
     record["nominal"] = origin
     s.records.append(record)
     if path is None:
-        s.failures.append(f"step {index} ({change.kind} {change.name} {change.target}): {outcome.reason}")
+        if validity.failures:
+            why = f"{outcome.reason} ({_top(s, validity)})"
+        else:
+            why = outcome.reason
+            s.causes.append(Failure("path", "", math.nan, index))
+        s.failures.append(f"step {index} ({change.kind} {change.name} {change.target}): {why}")
         return None
     stats = replace(
         outcome.stats,

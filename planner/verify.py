@@ -55,8 +55,8 @@ def verify_plan(plan: Plan, robot: Robot, *, tol: float = 1e-4, max_tilt_deg: fl
     tilt_limit = MAX_BASE_TILT_DEG[terrain.kind] if max_tilt_deg is None else max_tilt_deg
     surfaces = step_surfaces(plan)
     for i, step in enumerate(plan.steps):
-        stance = step.stance(robot, terrain)
         surf = surfaces[i]
+        stance = step.stance(robot, terrain, surf)
         swing = step_swing(robot, step)
         check = StepValidity(robot, collision, stance, surfaces=surf, swing=swing, max_tilt_deg=tilt_limit)
         for k, q in enumerate(step.path):
