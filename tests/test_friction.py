@@ -65,4 +65,4 @@ def test_a_plan_verified_on_a_slipperier_terrain_fails_its_equilibrium(robot):
         return [Equilibrium(robot, step.stance(robot, terrain)).check(step.path[-1]).margin for step in plan.steps]
 
     dry, wet = margins(_ladder(0.8)), margins(slippery)
-    assert min(wet) < min(dry) - 0.05 and all(w <= d + 1e-9 for w, d in zip(wet, dry, strict=True))
+    assert min(wet) < 0.5 * min(dry) and all(w <= d + 1e-9 for w, d in zip(wet, dry, strict=True))
