@@ -16,7 +16,7 @@ accumulating each step's displacement.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -133,6 +133,9 @@ def project(
     targets = _check_targets(coordinates, targets)
     best, stall = np.inf, 0
     metric = None if posture is None else posture.weights(robot.n_joints)
+    if posture is not None and posture.rotation is None:  # level, at the start's heading (a fixed target)
+        rot = base_rotation(q)
+        posture = replace(posture, rotation=pin.utils.rotate("z", float(np.arctan2(rot[1, 0], rot[0, 0]))))
     regularize = posture is not None
     for it in range(max_iter + 1):
         config = robot.work_configuration(q)
