@@ -164,6 +164,8 @@ class HumanoidEnv(gym.Env, EzPickle):
         _check_arguments(args)
         self._set_options(args)
         self._build_scene(posture)
+        if self.camera not in self.names.cameras:  # refused now, not at the first render()
+            raise ConfigError(f"camera: unknown camera {self.camera!r}; the scene has {list(self.names.cameras)}")
         self._init_runtime_state()
 
     def _set_options(self, a: dict) -> None:

@@ -15,7 +15,6 @@ natmo example-plan {stand,com-shift,step,reach-grasp,climb-rung} OUT [--seed S]
 from __future__ import annotations
 
 import argparse
-import json
 
 __all__ = ["register"]
 
@@ -30,6 +29,10 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     checks.existing_file("plan", args.plan)
     if args.seed is not None:
         checks.nonneg_int("--seed", args.seed)
+        if args.terrain is None:  # it only draws --terrain's rungs: alone it would be ignored
+            from natmo.errors import ConfigError
+
+            raise ConfigError(f"--seed: only with --terrain (it draws that terrain's rungs), got --seed {args.seed}")
     checks.nonneg_float("--settle", args.settle)
     checks.positive_float("--time-scale", args.time_scale)
     checks.positive_float("--mass-scale", args.mass_scale)
@@ -83,9 +86,9 @@ def _cmd_validate(args: argparse.Namespace) -> int:
         print_report=True,
     )
     if args.json:
-        from natmo.io import to_jsonable
+        from natmo.io import json_bytes
 
-        atomic_write_bytes(args.json, json.dumps(to_jsonable(report.to_dict()), indent=1).encode())
+        atomic_write_bytes(args.json, json_bytes(report.to_dict(), indent=1))
     return 0 if report.success else 1
 
 

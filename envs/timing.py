@@ -103,16 +103,22 @@ def timing_feasibility(
         settings: The controller's :class:`~natmo.envs.wbc.WBCSettings` (its CoP margin and grasp safety).
 
     Raises:
-        ConfigError: No factors, or a factor <= 0.
+        ConfigError: No factors, or a factor <= 0; a malformed plan (:func:`~natmo.world.plan.plan_problems`:
+            times not increasing, a step longer than ``MAX_STEP_SECONDS``...).
     """
     from natmo.envs.control import Trajectory
     from natmo.envs.wbc import WBCSettings
 
     from natmo.robot.dynamics import ContactDynamics
 
+    from natmo.world.plan import plan_problems
+
     factors = [float(f) for f in factors]
     if not factors or min(factors) <= 0:
         raise ConfigError(f"timing: factors must be numbers > 0, got {factors}")
+    problems = plan_problems(plan, robot)  # a step's length included: checked before sampling it
+    if problems:
+        raise ConfigError(f"timing: malformed plan: {problems[0]}")
     settings = settings if settings is not None else WBCSettings()
     terrain = plan.terrain_object()
     out = []

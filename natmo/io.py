@@ -26,7 +26,9 @@ __all__ = [
     "write_versioned_json",
     "read_versioned_json",
     "to_jsonable",
+    "json_bytes",
     "read_yaml",
+    "names_a_path",
     "dataclass_from_dict",
     "FileRecord",
 ]
@@ -62,6 +64,16 @@ def read_yaml(path: str | Path, *, what: str = "file") -> Any:
         raise ConfigError(f"{path}: not valid YAML: {' '.join(str(exc).split())}") from None
 
 
+def names_a_path(value: str | os.PathLike) -> bool:
+    """Whether a ``NAME|PATH`` argument (``--terrain``, ``--robot``, a suite) is a path: a ``Path``
+    object, or text with a suffix (``.yaml``) or a path separator (``./flat``). Anything else names
+    a shipped config, so a file or folder ``flat`` in the working directory never hides the shipped
+    ``flat`` (write ``./flat`` for it)."""
+    if not isinstance(value, str):
+        return True
+    return bool(Path(value).suffix) or os.sep in value or (os.altsep is not None and os.altsep in value)
+
+
 def _umask() -> int:
     """The process umask (read and restored: os.umask has no read-only form)."""
     mask = os.umask(0o022)
@@ -94,11 +106,16 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
 
 
 def to_jsonable(obj: Any) -> Any:
-    """numpy arrays and scalars -> lists and Python numbers, recursively."""
+    """numpy arrays and scalars -> lists and Python numbers, recursively; a non-finite float (NaN,
+    inf: not in strict JSON) -> ``None`` (``null``), which :func:`dataclass_from_dict` reads back as NaN."""
     if isinstance(obj, np.ndarray):
+        if obj.dtype.kind in "fc" and not np.all(np.isfinite(obj)):
+            return to_jsonable(obj.tolist())
         return obj.tolist()
     if isinstance(obj, np.generic):
-        return obj.item()
+        return to_jsonable(obj.item())
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
     if isinstance(obj, dict):
         return {str(k): to_jsonable(v) for k, v in obj.items()}
     if isinstance(obj, list | tuple):
@@ -108,8 +125,15 @@ def to_jsonable(obj: Any) -> Any:
 
 def write_versioned_json(path: str | Path, *, fmt: str, version: int, robot_hash: str | None, body: dict) -> Path:
     """Write ``body`` under a versioned header, atomically."""
-    doc = {"format": fmt, "version": version, "robot_hash": robot_hash, **to_jsonable(body)}
-    return atomic_write_bytes(path, json.dumps(doc, separators=(",", ":")).encode())
+    doc = {"format": fmt, "version": version, "robot_hash": robot_hash, **body}
+    return atomic_write_bytes(path, json_bytes(doc, separators=(",", ":")))
+
+
+def json_bytes(obj: Any, **kwargs: Any) -> bytes:
+    """``obj`` as strict JSON (UTF-8): :func:`to_jsonable` first (NaN -> null), then ``allow_nan=False``
+    so that no bare ``NaN`` (which strict parsers refuse) can be written. Every JSON file natmo
+    writes goes through here."""
+    return json.dumps(to_jsonable(obj), allow_nan=False, **kwargs).encode()
 
 
 def read_versioned_json(path: str | Path, *, fmt: str, version: int, robot_hash: str | None = None) -> dict:

@@ -40,7 +40,9 @@ def register(subparsers) -> None:
     p.add_argument("--time-limit", type=float, default=10.0, help="planning time per step [s] (default 10)")
     p.add_argument("--total-time", type=float, default=None, help="time for the whole search [s]")
     p.add_argument("--max-samples", type=int, default=3000, help="samples per step planning (default 3000)")
-    p.add_argument("--climb", type=int, default=None, help="ladder: override goal.climb_rungs")
+    p.add_argument(
+        "--climb", type=int, default=None, help="ladder only: override goal.climb_rungs (1 to the ladder's rungs)"
+    )
     p.add_argument("--out", default=None, help="where to write the Plan (default: plan-<terrain>-<seed>.json)")
     p.add_argument("--log", default=None, help="also write an OMPL benchmark log (.log) of the step runs here")
     p.set_defaults(func=_cmd_plan)
@@ -115,6 +117,7 @@ def _checked_terrain_and_out(args: argparse.Namespace):
     from natmo.planner import SAMPLERS, load_terrain
 
     from natmo import checks
+    from natmo.errors import ConfigError
     from natmo.world.terrain import terrain_from_dict
 
     seed = checks.nonneg_int("--seed", args.seed)
@@ -133,6 +136,9 @@ def _checked_terrain_and_out(args: argparse.Namespace):
         checks.writable_file("--log", args.log)
     terrain = load_terrain(args.terrain, seed=seed)
     if args.climb is not None:
+        if terrain.ladder is None:
+            raise ConfigError(f"--climb: only for a ladder terrain; {args.terrain!r} is {terrain.kind} ground")
+        checks.int_in("--climb", args.climb, 1, len(terrain.ladder.rungs))  # the ladder's rungs
         src = dict(terrain.source)
         src["goal"] = {**src.get("goal", {}), "climb_rungs": args.climb}
         terrain = terrain_from_dict({**terrain.to_dict(), "source": src})

@@ -160,9 +160,10 @@ def plan_sequence(
             None uses :func:`~natmo.planner.samplers.interpolated_nominal_path` (the step is
             counted in ``plan.stats.steps_without_primitive``). Default for ``"primitive"`` and
             ``"fixed"``: :func:`natmo.primitives.provider.library_provider` of ``library``.
-        library: A :class:`~natmo.primitives.library.PrimitiveLibrary` or its folder (default: the
-            shipped primitives in the cache, ``$NATMO_CACHE/primitives/<robot hash>``, built
-            there when missing or out of date).
+        library: A :class:`~natmo.primitives.library.PrimitiveLibrary` or its folder, loaded as it
+            is (a truncated or stale file is a ``LibraryError``); default: the shipped primitives
+            in the cache, ``$NATMO_CACHE/primitives/<robot hash>``, built there when missing or
+            out of date.
         options: :class:`PlannerOptions`.
         progress: Called as ``progress(index, step)`` after each planned step.
 
@@ -171,6 +172,7 @@ def plan_sequence(
 
     Raises:
         ConfigError: Unknown sampler, non-positive time limit, or a terrain that is not a Terrain.
+        LibraryError: An explicit library folder with a refused (truncated, stale) or no primitive file.
         InfeasibleError: No contact sequence found; the message names the step and the reason.
     """
     from natmo.robot.model import Robot
@@ -233,11 +235,11 @@ def _check_arguments(terrain, sampler, time_limit, total_time, seed, options, li
 
 def _library_provider(robot: Robot, library) -> Callable[[StepContext], NominalPath | None]:
     """The library prior: ``library`` (a PrimitiveLibrary, its folder, or None: the cached shipped one)."""
-    from natmo.primitives.library import PrimitiveLibrary, shipped_library
+    from natmo.primitives.library import PrimitiveLibrary, library_for
     from natmo.primitives.provider import library_provider
 
-    if not isinstance(library, PrimitiveLibrary):
-        library = shipped_library(robot, folder=library)[0]
+    if not isinstance(library, PrimitiveLibrary):  # an explicit folder is loaded, never rebuilt
+        library = library_for(robot, library)[0]
     return library_provider(library, robot=robot)
 
 

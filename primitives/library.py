@@ -65,6 +65,7 @@ __all__ = [
     "build_primitive",
     "default_library_dir",
     "shipped_library",
+    "library_for",
 ]
 
 PRIMITIVE_FORMAT = "natmo-primitive"
@@ -591,6 +592,34 @@ def shipped_library(robot: Robot, *, folder: str | Path | None = None, progress=
     specs = [load_spec(p, robot=robot) for p in builtin_specs()]
     statuses = lib.build(specs, progress=progress)
     return lib.load(), statuses
+
+
+def library_for(robot: Robot, folder: str | Path | None = None, *, progress=None):
+    """The library a command plans with: the cache's shipped primitives, built there when missing or
+    stale (``folder`` None), or an explicit folder as it is -- never rebuilt in place.
+
+    Args:
+        robot: The robot.
+        folder: An explicit library folder (``--library DIR``), or None for the cache.
+        progress: Called with ``(name, status)`` after each primitive.
+
+    Returns:
+        ``(library, statuses)`` as :func:`shipped_library`'s (an explicit folder's are ``"loaded"``).
+
+    Raises:
+        LibraryError: An explicit folder that is missing, holds no primitive file, or one that is
+            refused (truncated, corrupt, made for another robot model).
+    """
+    if folder is None:
+        return shipped_library(robot, progress=progress)
+    lib = PrimitiveLibrary(folder, robot).load()
+    if not lib.names():
+        raise LibraryError(f"{lib.folder}: no primitive file in this library folder (natmo primitives build --out DIR)")
+    statuses = {name: "loaded" for name in lib.names()}
+    if progress is not None:
+        for name, status in statuses.items():
+            progress(name, status)
+    return lib, statuses
 
 
 register_builder("walking", _build_walking)

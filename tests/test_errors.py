@@ -338,3 +338,211 @@ def test_plan_sequence_refuses_a_zero_sample_budget():
 
     with pytest.raises(ConfigError, match="max_samples"):
         plan_sequence(load_terrain("flat"), sampler="uniform", options=PlannerOptions(max_samples=0))
+
+
+# -- issue 19: failures that name their cause ------------------------------------------------------
+
+
+@pytest.fixture()
+def no_rebuild(monkeypatch):
+    """A primitive build fails the test: an explicit library is never rebuilt in place."""
+    import natmo.primitives.library as library
+
+    def rebuilt(*args, **kwargs):
+        raise AssertionError("an explicit --library was rebuilt")
+
+    monkeypatch.setattr(library, "build_primitive", rebuilt)
+
+
+@pytest.mark.parametrize("damage", ["truncated", "stale"])
+def test_plan_refuses_a_bad_explicit_library(capsys, tmp_path, robot, no_rebuild, damage):
+    from natmo.planner import load_terrain, plan_sequence
+
+    from natmo.io import write_versioned_json
+    from natmo.primitives.library import PRIMITIVE_FORMAT, PRIMITIVE_VERSION
+
+    lib = tmp_path / "lib"
+    path = lib / "walk_step_left.json"
+    write_versioned_json(path, fmt=PRIMITIVE_FORMAT, version=PRIMITIVE_VERSION, robot_hash=robot.model_hash, body={})
+    if damage == "truncated":
+        path.write_bytes(path.read_bytes()[:-7])
+        needle = "corrupt or truncated"
+    else:
+        doc = json.loads(path.read_text())
+        doc["robot_hash"] = "0123456789abcdef"  # the model hash edited: made for another robot
+        path.write_text(json.dumps(doc))
+        needle = "made for robot model '0123456789abcdef'"
+    before = path.read_bytes()
+    out = tmp_path / "p.json"
+    rc, err = _run(capsys, "plan", "--terrain", "flat", "--library", str(lib), "--out", str(out))
+    assert rc == 2 and err.count("\n") == 1 and str(path) in err and needle in err and "unexpected" not in err
+    assert path.read_bytes() == before and not out.exists()  # refused, not rebuilt in place
+    with pytest.raises(LibraryError, match=needle):
+        plan_sequence(load_terrain("flat"), robot=robot, library=lib)
+    (lib / "walk_step_left.json").unlink()
+    with pytest.raises(LibraryError, match="no primitive file"):  # an empty folder is no library either
+        plan_sequence(load_terrain("flat"), robot=robot, library=lib)
+
+
+@pytest.mark.parametrize(
+    "argv, needle",
+    [
+        (["plan", "--terrain", "flat", "--climb", "99"], "--climb: only for a ladder terrain; 'flat' is flat ground"),
+        (["plan", "--terrain", "flat", "--climb", "1"], "--climb: only for a ladder terrain"),
+        (["plan", "--terrain", "ladder", "--climb", "7"], "--climb: must be an integer in [1, 6], got 7"),
+    ],
+)
+def test_plan_climb_only_on_a_ladder_and_within_its_rungs(capsys, tmp_path, monkeypatch, no_planning, argv, needle):
+    monkeypatch.chdir(tmp_path)
+    rc, err = _run(capsys, *argv)
+    assert rc == 2 and needle in err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_validate_seed_needs_a_terrain(capsys, plan_file, monkeypatch):
+    import natmo.envs.validation
+
+    def no_validation(*args, **kwargs):
+        raise AssertionError("validation started although an argument was bad")
+
+    monkeypatch.setattr(natmo.envs.validation, "validate", no_validation)
+    rc, err = _run(capsys, "validate", str(plan_file), "--seed", "3")
+    assert rc == 2 and "--seed: only with --terrain" in err and "got --seed 3" in err
+
+
+def test_env_refuses_an_unknown_camera_at_construction():
+    import gymnasium
+
+    import natmo.envs  # noqa: F401  (registers the environments)
+
+    with pytest.raises(ConfigError, match=r"camera: unknown camera 'nosuchcam'; the scene has \['side', 'oblique'"):
+        gymnasium.make("natmo/LadderClimb-v0", camera="nosuchcam")  # no render() needed to find out
+    env = gymnasium.make("natmo/LadderClimb-v0", camera="track")
+    assert env.unwrapped.camera == "track"
+    env.close()
+
+
+def test_plan_step_too_long_refused_before_allocating(capsys, plan_file, robot):
+    from natmo.envs.timing import retime
+    from natmo.envs.validation import validate
+
+    from natmo.world.plan import MAX_STEP_SECONDS, Plan
+
+    plan = Plan.load(plan_file, robot=robot)
+    plan.steps[0].times = plan.steps[0].times.copy()
+    plan.steps[0].times[-1] = 1e9
+    with pytest.raises(ConfigError, match=r"step 0: lasts 1e\+09 s"):
+        validate(plan, robot=robot, print_report=False)
+    with pytest.raises(ConfigError, match=r"step 0: lasts 1e\+09 s"):
+        retime(plan, robot)
+
+    def stretch(d):
+        d["steps"][0]["times"][-1] = 1e9
+
+    _edit(plan_file, stretch)
+    with pytest.raises(LibraryError, match=rf"step 0: lasts 1e\+09 s .*at most {MAX_STEP_SECONDS:g} s"):
+        Plan.load(plan_file, robot=robot)
+    for argv in (["validate", str(plan_file)], ["retime", str(plan_file)]):
+        rc, err = _run(capsys, *argv)
+        assert rc == 2 and "step 0: lasts 1e+09 s" in err and "MemoryError" not in err
+
+
+def test_ladder_rungs_bounded_in_the_schema(capsys, tmp_path, no_planning):
+    import yaml
+
+    from natmo.planner import load_terrain
+    from natmo.world.terrain import MAX_RUNGS, builtin_terrain
+
+    raw = yaml.safe_load(builtin_terrain("ladder").read_text())
+    raw["ladder"]["rungs"] = 100000
+    path = tmp_path / "tall.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    needle = f"tall.yaml: ladder.rungs: must be an integer in [1, {MAX_RUNGS}], got 100000"
+    with pytest.raises(ConfigError) as info:
+        load_terrain(path)
+    assert needle in str(info.value)
+    rc, err = _run(capsys, "plan", "--terrain", str(path))
+    assert rc == 2 and needle in err
+    raw["ladder"]["rungs"] = MAX_RUNGS
+    path.write_text(yaml.safe_dump(raw))
+    assert len(load_terrain(path, seed=0).ladder.rungs) == MAX_RUNGS  # the bound itself is a ladder
+
+
+def test_robot_yaml_frame_typo_names_file_and_key(tmp_path):
+    import yaml
+
+    from natmo.robot import Robot
+    from natmo.robot.config import resolve_robot_config
+
+    shipped = resolve_robot_config("hrp2")
+    raw = yaml.safe_load(shipped.read_text())
+    raw["model"] = str(shipped.parent / raw["model"])
+    raw["contacts"]["left_foot"]["frame"] = "l_sloe"
+    path = tmp_path / "typo.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    with pytest.raises(ConfigError, match=rf"^{path}: contacts\.left_foot\.frame: no such site .*'l_sole'.*got 'l_sloe'$"):
+        Robot.load(path)
+    raw["contacts"]["left_foot"]["frame"] = "l_sole"
+    raw["contacts"]["left_foot"]["corners"][2] = "l_sole_cornr"
+    path.write_text(yaml.safe_dump(raw))
+    with pytest.raises(ConfigError, match=rf"^{path}: contacts\.left_foot\.corners\[2\]: .*got 'l_sole_cornr'$"):
+        Robot.load(path)
+
+
+def test_shipped_names_not_hidden_by_the_working_directory(tmp_path, monkeypatch):
+    from natmo.bench.suite import load_suite
+    from natmo.world.terrain import builtin_terrain, load_terrain
+
+    from natmo.robot.config import resolve_robot_config
+
+    monkeypatch.chdir(tmp_path)
+    for name in ("flat", "ladder", "hrp2", "tiny"):
+        (tmp_path / name).mkdir()
+    (tmp_path / "ladder" / "x").write_text("a folder, not a terrain")
+    assert load_terrain("flat").fingerprint == load_terrain(builtin_terrain("flat")).fingerprint
+    assert load_terrain("ladder", seed=3).fingerprint == load_terrain(builtin_terrain("ladder"), seed=3).fingerprint
+    assert resolve_robot_config("hrp2").parent.name == "robot"
+    assert load_suite("tiny").path.parent.name == "bench"
+    with pytest.raises(ConfigError, match=r"flat: terrain config file not found"):  # clearly a path: a path
+        load_terrain("./flat")
+    (tmp_path / "mine").write_text("format: 1\ntype: flat\ngoal:\n  distance: 1.0\n")
+    with pytest.raises(ConfigError, match=r"unknown terrain 'mine'.*for the file 'mine' here, write ./mine"):
+        load_terrain("mine")
+    assert load_terrain("./mine").kind == "flat"
+
+
+def test_json_files_are_strict_json(plan_file, robot):
+    from natmo.io import json_bytes
+
+    from natmo.world.plan import Plan
+
+    def no_bare_constants(name):
+        raise AssertionError(f"bare {name} in a JSON file")
+
+    plan = Plan.load(plan_file, robot=robot)
+    assert any(math.isnan(s.stats.sampler_spread) for s in plan.steps)  # the case of the issue
+    path = plan.save(plan_file)
+    json.loads(path.read_text(), parse_constant=no_bare_constants)  # a strict parser accepts it
+    again = Plan.load(path, robot=robot)
+    assert [math.isnan(s.stats.sampler_spread) for s in again.steps] == [
+        math.isnan(s.stats.sampler_spread) for s in plan.steps
+    ]
+    assert json_bytes({"a": math.nan, "b": np.array([1.0, math.inf]), "c": np.float64("nan")}) == (
+        b'{"a": null, "b": [1.0, null], "c": null}'
+    )
+
+
+def test_ladder_reach_names_the_bad_entry_of_its_own_action():
+    import gymnasium
+
+    import natmo.rl  # noqa: F401  (registers natmo/LadderReach-v0)
+    from natmo.errors import ConfigurationError
+
+    env = gymnasium.make("natmo/LadderReach-v0")
+    env.reset(seed=0)
+    action = np.zeros(env.action_space.shape, dtype=np.float32)
+    assert action.shape == (9,)
+    action[8] = np.nan
+    with pytest.raises(ConfigurationError, match=r"non-finite entries at indices \[8\]"):
+        env.step(action)
+    env.close()

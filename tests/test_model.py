@@ -178,7 +178,7 @@ def test_bad_robot_descriptions_name_the_culprit(tmp_path):
     with pytest.raises(ConfigError, match=rf"robot.yaml: colour: unknown key; {allowed}, got 'red'$"):
         Robot.load(_write_config(tmp_path, colour="red"))
     bad_contact = {"left_foot": {"type": "foot", "frame": "l_soel", "corners": ["a", "b", "c"], "friction": 0.5}}
-    with pytest.raises(FrameError, match="unknown frame 'l_soel'"):
+    with pytest.raises(ConfigError, match=r"robot.yaml: contacts.left_foot.frame: no such site .*got 'l_soel'$"):
         Robot.load(_write_config(tmp_path, contacts=bad_contact, postures={}))
     with pytest.raises(ConfigError, match=r"robot.yaml: contacts.left_foot.friction: must be a number > 0, got -0.5$"):
         Robot.load(_write_config(tmp_path, contacts={"left_foot": dict(bad_contact["left_foot"], friction=-0.5)}))

@@ -31,8 +31,8 @@ def test_uneven_ladder_is_reproducible_from_its_seed():
     ("change", "message"),
     [
         ({"spacing": -0.2}, r"^terrain: ladder.spacing: must be a number > 0, got -0.2$"),
-        ({"rungs": 0}, r"^terrain: ladder.rungs: must be an integer >= 1, got 0$"),
-        ({"rungs": 2.5}, r"^terrain: ladder.rungs: must be an integer >= 1, got 2.5$"),
+        ({"rungs": 0}, r"^terrain: ladder.rungs: must be an integer in \[1, 100\], got 0$"),
+        ({"rungs": 2.5}, r"^terrain: ladder.rungs: must be an integer in \[1, 100\], got 2.5$"),
         ({"uneven": 0.2}, r"^terrain: ladder.uneven: must be in \[0, spacing/2 = 0.15\), got 0.2$"),
         ({"inclination_deg": 120}, r"^terrain: ladder.inclination_deg: must be a number in \[30, 90\], got 120$"),
         ({"colour": "red"}, r"^terrain: ladder.colour: unknown key; allowed keys of ladder: \[.*'width'\], got 'red'$"),

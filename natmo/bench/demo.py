@@ -20,7 +20,6 @@ and prints where the report is, with progress output throughout.
 
 from __future__ import annotations
 
-import json
 import os
 import time
 from pathlib import Path
@@ -28,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from natmo.io import atomic_write_bytes, to_jsonable
+from natmo.io import atomic_write_bytes, json_bytes
 
 __all__ = ["run_demo"]
 
@@ -38,14 +37,15 @@ def _say(msg: str) -> None:
 
 
 def build_library(robot, *, folder: Path | None = None, progress: bool = True):
-    """The shipped primitive library, built where missing or stale; returns (library, statuses)."""
-    from natmo.primitives.library import shipped_library
+    """The shipped primitive library in the cache, built where missing or stale, or an explicit
+    ``folder`` as it is (refused, not rebuilt, when stale); returns (library, statuses)."""
+    from natmo.primitives.library import library_for
 
     def report(name: str, status: str) -> None:
         if progress:
             _say(f"    {name}: {status}")
 
-    return shipped_library(robot, folder=folder, progress=report)
+    return library_for(robot, folder, progress=report)
 
 
 #: The demo's runs as benchmark suites (:func:`natmo.bench.suite.suite_from_dict`), one per terrain:
@@ -250,9 +250,7 @@ def _write_report(out: Path, runs, *, seed: int, total: float, library, statuses
     atomic_write_bytes(out / "summary.md", ("\n".join(lines) + "\n").encode())
     atomic_write_bytes(
         out / "summary.json",
-        json.dumps(
-            {"format": "natmo-demo", "version": 1, "seed": seed, "total_s": total, "runs": to_jsonable(runs)}, indent=1
-        ).encode(),
+        json_bytes({"format": "natmo-demo", "version": 1, "seed": seed, "total_s": total, "runs": runs}, indent=1),
     )
     _plot(out, runs)
 

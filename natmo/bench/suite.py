@@ -84,12 +84,9 @@ class Suite:
 
     def terrain_config(self, seed: int) -> dict[str, Any]:
         """The terrain mapping of one seed: the base config with the family's values drawn from the seed."""
-        from natmo.world.terrain import builtin_terrain
+        from natmo.world.terrain import terrain_file
 
-        base = Path(self.terrain)
-        if not base.is_file():
-            base = builtin_terrain(self.terrain)
-        cfg = read_yaml(base, what="terrain config file")
+        cfg = read_yaml(terrain_file(self.terrain), what="terrain config file")
         rng = np.random.default_rng([0x5EED, seed])
         section = "ladder" if cfg.get("type") == "ladder" else "goal"
         for key, (lo, hi) in sorted(self.family.items()):
@@ -129,11 +126,13 @@ def load_suite(name_or_path: str | Path) -> Suite:
     Raises:
         ConfigError: Unknown suite; malformed file; unknown sampler, metric or family key.
     """
+    from natmo.io import names_a_path
+
     p = Path(name_or_path)
-    if not p.is_file():
+    if not names_a_path(name_or_path):  # a bare name is a shipped suite, whatever the folder holds
         shipped = builtin_suites()
         if str(name_or_path) not in shipped:
-            raise ConfigError(f"unknown suite {str(name_or_path)!r}: not a file, and not one of {sorted(shipped)}")
+            raise ConfigError(f"unknown suite {str(name_or_path)!r}: not one of the shipped suites {sorted(shipped)}")
         p = shipped[str(name_or_path)]
     return suite_from_dict(read_yaml(p, what="suite file"), path=p)
 

@@ -129,6 +129,9 @@ class JointSubsetAction(gymnasium.ActionWrapper):
         a = np.asarray(action, dtype=np.float64)
         if a.shape != self.action_space.shape:
             raise ConfigurationError(f"action: expected shape {self.action_space.shape}, got {a.shape}")
+        if not np.all(np.isfinite(a)):  # named in this action's indices, not the full action's
+            bad = np.flatnonzero(~np.isfinite(a)).tolist()
+            raise ConfigurationError(f"action: non-finite entries at indices {bad}; nothing was applied")
         full = np.zeros(self.full_size)
         full[self.index] = a
         return full

@@ -164,13 +164,16 @@ def builtin_config_dir() -> Path:
 
 
 def resolve_robot_config(name_or_path: str | Path) -> Path:
-    """A robot name (``"hrp2"``) or a path to a YAML file -> the YAML file's path.
+    """A robot name (``"hrp2"``) or a path to a YAML file -> the YAML file's path (a path is a
+    ``Path`` or text with a suffix or a separator, :func:`natmo.io.names_a_path`).
 
     Raises:
         ConfigError: Neither a file nor a shipped robot of that name.
     """
+    from natmo.io import names_a_path
+
     p = Path(name_or_path)
-    if p.suffix in (".yaml", ".yml") or p.exists():
+    if names_a_path(name_or_path):  # a suffix or a separator: a path; a bare name: a shipped robot
         if not p.is_file():
             raise ConfigError(f"{p}: robot config file not found")
         return p
@@ -178,7 +181,8 @@ def resolve_robot_config(name_or_path: str | Path) -> Path:
     if shipped.is_file():
         return shipped
     names = sorted(f.stem for f in builtin_config_dir().glob("*.yaml"))
-    raise ConfigError(f"unknown robot {str(name_or_path)!r}: not a file, and not one of the shipped robots {names}")
+    here = f"; for the file {str(p)!r} here, write ./{p}" if p.is_file() else ""
+    raise ConfigError(f"unknown robot {str(name_or_path)!r}: not one of the shipped robots {names}{here}")
 
 
 def _triple(value: float | list[float]) -> tuple[float, float, float]:

@@ -110,11 +110,23 @@ class Robot:
         self._check_groups()
         self.velocity_limit = self._velocity_limits()
         self.model_hash = self._hash()
-        for spec in config.contacts.values():  # fail at load time on unknown frames
-            self.frame_id(spec.frame)
+        self._check_contact_frames()
+
+    def _check_contact_frames(self) -> None:
+        """Fail at load time on a contact frame or corner the model lacks, naming the YAML file and key."""
+        from natmo.schema import fail
+
+        where = str(self.config.path)
+        for name, spec in self.config.contacts.items():
+            keys = [(f"contacts.{name}.frame", spec.frame)]
             if isinstance(spec, FootSpec):
-                for c in spec.corners:
-                    self.frame_id(c)
+                keys += [(f"contacts.{name}.corners[{i}]", c) for i, c in enumerate(spec.corners)]
+            for key, frame in keys:
+                if not self.model.existFrame(frame):
+                    sites = sorted(f.name for f in self.model.frames if f.type == pin.FrameType.OP_FRAME)
+                    model = self.config.model_path.name
+                    fail(where, key, f"no such site or body in {model}; its sites are {sites}", frame)
+                self.frame_id(frame)
 
     # ------------------------------------------------------------------ loading
     @classmethod

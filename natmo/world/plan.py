@@ -43,11 +43,15 @@ __all__ = [
     "PlanStats",
     "PLAN_FORMAT",
     "PLAN_VERSION",
+    "MAX_STEP_SECONDS",
     "plan_problems",
 ]
 
 PLAN_FORMAT = "natmo-plan"
 PLAN_VERSION = 1
+#: The longest a step may last [s]: the planner's steps take seconds; a longer one is a corrupt or
+#: hand-edited file, refused before the validator or the retimer allocates samples for it.
+MAX_STEP_SECONDS = 600.0
 
 
 @dataclass(frozen=True)
@@ -359,6 +363,9 @@ def plan_problems(plan: Plan, robot: Robot | None = None) -> list[str]:
             problems.append(f"{where}: times has non-finite values")
         elif np.any(np.diff(times) <= 0) or (len(times) and times[0] < 0):
             problems.append(f"{where}: times must start at >= 0 and be strictly increasing")
+        elif len(times) and times[-1] > MAX_STEP_SECONDS:  # refused before a validator allocates for it
+            longest = f"a step may last at most {MAX_STEP_SECONDS:g} s"
+            problems.append(f"{where}: lasts {times[-1]:g} s (its last time); {longest}")
         change = step.change
         if change.kind == ChangeKind.ADD and change.pose is None:
             problems.append(f"{where}: an 'add' change needs a pose")

@@ -23,7 +23,7 @@ import numpy as np
 import pinocchio as pin
 
 from natmo.errors import ConfigError
-from natmo.io import read_yaml
+from natmo.io import names_a_path, read_yaml
 from natmo.schema import OPTIONAL, REQUIRED, Const, Num, Section, Tagged, fail, validate
 from natmo.world.types import GROUND_LEVEL, TerrainKind, surface_level
 
@@ -31,6 +31,9 @@ __all__ = ["Rung", "Ladder", "Terrain", "load_terrain", "builtin_terrain", "terr
 
 FORMAT_VERSION = 1
 
+#: The most rungs a ladder may have (a 30 m ladder at 0.3 m spacing): more would only make the
+#: collision checker and the scene slow before any planning budget applies.
+MAX_RUNGS = 100
 _GROUND = Section({"friction": Num(gt=0, default=0.8)})
 _GOAL = {"tolerance": Num(gt=0, default=0.1), "climb_rungs": Num(integer=True, ge=1, default=OPTIONAL)}
 #: A terrain YAML file (``configs/terrain/*.yaml``): flat ground, or ground and a ladder.
@@ -51,7 +54,7 @@ TERRAIN_SCHEMA = Tagged(
                 "goal": Section({"distance": Num(gt=0, default=OPTIONAL), **_GOAL}),
                 "ladder": Section(
                     {
-                        "rungs": Num(integer=True, ge=1),
+                        "rungs": Num(integer=True, ge=1, le=MAX_RUNGS),
                         "spacing": Num(gt=0),
                         "first_height": Num(gt=0),
                         "inclination_deg": Num(ge=30, le=90),
@@ -197,15 +200,23 @@ def builtin_terrain(name: str) -> Path:
     path = builtin_config_dir().parent / "terrain" / f"{name}.yaml"
     if not path.is_file():
         names = sorted(p.stem for p in path.parent.glob("*.yaml"))
-        raise ConfigError(f"unknown terrain {name!r}; shipped terrains are {names}")
+        here = f"; for the file {name!r} here, write ./{name}" if Path(name).is_file() else ""
+        raise ConfigError(f"unknown terrain {name!r}; shipped terrains are {names}{here}")
     return path
+
+
+def terrain_file(config: str | Path) -> Path:
+    """A terrain argument -> its YAML file: a path (a ``Path``, or text with a suffix or a separator,
+    :func:`natmo.io.names_a_path`) as it is, any other text the shipped terrain of that name."""
+    return Path(config) if names_a_path(config) else builtin_terrain(str(config))
 
 
 def load_terrain(config: str | Path | dict, *, seed: int | None = None, offsets=None) -> Terrain:
     """Build a terrain from a YAML file, a shipped terrain name or a mapping.
 
     Args:
-        config: Path to a YAML file, the name of a shipped terrain, or an already parsed mapping.
+        config: Path to a YAML file, the name of a shipped terrain, or an already parsed mapping
+            (text without a suffix or a path separator is a shipped name: :func:`terrain_file`).
         seed: Seed for the ladder's uneven rung offsets (ignored for flat ground).
         offsets: Explicit per-rung offsets [m] instead of drawing them (a ladder's ``rungs`` values).
 
@@ -215,9 +226,7 @@ def load_terrain(config: str | Path | dict, *, seed: int | None = None, offsets=
     if isinstance(config, dict):
         raw, where = config, "terrain"
     else:
-        p = Path(config)
-        if not p.suffix and not p.exists():
-            p = builtin_terrain(str(config))
+        p = terrain_file(config)
         raw = read_yaml(p, what="terrain config file")
         where = str(p)
     doc = validate(TERRAIN_SCHEMA, raw, where)
