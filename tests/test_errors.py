@@ -546,3 +546,107 @@ def test_ladder_reach_names_the_bad_entry_of_its_own_action():
     with pytest.raises(ConfigurationError, match=r"non-finite entries at indices \[8\]"):
         env.step(action)
     env.close()
+
+
+def _bench_folder(tmp_path, *, prior_ok: int, uniform_ok: int, n: int = 6):
+    """A bench results folder (results.csv as `natmo bench` writes it) with these successes per sampler."""
+    from natmo.bench.runner import COLUMNS
+
+    import csv
+
+    folder = tmp_path / "bench"
+    folder.mkdir()
+    with open(folder / "results.csv", "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=COLUMNS)
+        writer.writeheader()
+        for sampler, good in (("primitive", prior_ok), ("uniform", uniform_ok)):
+            for seed in range(n):
+                ok = seed < good
+                writer.writerow(
+                    {c: "" for c in COLUMNS}
+                    | {"suite": "ladder", "seed": seed, "sampler": sampler, "success": ok}
+                    | ({"samples": 100 + seed, "joint_travel_arms": 3.0, "joint_travel_legs": 5.0} if ok else {})
+                    | ({} if ok else {"error": "no contact sequence found"})
+                )
+    return folder
+
+
+def test_report_creates_no_folder_when_refused(capsys, tmp_path):
+    from natmo.bench.report import build_report
+
+    out = tmp_path / "report"
+    rc, err = _run(capsys, "report", "--out", str(out), "--bench", str(tmp_path))
+    assert rc == 2 and "not a natmo bench folder" in err
+    assert not out.exists()
+    with pytest.raises(ConfigError, match="unknown report section"):
+        build_report(out, only=["poetry"])
+    with pytest.raises(ConfigError, match="unknown robot"):
+        build_report(out, robot="hrp3", only=["arm"])
+    assert not out.exists()
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(ConfigError, match="exists and is not a folder"):
+        build_report(tmp_path / "file", only=["arm"])  # checked before the sections are computed
+
+
+def _assert_tables_well_formed(text: str, where: str) -> int:
+    from natmo.bench.markdown import tables
+
+    found = tables(text)
+    for rows in found:
+        widths = [len(r) for r in rows]
+        assert set(widths) == {widths[0]}, f"{where}: a table with rows of {widths} cells: {rows[0]}"
+        assert set(rows[1]) == {"---"}, f"{where}: no delimiter row under {rows[0]}"
+    return len(found)
+
+
+def test_markdown_tables_have_as_many_cells_as_their_header(tmp_path, robot):
+    from natmo.bench.demo import _write_report
+    from natmo.bench.markdown import split_row
+    from natmo.bench.report import build_report
+    from natmo.bench.runner import COLUMNS, summarize
+    from natmo.bench.suite import load_suite
+
+    from natmo.primitives.library import PrimitiveLibrary
+
+    row = {c: None for c in COLUMNS} | {"suite": "ladder", "seed": 3, "sampler": "primitive", "success": True}
+    row |= {"time_s": 2.5, "samples": 26, "steps": 18, "joint_travel_arms": 5.9, "joint_travel_legs": 9.1}
+    row |= {"joint_travel_torso": 0.4, "torque_integral": 3.2e5, "ang_mom_peak": 1.98, "validated": True}
+    failed = {c: None for c in COLUMNS} | {"suite": "flat", "seed": 3, "sampler": "uniform", "success": False}
+    failed["error"] = "InfeasibleError: a | in a message"
+    demo = tmp_path / "demo"
+    demo.mkdir()
+    _write_report(demo, [row, failed], seed=3, total=10.0, library=PrimitiveLibrary(tmp_path, robot), statuses={})
+    summary = (demo / "summary.md").read_text()
+    assert _assert_tables_well_formed(summary, "demo summary.md") == 1
+    assert "peak \\|L\\|" in summary and "peak |L|" in split_row(summary.splitlines()[4])
+
+    bench = summarize(load_suite("tiny"), [dict(row, sampler="primitive"), dict(failed, sampler="uniform")])
+    assert _assert_tables_well_formed(bench, "bench summary.md") == 1
+
+    folder = _bench_folder(tmp_path, prior_ok=6, uniform_ok=0)
+    out = build_report(tmp_path / "report", bench=folder, only=["arm", "table1", "walking", "planner"])
+    text = (out / "report.md").read_text()
+    assert _assert_tables_well_formed(text, "report.md") >= 4  # verdicts, Table I, walking, planner
+    assert "| \\|L\\| peak |" in text
+    page = (out / "report.html").read_text()
+    assert "<td>|L| peak</td>" in page  # the HTML reads the escaped cell back as one cell
+
+
+@pytest.mark.parametrize(
+    "prior_ok, uniform_ok, verdict, says",
+    [
+        (6, 0, "reproduced", ["the prior solved 6 of 6, uniform sampling 0 of 6", "uniform sampling solved none"]),
+        (0, 0, "not reproduced", ["the prior solved 0 of 6, uniform sampling 0 of 6", "nor did uniform sampling"]),
+        (0, 3, "not reproduced", ["the prior solved 0 of 6, uniform sampling 3 of 6"]),
+        (6, 6, "not reproduced", ["uniform / prior = 1.0 (target >= 10"]),
+    ],
+)
+def test_planner_verdict_says_what_happened(tmp_path, prior_ok, uniform_ok, verdict, says):
+    from natmo.bench.report import planner_section
+
+    section = planner_section(_bench_folder(tmp_path, prior_ok=prior_ok, uniform_ok=uniform_ok))
+    text = "\n".join(section.body)
+    assert section.verdict == verdict
+    assert "nan" not in text.lower()
+    for needle in says:
+        assert needle in text

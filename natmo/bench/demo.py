@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from natmo.bench import markdown as md
 from natmo.io import atomic_write_bytes, json_bytes
 
 __all__ = ["run_demo"]
@@ -228,12 +229,9 @@ def _write_report(out: Path, runs, *, seed: int, total: float, library, statuses
         "",
         f"Seed {seed}; total {total:.0f} s. Primitive library: `{library.folder}` ({', '.join(library.names())}).",
         "",
-        "| " + " | ".join(c[1] for c in _COLUMNS) + " |",
-        "|" + "---|" * len(_COLUMNS),
+        *md.table([c[1] for c in _COLUMNS], [[_cell(row, k, f) for k, _, f in _COLUMNS] for row in runs]),
+        md.row(["RL baseline", "see `natmo rl`", *["—"] * (len(_COLUMNS) - 2)]),
     ]
-    for row in runs:
-        lines.append("| " + " | ".join(_cell(row, k, f) for k, _, f in _COLUMNS) + " |")
-    lines.append("| RL baseline | see `natmo rl` |" + " — |" * (len(_COLUMNS) - 2))
     lines += ["", "## Per run", ""]
     for row in runs:
         lines.append(

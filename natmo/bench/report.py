@@ -14,12 +14,14 @@ import csv
 import html
 import io
 import json
+import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from natmo.bench import markdown as md
 from natmo.io import atomic_write_bytes
 
 __all__ = ["Section", "build_report"]
@@ -93,17 +95,14 @@ def reaching_section(*, quick: bool, robot_name: str = "hrp2") -> Section:
     out = compare_reaching(robot, **kw)
     twist = {n: m.chest_twist for n, (_, m) in out.items()}
     ok = min(twist, key=twist.get) == "os_accel"
-    rows = [
-        "| objective | chest twist [deg] | hand deviation | joint travel [rad] | iterations | time [s] |",
-        "|---|---|---|---|---|---|",
-    ]
+    rows = md.table(
+        ["objective", "chest twist [deg]", "hand deviation", "joint travel [rad]", "iterations", "time [s]"], []
+    )
     plt = _plt()
     fig, ax = plt.subplots(figsize=(5, 3))
     for name, (res, m) in out.items():
-        rows.append(
-            f"| {name} | {np.degrees(m.chest_twist):.1f} | {m.hand_deviation:.3f} | {m.joint_travel:.2f} | "
-            f"{res.iterations} | {res.seconds:.1f} |"
-        )
+        cells = [name, f"{np.degrees(m.chest_twist):.1f}", f"{m.hand_deviation:.3f}", f"{m.joint_travel:.2f}"]
+        rows.append(md.row([*cells, res.iterations, f"{res.seconds:.1f}"]))
         ax.plot(res.times, np.degrees(res.q[:, 7 + robot.joint_index(role_joint(robot, "waist_yaw"))]), label=name)
     ax.set_xlabel("t [s]")
     ax.set_ylabel("waist yaw [deg]")
@@ -136,10 +135,9 @@ def table1_section(robot_name: str = "hrp2") -> Section:
     table = sensitivity_table(robot, stance, coords, q)
     cols, prescribed = table1_columns(robot)
     tau_c, l_c = choose_coordinates(table, candidates=[n for n in coords.names if n not in prescribed])
-    rows = ["| | " + " | ".join(cols) + " |", "|---|" + "---|" * len(cols)]
-    rows.append("| tau'tau | " + " | ".join(f"{table.column(c)[0]:.4g}" for c in cols) + " |")
+    rows = md.table(["", *cols], [["tau'tau", *(f"{table.column(c)[0]:.4g}" for c in cols)]])
     for k, label in enumerate(("Lx", "Ly", "Lz")):
-        rows.append(f"| {label} | " + " | ".join(f"{table.column(c)[1 + k]:.3g}" for c in cols) + " |")
+        rows.append(md.row([label, *(f"{table.column(c)[1 + k]:.3g}" for c in cols)]))
     ok = tau_c.names[0] == "com_z"
     return Section(
         "Table I: relevant coordinates",
@@ -168,8 +166,9 @@ def walking_section(robot_name: str = "hrp2") -> Section:
         ("L_mean", "|L| mean"),
         ("torque_integral", "integral tau'tau dt"),
     ]
-    rows = ["| figure | optimized | without the objectives |", "|---|---|---|"]
-    rows += [f"| {label} | {mo[k]:.3g} | {mb[k]:.3g} |" for k, label in keys]
+    rows = md.table(
+        ["figure", "optimized", "without the objectives"], [[lab, f"{mo[k]:.3g}", f"{mb[k]:.3g}"] for k, lab in keys]
+    )
     ok = mo["knee_mean_deg"] < mb["knee_mean_deg"] and max(mo["arm_swing_right_deg"], mo["arm_swing_left_deg"]) > max(
         mb["arm_swing_right_deg"], mb["arm_swing_left_deg"]
     )
@@ -201,13 +200,13 @@ def climbing_section(robot_name: str = "hrp2") -> Section:
 
     robot = Robot.load(robot_name)
     ladder = load_terrain("ladder", offsets=np.zeros(6)).ladder
-    rows = ["| limb | min equilibrium margin | max contact error | joint-limit violation [rad] |", "|---|---|---|---|"]
+    rows = md.table(["limb", "min equilibrium margin", "max contact error", "joint-limit violation [rad]"], [])
     ok = True
     for limb in CLIMB_ORDER:
         f = check_feasibility(robot, climbing_step(robot, ladder, limb=limb))
         ok &= f["min_margin"] >= 0 and f["max_contact_error"] < 1e-4 and f["max_limit_violation"] <= 1e-9
         rows.append(
-            f"| {limb} | {f['min_margin']:.4f} | {f['max_contact_error']:.1e} | {f['max_limit_violation']:.1e} |"
+            md.row([limb, f"{f['min_margin']:.4f}", f"{f['max_contact_error']:.1e}", f"{f['max_limit_violation']:.1e}"])
         )
     return Section(
         "Climbing primitives (Fig. 8)",
@@ -235,35 +234,54 @@ def planner_section(folder: Path | None) -> Section:
             ["Pass `--bench DIR` (a `natmo bench` folder) or `--demo DIR` (a `natmo demo` folder)."],
         )
     rows = _planner_rows(folder)
-    by = {}
+    by: dict[str, list[dict]] = {}
     for r in rows:
         by.setdefault(r["sampler"], []).append(r)
-    lines = [
-        "| sampler | planned | median samples | median arm travel [rad] | median leg travel [rad] |",
-        "|---|---|---|---|---|",
-    ]
-    med = {}
+    table, med = [], {}
     for s, rs in by.items():
         ok = [r for r in rs if r["success"]]
-        ms = float(np.median([r["samples"] for r in ok])) if ok else float("nan")
-        ma = float(np.median([r["joint_travel_arms"] for r in ok])) if ok else float("nan")
-        ml = float(np.median([r["joint_travel_legs"] for r in ok])) if ok else float("nan")
-        med[s] = (len(ok), ms, ma, ml)
-        lines.append(f"| {s} | {len(ok)}/{len(rs)} | {ms:.0f} | {ma:.1f} | {ml:.1f} |")
-    verdict = "not run"
-    if "primitive" in med and "uniform" in med:
-        (np_, sp, ap, _), (nu, su, au, _) = med["primitive"], med["uniform"]
-        ratio = su / sp if sp > 0 else float("nan")
-        verdict = "reproduced" if np_ >= nu and ratio >= 10 and ap <= au else "not reproduced"
-        lines += [
-            "",
-            f"- samples: uniform / prior = {ratio:.1f} (target >= 10)",
-            f"- success: prior {np_}, uniform {nu}",
-            f"- arm travel: prior {ap:.1f} rad, uniform {au:.1f} rad",
-        ]
-        if verdict != "reproduced":
-            lines.append("- the target is missed on at least one count above (see the runs' rows in the folder).")
+        ms, ma, ml = (float(np.median([r[k] for r in ok])) if ok else math.nan for k in _PLANNER_KEYS)
+        med[s] = (len(ok), len(rs), ms, ma, ml)
+        table.append([s, f"{len(ok)}/{len(rs)}", _num(ms, ".0f"), _num(ma, ".1f"), _num(ml, ".1f")])
+    header = ["sampler", "planned", "median samples", "median arm travel [rad]", "median leg travel [rad]"]
+    verdict, findings = _planner_verdict(med)
+    lines = [*md.table(header, table), *([""] + findings if findings else [])]
     return Section("Planner: primitive prior vs uniform sampling", claim, verdict, [f"From `{folder}`.", "", *lines])
+
+
+_PLANNER_KEYS = ("samples", "joint_travel_arms", "joint_travel_legs")
+
+
+def _num(value: float, fmt: str) -> str:
+    return format(value, fmt) if math.isfinite(value) else "—"
+
+
+def _planner_verdict(med: dict[str, tuple]) -> tuple[str, list[str]]:
+    """The planner claim's verdict and the lines that say why, from per sampler (solved, runs, median
+    samples, arm travel, leg travel); a sampler that solved nothing has no median, and is said so."""
+    if "primitive" not in med or "uniform" not in med:
+        return "not run", []
+    (np_, n_p, sp, ap, _), (nu, n_u, su, au, _) = med["primitive"], med["uniform"]
+    success = f"- success: the prior solved {np_} of {n_p}, uniform sampling {nu} of {n_u}"
+    if np_ == 0:
+        why = "the prior solved none" + (", uniform sampling solved some" if nu else ", nor did uniform sampling")
+        return "not reproduced", [success, f"- {why}: no sample comparison (see the runs' rows in the folder)."]
+    if nu == 0:  # better success at any sample count: the target holds in its strong sense
+        return "reproduced", [
+            success,
+            f"- samples: uniform sampling solved none, so there is no ratio; the prior's median is {sp:.0f}",
+            f"- arm travel: prior {ap:.1f} rad; uniform sampling has no plan to measure",
+        ]
+    ratio = su / sp if sp > 0 else math.inf
+    ok = np_ * n_u >= nu * n_p and ratio >= 10 and ap <= au
+    lines = [
+        f"- samples: uniform / prior = {ratio:.1f} (target >= 10; medians {su:.0f} / {sp:.0f})",
+        success,
+        f"- arm travel: prior {ap:.1f} rad, uniform {au:.1f} rad",
+    ]
+    if not ok:
+        lines.append("- the target is missed on at least one count above (see the runs' rows in the folder).")
+    return ("reproduced" if ok else "not reproduced"), lines
 
 
 def _planner_rows(folder: Path) -> list[dict]:
@@ -311,8 +329,9 @@ def build_report(
             ``climbing``, ``planner``); default all.
         robot: Shipped robot name or robot YAML path of the reaching, Table I, walking and climbing sections.
     """
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    from natmo import checks
+
+    out = checks.writable_dir("out", out)  # created only once every input is checked and computed
     makers = {
         "arm": arm_section,
         "reaching": lambda: reaching_section(quick=quick, robot_name=robot),
@@ -337,15 +356,19 @@ def build_report(
         print(f"report: {name} ...", flush=True)
         sections.append(makers[name]())
         print(f"report: {name}: {sections[-1].verdict} ({time.perf_counter() - t0:.1f} s)", flush=True)
-    md = _markdown(sections, out)
-    atomic_write_bytes(out / "report.md", md.encode())
+    out.mkdir(parents=True, exist_ok=True)
+    text = _markdown(sections, out)
+    atomic_write_bytes(out / "report.md", text.encode())
     atomic_write_bytes(out / "report.html", _html(sections).encode())
     return out
 
 
 def _markdown(sections: list[Section], out: Path) -> str:
-    lines = ["# natmo: the paper's results, reproduced", "", "| claim | verdict |", "|---|---|"]
-    lines += [f"| {s.title} | {s.verdict} |" for s in sections]
+    lines = [
+        "# natmo: the paper's results, reproduced",
+        "",
+        *md.table(["claim", "verdict"], [[s.title, s.verdict] for s in sections]),
+    ]
     for i, s in enumerate(sections):
         lines += ["", f"## {s.title}", "", f"**Paper:** {s.claim}", "", f"**natmo:** {s.verdict}", "", *s.body]
         for j, (caption, png) in enumerate(s.figures):
@@ -366,10 +389,10 @@ def _md_to_html(lines: list[str]) -> str:
 
     def flush():
         if table:
-            rows = [r.strip().strip("|").split("|") for r in table if not set(r.strip()) <= set("|-")]
+            rows = [md.split_row(r) for r in table if not set(r.strip()) <= set("|-")]
             head, body = rows[0], rows[1:]
-            out.append("<table><tr>" + "".join(f"<th>{inline(c.strip())}</th>" for c in head) + "</tr>")
-            out.extend("<tr>" + "".join(f"<td>{inline(c.strip())}</td>" for c in r) + "</tr>" for r in body)
+            out.append("<table><tr>" + "".join(f"<th>{inline(c)}</th>" for c in head) + "</tr>")
+            out.extend("<tr>" + "".join(f"<td>{inline(c)}</td>" for c in r) + "</tr>" for r in body)
             out.append("</table>")
             table.clear()
 

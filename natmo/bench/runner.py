@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from natmo.bench import markdown as md
 from natmo.bench.metrics import MOTION_METRICS, plan_metrics
 from natmo.bench.suite import RUN_METRICS, Suite
 
@@ -289,16 +290,15 @@ def summarize(suite: Suite, rows: list[dict[str, Any]]) -> str:
     )
     out.append("")
     header = ["sampler", "success", "validated"] + keys
-    out.append("| " + " | ".join(header) + " |")
-    out.append("|" + "---|" * len(header))
+    out += [md.row(header), md.rule(len(header))]
     for s in samplers:
         mine = [r for r in rows if r["sampler"] == s]
         ok = [r for r in mine if r.get("success")]
         val = [r for r in mine if r.get("validated") is not None]
         cells = [s, f"{len(ok)}/{len(mine)}", f"{sum(bool(r['validated']) for r in val)}/{len(val)}" if val else "—"]
         cells += [_stat(_column(ok, s, k)) for k in keys]
-        out.append("| " + " | ".join(cells) + " |")
-    out.append("| RL baseline (see `natmo rl`) | — | — |" + " — |" * len(keys))
+        out.append(md.row(cells))
+    out.append(md.row(["RL baseline (see `natmo rl`)", "—", "—", *["—"] * len(keys)]))
     if {"primitive", "uniform"} <= set(samplers):
         out += ["", "## Prior vs uniform", ""]
         for k in ("samples", "time_s", "joint_travel_arms", "joint_travel_legs", "torque_integral", "ang_mom_peak"):
