@@ -110,7 +110,6 @@ def timing_feasibility(
     from natmo.envs.wbc import WBCSettings
 
     from natmo.robot.dynamics import ContactDynamics
-
     from natmo.world.plan import plan_problems
 
     factors = [float(f) for f in factors]

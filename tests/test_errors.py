@@ -357,9 +357,9 @@ def no_rebuild(monkeypatch):
 @pytest.mark.parametrize("damage", ["truncated", "stale"])
 def test_plan_refuses_a_bad_explicit_library(capsys, tmp_path, robot, no_rebuild, damage):
     from natmo.planner import load_terrain, plan_sequence
+    from natmo.primitives.library import PRIMITIVE_FORMAT, PRIMITIVE_VERSION
 
     from natmo.io import write_versioned_json
-    from natmo.primitives.library import PRIMITIVE_FORMAT, PRIMITIVE_VERSION
 
     lib = tmp_path / "lib"
     path = lib / "walk_step_left.json"
@@ -412,7 +412,6 @@ def test_validate_seed_needs_a_terrain(capsys, plan_file, monkeypatch):
 
 def test_env_refuses_an_unknown_camera_at_construction():
     import gymnasium
-
     import natmo.envs  # noqa: F401  (registers the environments)
 
     with pytest.raises(ConfigError, match=r"camera: unknown camera 'nosuchcam'; the scene has \['side', 'oblique'"):
@@ -449,8 +448,8 @@ def test_plan_step_too_long_refused_before_allocating(capsys, plan_file, robot):
 
 def test_ladder_rungs_bounded_in_the_schema(capsys, tmp_path, no_planning):
     import yaml
-
     from natmo.planner import load_terrain
+
     from natmo.world.terrain import MAX_RUNGS, builtin_terrain
 
     raw = yaml.safe_load(builtin_terrain("ladder").read_text())
@@ -480,7 +479,8 @@ def test_robot_yaml_frame_typo_names_file_and_key(tmp_path):
     raw["contacts"]["left_foot"]["frame"] = "l_sloe"
     path = tmp_path / "typo.yaml"
     path.write_text(yaml.safe_dump(raw))
-    with pytest.raises(ConfigError, match=rf"^{path}: contacts\.left_foot\.frame: no such site .*'l_sole'.*got 'l_sloe'$"):
+    key = r"contacts\.left_foot\.frame"
+    with pytest.raises(ConfigError, match=rf"^{path}: {key}: no such site .*'l_sole'.*got 'l_sloe'$"):
         Robot.load(path)
     raw["contacts"]["left_foot"]["frame"] = "l_sole"
     raw["contacts"]["left_foot"]["corners"][2] = "l_sole_cornr"
@@ -491,9 +491,8 @@ def test_robot_yaml_frame_typo_names_file_and_key(tmp_path):
 
 def test_shipped_names_not_hidden_by_the_working_directory(tmp_path, monkeypatch):
     from natmo.bench.suite import load_suite
-    from natmo.world.terrain import builtin_terrain, load_terrain
-
     from natmo.robot.config import resolve_robot_config
+    from natmo.world.terrain import builtin_terrain, load_terrain
 
     monkeypatch.chdir(tmp_path)
     for name in ("flat", "ladder", "hrp2", "tiny"):
@@ -513,7 +512,6 @@ def test_shipped_names_not_hidden_by_the_working_directory(tmp_path, monkeypatch
 
 def test_json_files_are_strict_json(plan_file, robot):
     from natmo.io import json_bytes
-
     from natmo.world.plan import Plan
 
     def no_bare_constants(name):
@@ -550,9 +548,9 @@ def test_ladder_reach_names_the_bad_entry_of_its_own_action():
 
 def _bench_folder(tmp_path, *, prior_ok: int, uniform_ok: int, n: int = 6):
     """A bench results folder (results.csv as `natmo bench` writes it) with these successes per sampler."""
-    from natmo.bench.runner import COLUMNS
-
     import csv
+
+    from natmo.bench.runner import COLUMNS
 
     folder = tmp_path / "bench"
     folder.mkdir()
@@ -600,13 +598,13 @@ def _assert_tables_well_formed(text: str, where: str) -> int:
 
 
 def test_markdown_tables_have_as_many_cells_as_their_header(tmp_path, robot):
+    from natmo.primitives.library import PrimitiveLibrary
+
     from natmo.bench.demo import _write_report
     from natmo.bench.markdown import split_row
     from natmo.bench.report import build_report
     from natmo.bench.runner import COLUMNS, summarize
     from natmo.bench.suite import load_suite
-
-    from natmo.primitives.library import PrimitiveLibrary
 
     row = {c: None for c in COLUMNS} | {"suite": "ladder", "seed": 3, "sampler": "primitive", "success": True}
     row |= {"time_s": 2.5, "samples": 26, "steps": 18, "joint_travel_arms": 5.9, "joint_travel_legs": 9.1}
