@@ -187,7 +187,9 @@ def writable_dir(name: str, value: str | os.PathLike) -> Path:
 @contextmanager
 def output_dir(path: str | os.PathLike) -> Iterator[Path]:
     """Create a results folder for the ``with`` block; if the block fails (any exception, an
-    interrupt included) and the folder is new and holds no file, remove it again."""
+    interrupt included) and the folder is new and holds no file, remove it again. An interrupt
+    (KeyboardInterrupt) also removes every file the block created in it (a half-done suite's plans
+    and logs), so an interrupted run leaves the folder as it found it (a new one: not at all)."""
     p = Path(path)
     created = []
     probe = p
@@ -197,10 +199,24 @@ def output_dir(path: str | os.PathLike) -> Iterator[Path]:
             break
         probe = probe.parent
     p.mkdir(parents=True, exist_ok=True)
+    before = set(p.rglob("*"))
     try:
         yield p
-    except BaseException:
+    except BaseException as exc:
+        if isinstance(exc, KeyboardInterrupt):
+            _remove_new(p, before)
         for d in created:  # deepest first
             if d.is_dir() and not any(f.is_file() for f in d.rglob("*")):
                 shutil.rmtree(d, ignore_errors=True)
         raise
+
+
+def _remove_new(folder: Path, before: set[Path]) -> None:
+    """Remove what appeared in ``folder`` since ``before`` (its files, then its emptied folders)."""
+    new = sorted((f for f in folder.rglob("*") if f not in before), key=lambda f: len(f.parts), reverse=True)
+    for f in new:
+        if f.is_dir() and not f.is_symlink():
+            if not any(f.iterdir()):
+                f.rmdir()
+        else:
+            f.unlink(missing_ok=True)

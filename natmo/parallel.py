@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import multiprocessing
 import pickle
+import signal
 import socket
 import sys
 import time
@@ -51,6 +52,9 @@ _START_METHOD = "forkserver"
 _PRELOAD = ["natmo", "natmo.robot"]
 _RAY_CONNECT_TIMEOUT_S = 5.0
 _TRACEBACK_FRAMES = 4
+# How long an interrupted pool's workers get to unwind (their atomic writes remove their temporary
+# files) after SIGTERM, before they are killed.
+_STOP_GRACE_S = 10.0
 
 
 @dataclass(frozen=True)
@@ -199,27 +203,68 @@ def _run_processes(fn, tasks: list, *, workers: int, progress: bool, desc: str) 
     return [results[i] for i in range(len(tasks))]
 
 
+def _worker_init() -> None:
+    """In each worker: Ctrl-C (SIGINT, sent by a terminal to the whole process group) is the parent's
+    to handle, so a worker prints no traceback of its own; SIGTERM (the parent stopping the pool)
+    unwinds the task as an exit, so atomic writes remove their temporary files."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, _exit_on_sigterm)
+
+
+def _exit_on_sigterm(signum, frame) -> None:
+    raise SystemExit(128 + signum)
+
+
+def _stop_pool(pool: ProcessPoolExecutor) -> None:
+    """Stop a pool at once (an interrupt): cancel what has not started, end the running tasks (SIGTERM,
+    then SIGKILL after a grace period) and wait for every worker, so nothing writes after we return."""
+    procs = list((getattr(pool, "_processes", None) or {}).values())  # the executor's own worker list
+    pool.shutdown(wait=False, cancel_futures=True)
+    for p in procs:
+        if p.is_alive():
+            p.terminate()
+    deadline = time.monotonic() + _STOP_GRACE_S
+    for p in procs:
+        p.join(max(0.0, deadline - time.monotonic()))
+        if p.is_alive():
+            p.kill()
+            p.join()
+
+
 def _pool_pass(fn, tasks, pending, results, *, ctx, size, bar) -> int | None:
-    """Run ``pending`` on a pool of ``size``; return the crashed task when ``size == 1`` and one crashed."""
-    with ProcessPoolExecutor(max_workers=size, mp_context=ctx) as pool:
-        if size == 1:  # one at a time: a broken pool names its task
-            for i in pending:
-                try:
-                    results[i] = pool.submit(_call, fn, i, tasks[i]).result()
-                except BrokenProcessPool:
-                    return i
-                bar.update(1)
-            return None
-        futures = {pool.submit(_call, fn, i, tasks[i]): i for i in pending}
-        not_done = set(futures)
-        while not_done:
-            done, not_done = wait(not_done, return_when=FIRST_COMPLETED)
-            for f in done:
-                try:
-                    results[futures[f]] = f.result()
-                except BrokenProcessPool:
-                    continue  # rerun later, one at a time
-                bar.update(1)
+    """Run ``pending`` on a pool of ``size``; return the crashed task when ``size == 1`` and one crashed.
+
+    An interrupt (KeyboardInterrupt) stops the pool's workers quietly before it propagates."""
+    pool = ProcessPoolExecutor(max_workers=size, mp_context=ctx, initializer=_worker_init)
+    try:
+        crashed = _pool_run(pool, fn, tasks, pending, results, size=size, bar=bar)
+    except BaseException:
+        _stop_pool(pool)
+        raise
+    pool.shutdown(wait=True)
+    return crashed
+
+
+def _pool_run(pool, fn, tasks, pending, results, *, size, bar) -> int | None:
+    """The pass itself on an open pool (see :func:`_pool_pass`)."""
+    if size == 1:  # one at a time: a broken pool names its task
+        for i in pending:
+            try:
+                results[i] = pool.submit(_call, fn, i, tasks[i]).result()
+            except BrokenProcessPool:
+                return i
+            bar.update(1)
+        return None
+    futures = {pool.submit(_call, fn, i, tasks[i]): i for i in pending}
+    not_done = set(futures)
+    while not_done:
+        done, not_done = wait(not_done, return_when=FIRST_COMPLETED)
+        for f in done:
+            try:
+                results[futures[f]] = f.result()
+            except BrokenProcessPool:
+                continue  # rerun later, one at a time
+            bar.update(1)
     return None
 
 

@@ -9,7 +9,12 @@ from __future__ import annotations
 import json
 import math
 import os
+import signal
 import stat
+import subprocess
+import sys
+import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -648,3 +653,67 @@ def test_planner_verdict_says_what_happened(tmp_path, prior_ok, uniform_ok, verd
     assert "nan" not in text.lower()
     for needle in says:
         assert needle in text
+
+
+def _interrupting_task(task: dict) -> None:
+    """Task 0 interrupts the parent once task 1 is writing; task 1 rewrites one file atomically. Both
+    are long (bounded, so that without a stop they end) and leave a ``done`` file if never stopped."""
+    from natmo.io import atomic_write_bytes
+
+    folder = Path(task["folder"])
+    (folder / f"worker{task['i']}.pid").write_text(str(os.getpid()))
+    if task["i"] == 0:
+        while not (folder / "data.json").exists():
+            time.sleep(0.01)
+        os.kill(task["parent"], signal.SIGINT)  # as Ctrl-C would, while task 1 is mid-run
+        for _ in range(300):
+            time.sleep(0.1)
+    else:
+        data = json.dumps(list(range(50_000))).encode()
+        for _ in range(300):
+            atomic_write_bytes(folder / "data.json", data)
+            time.sleep(0.1)
+    (folder / f"done{task['i']}").write_text("not stopped")
+
+
+def test_interrupt_stops_the_workers_quietly(tmp_path):
+    from natmo.parallel import run_tasks
+
+    tasks = [{"i": i, "folder": str(tmp_path), "parent": os.getpid()} for i in range(2)]
+    with pytest.raises(KeyboardInterrupt):
+        run_tasks(_interrupting_task, tasks, workers=2, progress=False)
+    for i in range(2):  # both workers are gone when the interrupt reaches the caller
+        pid = int((tmp_path / f"worker{i}.pid").read_text())
+        with pytest.raises(ProcessLookupError):
+            os.kill(pid, 0)
+    # stopped, not run to their end; and no temporary file of an interrupted atomic write left over
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["data.json", "worker0.pid", "worker1.pid"]
+    assert json.loads((tmp_path / "data.json").read_text()) == list(range(50_000))  # whole, not half-written
+
+
+def test_ctrl_c_in_bench_ends_quietly_and_leaves_nothing(tmp_path):
+    # a 3 m flat course: the interpolated prior plans it in seconds and writes its Plan and log while
+    # uniform sampling, with budgets that do not bind, is still at it: then Ctrl-C
+    suite = tmp_path / "halfway.yaml"
+    suite.write_text(
+        "format: 1\nterrain: flat\nseeds: 1\nfamily:\n  distance: [3.0, 3.5]\nsamplers: [interpolated, uniform]\n"
+        "time_limit: 1.0e+6\ntotal_time: 1.0e+7\nmax_samples: 100000000\nvalidate: false\n"
+    )
+    out, err_file = tmp_path / "results", tmp_path / "stderr.txt"
+    argv = [sys.executable, "-m", "natmo.cli", "bench", str(suite), "--workers", "2", "--out", str(out)]
+    with open(err_file, "w") as err:
+        proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=err, cwd=tmp_path, start_new_session=True)
+    try:
+        while not list(out.glob("plans/*.json")) and proc.poll() is None:
+            time.sleep(0.05)
+        assert proc.poll() is None, err_file.read_text()  # one run written, the other still planning
+        os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C: the whole process group, workers included
+        rc = proc.wait(timeout=120)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    text = err_file.read_text()
+    assert rc == 130, text
+    assert text.rstrip("\n").splitlines()[-1] == "natmo: interrupted" and "Traceback" not in text, text
+    assert not out.exists()  # the new results folder is removed with what the run wrote: no half of it
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["halfway.yaml", "stderr.txt"]
