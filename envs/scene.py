@@ -28,6 +28,7 @@ __all__ = [
     "SceneNames",
     "grasp_bodies",
     "RAIL_RADIUS",
+    "CAMERAS",
 ]
 
 
@@ -51,6 +52,8 @@ class PDGains:
 
 
 ACTUATIONS = ("position", "motor")
+#: The fixed cameras every scene has (:func:`terrain_scene`).
+CAMERAS = ("side", "oblique", "back", "track")
 IMPRATIO = 50.0
 
 

@@ -426,10 +426,13 @@ class ValidateOptions:
 
     def check(self) -> None:
         """Refuse bad values (:class:`~natmo.errors.ConfigError`)."""
+        from natmo.envs.scene import CAMERAS
+
         from natmo import checks
 
         for name in ("fps", "width", "height"):
             checks.positive_int(f"validate: {name}", getattr(self, name))
+        checks.choice("validate: camera", self.camera, CAMERAS)  # not a video silently dropped
 
         for name in ("time_scale", "ramp", "touchdown"):
             value = getattr(self, name)

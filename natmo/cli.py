@@ -16,12 +16,12 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import json
 import os
 import sys
 from dataclasses import asdict
 
 from natmo.errors import NatmoError
+from natmo.io import json_bytes
 
 __all__ = ["main", "build_parser"]
 
@@ -35,7 +35,7 @@ def _cmd_robot(args: argparse.Namespace) -> int:
     robot = Robot.load(args.robot)
     summary = robot.summary()
     if args.json:
-        print(json.dumps(asdict(summary), indent=2))
+        print(json_bytes(asdict(summary), indent=2).decode())
     else:
         print(summary)
     return 0

@@ -717,3 +717,12 @@ def test_ctrl_c_in_bench_ends_quietly_and_leaves_nothing(tmp_path):
     assert text.rstrip("\n").splitlines()[-1] == "natmo: interrupted" and "Traceback" not in text, text
     assert not out.exists()  # the new results folder is removed with what the run wrote: no half of it
     assert sorted(p.name for p in tmp_path.iterdir()) == ["halfway.yaml", "stderr.txt"]
+
+
+def test_validate_refuses_an_unknown_camera_before_running(plan_file, robot, tmp_path):
+    from natmo.envs.validation import validate
+
+    video = tmp_path / "v.mp4"
+    with pytest.raises(ConfigError, match=r"validate: camera: must be one of \['side', .*got 'nosuchcam'"):
+        validate(plan_file, robot=robot, video=video, camera="nosuchcam", print_report=False)
+    assert not video.exists()  # refused, not a run without its video

@@ -7,10 +7,10 @@ natmo rl eval out/rl/LadderReach-v0-ppo-s0/model.zip --episodes 20 --seed 1000
 from __future__ import annotations
 
 import argparse
-import json
 import math
 from pathlib import Path
 
+from natmo.io import json_bytes
 from natmo.metrics import RESULT_COLUMNS
 
 __all__ = ["register"]
@@ -80,7 +80,7 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else lm.path.with_name("eval.json")
     write_eval(out, res, model=lm)
     if args.json:
-        print(json.dumps(res.summary, indent=2))
+        print(json_bytes(res.summary, indent=2).decode())  # strict JSON: a NaN is null
         return 0
     s = res.summary
     print(f"{lm.env_id}: {args.episodes} episodes (seeds {args.seed}..{args.seed + args.episodes - 1}), {lm.budget}")
