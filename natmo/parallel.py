@@ -20,7 +20,10 @@ Backends:
   ``"ray://HOST:10001"`` connect to a running cluster (natmo must be installed on its nodes).
 
 A task that raises is recorded as that task's failure (``ok=False``, the exception and the last
-frames of its traceback in ``error``); the other tasks go on.
+frames of its traceback in ``error``); the other tasks go on. An interrupt (Ctrl-C) is not a task's
+failure: local workers ignore SIGINT (a terminal sends it to the whole process group), the parent
+stops them (SIGTERM, which unwinds a task as an exit so that its atomic writes remove their
+temporary files; SIGKILL after a grace period) and only then lets the KeyboardInterrupt propagate.
 """
 
 from __future__ import annotations
