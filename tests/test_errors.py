@@ -9,7 +9,12 @@ from __future__ import annotations
 import json
 import math
 import os
+import signal
 import stat
+import subprocess
+import sys
+import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -338,3 +343,386 @@ def test_plan_sequence_refuses_a_zero_sample_budget():
 
     with pytest.raises(ConfigError, match="max_samples"):
         plan_sequence(load_terrain("flat"), sampler="uniform", options=PlannerOptions(max_samples=0))
+
+
+# -- issue 19: failures that name their cause ------------------------------------------------------
+
+
+@pytest.fixture()
+def no_rebuild(monkeypatch):
+    """A primitive build fails the test: an explicit library is never rebuilt in place."""
+    import natmo.primitives.library as library
+
+    def rebuilt(*args, **kwargs):
+        raise AssertionError("an explicit --library was rebuilt")
+
+    monkeypatch.setattr(library, "build_primitive", rebuilt)
+
+
+@pytest.mark.parametrize("damage", ["truncated", "stale"])
+def test_plan_refuses_a_bad_explicit_library(capsys, tmp_path, robot, no_rebuild, damage):
+    from natmo.planner import load_terrain, plan_sequence
+    from natmo.primitives.library import PRIMITIVE_FORMAT, PRIMITIVE_VERSION
+
+    from natmo.io import write_versioned_json
+
+    lib = tmp_path / "lib"
+    path = lib / "walk_step_left.json"
+    write_versioned_json(path, fmt=PRIMITIVE_FORMAT, version=PRIMITIVE_VERSION, robot_hash=robot.model_hash, body={})
+    if damage == "truncated":
+        path.write_bytes(path.read_bytes()[:-7])
+        needle = "corrupt or truncated"
+    else:
+        doc = json.loads(path.read_text())
+        doc["robot_hash"] = "0123456789abcdef"  # the model hash edited: made for another robot
+        path.write_text(json.dumps(doc))
+        needle = "made for robot model '0123456789abcdef'"
+    before = path.read_bytes()
+    out = tmp_path / "p.json"
+    rc, err = _run(capsys, "plan", "--terrain", "flat", "--library", str(lib), "--out", str(out))
+    assert rc == 2 and err.count("\n") == 1 and str(path) in err and needle in err and "unexpected" not in err
+    assert path.read_bytes() == before and not out.exists()  # refused, not rebuilt in place
+    with pytest.raises(LibraryError, match=needle):
+        plan_sequence(load_terrain("flat"), robot=robot, library=lib)
+    (lib / "walk_step_left.json").unlink()
+    with pytest.raises(LibraryError, match="no primitive file"):  # an empty folder is no library either
+        plan_sequence(load_terrain("flat"), robot=robot, library=lib)
+
+
+@pytest.mark.parametrize(
+    "argv, needle",
+    [
+        (["plan", "--terrain", "flat", "--climb", "99"], "--climb: only for a ladder terrain; 'flat' is flat ground"),
+        (["plan", "--terrain", "flat", "--climb", "1"], "--climb: only for a ladder terrain"),
+        (["plan", "--terrain", "ladder", "--climb", "7"], "--climb: must be an integer in [1, 6], got 7"),
+    ],
+)
+def test_plan_climb_only_on_a_ladder_and_within_its_rungs(capsys, tmp_path, monkeypatch, no_planning, argv, needle):
+    monkeypatch.chdir(tmp_path)
+    rc, err = _run(capsys, *argv)
+    assert rc == 2 and needle in err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_validate_seed_needs_a_terrain(capsys, plan_file, monkeypatch):
+    import natmo.envs.validation
+
+    def no_validation(*args, **kwargs):
+        raise AssertionError("validation started although an argument was bad")
+
+    monkeypatch.setattr(natmo.envs.validation, "validate", no_validation)
+    rc, err = _run(capsys, "validate", str(plan_file), "--seed", "3")
+    assert rc == 2 and "--seed: only with --terrain" in err and "got --seed 3" in err
+
+
+def test_env_refuses_an_unknown_camera_at_construction():
+    import gymnasium
+    import natmo.envs  # noqa: F401  (registers the environments)
+
+    with pytest.raises(ConfigError, match=r"camera: unknown camera 'nosuchcam'; the scene has \['side', 'oblique'"):
+        gymnasium.make("natmo/LadderClimb-v0", camera="nosuchcam")  # no render() needed to find out
+    env = gymnasium.make("natmo/LadderClimb-v0", camera="track")
+    assert env.unwrapped.camera == "track"
+    env.close()
+
+
+def test_plan_step_too_long_refused_before_allocating(capsys, plan_file, robot):
+    from natmo.envs.timing import retime
+    from natmo.envs.validation import validate
+
+    from natmo.world.plan import MAX_STEP_SECONDS, Plan
+
+    plan = Plan.load(plan_file, robot=robot)
+    plan.steps[0].times = plan.steps[0].times.copy()
+    plan.steps[0].times[-1] = 1e9
+    with pytest.raises(ConfigError, match=r"step 0: lasts 1e\+09 s"):
+        validate(plan, robot=robot, print_report=False)
+    with pytest.raises(ConfigError, match=r"step 0: lasts 1e\+09 s"):
+        retime(plan, robot)
+
+    def stretch(d):
+        d["steps"][0]["times"][-1] = 1e9
+
+    _edit(plan_file, stretch)
+    with pytest.raises(LibraryError, match=rf"step 0: lasts 1e\+09 s .*at most {MAX_STEP_SECONDS:g} s"):
+        Plan.load(plan_file, robot=robot)
+    for argv in (["validate", str(plan_file)], ["retime", str(plan_file)]):
+        rc, err = _run(capsys, *argv)
+        assert rc == 2 and "step 0: lasts 1e+09 s" in err and "MemoryError" not in err
+
+
+def test_ladder_rungs_bounded_in_the_schema(capsys, tmp_path, no_planning):
+    import yaml
+    from natmo.planner import load_terrain
+
+    from natmo.world.terrain import MAX_RUNGS, builtin_terrain
+
+    raw = yaml.safe_load(builtin_terrain("ladder").read_text())
+    raw["ladder"]["rungs"] = 100000
+    path = tmp_path / "tall.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    needle = f"tall.yaml: ladder.rungs: must be an integer in [1, {MAX_RUNGS}], got 100000"
+    with pytest.raises(ConfigError) as info:
+        load_terrain(path)
+    assert needle in str(info.value)
+    rc, err = _run(capsys, "plan", "--terrain", str(path))
+    assert rc == 2 and needle in err
+    raw["ladder"]["rungs"] = MAX_RUNGS
+    path.write_text(yaml.safe_dump(raw))
+    assert len(load_terrain(path, seed=0).ladder.rungs) == MAX_RUNGS  # the bound itself is a ladder
+
+
+def test_robot_yaml_frame_typo_names_file_and_key(tmp_path):
+    import yaml
+
+    from natmo.robot import Robot
+    from natmo.robot.config import resolve_robot_config
+
+    shipped = resolve_robot_config("hrp2")
+    raw = yaml.safe_load(shipped.read_text())
+    raw["model"] = str(shipped.parent / raw["model"])
+    raw["contacts"]["left_foot"]["frame"] = "l_sloe"
+    path = tmp_path / "typo.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    key = r"contacts\.left_foot\.frame"
+    with pytest.raises(ConfigError, match=rf"^{path}: {key}: no such site .*'l_sole'.*got 'l_sloe'$"):
+        Robot.load(path)
+    raw["contacts"]["left_foot"]["frame"] = "l_sole"
+    raw["contacts"]["left_foot"]["corners"][2] = "l_sole_cornr"
+    path.write_text(yaml.safe_dump(raw))
+    with pytest.raises(ConfigError, match=rf"^{path}: contacts\.left_foot\.corners\[2\]: .*got 'l_sole_cornr'$"):
+        Robot.load(path)
+
+
+def test_shipped_names_not_hidden_by_the_working_directory(tmp_path, monkeypatch):
+    from natmo.bench.suite import load_suite
+    from natmo.robot.config import resolve_robot_config
+    from natmo.world.terrain import builtin_terrain, load_terrain
+
+    monkeypatch.chdir(tmp_path)
+    for name in ("flat", "ladder", "hrp2", "tiny"):
+        (tmp_path / name).mkdir()
+    (tmp_path / "ladder" / "x").write_text("a folder, not a terrain")
+    assert load_terrain("flat").fingerprint == load_terrain(builtin_terrain("flat")).fingerprint
+    assert load_terrain("ladder", seed=3).fingerprint == load_terrain(builtin_terrain("ladder"), seed=3).fingerprint
+    assert resolve_robot_config("hrp2").parent.name == "robot"
+    assert load_suite("tiny").path.parent.name == "bench"
+    with pytest.raises(ConfigError, match=r"flat: terrain config file not found"):  # clearly a path: a path
+        load_terrain("./flat")
+    (tmp_path / "mine").write_text("format: 1\ntype: flat\ngoal:\n  distance: 1.0\n")
+    with pytest.raises(ConfigError, match=r"unknown terrain 'mine'.*for the file 'mine' here, write ./mine"):
+        load_terrain("mine")
+    assert load_terrain("./mine").kind == "flat"
+
+
+def test_json_files_are_strict_json(plan_file, robot):
+    from natmo.io import json_bytes
+    from natmo.world.plan import Plan
+
+    def no_bare_constants(name):
+        raise AssertionError(f"bare {name} in a JSON file")
+
+    plan = Plan.load(plan_file, robot=robot)
+    assert any(math.isnan(s.stats.sampler_spread) for s in plan.steps)  # the case of the issue
+    path = plan.save(plan_file)
+    json.loads(path.read_text(), parse_constant=no_bare_constants)  # a strict parser accepts it
+    again = Plan.load(path, robot=robot)
+    assert [math.isnan(s.stats.sampler_spread) for s in again.steps] == [
+        math.isnan(s.stats.sampler_spread) for s in plan.steps
+    ]
+    assert json_bytes({"a": math.nan, "b": np.array([1.0, math.inf]), "c": np.float64("nan")}) == (
+        b'{"a": null, "b": [1.0, null], "c": null}'
+    )
+
+
+def test_ladder_reach_names_the_bad_entry_of_its_own_action():
+    import gymnasium
+
+    import natmo.rl  # noqa: F401  (registers natmo/LadderReach-v0)
+    from natmo.errors import ConfigurationError
+
+    env = gymnasium.make("natmo/LadderReach-v0")
+    env.reset(seed=0)
+    action = np.zeros(env.action_space.shape, dtype=np.float32)
+    assert action.shape == (9,)
+    action[8] = np.nan
+    with pytest.raises(ConfigurationError, match=r"non-finite entries at indices \[8\]"):
+        env.step(action)
+    env.close()
+
+
+def _bench_folder(tmp_path, *, prior_ok: int, uniform_ok: int, n: int = 6):
+    """A bench results folder (results.csv as `natmo bench` writes it) with these successes per sampler."""
+    import csv
+
+    from natmo.bench.runner import COLUMNS
+
+    folder = tmp_path / "bench"
+    folder.mkdir()
+    with open(folder / "results.csv", "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=COLUMNS)
+        writer.writeheader()
+        for sampler, good in (("primitive", prior_ok), ("uniform", uniform_ok)):
+            for seed in range(n):
+                ok = seed < good
+                writer.writerow(
+                    {c: "" for c in COLUMNS}
+                    | {"suite": "ladder", "seed": seed, "sampler": sampler, "success": ok}
+                    | ({"samples": 100 + seed, "joint_travel_arms": 3.0, "joint_travel_legs": 5.0} if ok else {})
+                    | ({} if ok else {"error": "no contact sequence found"})
+                )
+    return folder
+
+
+def test_report_creates_no_folder_when_refused(capsys, tmp_path):
+    from natmo.bench.report import build_report
+
+    out = tmp_path / "report"
+    rc, err = _run(capsys, "report", "--out", str(out), "--bench", str(tmp_path))
+    assert rc == 2 and "not a natmo bench folder" in err
+    assert not out.exists()
+    with pytest.raises(ConfigError, match="unknown report section"):
+        build_report(out, only=["poetry"])
+    with pytest.raises(ConfigError, match="unknown robot"):
+        build_report(out, robot="hrp3", only=["arm"])
+    assert not out.exists()
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(ConfigError, match="exists and is not a folder"):
+        build_report(tmp_path / "file", only=["arm"])  # checked before the sections are computed
+
+
+def _assert_tables_well_formed(text: str, where: str) -> int:
+    from natmo.bench.markdown import tables
+
+    found = tables(text)
+    for rows in found:
+        widths = [len(r) for r in rows]
+        assert set(widths) == {widths[0]}, f"{where}: a table with rows of {widths} cells: {rows[0]}"
+        assert set(rows[1]) == {"---"}, f"{where}: no delimiter row under {rows[0]}"
+    return len(found)
+
+
+def test_markdown_tables_have_as_many_cells_as_their_header(tmp_path, robot):
+    from natmo.primitives.library import PrimitiveLibrary
+
+    from natmo.bench.demo import _write_report
+    from natmo.bench.markdown import split_row
+    from natmo.bench.report import build_report
+    from natmo.bench.runner import COLUMNS, summarize
+    from natmo.bench.suite import load_suite
+
+    row = {c: None for c in COLUMNS} | {"suite": "ladder", "seed": 3, "sampler": "primitive", "success": True}
+    row |= {"time_s": 2.5, "samples": 26, "steps": 18, "joint_travel_arms": 5.9, "joint_travel_legs": 9.1}
+    row |= {"joint_travel_torso": 0.4, "torque_integral": 3.2e5, "ang_mom_peak": 1.98, "validated": True}
+    failed = {c: None for c in COLUMNS} | {"suite": "flat", "seed": 3, "sampler": "uniform", "success": False}
+    failed["error"] = "InfeasibleError: a | in a message"
+    demo = tmp_path / "demo"
+    demo.mkdir()
+    _write_report(demo, [row, failed], seed=3, total=10.0, library=PrimitiveLibrary(tmp_path, robot), statuses={})
+    summary = (demo / "summary.md").read_text()
+    assert _assert_tables_well_formed(summary, "demo summary.md") == 1
+    assert "peak \\|L\\|" in summary and "peak |L|" in split_row(summary.splitlines()[4])
+
+    bench = summarize(load_suite("tiny"), [dict(row, sampler="primitive"), dict(failed, sampler="uniform")])
+    assert _assert_tables_well_formed(bench, "bench summary.md") == 1
+
+    folder = _bench_folder(tmp_path, prior_ok=6, uniform_ok=0)
+    out = build_report(tmp_path / "report", bench=folder, only=["arm", "table1", "walking", "planner"])
+    text = (out / "report.md").read_text()
+    assert _assert_tables_well_formed(text, "report.md") >= 4  # verdicts, Table I, walking, planner
+    assert "| \\|L\\| peak |" in text
+    page = (out / "report.html").read_text()
+    assert "<td>|L| peak</td>" in page  # the HTML reads the escaped cell back as one cell
+
+
+@pytest.mark.parametrize(
+    "prior_ok, uniform_ok, verdict, says",
+    [
+        (6, 0, "reproduced", ["the prior solved 6 of 6, uniform sampling 0 of 6", "uniform sampling solved none"]),
+        (0, 0, "not reproduced", ["the prior solved 0 of 6, uniform sampling 0 of 6", "nor did uniform sampling"]),
+        (0, 3, "not reproduced", ["the prior solved 0 of 6, uniform sampling 3 of 6"]),
+        (6, 6, "not reproduced", ["uniform / prior = 1.0 (target >= 10"]),
+    ],
+)
+def test_planner_verdict_says_what_happened(tmp_path, prior_ok, uniform_ok, verdict, says):
+    from natmo.bench.report import planner_section
+
+    section = planner_section(_bench_folder(tmp_path, prior_ok=prior_ok, uniform_ok=uniform_ok))
+    text = "\n".join(section.body)
+    assert section.verdict == verdict
+    assert "nan" not in text.lower()
+    for needle in says:
+        assert needle in text
+
+
+def _interrupting_task(task: dict) -> None:
+    """Task 0 interrupts the parent once task 1 is writing; task 1 rewrites one file atomically. Both
+    are long (bounded, so that without a stop they end) and leave a ``done`` file if never stopped."""
+    from natmo.io import atomic_write_bytes
+
+    folder = Path(task["folder"])
+    (folder / f"worker{task['i']}.pid").write_text(str(os.getpid()))
+    if task["i"] == 0:
+        while not (folder / "data.json").exists():
+            time.sleep(0.01)
+        os.kill(task["parent"], signal.SIGINT)  # as Ctrl-C would, while task 1 is mid-run
+        for _ in range(300):
+            time.sleep(0.1)
+    else:
+        data = json.dumps(list(range(50_000))).encode()
+        for _ in range(300):
+            atomic_write_bytes(folder / "data.json", data)
+            time.sleep(0.1)
+    (folder / f"done{task['i']}").write_text("not stopped")
+
+
+def test_interrupt_stops_the_workers_quietly(tmp_path):
+    from natmo.parallel import run_tasks
+
+    tasks = [{"i": i, "folder": str(tmp_path), "parent": os.getpid()} for i in range(2)]
+    with pytest.raises(KeyboardInterrupt):
+        run_tasks(_interrupting_task, tasks, workers=2, progress=False)
+    for i in range(2):  # both workers are gone when the interrupt reaches the caller
+        pid = int((tmp_path / f"worker{i}.pid").read_text())
+        with pytest.raises(ProcessLookupError):
+            os.kill(pid, 0)
+    # stopped, not run to their end; and no temporary file of an interrupted atomic write left over
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["data.json", "worker0.pid", "worker1.pid"]
+    assert json.loads((tmp_path / "data.json").read_text()) == list(range(50_000))  # whole, not half-written
+
+
+def test_ctrl_c_in_bench_ends_quietly_and_leaves_nothing(tmp_path):
+    # a 3 m flat course: the interpolated prior plans it in seconds and writes its Plan and log while
+    # uniform sampling, with budgets that do not bind, is still at it: then Ctrl-C
+    suite = tmp_path / "halfway.yaml"
+    suite.write_text(
+        "format: 1\nterrain: flat\nseeds: 1\nfamily:\n  distance: [3.0, 3.5]\nsamplers: [interpolated, uniform]\n"
+        "time_limit: 1.0e+6\ntotal_time: 1.0e+7\nmax_samples: 100000000\nvalidate: false\n"
+    )
+    out, err_file = tmp_path / "results", tmp_path / "stderr.txt"
+    argv = [sys.executable, "-m", "natmo.cli", "bench", str(suite), "--workers", "2", "--out", str(out)]
+    with open(err_file, "w") as err:
+        proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=err, cwd=tmp_path, start_new_session=True)
+    try:
+        while not list(out.glob("plans/*.json")) and proc.poll() is None:
+            time.sleep(0.05)
+        assert proc.poll() is None, err_file.read_text()  # one run written, the other still planning
+        os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C: the whole process group, workers included
+        rc = proc.wait(timeout=120)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    text = err_file.read_text()
+    assert rc == 130, text
+    assert text.rstrip("\n").splitlines()[-1] == "natmo: interrupted" and "Traceback" not in text, text
+    assert not out.exists()  # the new results folder is removed with what the run wrote: no half of it
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["halfway.yaml", "stderr.txt"]
+
+
+def test_validate_refuses_an_unknown_camera_before_running(plan_file, robot, tmp_path):
+    from natmo.envs.validation import validate
+
+    video = tmp_path / "v.mp4"
+    with pytest.raises(ConfigError, match=r"validate: camera: must be one of \['side', .*got 'nosuchcam'"):
+        validate(plan_file, robot=robot, video=video, camera="nosuchcam", print_report=False)
+    assert not video.exists()  # refused, not a run without its video
