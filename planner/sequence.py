@@ -261,6 +261,14 @@ def check_ladder(robot: Robot, terrain: Terrain, o: PlannerOptions | None = None
                 f"the rungs are {lad.width:g} m long, and the {limbs} {abs(y):g} m off their centre "
                 f"(PlannerOptions.{option}): beyond the rung"
             )
+    goal, top = terrain.climb_rungs - 1, len(lad.rungs) - 1
+    if goal + o.min_hand_gap > top:
+        causes.append(Failure("handhold", surface_name("rung", goal), float(top - goal)))
+        why.append(
+            f"the feet are to end on rung {goal} (climb_rungs {terrain.climb_rungs}) with the hands at least "
+            f"{o.min_hand_gap} rungs above them (PlannerOptions.min_hand_gap), but the top rung is {top}: "
+            f"climb at most {top + 1 - o.min_hand_gap} rungs of this ladder"
+        )
     for failure, text in _reach_problems(robot, terrain, o):
         causes.append(failure)
         why.append(text)

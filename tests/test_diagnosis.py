@@ -196,13 +196,24 @@ def test_a_rung_narrower_than_the_limbs_spacing_is_refused_naming_rung_width(rob
     check_ladder(robot, _ladder(width=0.6))  # the shipped width passes
 
 
+def test_a_climb_to_the_top_is_refused_naming_the_handhold(robot):
+    """The hands hold a rung min_hand_gap above the feet: on 8 rungs a climb of 7 has none."""
+    n = len(load_terrain("ladder").ladder.rungs)
+    with pytest.raises(InfeasibleError, match=rf"the top rung is {n - 1}: climb at most {n - 2} rungs") as err:
+        plan_sequence(_ladder(climb=n - 1), robot=robot, sampler="interpolated", seed=3, **CLOCK)
+    assert [(c.kind, c.where) for c in err.value.causes] == [("handhold", f"rung {n - 2}")]
+    check_ladder(robot, _ladder(climb=n - 2))
+
+
 def test_overlapping_rungs_are_refused_naming_the_rungs():
     raw = load_terrain("ladder").source
     close = {**raw, "ladder": {**raw["ladder"], "spacing": 0.03, "uneven": 0.0}}  # 3 cm apart, 2 cm radius
     with pytest.raises(ConfigError, match=r"^terrain: ladder: rungs 0 and 1 overlap: their axes are 0.031 m apart"):
         load_terrain(close)
     with pytest.raises(ConfigError, match="rungs 2 and 3 overlap") as err:
-        load_terrain(raw, offsets=[0.0, 0.0, 0.14, -0.14, 0.0, 0.0])  # rung 2 at 1.04 m, rung 3 at 1.06 m
+        load_terrain(
+            raw, offsets=[0.0, 0.0, 0.14, -0.14] + [0.0] * (raw["ladder"]["rungs"] - 4)
+        )  # rungs 2, 3 at 1.04, 1.06 m
     (cause,) = err.value.causes
     assert (cause.kind, cause.where) == ("rung overlap", "rung 2, rung 3") and cause.value < 0.04
 

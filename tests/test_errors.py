@@ -394,7 +394,7 @@ def test_plan_refuses_a_bad_explicit_library(capsys, tmp_path, robot, no_rebuild
     [
         (["plan", "--terrain", "flat", "--climb", "99"], "--climb: only for a ladder terrain; 'flat' is flat ground"),
         (["plan", "--terrain", "flat", "--climb", "1"], "--climb: only for a ladder terrain"),
-        (["plan", "--terrain", "ladder", "--climb", "7"], "--climb: must be an integer in [1, 6], got 7"),
+        (["plan", "--terrain", "ladder", "--climb", "9"], "--climb: must be an integer in [1, 8], got 9"),
     ],
 )
 def test_plan_climb_only_on_a_ladder_and_within_its_rungs(capsys, tmp_path, monkeypatch, no_planning, argv, needle):

@@ -23,8 +23,8 @@ def test_uneven_ladder_is_reproducible_from_its_seed():
     for r in a.ladder.rungs:
         assert r.center[0] == pytest.approx(0.35 + r.height / np.tan(np.radians(75.0)))
     assert terrain_from_dict(a.to_dict()).fingerprint == a.fingerprint
-    even = load_terrain("ladder", offsets=np.zeros(6))
-    assert [r.height for r in even.ladder.rungs] == pytest.approx([0.3, 0.6, 0.9, 1.2, 1.5, 1.8])
+    even = load_terrain("ladder", offsets=np.zeros(8))
+    assert [r.height for r in even.ladder.rungs] == pytest.approx([0.3 + 0.3 * i for i in range(8)])
 
 
 @pytest.mark.parametrize(

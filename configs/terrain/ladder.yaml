@@ -2,7 +2,7 @@
 format: 1
 type: ladder
 ladder:
-  rungs: 6                  # number of rungs
+  rungs: 8                  # number of rungs (a climb of k rungs needs rungs k+1, k+2 above for the hands)
   spacing: 0.30             # nominal vertical distance between rungs [m]
   first_height: 0.30        # nominal height of the first rung above the ground [m]
   inclination_deg: 75.0     # angle of the rails from the ground (90 = vertical) [deg]

@@ -44,7 +44,7 @@ class Failure:
         kind: What failed: a validity check's ``"joint limit"``, ``"ground"``, ``"swing clearance"``,
             ``"collision"``, ``"base tilt"``; an equilibrium's binding constraint ``"friction"``, ``"sole edge"``,
             ``"grasp bound"``, ``"torque limit"`` (:class:`natmo.robot.balance.Limit`); a terrain's
-            ``"reach"``, ``"rung width"``, ``"rung overlap"``; a step's ``"projection"`` (no candidate
+            ``"reach"``, ``"rung width"``, ``"rung overlap"``, ``"handhold"``; a step's ``"projection"`` (no candidate
             projected), ``"path"`` (no path, though every sample was valid), ``"budget"`` (the search's).
         where: The contact, joint, collision pair or surface (``""`` when none).
         value: The number behind it (an equilibrium margin, a height [m], a distance [m]; NaN if none).
