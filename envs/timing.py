@@ -5,7 +5,8 @@ tracks (the Plan's spline, time-filtered as in :func:`natmo.envs.validate`), som
 realizes the reference's acceleration within the controller's own contact model: soles shrunk by
 :attr:`~natmo.envs.wbc.WBCSettings.cop_margin`, soles on a rung supported along a line, grasp
 wrenches within :attr:`~natmo.envs.wbc.WBCSettings.grasp_safety` of their bounds
-(:class:`natmo.robot.ContactDynamics`: the base rows of the equation of motion balanced exactly).
+(:class:`natmo.robot.ContactDynamics`: the base rows of the equation of motion balanced exactly),
+with every joint torque of that solution within its limit (the robot's ``torque_limit``).
 
 :func:`retime` stretches each infeasible step by the smallest factor of a list that makes it
 feasible (accelerations fall with the square of the factor) and writes the new time stamps into
@@ -74,11 +75,14 @@ def _controller_stance(robot: Robot, step, terrain, settings):
 
 
 def _first_infeasible(dyn, traj, samples: int) -> float | None:
+    limit = dyn.robot.torque_limit
     for t in np.linspace(traj.t0, traj.t1, samples):
         ref = traj(float(t))
         try:
-            dyn.inverse_dynamics(ref.q, ref.v, ref.a)
+            tau = dyn.inverse_dynamics(ref.q, ref.v, ref.a).tau
         except InfeasibleError:
+            return float(t)
+        if np.any(np.abs(tau) > limit):
             return float(t)
     return None
 

@@ -171,3 +171,16 @@ def test_a_plan_too_fast_for_the_controller_completes_once_retimed(robot, flat, 
     path = fast.save(tmp_path / "fast.json")
     assert main(["retime", str(path), "--out", str(tmp_path / "slow.json")]) == 0
     assert Plan.load(tmp_path / "slow.json").steps[0].stats.retime_factor == verdicts[0].factor
+
+
+def test_retiming_respects_the_torque_limits(robot, fresh_robot, flat):
+    """A step whose contact forces exist but whose joints would need more than their limits is no
+    feasible timing: with the knees limited below their static torque, no stretch helps."""
+    from natmo.envs.timing import timing_feasibility
+
+    step = plans.foot_step_plan(robot, flat, duration=1.0)
+    assert all(v.feasible for v in timing_feasibility(step, robot))
+    knees = fresh_robot.joint_indices(["LLEG_JOINT3", "RLEG_JOINT3"])
+    fresh_robot.torque_limit[knees] = 5.0  # the half-sitting knee holds ~40 N m
+    weak = timing_feasibility(step, fresh_robot)
+    assert not any(v.feasible for v in weak) and all(v.worst_time is not None for v in weak)
