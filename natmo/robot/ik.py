@@ -24,6 +24,7 @@ import pinocchio as pin
 
 from natmo.errors import ConfigurationError, ProjectionError
 from natmo.robot.configuration import base_rotation
+from natmo.robot.contacts import FootContact
 
 if TYPE_CHECKING:
     from natmo.robot.configuration import Configuration
@@ -132,10 +133,8 @@ def project(
     q[7:] = np.clip(q[7:], lo, hi)
     targets = _check_targets(coordinates, targets)
     best, stall = np.inf, 0
+    posture = _fixed_target(posture, q, stance)
     metric = None if posture is None else posture.weights(robot.n_joints)
-    if posture is not None and posture.rotation is None:  # level, at the start's heading (a fixed target)
-        rot = base_rotation(q)
-        posture = replace(posture, rotation=pin.utils.rotate("z", float(np.arctan2(rot[1, 0], rot[0, 0]))))
     regularize = posture is not None
     for it in range(max_iter + 1):
         config = robot.work_configuration(q)
@@ -171,6 +170,16 @@ def project(
         q=q,
         error=err,
     )
+
+
+def _fixed_target(posture: Posture | None, q: np.ndarray, stance: Stance) -> Posture | None:
+    """The posture with its level base target at a fixed heading (a fixed target converges fast):
+    the feet's mean heading in the stance, else the start's."""
+    if posture is None or posture.rotation is not None:
+        return posture
+    feet = [c.pose.rotation for c in stance.contacts if isinstance(c, FootContact)]
+    heading = np.sum([r[:2, 0] for r in feet], axis=0) if feet else base_rotation(q)[:2, 0]
+    return replace(posture, rotation=pin.utils.rotate("z", float(np.arctan2(heading[1], heading[0]))))
 
 
 def _check_targets(coordinates: CoordinateSet | None, targets) -> np.ndarray | None:
