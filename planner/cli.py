@@ -104,6 +104,8 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         f"{s.validity_checks} validity checks, {s.time:.1f} s planning, motion {plan.duration:.1f} s; "
         f"{s.steps_without_primitive} steps without a primitive; wrote {out}"
     )
+    for why in s.missing_primitives:
+        print(f"  without a primitive: {why}")
     if args.log:
         path = write_step_log(plan, Path(args.log), robot=robot)
         print(f"benchmark log: {path} (ompl.tools.readBenchmarkLog turns it into a Planner Arena database)")

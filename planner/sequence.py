@@ -353,6 +353,7 @@ def _plan_stats(search: _Search, ok: bool, elapsed: float, time_limit: float) ->
         samples=int(sum(s.stats.samples for s in steps)),
         validity_checks=int(sum(s.stats.validity_checks for s in steps)),
         steps_without_primitive=sum(1 for st in steps if st.stats.nominal == "interpolated"),
+        missing_primitives=sorted({st.stats.nominal_missing for st in steps} - {""}),
         primitives_used=sorted({st.stats.nominal for st in steps} - {"interpolated"}),
         step_records=search.records,
     )
@@ -487,7 +488,8 @@ def _try_move(s: _Search, contacts, q, limb: str, target: Target):
         q_t = _transition_remove(s, cur, q_cur, limb, target)
         if q_t is None:
             return None, None
-        step = _plan_step(s, cur, q_cur, q_t, ContactChange(ChangeKind.REMOVE, limb, None, cur[limb].surface), limb)
+        change = ContactChange(ChangeKind.REMOVE, limb, None, cur[limb].surface)
+        step = _plan_step(s, cur, q_cur, q_t, change, limb, next_target=target.surface)
         if step is None:
             return None, None
         q_cur = step.path[-1]
@@ -710,8 +712,10 @@ def _plan_step(
     limb: str,
     *,
     moving_surface: str | tuple[str, ...] | None = None,
+    next_target: str | None = None,
 ) -> PlanStep | None:
-    """Plan the motion of one step in the stance ``contacts``; append it to the plan or record why not."""
+    """Plan the motion of one step in the stance ``contacts``; append it to the plan or record why not
+    (``next_target``: a ``remove`` step's coming target, for the provider)."""
     robot = s.robot
     s.attempts += 1
     stance = _stance(contacts)
@@ -728,9 +732,12 @@ def _plan_step(
     else:
         source = moving_surface[0] if isinstance(moving_surface, tuple) else None
     surfaces = {n: h.surface for n, h in contacts.items()}
-    ctx = StepContext(index, change.kind, change.name, change.target, stance, q_start, q_goal, source, surfaces)
-    nominal = s.nominal(ctx) if s.nominal is not None and s.sampler != "interpolated" else None
+    ctx = StepContext(index, change.kind, change.name, change.target, stance, q_start, q_goal, source, surfaces,
+                      next_target)  # fmt: skip
+    asked = s.nominal is not None and s.sampler != "interpolated"
+    nominal = s.nominal(ctx) if asked else None
     origin = getattr(nominal, "primitive", "primitive") if nominal is not None else "interpolated"
+    missing = _missing(s, ctx) if nominal is None and asked else ""
     if nominal is None:
         nominal = _default_nominal(s, stance, q_start, q_goal, limb, change)
     outcome, path, times = solve_step(
@@ -743,6 +750,7 @@ def _plan_step(
     record.update(outcome.stats.to_dict())
     record["success"] = outcome.success
     record["nominal"] = origin
+    record["nominal_missing"] = missing
     s.records.append(record)
     if path is None:
         if validity.failures:
@@ -757,6 +765,7 @@ def _plan_step(
         total_time=time.perf_counter() - t0,
         validity_checks_total=validity.checks,
         nominal=origin,
+        nominal_missing=missing,
         limb_travel=limb_travel(robot, path, limb),
     )
     step = PlanStep({n: h.contact.pose.copy() for n, h in contacts.items()}, change, path, times, stats)
@@ -764,6 +773,12 @@ def _plan_step(
     if s.progress is not None:
         s.progress(index, step)
     return step
+
+
+def _missing(s: _Search, ctx: StepContext) -> str:
+    """Why the provider gave the step no nominal path: its ``missing(ctx)``, naming the move."""
+    why = getattr(s.nominal, "missing", None)
+    return (why(ctx) if why is not None else None) or "the provider gave none"
 
 
 def _default_nominal(s: _Search, stance: Stance, q_start, q_goal, limb: str, change: ContactChange) -> NominalPath:

@@ -67,6 +67,7 @@ __all__ = [
     "check_clearance",
     "move_validity",
     "limb_arc",
+    "anchor_for",
 ]
 
 CLIMB_ORDER = ("left_hand", "right_hand", "left_foot", "right_foot")
@@ -231,6 +232,12 @@ def ladder_stance(robot: Robot, ladder, rungs: dict[str, int], *, params: Climbi
 
 def _on(contact, terrain, surface: str):
     return contact if terrain is None else with_friction(contact, terrain, surface)
+
+
+def anchor_for(limb: str, moving: Stance) -> str:
+    """The contact a move of ``limb`` is anchored to: the pair's other foot for a foot, the same side's
+    foot for a hand (when held, else the first contact of ``moving``, the stance without the limb)."""
+    return _ANCHOR[limb] if _ANCHOR[limb] in moving else moving.contacts[0].name
 
 
 def _initial_guess(robot: Robot, stance: Stance, back: float = 0.05) -> np.ndarray:
@@ -420,7 +427,7 @@ def climbing_step(
     else:
         st0, q0, st1, q1, rungs = move_configurations(robot, ladder, limb=limb, params=params, terrain=terrain)
     moving = st0.without(limb) if limb in st0 else st0
-    anchor = _ANCHOR[limb] if _ANCHOR[limb] in moving else moving.contacts[0].name
+    anchor = anchor_for(limb, moving)
     best, best_score = None, None
     for factor in params.clearance_tries if terrain is not None else (1.0,):
         admissible = None

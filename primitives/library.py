@@ -66,6 +66,7 @@ __all__ = [
     "default_library_dir",
     "shipped_library",
     "library_for",
+    "climbing_terrain",
 ]
 
 PRIMITIVE_FORMAT = "natmo-primitive"
@@ -495,19 +496,29 @@ def _build_walking(robot: Robot, spec: PrimitiveSpec) -> Primitive:
     )
 
 
-def _build_climbing(robot: Robot, spec: PrimitiveSpec) -> Primitive:
-    from natmo.primitives.climbing import check_feasibility, climbing_step
+def climbing_terrain(spec: PrimitiveSpec):
+    """``(terrain, name)``: the ladder a climbing spec names (``parameters.terrain``, default the shipped
+    ``ladder``) with its rungs made even.
 
+    Raises:
+        ConfigError: The terrain is not a ladder.
+    """
     from natmo.world.terrain import load_terrain
 
-    params = spec.climbing_params()
     terrain_name = spec.parameters.get("terrain", "ladder")
     try:
         terrain = load_terrain(terrain_name, offsets=None)
         n = len(terrain.ladder.rungs)
-        terrain = load_terrain(terrain_name, offsets=np.zeros(n))
+        return load_terrain(terrain_name, offsets=np.zeros(n)), terrain_name
     except (AttributeError, TypeError):
         raise ConfigError(f"{spec.source}: parameters.terrain {terrain_name!r} is not a ladder") from None
+
+
+def _build_climbing(robot: Robot, spec: PrimitiveSpec) -> Primitive:
+    from natmo.primitives.climbing import check_feasibility, climbing_step
+
+    params = spec.climbing_params()
+    terrain, terrain_name = climbing_terrain(spec)
     step = climbing_step(robot, terrain.ladder, limb=spec.parameters["limb"], params=params, terrain=terrain)
     res = step.result
     ok = res.success and len(res.q) == params.via_points

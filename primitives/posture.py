@@ -78,6 +78,9 @@ class ViaPoint:
         targets: Values of every coordinate [m, rad], shape ``(coords.dim,)``: prescribed values,
             and the nominal (initial) values of the optimized ones.
         phase: Label of the phase (``"double_support_1"``, ``"single_support"``...).
+        bounds_scale: Factor on the optimized coordinates' bounds at this via point, in [0, 1]
+            (0: the via point is held at its targets, e.g. the two ends of a weight shift that
+            must start and end where the neighbouring primitives do).
     """
 
     time: float
@@ -85,6 +88,7 @@ class ViaPoint:
     coords: CoordinateSet
     targets: np.ndarray
     phase: str = ""
+    bounds_scale: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -248,7 +252,7 @@ def _resolve(robot: Robot, vp: ViaPoint, names, bounds, what: str) -> tuple[np.n
     lo = np.empty(len(idx))
     hi = np.empty(len(idx))
     for j, n in enumerate(names):
-        b = bounds.get(n, (-np.inf, np.inf))
+        b = np.asarray(bounds.get(n, (-np.inf, np.inf)), dtype=float) * vp.bounds_scale if vp.bounds_scale else (0, 0)
         lo[j] = vp.targets[idx[j]] + b[0]
         hi[j] = vp.targets[idx[j]] + b[1]
         if n in robot.joint_names:
@@ -387,8 +391,9 @@ def _solve_via_point(s: _ViaSolver, k: int, cfg: _Settings, offset: dict[str, fl
         s.eta = vp.targets.copy()
         if s.q_of(s.eta) is None:
             return None, ("skipped", "skipped"), offset, ["its prescribed coordinates are out of reach"]
-    t_status = _solve_torque(s, it_idx, it_lo, it_hi, cfg.max_iter) if len(it_idx) else "skipped"
-    if k == 0 or not len(im_idx):
+    held = not vp.bounds_scale
+    t_status = _solve_torque(s, it_idx, it_lo, it_hi, cfg.max_iter) if len(it_idx) and not held else "skipped"
+    if k == 0 or not len(im_idx) or held:
         m_status = "skipped"
     elif cfg.equilibrium:
         m_status = _solve_momentum_balanced(s, im_idx, im_lo, im_hi, cfg.regularization, cfg.max_iter)
@@ -439,7 +444,16 @@ def _solve_torque(s: _ViaSolver, idx, lo, hi, max_iter: int) -> str:
         )
         x, ok = res.x, bool(res.success) or res.nit >= max_iter
     if f(x) >= 0.5 * _PENALTY and f(s.eta[idx]) >= 0.5 * _PENALTY:
-        return f"no reachable, admissible value of {list(s.vp.coords.names[i] for i in idx)} ({res.message})"
+        # the warm start refused too: the nominal value, first with the other variables where they
+        # are, then with them at their nominal values as well (their warm start may be what is refused)
+        x, warm = np.clip(s.vp.targets[idx], lo, hi), s.eta
+        if f(x) >= 0.5 * _PENALTY:
+            s.eta = s.vp.targets.copy()
+            if f(x) >= 0.5 * _PENALTY:
+                s.eta = warm
+                return f"no reachable, admissible value of {list(s.vp.coords.names[i] for i in idx)} ({res.message})"
+        s.eta[idx] = x
+        return "ok (the nominal value: the optimum and the warm start refused)"
     if f(x) <= f(s.eta[idx]):
         s.eta[idx] = x
     return "ok" if ok else str(res.message)

@@ -21,11 +21,16 @@ ladder_right_foot_up        right foot one rung up, the left foot on the same ru
 ladder_left_foot_up         left foot one rung up, to the right foot's rung
 ==========================  =================================================================
 
+A ladder ``remove`` step (the weight shift before a move, within the stance that still holds the
+limb) gets the ``weight_shift`` primitive of the move it prepares (``ladder_<move>_shift``,
+:mod:`~natmo.primitives.weight_shift`): the planner states that move in ``StepContext.next_target``.
+
 On the ground with no hand holding, a foot's step uses the walking primitive that moves that foot
 (``walk_step_<side>`` in the shipped library). ``add`` steps get the primitive's swing;
-``remove`` steps (weight shifts) the part before its swing where it has one (the walking steps),
-else no primitive. A step with no matching primitive gets None, the planner falls back to its
-interpolated stand-in and counts the step (its ``stats.nominal`` is ``"interpolated"``).
+``remove`` steps (weight shifts) the part before its swing. A step with no matching primitive
+gets None, the planner falls back to its interpolated stand-in, counts the step (its
+``stats.nominal`` is ``"interpolated"``) and records why, naming the move
+(:meth:`LibraryProvider.missing`: ``stats.nominal_missing``).
 
 The primitive is computed for the ladder of its spec; the step's ladder differs (uneven rungs,
 another spacing or inclination). :func:`warp_path` adapts it (motion warping, after Witkin and
@@ -60,6 +65,7 @@ __all__ = [
     "library_provider",
     "primitive_for_step",
     "step_signature",
+    "describe_move",
     "warp_path",
 ]
 
@@ -97,20 +103,44 @@ def signature(limb: str, source: int | None, target: int, other: int | None) -> 
 
 
 def step_signature(ctx: StepContext) -> tuple[str, str, str, str] | None:
-    """The signature of an ``add`` step (None for other steps)."""
-    if ctx.kind != ChangeKind.ADD or ctx.contact.count("_") != 1:
+    """The signature of the move a step belongs to: an ``add`` step's own contact change, a
+    ``remove`` step's coming one (to its ``next_target``); None for other steps."""
+    if ctx.contact.count("_") != 1:
+        return None
+    if ctx.kind == ChangeKind.ADD:
+        target = ctx.target
+    elif ctx.kind == ChangeKind.REMOVE and ctx.next_target is not None:
+        target = ctx.next_target
+    else:
         return None
     other = ctx.surfaces.get(_pair(ctx.contact))
-    return signature(ctx.contact, _level(ctx.source), _level(ctx.target), _level(other))
+    return signature(ctx.contact, _level(ctx.source), _level(target), _level(other))
 
 
 def primitive_signature(prim: Primitive) -> tuple[str, str, str, str] | None:
-    """The signature of a climbing primitive's move (from its ``start``/``to`` parameters)."""
+    """The signature of the move of a climbing primitive, or of the move a weight shift prepares
+    (from its ``start``/``to`` parameters)."""
     start, to = prim.parameters.get("start"), prim.parameters.get("to")
     limb = prim.moving_contact
-    if prim.kind != "climbing" or start is None or to is None or limb is None:
+    if prim.kind not in _STEP_KINDS.values() or start is None or to is None or limb is None:
         return None
     return signature(limb, start.get(limb), int(to), start.get(_pair(limb)))
+
+
+# The primitive kind that serves each kind of ladder step.
+_STEP_KINDS = {ChangeKind.ADD: "climbing", ChangeKind.REMOVE: "weight_shift"}
+
+
+def describe_move(ctx: StepContext) -> str:
+    """The move a step belongs to, in words (what a missing primitive would have stated)."""
+    pair = _pair(ctx.contact) if ctx.contact.count("_") == 1 else None
+    other = ctx.surfaces.get(pair) if pair else None
+    beside = f", {pair} {'free' if other is None else 'on ' + other}" if pair else ""
+    if ctx.kind == ChangeKind.REMOVE:
+        if ctx.next_target is None:
+            return f"the weight shift that frees {ctx.contact} from {ctx.source} (its next target not stated)"
+        return f"the weight shift before {ctx.contact} moves from {ctx.source} to {ctx.next_target}{beside}"
+    return f"{ctx.contact} moving from {ctx.source or 'free'} to {ctx.target}{beside}"
 
 
 def primitive_for_step(ctx: StepContext, library: PrimitiveLibrary) -> str | None:
@@ -118,8 +148,9 @@ def primitive_for_step(ctx: StepContext, library: PrimitiveLibrary) -> str | Non
 
     Ground steps of a foot with no hand holding: the walking primitive of ``library`` that moves
     that foot (its swing for ``add``, its weight shift for ``remove``). Ladder ``add`` steps: the
-    climbing primitive of ``library`` with the step's signature. Matched by what a primitive
-    states (kind, moving contact, start and target levels), not by its name.
+    climbing primitive of ``library`` with the step's signature; ladder ``remove`` steps: the
+    weight-shift primitive of the move they prepare. Matched by what a primitive states (kind,
+    moving contact, start and target levels), not by its name.
     """
     walking = not any(n.endswith("hand") for n in ctx.stance.names)
     if ctx.contact.endswith("foot") and ctx.target == GROUND and ctx.source in (None, GROUND) and walking:
@@ -136,13 +167,16 @@ def primitive_for_step(ctx: StepContext, library: PrimitiveLibrary) -> str | Non
         return None
     for name in library.names():
         prim = library.get(name)
-        if primitive_signature(prim) == sig:
+        if prim.kind == _STEP_KINDS[ctx.kind] and primitive_signature(prim) == sig:
             return name
     return None
 
 
 def _segment(prim: Primitive, kind: str) -> tuple[np.ndarray, np.ndarray] | None:
-    """The swing part (``kind`` ``"add"``) or the part before it (``"remove"``) of a primitive."""
+    """The swing part (``kind`` ``"add"``) or the part before it (``"remove"``) of a primitive (a
+    weight shift: all of it, for ``"remove"``)."""
+    if prim.kind == "weight_shift":
+        return (prim.path, prim.times) if kind == ChangeKind.REMOVE else None
     moving = prim.moving_contact
     phases = prim.schedule or []
     swing = [ph for ph in phases if moving is not None and moving not in ph.get("contacts", [])]
@@ -244,6 +278,24 @@ class LibraryProvider:
         )
         first = ctx.stance.contacts[0]
         return PrimitiveNominalPath(path, seg[1], first.name, first.pose.copy(), prim.name)
+
+    def missing(self, ctx: StepContext) -> str | None:
+        """Why no primitive serves the step, naming its move (None: one does). The planner records it
+        as the step's ``stats.nominal_missing`` when it falls back to the stand-in."""
+        name = primitive_for_step(ctx, self.library)
+        move = describe_move(ctx)
+        if name is None or name not in self.library:
+            sig = step_signature(ctx)
+            stated = f" (signature {sig})" if sig is not None else ""
+            return f"no primitive in {self.library.folder} for {move}{stated}"
+        prim = self.library.get(name)
+        if not prim.success:
+            return f"primitive {name!r} for {move} failed at build time: {prim.stats.failures[:1]}"
+        if prim.anchor_contact not in ctx.stance:
+            return f"primitive {name!r} for {move} is anchored to {prim.anchor_contact}, not held in the step"
+        if _segment(prim, ctx.kind) is None:
+            return f"primitive {name!r} has no part for the {ctx.kind} step of {move}"
+        return None
 
     def start_configuration(self, ctx: StepContext) -> np.ndarray | None:
         """The first configuration of the ``add`` step's primitive, moved rigidly to its anchor contact.

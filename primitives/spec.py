@@ -27,6 +27,11 @@ and :class:`~natmo.primitives.climbing.ClimbingParams`):
   ``foot_clearance``, ``lift``, ``start`` (the move's start stance: contact -> rung index or
   ``ground``; a hand left out is free) and ``to`` (the moving limb's target rung); objective
   keys ``torque_vars``, ``momentum_vars``, ``bounds``, ``regularization``.
+* weight_shift: ``before`` (the climbing move it prepares: the name of a climbing spec in the same
+  folder, else a shipped one; the shift ends where that move's primitive starts, in its start
+  stance), ``after`` (the move before it, which ends in that stance: where the shift starts),
+  ``duration``, ``via_points``; objective keys ``torque_vars``, ``momentum_vars``, ``bounds``,
+  ``regularization`` (:class:`~natmo.primitives.weight_shift.WeightShiftParams`).
 * reaching: free-form ``parameters`` and ``objective`` mappings, read by the reaching builder
   (``natmo.primitives.reaching``); only ``via_points`` is checked here.
 
@@ -97,6 +102,8 @@ _CLIMBING = {
         ("grasp_pitch_deg", "hand_width", "foot_width", "duration", "hand_clearance", "foot_clearance", "lift"), _NUM
     ),
 }
+_SPEC_NAME = Str(pattern=r"[\w-]+", what="the name of a climbing spec (letters, digits, _ -)")
+_WEIGHT_SHIFT = {"before": _SPEC_NAME, "after": _SPEC_NAME, "via_points": _VIA_POINTS, "duration": _NUM}
 _FREE = Section({}, extra=Anything(), nullable=True)
 _HEAD = {
     "format": Const(SPEC_FORMAT, default=SPEC_FORMAT),
@@ -109,6 +116,7 @@ SPEC_SCHEMA = Tagged(
     {
         "walking": Section({**_HEAD, "parameters": Section(_WALKING, nullable=True), "objective": _VAR_OBJECTIVE}),
         "climbing": Section({**_HEAD, "parameters": Section(_CLIMBING, nullable=True), "objective": _VAR_OBJECTIVE}),
+        "weight_shift": Section({**_HEAD, "parameters": Section(_WEIGHT_SHIFT), "objective": _VAR_OBJECTIVE}),
         "reaching": Section(
             {
                 **_HEAD,
@@ -128,7 +136,7 @@ class PrimitiveSpec:
 
     Attributes:
         name: Library entry name.
-        kind: ``walking``, ``climbing`` or ``reaching``.
+        kind: ``walking``, ``climbing``, ``weight_shift`` or ``reaching``.
         parameters: Kind-specific parameters (checked for walking and climbing).
         objective: Variable sets, bounds and weights.
         source: The file it came from (or ``"<dict>"``).
@@ -146,13 +154,17 @@ class PrimitiveSpec:
     def digest(self) -> str:
         """Hash of the spec's content and of the parameters it resolves to (defaults included).
 
-        A library file built from another spec, or with other defaults, is out of date.
+        A library file built from another spec, or with other defaults, is out of date (a weight
+        shift's also when a move it names changes).
         """
         resolved: Any = None
         if self.kind == "walking":
             resolved = asdict(self.walking_params())
         elif self.kind == "climbing":
             resolved = asdict(self.climbing_params())
+        elif self.kind == "weight_shift":
+            moves = {key: self.move_spec(key).digest for key in ("before", "after")}
+            resolved = {"params": asdict(self.weight_shift_params()), "moves": moves}
         blob = json.dumps(
             {"name": self.name, "kind": self.kind, "p": self.parameters, "o": self.objective, "resolved": resolved},
             sort_keys=True,
@@ -196,6 +208,43 @@ class PrimitiveSpec:
             p["regularization"] = o["regularization"]
         return _construct(ClimbingParams, self.source, p)
 
+    def weight_shift_params(self):
+        """:class:`~natmo.primitives.weight_shift.WeightShiftParams` of a weight-shift spec."""
+        from natmo.primitives.weight_shift import DEFAULT_SHIFT_BOUNDS, WeightShiftParams
+
+        p = {k: v for k, v in self.parameters.items() if k in ("duration", "via_points")}
+        o = self.objective
+        bounds = dict(DEFAULT_SHIFT_BOUNDS)
+        bounds.update({k: tuple(v) for k, v in o.get("bounds", {}).items()})
+        p["bounds"] = tuple((k, *v) for k, v in bounds.items())
+        for key in ("torque_vars", "momentum_vars"):
+            if key in o:
+                p[key] = tuple(o[key])
+        if "regularization" in o:
+            p["regularization"] = o["regularization"]
+        return _construct(WeightShiftParams, self.source, p)
+
+    def move_spec(self, key: str) -> PrimitiveSpec:
+        """The climbing spec a weight shift names as ``parameters[key]`` (``before`` or ``after``):
+        ``<name>.yaml`` beside this spec's file, else the shipped one.
+
+        Raises:
+            ConfigError: No such spec, or one that is not a climbing move stating its ``start``
+                and ``to``.
+        """
+        name = self.parameters[key]
+        here = Path(self.source).parent / f"{name}.yaml" if self.source != "<dict>" else None
+        path = here if here is not None and here.is_file() else None
+        if path is None:
+            path = next((p for p in builtin_specs() if p.stem == name), None)
+        if path is None:
+            shipped = sorted(p.stem for p in builtin_specs())
+            fail(self.source, f"parameters.{key}", f"no climbing spec named so (shipped: {shipped})", name)
+        spec = load_spec(path)
+        if spec.kind != "climbing" or "start" not in spec.parameters or "to" not in spec.parameters:
+            fail(self.source, f"parameters.{key}", f"{path} is not a climbing move with a start and a to", name)
+        return spec
+
 
 def _construct(cls, where: str, kw: dict):
     try:
@@ -232,7 +281,7 @@ def parse_spec(raw: Any, *, source: str = "<dict>", robot: Robot | None = None) 
     validate(SPEC_SCHEMA, raw, source)
     kind = raw["kind"]
     params, objective = dict(raw.get("parameters") or {}), dict(raw.get("objective") or {})
-    if robot is not None and kind in ("walking", "climbing"):
+    if robot is not None and kind in ("walking", "climbing", "weight_shift"):
         known = known_coordinates(robot)
         for key in ("torque_vars", "momentum_vars", "bounds"):
             bad = sorted(set(objective.get(key, [])) - known)

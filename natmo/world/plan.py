@@ -91,6 +91,9 @@ class StepStats(FileRecord):
         nominal: The nominal path's origin: a primitive's name, ``"interpolated"`` or ``""`` (none).
         nominal_as_is: The nominal path was valid as it is (0 samples).
         nominal_rejected: Why the nominal path was not valid as it is.
+        nominal_missing: Why no primitive served the step, naming its move (the provider's
+            :meth:`~natmo.primitives.provider.LibraryProvider.missing`; empty: one did, or no
+            provider was asked).
         nominal_distance: RMS joint-space distance of the path from the adapted nominal path [rad]
             (NaN: not measured).
         limb_travel: Joint travel per limb group [rad] (:func:`natmo.planner.sequence.limb_travel`).
@@ -111,6 +114,7 @@ class StepStats(FileRecord):
     nominal: str = ""
     nominal_as_is: bool = False
     nominal_rejected: str = ""
+    nominal_missing: str = ""
     nominal_distance: float = math.nan
     limb_travel: dict[str, Any] = field(default_factory=dict)
     retime_factor: float = 1.0
@@ -126,6 +130,8 @@ class PlanStats(FileRecord):
         steps: Steps in the Plan; attempted_steps: steps planned, backtracked ones included.
         samples, validity_checks: Sums over the Plan's steps.
         steps_without_primitive: Steps planned around the interpolated stand-in.
+        missing_primitives: Why, for each move of those steps that a provider was asked for
+            (:attr:`StepStats.nominal_missing`, each once).
         primitives_used: Names of the primitives whose paths the Plan's steps used.
         step_records: One mapping per attempted step (its statistics, success, nominal origin),
             for the OMPL benchmark log.
@@ -142,6 +148,7 @@ class PlanStats(FileRecord):
     samples: int = 0
     validity_checks: int = 0
     steps_without_primitive: int = 0
+    missing_primitives: list[str] = field(default_factory=list)
     primitives_used: list[str] = field(default_factory=list)
     step_records: list[dict[str, Any]] = field(default_factory=list)
     partial: bool = False

@@ -53,6 +53,8 @@ class StepContext:
         source: The contact's surface before the step (None: it was free); for ``"remove"``
             the same as ``target``.
         surfaces: Held contact name -> its surface during the step.
+        next_target: For ``"remove"``: the surface the contact goes to next (the coming ``"add"``
+            step's target; the move the weight shift prepares). None: not stated.
     """
 
     index: int
@@ -64,3 +66,4 @@ class StepContext:
     q_goal: np.ndarray
     source: str | None = None
     surfaces: dict[str, str] = field(default_factory=dict)
+    next_target: str | None = None
