@@ -144,6 +144,8 @@ class StepProblem:
         base_box: Bounds of the base position [m].
         swing_frame: Frame of a foot moving to a new contact (lifted by the nominal path), or None.
         swing: That foot's clearance rule (:class:`~natmo.world.validity.Swing`), or None.
+        next_target: A ``remove`` step's coming target (the next step's, when it adds the same
+            contact), or None.
     """
 
     index: int
@@ -155,6 +157,7 @@ class StepProblem:
     base_box: tuple[np.ndarray, np.ndarray]
     swing_frame: str | None
     swing: Any = None
+    next_target: str | None = None
 
 
 def step_problems(plan: Plan, robot: Robot) -> list[StepProblem]:
@@ -171,7 +174,11 @@ def step_problems(plan: Plan, robot: Robot) -> list[StepProblem]:
         if step.change.kind == ChangeKind.ADD and step.change.name in FEET:
             swing = robot.contact_spec(step.change.name).frame
         stance = step.stance(robot, terrain, surf)  # the planner's friction
-        out.append(StepProblem(i, step, stance, surf, step.path[0], step.path[-1], base_box(pts), swing))
+        coming = None  # a weight shift's coming move: the next step's, adding the same contact
+        if step.change.kind == ChangeKind.REMOVE and i + 1 < len(plan.steps):
+            nxt = plan.steps[i + 1].change
+            coming = nxt.target if nxt.kind == ChangeKind.ADD and nxt.name == step.change.name else None
+        out.append(StepProblem(i, step, stance, surf, step.path[0], step.path[-1], base_box(pts), swing, coming))
     return out
 
 
@@ -189,7 +196,7 @@ def step_context(problem: StepProblem):
     held = {n: surf[n] for n in step.contacts if isinstance(surf.get(n), str)}
     return StepContext(
         problem.index, step.change.kind, name, step.change.target, problem.stance, problem.q_start, problem.q_goal,
-        source, held,
+        source, held, problem.next_target,
     )  # fmt: skip
 
 

@@ -113,8 +113,9 @@ class WeightShift:
 
 
 def shift_via_points(robot: Robot, stance: Stance, q_start, q_end, params: WeightShiftParams) -> list[ViaPoint]:
-    """The via points of a shift: ``eta`` blended from ``q_start``'s to ``q_end``'s, the optimized
-    coordinates' bounds scaled by ``sin(pi s)`` (0 at both ends: held there)."""
+    """The via points of a shift: the stance's coordinates ``eta`` (:func:`~natmo.robot.coordinates_for`)
+    blended from ``q_start``'s to ``q_end``'s, the optimized coordinates' bounds scaled by
+    ``sin(pi s)`` (0 at both ends: held there)."""
     cs = coordinates_for(robot, stance)
     eta0, eta1 = cs.value(q_start), cs.value(q_end)
     out = []

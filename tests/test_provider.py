@@ -58,7 +58,7 @@ def test_each_step_kind_gets_the_primitive_of_its_contact_change(
 
 
 def test_every_ladder_primitive_builds_balanced_and_clear_of_the_rungs(library):
-    ladder = [n for n in library.names() if n.startswith("ladder_")]
+    ladder = [n for n in library.names() if n.startswith("ladder_") and library.get(n).kind == "climbing"]
     assert len(ladder) == 8
     for name in ladder:
         prim = library.get(name)
@@ -68,13 +68,122 @@ def test_every_ladder_primitive_builds_balanced_and_clear_of_the_rungs(library):
         assert prim.cost["max_contact_error"] < 1e-6, name
 
 
+# a weight shift (remove step) -> the move it prepares (its next target, the pair's surface) -> its primitive
+SHIFTS = [
+    ("right_foot", "ground", "rung 0", "ground", "ladder_right_foot_onto_shift"),
+    ("left_foot", "ground", "rung 0", "rung 0", "ladder_left_foot_onto_shift"),
+    ("right_hand", "rung 2", "rung 3", "rung 2", "ladder_right_hand_up_shift"),
+    ("left_hand", "rung 3", "rung 4", "rung 4", "ladder_left_hand_up_shift"),
+    ("right_foot", "rung 1", "rung 2", "rung 1", "ladder_right_foot_up_shift"),
+    ("left_foot", "rung 0", "rung 1", "rung 1", "ladder_left_foot_up_shift"),
+]
+
+
+def _shift_ctx(robot, library, contact, source, coming, other):
+    """A remove step's context on the ladder (four contacts held; the surfaces as stated)."""
+    pair = ("left_" if contact.startswith("right") else "right_") + contact.split("_")[1]
+    others = {} if contact.endswith("hand") else {"right_hand": "rung 3", "left_hand": "rung 3"}
+    q = library.get("ladder_right_foot_up").path[0]
+    stance = Stance.from_configuration(robot, q, ["right_hand", "left_hand", "right_foot", "left_foot"])
+    surfaces = {contact: source, pair: other, **others}
+    return StepContext(0, "remove", contact, source, stance, q, q, source, surfaces, next_target=coming)
+
+
+@pytest.mark.parametrize(("contact", "source", "coming", "other", "expected"), SHIFTS)
+def test_each_weight_shift_gets_the_primitive_of_the_move_it_prepares(
+    robot, library, contact, source, coming, other, expected
+):
+    ctx = _shift_ctx(robot, library, contact, source, coming, other)
+    assert primitive_for_step(ctx, library) == expected
+    assert library_provider(library, robot=robot).missing(ctx) is None
+
+
 def test_signatures_and_steps_without_a_matching_primitive(robot, library):
     # a hand skipping a rung is the same contact change as one rung up (the warp stretches the path)
     ctx = _ctx(robot, "add", "right_hand", "rung 4", "rung 2", {"left_hand": "rung 2"})
     assert step_signature(ctx) == ("right_hand", "rung", "rung", "behind")
-    # weight shifts on the ladder and a foot stepping down to the ground: no primitive states them
-    assert primitive_for_step(_ctx(robot, "remove", "right_foot", "rung 1", "rung 1", {}), library) is None
-    assert primitive_for_step(_ctx(robot, "add", "right_foot", "ground", "rung 0", {}), library) is None
+    # a weight shift whose coming move is not stated, a foot stepping down to the ground: none,
+    # and the provider says which move it has no primitive for
+    provider = library_provider(library, robot=robot)
+    shift = _ctx(robot, "remove", "right_foot", "rung 1", "rung 1", {"right_hand": "rung 3"})
+    assert primitive_for_step(shift, library) is None
+    assert "weight shift that frees right_foot from rung 1 (its next target not stated)" in provider.missing(shift)
+    down = _ctx(robot, "add", "right_foot", "ground", "rung 0", {"right_hand": "rung 3"})
+    assert primitive_for_step(down, library) is None
+    assert provider.missing(down).startswith(f"no primitive in {library.folder} for right_foot moving from rung 0 to ")
+
+
+def test_a_library_without_a_weight_shift_names_the_move_it_lacks(robot, library, tmp_path):
+    """Never a silent fallback: the Plan records the move (and counts the step)."""
+    import shutil
+
+    for name in library.names():
+        if name != "ladder_right_foot_onto_shift":
+            shutil.copy(library.file(name), tmp_path / f"{name}.json")
+    lacking = PrimitiveLibrary(tmp_path, robot).load()
+    ctx = _shift_ctx(robot, library, "right_foot", "ground", "rung 0", "ground")
+    why = library_provider(lacking, robot=robot).missing(ctx)
+    assert why == (
+        f"no primitive in {tmp_path} for the weight shift before right_foot moves from ground to rung 0, "
+        "left_foot on ground (signature ('right_foot', 'ground', 'rung', 'behind'))"
+    )
+    plan = plan_sequence(_with_goal("ladder", 3, {"climb_rungs": 1}), sampler="primitive", library=lacking,
+                         robot=robot, time_limit=600.0, total_time=3000.0, seed=3,
+                         options=PlannerOptions(max_samples=1500))  # fmt: skip
+    assert plan.stats.steps_without_primitive == 1
+    (step,) = [st for st in plan.steps if st.stats.nominal == "interpolated"]
+    assert (step.change.kind, step.change.name) == ("remove", "right_foot")
+    assert step.stats.nominal_missing.startswith(f"no primitive in {tmp_path} for the weight shift before right_foot")
+    assert plan.stats.missing_primitives == [step.stats.nominal_missing]
+
+
+def _shifts(library):
+    return [library.get(n) for n in library.names() if library.get(n).kind == "weight_shift"]
+
+
+def test_every_weight_shift_builds_admissible_and_ends_where_its_move_starts(robot, library):
+    shifts = _shifts(library)
+    assert len(shifts) == 6
+    for prim in shifts:
+        assert prim.success, (prim.name, prim.stats.failures)
+        assert prim.cost["via_points_refused_by_planner"] == 0, prim.name
+        assert prim.cost["min_margin"] >= 0.0 and prim.cost["end_margin_without_limb"] >= 0.0, prim.name
+        assert prim.cost["max_contact_error"] < 1e-6, prim.name
+        move = library.get(prim.parameters["before"])
+        np.testing.assert_allclose(prim.path[-1], move.path[0], atol=1e-6, err_msg=prim.name)
+        assert prim.moving_contact == move.moving_contact and prim.schedule[0]["contacts"] == list(
+            Stance.from_configuration(robot, prim.path[0], prim.schedule[0]["contacts"]).names
+        )
+
+
+def test_a_weight_shift_costs_less_torque_than_the_stand_in_between_the_same_ends(robot, library):
+    """Both timed alike, torques from contact inverse dynamics, the integral of natmo.world.measures."""
+    from natmo.planner.samplers import interpolated_nominal_path
+
+    from natmo.robot import ContactDynamics
+    from natmo.world.measures import path_derivatives, torque_integral
+
+    for prim in _shifts(library):
+        stance = Stance.from_configuration(robot, prim.path[0], prim.schedule[0]["contacts"])
+        dyn = ContactDynamics(robot, stance)
+
+        def integral(path, times=prim.times, dyn=dyn):
+            v, a = path_derivatives(robot, path, times)
+            tau = [dyn.inverse_dynamics(q, vk, ak).tau for q, vk, ak in zip(path, v, a, strict=True)]
+            return torque_integral(times, np.array(tau))
+
+        stand_in = interpolated_nominal_path(robot, stance, prim.path[0], prim.path[-1], waypoints=len(prim.path))
+        assert integral(prim.path) < integral(stand_in.path), prim.name
+
+
+def test_every_step_of_a_2_rung_climb_has_a_primitive(robot, library):
+    plan = plan_sequence(_with_goal("ladder", 3, {"climb_rungs": 2}), sampler="primitive", library=library,
+                         robot=robot, time_limit=600.0, total_time=3000.0, seed=3,
+                         options=PlannerOptions(max_samples=1500))  # fmt: skip
+    assert plan.stats.success and plan.stats.steps >= 18
+    assert plan.stats.steps_without_primitive == 0 and plan.stats.missing_primitives == []
+    removes = [st.stats.nominal for st in plan.steps if st.change.kind == "remove"]
+    assert len(removes) == 8 and all(library.get(n).kind == "weight_shift" for n in removes), removes
 
 
 def test_warped_path_keeps_the_step_ends_and_the_primitive_shape(robot, library):
