@@ -9,7 +9,8 @@ coordinate choice in :mod:`~natmo.primitives.sensitivity`, the reproductions as 
 
 Instantaneous posture optimization (eqs. 10-11) in :mod:`natmo.primitives.posture`, the walking
 step (Fig. 7) in :mod:`~natmo.primitives.walking`, the four ladder-climbing primitives (Fig. 8) in
-:mod:`~natmo.primitives.climbing`, primitive specs (``configs/primitives/*.yaml``) in
+:mod:`~natmo.primitives.climbing`, the weight shifts before them in
+:mod:`~natmo.primitives.weight_shift`, primitive specs (``configs/primitives/*.yaml``) in
 :mod:`~natmo.primitives.spec` and the library files in :mod:`~natmo.primitives.library`.
 """
 
@@ -30,6 +31,7 @@ from natmo.primitives.spec import PrimitiveSpec, builtin_specs, load_spec, parse
 from natmo.primitives.trajopt import OBJECTIVES, TrajectoryOptimizer, TrajectoryProblem, TrajectoryResult
 from natmo.primitives.viapoints import ViaPointTrajectory
 from natmo.primitives.walking import WalkingParams, WalkingStep, walking_metrics, walking_step
+from natmo.primitives.weight_shift import WeightShift, WeightShiftParams, weight_shift_step
 
 __all__ = [
     "ViaPointTrajectory",
@@ -59,6 +61,9 @@ __all__ = [
     "ClimbingStep",
     "climbing_step",
     "check_feasibility",
+    "WeightShiftParams",
+    "WeightShift",
+    "weight_shift_step",
     "PrimitiveSpec",
     "parse_spec",
     "load_spec",

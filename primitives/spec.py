@@ -4,7 +4,7 @@ A spec file::
 
     format: 1
     name: walk_step_left            # the library entry's name
-    kind: walking                   # walking | climbing | reaching
+    kind: walking                   # walking | climbing | weight_shift | reaching
     parameters:                     # kind-specific (see below); units SI, angles in degrees where *_deg
       side: left
       stride: 0.25
@@ -287,7 +287,10 @@ def parse_spec(raw: Any, *, source: str = "<dict>", robot: Robot | None = None) 
             bad = sorted(set(objective.get(key, [])) - known)
             if bad:
                 fail(source, f"objective.{key}", f"unknown coordinate name(s) {bad}; known: {sorted(known)}", bad)
-    return PrimitiveSpec(raw["name"], kind, params, objective, source, raw)
+    spec = PrimitiveSpec(raw["name"], kind, params, objective, source, raw)
+    for key in ("before", "after") if kind == "weight_shift" else ():  # named moves: climbing specs
+        spec.move_spec(key)
+    return spec
 
 
 def load_spec(path: str | Path, *, robot: Robot | None = None) -> PrimitiveSpec:

@@ -44,7 +44,7 @@ __all__ = [
     "WeightShift",
     "shift_via_points",
     "shift_validity",
-    "weight_shift",
+    "weight_shift_step",
     "shift_figures",
     "build_weight_shift_primitive",
 ]
@@ -138,7 +138,7 @@ def shift_validity(robot: Robot, terrain, stance: Stance):
     return StepValidity(robot, _checker(robot, terrain), stance, surfaces=surfaces, min_margin=0.0, max_tilt_deg=tilt)
 
 
-def weight_shift(
+def weight_shift_step(
     robot: Robot, terrain, *, stance: Stance, limb: str, q_start, q_end, anchor: str, params=None
 ) -> WeightShift:
     """Optimize the weight shift from ``q_start`` to ``q_end`` within ``stance`` (see the module doc).
@@ -218,7 +218,7 @@ def build_weight_shift_primitive(robot: Robot, spec):
     st0, q_end, *_ = move_configurations(robot, terrain.ladder, limb=limb, params=move, terrain=terrain)
     q_start = _after_end(robot, spec, after, terrain, st0)
     anchor = anchor_for(limb, st0.without(limb))
-    shift = weight_shift(
+    shift = weight_shift_step(
         robot, terrain, stance=st0, limb=limb, q_start=q_start, q_end=q_end, anchor=anchor, params=params
     )
     res = shift.result

@@ -139,7 +139,10 @@ def test_add_primitive_from_a_computed_trajectory(robot, tmp_path):
         ({"parameters": {"side": "left", "stridee": 0.2}}, r"parameters.stridee: unknown key; .*'stride'.*, got 0.2$"),
         ({"objective": {"torque_vars": ["com_w"]}}, r"objective.torque_vars: unknown coordinate.*, got \['com_w'\]$"),
         ({"objective": {"momentum_vars": ["RARM_JOINT9"]}}, r"objective.momentum_vars: .*, got \['RARM_JOINT9'\]$"),
-        ({"kind": "dancing"}, r"kind: must be one of \['walking', 'climbing', 'reaching'\], got 'dancing'$"),
+        (
+            {"kind": "dancing"},
+            r"kind: must be one of \['walking', 'climbing', 'weight_shift', 'reaching'\], got 'dancing'$",
+        ),
         (
             {"objective": {"bounds": {"com_z": [0.1, -0.1]}}},
             r"objective.bounds.com_z: .*low <= high, got \[0.1, -0.1\]$",
@@ -156,6 +159,24 @@ def test_climbing_spec_needs_a_limb(robot):
     raw = {"name": "c", "kind": "climbing", "parameters": {"limb": "tail"}}
     with pytest.raises(ConfigError, match=r"^<dict>: parameters.limb: must be one of \[.*\], got 'tail'$"):
         parse_spec(raw, robot=robot)
+
+
+def _shift(before, after):
+    return {"name": "s", "kind": "weight_shift", "parameters": {"before": before, "after": after}}
+
+
+def test_a_weight_shift_names_moves_that_precede_one_another(robot):
+    spec = parse_spec(_shift("ladder_right_foot_up", "ladder_left_hand_up"), robot=robot)
+    assert spec.move_spec("after").name == "ladder_left_hand_up"
+    assert spec.weight_shift_params().torque_vars == ("com_z",)
+    with pytest.raises(ConfigError, match=r"^<dict>: parameters.before: no climbing spec named so .*got 'no_move'$"):
+        parse_spec(_shift("no_move", "ladder_left_hand_up"), robot=robot)
+    with pytest.raises(ConfigError, match=r"^<dict>: parameters.after: .*walk_step_left.yaml is not a climbing move"):
+        parse_spec(_shift("ladder_right_foot_up", "walk_step_left"), robot=robot)
+    # the right hand's move up ends with the left hand a rung lower: not where the right foot's starts
+    wrong = parse_spec(_shift("ladder_right_foot_up", "ladder_right_hand_up"), robot=robot)
+    with pytest.raises(ConfigError, match=r"^<dict>: parameters.after: ladder_right_hand_up ends in .* not the move"):
+        build_primitive(robot, wrong)
 
 
 def test_unreachable_spec_fails_with_a_reason(robot, tmp_path):
