@@ -1,8 +1,10 @@
 """``natmo report``: the paper's claims, reproduced with numbers, as Markdown and one HTML page.
 
 Sections: the 1-DOF arm (Figs. 3-5), the reaching comparison (Fig. 6), Table I and the automatic
-coordinate choice, the walking step (Fig. 7), the ladder-climbing primitives (Fig. 8), and the
-planner comparison (primitive prior vs uniform sampling) from a benchmark or demo folder. Each
+coordinate choice, the walking step (Fig. 7), the ladder-climbing primitives (Fig. 8), the
+planner comparison (primitive prior vs uniform sampling) from a benchmark or demo folder, and
+the naturalness of the prior's Plans against the other samplers', paired seed by seed
+(:mod:`natmo.bench.naturalness`). Each
 claim is stated with whether natmo reproduces it and the figures behind the verdict. The HTML
 page is self-contained: its figures are embedded as PNG data; videos are linked beside it.
 """
@@ -316,6 +318,12 @@ def _planner_rows(folder: Path) -> list[dict]:
     ]
 
 
+def _naturalness(folder: Path | None) -> Section:
+    from natmo.bench.naturalness import naturalness_section  # it builds on this module's Section
+
+    return naturalness_section(folder)
+
+
 def build_report(
     out: str | Path, *, bench: str | Path | None = None, quick: bool = False, only=None, robot: str = "hrp2"
 ) -> Path:
@@ -326,7 +334,7 @@ def build_report(
         bench: A ``natmo bench`` or ``natmo demo`` folder for the planner section.
         quick: Cheaper reaching optimization (for smoke runs).
         only: Names of the sections to compute (``arm``, ``reaching``, ``table1``, ``walking``,
-            ``climbing``, ``planner``); default all.
+            ``climbing``, ``planner``, ``naturalness``); default all.
         robot: Shipped robot name or robot YAML path of the reaching, Table I, walking and climbing sections.
     """
     from natmo import checks
@@ -339,6 +347,7 @@ def build_report(
         "walking": lambda: walking_section(robot),
         "climbing": lambda: climbing_section(robot),
         "planner": lambda: planner_section(None if bench is None else Path(bench)),
+        "naturalness": lambda: _naturalness(None if bench is None else Path(bench)),
     }
     from natmo.errors import ConfigError
     from natmo.robot.config import resolve_robot_config
