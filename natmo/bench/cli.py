@@ -101,5 +101,6 @@ def register(sub) -> None:
     p.add_argument("--bench", default=None, help="a natmo bench or natmo demo folder for the planner comparison")
     p.add_argument("--quick", action="store_true", help="cheaper reaching optimization (smoke runs)")
     p.add_argument("--robot", default="hrp2", help="shipped robot name or robot YAML path (default: hrp2)")
-    p.add_argument("--only", nargs="+", default=None, help="sections: arm reaching table1 walking climbing planner naturalness")
+    sections = "arm reaching table1 walking climbing planner naturalness"
+    p.add_argument("--only", nargs="+", default=None, help=f"sections: {sections}")
     p.set_defaults(func=_cmd_report)

@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from natmo.bench import markdown as md
-from natmo.bench.report import Section, _png, _plt
+from natmo.bench.report import Section, _plt, _png
 from natmo.errors import NatmoError
 from natmo.world.measures import executed
 
@@ -198,8 +198,17 @@ def _g(value: float) -> str:
 
 def pair_table(pairs: list[Paired]) -> list[str]:
     """The Markdown table of one comparison: a row per measure and kind (planned, executed)."""
-    header = ["measure", "values", "pairs", "median prior", "median other", "median difference", "median relative",
-              "prior lower", "verdict"]  # fmt: skip
+    header = [
+        "measure",
+        "values",
+        "pairs",
+        "median prior",
+        "median other",
+        "median difference",
+        "median relative",
+        "prior lower",
+        "verdict",
+    ]
     rows = []
     for p in pairs:
         kind = "executed" if p.column.endswith("_executed") else "planned"
@@ -225,8 +234,15 @@ def difference_plot(pairs: dict[str, list[Paired]]) -> bytes:
             rel = 100 * p.relative[np.isfinite(p.relative)]
             if rel.size:
                 jitter = np.linspace(-0.07, 0.07, rel.size) if rel.size > 1 else np.zeros(1)
-                ax.scatter(rel, y + jitter, s=14, marker="^" if ex else "o", c="tab:orange" if ex else "tab:blue",
-                           alpha=0.7, label="executed" if ex else "planned")  # fmt: skip
+                ax.scatter(
+                    rel,
+                    y + jitter,
+                    s=14,
+                    marker="^" if ex else "o",
+                    c="tab:orange" if ex else "tab:blue",
+                    alpha=0.7,
+                    label="executed" if ex else "planned",
+                )
                 ax.plot([np.median(rel)] * 2, [y - 0.15, y + 0.15], c="k", lw=2)
             else:
                 ax.text(0, y, "no pairs", fontsize=7, va="center", ha="center", color="0.4")
@@ -263,9 +279,7 @@ def frame_step(plans: dict[str, Any]) -> int | None:
     contact change (kind and contact), preferring one that places a limb (``add``: the limb moves
     through the step, where a ``remove`` step only shifts the weight); None where there is none."""
     n = min((len(p.steps) for p in plans.values()), default=0)
-    same = [
-        k for k in range(n) if len({(p.steps[k].change.kind, p.steps[k].change.name) for p in plans.values()}) == 1
-    ]
+    same = [k for k in range(n) if len({(p.steps[k].change.kind, p.steps[k].change.name) for p in plans.values()}) == 1]
     if not same:
         return None
     first = next(iter(plans.values()))
@@ -331,15 +345,16 @@ def step_frames(folder: Path, rows: list[dict]) -> tuple[bytes | None, list[str]
 
     key, files = _frame_plans(folder, rows)
     if key is None:
-        return None, ["- frames: no run planned, so there is no Plan to show."]
+        return None, ["- frames: no planned run has a Plan file in the folder; no frames."]
     try:
         plans = {s: Plan.load(f) for s, f in files.items()}
     except NatmoError as exc:
         return None, [f"- frames: a Plan file cannot be read ({exc}); no frames."]
     k = frame_step(plans)
-    missing = [s for s in (PRIOR, *OTHERS) if s not in plans]
+    ran = {r.get("sampler") for r in rows}
+    missing = [f"{s} ({'did not plan it' if s in ran else 'not run'})" for s in (PRIOR, *OTHERS) if s not in plans]
     where = f"seed {key[1]}" + (f" of `{key[0]}`" if key[0] else "")
-    absent = f"; no Plan of {', '.join(missing)} at this seed (none planned it)" if missing else ""
+    absent = f"; no Plan at this seed of {', '.join(missing)}" if missing else ""
     if k is None:
         return None, [f"- frames: the Plans of {where} share no step with the same contact change; no frames."]
     change = plans[next(iter(plans))].steps[k].change
@@ -389,9 +404,11 @@ def section_verdict(pairs: dict[str, list[Paired]]) -> tuple[str, list[str]]:
             lines.append(f"- prior vs {other}: {why}: no pairs, nothing compared.")
             ok = ok and other == "uniform"  # "lower than uniform's wherever uniform plans"
             continue
-        missed = [p for p in target if verdict(p) != "lower" and (p.n or other != "uniform")]
-        lower = len(target) - len(missed)
-        text = f"- prior vs {other}: lower on {lower} of the {len(target)} target rows"
+        judged = [p for p in target if p.n or other != "uniform"]  # uniform's: wherever it has pairs
+        missed = [p for p in judged if verdict(p) != "lower"]
+        text = f"- prior vs {other}: lower on {len(judged) - len(missed)} of the {len(judged)} target rows"
+        if len(judged) < len(target):
+            text += f" ({len(target) - len(judged)} more without pairs, not judged)"
         if missed:
             text += "; not: " + ", ".join(_miss(p) for p in missed)
         lines.append(text + ".")
