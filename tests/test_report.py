@@ -159,7 +159,7 @@ def test_a_sampler_that_planned_nothing_or_did_not_run_has_no_pairs(tmp_path):
     assert result == "not reproduced"
     assert "- prior vs interpolated: interpolated planned no seed: no pairs, nothing compared." in lines
     only_prior = [r for r in rows if r["sampler"] == "primitive"]
-    assert section_verdict(all_pairs(only_prior))[0] == "not reproduced"  # no stand-in: nothing to judge on
+    assert section_verdict(all_pairs(only_prior))[0] == "not run"  # no stand-in: nothing to judge the target on
     no_prior = _results(tmp_path / "b", [r for r in _hand_runs() if r[1] != "primitive"])
     assert naturalness_section(no_prior).verdict == "not run"
 
@@ -250,3 +250,16 @@ def test_frames_without_rendering_are_said_and_the_section_goes_on(planned_bench
     section = naturalness_section(planned_bench)
     assert "- frames not rendered: rendering is unavailable here (no GL here)." in section.body
     assert [c for c, _ in section.figures] == ["paired relative differences, prior minus each sampler, per measure"]
+
+
+def test_a_demo_folder_pairs_its_runs_alike(tmp_path):
+    import json
+
+    rows = read_rows(_results(tmp_path / "bench", _hand_runs()))
+    runs = [{k: (v == "True" if k in ("success", "validated") else v) for k, v in r.items()} for r in rows]
+    for r in runs:  # summary.json holds numbers and booleans, not the CSV's text
+        r.update({k: float(v) for k, v in r.items() if k not in ("suite", "sampler", "success", "validated", "plan")})
+    (tmp_path / "demo").mkdir()
+    (tmp_path / "demo" / "summary.json").write_text(json.dumps({"format": "natmo-demo", "runs": runs}))
+    t = paired(read_rows(tmp_path / "demo"), "torque_integral", "interpolated")
+    assert list(t.diff) == [-1.0, -1.0, -1.0, 5.0] and verdict(t) == "lower"

@@ -89,6 +89,12 @@ def read_rows(folder: Path) -> list[dict[str, Any]]:
     return list(json.loads((folder / "summary.json").read_text())["runs"])
 
 
+def _key(row: dict) -> tuple[str, int] | None:
+    """What pairs two runs: ``(suite, seed)``; None for a row without a seed."""
+    seed = _float(row.get("seed"))
+    return (str(row.get("suite", "")), int(seed)) if math.isfinite(seed) else None
+
+
 @dataclass(frozen=True)
 class Paired:
     """A measure's values of the prior and one other sampler on the seeds where both have one.
@@ -149,11 +155,7 @@ def paired(rows: list[dict], measure: str, other: str, *, executed_values: bool 
         return ok and math.isfinite(_float(r.get(column)))
 
     def values(sampler: str) -> dict[tuple[str, int], float]:
-        return {
-            (str(r.get("suite", "")), int(_float(r["seed"]))): _float(r[column])
-            for r in rows
-            if r.get("sampler") == sampler and usable(r)
-        }
+        return {_key(r): _float(r[column]) for r in rows if r.get("sampler") == sampler and usable(r) and _key(r)}
 
     mine, theirs = values(prior), values(other)
     keys = tuple(sorted(set(mine) & set(theirs)))
@@ -327,9 +329,8 @@ def _frame_plans(folder: Path, rows: list[dict]) -> tuple[tuple[str, int] | None
     and those runs' Plan files."""
     found: dict[tuple[str, int], dict[str, Path]] = {}
     for r in rows:
-        if r.get("sampler") in (PRIOR, *OTHERS) and _true(r.get("success")) and r.get("plan"):
-            key = (str(r.get("suite", "")), int(_float(r["seed"])))
-            found.setdefault(key, {})[r["sampler"]] = folder / str(r["plan"])
+        if r.get("sampler") in (PRIOR, *OTHERS) and _true(r.get("success")) and r.get("plan") and _key(r):
+            found.setdefault(_key(r), {})[r["sampler"]] = folder / str(r["plan"])
     if not found:
         return None, {}
     key = min(found, key=lambda k: (-len(found[k]), k))
@@ -371,7 +372,7 @@ def step_frames(folder: Path, rows: list[dict]) -> tuple[bytes | None, list[str]
     except NatmoError as exc:
         return None, [line, f"- frames not rendered: {exc}"]
     plt = _plt()
-    fig, axes = plt.subplots(1, len(images), figsize=(3.6 * len(images), 3.2), squeeze=False)
+    fig, axes = plt.subplots(1, len(images), figsize=(3.6 * len(images), 3.5), squeeze=False)
     for ax, (s, img) in zip(axes[0], images.items(), strict=True):
         ax.imshow(img)
         ax.set_title(s)
@@ -390,13 +391,14 @@ _CLAIM = (
 
 
 def section_verdict(pairs: dict[str, list[Paired]]) -> tuple[str, list[str]]:
-    """The section's verdict on the target measures, and a line per comparison saying why."""
-    lines, ok = [], True
+    """The section's verdict on the target measures, and a line per comparison saying why: "not run"
+    where the folder has no run of the interpolated stand-in, which the target is judged against."""
+    lines, ok, judged_on = [], True, True
     for other, ps in pairs.items():
         target = [p for p in ps if p.column.removesuffix("_executed") in TARGET_MEASURES]
         if target and target[0].other_runs == 0:
             lines.append(f"- prior vs {other}: {other} was not run in this folder: no pairs.")
-            ok = ok and other != "interpolated"  # without the stand-in there is nothing to judge the target on
+            judged_on = judged_on and other != "interpolated"  # the target is judged against the stand-in
             continue
         if all(p.n == 0 for p in target):
             planned = target[0].other_planned if target else 0
@@ -413,6 +415,8 @@ def section_verdict(pairs: dict[str, list[Paired]]) -> tuple[str, list[str]]:
             text += "; not: " + ", ".join(_miss(p) for p in missed)
         lines.append(text + ".")
         ok = ok and not missed
+    if not judged_on:
+        return "not run", lines
     return ("reproduced" if ok else "not reproduced"), lines
 
 
