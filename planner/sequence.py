@@ -632,9 +632,11 @@ def _transition_add(s: _Search, contacts, q, limb: str, new: _Held, moving) -> n
     if feet:
         targets.append((com, np.mean(feet, axis=0)[:2]))
     # Each target regularized toward the nominal posture (the result hardly depends on the seed),
-    # then toward the current joints with the base upright (on a ladder the half-sitting arms can
-    # put a shin against the rung above); last, the least-norm projections from every seed.
-    postures = (nominal_posture(robot), Posture(q[7:]))
+    # on a ladder then toward the current joints with the base upright (the half-sitting arms can
+    # put a shin against the rung above); last, the least-norm projections from every seed. (On
+    # flat ground the current joints are a weight shift's: a foot set down so lands with the CoM
+    # at the old sole's edge, and the walk falls.)
+    postures = (nominal_posture(robot),) + ((Posture(q[7:]),) if s.terrain.kind == TerrainKind.LADDER else ())
     regularized = [(posture, q, c, t) for c, t in targets for posture in postures]
     plain = [(None, seed_q, c, t) for seed_q in seeds for c, t in targets]
     for posture, seed_q, coords, tgt in regularized + plain:
