@@ -29,6 +29,7 @@ temporary files; SIGKILL after a grace period) and only then lets the KeyboardIn
 from __future__ import annotations
 
 import multiprocessing
+import os
 import pickle
 import signal
 import socket
@@ -206,16 +207,33 @@ def _run_processes(fn, tasks: list, *, workers: int, progress: bool, desc: str) 
     return [results[i] for i in range(len(tasks))]
 
 
+_IN_TASK = False  # in a worker process: whether a task is running (see _exit_on_sigterm)
+
+
 def _worker_init() -> None:
     """In each worker: Ctrl-C (SIGINT, sent by a terminal to the whole process group) is the parent's
     to handle, so a worker prints no traceback of its own; SIGTERM (the parent stopping the pool)
-    unwinds the task as an exit, so atomic writes remove their temporary files."""
+    unwinds a running task as an exit, so atomic writes remove their temporary files."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _exit_on_sigterm)
 
 
 def _exit_on_sigterm(signum, frame) -> None:
-    raise SystemExit(128 + signum)
+    if _IN_TASK:  # unwind the task (its finally blocks run); _worker_call then ends the process
+        raise SystemExit(128 + signum)
+    os._exit(128 + signum)  # idle in the executor's queue: a SystemExit there can hang the pool's shutdown
+
+
+def _worker_call(fn: Callable[[dict], Any], index: int, task: dict) -> TaskResult:
+    """:func:`_call` in a worker process: a SIGTERM during the task unwinds it, then ends the process."""
+    global _IN_TASK
+    _IN_TASK = True
+    try:
+        return _call(fn, index, task)
+    except SystemExit as stop:
+        os._exit(stop.code if isinstance(stop.code, int) else 1)
+    finally:
+        _IN_TASK = False
 
 
 def _stop_pool(pool: ProcessPoolExecutor) -> None:
@@ -253,12 +271,12 @@ def _pool_run(pool, fn, tasks, pending, results, *, size, bar) -> int | None:
     if size == 1:  # one at a time: a broken pool names its task
         for i in pending:
             try:
-                results[i] = pool.submit(_call, fn, i, tasks[i]).result()
+                results[i] = pool.submit(_worker_call, fn, i, tasks[i]).result()
             except BrokenProcessPool:
                 return i
             bar.update(1)
         return None
-    futures = {pool.submit(_call, fn, i, tasks[i]): i for i in pending}
+    futures = {pool.submit(_worker_call, fn, i, tasks[i]): i for i in pending}
     not_done = set(futures)
     while not_done:
         done, not_done = wait(not_done, return_when=FIRST_COMPLETED)
