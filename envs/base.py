@@ -32,12 +32,23 @@ Observation (``float64`` Box), in this order:
 * the next target contacts, each a position relative to the base, in the base frame [m] (ladder:
   the ``n_target_rungs`` lowest rungs above the feet; flat ground: the goal's centre).
 
-Reward = progress + alive - torque cost - angular momentum cost (+ success bonus), each term in
-``info`` (``reward_progress``...): ``progress_weight * d(progress)/dt`` (ladder: base height;
-flat: distance to the goal, decreasing), ``alive_reward`` per step while not fallen,
-``torque_cost_weight * mean_j (tau_j / tau_max_j)^2`` (averaged over the physics steps),
-``angular_momentum_cost_weight * |L_G|^2`` with ``L_G`` the angular momentum about the centre of
-mass [kg m^2/s] (``Robot.angular_momentum``).
+Reward (``reward="task"``) = ratchet progress - stall penalty + alive - torque cost - angular
+momentum cost - fall penalty (+ success bonus), each term in ``info`` (``reward_progress``,
+``reward_stall``...; :mod:`natmo.envs.rewards`): ``progress_weight * d(best progress so far)/dt``
+(ladder: base height; flat: minus the distance to the goal), ``stall_penalty`` per step that does
+not raise the best-so-far by ``min_progress_rate * dt``, ``alive_reward`` per step while not
+fallen (default 0), ``torque_cost_weight * mean_j (tau_j / tau_max_j)^2`` (averaged over the
+physics steps), ``angular_momentum_cost_weight * |L_G|^2`` with ``L_G`` the angular momentum about
+the centre of mass [kg m^2/s] (``Robot.angular_momentum``), ``fall_penalty`` once on a fall.
+Standing still for a whole episode thus earns less than reaching the goal. ``reward="imitation"``
+replaces progress, stall and alive by DeepMimic-style tracking terms against a Plan
+(``reference_plan`` or ``reset(options={"plan": ...})``; :mod:`natmo.envs.reference`).
+:meth:`HumanoidEnv.reward_terms` scores the current state with this reward for a controller that
+drives the physics itself (the Plan validator's run is scored so: ``ValidationReport.reward``).
+
+Reference-state initialization: ``reset(options={"plan": plan_or_path, "phase": f})`` puts the
+robot at the Plan's configuration and velocity at fraction ``f`` of its duration (default 0), on
+the Plan's own terrain, with the hands that the Plan holds then welded to their rungs.
 
 Termination: a fall or success. A fall is any of: base (``WAIST``) below ``min_base_height`` above
 the ground; the base's z axis tilted more than ``max_tilt_deg`` from vertical; a robot geom other
@@ -61,7 +72,17 @@ import numpy as np
 import pinocchio as pin
 from gymnasium import spaces
 from gymnasium.utils import EzPickle
+from natmo.envs.reference import PlanReference
 from natmo.envs.render import HumanViewer, OffscreenRenderer, RenderError
+from natmo.envs.rewards import (
+    IMITATION_TERMS,
+    PROGRESS_REWARDS,
+    REWARDS,
+    ImitationWeights,
+    Ratchet,
+    StepOutcome,
+    imitation_terms,
+)
 from natmo.envs.scene import PDGains, SceneNames, grasp_bodies, terrain_scene
 
 from natmo.errors import ConfigError, ConfigurationError
@@ -87,6 +108,19 @@ def _check_arguments(a: dict) -> None:
         value = a[name]
         if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
             raise ConfigError(f"{name} must be a finite number >= 0, got {value!r}")
+    for name in ("stall_penalty", "min_progress_rate", "fall_penalty"):
+        value = a[name]
+        if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
+            raise ConfigError(f"{name} must be a finite number >= 0, got {value!r}")
+    if a["progress_reward"] not in PROGRESS_REWARDS:
+        raise ConfigError(f"progress_reward must be one of {list(PROGRESS_REWARDS)}, got {a['progress_reward']!r}")
+    if a["reward"] not in REWARDS:
+        raise ConfigError(f"reward must be one of {list(REWARDS)}, got {a['reward']!r}")
+    phase = a["reference_phase"]
+    if phase != "random" and not (isinstance(phase, int | float) and math.isfinite(phase) and 0 <= phase <= 1):
+        raise ConfigError(f"reference_phase must be a fraction in [0, 1] or 'random', got {phase!r}")
+    if a["imitation_weights"] is not None and not isinstance(a["imitation_weights"], ImitationWeights):
+        raise ConfigError(f"imitation_weights must be an ImitationWeights, got {type(a['imitation_weights']).__name__}")
     if a["render_mode"] not in (None, "human", "rgb_array"):
         raise ConfigError(f"render_mode must be None, 'human' or 'rgb_array', got {a['render_mode']!r}")
 
@@ -124,13 +158,24 @@ class HumanoidEnv(gym.Env, EzPickle):
         max_tilt_deg: Fall criterion: largest tilt of the base's z axis from vertical [deg].
         progress_weight, alive_reward, torque_cost_weight, angular_momentum_cost_weight,
         success_reward: Reward weights (see the module docstring).
+        progress_reward: ``"ratchet"`` (best-so-far progress, APEX) or ``"delta"`` (every change).
+        stall_penalty: Cost of a step that does not raise the best-so-far progress (ratchet).
+        min_progress_rate: The least rate of the best-so-far progress [m/s] that is not a stall.
+        fall_penalty: Cost of a fall (once, at the terminating step).
+        reward: ``"task"`` or ``"imitation"`` (needs a Plan: ``reference_plan`` or reset's ``plan``).
+        reference_plan: A Plan (or its file) for reference-state initialization at every reset
+            and for the imitation reward (reset's ``options["plan"]`` overrides it).
+        reference_phase: Phase of that initialization: a fraction of the Plan's duration in
+            [0, 1], or ``"random"`` (uniform, from the env's ``np_random``).
+        imitation_weights: The imitation terms' weights and scales
+            (:class:`~natmo.envs.rewards.ImitationWeights`).
         render_mode: ``None``, ``"rgb_array"`` or ``"human"``.
         width, height: Frame size for ``rgb_array`` [pixels].
         camera: Camera for ``rgb_array``: ``side``, ``oblique``, ``back`` or ``track``.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
-    _option_keys: frozenset[str] = frozenset({"q", "v"})
+    _option_keys: frozenset[str] = frozenset({"q", "v", "plan", "phase"})
 
     def __init__(
         self,
@@ -148,10 +193,18 @@ class HumanoidEnv(gym.Env, EzPickle):
         min_base_height: float = 0.35,
         max_tilt_deg: float = 60.0,
         progress_weight: float = 1.0,
-        alive_reward: float = 1.0,
+        alive_reward: float = 0.0,
         torque_cost_weight: float = 0.1,
         angular_momentum_cost_weight: float = 0.01,
         success_reward: float = 100.0,
+        progress_reward: str = "ratchet",
+        stall_penalty: float = 0.05,
+        min_progress_rate: float = 0.01,
+        fall_penalty: float = 100.0,
+        reward: str = "task",
+        reference_plan: Any = None,
+        reference_phase: float | str = 0.0,
+        imitation_weights: ImitationWeights | None = None,
         render_mode: str | None = None,
         width: int = 640,
         height: int = 480,
@@ -187,6 +240,13 @@ class HumanoidEnv(gym.Env, EzPickle):
         self.torque_cost_weight = a["torque_cost_weight"]
         self.angular_momentum_cost_weight = a["angular_momentum_cost_weight"]
         self.success_reward = a["success_reward"]
+        self.progress_reward, self.reward = a["progress_reward"], a["reward"]
+        self.stall_penalty, self.fall_penalty = float(a["stall_penalty"]), float(a["fall_penalty"])
+        self.min_progress_rate = float(a["min_progress_rate"])
+        self.imitation_weights = a["imitation_weights"] or ImitationWeights()
+        self.imitation_weights.check()
+        self.reference_phase = a["reference_phase"]
+        self.reference = None if a["reference_plan"] is None else PlanReference(a["reference_plan"], self.robot)
         self.render_mode = a["render_mode"]
         self.width, self.height, self.camera = a["width"], a["height"], a["camera"]
 
@@ -226,7 +286,17 @@ class HumanoidEnv(gym.Env, EzPickle):
         return terrain if isinstance(terrain, Terrain) else load_terrain(terrain)
 
     def _reset_terrain(self, seed: int | None, options: dict) -> None:
-        """Draw the terrain for a new episode (ladder: the rungs' offsets)."""
+        """Draw the terrain for a new episode (ladder: the rungs' offsets); ``options["terrain"]``: a
+        reference Plan's terrain, which must be of this scene's kind."""
+        if "terrain" in options:
+            self.terrain = self._plan_terrain(options["terrain"])
+
+    def _plan_terrain(self, terrain):
+        if terrain.kind != self.terrain.kind:
+            raise ConfigError(
+                f"reset: the plan is on a {terrain.kind!r} terrain, this environment's is {self.terrain.kind!r}"
+            )
+        return terrain
 
     def _progress(self) -> float:
         raise NotImplementedError
@@ -491,7 +561,7 @@ class HumanoidEnv(gym.Env, EzPickle):
             Whether the hand is attached afterwards.
         """
         eq = self._weld[hand]
-        d, m = self.data, self.model
+        d = self.data
         if not close:
             d.eq_active[eq] = 0
             return False
@@ -506,6 +576,13 @@ class HumanoidEnv(gym.Env, EzPickle):
             self.grasp_refusal[hand] = f"moving at {speed:.3f} m/s > {self.grasp_speed:g} m/s relative to the rung"
             return False
         self.grasp_refusal.pop(hand, None)
+        self._attach(hand)
+        return True
+
+    def _attach(self, hand: str) -> None:
+        """Weld a hand to the world at its current pose (no checks: :meth:`set_grasp` checks)."""
+        eq = self._weld[hand]
+        d, m = self.data, self.model
         body = int(m.eq_obj1id[eq])
         sid = self._weld_site[hand]
         # weld: the point eq_data[3:6] of body1 (the grasp site, body frame) is held at the world
@@ -517,7 +594,6 @@ class HumanoidEnv(gym.Env, EzPickle):
         m.eq_data[eq, 6:10] = quat
         m.eq_data[eq, 10] = self.grasp_torquescale
         d.eq_active[eq] = 1
-        return True
 
     def fall_reason(self) -> str | None:
         """Why the robot counts as fallen now (None if it stands; see the module docstring)."""
@@ -586,26 +662,113 @@ class HumanoidEnv(gym.Env, EzPickle):
             )
         return options
 
+    def _reference_for(self, options: dict) -> tuple[PlanReference | None, float]:
+        """The Plan reference of this episode (reset's ``plan``, else ``reference_plan``) and its start time [s]."""
+        if "plan" in options:
+            ref = options["plan"]
+            ref = ref if isinstance(ref, PlanReference) else PlanReference(ref, self.robot)
+        elif "phase" in options and self.reference is None:
+            raise ConfigError("reset options['phase'] needs a plan (options['plan'] or reference_plan)")
+        else:
+            ref = self.reference
+        if ref is None:
+            if self.reward == "imitation":
+                raise ConfigError("reward='imitation' needs a plan: reference_plan=... or reset(options={'plan': ...})")
+            return None, 0.0
+        if "q" in options or "v" in options:
+            raise ConfigError("reset options: give either a plan (reference-state init) or q/v, not both")
+        phase = options.get("phase", self.reference_phase)
+        if phase == "random":
+            phase = float(self.np_random.uniform(0.0, 1.0))
+        return ref, ref.time_of(phase)
+
+    def _reset_to_reference(self, ref: PlanReference, t: float) -> None:
+        """Put the simulation at the Plan's state at time ``t``, the hands it holds then welded."""
+        q, v = ref.state(t)
+        self.robot.to_mujoco(q, self.data, v)
+        self.data.ctrl[:] = q[7:] if self.actuation == "position" else 0.0
+        mujoco.mj_forward(self.model, self.data)
+        for hand in self.grasps:
+            if hand in ref.held(t):
+                self._attach(hand)
+        mujoco.mj_forward(self.model, self.data)
+
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         options = self._check_options(options)
         super().reset(seed=seed)
-        self._reset_terrain(seed, options)
+        ref, t_ref = self._reference_for(options)
+        self._reset_terrain(seed, options if ref is None else {**options, "terrain": ref.plan.terrain_object()})
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
-        q = self.robot.check_q(options["q"], "options['q']") if "q" in options else self.q_nominal.copy()
-        v = self.robot.check_v(options["v"], "options['v']") if "v" in options else np.zeros(self.robot.nv)
-        if self.reset_noise_scale > 0 and "q" not in options:
-            noise = self.np_random.uniform(-self.reset_noise_scale, self.reset_noise_scale, self.n_joints)
-            q[7:] = np.clip(q[7:] + noise, self._lower, self._upper)
-        self.robot.to_mujoco(q, d, v)
-        d.ctrl[:] = q[7:] if self.actuation == "position" else 0.0
-        mujoco.mj_forward(m, d)
+        self._episode_reference, self._reference_t0 = ref, t_ref
+        if ref is not None:
+            self._reset_to_reference(ref, t_ref)
+        else:
+            q = self.robot.check_q(options["q"], "options['q']") if "q" in options else self.q_nominal.copy()
+            v = self.robot.check_v(options["v"], "options['v']") if "v" in options else np.zeros(self.robot.nv)
+            if self.reset_noise_scale > 0 and "q" not in options:
+                noise = self.np_random.uniform(-self.reset_noise_scale, self.reset_noise_scale, self.n_joints)
+                q[7:] = np.clip(q[7:] + noise, self._lower, self._upper)
+            self.robot.to_mujoco(q, d, v)
+            d.ctrl[:] = q[7:] if self.actuation == "position" else 0.0
+            mujoco.mj_forward(m, d)
         self._n_physics += 1
-        self._progress_value = self._progress()
+        self._ratchet = Ratchet.start(self._progress())
+        self._progress_value = self._ratchet.last
         self._last_refused = []
         if self.render_mode == "human":
             self.render()
         return self._observation(), self._info(fall=None, success=False)
+
+    def reference_time(self) -> float:
+        """The Plan time [s] the episode is at (its reset phase's time plus the simulated time; 0 without a Plan)."""
+        return self._reference_t0 + self.time if getattr(self, "_episode_reference", None) is not None else 0.0
+
+    def torque_cost(self) -> float:
+        """``mean_j (tau_j / tau_max_j)^2`` of the last physics step's actuator torques."""
+        f = self.data.actuator_force[: self.n_joints]
+        return float(f @ (f * self._inv_limit2)) / self.n_joints
+
+    def reward_terms(self, torque_cost: float = 0.0) -> StepOutcome:
+        """Score the current state with the environment's reward; advances the episode's progress ratchet.
+
+        :meth:`step` calls this once per environment step; a controller driving the physics itself
+        (the Plan validator) calls it every ``frame_skip`` physics steps to score its run with this
+        reward (:class:`natmo.envs.rewards.RewardScore`).
+
+        Args:
+            torque_cost: The mean of :meth:`torque_cost` over the physics steps since the last call.
+        """
+        fall = self.fall_reason()
+        q, v = self.state() if fall is None or "non-finite" not in fall else (None, None)
+        success = fall is None and self._success()
+        gain, delta = self._ratchet.update(self._progress() if q is not None else self._ratchet.last)
+        self._progress_value = self._ratchet.last
+        ang = 0.0 if q is None else float(np.sum(self.robot.angular_momentum(q, v) ** 2))
+        terms: dict[str, float] = {}
+        if self.reward == "task":
+            ratchet = self.progress_reward == "ratchet"
+            stalled = ratchet and gain <= self.min_progress_rate * self.dt
+            terms["reward_progress"] = self.progress_weight * (gain if ratchet else delta) / self.dt
+            terms["reward_stall"] = -self.stall_penalty if stalled else 0.0
+            terms["reward_alive"] = self.alive_reward if fall is None else 0.0
+        else:
+            terms.update(self._imitation_terms(q, v))
+        terms["reward_torque"] = -self.torque_cost_weight * torque_cost
+        terms["reward_angular_momentum"] = -self.angular_momentum_cost_weight * ang
+        terms["reward_fall"] = -self.fall_penalty if fall is not None else 0.0
+        terms["reward_success"] = self.success_reward if success else 0.0
+        return StepOutcome(terms, fall, success, q, v)
+
+    def _imitation_terms(self, q, v) -> dict[str, float]:
+        ref, t = self._episode_reference, self.reference_time()
+        if q is None:  # a diverged simulation
+            return dict.fromkeys(IMITATION_TERMS, 0.0)
+        q_ref, v_ref = ref.state(t)
+        held = [h for h in ref.held(t) if h in self.grasps]
+        grasped = self.grasped()
+        match = float(np.mean([grasped[h] for h in held])) if held else 1.0
+        return imitation_terms(q, v, q_ref, v_ref, ref.frame_errors(q, t), match, self.imitation_weights)
 
     def step(self, action):
         a = self._check_action(action)
@@ -621,28 +784,15 @@ class HumanoidEnv(gym.Env, EzPickle):
         torque_cost = 0.0
         for _ in range(self.frame_skip):
             self.step_physics()
-            f = self.joint_torques()
-            torque_cost += float(f @ (f * self._inv_limit2))
-        torque_cost /= self.frame_skip * self.n_joints
-        fall = self.fall_reason()
-        q, v = self.state() if fall is None or "non-finite" not in fall else (None, None)
-        success = fall is None and self._success()
-        before, self._progress_value = self._progress_value, self._progress() if q is not None else self._progress_value
-        ang = 0.0 if q is None else float(np.sum(self.robot.angular_momentum(q, v) ** 2))
-        terms = {
-            "reward_progress": self.progress_weight * (self._progress_value - before) / self.dt,
-            "reward_alive": self.alive_reward if fall is None else 0.0,
-            "reward_torque": -self.torque_cost_weight * torque_cost,
-            "reward_angular_momentum": -self.angular_momentum_cost_weight * ang,
-            "reward_success": self.success_reward if success else 0.0,
-        }
-        reward = float(sum(terms.values()))
-        obs = self._observation(q, v) if q is not None else np.zeros(self.observation_space.shape)
-        info = self._info(fall=fall, success=success)
-        info.update(terms)
+            torque_cost += self.torque_cost()
+        out = self.reward_terms(torque_cost / self.frame_skip)
+        reward = float(sum(out.terms.values()))
+        obs = self._observation(out.q, out.v) if out.q is not None else np.zeros(self.observation_space.shape)
+        info = self._info(fall=out.fall, success=out.success)
+        info.update(out.terms)
         if self.render_mode == "human":
             self.render()
-        return obs, reward, fall is not None or success, False, info
+        return obs, reward, out.fall is not None or out.success, False, info
 
     def _info(self, *, fall: str | None, success: bool) -> dict[str, Any]:
         contacts = self.foot_contacts()

@@ -32,7 +32,7 @@ class LadderClimbEnv(HumanoidEnv):
         n_target_rungs: How many upcoming rungs the observation carries.
     """
 
-    _option_keys = frozenset({"q", "v", "offsets"})
+    _option_keys = frozenset({"q", "v", "offsets", "plan", "phase"})
 
     def __init__(self, *, terrain: Any = "ladder", n_target_rungs: int = 3, **kwargs):
         if not isinstance(n_target_rungs, int) or n_target_rungs < 1:
@@ -58,7 +58,14 @@ class LadderClimbEnv(HumanoidEnv):
 
         lad = self.terrain.ladder
         uneven = float(self.terrain.source.get("ladder", {}).get("uneven", 0.0))
-        if "offsets" in options:
+        if "terrain" in options:  # a reference Plan's ladder: the same rungs, at the Plan's heights
+            terrain = self._plan_terrain(options["terrain"])
+            if len(terrain.ladder.rungs) != len(self.rung_geoms):
+                raise ConfigError(
+                    f"reset: the plan's ladder has {len(terrain.ladder.rungs)} rungs, this scene {len(self.rung_geoms)}"
+                )
+            self.terrain = terrain
+        elif "offsets" in options:
             try:
                 self.terrain = load_terrain(self._source, offsets=options["offsets"])
             except ConfigError as exc:

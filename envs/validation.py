@@ -60,6 +60,7 @@ import numpy as np
 import pinocchio as pin
 from natmo.envs.control import Trajectory
 from natmo.envs.render import OffscreenRenderer, RenderError
+from natmo.envs.rewards import RewardScore
 from natmo.envs.wbc import ContactLoad, SwingTarget, WBCSettings, WholeBodyController
 
 from natmo.errors import ConfigError, LibraryError
@@ -166,6 +167,11 @@ class ValidationReport:
         measures: The executed motion's measures (:data:`natmo.world.measures.MEASURES`: the
             simulated states at 50 Hz and MuJoCo's applied torques, over the executed steps; the final
             hold is not counted); ``planned_measures``: the same measures of the Plan as planned.
+        reward: The run scored with its environment's reward (``LadderClimb-v0``/``FlatWalk-v0``
+            defaults; :class:`natmo.envs.rewards.RewardScore`: one environment step per
+            ``frame_skip`` physics steps, from the start until the first success or fall, as an
+            episode): reward term -> its sum; ``reward_return`` their total, ``reward_steps`` the
+            environment steps scored, ``reward_ended`` ``"success"``, ``"fall"`` or ``""``.
     """
 
     success: bool
@@ -184,6 +190,10 @@ class ValidationReport:
     video_message: str = ""
     measures: dict[str, float] = field(default_factory=dict)
     planned_measures: dict[str, float] = field(default_factory=dict)
+    reward: dict[str, float] = field(default_factory=dict)
+    reward_return: float = 0.0
+    reward_steps: int = 0
+    reward_ended: str = ""
 
     @property
     def tracking_error(self) -> list[float]:
@@ -268,6 +278,11 @@ class ValidationReport:
             lines.append("  measure               planned    executed")
             pl, ex = self.planned_measures, self.measures
             lines += [f"  {m:18s}  {pl.get(m, math.nan):10.4g}  {ex[m]:10.4g}" for m in MEASURES if m in ex]
+        if self.reward_steps:
+            lines.append(
+                f"  env reward: return {self.reward_return:.1f} over {self.reward_steps} env steps"
+                f" ({self.reward_ended or 'no success or fall'})"
+            )
         lines.append(f"  video: {self.video}" if self.video else f"  video: none ({self.video_message or 'not asked'})")
         return "\n".join(lines)
 
@@ -625,6 +640,7 @@ class _Run:
         ]
         self.env = env = _make_env(robot, terr, opts)  # last: nothing after it can fail but the reset
         env.reset(seed=0, options={"q": self.trajectories[0].q0})
+        self.score = RewardScore(env)  # the run, scored with the env's reward
         self.writer, self.video_message = _open_video(env, opts)
         self.peak = np.zeros(robot.n_joints)
         self.failures: list[str] = []
@@ -880,6 +896,7 @@ class _Run:
             on = push.time <= env.time < push.time + push.duration
             env.apply_base_force(np.asarray(push.impulse, float) / push.duration if on else 0.0)
         env.step_physics()
+        self.score.physics_step()
         self.k_phys += 1
         if self.writer is not None:
             self.writer.maybe(env, self.k_phys, self.grasps.world)
@@ -950,6 +967,7 @@ class _Run:
         for name, (k_step, _, _, _) in self.pending.items():
             if not self.fell:
                 self.not_made(k_step, name, f"placed but not in contact within {opts.touchdown} s (the run ended)")
+        self.score.finish()
         rise = env.base_height() - self.base0
         ladder = self.terr.kind == "ladder"
         climb = _climb_required(robot, plan) if ladder else 0.0
@@ -982,6 +1000,10 @@ class _Run:
             video_message=video_message,
             measures=measure(robot, self.trace.motions),
             planned_measures=plan_measures(plan, robot),
+            reward=dict(self.score.terms),
+            reward_return=self.score.total,
+            reward_steps=self.score.steps,
+            reward_ended=self.score.ended,
         )
 
 

@@ -15,8 +15,9 @@ cores. This task is the first motion of a climb, on the same scene, robot, physi
   to the base, and the nearest point of the rung's axis relative to the reaching hand's grasp frame,
   both in the base frame [m];
 * reward: the base terms with progress = minus the distance from the grasp frame to the rung's
-  axis [m] (``progress_weight * d(progress)/dt``) and its own defaults (progress weight 2, alive
-  0.05 per step, success 50), so that reaching early beats standing still;
+  axis [m] (``progress_weight * d(progress)/dt``, ``progress_reward="delta"``: no ratchet) and its
+  own defaults (progress weight 2, alive 0.05 per step, success 50, no stall or fall penalty: the
+  reward its figures were measured with), so that reaching early beats standing still;
 * termination: success or a fall (as the base); 150 steps (3 s) per episode.
 
 Registered by importing :mod:`natmo.rl` (``gymnasium.make("natmo/LadderReach-v0")``). Nothing
@@ -41,7 +42,15 @@ __all__ = ["LadderReachEnv", "JointSubsetAction", "make_ladder_reach", "register
 
 REACH_ENV_ID = "natmo/LadderReach-v0"
 _REACH_STEPS = 150
-_REACH_DEFAULTS = {"progress_weight": 2.0, "alive_reward": 0.05, "success_reward": 50.0}
+# The reach keeps its own reward (the climb's and the walk's ratchet would change what its figures measure).
+_REACH_DEFAULTS = {
+    "progress_weight": 2.0,
+    "alive_reward": 0.05,
+    "success_reward": 50.0,
+    "progress_reward": "delta",
+    "stall_penalty": 0.0,
+    "fall_penalty": 0.0,
+}
 _ARM_OF_HAND = {"right_hand": "right_arm", "left_hand": "left_arm"}
 
 
@@ -54,7 +63,7 @@ class LadderReachEnv(LadderClimbEnv):
         target_rung: 0-based index of the rung to grasp.
         **kwargs: As :class:`~natmo.envs.ladder.LadderClimbEnv` (``n_target_rungs`` is fixed to 2,
             the two target points above). Reward weights default to ``progress_weight=2``,
-            ``alive_reward=0.05``, ``success_reward=50``.
+            ``alive_reward=0.05``, ``success_reward=50``, ``progress_reward="delta"``, no stall or fall penalty.
     """
 
     def __init__(self, *, hand: str = "right_hand", target_rung: int = 2, **kwargs: Any):

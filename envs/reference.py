@@ -1,0 +1,91 @@
+"""A Plan as a reference motion for the environments: reference-state initialization and imitation.
+
+:class:`PlanReference` turns a planner Plan into ``q(t), v(t)`` over the whole Plan (the steps one
+after the other, each the interpolating C2 spline of :class:`natmo.envs.control.Trajectory` through
+its samples, so that at every sample time the reference *is* the Plan's configuration) and says
+which contacts the Plan holds at ``t`` and where. ``env.reset(options={"plan": ..., "phase": f})``
+(:class:`natmo.envs.base.HumanoidEnv`) puts the simulation there (DeepMimic's reference-state
+initialization); the imitation reward (:mod:`natmo.envs.rewards`) compares the simulated state
+with it.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pinocchio as pin
+from natmo.envs.control import Trajectory
+
+from natmo.errors import ConfigError, LibraryError
+from natmo.world.plan import Plan
+
+if TYPE_CHECKING:
+    from natmo.robot.model import Robot
+
+__all__ = ["PlanReference", "load_plan"]
+
+
+def load_plan(plan, robot: Robot) -> Plan:
+    """A Plan given as a Plan or a plan file path, checked against the robot (LibraryError)."""
+    if isinstance(plan, str | Path):
+        return Plan.load(plan, robot=robot)
+    if not isinstance(plan, Plan):
+        raise ConfigError(f"plan: expected a Plan or a plan file path, got {type(plan).__name__}")
+    if plan.robot_hash != robot.model_hash:
+        raise LibraryError(f"plan made for robot model {plan.robot_hash!r}, not this robot's ({robot.model_hash})")
+    if not plan.steps:
+        raise ConfigError("plan: it has no steps")
+    return plan
+
+
+class PlanReference:
+    """A Plan's motion as one reference over time ``[0, duration]``.
+
+    Args:
+        plan: The Plan (or its file).
+        robot: The robot it was made for.
+    """
+
+    def __init__(self, plan, robot: Robot):
+        self.plan = load_plan(plan, robot)
+        self.robot = robot
+        self.trajectories = [Trajectory(robot, s.times, s.path) for s in self.plan.steps]
+        self.starts = np.concatenate([[0.0], np.cumsum([t.duration for t in self.trajectories])])
+        self.duration = float(self.starts[-1])
+        self._fids = {n: robot.frame_id(robot.contact_spec(n).frame) for n in robot.contact_names}
+        self._data = robot.model.createData()
+
+    def time_of(self, phase: float) -> float:
+        """The Plan time [s] of a phase, a fraction of its duration in [0, 1]."""
+        if not (isinstance(phase, int | float) and math.isfinite(phase) and 0.0 <= phase <= 1.0):
+            raise ConfigError(f"phase must be a fraction of the plan's duration in [0, 1], got {phase!r}")
+        return float(phase) * self.duration
+
+    def step_at(self, t: float) -> tuple[int, float]:
+        """(step index, time within the step [s]) at Plan time ``t`` (clamped to the Plan)."""
+        t = min(max(float(t), 0.0), self.duration)
+        k = int(np.searchsorted(self.starts, t, side="right") - 1)
+        k = min(max(k, 0), len(self.trajectories) - 1)
+        return k, t - float(self.starts[k])
+
+    def state(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """The Plan's configuration and velocity (Pinocchio convention) at Plan time ``t`` [s]."""
+        k, local = self.step_at(t)
+        ref = self.trajectories[k](local)
+        return ref.q, ref.v
+
+    def held(self, t: float) -> dict[str, pin.SE3]:
+        """Contact name -> world placement of the contacts the Plan holds at time ``t`` (its step's stance)."""
+        return dict(self.plan.steps[self.step_at(t)[0]].contacts)
+
+    def frame_errors(self, q: np.ndarray, t: float) -> list[float]:
+        """Position errors [m] of the robot's contact frames at ``q`` against the contacts held at ``t``."""
+        data = self._data
+        pin.framesForwardKinematics(self.robot.model, data, q)
+        return [
+            float(np.linalg.norm(data.oMf[self._fids[n]].translation - pose.translation))
+            for n, pose in self.held(t).items()
+        ]
