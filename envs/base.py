@@ -99,6 +99,18 @@ def _segment_distance(p: np.ndarray, center: np.ndarray, half_length: float) -> 
     return float(math.sqrt(d[0] ** 2 + (d[1] - y) ** 2 + d[2] ** 2))
 
 
+def _phase_range(phase) -> tuple[float, float]:
+    """``reference_phase`` as the (low, high) fractions it is drawn from (ConfigError if it is none)."""
+    frac = lambda x: isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x) and 0 <= x <= 1  # noqa: E731
+    if phase == "random":
+        return 0.0, 1.0
+    if frac(phase):
+        return float(phase), float(phase)
+    if isinstance(phase, tuple | list) and len(phase) == 2 and all(map(frac, phase)) and phase[0] <= phase[1]:
+        return float(phase[0]), float(phase[1])
+    raise ConfigError(f"reference_phase must be a fraction in [0, 1], a range (low, high) or 'random', got {phase!r}")
+
+
 def _check_arguments(a: dict) -> None:
     """Refuse bad constructor arguments (ConfigError) before anything is built."""
     frame_skip = a["frame_skip"]
@@ -116,9 +128,7 @@ def _check_arguments(a: dict) -> None:
         raise ConfigError(f"progress_reward must be one of {list(PROGRESS_REWARDS)}, got {a['progress_reward']!r}")
     if a["reward"] not in REWARDS:
         raise ConfigError(f"reward must be one of {list(REWARDS)}, got {a['reward']!r}")
-    phase = a["reference_phase"]
-    if phase != "random" and not (isinstance(phase, int | float) and math.isfinite(phase) and 0 <= phase <= 1):
-        raise ConfigError(f"reference_phase must be a fraction in [0, 1] or 'random', got {phase!r}")
+    _phase_range(a["reference_phase"])
     if a["imitation_weights"] is not None and not isinstance(a["imitation_weights"], ImitationWeights):
         raise ConfigError(f"imitation_weights must be an ImitationWeights, got {type(a['imitation_weights']).__name__}")
     if a["render_mode"] not in (None, "human", "rgb_array"):
@@ -166,7 +176,8 @@ class HumanoidEnv(gym.Env, EzPickle):
         reference_plan: A Plan (or its file) for reference-state initialization at every reset
             and for the imitation reward (reset's ``options["plan"]`` overrides it).
         reference_phase: Phase of that initialization: a fraction of the Plan's duration in
-            [0, 1], or ``"random"`` (uniform, from the env's ``np_random``).
+            [0, 1], a range ``(low, high)`` of them drawn uniformly (from the env's ``np_random``),
+            or ``"random"`` (the range ``(0, 1)``).
         imitation_weights: The imitation terms' weights and scales
             (:class:`~natmo.envs.rewards.ImitationWeights`).
         render_mode: ``None``, ``"rgb_array"`` or ``"human"``.
@@ -203,7 +214,7 @@ class HumanoidEnv(gym.Env, EzPickle):
         fall_penalty: float = 100.0,
         reward: str = "task",
         reference_plan: Any = None,
-        reference_phase: float | str = 0.0,
+        reference_phase: float | tuple[float, float] | str = 0.0,
         imitation_weights: ImitationWeights | None = None,
         render_mode: str | None = None,
         width: int = 640,
@@ -677,10 +688,10 @@ class HumanoidEnv(gym.Env, EzPickle):
             return None, 0.0
         if "q" in options or "v" in options:
             raise ConfigError("reset options: give either a plan (reference-state init) or q/v, not both")
-        phase = options.get("phase", self.reference_phase)
-        if phase == "random":
-            phase = float(self.np_random.uniform(0.0, 1.0))
-        return ref, ref.time_of(phase)
+        if "phase" in options:
+            return ref, ref.time_of(options["phase"])
+        low, high = _phase_range(self.reference_phase)
+        return ref, ref.time_of(float(self.np_random.uniform(low, high)) if high > low else low)
 
     def _reset_to_reference(self, ref: PlanReference, t: float) -> None:
         """Put the simulation at the Plan's state at time ``t``, the hands it holds then welded."""

@@ -195,3 +195,29 @@ def test_imitation_terms_are_their_weights_at_zero_error(robot, q_half):
     turned[3:7] = pin.Quaternion(pin.rpy.rpyToMatrix(0.0, 0.0, 0.3)).coeffs()
     lower = imitation_terms(turned, v, q_half, v, [0.02], 0.5, w)
     assert lower["reward_imitation_base"] < w.base and lower["reward_imitation_contacts"] < 0.5 * w.contacts
+
+
+def test_the_rung_climb_rsi_env_starts_on_the_plan_in_its_first_half(robot, climb_plan):
+    from gymnasium.utils.env_checker import check_env
+
+    from natmo.rl.envs import make_rung_climb
+
+    env = make_rung_climb(plan=climb_plan, robot=robot)
+    ref = PlanReference(climb_plan, robot)
+    times = []
+    for seed in range(5):
+        env.reset(seed=seed)
+        t = env.reference_time()
+        times.append(t)
+        assert 0.0 <= t <= 0.5 * ref.duration
+        assert _joint_error(env, ref.state(t)[0]) < 1e-6
+    assert len(set(times)) == 5  # drawn from the env's np_random
+    env.reset(seed=2)
+    again = env.reference_time()
+    env.reset(seed=2)
+    assert env.reference_time() == again  # and seeded
+    check_env(env, skip_render_check=True)
+    for bad in ((0.6, 0.2), (0.0, 1.5), "all", (0.1,)):
+        with pytest.raises(ConfigError, match="reference_phase"):
+            LadderClimbEnv(robot=robot, reference_phase=bad)
+    env.close()

@@ -38,9 +38,20 @@ from gymnasium import spaces
 from natmo.envs.ladder import LadderClimbEnv
 from natmo.errors import ConfigError, ConfigurationError
 
-__all__ = ["LadderReachEnv", "JointSubsetAction", "make_ladder_reach", "register_rl_envs", "REACH_ENV_ID"]
+__all__ = [
+    "LadderReachEnv",
+    "JointSubsetAction",
+    "make_ladder_reach",
+    "make_rung_climb",
+    "rung_climb_plan",
+    "register_rl_envs",
+    "REACH_ENV_ID",
+    "RUNG_ENV_ID",
+]
 
 REACH_ENV_ID = "natmo/LadderReach-v0"
+RUNG_ENV_ID = "natmo/RungClimbRSI-v0"
+_RUNG_STEPS = 400
 _REACH_STEPS = 150
 # The reach keeps its own reward (the climb's and the walk's ratchet would change what its figures measure).
 _REACH_DEFAULTS = {
@@ -152,9 +163,47 @@ def make_ladder_reach(*, hand: str = "right_hand", **kwargs: Any) -> gymnasium.E
     return JointSubsetAction(env, ("torso", _ARM_OF_HAND[hand]), (hand,))
 
 
+def rung_climb_plan(*, seed: int = 3, max_samples: int = 1500, library=None):
+    """The planner's one-rung climb of the shipped ladder (its uneven rungs and the planner's seed
+    ``seed``), with the library prior (the shipped primitives in the cache unless ``library``) and
+    a sample budget (deterministic: the time limits never bind)."""
+    from natmo.planner import PlannerOptions, load_terrain, plan_sequence
+    from natmo.world.terrain import terrain_from_dict
+
+    terrain = load_terrain("ladder", seed=seed)
+    terrain = terrain_from_dict({**terrain.to_dict(), "source": {**terrain.source, "goal": {"climb_rungs": 1}}})
+    options = PlannerOptions(max_samples=max_samples)
+    return plan_sequence(
+        terrain, sampler="primitive", library=library, seed=seed, time_limit=600.0, total_time=3000.0, options=options
+    )
+
+
+def make_rung_climb(*, plan: Any = None, reference_phase: Any = (0.0, 0.5), **kwargs: Any) -> gymnasium.Env:
+    """The registered ``natmo/RungClimbRSI-v0``: the one-rung move of a climb, started from the Plan.
+
+    :class:`~natmo.envs.ladder.LadderClimbEnv` on the Plan's ladder (``climb_rungs = 1``: success is
+    both soles on the lowest rung), every episode reset to the Plan's state at a phase drawn from
+    ``reference_phase`` (default the first half of the Plan: from standing at the ladder's foot with
+    its hands on rung 2 up to the start of the second foot's step onto rung 0; reference-state
+    initialization), the task reward (ratchet progress), the full 32-command action; 400 steps (8 s).
+
+    Args:
+        plan: The Plan (or its file); default :func:`rung_climb_plan` ``()``.
+        reference_phase: As :class:`~natmo.envs.base.HumanoidEnv`.
+        **kwargs: As :class:`~natmo.envs.ladder.LadderClimbEnv`.
+    """
+    from natmo.world.plan import Plan
+
+    plan = rung_climb_plan() if plan is None else plan
+    terrain = (Plan.load(plan) if not isinstance(plan, Plan) else plan).terrain_object()
+    return LadderClimbEnv(terrain=terrain, reference_plan=plan, reference_phase=reference_phase, **kwargs)
+
+
 def register_rl_envs() -> None:
-    """Register ``natmo/LadderReach-v0`` with Gymnasium (idempotent)."""
+    """Register ``natmo/LadderReach-v0`` and ``natmo/RungClimbRSI-v0`` with Gymnasium (idempotent)."""
     if REACH_ENV_ID not in gymnasium.registry:
         gymnasium.register(
             id=REACH_ENV_ID, entry_point="natmo.rl.envs:make_ladder_reach", max_episode_steps=_REACH_STEPS
         )
+    if RUNG_ENV_ID not in gymnasium.registry:
+        gymnasium.register(id=RUNG_ENV_ID, entry_point="natmo.rl.envs:make_rung_climb", max_episode_steps=_RUNG_STEPS)
