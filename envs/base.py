@@ -72,15 +72,14 @@ import numpy as np
 import pinocchio as pin
 from gymnasium import spaces
 from gymnasium.utils import EzPickle
-from natmo.envs.reference import PlanReference
+from natmo.envs.reference import PlanReference, phase_range
 from natmo.envs.render import HumanViewer, OffscreenRenderer, RenderError
 from natmo.envs.rewards import (
     IMITATION_TERMS,
-    PROGRESS_REWARDS,
-    REWARDS,
     ImitationWeights,
     Ratchet,
     StepOutcome,
+    check_reward_arguments,
     imitation_terms,
 )
 from natmo.envs.scene import PDGains, SceneNames, grasp_bodies, terrain_scene
@@ -99,18 +98,6 @@ def _segment_distance(p: np.ndarray, center: np.ndarray, half_length: float) -> 
     return float(math.sqrt(d[0] ** 2 + (d[1] - y) ** 2 + d[2] ** 2))
 
 
-def _phase_range(phase) -> tuple[float, float]:
-    """``reference_phase`` as the (low, high) fractions it is drawn from (ConfigError if it is none)."""
-    frac = lambda x: isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x) and 0 <= x <= 1  # noqa: E731
-    if phase == "random":
-        return 0.0, 1.0
-    if frac(phase):
-        return float(phase), float(phase)
-    if isinstance(phase, tuple | list) and len(phase) == 2 and all(map(frac, phase)) and phase[0] <= phase[1]:
-        return float(phase[0]), float(phase[1])
-    raise ConfigError(f"reference_phase must be a fraction in [0, 1], a range (low, high) or 'random', got {phase!r}")
-
-
 def _check_arguments(a: dict) -> None:
     """Refuse bad constructor arguments (ConfigError) before anything is built."""
     frame_skip = a["frame_skip"]
@@ -120,17 +107,8 @@ def _check_arguments(a: dict) -> None:
         value = a[name]
         if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
             raise ConfigError(f"{name} must be a finite number >= 0, got {value!r}")
-    for name in ("stall_penalty", "min_progress_rate", "fall_penalty"):
-        value = a[name]
-        if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
-            raise ConfigError(f"{name} must be a finite number >= 0, got {value!r}")
-    if a["progress_reward"] not in PROGRESS_REWARDS:
-        raise ConfigError(f"progress_reward must be one of {list(PROGRESS_REWARDS)}, got {a['progress_reward']!r}")
-    if a["reward"] not in REWARDS:
-        raise ConfigError(f"reward must be one of {list(REWARDS)}, got {a['reward']!r}")
-    _phase_range(a["reference_phase"])
-    if a["imitation_weights"] is not None and not isinstance(a["imitation_weights"], ImitationWeights):
-        raise ConfigError(f"imitation_weights must be an ImitationWeights, got {type(a['imitation_weights']).__name__}")
+    check_reward_arguments(a)
+    phase_range(a["reference_phase"])
     if a["render_mode"] not in (None, "human", "rgb_array"):
         raise ConfigError(f"render_mode must be None, 'human' or 'rgb_array', got {a['render_mode']!r}")
 
@@ -690,7 +668,7 @@ class HumanoidEnv(gym.Env, EzPickle):
             raise ConfigError("reset options: give either a plan (reference-state init) or q/v, not both")
         if "phase" in options:
             return ref, ref.time_of(options["phase"])
-        low, high = _phase_range(self.reference_phase)
+        low, high = phase_range(self.reference_phase)
         return ref, ref.time_of(float(self.np_random.uniform(low, high)) if high > low else low)
 
     def _reset_to_reference(self, ref: PlanReference, t: float) -> None:

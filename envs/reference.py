@@ -25,7 +25,19 @@ from natmo.world.plan import Plan
 if TYPE_CHECKING:
     from natmo.robot.model import Robot
 
-__all__ = ["PlanReference", "load_plan"]
+__all__ = ["PlanReference", "load_plan", "phase_range"]
+
+
+def phase_range(phase) -> tuple[float, float]:
+    """``reference_phase`` as the (low, high) fractions it is drawn from (ConfigError if it is none)."""
+    frac = lambda x: isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x) and 0 <= x <= 1  # noqa: E731
+    if phase == "random":
+        return 0.0, 1.0
+    if frac(phase):
+        return float(phase), float(phase)
+    if isinstance(phase, tuple | list) and len(phase) == 2 and all(map(frac, phase)) and phase[0] <= phase[1]:
+        return float(phase[0]), float(phase[1])
+    raise ConfigError(f"reference_phase must be a fraction in [0, 1], a range (low, high) or 'random', got {phase!r}")
 
 
 def load_plan(plan, robot: Robot) -> Plan:

@@ -43,6 +43,7 @@ __all__ = [
     "PROGRESS_REWARDS",
     "REWARDS",
     "IMITATION_TERMS",
+    "check_reward_arguments",
 ]
 
 PROGRESS_REWARDS = ("ratchet", "delta")
@@ -64,6 +65,20 @@ class StepOutcome(NamedTuple):
     success: bool
     q: np.ndarray | None
     v: np.ndarray | None
+
+
+def check_reward_arguments(a: dict) -> None:
+    """Refuse bad reward arguments of a humanoid environment's constructor (ConfigError)."""
+    for name in ("stall_penalty", "min_progress_rate", "fall_penalty"):
+        value = a[name]
+        if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
+            raise ConfigError(f"{name} must be a finite number >= 0, got {value!r}")
+    if a["progress_reward"] not in PROGRESS_REWARDS:
+        raise ConfigError(f"progress_reward must be one of {list(PROGRESS_REWARDS)}, got {a['progress_reward']!r}")
+    if a["reward"] not in REWARDS:
+        raise ConfigError(f"reward must be one of {list(REWARDS)}, got {a['reward']!r}")
+    if a["imitation_weights"] is not None and not isinstance(a["imitation_weights"], ImitationWeights):
+        raise ConfigError(f"imitation_weights must be an ImitationWeights, got {type(a['imitation_weights']).__name__}")
 
 
 @dataclass
