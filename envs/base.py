@@ -150,6 +150,8 @@ class HumanoidEnv(gym.Env, EzPickle):
         stall_penalty: Cost of a step that does not raise the best-so-far progress (ratchet).
         min_progress_rate: The least rate of the best-so-far progress [m/s] that is not a stall.
         fall_penalty: Cost of a fall (once, at the terminating step).
+        success_hold: How long the goal stance must hold before it counts as success [s] (0: at
+            once; a hop that touches the goal for an instant is no success with a hold).
         reward: ``"task"`` or ``"imitation"`` (needs a Plan: ``reference_plan`` or reset's ``plan``).
         reference_plan: A Plan (or its file) for reference-state initialization at every reset
             and for the imitation reward (reset's ``options["plan"]`` overrides it).
@@ -190,6 +192,7 @@ class HumanoidEnv(gym.Env, EzPickle):
         stall_penalty: float = 0.05,
         min_progress_rate: float = 0.01,
         fall_penalty: float = 100.0,
+        success_hold: float = 0.0,
         reward: str = "task",
         reference_plan: Any = None,
         reference_phase: float | tuple[float, float] | str = 0.0,
@@ -232,6 +235,7 @@ class HumanoidEnv(gym.Env, EzPickle):
         self.progress_reward, self.reward = a["progress_reward"], a["reward"]
         self.stall_penalty, self.fall_penalty = float(a["stall_penalty"]), float(a["fall_penalty"])
         self.min_progress_rate = float(a["min_progress_rate"])
+        self.success_hold = float(a["success_hold"])
         self.imitation_weights = a["imitation_weights"] or ImitationWeights()
         self.imitation_weights.check()
         self.reference_phase = a["reference_phase"]
@@ -703,6 +707,7 @@ class HumanoidEnv(gym.Env, EzPickle):
             mujoco.mj_forward(m, d)
         self._n_physics += 1
         self._ratchet = Ratchet.start(self._progress())
+        self._success_since: float | None = None
         self._progress_value = self._ratchet.last
         self._last_refused = []
         if self.render_mode == "human":
@@ -730,7 +735,7 @@ class HumanoidEnv(gym.Env, EzPickle):
         """
         fall = self.fall_reason()
         q, v = self.state() if fall is None or "non-finite" not in fall else (None, None)
-        success = fall is None and self._success()
+        success = self._held_success(fall is None and self._success())
         gain, delta = self._ratchet.update(self._progress() if q is not None else self._ratchet.last)
         self._progress_value = self._ratchet.last
         ang = 0.0 if q is None else float(np.sum(self.robot.angular_momentum(q, v) ** 2))
@@ -748,6 +753,15 @@ class HumanoidEnv(gym.Env, EzPickle):
         terms["reward_fall"] = -self.fall_penalty if fall is not None else 0.0
         terms["reward_success"] = self.success_reward if success else 0.0
         return StepOutcome(terms, fall, success, q, v)
+
+    def _held_success(self, now: bool) -> bool:
+        """Whether the goal stance, in place ``now``, has held for ``success_hold`` seconds."""
+        if not now:
+            self._success_since = None
+            return False
+        if self._success_since is None:
+            self._success_since = self.time
+        return self.time - self._success_since >= self.success_hold - 1e-9
 
     def _imitation_terms(self, q, v) -> dict[str, float]:
         ref, t = self._episode_reference, self.reference_time()

@@ -69,7 +69,7 @@ class StepOutcome(NamedTuple):
 
 def check_reward_arguments(a: dict) -> None:
     """Refuse bad reward arguments of a humanoid environment's constructor (ConfigError)."""
-    for name in ("stall_penalty", "min_progress_rate", "fall_penalty"):
+    for name in ("stall_penalty", "min_progress_rate", "fall_penalty", "success_hold"):
         value = a[name]
         if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
             raise ConfigError(f"{name} must be a finite number >= 0, got {value!r}")

@@ -221,3 +221,22 @@ def test_the_rung_climb_rsi_env_starts_on_the_plan_in_its_first_half(robot, clim
         with pytest.raises(ConfigError, match="reference_phase"):
             LadderClimbEnv(robot=robot, reference_phase=bad)
     env.close()
+
+
+@pytest.mark.parametrize("hold", [0.0, 0.5])
+def test_success_counts_once_the_goal_stance_has_held(robot, climb_plan, hold):
+    env = LadderClimbEnv(robot=robot, terrain=climb_plan.terrain_object(), success_hold=hold)
+    env.reset(options={"plan": climb_plan, "phase": 0.7})  # both soles on rung 0, the hands welded
+    first = None
+    for k in range(40):  # the Plan's posture held by the position actuators, 0.02 s per call
+        env.step_physics(env.frame_skip)
+        out = env.reward_terms()
+        assert out.fall is None
+        if out.success and first is None:
+            first = k
+    assert first is not None
+    if hold == 0.0:
+        assert first <= 3
+    else:
+        assert 0.5 / env.dt - 1 <= first <= 0.5 / env.dt + 4  # not before the stance held 0.5 s
+    env.close()

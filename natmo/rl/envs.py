@@ -185,7 +185,9 @@ def make_rung_climb(*, plan: Any = None, reference_phase: Any = (0.0, 0.5), **kw
     both soles on the lowest rung), every episode reset to the Plan's state at a phase drawn from
     ``reference_phase`` (default the first half of the Plan: from standing at the ladder's foot with
     its hands on rung 2 up to the start of the second foot's step onto rung 0; reference-state
-    initialization), the task reward (ratchet progress), the full 32-command action; 400 steps (8 s).
+    initialization), the task reward (ratchet progress), success only once both soles have stood on
+    the rung for ``success_hold = 0.5`` s (a hop that touches it is none), the full 32-command
+    action; 400 steps (8 s).
 
     Args:
         plan: The Plan (or its file); default :func:`rung_climb_plan` ``()``.
@@ -196,6 +198,7 @@ def make_rung_climb(*, plan: Any = None, reference_phase: Any = (0.0, 0.5), **kw
 
     plan = rung_climb_plan() if plan is None else plan
     terrain = (Plan.load(plan) if not isinstance(plan, Plan) else plan).terrain_object()
+    kwargs.setdefault("success_hold", 0.5)
     return LadderClimbEnv(terrain=terrain, reference_plan=plan, reference_phase=reference_phase, **kwargs)
 
 
