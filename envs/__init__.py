@@ -9,7 +9,9 @@ and the same without the namespace, so that ``gymnasium.make("natmo.envs:LadderC
 works without importing natmo first. ``import natmo`` imports this module, so
 ``gymnasium.make("natmo/LadderClimb-v0")`` works after it.
 
-``natmo.envs.validate(plan, ...)`` executes a planner Plan in physics (see :mod:`natmo.envs.validation`).
+``natmo.envs.validate(plan, ...)`` executes a planner Plan in physics (see :mod:`natmo.envs.validation`)
+and scores the run with the environment's reward; the rewards (ratchet progress, imitation) are in
+:mod:`natmo.envs.rewards`, reference-state initialization from Plans in :mod:`natmo.envs.reference`.
 """
 
 from __future__ import annotations
