@@ -81,12 +81,18 @@ def test_ladder_reach_is_feasible_with_a_scripted_reach():
     nom, lo, hi = q0[7 + idx], robot.lower[idx], robot.upper[idx]
     a = np.where(x >= nom, (x - nom) / (hi - nom), (x - nom) / (nom - lo))
     start = u.hand_distance()
+    arrival = []
     for k in range(150):
         _, _, terminated, truncated, info = env.step(np.r_[min(1.0, (k + 1) / 50) * a, 1.0])
+        near, fast = u.hand_distance() <= u.arrival_radius, u.grasp_speed_of(u.hand) > u.grasp_speed
+        arrival.append((info["reward_arrival"], near and fast))
         if terminated or truncated:
             break
     assert start > 0.4
     assert info["success"] and not info["fallen"], (u.hand_distance(), info)
+    # the arrival cost: paid only near the rung and faster than the grasp speed rule allows
+    assert all((r < 0) == costly for r, costly in arrival), arrival
+    assert any(costly for _, costly in arrival)  # the ramped IK reach does arrive fast at first
 
 
 # ---------------------------------------------------------------------------------------- training

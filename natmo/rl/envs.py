@@ -72,12 +72,29 @@ class LadderReachEnv(LadderClimbEnv):
     Args:
         hand: The reaching hand (``"right_hand"`` or ``"left_hand"``).
         target_rung: 0-based index of the rung to grasp.
+        arrival_speed_weight: Cost per m/s of the grasp frame's speed over the env's ``grasp_speed``
+            while it is within ``arrival_radius`` [m] of the rung's axis (``info["reward_arrival"]``):
+            the grasp speed rule refuses a hand that arrives fast, and this term says so (0: off,
+            the reward of the figures measured before it).
+        arrival_radius: Where that cost applies [m].
         **kwargs: As :class:`~natmo.envs.ladder.LadderClimbEnv` (``n_target_rungs`` is fixed to 2,
             the two target points above). Reward weights default to ``progress_weight=2``,
             ``alive_reward=0.05``, ``success_reward=50``, ``progress_reward="delta"``, no stall or fall penalty.
     """
 
-    def __init__(self, *, hand: str = "right_hand", target_rung: int = 2, **kwargs: Any):
+    def __init__(
+        self,
+        *,
+        hand: str = "right_hand",
+        target_rung: int = 2,
+        arrival_speed_weight: float = 1.0,
+        arrival_radius: float = 0.1,
+        **kwargs: Any,
+    ):
+        for name, value in (("arrival_speed_weight", arrival_speed_weight), ("arrival_radius", arrival_radius)):
+            if not (isinstance(value, int | float) and np.isfinite(value) and value >= 0):
+                raise ConfigError(f"{name} must be a finite number >= 0, got {value!r}")
+        self.arrival_speed_weight, self.arrival_radius = float(arrival_speed_weight), float(arrival_radius)
         if hand not in _ARM_OF_HAND:
             raise ConfigError(f"hand must be one of {sorted(_ARM_OF_HAND)}, got {hand!r}")
         if "n_target_rungs" in kwargs:
@@ -91,7 +108,18 @@ class LadderReachEnv(LadderClimbEnv):
         if not isinstance(target_rung, int) or isinstance(target_rung, bool) or not 0 <= target_rung < n_rungs:
             raise ConfigError(f"target_rung must be an integer in [0, {n_rungs - 1}], got {target_rung!r}")
         self._ezpickle_kwargs.pop("n_target_rungs", None)
-        self._ezpickle_kwargs.update(hand=hand, target_rung=target_rung)
+        self._ezpickle_kwargs.update(
+            hand=hand, target_rung=target_rung, arrival_speed_weight=arrival_speed_weight, arrival_radius=arrival_radius
+        )
+
+    def reward_terms(self, torque_cost: float = 0.0):
+        """The base terms plus ``reward_arrival`` (see ``arrival_speed_weight``)."""
+        out = super().reward_terms(torque_cost)
+        cost = 0.0
+        if out.q is not None and self.arrival_speed_weight > 0 and self.hand_distance() <= self.arrival_radius:
+            cost = self.arrival_speed_weight * max(0.0, self.grasp_speed_of(self.hand) - self.grasp_speed)
+        out.terms["reward_arrival"] = -cost
+        return out
 
     def _nearest_axis_point(self) -> np.ndarray:
         rung = self.terrain.ladder.rungs[self.target_rung]
