@@ -63,7 +63,7 @@ def test_ladder_reach_is_feasible_with_a_scripted_reach():
     """Joint targets from IK on the seeded rung, ramped in: the hand grasps the rung (success)."""
     from scipy.optimize import minimize
 
-    env = gymnasium.make(REACH_ENV_ID)
+    env = gymnasium.make(REACH_ENV_ID, arrival_speed_weight=1.0)
     u = env.unwrapped
     env.reset(seed=3)
     robot = u.robot

@@ -74,8 +74,9 @@ class LadderReachEnv(LadderClimbEnv):
         target_rung: 0-based index of the rung to grasp.
         arrival_speed_weight: Cost per m/s of the grasp frame's speed over the env's ``grasp_speed``
             while it is within ``arrival_radius`` [m] of the rung's axis (``info["reward_arrival"]``):
-            the grasp speed rule refuses a hand that arrives fast, and this term says so (0: off,
-            the reward of the figures measured before it).
+            the grasp speed rule refuses a hand that arrives fast, and this term says so. Default 0
+            (off): measured at 1, PPO learns to stop the hand just outside ``arrival_radius``
+            (README, *RL baseline*).
         arrival_radius: Where that cost applies [m].
         **kwargs: As :class:`~natmo.envs.ladder.LadderClimbEnv` (``n_target_rungs`` is fixed to 2,
             the two target points above). Reward weights default to ``progress_weight=2``,
@@ -87,7 +88,7 @@ class LadderReachEnv(LadderClimbEnv):
         *,
         hand: str = "right_hand",
         target_rung: int = 2,
-        arrival_speed_weight: float = 1.0,
+        arrival_speed_weight: float = 0.0,
         arrival_radius: float = 0.1,
         **kwargs: Any,
     ):
