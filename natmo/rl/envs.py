@@ -15,8 +15,9 @@ cores. This task is the first motion of a climb, on the same scene, robot, physi
   to the base, and the nearest point of the rung's axis relative to the reaching hand's grasp frame,
   both in the base frame [m];
 * reward: the base terms with progress = minus the distance from the grasp frame to the rung's
-  axis [m] (``progress_weight * d(progress)/dt``) and its own defaults (progress weight 2, alive
-  0.05 per step, success 50), so that reaching early beats standing still;
+  axis [m] (``progress_weight * d(progress)/dt``, ``progress_reward="delta"``: no ratchet) and its
+  own defaults (progress weight 2, alive 0.05 per step, success 50, no stall or fall penalty: the
+  reward its figures were measured with), so that reaching early beats standing still;
 * termination: success or a fall (as the base); 150 steps (3 s) per episode.
 
 Registered by importing :mod:`natmo.rl` (``gymnasium.make("natmo/LadderReach-v0")``). Nothing
@@ -37,11 +38,30 @@ from gymnasium import spaces
 from natmo.envs.ladder import LadderClimbEnv
 from natmo.errors import ConfigError, ConfigurationError
 
-__all__ = ["LadderReachEnv", "JointSubsetAction", "make_ladder_reach", "register_rl_envs", "REACH_ENV_ID"]
+__all__ = [
+    "LadderReachEnv",
+    "JointSubsetAction",
+    "make_ladder_reach",
+    "make_rung_climb",
+    "rung_climb_plan",
+    "register_rl_envs",
+    "REACH_ENV_ID",
+    "RUNG_ENV_ID",
+]
 
 REACH_ENV_ID = "natmo/LadderReach-v0"
+RUNG_ENV_ID = "natmo/RungClimbRSI-v0"
+_RUNG_STEPS = 400
 _REACH_STEPS = 150
-_REACH_DEFAULTS = {"progress_weight": 2.0, "alive_reward": 0.05, "success_reward": 50.0}
+# The reach keeps its own reward (the climb's and the walk's ratchet would change what its figures measure).
+_REACH_DEFAULTS = {
+    "progress_weight": 2.0,
+    "alive_reward": 0.05,
+    "success_reward": 50.0,
+    "progress_reward": "delta",
+    "stall_penalty": 0.0,
+    "fall_penalty": 0.0,
+}
 _ARM_OF_HAND = {"right_hand": "right_arm", "left_hand": "left_arm"}
 
 
@@ -52,12 +72,30 @@ class LadderReachEnv(LadderClimbEnv):
     Args:
         hand: The reaching hand (``"right_hand"`` or ``"left_hand"``).
         target_rung: 0-based index of the rung to grasp.
+        arrival_speed_weight: Cost per m/s of the grasp frame's speed over the env's ``grasp_speed``
+            while it is within ``arrival_radius`` [m] of the rung's axis (``info["reward_arrival"]``):
+            the grasp speed rule refuses a hand that arrives fast, and this term says so. Default 0
+            (off): measured at 1, PPO learns to stop the hand just outside ``arrival_radius``
+            (README, *RL baseline*).
+        arrival_radius: Where that cost applies [m].
         **kwargs: As :class:`~natmo.envs.ladder.LadderClimbEnv` (``n_target_rungs`` is fixed to 2,
             the two target points above). Reward weights default to ``progress_weight=2``,
-            ``alive_reward=0.05``, ``success_reward=50``.
+            ``alive_reward=0.05``, ``success_reward=50``, ``progress_reward="delta"``, no stall or fall penalty.
     """
 
-    def __init__(self, *, hand: str = "right_hand", target_rung: int = 2, **kwargs: Any):
+    def __init__(
+        self,
+        *,
+        hand: str = "right_hand",
+        target_rung: int = 2,
+        arrival_speed_weight: float = 0.0,
+        arrival_radius: float = 0.1,
+        **kwargs: Any,
+    ):
+        for name, value in (("arrival_speed_weight", arrival_speed_weight), ("arrival_radius", arrival_radius)):
+            if not (isinstance(value, int | float) and np.isfinite(value) and value >= 0):
+                raise ConfigError(f"{name} must be a finite number >= 0, got {value!r}")
+        self.arrival_speed_weight, self.arrival_radius = float(arrival_speed_weight), float(arrival_radius)
         if hand not in _ARM_OF_HAND:
             raise ConfigError(f"hand must be one of {sorted(_ARM_OF_HAND)}, got {hand!r}")
         if "n_target_rungs" in kwargs:
@@ -71,7 +109,18 @@ class LadderReachEnv(LadderClimbEnv):
         if not isinstance(target_rung, int) or isinstance(target_rung, bool) or not 0 <= target_rung < n_rungs:
             raise ConfigError(f"target_rung must be an integer in [0, {n_rungs - 1}], got {target_rung!r}")
         self._ezpickle_kwargs.pop("n_target_rungs", None)
-        self._ezpickle_kwargs.update(hand=hand, target_rung=target_rung)
+        self._ezpickle_kwargs.update(
+            hand=hand, target_rung=target_rung, arrival_speed_weight=arrival_speed_weight, arrival_radius=arrival_radius
+        )
+
+    def reward_terms(self, torque_cost: float = 0.0):
+        """The base terms plus ``reward_arrival`` (see ``arrival_speed_weight``)."""
+        out = super().reward_terms(torque_cost)
+        cost = 0.0
+        if out.q is not None and self.arrival_speed_weight > 0 and self.hand_distance() <= self.arrival_radius:
+            cost = self.arrival_speed_weight * max(0.0, self.grasp_speed_of(self.hand) - self.grasp_speed)
+        out.terms["reward_arrival"] = -cost
+        return out
 
     def _nearest_axis_point(self) -> np.ndarray:
         rung = self.terrain.ladder.rungs[self.target_rung]
@@ -143,9 +192,50 @@ def make_ladder_reach(*, hand: str = "right_hand", **kwargs: Any) -> gymnasium.E
     return JointSubsetAction(env, ("torso", _ARM_OF_HAND[hand]), (hand,))
 
 
+def rung_climb_plan(*, seed: int = 3, max_samples: int = 1500, library=None):
+    """The planner's one-rung climb of the shipped ladder (its uneven rungs and the planner's seed
+    ``seed``), with the library prior (the shipped primitives in the cache unless ``library``) and
+    a sample budget (deterministic: the time limits never bind)."""
+    from natmo.planner import PlannerOptions, load_terrain, plan_sequence
+    from natmo.world.terrain import terrain_from_dict
+
+    terrain = load_terrain("ladder", seed=seed)
+    terrain = terrain_from_dict({**terrain.to_dict(), "source": {**terrain.source, "goal": {"climb_rungs": 1}}})
+    options = PlannerOptions(max_samples=max_samples)
+    return plan_sequence(
+        terrain, sampler="primitive", library=library, seed=seed, time_limit=600.0, total_time=3000.0, options=options
+    )
+
+
+def make_rung_climb(*, plan: Any = None, reference_phase: Any = (0.0, 0.5), **kwargs: Any) -> gymnasium.Env:
+    """The registered ``natmo/RungClimbRSI-v0``: the one-rung move of a climb, started from the Plan.
+
+    :class:`~natmo.envs.ladder.LadderClimbEnv` on the Plan's ladder (``climb_rungs = 1``: success is
+    both soles on the lowest rung), every episode reset to the Plan's state at a phase drawn from
+    ``reference_phase`` (default the first half of the Plan: from standing at the ladder's foot with
+    its hands on rung 2 up to the start of the second foot's step onto rung 0; reference-state
+    initialization), the task reward (ratchet progress), success only once both soles have stood on
+    the rung for ``success_hold = 0.5`` s (a hop that touches it is none), the full 32-command
+    action; 400 steps (8 s).
+
+    Args:
+        plan: The Plan (or its file); default :func:`rung_climb_plan` ``()``.
+        reference_phase: As :class:`~natmo.envs.base.HumanoidEnv`.
+        **kwargs: As :class:`~natmo.envs.ladder.LadderClimbEnv`.
+    """
+    from natmo.world.plan import Plan
+
+    plan = rung_climb_plan() if plan is None else plan
+    terrain = (Plan.load(plan) if not isinstance(plan, Plan) else plan).terrain_object()
+    kwargs.setdefault("success_hold", 0.5)
+    return LadderClimbEnv(terrain=terrain, reference_plan=plan, reference_phase=reference_phase, **kwargs)
+
+
 def register_rl_envs() -> None:
-    """Register ``natmo/LadderReach-v0`` with Gymnasium (idempotent)."""
+    """Register ``natmo/LadderReach-v0`` and ``natmo/RungClimbRSI-v0`` with Gymnasium (idempotent)."""
     if REACH_ENV_ID not in gymnasium.registry:
         gymnasium.register(
             id=REACH_ENV_ID, entry_point="natmo.rl.envs:make_ladder_reach", max_episode_steps=_REACH_STEPS
         )
+    if RUNG_ENV_ID not in gymnasium.registry:
+        gymnasium.register(id=RUNG_ENV_ID, entry_point="natmo.rl.envs:make_rung_climb", max_episode_steps=_RUNG_STEPS)
