@@ -1,6 +1,6 @@
 """Ladder-climbing primitives by instantaneous posture optimization (paper Fig. 8).
 
-On the shipped ladder with even rungs (``load_terrain("ladder", offsets=np.zeros(6))``), the
+On the shipped ladder with even rungs (``load_terrain("ladder", offsets=np.zeros(8))``), the
 climbing cycle starts from a 4-contact stance with both soles on rung ``k`` (sole centre on top of
 the rung, ``+-foot_width/2`` along y) and both hands grasping rung ``k + hand_offset`` (grasp point
 on the rung's axis at ``+-hand_width/2``, grasp frame = world frame pitched by ``grasp_pitch``

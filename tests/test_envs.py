@@ -88,7 +88,7 @@ def test_rung_geometry_equals_the_planner_terrain():
                 rung.length / 2
             )
             assert m.geom_friction[gid][0] == pytest.approx(rung.friction)
-    offsets = [0.01, -0.02, 0.0, 0.03, -0.01, 0.02]
+    offsets = [0.01, -0.02, 0.0, 0.03, -0.01, 0.02, -0.03, 0.0]
     env.reset(seed=0, options={"offsets": offsets})
     given = load_terrain("ladder", offsets=offsets)
     assert np.allclose(env.data.geom_xpos[env.model.geom("rung_3").id], given.ladder.rungs[3].center)

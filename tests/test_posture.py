@@ -79,7 +79,7 @@ def test_right_step_mirrors_left(robot):
 
 @pytest.fixture(scope="module")
 def ladder():
-    return load_terrain("ladder", offsets=np.zeros(6)).ladder
+    return load_terrain("ladder", offsets=np.zeros(len(load_terrain("ladder").ladder.rungs))).ladder
 
 
 @pytest.mark.parametrize("limb", CLIMB_ORDER)

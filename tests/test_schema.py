@@ -210,8 +210,8 @@ def test_terrain_file_with_a_bad_value(tmp_path):
     path = spoil(builtin_terrain("ladder"), tmp_path, "spacing: 0.30", "spacing: [0.30]")
     with pytest.raises(ConfigError, match=expect(path, "ladder.spacing", "[0.3]")):
         load_terrain(path)
-    path = spoil(builtin_terrain("ladder"), tmp_path, "climb_rungs: 4", "climb_rungs: 7")
-    with pytest.raises(ConfigError, match=expect(path, "goal.climb_rungs", "7")):
+    path = spoil(builtin_terrain("ladder"), tmp_path, "climb_rungs: 4", "climb_rungs: 9")
+    with pytest.raises(ConfigError, match=expect(path, "goal.climb_rungs", "9")):
         load_terrain(path)
     path = spoil(builtin_terrain("flat"), tmp_path, "tolerance: 0.10", "tolerence: 0.10")
     allowed = r"allowed keys of goal: \['climb_rungs', 'distance', 'tolerance'\]"

@@ -201,7 +201,8 @@ def climbing_section(robot_name: str = "hrp2") -> Section:
     from natmo.world.terrain import load_terrain
 
     robot = Robot.load(robot_name)
-    ladder = load_terrain("ladder", offsets=np.zeros(6)).ladder
+    n = len(load_terrain("ladder").ladder.rungs)
+    ladder = load_terrain("ladder", offsets=np.zeros(n)).ladder
     rows = md.table(["limb", "min equilibrium margin", "max contact error", "joint-limit violation [rad]"], [])
     ok = True
     for limb in CLIMB_ORDER:
