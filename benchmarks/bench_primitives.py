@@ -72,7 +72,7 @@ def main() -> None:
             print(f"  {label:32s} {m_opt[key]:12.4g} {m_base[key]:12.4g}")
 
     print("\n== ladder-climbing primitives (Fig. 8): L^T L under static equilibrium")
-    ladder = load_terrain("ladder", offsets=np.zeros(6)).ladder
+    ladder = load_terrain("ladder", offsets=np.zeros(len(load_terrain("ladder").ladder.rungs))).ladder
     for limb in CLIMB_ORDER:
         spec = specs[f"ladder_{limb}_up"]
         t0 = time.perf_counter()
