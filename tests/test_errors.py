@@ -676,12 +676,22 @@ def _interrupting_task(task: dict) -> None:
     (folder / f"done{task['i']}").write_text("not stopped")
 
 
+def _ctrl_c_heard() -> None:
+    """SIGINT as a terminal's Ctrl-C: a shell starts background jobs (CI run with ``&``) with SIGINT
+    ignored, and Python then keeps it ignored; these tests send it, so they restore its default."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_interrupt_stops_the_workers_quietly(tmp_path):
     from natmo.parallel import run_tasks
 
     tasks = [{"i": i, "folder": str(tmp_path), "parent": os.getpid()} for i in range(2)]
-    with pytest.raises(KeyboardInterrupt):
-        run_tasks(_interrupting_task, tasks, workers=2, progress=False)
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)  # heard even if started ignored
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            run_tasks(_interrupting_task, tasks, workers=2, progress=False)
+    finally:
+        signal.signal(signal.SIGINT, previous)
     for i in range(2):  # both workers are gone when the interrupt reaches the caller
         pid = int((tmp_path / f"worker{i}.pid").read_text())
         with pytest.raises(ProcessLookupError):
@@ -702,7 +712,14 @@ def test_ctrl_c_in_bench_ends_quietly_and_leaves_nothing(tmp_path):
     out, err_file = tmp_path / "results", tmp_path / "stderr.txt"
     argv = [sys.executable, "-m", "natmo.cli", "bench", str(suite), "--workers", "2", "--out", str(out)]
     with open(err_file, "w") as err:
-        proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=err, cwd=tmp_path, start_new_session=True)
+        proc = subprocess.Popen(
+            argv,
+            stdout=subprocess.DEVNULL,
+            stderr=err,
+            cwd=tmp_path,
+            start_new_session=True,
+            preexec_fn=_ctrl_c_heard,  # a run started in the background inherits SIGINT ignored
+        )
     try:
         while not list(out.glob("plans/*.json")) and proc.poll() is None:
             time.sleep(0.05)
