@@ -188,7 +188,8 @@ def plan_sequence(
         ConfigError: Unknown sampler, non-positive time limit, or a terrain that is not a Terrain.
         LibraryError: An explicit library folder with a refused (truncated, stale) or no primitive file.
         InfeasibleError: A ladder that no sequence can climb (refused before the search: rungs
-            narrower than the limbs' spacing or beyond their reach; ``err.causes``), or no contact
+            narrower than the limbs' spacing or beyond their reach, no handhold above the goal;
+            ``err.causes``), or no contact
             sequence found; the message names the step and the reason, ``err.causes`` holds one
             :class:`~natmo.world.types.Failure` per failed step or transition.
     """
@@ -244,11 +245,12 @@ def check_ladder(robot: Robot, terrain: Terrain, o: PlannerOptions | None = None
     and every contact the sequence must make within the length of the kinematic chain
     (:func:`~natmo.robot.reach.chain_length`) from the contacts held meanwhile: the first grasps
     from both soles at their start, the first foot on rung 0 from the other sole at its start,
-    and each later rung from the one below it.
+    and each later rung from the one below it; and a rung ``min_hand_gap`` above the goal's for
+    the hands.
 
     Raises:
         InfeasibleError: Naming each cause; ``err.causes`` holds them as
-            :class:`~natmo.world.types.Failure` records (``rung width``, ``reach``).
+            :class:`~natmo.world.types.Failure` records (``rung width``, ``reach``, ``handhold``).
     """
     lad, o = terrain.ladder, PlannerOptions() if o is None else o
     if lad is None:
