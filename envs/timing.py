@@ -54,12 +54,11 @@ class StepTiming:
 
 
 def _controller_stance(robot: Robot, step, terrain, settings):
-    from natmo.envs.validation import _physical_stance
-    from natmo.envs.wbc import _shrunk
+    from natmo.envs.wbc import shrunk_contact
 
     from natmo.robot.contacts import HandGrasp, Stance
 
-    stance = _physical_stance(step.stance(robot, terrain), terrain)
+    stance = step.stance(robot, terrain)  # soles on rungs supported along the rung's line (with_friction)
     out = []
     for c in stance.contacts:
         if isinstance(c, HandGrasp):
@@ -69,7 +68,7 @@ def _controller_stance(robot: Robot, step, terrain, settings):
                 moment_limit=settings.grasp_safety * c.moment_limit,
             )
         else:
-            c = _shrunk(c, settings.cop_margin)
+            c = shrunk_contact(c, settings.cop_margin)
         out.append(c)
     return Stance(out)
 

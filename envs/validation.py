@@ -74,8 +74,6 @@ if TYPE_CHECKING:
 
 __all__ = ["validate", "ValidateOptions", "ValidationReport", "StepReport", "Push"]
 
-RUNG_FRICTION = 1.0  # fraction of a sole's friction the controller assumes on a round rung (the planner: 1)
-
 
 @dataclass(frozen=True)
 class Push:
@@ -664,7 +662,7 @@ class _Run:
         self.held: dict[str, _Limb] = {}
         self.pending: dict[str, tuple[int, float, Any, Any]] = {}
         self.equilibria: dict[tuple, Any] = {}
-        for c in _physical_stance(plan.steps[0].stance(robot, terr), terr).contacts:
+        for c in plan.steps[0].stance(robot, terr).contacts:
             if c.name in self.grasps.bounds and not env.set_grasp(c.name, True):
                 continue  # reported as missing by the first step
             self.held[c.name] = _Limb(c, 1.0, env.site_position(c.name)[:2], env.site_pose(c.name))
@@ -722,11 +720,10 @@ class _Run:
                 self.not_made(k_step, name, why)
 
     def _placed(self, name: str, pose: pin.SE3):
-        from natmo.robot.contacts import Stance, make_contact
+        from natmo.robot.contacts import make_contact
         from natmo.world.terrain import with_friction
 
-        contact = with_friction(make_contact(self.robot, name, pose), self.terr)
-        return _physical_stance(Stance([contact]), self.terr).contacts[0]
+        return with_friction(make_contact(self.robot, name, pose), self.terr)
 
     # ------------------------------------------------------------------ one Plan step
     def execute_step(self, idx: int, step, traj: Trajectory) -> bool:
@@ -738,7 +735,7 @@ class _Run:
         ch = step.change
         rep = StepReport(idx, f"{ch.kind} {ch.name}" + (f" ({ch.target})" if ch.target else ""), traj.duration)
         self.reports.append(rep)
-        stance = _physical_stance(step.stance(self.robot, self.terr), self.terr)
+        stance = step.stance(self.robot, self.terr)  # soles on rungs: line contacts (with_friction)
         self._enter_stance(idx, stance, rep)
         self._check_equilibrium(idx, stance, step.path[0], rep)
         target = None
@@ -1028,35 +1025,6 @@ def _sole_box(robot, foot: str) -> np.ndarray:
 
 def _box_margin(box: np.ndarray, p: np.ndarray) -> float:
     return float(min(p[0] - box[0], box[1] - p[0], p[1] - box[2], box[3] - p[1]))
-
-
-def _physical_stance(stance, terrain):
-    """The stance with every sole that stands on a rung supported along the rung's top line only.
-
-    A sole on a round rung touches it along a line, not over its rectangle: the feed-forward's
-    contact forces are put at the two ends of that line (the sole's width), so the centre of pressure
-    of that foot stays on the rung.
-    """
-    from dataclasses import replace
-
-    from natmo.robot.contacts import FootContact, Stance
-
-    if terrain.ladder is None:
-        return stance
-    out, changed = [], False
-    for c in stance.contacts:
-        if isinstance(c, FootContact):
-            for rung in terrain.ladder.rungs:
-                local = c.pose.actInv(np.asarray(rung.center, float))  # rung axis point in the sole frame
-                if abs(local[2] + rung.radius) < 0.01 and abs(local[0]) < 0.12:
-                    half = float(np.max(np.abs(c.corners[:, 1])))
-                    c = replace(
-                        c, corners=np.array([[local[0], half], [local[0], -half]]), friction=RUNG_FRICTION * c.friction
-                    )
-                    changed = True
-                    break
-        out.append(c)
-    return Stance(out) if changed else stance
 
 
 def _climb_required(robot: Robot, plan: Plan) -> float:

@@ -44,7 +44,7 @@ if TYPE_CHECKING:
     from natmo.robot.contacts import Contact
     from natmo.robot.model import Robot
 
-__all__ = ["WBCSettings", "WBCResult", "WholeBodyController", "ContactLoad", "SwingTarget"]
+__all__ = ["WBCSettings", "WBCResult", "WholeBodyController", "ContactLoad", "SwingTarget", "shrunk_contact"]
 
 _INF = 1e20
 
@@ -137,7 +137,7 @@ class WBCResult(NamedTuple):
     message: str
 
 
-def _shrunk(contact: Contact, margin: float) -> Contact:
+def shrunk_contact(contact: Contact, margin: float) -> Contact:
     """A foot contact whose corners are moved ``margin`` [m] inwards (towards the sole's centre)."""
     if not isinstance(contact, FootContact) or margin <= 0:
         return contact
@@ -162,7 +162,7 @@ class _ContactBlock:
 
     def __init__(self, contact: Contact, cop_margin: float = 0.0, *, weight: float = 1.0, grasp_safety: float = 1.0):
         self.contact = contact
-        self.g = _shrunk(contact, cop_margin).wrench_map()
+        self.g = shrunk_contact(contact, cop_margin).wrench_map()
         self.c, self.lo, self.hi = contact.force_rows()
         self.n = contact.n_force
         self.is_foot = isinstance(contact, FootContact)

@@ -103,6 +103,13 @@ class PlannerOptions:
         min_margin: Smallest admissible equilibrium margin.
         transition_margin: Smallest margin of a ``remove`` step's end without the removed contact
             (a weight shift that leaves some slack before a limb is lifted).
+        climb_transition_margin: The same on a ladder, where the stance left has one hand pulling
+            against the feet's friction on a rung (measured: a climb whose weight shifts left
+            margin 0.02 fell when a hand let go; at 0.05 it was executed).
+        load_safety: Every planned configuration is balanced with its grasp wrenches and joint
+            torques within this fraction of their bounds (:class:`~natmo.robot.balance.Equilibrium`'s
+            ``bound_scale``), leaving the controller room for what dynamics adds (measured: a climb
+            planned at the full bounds had a wrist at its 30 N m limit holding one grasp, and fell).
         max_samples: Samples per step planning (a deterministic budget; None: the time limit only).
         shortcut_attempts: Random shortcut attempts per step.
         keep_nominal: A nominal path that is valid as it is stays the step's path (no
@@ -121,6 +128,8 @@ class PlannerOptions:
     final_hand_gap: int = 3
     min_margin: float = 0.0
     transition_margin: float = 0.02
+    climb_transition_margin: float = 0.05
+    load_safety: float = 0.8
     max_samples: int | None = 3000
     shortcut_attempts: int = 30
     keep_nominal: bool = False
@@ -530,6 +539,7 @@ def _validity(
         min_margin=s.options.min_margin,
         swing=swing,
         max_tilt_deg=MAX_BASE_TILT_DEG[s.terrain.kind],
+        bound_scale=s.options.load_safety,
     )
 
 
@@ -550,7 +560,9 @@ def _transition_remove(s: _Search, contacts, q, limb: str, target: Target) -> np
     if not rest:
         return None
     check = _validity(s, contacts, balance=_stance(rest))
-    check.min_margin = max(check.min_margin, s.options.transition_margin)
+    ladder = s.terrain.kind == "ladder"
+    margin = s.options.climb_transition_margin if ladder else s.options.transition_margin
+    check.min_margin = max(check.min_margin, margin)
     hint = getattr(s.nominal, "start_configuration", None) if s.sampler in ("primitive", "fixed") else None
     if hint is not None:
         surfaces = {n: h.surface for n, h in rest.items()}

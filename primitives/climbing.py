@@ -370,10 +370,14 @@ def limb_arc(
 ) -> np.ndarray:
     """Point of the free limb's path at phase ``s`` in [0, 1].
 
-    With ``liftoff`` (feet): up, back from the ladder, over, in, down. The limb first rises
-    ``lift`` off its support (``s`` in [0, 0.2]: a sole leaves its rung or the ground without
-    dragging), backs ``clearance`` away in -x during [0.1, 0.35], moves between its two ends during
-    [0.25, 0.75], comes back in during [0.65, 0.9] and sets down by ``lift`` during [0.8, 1].
+    With ``liftoff`` (feet): up, back from the ladder, over, in, down, one after the other where a
+    toe could catch a rung. The limb first rises ``lift`` off its support (``s`` in [0, 0.2]: a
+    sole leaves its rung or the ground without dragging), backs ``clearance`` away in -x during
+    [0.15, 0.35], moves between its two ends during [0.25, 0.6] (``lift`` above the straight
+    line), comes back in ``lift`` above its goal during [0.6, 0.8] and sets down by ``lift`` during
+    [0.8, 1] (the toe passes over the goal rung ``lift`` above it, not while it is still rising:
+    the planner keeps a swinging sole :attr:`~natmo.world.validity.Swing.rung_clearance` from the
+    rungs).
     Without (hands): back during [0, 0.25], between the ends during [0.15, 0.85] with a
     ``lift * sin^2`` bump on z, in during [0.75, 1]. Every part is a quintic with zero velocity and
     acceleration at its ends.
@@ -388,8 +392,8 @@ def limb_arc(
         move = quintic((s - 0.15) / 0.7)
         return p0 + (p1 - p0) * move + np.array([-clearance * back, 0.0, lift * np.sin(np.pi * s) ** 2])
     up = quintic(s / 0.2) - quintic((s - 0.8) / 0.2)
-    back = quintic((s - 0.1) / 0.25) - quintic((s - 0.65) / 0.25)
-    move = quintic((s - 0.25) / 0.5)
+    back = quintic((s - 0.15) / 0.2) - quintic((s - 0.6) / 0.2)
+    move = quintic((s - 0.25) / 0.35)
     return p0 + (p1 - p0) * move + np.array([-clearance * back, 0.0, lift * up])
 
 

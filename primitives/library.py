@@ -73,7 +73,7 @@ PRIMITIVE_FORMAT = "natmo-primitive"
 PRIMITIVE_VERSION = 2  # 2: typed statistics (PrimitiveStats)
 # Revision of the builders' algorithms: bump it when a change to the optimization should make
 # every library file out of date (the spec digest covers the spec and its resolved parameters).
-BUILD_REVISION = 4
+BUILD_REVISION = 5
 
 
 def build_digest(spec: PrimitiveSpec) -> str:

@@ -163,8 +163,13 @@ def test_a_weight_shift_costs_less_torque_than_the_stand_in_between_the_same_end
     from natmo.robot import ContactDynamics
     from natmo.world.measures import path_derivatives, torque_integral
 
+    from natmo.world.terrain import load_terrain, stance_on
+
     for prim in _shifts(library):
-        stance = Stance.from_configuration(robot, prim.path[0], prim.schedule[0]["contacts"])
+        # the stance as the primitive was optimized on it: its (even) ladder, soles on rungs as line contacts
+        name = prim.parameters["terrain"]
+        terrain = load_terrain(name, offsets=np.zeros(len(load_terrain(name).ladder.rungs)))
+        stance = stance_on(Stance.from_configuration(robot, prim.path[0], prim.schedule[0]["contacts"]), terrain)
         dyn = ContactDynamics(robot, stance)
 
         def integral(path, times=prim.times, dyn=dyn):

@@ -38,6 +38,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
+from natmo.errors import ConfigError
 from natmo.robot.contacts import FootContact, HandGrasp, Stance
 from natmo.robot.qp import StructuredQP
 
@@ -154,15 +155,32 @@ class Equilibrium:
             problem, whose tightest rows OSQP only meets to its tolerance), ``"osqp"`` or another
             qpsolvers name.
         torque_limits: Include joint torque limits (default True).
+        bound_scale: The grasp wrench bounds and joint torque limits are this fraction (0, 1] of the
+            robot's (a load safety: the planner keeps what physics adds to a static posture within
+            reach, as the controller keeps its grasps within ``WBCSettings.grasp_safety``).
     """
 
-    def __init__(self, robot: Robot, stance: Stance, *, solver: str = "daqp", torque_limits: bool = True):
+    def __init__(
+        self,
+        robot: Robot,
+        stance: Stance,
+        *,
+        solver: str = "daqp",
+        torque_limits: bool = True,
+        bound_scale: float = 1.0,
+    ):
+        if not 0.0 < bound_scale <= 1.0:
+            raise ConfigError(f"Equilibrium: bound_scale must be in (0, 1], got {bound_scale!r}")
         self.robot = robot
         self.stance = stance
         self.torque_limits = torque_limits
+        self.bound_scale = float(bound_scale)
         self.weight = robot.mass * 9.81
         self._g = stance.wrench_map()
         c, lo, hi = stance.force_rows()
+        bounded = np.isfinite(lo) & np.isfinite(hi)  # the grasp bounds (friction rows are one-sided)
+        lo, hi = np.where(bounded, lo * bound_scale, lo), np.where(bounded, hi * bound_scale, hi)
+        self._limit = robot.torque_limit * bound_scale
         self._row_scale = np.where(np.isfinite(lo) & np.isfinite(hi), (hi - lo) / 2.0, self.weight)
         # Each admissible-force row l <= c f <= u gives "(u - c f)/scale >= s" and/or
         # "(c f - l)/scale >= s"; with x = f / weight and y = (x, s) these are rows  A y >= lower.
@@ -205,7 +223,7 @@ class Equilibrium:
         self._hi_dyn = np.zeros(6 + n_torque)
         if torque_limits:
             self._rows[6:, n] = 1.0
-            self._tl = robot.torque_limit[self._coupled]
+            self._tl = self._limit[self._coupled]
         self._index_groups(np.array(lp_row, dtype=int))
         self._variants: dict[tuple, Equilibrium] = {}
 
@@ -284,7 +302,11 @@ class Equilibrium:
             if key not in self._variants:
                 contacts = [_enlarged(c, change) if c.name in feet else c for c in self.stance.contacts]
                 self._variants[key] = Equilibrium(
-                    self.robot, Stance(contacts), solver=self._qp.solver, torque_limits=self.torque_limits
+                    self.robot,
+                    Stance(contacts),
+                    solver=self._qp.solver,
+                    torque_limits=self.torque_limits,
+                    bound_scale=self.bound_scale,
                 )
             gains.append(self._variants[key].check(q).margin - margin)
         return gains[0], gains[1]
@@ -295,7 +317,7 @@ class Equilibrium:
             return None
         robot = self.robot
         grav = pin.computeGeneralizedGravity(robot.model, robot.data, robot.check_q(q))[6 + self._uncoupled]
-        return robot.joint_names[int(self._uncoupled[np.argmax(np.abs(grav) / robot.torque_limit[self._uncoupled])])]
+        return robot.joint_names[int(self._uncoupled[np.argmax(np.abs(grav) / self._limit[self._uncoupled])])]
 
     def _solve(self, q, *, static_relax=None, dynamic_relax=None) -> EquilibriumResult:
         robot = self.robot
@@ -314,7 +336,7 @@ class Equilibrium:
             g_rel = grav[6 + cj] / tl
             hi[6 : 6 + k] = 1.0 - g_rel
             hi[6 + k : 6 + 2 * k] = 1.0 + g_rel
-            g_unc = grav[6 + self._uncoupled] / robot.torque_limit[self._uncoupled]
+            g_unc = grav[6 + self._uncoupled] / self._limit[self._uncoupled]
             hi[-1] = 1.0 - np.abs(g_unc).max(initial=0.0)
         if static_relax is None:
             y = self._qp.solve(rows, lo, hi, self._cost)
@@ -335,7 +357,7 @@ class Equilibrium:
             k = len(self._coupled)
             weight[self._torque_gid] += lam[6 : 6 + k] + lam[6 + k : 6 + 2 * k]
             if self._unc_gid:
-                g_unc = np.abs(res.tau[self._uncoupled]) / self.robot.torque_limit[self._uncoupled]
+                g_unc = np.abs(res.tau[self._uncoupled]) / self._limit[self._uncoupled]
                 weight[self._unc_gid[int(self._uncoupled[int(np.argmax(g_unc))])]] += lam[6 + 2 * k]
         total = weight.sum()
         return weight / total if total > 0.0 else weight

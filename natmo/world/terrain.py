@@ -207,7 +207,16 @@ class Terrain:
 
 
 def with_friction(contact, terrain: Terrain, surface: str | None = None):
-    """The contact as it is on the terrain: a foot gets the friction of its surface.
+    """The contact as it is on the terrain: a foot gets the friction of its surface, and a sole on a
+    rung is supported along the rung's top line only.
+
+    A sole on a round rung touches it along a line across the sole, not over its rectangle: its
+    corners become the two ends of that line (at the rung's axis, the sole's width apart), so its
+    centre of pressure stays on the rung and it cannot hold a pitch moment. (Measured: a 3-contact
+    climbing stance balanced with the rectangle at margin 0.033 needed more than 80 % of the
+    remaining hand's grasp bound with the line, and fell in MuJoCo.) A sole not resting on its
+    rung's top (its axis more than 1 cm off the sole's plane or outside its length) keeps its
+    rectangle.
 
     The one place a contact gets its friction from the terrain (the planner, ``verify_plan``, the
     validator's and the timing check's controller stances, the plan metrics and the climbing
@@ -229,7 +238,17 @@ def with_friction(contact, terrain: Terrain, surface: str | None = None):
     if not isinstance(contact, FootContact):
         return contact
     surface = terrain.surface_at(contact.pose.translation) if surface is None else surface
-    return replace(contact, friction=terrain.surface_friction(surface))
+    out = replace(contact, friction=terrain.surface_friction(surface))
+    level = surface_level(surface)
+    if level == GROUND_LEVEL or terrain.ladder is None or len(contact.corners) == 0:
+        return out
+    rung = terrain.ladder.rungs[level]
+    local = contact.pose.actInv(np.asarray(rung.center, float))  # the rung's axis point in the sole frame
+    xs = contact.corners[:, 0]
+    if abs(local[2] + rung.radius) < 0.01 and xs.min() <= local[0] <= xs.max():
+        half = float(np.max(np.abs(contact.corners[:, 1])))
+        out = replace(out, corners=np.array([[local[0], half], [local[0], -half]]))
+    return out
 
 
 def stance_on(stance, terrain: Terrain, surfaces: dict | None = None):

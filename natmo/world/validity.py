@@ -139,6 +139,23 @@ class CollisionChecker:
                 gd.deactivateCollisionPair(k)
         return gd
 
+    def set_margin(self, gd: pin.GeometryData, contact: str, surfaces: str | tuple[str, ...], margin: float) -> int:
+        """Make ``gd`` report the contact's geoms closer than ``margin`` [m] to the surfaces as colliding.
+
+        Sets coal's ``security_margin`` of those pairs (active or not); returns how many pairs it set.
+        The ground is never affected (soles are not checked against it, see :meth:`geometry_data`).
+        """
+        mine = {i for i, n in enumerate(self._names[: self.n_robot]) if n in self.contact_geoms[contact]}
+        named = (surfaces,) if isinstance(surfaces, str) else surfaces
+        theirs = {j for surf in named for j in self.surfaces.get(surf, [])}
+        theirs -= set(self.surfaces.get(GROUND, []))
+        n = 0
+        for k, (a, b) in enumerate(self._pairs):
+            if (a in mine and b in theirs) or (b in mine and a in theirs):
+                gd.collisionRequests[k].security_margin = float(margin)
+                n += 1
+        return n
+
     def first_collision(self, q: np.ndarray, gd: pin.GeometryData) -> str | None:
         """The first colliding active pair of ``gd`` (from :meth:`geometry_data`) as ``"a-b"``, or None."""
         if not pin.computeCollisions(self.robot.model, self._data, self.geom_model, gd, q, True):
@@ -156,14 +173,17 @@ class Swing:
 
     Farther than ``near`` [m] from its start and goal sole positions, every sole corner must be at
     least ``clearance`` [m] above ``floor`` (the lower of the two ends' heights), so a swinging
-    foot is lifted instead of dragged along the ground or a rung, and the foot's geometry is
-    checked against the rungs it leaves and goes to (it may not pass through them).
+    foot is lifted instead of dragged along the ground or a rung, and the foot's geometry keeps
+    ``rung_clearance`` [m] from the rungs it leaves and goes to: a toe that grazes a rung in the
+    plan catches on it in physics (measured: a foot planned 0-2 mm from a rung's top stuck there,
+    12.8 cm short of its placement).
 
     Attributes:
         contact: Foot contact name.
         start, goal: Sole frame positions at the step's ends [m].
         clearance: [m].
         near: [m].
+        rung_clearance: [m].
     """
 
     contact: str
@@ -171,6 +191,7 @@ class Swing:
     goal: np.ndarray
     clearance: float = 0.01
     near: float = 0.03
+    rung_clearance: float = 0.02
 
     @property
     def floor(self) -> float:
@@ -215,6 +236,8 @@ class StepValidity:
         swing: A foot moving to a new contact, kept off the surfaces it leaves and goes to.
         max_tilt_deg: Largest tilt of the base from the vertical [deg] (None: unbounded; the
             planner and ``verify_plan`` use :data:`MAX_BASE_TILT_DEG` of the terrain's kind).
+        bound_scale: The equilibrium's grasp bounds and torque limits as a fraction of the robot's
+            (:class:`~natmo.robot.balance.Equilibrium`; the planner's ``load_safety``).
 
     Attributes:
         checks: Number of checks made.
@@ -231,12 +254,13 @@ class StepValidity:
         min_margin: float = 0.0,
         swing: Swing | None = None,
         max_tilt_deg: float | None = None,
+        bound_scale: float = 1.0,
     ):
         self.robot = robot
         self.max_tilt_deg = max_tilt_deg
         self.collision = collision
         self.stance = stance
-        self.equilibrium = Equilibrium(robot, stance)
+        self.equilibrium = Equilibrium(robot, stance, bound_scale=bound_scale)
         self.min_margin = min_margin
         self.swing = swing
         if swing is not None:
@@ -250,6 +274,8 @@ class StepValidity:
             if swing is not None
             else self.geom_data
         )
+        if swing is not None and swing.contact in surfaces:
+            collision.set_margin(self._geom_far, swing.contact, surfaces[swing.contact], swing.rung_clearance)
         self._corners = [
             robot.frame_id(c)
             for n in robot.contact_names
