@@ -162,7 +162,6 @@ def test_a_weight_shift_costs_less_torque_than_the_stand_in_between_the_same_end
 
     from natmo.robot import ContactDynamics
     from natmo.world.measures import path_derivatives, torque_integral
-
     from natmo.world.terrain import load_terrain, stance_on
 
     for prim in _shifts(library):
