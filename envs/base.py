@@ -205,13 +205,20 @@ class HumanoidEnv(gym.Env, EzPickle):
         args = dict(locals())
         args.pop("self")
         args.pop("__class__", None)
-        EzPickle.__init__(self, **args)
+        self.record_constructor_arguments(args)
         _check_arguments(args)
         self._set_options(args)
         self._build_scene(posture)
         if self.camera not in self.names.cameras:  # refused now, not at the first render()
             raise ConfigError(f"camera: unknown camera {self.camera!r}; the scene has {list(self.names.cameras)}")
         self._init_runtime_state()
+
+    def record_constructor_arguments(self, arguments: dict[str, Any]) -> None:
+        """Record the keyword arguments that rebuild this environment (:attr:`constructor_arguments`;
+        Gymnasium's ``EzPickle``: pickling and copying). A subclass with arguments of its own records
+        them all again after this constructor."""
+        self.constructor_arguments = dict(arguments)
+        EzPickle.__init__(self, **self.constructor_arguments)
 
     def _set_options(self, a: dict) -> None:
         """Store the (checked) constructor arguments as attributes."""
@@ -282,9 +289,10 @@ class HumanoidEnv(gym.Env, EzPickle):
         """Draw the terrain for a new episode (ladder: the rungs' offsets); ``options["terrain"]``: a
         reference Plan's terrain, which must be of this scene's kind."""
         if "terrain" in options:
-            self.terrain = self._plan_terrain(options["terrain"])
+            self.terrain = self.check_plan_terrain(options["terrain"])
 
-    def _plan_terrain(self, terrain):
+    def check_plan_terrain(self, terrain):
+        """A reference Plan's terrain, refused (ConfigError) unless of this environment's kind."""
         if terrain.kind != self.terrain.kind:
             raise ConfigError(
                 f"reset: the plan is on a {terrain.kind!r} terrain, this environment's is {self.terrain.kind!r}"

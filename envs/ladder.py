@@ -39,7 +39,7 @@ class LadderClimbEnv(HumanoidEnv):
             raise ConfigError(f"n_target_rungs must be an integer >= 1, got {n_target_rungs!r}")
         self.n_targets = n_target_rungs
         super().__init__(terrain=terrain, **kwargs)
-        self._ezpickle_kwargs["n_target_rungs"] = n_target_rungs  # EzPickle: keep every constructor argument
+        self.record_constructor_arguments({**self.constructor_arguments, "n_target_rungs": n_target_rungs})
         if self.terrain.kind != "ladder":
             raise ConfigError(f"LadderClimbEnv needs a ladder terrain, got a {self.terrain.kind!r} terrain")
 
@@ -59,7 +59,7 @@ class LadderClimbEnv(HumanoidEnv):
         lad = self.terrain.ladder
         uneven = float(self.terrain.source.get("ladder", {}).get("uneven", 0.0))
         if "terrain" in options:  # a reference Plan's ladder: the same rungs, at the Plan's heights
-            terrain = self._plan_terrain(options["terrain"])
+            terrain = self.check_plan_terrain(options["terrain"])
             if len(terrain.ladder.rungs) != len(self.rung_geoms):
                 raise ConfigError(
                     f"reset: the plan's ladder has {len(terrain.ladder.rungs)} rungs, this scene {len(self.rung_geoms)}"

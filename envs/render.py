@@ -10,10 +10,11 @@ that works, which Gymnasium's ``OffScreenViewer`` reads when it creates its GL c
 Without any GL library, asking for a frame raises :class:`RenderError` with a message saying what
 to install; nothing else breaks.
 
-:class:`OffscreenRenderer` and :class:`HumanViewer` are thin layers over Gymnasium's
-``MujocoRenderer``: the scene's named cameras, natmo's frame sizes (at most the model's offscreen
-buffer), no shadows or reflections, MuJoCo's contact-force arrows and extra arrows (the grasp
-welds' forces in the validation video), and errors as :class:`RenderError`.
+:class:`OffscreenRenderer` and :class:`HumanViewer` each own one of Gymnasium's MuJoCo viewers
+(``OffScreenViewer``, ``WindowViewer``: those its ``MujocoRenderer`` manages for its envs): the
+scene's named cameras, natmo's frame sizes (at most the model's offscreen buffer), no shadows or
+reflections, MuJoCo's contact-force arrows and extra arrows (the grasp welds' forces in the
+validation video), and errors as :class:`RenderError`.
 """
 
 from __future__ import annotations
@@ -83,13 +84,14 @@ def rendering_available() -> tuple[bool, str]:
         return False, str(exc)
 
 
-def _gymnasium_renderer(*args, **kwargs):
-    """Gymnasium's ``MujocoRenderer`` (imported on first use: it loads GLFW)."""
+def _gymnasium_viewer(mode: str, *args, **kwargs):
+    """Gymnasium's ``OffScreenViewer`` (``mode="rgb_array"``) or ``WindowViewer`` (``"human"``), made
+    with these arguments (the module is imported on first use: it loads GLFW)."""
     try:
-        from gymnasium.envs.mujoco.mujoco_rendering import MujocoRenderer
+        from gymnasium.envs.mujoco.mujoco_rendering import OffScreenViewer, WindowViewer
     except ImportError as exc:
         raise RenderError(f"cannot import Gymnasium's MuJoCo renderer: {exc}") from exc
-    return MujocoRenderer(*args, **kwargs)
+    return (WindowViewer if mode == "human" else OffScreenViewer)(*args, **kwargs)
 
 
 def _camera_id(model: mujoco.MjModel, camera: str | int) -> int:
@@ -117,7 +119,7 @@ def _arrow_marker(start, end, rgba) -> dict:
 
 
 class OffscreenRenderer:
-    """RGB frames of a model from one of its cameras, headless (Gymnasium's ``MujocoRenderer``).
+    """RGB frames of a model from one of its cameras, headless (Gymnasium's ``OffScreenViewer``).
 
     Args:
         model: The compiled MuJoCo model.
@@ -149,11 +151,12 @@ class OffscreenRenderer:
         flags = {}
         if contact_forces:
             flags = {mujoco.mjtVisFlag.mjVIS_CONTACTFORCE: True, mujoco.mjtVisFlag.mjVIS_CONTACTPOINT: True}
-        self._renderer = _gymnasium_renderer(
-            model, data, width=width, height=height, camera_id=cam, max_geom=10000, visual_options=flags
-        )
-        try:
-            viewer = self._renderer._get_viewer("rgb_array")  # creates the GL context now, errors included
+        self._camera = cam
+        self._viewer = None
+        try:  # the viewer creates its GL context now, errors included
+            viewer = _gymnasium_viewer("rgb_array", model, data, width, height, max_geom=10000, visual_options=flags)
+        except RenderError:
+            raise
         except Exception as exc:  # GL errors surface as ImportError/RuntimeError/mujoco.FatalError
             backend = os.environ.get("MUJOCO_GL")
             raise RenderError(f"cannot create an offscreen renderer (MUJOCO_GL={backend}): {exc}") from exc
@@ -168,19 +171,22 @@ class OffscreenRenderer:
             arrows: Extra arrows to draw, each ``(start, end, rgba)`` in world coordinates [m]
                 (e.g. the grasp welds' forces, which MuJoCo's contact-force view does not show).
         """
+        if self._viewer is None:
+            raise RenderError("this renderer is closed")
         for start, end, rgba in arrows:
             self._viewer.add_marker(**_arrow_marker(start, end, rgba))
-        return np.ascontiguousarray(self._renderer.render("rgb_array"))
+        return np.ascontiguousarray(self._viewer.render("rgb_array", camera_id=self._camera))
 
     def close(self) -> None:
         """Free the GL context."""
-        r, self._renderer = getattr(self, "_renderer", None), None
-        if r is not None:
-            r.close()
+        viewer, self._viewer = getattr(self, "_viewer", None), None
+        if viewer is not None:
+            viewer.close()
 
 
 class HumanViewer:
-    """Gymnasium's MuJoCo window (``MujocoRenderer`` in ``"human"`` mode), drawn after each step.
+    """Gymnasium's MuJoCo window (its ``WindowViewer``, as in ``MujocoRenderer``'s ``"human"`` mode),
+    drawn after each step.
 
     Raises:
         RenderError: The window cannot open (no display).
@@ -189,20 +195,21 @@ class HumanViewer:
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData):
         if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")) and sys.platform.startswith("linux"):
             raise RenderError('render_mode="human" needs a display (DISPLAY is unset); use render_mode="rgb_array"')
-        self._renderer = _gymnasium_renderer(model, data, camera_id=-1)  # a free camera the mouse moves
-        try:
-            self._renderer._get_viewer("human")
+        self._viewer = None
+        try:  # a free camera the mouse moves
+            self._viewer = _gymnasium_viewer("human", model, data)
+        except RenderError:
+            raise
         except Exception as exc:
-            self._renderer = None
             raise RenderError(f"cannot open MuJoCo's window: {exc}") from exc
 
     def sync(self) -> None:
         """Show the current state."""
-        if self._renderer is not None:
-            self._renderer.render("human")
+        if self._viewer is not None:
+            self._viewer.render()
 
     def close(self) -> None:
         """Close the window."""
-        r, self._renderer = getattr(self, "_renderer", None), None
-        if r is not None:
-            r.close()
+        viewer, self._viewer = getattr(self, "_viewer", None), None
+        if viewer is not None:
+            viewer.close()

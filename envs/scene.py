@@ -78,7 +78,7 @@ def robot_spec(robot: Robot, *, gains: PDGains = PDGains(), actuation: str = "po
     # friction limit creeps at ~4 cm/s (measured: a foot on a rung carrying the robot on a ladder).
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
     spec.option.impratio = IMPRATIO
-    armature = robot.mj_model.dof_armature[robot._mj_vadr]
+    armature = robot.mj_model.dof_armature[robot.mj_dof_indices]
     kp, kd = gains.gains(robot, armature)
     for i, name in enumerate(robot.joint_names):
         act = spec.add_actuator()

@@ -236,10 +236,33 @@ def _worker_call(fn: Callable[[dict], Any], index: int, task: dict) -> TaskResul
         _IN_TASK = False
 
 
-def _stop_pool(pool: ProcessPoolExecutor) -> None:
+class _RecordingContext:
+    """A multiprocessing context that forwards to ``context`` and keeps every process it makes.
+
+    Given to a :class:`ProcessPoolExecutor` as its ``mp_context``, :attr:`processes` lists the pool's
+    workers (the executor has no public list of them), which :func:`_stop_pool` ends on an interrupt.
+    """
+
+    def __init__(self, context):
+        self.context = context
+        self.processes: list = []
+
+    def __getattr__(self, name: str):
+        if name == "context":  # not set yet (a copy being built): no recursion
+            raise AttributeError(name)
+        return getattr(self.context, name)
+
+    def Process(self, *args, **kwargs):  # noqa: N802 (multiprocessing's name)
+        process = self.context.Process(*args, **kwargs)
+        self.processes.append(process)
+        return process
+
+
+def _stop_pool(pool: ProcessPoolExecutor, procs: list) -> None:
     """Stop a pool at once (an interrupt): cancel what has not started, end the running tasks (SIGTERM,
-    then SIGKILL after a grace period) and wait for every worker, so nothing writes after we return."""
-    procs = list((getattr(pool, "_processes", None) or {}).values())  # the executor's own worker list
+    then SIGKILL after a grace period) and wait for every worker (``procs``, the processes its
+    context made), so nothing writes after we return."""
+    procs = list(procs)
     pool.shutdown(wait=False, cancel_futures=True)
     for p in procs:
         if p.is_alive():
@@ -256,11 +279,12 @@ def _pool_pass(fn, tasks, pending, results, *, ctx, size, bar) -> int | None:
     """Run ``pending`` on a pool of ``size``; return the crashed task when ``size == 1`` and one crashed.
 
     An interrupt (KeyboardInterrupt) stops the pool's workers quietly before it propagates."""
-    pool = ProcessPoolExecutor(max_workers=size, mp_context=ctx, initializer=_worker_init)
+    recording = _RecordingContext(ctx)
+    pool = ProcessPoolExecutor(max_workers=size, mp_context=recording, initializer=_worker_init)
     try:
         crashed = _pool_run(pool, fn, tasks, pending, results, size=size, bar=bar)
     except BaseException:
-        _stop_pool(pool)
+        _stop_pool(pool, recording.processes)
         raise
     pool.shutdown(wait=True)
     return crashed

@@ -284,7 +284,7 @@ def stock_step(
     import ompl.geometric as og
     from natmo.planner.constraint import StanceSpace
     from natmo.planner.samplers import PriorSampler, UniformSampler, adapt_nominal_path, interpolated_nominal_path
-    from natmo.planner.step_planner import NatmoValidStateSampler, _set_validity, _with_ends, stock_planner
+    from natmo.planner.step_planner import NatmoValidStateSampler, path_with_ends, set_validity_checker, stock_planner
 
     from natmo.errors import ConfigError
     from natmo.robot.configuration import x_from_q
@@ -292,14 +292,14 @@ def stock_step(
 
     validity = StepValidity(robot, collision, problem.stance, surfaces=problem.surfaces, swing=problem.swing)
     space = StanceSpace(robot, problem.stance, base_box=problem.base_box)
-    _set_validity(space, validity)
+    set_validity_checker(space, validity)
     keep: list = []
     natmo_sampler = None
     if sampler == "primitive":
         nominal = interpolated_nominal_path(
             robot, problem.stance, problem.q_start, problem.q_goal, swing_frame=problem.swing_frame
         )
-        waypoints = _with_ends(adapt_nominal_path(nominal, space), problem.q_start, problem.q_goal)
+        waypoints = path_with_ends(adapt_nominal_path(nominal, space), problem.q_start, problem.q_goal)
         natmo_sampler = PriorSampler(waypoints, space.low, space.high)
     elif sampler == "uniform":
         natmo_sampler = UniformSampler(space.low, space.high)

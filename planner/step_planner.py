@@ -56,6 +56,8 @@ __all__ = [
     "time_parameterize",
     "stock_planner",
     "NatmoValidStateSampler",
+    "set_validity_checker",
+    "path_with_ends",
 ]
 
 
@@ -275,7 +277,7 @@ def solve_step(
                 time_limit=time_limit, max_samples=max_samples,
             )  # fmt: skip
         else:
-            waypoints = _with_ends(adapt_nominal_path(nominal, space), q_start, q_goal)
+            waypoints = path_with_ends(adapt_nominal_path(nominal, space), q_start, q_goal)
             outcome = check_fixed_path(space, validity, waypoints)
             if sampler != "fixed" and not outcome.success:  # the prior: sample around the path
                 checks, rejected = outcome.stats.validity_checks, outcome.reason
@@ -311,7 +313,9 @@ def nominal_distance(path: np.ndarray, nominal: np.ndarray) -> float:
     return float(np.sqrt(np.mean(d**2)))
 
 
-def _with_ends(waypoints: np.ndarray, q_start, q_goal) -> np.ndarray:
+def path_with_ends(waypoints: np.ndarray, q_start, q_goal) -> np.ndarray:
+    """Ambient waypoints from ``q_start``'s to ``q_goal``'s vector: those of ``waypoints`` that are not
+    (within 1e-6) an end, between the two ends."""
     xs, xg = x_from_q(q_start), x_from_q(q_goal)
     pts = [xs] + [w for w in waypoints if np.linalg.norm(w - xs) > 1e-6 and np.linalg.norm(w - xg) > 1e-6] + [xg]
     return np.array(pts)
@@ -329,7 +333,7 @@ def run_planner(
     max_samples: int | None = None,
 ) -> StepOutcome:
     """Plan one step with :class:`SampledRRTConnect` and return its path and statistics."""
-    _set_validity(space, validity)
+    set_validity_checker(space, validity)
     checks0 = validity.checks
     if np.linalg.norm(x_from_q(q_goal) - x_from_q(q_start)) < 1e-9:  # nothing to plan
         return StepOutcome(True, np.array([x_from_q(q_start), x_from_q(q_goal)]), StepStats(nodes=1))
@@ -351,7 +355,7 @@ def run_planner(
 
 def check_fixed_path(space: StanceSpace, validity: StepValidity, waypoints: np.ndarray) -> StepOutcome:
     """The adapted nominal path executed as is: every waypoint and every motion between them checked."""
-    _set_validity(space, validity)
+    set_validity_checker(space, validity)
     t0 = time.perf_counter()
     checks0 = validity.checks
     states = [space.state(x) for x in waypoints]
@@ -510,7 +514,9 @@ class NatmoValidStateSampler(ob.ValidStateSampler):
         return self.sample(state)
 
 
-def _set_validity(space: StanceSpace, validity: StepValidity) -> None:
+def set_validity_checker(space: StanceSpace, validity: StepValidity) -> None:
+    """Make ``validity`` the state validity checker of ``space``'s OMPL space information (checked at
+    a resolution of 1 % of the space's extent along motions), and set the space information up."""
     n = space.robot.nv
 
     def fn(state) -> bool:  # no reference to ``space``: a cycle through C++ would never be collected

@@ -55,6 +55,7 @@ from natmo.world.terrain import with_friction
 from natmo.world.types import GROUND, GROUND_LEVEL, surface_name
 
 __all__ = [
+    "collision_checker",
     "ClimbingParams",
     "ClimbingStep",
     "CLIMB_ORDER",
@@ -352,11 +353,13 @@ def _collision_free(robot: Robot, terrain, stance: Stance, rungs):
         for n, lv in rungs.items()
         if any(v is not None for v in lv)
     }
-    validity = StepValidity(robot, _checker(robot, terrain), stance, surfaces=surfaces, min_margin=-np.inf)
+    validity = StepValidity(robot, collision_checker(robot, terrain), stance, surfaces=surfaces, min_margin=-np.inf)
     return lambda q: validity.check(q).ok
 
 
-def _checker(robot: Robot, terrain):
+def collision_checker(robot: Robot, terrain):
+    """The robot's :class:`~natmo.world.validity.CollisionChecker` against a terrain, built once per
+    (robot model, terrain fingerprint) and shared."""
     from natmo.world.validity import CollisionChecker
 
     key = (robot.model_hash, terrain.fingerprint)
@@ -533,7 +536,9 @@ def move_validity(robot: Robot, terrain, moving: Stance, limb: str, levels, q0, 
     surfaces = {n: terrain.surface_at(moving[n].pose.translation) for n in moving.names}
     names = tuple(surface_name(v) for v in levels if v is not None)
     surfaces[limb] = names if len(names) > 1 else names[0]
-    return StepValidity(robot, _checker(robot, terrain), moving, surfaces=surfaces, min_margin=-np.inf, swing=swing)
+    return StepValidity(
+        robot, collision_checker(robot, terrain), moving, surfaces=surfaces, min_margin=-np.inf, swing=swing
+    )
 
 
 _checkers: dict[tuple, object] = {}

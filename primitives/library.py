@@ -54,6 +54,8 @@ if TYPE_CHECKING:
     from natmo.robot import Robot
 
 __all__ = [
+    "stance_poses",
+    "primitive_stats",
     "Primitive",
     "PrimitiveStats",
     "PrimitiveLibrary",
@@ -416,7 +418,8 @@ def build_primitive(robot: Robot, spec: PrimitiveSpec) -> Primitive:
     return prim
 
 
-def _stance_poses(stances) -> list[dict[str, list[float]]]:
+def stance_poses(stances) -> list[dict[str, list[float]]]:
+    """Each stance as ``{contact name: its pose as a list}`` (a primitive file's ``stances``)."""
     return [{c.name: _se3_to_list(c.pose) for c in st.contacts} for st in stances]
 
 
@@ -428,7 +431,8 @@ def _unique_stances(via_points) -> list:
     return out
 
 
-def _stats(res, method: str) -> PrimitiveStats:
+def primitive_stats(res, method: str) -> PrimitiveStats:
+    """The :class:`PrimitiveStats` of a posture-optimization result, under a description of its method."""
     return PrimitiveStats(
         method=method,
         evaluations=res.nfev,
@@ -470,7 +474,7 @@ def _build_walking(robot: Robot, spec: PrimitiveSpec) -> Primitive:
         moving_contact=step.swing_foot,
         robot_hash=robot.model_hash,
         schedule=step.phases(),
-        stances=_stance_poses(_unique_stances(step.via_points)),
+        stances=stance_poses(_unique_stances(step.via_points)),
         coordinates={
             "all": list(step.via_points[0].coords.names),
             "single_support": list(next(vp.coords.names for vp in step.via_points if vp.phase == "single_support")),
@@ -491,7 +495,7 @@ def _build_walking(robot: Robot, spec: PrimitiveSpec) -> Primitive:
             },
         },
         cost=cost,
-        stats=_stats(res, "instantaneous posture optimization: bounded Brent (tau) + TRF least squares (L)"),
+        stats=primitive_stats(res, "instantaneous posture optimization: bounded Brent (tau) + TRF least squares (L)"),
         success=ok,
     )
 
@@ -552,7 +556,7 @@ def _build_climbing(robot: Robot, spec: PrimitiveSpec) -> Primitive:
         moving_contact=step.limb,
         robot_hash=robot.model_hash,
         schedule=step.phases(),
-        stances=_stance_poses([step.start_stance, step.via_points[0].stance, step.end_stance]),
+        stances=stance_poses([step.start_stance, step.via_points[0].stance, step.end_stance]),
         coordinates={"all": list(step.via_points[0].coords.names), "momentum_vars": momentum},
         objective={
             "momentum": "L^T L per via point (eq. 11, backward differences) over momentum_vars, "
@@ -581,7 +585,7 @@ def _build_climbing(robot: Robot, spec: PrimitiveSpec) -> Primitive:
             },
         },
         cost=cost,
-        stats=_stats(res, "instantaneous posture optimization: TRF least squares, SLSQP under equilibrium"),
+        stats=primitive_stats(res, "instantaneous posture optimization: TRF least squares, SLSQP under equilibrium"),
         success=ok,
     )
 

@@ -129,13 +129,15 @@ def shift_via_points(robot: Robot, stance: Stance, q_start, q_end, params: Weigh
 
 def shift_validity(robot: Robot, terrain, stance: Stance):
     """The step planner's validity test of a ``remove`` step in ``stance`` on ``terrain`` (balance included)."""
-    from natmo.primitives.climbing import _checker
+    from natmo.primitives.climbing import collision_checker
 
     from natmo.world.validity import StepValidity
 
     surfaces = {n: terrain.surface_at(stance[n].pose.translation) for n in stance.names}
     tilt = MAX_BASE_TILT_DEG[TerrainKind(terrain.kind)]
-    return StepValidity(robot, _checker(robot, terrain), stance, surfaces=surfaces, min_margin=0.0, max_tilt_deg=tilt)
+    return StepValidity(
+        robot, collision_checker(robot, terrain), stance, surfaces=surfaces, min_margin=0.0, max_tilt_deg=tilt
+    )
 
 
 def weight_shift_step(
@@ -254,7 +256,7 @@ def _problems(shift: WeightShift, cost: dict) -> list[str]:
 
 def _primitive(robot: Robot, spec, shift: WeightShift, params: WeightShiftParams, parameters, cost, ok):
     """The library record of a computed shift."""
-    from natmo.primitives.library import Primitive, _stance_poses, _stats
+    from natmo.primitives.library import Primitive, primitive_stats, stance_poses
 
     res, names = shift.result, list(shift.stance.names)
     return Primitive(
@@ -267,7 +269,7 @@ def _primitive(robot: Robot, spec, shift: WeightShift, params: WeightShiftParams
         moving_contact=shift.limb,
         robot_hash=robot.model_hash,
         schedule=[{"phase": f"shift_off_{shift.limb}", "t_start": 0.0, "t_end": params.duration, "contacts": names}],
-        stances=_stance_poses([shift.stance]),
+        stances=stance_poses([shift.stance]),
         coordinates={
             "all": list(shift.via_points[0].coords.names),
             "torque_vars": list(resolve_roles(robot, params.torque_vars)),
@@ -282,7 +284,9 @@ def _primitive(robot: Robot, spec, shift: WeightShift, params: WeightShiftParams
         },
         parameters=parameters,
         cost=cost,
-        stats=_stats(res, "instantaneous posture optimization: bounded Brent (tau), TRF least squares / SLSQP (L)"),
+        stats=primitive_stats(
+            res, "instantaneous posture optimization: bounded Brent (tau), TRF least squares / SLSQP (L)"
+        ),
         success=ok,
     )
 

@@ -40,7 +40,12 @@ def rollout(env_id: str) -> dict:
                 ends.append(k)
                 env.reset()
         last = {k: (float(v) if isinstance(v, float | int | np.floating) else v) for k, v in info.items()}
-        return {"rewards": rewards, "observations": {str(k): v for k, v in observations.items()}, "ends": ends, "info": last}
+        return {
+            "rewards": rewards,
+            "observations": {str(k): v for k, v in observations.items()},
+            "ends": ends,
+            "info": last,
+        }
     finally:
         env.close()
 

@@ -318,14 +318,14 @@ def test_stock_prm_with_prior_valid_state_sampler(robot, flat_plan):
     # the valid state sampler PRM is given: draws from the natmo sampler, returns valid states on the stance
     from natmo.planner.constraint import StanceSpace
     from natmo.planner.samplers import PriorSampler
-    from natmo.planner.step_planner import NatmoValidStateSampler, _set_validity
+    from natmo.planner.step_planner import NatmoValidStateSampler, set_validity_checker
 
     from natmo.robot.configuration import q_from_x, x_from_q
     from natmo.world.validity import StepValidity
 
     space = StanceSpace(robot, problem.stance, base_box=problem.base_box)
     validity = StepValidity(robot, cc, problem.stance, surfaces=problem.surfaces, swing=problem.swing)
-    _set_validity(space, validity)
+    set_validity_checker(space, validity)
     sampler = PriorSampler(np.array([x_from_q(q) for q in problem.step.path]), space.low, space.high)
     vs = NatmoValidStateSampler(space.si, space, sampler, validity, np.random.default_rng(0), attempts=100)
     state = space.space.allocState()

@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from natmo.bench import markdown as md
-from natmo.bench.report import Section, _plt, _png
+from natmo.bench.report import Section, figure_png, pyplot
 from natmo.errors import NatmoError
 from natmo.world.measures import executed
 
@@ -226,7 +226,7 @@ def pair_table(pairs: list[Paired]) -> list[str]:
 def difference_plot(pairs: dict[str, list[Paired]]) -> bytes:
     """One PNG: per comparison a panel, per measure a strip of the seeds' relative differences
     ``(prior - other) / |other|`` [%] (planned dots, executed triangles), medians as bars, 0 marked."""
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(1, len(pairs), figsize=(5 * len(pairs), 4.2), sharey=True, squeeze=False)
     labels = list(NATURALNESS_MEASURES)
     for ax, (other, ps) in zip(axes[0], pairs.items(), strict=True):
@@ -259,7 +259,7 @@ def difference_plot(pairs: dict[str, list[Paired]]) -> bytes:
     axes[0][0].set_yticks(range(len(labels)), labels)
     axes[0][0].invert_yaxis()
     fig.tight_layout()
-    return _png(fig)
+    return figure_png(fig)
 
 
 def _relative_axis(ax, values: list[np.ndarray]) -> None:
@@ -371,14 +371,14 @@ def step_frames(folder: Path, rows: list[dict]) -> tuple[bytes | None, list[str]
         images = {s: render_configuration(p, middle_configuration(p.steps[k])) for s, p in plans.items()}
     except NatmoError as exc:
         return None, [line, f"- frames not rendered: {exc}"]
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(1, len(images), figsize=(3.6 * len(images), 3.5), squeeze=False)
     for ax, (s, img) in zip(axes[0], images.items(), strict=True):
         ax.imshow(img)
         ax.set_title(s)
         ax.axis("off")
     fig.tight_layout()
-    return _png(fig), [line]
+    return figure_png(fig), [line]
 
 
 _TITLE = "Naturalness: the prior's Plans against the interpolated path and uniform sampling"

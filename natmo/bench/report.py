@@ -26,7 +26,7 @@ import numpy as np
 from natmo.bench import markdown as md
 from natmo.io import atomic_write_bytes
 
-__all__ = ["Section", "build_report"]
+__all__ = ["Section", "build_report", "figure_png", "pyplot"]
 
 
 @dataclass
@@ -40,7 +40,8 @@ class Section:
     figures: list[tuple[str, bytes]] = field(default_factory=list)  # (caption, PNG bytes)
 
 
-def _png(fig) -> bytes:
+def figure_png(fig) -> bytes:
+    """A Matplotlib figure as PNG bytes (100 dpi), the figure closed afterwards."""
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=100)
     import matplotlib.pyplot as plt
@@ -49,7 +50,8 @@ def _png(fig) -> bytes:
     return buf.getvalue()
 
 
-def _plt():
+def pyplot():
+    """``matplotlib.pyplot`` on the headless Agg backend (imported on first use: Matplotlib is slow to load)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -63,7 +65,7 @@ def arm_section() -> Section:
 
     free, grav = optimize_arm(gravity=False), optimize_arm(gravity=True)
     ok = free.overshoot < 1e-6 and grav.overshoot > np.radians(5)
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(5, 3))
     ax.plot(free.times, np.degrees(free.theta), label="no gravity")
     ax.plot(grav.times, np.degrees(grav.theta), label="gravity")
@@ -83,7 +85,7 @@ def arm_section() -> Section:
             f"{np.degrees(grav.lowest):.1f} deg; largest deviation from the gravity-free path "
             f"{np.degrees(np.abs(grav.theta - free.theta).max()):.1f} deg",
         ],
-        [("theta(t) of the torque-optimal motions", _png(fig))],
+        [("theta(t) of the torque-optimal motions", figure_png(fig))],
     )
 
 
@@ -100,7 +102,7 @@ def reaching_section(*, quick: bool, robot_name: str = "hrp2") -> Section:
     rows = md.table(
         ["objective", "chest twist [deg]", "hand deviation", "joint travel [rad]", "iterations", "time [s]"], []
     )
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(5, 3))
     for name, (res, m) in out.items():
         cells = [name, f"{np.degrees(m.chest_twist):.1f}", f"{m.hand_deviation:.3f}", f"{m.joint_travel:.2f}"]
@@ -121,7 +123,7 @@ def reaching_section(*, quick: bool, robot_name: str = "hrp2") -> Section:
             "",
             *rows,
         ],
-        [("waist yaw during the reach", _png(fig))],
+        [("waist yaw during the reach", figure_png(fig))],
     )
 
 
@@ -174,7 +176,7 @@ def walking_section(robot_name: str = "hrp2") -> Section:
     ok = mo["knee_mean_deg"] < mb["knee_mean_deg"] and max(mo["arm_swing_right_deg"], mo["arm_swing_left_deg"]) > max(
         mb["arm_swing_right_deg"], mb["arm_swing_left_deg"]
     )
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(8, 3))
     knee = 7 + robot.joint_index(role_joint(robot, "right_knee"))
     sh = 7 + robot.joint_index(role_joint(robot, "right_shoulder_pitch"))
@@ -191,7 +193,7 @@ def walking_section(robot_name: str = "hrp2") -> Section:
         "set) stretches the knees and swings the body and arms about the CoG.",
         "reproduced" if ok else "not reproduced",
         [f"One left step, both variants computed in {secs:.1f} s.", "", *rows],
-        [("knee and shoulder during the step", _png(fig))],
+        [("knee and shoulder during the step", figure_png(fig))],
     )
 
 

@@ -108,10 +108,11 @@ class LadderReachEnv(LadderClimbEnv):
         n_rungs = len(self.terrain.ladder.rungs)
         if not isinstance(target_rung, int) or isinstance(target_rung, bool) or not 0 <= target_rung < n_rungs:
             raise ConfigError(f"target_rung must be an integer in [0, {n_rungs - 1}], got {target_rung!r}")
-        self._ezpickle_kwargs.pop("n_target_rungs", None)
-        self._ezpickle_kwargs.update(
+        args = {k: v for k, v in self.constructor_arguments.items() if k != "n_target_rungs"}
+        args.update(
             hand=hand, target_rung=target_rung, arrival_speed_weight=arrival_speed_weight, arrival_radius=arrival_radius
         )
+        self.record_constructor_arguments(args)
 
     def reward_terms(self, torque_cost: float = 0.0):
         """The base terms plus ``reward_arrival`` (see ``arrival_speed_weight``)."""

@@ -1,16 +1,7 @@
-"""The robot model: one MJCF file loaded by Pinocchio and MuJoCo, and the conversions between them.
+"""The robot model: one MJCF file loaded by Pinocchio and MuJoCo.
 
-Pinocchio's configuration vector is canonical inside natmo. This module is the *only* place that
-converts to and from MuJoCo's ``qpos``/``qvel``/``qacc``/``qfrc``. For the free-flyer (measured
-to ~1e-13 on these machines with the same MJCF):
-
-* quaternion: Pinocchio stores ``xyzw``, MuJoCo ``wxyz``;
-* velocity: ``v_pin[:3] = R^T v_mj[:3]`` (MuJoCo's free-joint linear velocity is in the world
-  frame, its angular velocity in the local frame, as Pinocchio's);
-* acceleration: ``a_pin[:3] = R^T a_mj[:3] - omega x v_pin[:3]``;
-* generalized force: ``qfrc_mj[:3] = R tau_pin[:3]``.
-
-Joints are matched by name, so the two engines may order them differently.
+Pinocchio's configuration vector is canonical inside natmo; the conversions to and from MuJoCo's
+vectors are :class:`natmo.robot.mujoco_map.MujocoConversions`, which :class:`Robot` inherits.
 """
 
 from __future__ import annotations
@@ -27,6 +18,7 @@ import pinocchio as pin
 from natmo.errors import ConfigError, ConfigurationError, FrameError, ModelError
 from natmo.robot.config import FootSpec, GraspSpec, RobotConfig, resolve_robot_config
 from natmo.robot.configuration import Configuration
+from natmo.robot.mujoco_map import MujocoConversions, numeric_vector
 
 __all__ = ["Robot", "RobotSummary"]
 
@@ -56,7 +48,7 @@ class RobotSummary:
         return "\n".join(lines)
 
 
-class Robot:
+class Robot(MujocoConversions):
     """A humanoid on a free-floating base, loaded into Pinocchio and MuJoCo from one MJCF file.
 
     Attributes:
@@ -110,7 +102,7 @@ class Robot:
             bad = [n for n, t in zip(self.joint_names, self.torque_limit, strict=True) if not np.isfinite(t)]
             raise ModelError(f"{path}: joints without actuatorfrcrange (torque limit): {bad}")
         self.mass = float(pin.computeTotalMass(self.model))
-        self._build_mujoco_maps()
+        self.index_mujoco_joints()
         self._check_groups()
         self.velocity_limit = self._velocity_limits()
         self.model_hash = self._hash()
@@ -142,26 +134,6 @@ class Robot:
             ModelError: The MJCF cannot be loaded or is not a free-floating tree of 1-DOF joints.
         """
         return cls(RobotConfig.from_file(resolve_robot_config(name_or_path)))
-
-    def _build_mujoco_maps(self) -> None:
-        m = self.mj_model
-        if m.njnt < 1 or m.jnt_type[0] != mujoco.mjtJoint.mjJNT_FREE:
-            raise ModelError(f"{self.config.model_path}: MuJoCo sees no free joint at the root")
-        qadr, vadr = [], []
-        for name in self.joint_names:
-            jid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)
-            if jid < 0:
-                raise ModelError(f"{self.config.model_path}: joint {name!r} is in Pinocchio's model but not MuJoCo's")
-            qadr.append(m.jnt_qposadr[jid])
-            vadr.append(m.jnt_dofadr[jid])
-        if m.nq != self.nq or m.nv != self.nv:
-            raise ModelError(
-                f"{self.config.model_path}: MuJoCo has nq={m.nq}, nv={m.nv}; Pinocchio {self.nq}, {self.nv}"
-            )
-        self._mj_qadr = np.array(qadr, dtype=int)
-        self._mj_vadr = np.array(vadr, dtype=int)
-        self._mj_free_q = int(m.jnt_qposadr[0])
-        self._mj_free_v = int(m.jnt_dofadr[0])
 
     def _check_groups(self) -> None:
         for g, joints in self.config.joint_groups.items():
@@ -263,7 +235,7 @@ class Robot:
             x, y, z, w = q[3:7].tolist()
             if math.isfinite(q.dot(q)) and abs(x * x + y * y + z * z + w * w - 1.0) <= 1e-12:
                 return q
-        q = _vector(q, self.nq, name)
+        q = numeric_vector(q, self.nq, name)
         quat = q[3:7]
         norm2 = float(quat @ quat)
         if norm2 < 1e-18:
@@ -279,7 +251,7 @@ class Robot:
         Raises:
             ConfigurationError: Wrong size or non-finite entries.
         """
-        return _vector(v, self.nv, name)
+        return numeric_vector(v, self.nv, name)
 
     # ------------------------------------------------------------------ postures
     def neutral(self) -> np.ndarray:
@@ -359,7 +331,7 @@ class Robot:
 
     def summary(self) -> RobotSummary:
         """Mass, size, degrees of freedom and contact frames."""
-        height = self._height(self.neutral())
+        height = self.geom_height(self.neutral())
         return RobotSummary(
             name=self.config.name,
             mass=self.mass,
@@ -371,111 +343,3 @@ class Robot:
             joint_groups={g: len(j) for g, j in self.config.joint_groups.items()},
             model_hash=self.model_hash,
         )
-
-    def _height(self, q: np.ndarray) -> float:
-        """Top of the highest collision geom above the lowest [m] (MuJoCo's geom AABBs)."""
-        d = mujoco.MjData(self.mj_model)
-        self.to_mujoco(q, d)
-        mujoco.mj_kinematics(self.mj_model, d)
-        top = bottom = None
-        for g in range(self.mj_model.ngeom):
-            r = self.mj_model.geom_rbound[g]
-            aabb = self.mj_model.geom_aabb[g]
-            center = d.geom_xpos[g] + d.geom_xmat[g].reshape(3, 3) @ aabb[:3]
-            half = np.abs(d.geom_xmat[g].reshape(3, 3)) @ aabb[3:]
-            hz = min(half[2], r)
-            top = center[2] + hz if top is None else max(top, center[2] + hz)
-            bottom = center[2] - hz if bottom is None else min(bottom, center[2] - hz)
-        return float(top - bottom)
-
-    # ------------------------------------------------------------------ Pinocchio <-> MuJoCo
-    def q_to_mujoco(self, q) -> np.ndarray:
-        """Pinocchio q -> MuJoCo qpos."""
-        q = self.check_q(q)
-        qpos = np.zeros(self.nq)
-        f = self._mj_free_q
-        qpos[f : f + 3] = q[:3]
-        qpos[f + 3] = q[6]
-        qpos[f + 4 : f + 7] = q[3:6]
-        qpos[self._mj_qadr] = q[7:]
-        return qpos
-
-    def q_from_mujoco(self, qpos) -> np.ndarray:
-        """MuJoCo qpos -> Pinocchio q."""
-        qpos = _vector(qpos, self.nq, "qpos")
-        f = self._mj_free_q
-        q = np.empty(self.nq)
-        q[:3] = qpos[f : f + 3]
-        q[3:6] = qpos[f + 4 : f + 7]
-        q[6] = qpos[f + 3]
-        q[7:] = qpos[self._mj_qadr]
-        return self.check_q(q)
-
-    def _rotation(self, q: np.ndarray) -> np.ndarray:
-        return pin.Quaternion(q[6], q[3], q[4], q[5]).normalized().toRotationMatrix()
-
-    def v_to_mujoco(self, q, v) -> np.ndarray:
-        """Pinocchio v (at q) -> MuJoCo qvel."""
-        q, v = self.check_q(q), self.check_v(v)
-        out = np.zeros(self.nv)
-        f = self._mj_free_v
-        out[f : f + 3] = self._rotation(q) @ v[:3]
-        out[f + 3 : f + 6] = v[3:6]
-        out[self._mj_vadr] = v[6:]
-        return out
-
-    def v_from_mujoco(self, q, qvel) -> np.ndarray:
-        """MuJoCo qvel -> Pinocchio v (q is Pinocchio's configuration)."""
-        q, qvel = self.check_q(q), _vector(qvel, self.nv, "qvel")
-        f = self._mj_free_v
-        v = np.empty(self.nv)
-        v[:3] = self._rotation(q).T @ qvel[f : f + 3]
-        v[3:6] = qvel[f + 3 : f + 6]
-        v[6:] = qvel[self._mj_vadr]
-        return v
-
-    def a_to_mujoco(self, q, v, a) -> np.ndarray:
-        """Pinocchio a (at q, v) -> MuJoCo qacc."""
-        q, v, a = self.check_q(q), self.check_v(v), self.check_v(a, "a")
-        a_lin = a[:3] + np.cross(v[3:6], v[:3])
-        out = self.v_to_mujoco(q, np.concatenate([a_lin, a[3:]]))
-        return out
-
-    def a_from_mujoco(self, q, qvel, qacc) -> np.ndarray:
-        """MuJoCo qacc -> Pinocchio a."""
-        v = self.v_from_mujoco(q, qvel)
-        a = self.v_from_mujoco(q, _vector(qacc, self.nv, "qacc"))
-        a[:3] -= np.cross(v[3:6], v[:3])
-        return a
-
-    def tau_to_mujoco(self, q, tau) -> np.ndarray:
-        """Pinocchio generalized force (size nv) -> MuJoCo generalized force (qfrc_*)."""
-        return self.v_to_mujoco(q, self.check_v(tau, "tau"))
-
-    def tau_from_mujoco(self, q, qfrc) -> np.ndarray:
-        """MuJoCo generalized force -> Pinocchio generalized force."""
-        return self.v_from_mujoco(q, _vector(qfrc, self.nv, "qfrc"))
-
-    def to_mujoco(self, q, data: mujoco.MjData, v=None) -> None:
-        """Write a Pinocchio state into a MuJoCo data whose model starts with this robot's DOFs."""
-        n = self.nq
-        data.qpos[:n] = self.q_to_mujoco(q)
-        data.qvel[: self.nv] = 0.0 if v is None else self.v_to_mujoco(q, v)
-
-    def from_mujoco(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
-        """Read (q, v) in Pinocchio's convention from a MuJoCo data."""
-        q = self.q_from_mujoco(data.qpos[: self.nq])
-        return q, self.v_from_mujoco(q, data.qvel[: self.nv])
-
-
-def _vector(x, n: int, name: str) -> np.ndarray:
-    try:
-        arr = np.asarray(x, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ConfigurationError(f"{name}: not a numeric vector ({exc})") from None
-    if arr.shape != (n,):
-        raise ConfigurationError(f"{name}: expected shape ({n},), got {arr.shape}")
-    if not np.isfinite(arr).all():
-        bad = np.flatnonzero(~np.isfinite(arr)).tolist()
-        raise ConfigurationError(f"{name}: non-finite entries at indices {bad}")
-    return arr
