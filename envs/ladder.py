@@ -20,6 +20,7 @@ import pinocchio as pin
 from natmo.envs.base import HumanoidEnv
 
 from natmo.errors import ConfigError
+from natmo.world.terrain import Terrain, load_terrain
 
 __all__ = ["LadderClimbEnv"]
 
@@ -44,8 +45,6 @@ class LadderClimbEnv(HumanoidEnv):
             raise ConfigError(f"LadderClimbEnv needs a ladder terrain, got a {self.terrain.kind!r} terrain")
 
     def _initial_terrain(self, terrain):
-        from natmo.world.terrain import Terrain, load_terrain
-
         self._fixed = isinstance(terrain, Terrain)
         if self._fixed:
             self._source = terrain.source
@@ -54,30 +53,27 @@ class LadderClimbEnv(HumanoidEnv):
         return load_terrain(terrain, seed=0)
 
     def _reset_terrain(self, seed: int | None, options: dict) -> None:
-        from natmo.world.terrain import load_terrain
-
         lad = self.terrain.ladder
         uneven = float(self.terrain.source.get("ladder", {}).get("uneven", 0.0))
+        terrain = self.terrain
         if "terrain" in options:  # a reference Plan's ladder: the same rungs, at the Plan's heights
             terrain = self.check_plan_terrain(options["terrain"])
             if len(terrain.ladder.rungs) != len(self.rung_geoms):
                 raise ConfigError(
                     f"reset: the plan's ladder has {len(terrain.ladder.rungs)} rungs, this scene {len(self.rung_geoms)}"
                 )
-            self.terrain = terrain
         elif "offsets" in options:
             try:
-                self.terrain = load_terrain(self._source, offsets=options["offsets"])
+                terrain = load_terrain(self._source, offsets=options["offsets"])
             except ConfigError as exc:
                 raise ConfigError(f"reset options['offsets']: {exc}") from None
         elif not self._fixed:
             offsets = self.np_random.uniform(-uneven, uneven, len(lad.rungs)) if uneven > 0 else None
             if seed is not None:  # the same draw as the planner's load_terrain(config, seed=seed)
-                self.terrain = load_terrain(self._source, seed=seed)
+                terrain = load_terrain(self._source, seed=seed)
             else:
-                self.terrain = load_terrain(self._source, offsets=offsets)
-        for gid, rung in zip(self.rung_geoms, self.terrain.ladder.rungs, strict=True):
-            self.model.geom_pos[gid] = rung.center
+                terrain = load_terrain(self._source, offsets=offsets)
+        self.terrain = terrain  # the simulator moves the rung geoms to the terrain's rungs
 
     def _progress(self) -> float:
         return self.base_height()

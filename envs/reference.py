@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 from natmo.envs.control import Trajectory
+from natmo.envs.rewards import IMITATION_TERMS, ImitationWeights, imitation_terms
 
 from natmo.errors import ConfigError, LibraryError
 from natmo.world.plan import Plan
@@ -25,7 +26,7 @@ from natmo.world.plan import Plan
 if TYPE_CHECKING:
     from natmo.robot.model import Robot
 
-__all__ = ["PlanReference", "load_plan", "phase_range"]
+__all__ = ["PlanReference", "load_plan", "phase_range", "episode_reference", "imitation_reward"]
 
 
 def phase_range(phase) -> tuple[float, float]:
@@ -101,3 +102,60 @@ class PlanReference:
             float(np.linalg.norm(data.oMf[self._fids[n]].translation - pose.translation))
             for n, pose in self.held(t).items()
         ]
+
+
+def episode_reference(
+    options: dict,
+    default: PlanReference | None,
+    robot: Robot,
+    *,
+    imitation: bool,
+    reference_phase,
+    rng: np.random.Generator,
+) -> tuple[PlanReference | None, float]:
+    """The Plan reference of an episode and its start time [s], from ``reset``'s options.
+
+    Args:
+        options: ``reset``'s options: ``plan`` (a Plan, its file or a :class:`PlanReference`; else
+            ``default``), ``phase`` (a fraction of the Plan's duration; else drawn from
+            ``reference_phase``'s range with ``rng``), ``q``/``v`` (excluded with a Plan).
+        default: The environment's ``reference_plan`` (None: none).
+        robot: The robot.
+        imitation: Whether the reward imitates a Plan (then one is needed).
+        reference_phase: The environment's ``reference_phase`` (see :func:`phase_range`).
+        rng: The environment's ``np_random``.
+
+    Raises:
+        ConfigError: A phase or an imitation reward without a Plan; a Plan with q/v.
+    """
+    if "plan" in options:
+        ref = options["plan"]
+        ref = ref if isinstance(ref, PlanReference) else PlanReference(ref, robot)
+    elif "phase" in options and default is None:
+        raise ConfigError("reset options['phase'] needs a plan (options['plan'] or reference_plan)")
+    else:
+        ref = default
+    if ref is None:
+        if imitation:
+            raise ConfigError("reward='imitation' needs a plan: reference_plan=... or reset(options={'plan': ...})")
+        return None, 0.0
+    if "q" in options or "v" in options:
+        raise ConfigError("reset options: give either a plan (reference-state init) or q/v, not both")
+    if "phase" in options:
+        return ref, ref.time_of(options["phase"])
+    low, high = phase_range(reference_phase)
+    return ref, ref.time_of(float(rng.uniform(low, high)) if high > low else low)
+
+
+def imitation_reward(
+    ref: PlanReference, t: float, q, v, grasped: dict[str, bool], weights: ImitationWeights
+) -> dict[str, float]:
+    """The imitation reward's terms (:func:`natmo.envs.rewards.imitation_terms`) of the state (q, v)
+    against the Plan at time ``t``, with ``grasped`` (hand -> grasp weld on) for the Plan's held
+    hands; all 0 for a diverged simulation (``q`` None)."""
+    if q is None:
+        return dict.fromkeys(IMITATION_TERMS, 0.0)
+    q_ref, v_ref = ref.state(t)
+    held = [h for h in ref.held(t) if h in grasped]
+    match = float(np.mean([grasped[h] for h in held])) if held else 1.0
+    return imitation_terms(q, v, q_ref, v_ref, ref.frame_errors(q, t), match, weights)

@@ -23,13 +23,21 @@ import functools
 import os
 import subprocess
 import sys
+import warnings
 
 import mujoco
 import numpy as np
 
 from natmo.errors import NatmoError
 
-__all__ = ["RenderError", "select_gl_backend", "OffscreenRenderer", "HumanViewer", "rendering_available"]
+__all__ = [
+    "RenderError",
+    "select_gl_backend",
+    "OffscreenRenderer",
+    "HumanViewer",
+    "EnvRendering",
+    "rendering_available",
+]
 
 _PROBE = (
     "import os, sys; os.environ['MUJOCO_GL'] = sys.argv[1]; os.environ['PYOPENGL_PLATFORM'] = sys.argv[1];"
@@ -213,3 +221,52 @@ class HumanViewer:
         viewer, self._viewer = getattr(self, "_viewer", None), None
         if viewer is not None:
             viewer.close()
+
+
+class EnvRendering:
+    """What an environment's ``render()`` draws in its render mode, made on first use.
+
+    ``"rgb_array"``: frames of an :class:`OffscreenRenderer`; ``"human"``: a :class:`HumanViewer`
+    synced at each call or, where it cannot open (no display), one ``RuntimeWarning`` and no window;
+    ``None``: nothing.
+
+    Args:
+        model, data: The scene and the state it draws.
+        mode: ``None``, ``"rgb_array"`` or ``"human"``.
+        width, height, camera: Of the ``rgb_array`` frames.
+    """
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, mode: str | None, *, width, height, camera):
+        self.model, self.data, self.mode = model, data, mode
+        self.width, self.height, self.camera = width, height, camera
+        self._renderer: OffscreenRenderer | None = None
+        self._viewer: HumanViewer | None = None
+        self._viewer_failed = False
+
+    def render(self) -> np.ndarray | None:
+        """The current frame (``"rgb_array"``), else None (``"human"``: the window shows the state)."""
+        if self.mode == "rgb_array":
+            if self._renderer is None:
+                self._renderer = OffscreenRenderer(
+                    self.model, self.data, width=self.width, height=self.height, camera=self.camera
+                )
+            return self._renderer.render()
+        if self.mode == "human":
+            if self._viewer is None and not self._viewer_failed:
+                try:
+                    self._viewer = HumanViewer(self.model, self.data)
+                except RenderError as exc:  # degrade to a message, never crash the run
+                    self._viewer_failed = True
+                    warnings.warn(f"natmo: no human rendering: {exc}", RuntimeWarning, stacklevel=3)
+            if self._viewer is not None:
+                self._viewer.sync()
+        return None
+
+    def close(self) -> None:
+        """Free the renderer and close the window (a later :meth:`render` opens new ones)."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None

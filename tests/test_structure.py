@@ -1,6 +1,7 @@
-"""natmo's code structure: no module uses another module's private (underscore) names.
+"""natmo's code structure: no module uses another module's private (underscore) names, and no class
+or file of the library grows past a size limit.
 
-The check parses the library's source with ``ast`` (nothing is imported). The library is every
+Both checks parse the library's source with ``ast`` (nothing is imported). The library is every
 module of natmo/, envs/, planner/ and primitives/ (pyproject's ``package-dir`` maps the folders to
 ``natmo``, ``natmo.envs``, ``natmo.planner``, ``natmo.primitives``).
 """
@@ -12,8 +13,13 @@ import textwrap
 from collections.abc import Iterator
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 FOLDERS = {"natmo": "natmo", "envs": "natmo.envs", "planner": "natmo.planner", "primitives": "natmo.primitives"}
+
+MAX_CLASS_LINES = 300
+MAX_FILE_LINES = 600
 
 # Private names that cross a module boundary today and are owned by someone else's ongoing work.
 # envs/timing.py, envs/validation.py and envs/wbc.py are being edited by the lead engineer, who
@@ -23,6 +29,17 @@ PRIVATE_NAME_ALLOWLIST = {
     ("envs/timing.py", "import _physical_stance from natmo.envs.validation"),
     ("envs/timing.py", "import _shrunk from natmo.envs.wbc"),
 }
+
+# Files and classes over the size limits that others own right now (being edited elsewhere): not
+# split here. Everything else of the library must stay within the limits.
+SIZE_ALLOWLIST_FILES = {
+    "envs/validation.py",  # the Plan validator (lead engineer)
+    "envs/wbc.py",  # the whole-body controller (lead engineer)
+    "envs/control.py",
+    "planner/sequence.py",
+    "primitives/library.py",
+}
+SIZE_ALLOWLIST_FOLDERS = ("primitives/",)  # the primitives' optimization is being reworked
 
 # Underscore attributes that are public API of the standard library (namedtuple's methods, the
 # process-exit call of a forked worker) and may be used anywhere.
@@ -175,3 +192,45 @@ def test_no_module_uses_another_modules_private_names():
     assert not bad, "private names used across modules:\n" + "\n".join(f"{p}: {u}" for p, u in bad)
     stale = sorted(PRIVATE_NAME_ALLOWLIST - found)
     assert not stale, f"allowlisted uses that are gone (remove them from the allowlist): {stale}"
+
+
+def _size_allowed(rel: str) -> bool:
+    return rel in SIZE_ALLOWLIST_FILES or rel.startswith(SIZE_ALLOWLIST_FOLDERS)
+
+
+def oversized(source: str, *, max_class: int = MAX_CLASS_LINES, max_file: int = MAX_FILE_LINES) -> list[str]:
+    """The file (if over ``max_file`` physical lines) and its classes (if over ``max_class``, decorators
+    included), one line each."""
+    out = []
+    n = len(source.splitlines())
+    if n > max_file:
+        out.append(f"file: {n} lines > {max_file}")
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.ClassDef):
+            first = min([node.lineno] + [d.lineno for d in node.decorator_list])
+            size = node.end_lineno - first + 1
+            if size > max_class:
+                out.append(f"class {node.name}: {size} lines > {max_class}")
+    return out
+
+
+def test_the_size_check_counts_physical_lines():
+    body = "\n".join(f"    x{i} = {i}" for i in range(5))
+    src = f"import os\n\n@dataclass\nclass A:\n{body}\n\n\nclass B:\n    pass\n"
+    assert oversized(src, max_class=7, max_file=100) == []  # class A: its decorator to its last line
+    assert oversized(src, max_class=6, max_file=8) == ["file: 13 lines > 8", "class A: 7 lines > 6"]
+
+
+def test_no_class_or_file_of_the_library_is_over_the_size_limits():
+    bad = []
+    for path, _ in library_modules():
+        rel = path.relative_to(ROOT).as_posix()
+        if _size_allowed(rel):
+            continue
+        bad.extend(f"{rel}: {o}" for o in oversized(path.read_text(encoding="utf-8")))
+    assert not bad, "split these (or their classes):\n" + "\n".join(bad)
+
+
+@pytest.mark.parametrize("rel", sorted(SIZE_ALLOWLIST_FILES))
+def test_the_size_allowlist_names_existing_files(rel):
+    assert (ROOT / rel).is_file(), f"{rel} is gone: remove it from SIZE_ALLOWLIST_FILES"
