@@ -8,14 +8,15 @@ Typical use::
     plan = plan_sequence(terrain, sampler="primitive", time_limit=10.0, seed=3)
     plan.save("ladder.plan.json")
 
-``sampler`` is ``"primitive"`` (Gaussian samples around a step's nominal path with a growing
-spread), ``"uniform"`` (the unbiased baseline) or ``"fixed"`` (the adapted nominal path as is).
+``sampler`` is a :class:`Sampler` or its name: ``"primitive"`` (Gaussian samples around a step's
+nominal path with a growing spread), ``"interpolated"`` (the same around the interpolated stand-in
+path), ``"uniform"`` (the unbiased baseline) or ``"fixed"`` (the adapted nominal path as is).
 A primitive library plugs in through ``plan_sequence(..., nominal=provider)``: ``provider`` gets
 a :class:`StepContext` and returns a :class:`NominalPath` (or None for the interpolated
 stand-in). See :mod:`natmo.planner.samplers` for the protocol.
 """
 
-from natmo.planner.samplers import SAMPLERS, InterpolatedNominalPath, adapt_nominal_path
+from natmo.planner.samplers import SAMPLERS, InterpolatedNominalPath, Sampler, adapt_nominal_path
 from natmo.planner.sequence import PlannerOptions, check_ladder, plan_sequence
 from natmo.planner.verify import verify_plan
 
@@ -34,6 +35,7 @@ __all__ = [
     "InterpolatedNominalPath",
     "adapt_nominal_path",
     "SAMPLERS",
+    "Sampler",
     "Plan",
     "PlanStep",
     "ContactChange",

@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from natmo.world.types import ChangeKind
+from natmo.world.types import ChangeKind, Sampler
 
 if TYPE_CHECKING:
     from natmo.robot.contacts import Stance
@@ -295,13 +295,13 @@ def stock_step(
     set_validity_checker(space, validity)
     keep: list = []
     natmo_sampler = None
-    if sampler == "primitive":
+    if sampler == Sampler.PRIMITIVE:
         nominal = interpolated_nominal_path(
             robot, problem.stance, problem.q_start, problem.q_goal, swing_frame=problem.swing_frame
         )
         waypoints = path_with_ends(adapt_nominal_path(nominal, space), problem.q_start, problem.q_goal)
         natmo_sampler = PriorSampler(waypoints, space.low, space.high)
-    elif sampler == "uniform":
+    elif sampler == Sampler.UNIFORM:
         natmo_sampler = UniformSampler(space.low, space.high)
     elif sampler is not None:
         raise ConfigError(f"sampler: expected 'primitive', 'uniform' or None, got {sampler!r}")

@@ -34,6 +34,7 @@ import pinocchio as pin
 from natmo.errors import ConfigError, ProjectionError
 from natmo.robot.configuration import q_from_x, x_from_q
 from natmo.world.prior import NominalPath
+from natmo.world.types import Sampler
 
 if TYPE_CHECKING:
     from natmo.planner.constraint import StanceSpace
@@ -47,15 +48,15 @@ __all__ = [
     "interpolated_nominal_path",
     "adapt_nominal_path",
     "Sampler",
+    "StateSampler",
     "UniformSampler",
     "PriorSampler",
     "SAMPLERS",
 ]
 
-# primitive: the prior around the optimized primitive's adapted path (the library's); interpolated:
-# the same prior around the interpolated stand-in path; uniform: unbiased; fixed: the library's
-# adapted path checked as is.
-SAMPLERS = ("primitive", "interpolated", "uniform", "fixed")
+
+#: The samplers' names, as plain strings.
+SAMPLERS = tuple(s.value for s in Sampler)
 
 
 @dataclass(frozen=True)
@@ -151,7 +152,7 @@ def adapt_nominal_path(nominal: NominalPath, space: StanceSpace) -> np.ndarray:
     return np.array(out).reshape(-1, space.robot.nv)
 
 
-class Sampler:
+class StateSampler:
     """Draws ambient vectors for the step planner.
 
     Attributes:
@@ -179,14 +180,14 @@ class Sampler:
         self.failures += 1
 
 
-class UniformSampler(Sampler):
+class UniformSampler(StateSampler):
     """Uniform in the ambient bounds: base box, rotation vector in ``[-pi, pi]^3``, joint limits.
 
     Args:
         low, high: Ambient bounds, shape ``(n,)``.
     """
 
-    name = "uniform"
+    name = Sampler.UNIFORM.value
 
     def __init__(self, low: np.ndarray, high: np.ndarray):
         super().__init__()
@@ -196,7 +197,7 @@ class UniformSampler(Sampler):
         return rng.uniform(self.low, self.high)
 
 
-class PriorSampler(Sampler):
+class PriorSampler(StateSampler):
     """Gaussian samples around the points of an adapted nominal path, with a growing spread.
 
     A waypoint ``k`` is drawn uniformly, then ``x = path[k] + sigma * N(0, I)`` with
@@ -211,7 +212,7 @@ class PriorSampler(Sampler):
         growth: Failures after which the spread has doubled.
     """
 
-    name = "primitive"
+    name = Sampler.PRIMITIVE.value
 
     def __init__(
         self,

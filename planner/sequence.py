@@ -31,6 +31,7 @@ import pinocchio as pin
 from natmo.planner.samplers import (
     SAMPLERS,
     NominalPath,
+    Sampler,
     interpolated_nominal_path,
 )
 from natmo.planner.step_planner import solve_step
@@ -199,7 +200,7 @@ def plan_sequence(
     robot = robot if isinstance(robot, Robot) else Robot.load("hrp2" if robot is None else robot)
     options = PlannerOptions() if options is None else options
     check_ladder(robot, terrain, options)
-    if nominal is None and sampler in ("primitive", "fixed"):
+    if nominal is None and Sampler(sampler).uses_library:
         nominal = _library_provider(robot, library)
     total = 50.0 * time_limit if total_time is None else float(total_time)
     t0 = time.perf_counter()
@@ -551,7 +552,7 @@ def _transition_remove(s: _Search, contacts, q, limb: str, target: Target) -> np
         return None
     check = _validity(s, contacts, balance=_stance(rest))
     check.min_margin = max(check.min_margin, s.options.transition_margin)
-    hint = getattr(s.nominal, "start_configuration", None) if s.sampler in ("primitive", "fixed") else None
+    hint = getattr(s.nominal, "start_configuration", None) if Sampler(s.sampler).uses_library else None
     if hint is not None:
         surfaces = {n: h.surface for n, h in rest.items()}
         source = contacts[limb].surface
@@ -746,7 +747,7 @@ def _plan_step(
     surfaces = {n: h.surface for n, h in contacts.items()}
     ctx = StepContext(index, change.kind, change.name, change.target, stance, q_start, q_goal, source, surfaces,
                       next_target)  # fmt: skip
-    asked = s.nominal is not None and s.sampler != "interpolated"
+    asked = s.nominal is not None and s.sampler != Sampler.INTERPOLATED
     nominal = s.nominal(ctx) if asked else None
     origin = getattr(nominal, "primitive", "primitive") if nominal is not None else "interpolated"
     missing = _missing(s, ctx) if nominal is None and asked else ""

@@ -35,7 +35,14 @@ import numpy as np
 import ompl.base as ob
 import ompl.geometric as og
 from natmo.planner.constraint import StanceSpace
-from natmo.planner.samplers import NominalPath, PriorSampler, Sampler, UniformSampler, adapt_nominal_path
+from natmo.planner.samplers import (
+    NominalPath,
+    PriorSampler,
+    Sampler,
+    StateSampler,
+    UniformSampler,
+    adapt_nominal_path,
+)
 
 from natmo.robot.configuration import q_from_x, x_from_q
 from natmo.world.plan import StepStats
@@ -106,7 +113,7 @@ class _Tree:
 
 
 class SampledRRTConnect(ob.Planner):
-    """RRT-Connect on a :class:`StanceSpace`, drawing from a natmo :class:`Sampler`.
+    """RRT-Connect on a :class:`StanceSpace`, drawing from a natmo :class:`~natmo.planner.samplers.StateSampler`.
 
     Each iteration draws an ambient sample, projects it onto the stance (OMPL's Newton
     projection), extends one tree toward it by at most ``step`` (the new point projected as
@@ -124,7 +131,7 @@ class SampledRRTConnect(ob.Planner):
     def __init__(
         self,
         space: StanceSpace,
-        sampler: Sampler,
+        sampler: StateSampler,
         rng: np.random.Generator,
         *,
         step: float = 0.4,
@@ -240,7 +247,7 @@ def solve_step(
     *,
     q_start: np.ndarray,
     q_goal: np.ndarray,
-    sampler: str,
+    sampler: Sampler | str,
     nominal: NominalPath,
     rng: np.random.Generator,
     time_limit: float,
@@ -256,7 +263,7 @@ def solve_step(
         stance: The stance held during the step.
         validity: The step's validity test.
         q_start, q_goal: The step's ends (valid, on the stance).
-        sampler: ``"primitive"``, ``"interpolated"``, ``"uniform"`` or ``"fixed"``.
+        sampler: A :class:`~natmo.planner.samplers.Sampler` (or its name).
         nominal: The step's nominal path (used by all but ``"uniform"``).
         rng: Numpy generator (sampling and shortcutting).
         time_limit: Planning time limit [s].
@@ -271,7 +278,7 @@ def solve_step(
     """
     space = StanceSpace(robot, stance, base_box=base_box)
     try:
-        if sampler == "uniform":
+        if sampler == Sampler.UNIFORM:
             outcome = run_planner(
                 space, validity, q_start, q_goal, UniformSampler(space.low, space.high), rng=rng,
                 time_limit=time_limit, max_samples=max_samples,
@@ -279,7 +286,7 @@ def solve_step(
         else:
             waypoints = path_with_ends(adapt_nominal_path(nominal, space), q_start, q_goal)
             outcome = check_fixed_path(space, validity, waypoints)
-            if sampler != "fixed" and not outcome.success:  # the prior: sample around the path
+            if sampler != Sampler.FIXED and not outcome.success:  # the prior: sample around the path
                 checks, rejected = outcome.stats.validity_checks, outcome.reason
                 outcome = run_planner(
                     space, validity, q_start, q_goal, PriorSampler(waypoints, space.low, space.high), rng=rng,
@@ -293,12 +300,12 @@ def solve_step(
         if not outcome.success:
             return outcome, None, None
         pts = outcome.waypoints
-        if sampler == "uniform" or not (keep_nominal and outcome.stats.nominal_as_is):
+        if sampler == Sampler.UNIFORM or not (keep_nominal and outcome.stats.nominal_as_is):
             pts = shortcut(space, pts, rng=rng, attempts=shortcut_attempts)
         pts = densify(space, validity, pts)
         path = np.array([q_from_x(x) for x in pts])
         path[0], path[-1] = q_start, q_goal
-        if sampler != "uniform":
+        if sampler != Sampler.UNIFORM:
             outcome.stats.nominal_distance = nominal_distance(path, waypoints)
         return outcome, path, time_parameterize(robot, path)
     finally:
@@ -326,7 +333,7 @@ def run_planner(
     validity: StepValidity,
     q_start: np.ndarray,
     q_goal: np.ndarray,
-    sampler: Sampler,
+    sampler: StateSampler,
     *,
     rng: np.random.Generator,
     time_limit: float,
@@ -487,7 +494,7 @@ class NatmoValidStateSampler(ob.ValidStateSampler):
         self,
         si: ob.SpaceInformation,
         space: StanceSpace,
-        sampler: Sampler,
+        sampler: StateSampler,
         validity: StepValidity,
         rng: np.random.Generator,
         *,

@@ -13,7 +13,7 @@ import sqlite3
 import numpy as np
 import pinocchio as pin
 import pytest
-from natmo.planner import Plan, load_terrain, plan_sequence, verify_plan
+from natmo.planner import SAMPLERS, Plan, Sampler, load_terrain, plan_sequence, verify_plan
 from natmo.planner.constraint import StanceSpace
 from natmo.planner.samplers import InterpolatedNominalPath, PriorSampler, adapt_nominal_path
 
@@ -169,8 +169,8 @@ def test_flat_walk_primitive_valid_and_reproducible(robot, flat_plan):
             feet[step.change.name] = step.change.pose.translation
     assert abs((feet["left_foot"][0] + feet["right_foot"][0]) / 2 - 1.0) <= 0.1
     assert verify_plan(plan, robot) == []
-    again = plan_sequence(load_terrain("flat"), robot=robot, sampler="primitive", **CLOCK, seed=5)
-    assert len(again.steps) == len(plan.steps)
+    again = plan_sequence(load_terrain("flat"), robot=robot, sampler=Sampler.PRIMITIVE, **CLOCK, seed=5)  # the member
+    assert again.sampler == "primitive" and len(again.steps) == len(plan.steps)
     assert all(np.array_equal(a.path, b.path) for a, b in zip(plan.steps, again.steps, strict=True))
     for step in plan.steps:
         assert np.all(np.diff(step.times) > 0)
@@ -178,7 +178,15 @@ def test_flat_walk_primitive_valid_and_reproducible(robot, flat_plan):
         assert np.all(dq <= robot.velocity_limit + 1e-9)
 
 
-@pytest.mark.parametrize("sampler", ["uniform", "fixed"])
+def test_the_sampler_enum_keeps_its_names():
+    assert SAMPLERS == ("primitive", "interpolated", "uniform", "fixed") == tuple(Sampler)
+    assert Sampler("uniform") is Sampler.UNIFORM and f"{Sampler.FIXED}" == "fixed"
+    assert [s for s in Sampler if s.uses_library] == [Sampler.PRIMITIVE, Sampler.FIXED]
+    with pytest.raises(ValueError):
+        Sampler("gaussian")
+
+
+@pytest.mark.parametrize("sampler", [Sampler.UNIFORM, "fixed"])
 def test_flat_walk_other_samplers(robot, sampler):
     plan = plan_sequence(load_terrain("flat"), robot=robot, sampler=sampler, **CLOCK, seed=2)
     assert plan.sampler == sampler and plan.stats.success

@@ -29,6 +29,7 @@ import numpy as np
 
 from natmo.bench import markdown as md
 from natmo.io import atomic_write_bytes, json_bytes
+from natmo.world.types import Sampler
 
 __all__ = ["run_demo"]
 
@@ -273,7 +274,7 @@ def _plot(out: Path, runs) -> None:
     ]
     fig, axes = plt.subplots(1, len(keys), figsize=(3.2 * len(keys), 3.0))
     labels = [f"{r['suite']}\n{r['sampler']}" for r in ok]
-    colors = ["tab:blue" if r["sampler"] == "primitive" else "tab:orange" for r in ok]
+    colors = ["tab:blue" if r["sampler"] == Sampler.PRIMITIVE else "tab:orange" for r in ok]
     for ax, (k, title) in zip(axes, keys, strict=True):
         ax.bar(range(len(ok)), [r.get(k, 0) or 0 for r in ok], color=colors)
         ax.set_xticks(range(len(ok)), labels, fontsize=7)

@@ -27,6 +27,7 @@ from natmo.bench import markdown as md
 from natmo.bench.report import Section, figure_png, pyplot
 from natmo.errors import NatmoError
 from natmo.world.measures import executed
+from natmo.world.types import Sampler
 
 __all__ = [
     "NATURALNESS_MEASURES",
@@ -63,9 +64,9 @@ NATURALNESS_MEASURES = (
 )
 #: The measures issue 18's target names (the section's verdict).
 TARGET_MEASURES = ("torque_integral", "ang_mom_peak", "still_limb_travel", "joint_travel_arms")
-PRIOR = "primitive"
+PRIOR = Sampler.PRIMITIVE
 #: The samplers the prior is paired with: the interpolated stand-in path and uniform sampling.
-OTHERS = ("interpolated", "uniform")
+OTHERS = (Sampler.INTERPOLATED, Sampler.UNIFORM)
 #: The share of seeds on which the prior must be lower (with a lower median difference).
 TARGET_SHARE = 0.75
 
@@ -398,15 +399,15 @@ def section_verdict(pairs: dict[str, list[Paired]]) -> tuple[str, list[str]]:
         target = [p for p in ps if p.column.removesuffix("_executed") in TARGET_MEASURES]
         if target and target[0].other_runs == 0:
             lines.append(f"- prior vs {other}: {other} was not run in this folder: no pairs.")
-            judged_on = judged_on and other != "interpolated"  # the target is judged against the stand-in
+            judged_on = judged_on and other != Sampler.INTERPOLATED  # the target is judged against the stand-in
             continue
         if all(p.n == 0 for p in target):
             planned = target[0].other_planned if target else 0
             why = f"{other} planned no seed" if planned == 0 else f"no seed where both {other} and the prior planned"
             lines.append(f"- prior vs {other}: {why}: no pairs, nothing compared.")
-            ok = ok and other == "uniform"  # "lower than uniform's wherever uniform plans"
+            ok = ok and other == Sampler.UNIFORM  # "lower than uniform's wherever uniform plans"
             continue
-        judged = [p for p in target if p.n or other != "uniform"]  # uniform's: wherever it has pairs
+        judged = [p for p in target if p.n or other != Sampler.UNIFORM]  # uniform's: wherever it has pairs
         missed = [p for p in judged if verdict(p) != "lower"]
         text = f"- prior vs {other}: lower on {len(judged) - len(missed)} of the {len(judged)} target rows"
         if len(judged) < len(target):

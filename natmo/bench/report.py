@@ -25,6 +25,7 @@ import numpy as np
 
 from natmo.bench import markdown as md
 from natmo.io import atomic_write_bytes
+from natmo.world.types import Sampler
 
 __all__ = ["Section", "build_report", "figure_png", "pyplot"]
 
@@ -264,9 +265,9 @@ def _num(value: float, fmt: str) -> str:
 def _planner_verdict(med: dict[str, tuple]) -> tuple[str, list[str]]:
     """The planner claim's verdict and the lines that say why, from per sampler (solved, runs, median
     samples, arm travel, leg travel); a sampler that solved nothing has no median, and is said so."""
-    if "primitive" not in med or "uniform" not in med:
+    if Sampler.PRIMITIVE not in med or Sampler.UNIFORM not in med:
         return "not run", []
-    (np_, n_p, sp, ap, _), (nu, n_u, su, au, _) = med["primitive"], med["uniform"]
+    (np_, n_p, sp, ap, _), (nu, n_u, su, au, _) = med[Sampler.PRIMITIVE], med[Sampler.UNIFORM]
     success = f"- success: the prior solved {np_} of {n_p}, uniform sampling {nu} of {n_u}"
     if np_ == 0:
         why = "the prior solved none" + (", uniform sampling solved some" if nu else ", nor did uniform sampling")

@@ -30,6 +30,7 @@ import numpy as np
 from natmo.bench import markdown as md
 from natmo.bench.metrics import EXECUTED_METRICS, MOTION_METRICS, executed_metrics, plan_metrics
 from natmo.bench.suite import RUN_METRICS, Suite
+from natmo.world.types import Sampler
 
 __all__ = ["run_task", "run_rows", "run_suite", "summarize", "task_name", "COLUMNS", "VALIDATION_FIGURES"]
 
@@ -133,7 +134,7 @@ def _validate_into(row: dict[str, Any], plan, robot, *, video: Path | None, out:
 
 def _provider(task: dict[str, Any], robot):
     """The primitive library's nominal-path provider for the prior and fixed samplers, if any."""
-    if task["sampler"] == "uniform" or not task.get("library"):
+    if task["sampler"] == Sampler.UNIFORM or not task.get("library"):
         return None
     from natmo.primitives.library import PrimitiveLibrary
     from natmo.primitives.provider import library_provider
@@ -236,7 +237,7 @@ def _check_suite_args(suite: Suite, out, *, workers: int, backend: str, library)
     checks.positive_int("workers", workers)
     checks.choice("backend", backend, ("local", "ray"))
     checks.writable_dir("out", out)
-    if library is not None and any(s != "uniform" for s in suite.samplers):
+    if library is not None and any(s != Sampler.UNIFORM for s in suite.samplers):
         checks.existing_dir("library", library)
         from natmo.primitives.library import PrimitiveLibrary
         from natmo.robot import Robot
@@ -304,20 +305,20 @@ def summarize(suite: Suite, rows: list[dict[str, Any]]) -> str:
         cells += [_stat(_column(ok, s, k)) for k in keys]
         out.append(md.row(cells))
     out.append(md.row(["RL baseline (see `natmo rl`)", "—", "—", *["—"] * len(keys)]))
-    if {"primitive", "uniform"} <= set(samplers):
+    if {Sampler.PRIMITIVE, Sampler.UNIFORM} <= set(samplers):
         out += ["", "## Prior vs uniform", ""]
         for k in ("samples", "time_s", "joint_travel_arms", "joint_travel_legs", "torque_integral", "ang_mom_peak"):
             if k not in keys:
                 continue
             p, u = (
-                _column([r for r in rows if r.get("success")], "primitive", k),
-                _column([r for r in rows if r.get("success")], "uniform", k),
+                _column([r for r in rows if r.get("success")], Sampler.PRIMITIVE, k),
+                _column([r for r in rows if r.get("success")], Sampler.UNIFORM, k),
             )
             if len(p) and len(u) and np.median(p) > 0:
                 mu, mp = np.median(u), np.median(p)
                 out.append(f"- {k}: uniform / prior = {mu / mp:.2f} (medians {mu:.3g} / {mp:.3g})")
-        sp = sum(1 for r in rows if r["sampler"] == "primitive" and r.get("success"))
-        su = sum(1 for r in rows if r["sampler"] == "uniform" and r.get("success"))
+        sp = sum(1 for r in rows if r["sampler"] == Sampler.PRIMITIVE and r.get("success"))
+        su = sum(1 for r in rows if r["sampler"] == Sampler.UNIFORM and r.get("success"))
         out.append(f"- success: prior {sp}, uniform {su} of {len(suite.seeds)}")
     failures = [r for r in rows if r.get("error")]
     if failures:

@@ -20,7 +20,16 @@ Layers, each importing only those below it::
 from natmo.world.plan import ContactChange, Plan, PlanStep
 from natmo.world.prior import NominalPath, StepContext
 from natmo.world.terrain import Ladder, Rung, Terrain, load_terrain, stance_on, with_friction
-from natmo.world.types import GROUND, GROUND_LEVEL, ChangeKind, Failure, TerrainKind, surface_level, surface_name
+from natmo.world.types import (
+    GROUND,
+    GROUND_LEVEL,
+    ChangeKind,
+    Failure,
+    Sampler,
+    TerrainKind,
+    surface_level,
+    surface_name,
+)
 from natmo.world.validity import CollisionChecker, StepValidity, Swing
 
 __all__ = [
@@ -28,6 +37,7 @@ __all__ = [
     "GROUND_LEVEL",
     "ChangeKind",
     "TerrainKind",
+    "Sampler",
     "surface_level",
     "CollisionChecker",
     "ContactChange",

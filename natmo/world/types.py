@@ -1,4 +1,5 @@
-"""The kinds natmo's layers share: contact changes, terrains, and the names of terrain surfaces.
+"""The kinds natmo's layers share: contact changes, terrains, the planner's samplers, and the names of
+terrain surfaces.
 
 The enums are :class:`enum.StrEnum` s: a member equals its value (``ChangeKind.ADD == "add"``), so
 Plan files, CSV rows and YAML keep their plain strings while code names the kind. A surface is
@@ -16,7 +17,7 @@ from enum import StrEnum
 
 from natmo.errors import ConfigError
 
-__all__ = ["ChangeKind", "TerrainKind", "Failure", "GROUND", "GROUND_LEVEL", "surface_name", "surface_level"]
+__all__ = ["ChangeKind", "TerrainKind", "Sampler", "Failure", "GROUND", "GROUND_LEVEL", "surface_name", "surface_level"]
 
 GROUND = "ground"
 GROUND_LEVEL = -1  # the ground's level: rungs are 0, 1, ...
@@ -34,6 +35,29 @@ class TerrainKind(StrEnum):
 
     FLAT = "flat"
     LADDER = "ladder"
+
+
+class Sampler(StrEnum):
+    """The step planner's samplers (``plan_sequence(sampler=...)``, a suite's ``samplers``; exported
+    by :mod:`natmo.planner`).
+
+    A member equals its name as a string (``Sampler.UNIFORM == "uniform"``), so Plan files, suites
+    and result rows keep their strings and compare with the members directly.
+    """
+
+    #: The prior (Gaussian samples) around the optimized primitive's adapted path (the library's).
+    PRIMITIVE = "primitive"
+    #: The same prior around the interpolated stand-in path.
+    INTERPOLATED = "interpolated"
+    #: Uniform sampling of the ambient bounds: the unbiased baseline.
+    UNIFORM = "uniform"
+    #: The library's adapted path checked as it is (no sampling).
+    FIXED = "fixed"
+
+    @property
+    def uses_library(self) -> bool:
+        """Whether its nominal paths are the primitive library's (else the interpolated stand-in, or none)."""
+        return self in (Sampler.PRIMITIVE, Sampler.FIXED)
 
 
 @dataclass(frozen=True)
