@@ -9,6 +9,9 @@ and the same without the namespace, so that ``gymnasium.make("natmo.envs:LadderC
 works without importing natmo first. ``import natmo`` imports this module, so
 ``gymnasium.make("natmo/LadderClimb-v0")`` works after it.
 
+The physics under both is :class:`natmo.envs.simulator.Simulator` (``env.sim``: the scene, MuJoCo's
+model and data, actuation, grasp welds, contact queries), usable on its own.
+
 ``natmo.envs.validate(plan, ...)`` executes a planner Plan in physics (see :mod:`natmo.envs.validation`)
 and scores the run with the environment's reward; the rewards (ratchet progress, imitation) are in
 :mod:`natmo.envs.rewards`, reference-state initialization from Plans in :mod:`natmo.envs.reference`.
@@ -22,6 +25,7 @@ __all__ = [
     "LadderClimbEnv",
     "FlatWalkEnv",
     "HumanoidEnv",
+    "Simulator",
     "validate",
     "ValidateOptions",
     "ValidationReport",
@@ -48,6 +52,7 @@ _LAZY = {
     "LadderClimbEnv": "natmo.envs.ladder",
     "FlatWalkEnv": "natmo.envs.flat",
     "HumanoidEnv": "natmo.envs.base",
+    "Simulator": "natmo.envs.simulator",
     "validate": "natmo.envs.validation",
     "ValidateOptions": "natmo.envs.validation",
     "ValidationReport": "natmo.envs.validation",

@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
+from natmo.errors import ConfigError
 from natmo.robot import CoM, CoordinateSet, Stance, make_contact, project
 from natmo.world.plan import ContactChange, Plan, PlanStep
 
@@ -152,8 +153,6 @@ def reach_grasp_plan(
     the rung, the forearm horizontal; the feet stay and the CoM stays between them.
     """
     if terrain.ladder is None:
-        from natmo.errors import ConfigError
-
         raise ConfigError("reach_grasp_plan needs a ladder terrain")
     q0 = robot.posture("half_sitting")
     feet = _feet_stance(robot, q0)
@@ -310,8 +309,6 @@ def climb_rung_plan(
     and the CoM halfway to the rung foot, the rung foot's shank passes 6 cm into rung 1.
     """
     if terrain.ladder is None:
-        from natmo.errors import ConfigError
-
         raise ConfigError("climb_rung_plan needs a ladder terrain")
     times = _samples(duration, rate)
     com2, com3 = CoordinateSet(robot, [CoM("xy")]), CoordinateSet(robot, [CoM("xyz")])

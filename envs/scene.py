@@ -16,6 +16,9 @@ from typing import TYPE_CHECKING
 import mujoco
 import numpy as np
 
+from natmo.errors import ConfigError
+from natmo.robot.config import GraspSpec
+
 if TYPE_CHECKING:
     from natmo.robot.model import Robot
 
@@ -68,8 +71,6 @@ def robot_spec(robot: Robot, *, gains: PDGains = PDGains(), actuation: str = "po
             validator's whole-body controller drives these).
     """
     if actuation not in ACTUATIONS:
-        from natmo.errors import ConfigError
-
         raise ConfigError(f"actuation must be one of {ACTUATIONS}, got {actuation!r}")
     spec = mujoco.MjSpec.from_file(str(robot.config.model_path))
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
@@ -351,6 +352,5 @@ def _add_grasp_welds(spec: mujoco.MjSpec, robot: Robot) -> dict[str, str]:
 
 
 def _grasp_names(robot: Robot) -> list[str]:
-    from natmo.robot.config import GraspSpec
 
     return [n for n in robot.contact_names if isinstance(robot.contact_spec(n), GraspSpec)]

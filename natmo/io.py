@@ -19,7 +19,7 @@ from typing import Any, ClassVar, Self
 
 import numpy as np
 
-from natmo.errors import LibraryError
+from natmo.errors import ConfigError, LibraryError
 
 __all__ = [
     "atomic_write_bytes",
@@ -46,8 +46,6 @@ def read_yaml(path: str | Path, *, what: str = "file") -> Any:
             names the file.
     """
     import yaml
-
-    from natmo.errors import ConfigError
 
     path = Path(path)
     if not path.is_file():

@@ -17,8 +17,23 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from natmo.planner.constraint import StanceSpace
+from natmo.planner.samplers import PriorSampler, UniformSampler, adapt_nominal_path, interpolated_nominal_path
+from natmo.planner.sequence import FEET, StepContext, base_box
+from natmo.planner.step_planner import (
+    NatmoValidStateSampler,
+    path_with_ends,
+    set_validity_checker,
+    solve_step,
+    stock_planner,
+)
+from natmo.planner.verify import step_surfaces
 
+from natmo.errors import ConfigError
+from natmo.robot.configuration import x_from_q
+from natmo.world.measures import still_limb_travel
 from natmo.world.types import ChangeKind, Sampler
+from natmo.world.validity import StepValidity
 
 if TYPE_CHECKING:
     from natmo.robot.contacts import Stance
@@ -162,8 +177,6 @@ class StepProblem:
 
 def step_problems(plan: Plan, robot: Robot) -> list[StepProblem]:
     """The steps of a plan as planning problems."""
-    from natmo.planner.sequence import FEET, base_box
-    from natmo.planner.verify import step_surfaces
 
     out, terrain = [], plan.terrain_object()
     for i, (step, surf) in enumerate(zip(plan.steps, step_surfaces(plan), strict=True)):
@@ -184,7 +197,6 @@ def step_problems(plan: Plan, robot: Robot) -> list[StepProblem]:
 
 def step_context(problem: StepProblem):
     """The :class:`~natmo.planner.StepContext` a nominal-path provider is given for this step."""
-    from natmo.planner.sequence import StepContext
 
     step, surf = problem.step, problem.surfaces
     name = step.change.name
@@ -217,11 +229,6 @@ def resolve_step(
     provider's answer for :func:`step_context`); None: the interpolated stand-in. Also records
     ``still_limbs``: joint travel [rad] of the arms and legs that keep their contact.
     """
-    from natmo.planner.samplers import interpolated_nominal_path
-    from natmo.planner.step_planner import solve_step
-
-    from natmo.world.measures import still_limb_travel
-    from natmo.world.validity import StepValidity
 
     validity = StepValidity(robot, collision, problem.stance, surfaces=problem.surfaces, swing=problem.swing)
     if nominal is None:
@@ -282,13 +289,6 @@ def stock_step(
     """
     import ompl.base as ob
     import ompl.geometric as og
-    from natmo.planner.constraint import StanceSpace
-    from natmo.planner.samplers import PriorSampler, UniformSampler, adapt_nominal_path, interpolated_nominal_path
-    from natmo.planner.step_planner import NatmoValidStateSampler, path_with_ends, set_validity_checker, stock_planner
-
-    from natmo.errors import ConfigError
-    from natmo.robot.configuration import x_from_q
-    from natmo.world.validity import StepValidity
 
     validity = StepValidity(robot, collision, problem.stance, surfaces=problem.surfaces, swing=problem.swing)
     space = StanceSpace(robot, problem.stance, base_box=problem.base_box)

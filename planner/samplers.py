@@ -33,8 +33,10 @@ import pinocchio as pin
 
 from natmo.errors import ConfigError, ProjectionError
 from natmo.robot.configuration import q_from_x, x_from_q
+from natmo.robot.coordinates import CoM, CoordinateSet, FramePosition
+from natmo.robot.ik import project
 from natmo.world.prior import NominalPath
-from natmo.world.types import Sampler
+from natmo.world.types import SAMPLERS, Sampler
 
 if TYPE_CHECKING:
     from natmo.planner.constraint import StanceSpace
@@ -53,10 +55,6 @@ __all__ = [
     "PriorSampler",
     "SAMPLERS",
 ]
-
-
-#: The samplers' names, as plain strings.
-SAMPLERS = tuple(s.value for s in Sampler)
 
 
 @dataclass(frozen=True)
@@ -92,8 +90,6 @@ def interpolated_nominal_path(
     unprojected value (the planner projects again with OMPL, or drops it). Times: one second.
     Anchored to the stance's first contact at its actual pose (adapting it changes nothing).
     """
-    from natmo.robot.coordinates import CoM, CoordinateSet, FramePosition
-    from natmo.robot.ik import project
 
     xa, xb = x_from_q(q_start), x_from_q(q_goal)
     ca, cb = robot.com(q_start)[:2], robot.com(q_goal)[:2]

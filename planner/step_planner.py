@@ -44,6 +44,7 @@ from natmo.planner.samplers import (
     adapt_nominal_path,
 )
 
+from natmo.errors import ConfigError
 from natmo.robot.configuration import q_from_x, x_from_q
 from natmo.world.plan import StepStats
 
@@ -473,7 +474,6 @@ def time_parameterize(
 
 def stock_planner(name: str, si: ob.SpaceInformation) -> ob.Planner:
     """A stock OMPL planner by name (``"RRTConnect"``, ``"PRM"``, ``"RRT"``, ``"KPIECE1"``)."""
-    from natmo.errors import ConfigError
 
     table = {"RRTConnect": og.RRTConnect, "PRM": og.PRM, "RRT": og.RRT, "KPIECE1": og.KPIECE1}
     if name not in table:

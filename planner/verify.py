@@ -15,6 +15,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from natmo import checks
+from natmo.errors import ConfigError
+from natmo.robot.config import FootSpec
+from natmo.world.plan import Plan, plan_problems
 from natmo.world.types import ChangeKind, surface_name
 from natmo.world.validity import MAX_BASE_TILT_DEG, CollisionChecker, StepValidity, Swing
 
@@ -37,9 +41,6 @@ def verify_plan(plan: Plan, robot: Robot, *, tol: float = 1e-4, max_tilt_deg: fl
     Raises:
         ConfigError: ``plan`` is not a Plan, or ``tol`` is not a finite number > 0.
     """
-    from natmo import checks
-    from natmo.errors import ConfigError
-    from natmo.world.plan import Plan, plan_problems
 
     if not isinstance(plan, Plan):
         raise ConfigError(f"plan: expected a Plan (Plan.load), got {type(plan).__name__}")
@@ -78,7 +79,6 @@ def verify_plan(plan: Plan, robot: Robot, *, tol: float = 1e-4, max_tilt_deg: fl
 
 def step_swing(robot: Robot, step) -> Swing | None:
     """The swinging foot of an ``add`` step of a foot (see :class:`~natmo.world.validity.Swing`)."""
-    from natmo.robot.config import FootSpec
 
     if step.change.kind != ChangeKind.ADD or not isinstance(robot.contact_spec(step.change.name), FootSpec):
         return None

@@ -27,9 +27,16 @@ from typing import Any
 
 import numpy as np
 
+from natmo import checks
 from natmo.bench import markdown as md
-from natmo.io import atomic_write_bytes, json_bytes
-from natmo.world.types import Sampler
+from natmo.bench.runner import run_rows
+from natmo.bench.suite import suite_from_dict
+from natmo.errors import ConfigError
+from natmo.io import atomic_write_bytes, json_bytes, read_yaml
+from natmo.primitives.library import library_for
+from natmo.robot import Robot
+from natmo.world.terrain import builtin_terrain, load_terrain
+from natmo.world.types import SAMPLERS, Sampler
 
 __all__ = ["run_demo"]
 
@@ -41,7 +48,6 @@ def _say(msg: str) -> None:
 def build_library(robot, *, folder: Path | None = None, progress: bool = True):
     """The shipped primitive library in the cache, built where missing or stale, or an explicit
     ``folder`` as it is (refused, not rebuilt, when stale); returns (library, statuses)."""
-    from natmo.primitives.library import library_for
 
     def report(name: str, status: str) -> None:
         if progress:
@@ -93,8 +99,6 @@ def run_demo(
         library: Primitive-library folder (default: the cache).
         robot: Shipped robot name or robot YAML path.
     """
-    from natmo.bench.runner import run_rows
-    from natmo.robot import Robot
 
     # every argument, before any work (a configuration error is an error, not a report of failed runs)
     budgets = _check_args(out, seed, samplers, climb, time_limit, total_time, max_samples, video, library)
@@ -122,11 +126,6 @@ def run_demo(
 
 def _check_args(out, seed, samplers, climb, time_limit, total_time, max_samples, video, library) -> dict[str, Any]:
     """run_demo's arguments checked (errors name the parameter); the budgets for :func:`demo_tasks`."""
-    from natmo import checks
-    from natmo.errors import ConfigError
-    from natmo.io import read_yaml
-    from natmo.planner import SAMPLERS
-    from natmo.world.terrain import builtin_terrain
 
     checks.writable_dir("out", out)
     seed = checks.nonneg_int("seed", seed)
@@ -157,7 +156,6 @@ def demo_tasks(
     Each run's files are named ``<terrain>_<sampler>`` (``plans/ladder_primitive.plan.json``,
     ``videos/ladder_primitive.mp4``); no OMPL step logs.
     """
-    from natmo.bench.suite import suite_from_dict
 
     budgets = dict(
         seeds=[seed],
@@ -178,7 +176,6 @@ def demo_tasks(
 
 
 def _say_terrains(tasks: list[dict[str, Any]]) -> None:
-    from natmo.planner import load_terrain
 
     terrains = {t["suite"]: load_terrain(t["terrain"], seed=t["seed"]) for t in tasks}
     _say(

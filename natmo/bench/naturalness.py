@@ -25,8 +25,13 @@ import numpy as np
 
 from natmo.bench import markdown as md
 from natmo.bench.report import Section, figure_png, pyplot
+from natmo.envs import render
+from natmo.envs.flat import FlatWalkEnv
+from natmo.envs.ladder import LadderClimbEnv
 from natmo.errors import NatmoError
+from natmo.robot import Robot
 from natmo.world.measures import executed
+from natmo.world.plan import Plan
 from natmo.world.types import Sampler
 
 __all__ = [
@@ -303,11 +308,6 @@ def render_configuration(plan, q: np.ndarray, *, camera: str = "track", width: i
     """
     import mujoco
 
-    from natmo.envs.flat import FlatWalkEnv
-    from natmo.envs.ladder import LadderClimbEnv
-    from natmo.envs.render import OffscreenRenderer
-    from natmo.robot import Robot
-
     robot = plan.load_robot() if plan.robot else Robot.load("hrp2")
     terrain = plan.terrain_object()
     env = (LadderClimbEnv if terrain.kind == "ladder" else FlatWalkEnv)(
@@ -317,7 +317,7 @@ def render_configuration(plan, q: np.ndarray, *, camera: str = "track", width: i
     try:
         robot.to_mujoco(q, env.data)
         mujoco.mj_forward(env.model, env.data)
-        renderer = OffscreenRenderer(env.model, env.data, width=width, height=height, camera=camera)
+        renderer = render.OffscreenRenderer(env.model, env.data, width=width, height=height, camera=camera)
         return renderer.render()
     finally:
         if renderer is not None:
@@ -342,8 +342,6 @@ def _frame_plans(folder: Path, rows: list[dict]) -> tuple[tuple[str, int] | None
 def step_frames(folder: Path, rows: list[dict]) -> tuple[bytes | None, list[str]]:
     """Frames of the same step from each sampler's Plan side by side (one PNG), and the lines that say
     which seed and step they show, or why there are none (no Plans, no common step, no rendering)."""
-    from natmo.envs.render import rendering_available
-    from natmo.world.plan import Plan
 
     key, files = _frame_plans(folder, rows)
     if key is None:
@@ -365,7 +363,7 @@ def step_frames(folder: Path, rows: list[dict]) -> tuple[bytes | None, list[str]
         + (f" on {change.target}" if change.target else "")
         + f"), each Plan's path sample nearest the middle of the step, camera `track`{absent}."
     )
-    ok, why = rendering_available()
+    ok, why = render.rendering_available()  # looked up at call time (tests replace it)
     if not ok:
         return None, [line, f"- frames not rendered: rendering is unavailable here ({why})."]
     try:

@@ -23,8 +23,19 @@ from pathlib import Path
 
 import numpy as np
 
+from natmo import checks
 from natmo.bench import markdown as md
+from natmo.errors import ConfigError
 from natmo.io import atomic_write_bytes
+from natmo.primitives.arm1dof import optimize_arm
+from natmo.primitives.climbing import CLIMB_ORDER, check_feasibility, climbing_step
+from natmo.primitives.reaching import compare_reaching
+from natmo.primitives.sensitivity import choose_coordinates, sensitivity_table
+from natmo.primitives.walking import walking_metrics, walking_step
+from natmo.robot import Robot, Stance, coordinates_for
+from natmo.robot.config import resolve_robot_config
+from natmo.robot.roles import role_joint, table1_columns
+from natmo.world.terrain import load_terrain
 from natmo.world.types import Sampler
 
 __all__ = ["Section", "build_report", "figure_png", "pyplot"]
@@ -62,7 +73,6 @@ def pyplot():
 
 
 def arm_section() -> Section:
-    from natmo.primitives.arm1dof import optimize_arm
 
     free, grav = optimize_arm(gravity=False), optimize_arm(gravity=True)
     ok = free.overshoot < 1e-6 and grav.overshoot > np.radians(5)
@@ -91,9 +101,6 @@ def arm_section() -> Section:
 
 
 def reaching_section(*, quick: bool, robot_name: str = "hrp2") -> Section:
-    from natmo.primitives.reaching import compare_reaching
-    from natmo.robot import Robot
-    from natmo.robot.roles import role_joint
 
     robot = Robot.load(robot_name)
     kw = {"maxiter": 30, "samples": 10} if quick else {"maxiter": 100}
@@ -129,9 +136,6 @@ def reaching_section(*, quick: bool, robot_name: str = "hrp2") -> Section:
 
 
 def table1_section(robot_name: str = "hrp2") -> Section:
-    from natmo.primitives.sensitivity import choose_coordinates, sensitivity_table
-    from natmo.robot import Robot, Stance, coordinates_for
-    from natmo.robot.roles import table1_columns
 
     robot = Robot.load(robot_name)
     q = robot.posture("half_sitting")
@@ -153,9 +157,6 @@ def table1_section(robot_name: str = "hrp2") -> Section:
 
 
 def walking_section(robot_name: str = "hrp2") -> Section:
-    from natmo.primitives.walking import walking_metrics, walking_step
-    from natmo.robot import Robot
-    from natmo.robot.roles import role_joint
 
     robot = Robot.load(robot_name)
     t0 = time.perf_counter()
@@ -199,9 +200,6 @@ def walking_section(robot_name: str = "hrp2") -> Section:
 
 
 def climbing_section(robot_name: str = "hrp2") -> Section:
-    from natmo.primitives.climbing import CLIMB_ORDER, check_feasibility, climbing_step
-    from natmo.robot import Robot
-    from natmo.world.terrain import load_terrain
 
     robot = Robot.load(robot_name)
     n = len(load_terrain("ladder").ladder.rungs)
@@ -341,7 +339,6 @@ def build_report(
             ``climbing``, ``planner``, ``naturalness``); default all.
         robot: Shipped robot name or robot YAML path of the reaching, Table I, walking and climbing sections.
     """
-    from natmo import checks
 
     out = checks.writable_dir("out", out)  # created only once every input is checked and computed
     makers = {
@@ -353,8 +350,6 @@ def build_report(
         "planner": lambda: planner_section(None if bench is None else Path(bench)),
         "naturalness": lambda: _naturalness(None if bench is None else Path(bench)),
     }
-    from natmo.errors import ConfigError
-    from natmo.robot.config import resolve_robot_config
 
     resolve_robot_config(robot)  # an unknown robot fails before any section runs
     names = list(makers) if only is None else list(only)

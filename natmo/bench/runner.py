@@ -27,9 +27,19 @@ from typing import Any
 
 import numpy as np
 
+import natmo.planner as planner  # planner.plan_sequence: looked up at call time (tests replace it)
+from natmo import checks
 from natmo.bench import markdown as md
 from natmo.bench.metrics import EXECUTED_METRICS, MOTION_METRICS, executed_metrics, plan_metrics
 from natmo.bench.suite import RUN_METRICS, Suite
+from natmo.envs.validation import validate
+from natmo.errors import ConfigError, NatmoError
+from natmo.io import atomic_write_bytes
+from natmo.parallel import run_tasks
+from natmo.planner.benchmark import write_step_log
+from natmo.primitives.library import PrimitiveLibrary
+from natmo.primitives.provider import library_provider
+from natmo.robot import Robot
 from natmo.world.types import Sampler
 
 __all__ = ["run_task", "run_rows", "run_suite", "summarize", "task_name", "COLUMNS", "VALIDATION_FIGURES"]
@@ -63,16 +73,12 @@ def run_task(task: dict[str, Any]) -> dict[str, Any]:
     """
     from dataclasses import replace
 
-    from natmo.errors import NatmoError
-    from natmo.planner import PlannerOptions, load_terrain, plan_sequence
-    from natmo.robot import Robot
-
     row = _failure_row(task, "")
     robot = Robot.load(task.get("robot", "hrp2"))
-    terrain = load_terrain(task["terrain"], seed=task["seed"])
+    terrain = planner.load_terrain(task["terrain"], seed=task["seed"])
     t0 = time.perf_counter()
     try:
-        plan = plan_sequence(
+        plan = planner.plan_sequence(
             terrain,
             robot=robot,
             sampler=task["sampler"],
@@ -80,7 +86,7 @@ def run_task(task: dict[str, Any]) -> dict[str, Any]:
             total_time=task["total_time"],
             seed=task["seed"],
             nominal=_provider(task, robot),
-            options=replace(PlannerOptions(), max_samples=task.get("max_samples", 3000)),
+            options=replace(planner.PlannerOptions(), max_samples=task.get("max_samples", 3000)),
         )
     except NatmoError as exc:
         row.update(time_s=time.perf_counter() - t0, error=f"{type(exc).__name__}: {exc}")
@@ -91,8 +97,6 @@ def run_task(task: dict[str, Any]) -> dict[str, Any]:
     row["plan"] = str(plan.save(out / "plans" / f"{name}.plan.json").relative_to(out))
     if task.get("step_log", True):
         try:
-            from natmo.planner.benchmark import write_step_log
-
             write_step_log(plan, out / "logs" / f"{name}.log", robot=robot)
         except Exception as exc:  # a log problem must not lose the run
             row["error"] = f"log: {exc}"
@@ -114,7 +118,6 @@ def _record_plan(row: dict[str, Any], plan, robot) -> None:
 
 def _validate_into(row: dict[str, Any], plan, robot, *, video: Path | None, out: Path) -> None:
     """Execute the Plan in MuJoCo (:func:`natmo.envs.validate`); its outcome and figures into the row."""
-    from natmo.envs.validation import validate
 
     t0 = time.perf_counter()
     report = validate(plan, robot=robot, video=video, print_report=False)
@@ -136,8 +139,6 @@ def _provider(task: dict[str, Any], robot):
     """The primitive library's nominal-path provider for the prior and fixed samplers, if any."""
     if task["sampler"] == Sampler.UNIFORM or not task.get("library"):
         return None
-    from natmo.primitives.library import PrimitiveLibrary
-    from natmo.primitives.provider import library_provider
 
     return library_provider(PrimitiveLibrary(task["library"], robot).load())
 
@@ -181,7 +182,6 @@ def run_suite(
         library: Primitive-library folder for the prior (None: the planner's interpolated nominal path).
         progress: Show a progress bar.
     """
-    from natmo import checks
 
     _check_suite_args(suite, out, workers=workers, backend=backend, library=library)
     out = Path(out)
@@ -207,7 +207,6 @@ def run_rows(
 
     A crash (in the run, or of its worker) is that run's failure row; the other runs go on.
     """
-    from natmo.parallel import run_tasks
 
     results = run_tasks(
         _guarded, tasks, workers=workers, backend=backend, address=address, progress=progress, desc=desc
@@ -227,8 +226,6 @@ def _check_suite_args(suite: Suite, out, *, workers: int, backend: str, library)
             library folder that does not exist.
         LibraryError: A library folder whose primitives are refused (stale, corrupt, another robot).
     """
-    from natmo import checks
-    from natmo.errors import ConfigError
 
     if not isinstance(suite, Suite):
         raise ConfigError(f"suite: expected a Suite (natmo.bench.suite.load_suite), got {type(suite).__name__}")
@@ -239,8 +236,6 @@ def _check_suite_args(suite: Suite, out, *, workers: int, backend: str, library)
     checks.writable_dir("out", out)
     if library is not None and any(s != Sampler.UNIFORM for s in suite.samplers):
         checks.existing_dir("library", library)
-        from natmo.primitives.library import PrimitiveLibrary
-        from natmo.robot import Robot
 
         PrimitiveLibrary(library, Robot.load(suite.robot)).load()  # refuses stale or corrupt files now
 
@@ -248,8 +243,6 @@ def _check_suite_args(suite: Suite, out, *, workers: int, backend: str, library)
 def write_results(suite: Suite, rows: list[dict[str, Any]], out: Path) -> None:
     """CSV, OMPL database, plots and the Markdown summary of a finished suite."""
     import io
-
-    from natmo.io import atomic_write_bytes
 
     text = io.StringIO()
     writer = csv.DictWriter(text, fieldnames=COLUMNS)

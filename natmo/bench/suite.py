@@ -35,7 +35,8 @@ import numpy as np
 
 from natmo.bench.metrics import EXECUTED_METRICS, MOTION_METRICS
 from natmo.errors import ConfigError
-from natmo.io import read_yaml
+from natmo.io import names_a_path, read_yaml
+from natmo.robot.config import builtin_config_dir, resolve_robot_config
 from natmo.schema import (
     OPTIONAL,
     AnyOf,
@@ -51,6 +52,8 @@ from natmo.schema import (
     fail,
     validate,
 )
+from natmo.world.terrain import load_terrain, terrain_file
+from natmo.world.types import SAMPLERS
 
 __all__ = ["Suite", "load_suite", "builtin_suites", "RUN_METRICS", "ALL_METRICS"]
 
@@ -84,7 +87,6 @@ class Suite:
 
     def terrain_config(self, seed: int) -> dict[str, Any]:
         """The terrain mapping of one seed: the base config with the family's values drawn from the seed."""
-        from natmo.world.terrain import terrain_file
 
         cfg = read_yaml(terrain_file(self.terrain), what="terrain config file")
         rng = np.random.default_rng([0x5EED, seed])
@@ -114,7 +116,6 @@ class Suite:
 
 def builtin_suites() -> dict[str, Path]:
     """Shipped suites by name (``configs/bench/*.yaml``)."""
-    from natmo.robot.config import builtin_config_dir
 
     folder = builtin_config_dir().parent / "bench"
     return {p.stem: p for p in sorted(folder.glob("*.yaml"))}
@@ -126,7 +127,6 @@ def load_suite(name_or_path: str | Path) -> Suite:
     Raises:
         ConfigError: Unknown suite; malformed file; unknown sampler, metric or family key.
     """
-    from natmo.io import names_a_path
 
     p = Path(name_or_path)
     if not names_a_path(name_or_path):  # a bare name is a shipped suite, whatever the folder holds
@@ -138,8 +138,7 @@ def load_suite(name_or_path: str | Path) -> Suite:
 
 
 def _suite_schema() -> Section:
-    """The suite file's schema (built on use: the sampler names come from natmo.planner)."""
-    from natmo.planner import SAMPLERS
+    """The suite file's schema (built on use)."""
 
     return Section(
         {
@@ -162,7 +161,6 @@ def _suite_schema() -> Section:
 
 def suite_from_dict(raw: Any, *, path: Path | None = None) -> Suite:
     """Validate a parsed suite mapping (``path`` names it in errors)."""
-    from natmo.world.terrain import load_terrain
 
     where = str(path) if path else "suite"
     doc = validate(_suite_schema(), raw, where)
@@ -207,7 +205,6 @@ def suite_from_dict(raw: Any, *, path: Path | None = None) -> Suite:
 
 def _robot(value: Any, path: Path | None, where: str) -> str:
     """The suite's ``robot``: a shipped robot name, or a YAML path (relative to the suite file)."""
-    from natmo.robot.config import resolve_robot_config
 
     if path is not None and (path.parent / value).is_file():
         value = str((path.parent / value).resolve())

@@ -37,6 +37,8 @@ from gymnasium import spaces
 
 from natmo.envs.ladder import LadderClimbEnv
 from natmo.errors import ConfigError, ConfigurationError
+from natmo.world.plan import Plan
+from natmo.world.terrain import terrain_from_dict
 
 __all__ = [
     "LadderReachEnv",
@@ -197,8 +199,7 @@ def rung_climb_plan(*, seed: int = 3, max_samples: int = 1500, library=None):
     """The planner's one-rung climb of the shipped ladder (its uneven rungs and the planner's seed
     ``seed``), with the library prior (the shipped primitives in the cache unless ``library``) and
     a sample budget (deterministic: the time limits never bind)."""
-    from natmo.planner import PlannerOptions, load_terrain, plan_sequence
-    from natmo.world.terrain import terrain_from_dict
+    from natmo.planner import PlannerOptions, load_terrain, plan_sequence  # OMPL, for this helper only
 
     terrain = load_terrain("ladder", seed=seed)
     terrain = terrain_from_dict({**terrain.to_dict(), "source": {**terrain.source, "goal": {"climb_rungs": 1}}})
@@ -224,8 +225,6 @@ def make_rung_climb(*, plan: Any = None, reference_phase: Any = (0.0, 0.5), **kw
         reference_phase: As :class:`~natmo.envs.base.HumanoidEnv`.
         **kwargs: As :class:`~natmo.envs.ladder.LadderClimbEnv`.
     """
-    from natmo.world.plan import Plan
-
     plan = rung_climb_plan() if plan is None else plan
     terrain = (Plan.load(plan) if not isinstance(plan, Plan) else plan).terrain_object()
     kwargs.setdefault("success_hold", 0.5)

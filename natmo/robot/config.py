@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from natmo.errors import ConfigError
+from natmo.io import names_a_path, read_yaml
 from natmo.schema import AnyOf, Const, ListOf, MapOf, Num, Section, Str, Tagged, fail, validate
 
 __all__ = [
@@ -119,7 +120,6 @@ class RobotConfig:
         Raises:
             ConfigError: The file is missing, not YAML, or malformed; the message names the key.
         """
-        from natmo.io import read_yaml
 
         path = Path(path)
         return cls.from_dict(read_yaml(path, what="robot config file"), path=path)
@@ -170,7 +170,6 @@ def resolve_robot_config(name_or_path: str | Path) -> Path:
     Raises:
         ConfigError: Neither a file nor a shipped robot of that name.
     """
-    from natmo.io import names_a_path
 
     p = Path(name_or_path)
     if names_a_path(name_or_path):  # a suffix or a separator: a path; a bare name: a shipped robot

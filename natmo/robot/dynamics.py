@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
-from natmo.errors import ContactError
+from natmo.errors import ConfigurationError, ContactError
 from natmo.robot.contacts import Stance
 from natmo.robot.qp import StructuredQP
 
@@ -155,8 +155,6 @@ def torque_from_eta(
     q, v = robot.check_q(q), robot.check_v(v)
     eta_ddot = np.asarray(eta_ddot, dtype=float)
     if eta_ddot.shape != (coords.dim,):
-        from natmo.errors import ConfigurationError
-
         raise ConfigurationError(f"eta_ddot: expected shape ({coords.dim},), got {eta_ddot.shape}")
     j_eta = coords.jacobian(q)
     bias_eta = coords.bias(q, v)

@@ -19,6 +19,7 @@ from natmo.errors import ConfigError, ConfigurationError, FrameError, ModelError
 from natmo.robot.config import FootSpec, GraspSpec, RobotConfig, resolve_robot_config
 from natmo.robot.configuration import Configuration
 from natmo.robot.mujoco_map import MujocoConversions, numeric_vector
+from natmo.schema import fail
 
 __all__ = ["Robot", "RobotSummary"]
 
@@ -110,7 +111,6 @@ class Robot(MujocoConversions):
 
     def _check_contact_frames(self) -> None:
         """Fail at load time on a contact frame or corner the model lacks, naming the YAML file and key."""
-        from natmo.schema import fail
 
         where = str(self.config.path)
         for name, spec in self.config.contacts.items():

@@ -47,6 +47,8 @@ import numpy as np
 import pinocchio as pin
 
 from natmo.errors import ConfigurationError, InfeasibleError
+from natmo.robot import ContactDynamics
+from natmo.robot.config import GraspSpec
 from natmo.robot.configuration import base_tilt
 
 if TYPE_CHECKING:
@@ -203,7 +205,6 @@ def base_tilt_deg(q) -> np.ndarray:
 
 def grasp_load(robot: Robot, wrenches: dict[str, np.ndarray]) -> float:
     """``max_i |w_i| / bound_i`` over the grasps among ``wrenches`` (contact -> (f, m), grasp frame); 0 if none."""
-    from natmo.robot.config import GraspSpec
 
     out = 0.0
     for name, w in wrenches.items():
@@ -294,7 +295,6 @@ def plan_motions(plan: Plan, robot: Robot, *, solver: str = "daqp") -> list[Moti
     Where a sample's motion has no admissible contact forces its static torques stand in; where
     neither has, the torque is NaN (left out of the integral).
     """
-    from natmo.robot import ContactDynamics
 
     out = []
     for step in plan.steps:

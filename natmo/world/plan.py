@@ -26,8 +26,11 @@ import pinocchio as pin
 
 from natmo.errors import ConfigError, LibraryError, NatmoError
 from natmo.io import FileRecord, read_versioned_json, write_versioned_json
+from natmo.robot.contacts import Stance, make_contact
+from natmo.robot.model import Robot
 from natmo.robot.placement import placement_from_list as _se3_from_list  # x y z qx qy qz qw
 from natmo.robot.placement import placement_to_list as _se3_to_list
+from natmo.world.terrain import stance_on, terrain_from_dict
 from natmo.world.types import ChangeKind
 
 if TYPE_CHECKING:
@@ -177,8 +180,6 @@ class PlanStep:
         """The step's stance as a :class:`~natmo.robot.Stance`; with ``terrain``, each foot has the
         friction of the surface it is on (:func:`~natmo.world.terrain.with_friction`: the surface
         ``surfaces`` names, else the one at its position), else the robot file's."""
-        from natmo.robot.contacts import Stance, make_contact
-        from natmo.world.terrain import stance_on
 
         stance = Stance([make_contact(robot, n, pose) for n, pose in self.contacts.items()])
         return stance if terrain is None else stance_on(stance, terrain, surfaces)
@@ -218,7 +219,6 @@ class Plan:
             ConfigError: No robot recorded, or not a shipped one (load it from its YAML file instead).
             LibraryError: The loaded robot's model is not the one the Plan was made for.
         """
-        from natmo.robot.model import Robot
 
         if not self.robot:
             raise ConfigError("plan: it records no robot name; load the robot it was made for yourself")
@@ -237,13 +237,11 @@ class Plan:
 
     @property
     def terrain_fingerprint(self) -> str:
-        from natmo.world.terrain import terrain_from_dict
 
         return terrain_from_dict(self.terrain).fingerprint
 
     def terrain_object(self) -> Terrain:
         """The terrain, rebuilt from the stored description."""
-        from natmo.world.terrain import terrain_from_dict
 
         return terrain_from_dict(self.terrain)
 

@@ -24,6 +24,8 @@ import pinocchio as pin
 
 from natmo.errors import ConfigError
 from natmo.io import names_a_path, read_yaml
+from natmo.robot.config import builtin_config_dir
+from natmo.robot.contacts import FootContact, Stance
 from natmo.schema import OPTIONAL, REQUIRED, Const, Num, Section, Tagged, fail, validate
 from natmo.world.types import GROUND, GROUND_LEVEL, Failure, TerrainKind, surface_level
 
@@ -224,8 +226,6 @@ def with_friction(contact, terrain: Terrain, surface: str | None = None):
     """
     from dataclasses import replace
 
-    from natmo.robot.contacts import FootContact
-
     if not isinstance(contact, FootContact):
         return contact
     surface = terrain.surface_at(contact.pose.translation) if surface is None else surface
@@ -235,7 +235,6 @@ def with_friction(contact, terrain: Terrain, surface: str | None = None):
 def stance_on(stance, terrain: Terrain, surfaces: dict | None = None):
     """The stance with every contact as it is on the terrain (:func:`with_friction`); ``surfaces``
     names a contact's surface (else its position tells)."""
-    from natmo.robot.contacts import Stance
 
     surfaces = surfaces or {}
     named = {n: s for n, s in surfaces.items() if isinstance(s, str)}
@@ -244,7 +243,6 @@ def stance_on(stance, terrain: Terrain, surfaces: dict | None = None):
 
 def builtin_terrain(name: str) -> Path:
     """Path of a shipped terrain config (``"ladder"``, ``"flat"``)."""
-    from natmo.robot.config import builtin_config_dir
 
     path = builtin_config_dir().parent / "terrain" / f"{name}.yaml"
     if not path.is_file():

@@ -17,7 +17,17 @@ from enum import StrEnum
 
 from natmo.errors import ConfigError
 
-__all__ = ["ChangeKind", "TerrainKind", "Sampler", "Failure", "GROUND", "GROUND_LEVEL", "surface_name", "surface_level"]
+__all__ = [
+    "ChangeKind",
+    "TerrainKind",
+    "Sampler",
+    "SAMPLERS",
+    "Failure",
+    "GROUND",
+    "GROUND_LEVEL",
+    "surface_name",
+    "surface_level",
+]
 
 GROUND = "ground"
 GROUND_LEVEL = -1  # the ground's level: rungs are 0, 1, ...
@@ -58,6 +68,10 @@ class Sampler(StrEnum):
     def uses_library(self) -> bool:
         """Whether its nominal paths are the primitive library's (else the interpolated stand-in, or none)."""
         return self in (Sampler.PRIMITIVE, Sampler.FIXED)
+
+
+#: The samplers' names, as plain strings.
+SAMPLERS = tuple(s.value for s in Sampler)
 
 
 @dataclass(frozen=True)
