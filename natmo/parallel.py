@@ -1,9 +1,9 @@
 """Run many independent seeded tasks: inline, on local processes, or as Ray tasks on a cluster.
 
 Benchmark suites and primitive-library builds are many independent runs. :func:`run_tasks` runs a
-top-level function on each task (a dict that carries its own seed) and returns one
-:class:`TaskResult` per task, in task order. Because every task is seeded by its own dict, the
-values do not depend on ``workers`` or on the backend.
+top-level function on each task (a dict or a dataclass such as :class:`natmo.bench.suite.BenchTask`,
+carrying its own seed) and returns one :class:`TaskResult` per task, in task order. Because every
+task is seeded by itself, the values do not depend on ``workers`` or on the backend.
 
 Backends:
 
@@ -28,6 +28,7 @@ temporary files; SIGKILL after a grace period) and only then lets the KeyboardIn
 
 from __future__ import annotations
 
+import dataclasses
 import multiprocessing
 import os
 import pickle
@@ -113,8 +114,10 @@ def _check(fn, tasks, workers, backend) -> list:
         raise ConfigError(f"tasks must be a list of task dicts, got {type(tasks).__name__}")
     tasks = list(tasks)
     for i, t in enumerate(tasks):
-        if not isinstance(t, dict):
-            raise ConfigError(f"tasks[{i}] must be a dict (carrying its own seed), got {type(t).__name__}")
+        if not isinstance(t, dict) and not (dataclasses.is_dataclass(t) and not isinstance(t, type)):
+            raise ConfigError(
+                f"tasks[{i}] must be a dict or a dataclass (carrying its own seed), got {type(t).__name__}"
+            )
     return tasks
 
 
@@ -134,8 +137,8 @@ def _check_picklable(fn, tasks: list) -> None:
 
 
 def run_tasks(
-    fn: Callable[[dict], Any],
-    tasks: Iterable[dict],
+    fn: Callable[[Any], Any],
+    tasks: Iterable[Any],
     *,
     workers: int = 1,
     backend: str = "local",
@@ -146,8 +149,8 @@ def run_tasks(
     """Run ``fn(task)`` for every task and return the results in task order.
 
     Args:
-        fn: A top-level (picklable) function taking one task dict and returning a JSON-able value.
-        tasks: Task dicts; each carries everything its run needs, its seed included.
+        fn: A top-level (picklable) function taking one task and returning a JSON-able value.
+        tasks: Task dicts or dataclass instances; each carries everything its run needs, its seed included.
         workers: Parallel workers: local processes, or the CPUs of a local Ray instance (a Ray
             cluster given by ``address`` uses its own CPUs).
         backend: ``"local"`` or ``"ray"``.
@@ -160,7 +163,7 @@ def run_tasks(
         One :class:`TaskResult` per task, ``results[i].index == i``.
 
     Raises:
-        ConfigError: An unknown backend, ``workers < 1``, tasks that are not dicts, a function or
+        ConfigError: An unknown backend, ``workers < 1``, tasks that are neither dicts nor dataclasses, a function or
             task that cannot be sent to another process, an ``address`` with the local backend,
             Ray not installed, or a Ray address that does not answer -- all before any task runs.
     """

@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import csv
 import sqlite3
+from dataclasses import replace
 
 import pytest
 import yaml
 
 from natmo.bench.runner import _guarded, run_suite
-from natmo.bench.suite import load_suite, suite_from_dict
+from natmo.bench.suite import BenchTask, load_suite, suite_from_dict
 from natmo.errors import ConfigError
 
 
@@ -57,10 +58,12 @@ def test_rows_do_not_depend_on_the_number_of_workers(tiny_results, tmp_path):
 
 
 def test_a_failing_or_crashing_run_is_recorded_and_the_suite_goes_on(tmp_path):
-    task = load_suite("tiny").tasks()[0] | {"out": str(tmp_path), "library": None}
-    failed = _guarded(task | {"time_limit": -1.0})
+    task = load_suite("tiny").tasks()[0]
+    assert isinstance(task, BenchTask) and (task.suite, task.seed, task.sampler) == ("tiny", 0, "primitive")
+    task = replace(task, out=str(tmp_path), library=None)
+    failed = _guarded(replace(task, time_limit=-1.0))
     assert failed["success"] is False and "time_limit" in failed["error"]
-    crashed = _guarded(task | {"terrain": 42})
+    crashed = _guarded(replace(task, terrain=42))
     assert crashed["success"] is False and crashed["error"].startswith("crash:")
 
 

@@ -32,23 +32,23 @@ def test_demo_tasks_are_the_runners_ladder_and_flat_runs(tmp_path):
     from natmo.world.terrain import builtin_terrain
 
     tasks = _tasks(tmp_path, climb=3)
-    assert [(t["suite"], t["sampler"], t["name"]) for t in tasks] == [
+    assert [(t.suite, t.sampler, t.name) for t in tasks] == [
         ("ladder", "primitive", "ladder_primitive"),
         ("ladder", "uniform", "ladder_uniform"),
         ("flat", "primitive", "flat_primitive"),
         ("flat", "uniform", "flat_uniform"),
     ]
     for t in tasks:
-        assert (t["seed"], t["time_limit"], t["total_time"], t["max_samples"]) == (3, 30.0, 200.0, 3000)
-        assert t["validate"] and t["video"] and not t["step_log"]
-        assert t["out"] == str(tmp_path) and t["library"] == str(tmp_path / "lib")
+        assert (t.seed, t.time_limit, t.total_time, t.max_samples) == (3, 30.0, 200.0, 3000)
+        assert t.validate and t.video and not t.step_log
+        assert t.out == str(tmp_path) and t.library == str(tmp_path / "lib")
     # the demo's terrains: the shipped ladder climbing `climb` rungs, its rungs drawn from the seed; the flat course
     cfg = read_yaml(builtin_terrain("ladder"), what="terrain config file")
     cfg["goal"]["climb_rungs"] = 3
-    ladder = load_terrain(tasks[0]["terrain"], seed=3)
+    ladder = load_terrain(tasks[0].terrain, seed=3)
     assert ladder.climb_rungs == 3 and ladder.to_dict() == load_terrain(cfg, seed=3).to_dict()
-    assert load_terrain(tasks[2]["terrain"], seed=3).to_dict() == load_terrain("flat", seed=3).to_dict()
-    assert [t["name"] for t in _tasks(tmp_path, samplers=("fixed",))] == ["ladder_fixed", "flat_fixed"]
+    assert load_terrain(tasks[2].terrain, seed=3).to_dict() == load_terrain("flat", seed=3).to_dict()
+    assert [t.name for t in _tasks(tmp_path, samplers=("fixed",))] == ["ladder_fixed", "flat_fixed"]
 
 
 def test_demo_report_of_failed_runs(tmp_path, capsys):

@@ -225,7 +225,7 @@ def test_climbable_ladders_are_not_refused(robot):
     for seed in range(10):
         check_ladder(robot, _ladder(seed=seed, climb=4))
     for task in load_suite("ladder").tasks():
-        check_ladder(robot, load_terrain(task["terrain"], seed=task["seed"]))
+        check_ladder(robot, load_terrain(task.terrain, seed=task.seed))
 
 
 # ---------------------------------------------------------------------------- friction

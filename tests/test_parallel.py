@@ -7,6 +7,7 @@ import os
 import socket
 import sys
 import time
+from dataclasses import dataclass
 
 import numpy as np
 import pytest
@@ -42,6 +43,26 @@ def test_inline_and_processes_give_the_same_results():
     assert all(r.ok for r in inline)
     assert _values(inline) == _values(procs)
     assert all(r.seconds >= 0 for r in procs)
+
+
+@dataclass(frozen=True)
+class SeededTask:
+    seed: int
+    n: int = 8
+
+
+def typed_task(task: SeededTask) -> dict:
+    """seeded_task on a typed task."""
+    return seeded_task({"seed": task.seed, "n": task.n})
+
+
+def test_typed_tasks_run_alike_inline_and_on_processes():
+    typed = [SeededTask(t["seed"], t["n"]) for t in TASKS]
+    inline = run_tasks(typed_task, typed, workers=1, progress=False)
+    procs = run_tasks(typed_task, typed, workers=2, progress=False)
+    assert _values(inline) == _values(procs) == _values(run_tasks(seeded_task, TASKS, progress=False))
+    with pytest.raises(ConfigError, match=r"tasks\[0\] must be a dict or a dataclass"):
+        run_tasks(typed_task, [SeededTask], progress=False)  # the class, not an instance
 
 
 def test_a_crashing_task_is_recorded_and_the_others_complete():

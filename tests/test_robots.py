@@ -68,7 +68,7 @@ def test_suite_robot_key(tmp_path):
     assert load_suite(tmp_path / "a.yaml").robot == "hrp2"
     (tmp_path / "b.yaml").write_text(yaml.safe_dump({**raw, "robot": "hrp2-small"}))
     suite = load_suite(tmp_path / "b.yaml")
-    assert suite.robot == "hrp2-small" and all(t["robot"] == "hrp2-small" for t in suite.tasks())
+    assert suite.robot == "hrp2-small" and all(t.robot == "hrp2-small" for t in suite.tasks())
     (tmp_path / "c.yaml").write_text(yaml.safe_dump({**raw, "robot": "hrp3"}))
     with pytest.raises(ConfigError, match=r"c.yaml: robot: unknown robot 'hrp3'"):
         load_suite(tmp_path / "c.yaml")

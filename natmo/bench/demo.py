@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import os
 import time
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -30,7 +31,7 @@ import numpy as np
 from natmo import checks
 from natmo.bench import markdown as md
 from natmo.bench.runner import run_rows
-from natmo.bench.suite import suite_from_dict
+from natmo.bench.suite import BenchTask, suite_from_dict
 from natmo.errors import ConfigError
 from natmo.io import atomic_write_bytes, json_bytes, read_yaml
 from natmo.primitives.library import library_for
@@ -150,7 +151,7 @@ def _check_args(out, seed, samplers, climb, time_limit, total_time, max_samples,
 
 def demo_tasks(
     *, seed, samplers, climb, time_limit, total_time, max_samples, out, library, video, robot="hrp2"
-) -> list[dict[str, Any]]:
+) -> list[BenchTask]:
     """The runner's tasks of the demo: :data:`DEMO_SUITES` with one seed, the ladder climbing ``climb`` rungs.
 
     Each run's files are named ``<terrain>_<sampler>`` (``plans/ladder_primitive.plan.json``,
@@ -168,16 +169,16 @@ def demo_tasks(
     tasks = []
     for raw in DEMO_SUITES:
         for task in suite_from_dict(dict(raw, **budgets)).tasks():
-            if raw["terrain"] == "ladder":
-                task["terrain"].setdefault("goal", {})["climb_rungs"] = climb
-            name = f"{task['suite']}_{task['sampler']}"
-            tasks.append(dict(task, out=str(out), library=str(library), name=name, step_log=False, video=video))
+            if raw["terrain"] == "ladder":  # each task's terrain mapping is its own
+                task.terrain.setdefault("goal", {})["climb_rungs"] = climb
+            name = f"{task.suite}_{task.sampler}"
+            tasks.append(replace(task, out=str(out), library=str(library), name=name, step_log=False, video=video))
     return tasks
 
 
-def _say_terrains(tasks: list[dict[str, Any]]) -> None:
+def _say_terrains(tasks: list[BenchTask]) -> None:
 
-    terrains = {t["suite"]: load_terrain(t["terrain"], seed=t["seed"]) for t in tasks}
+    terrains = {t.suite: load_terrain(t.terrain, seed=t.seed) for t in tasks}
     _say(
         "[2/3] terrains: uneven ladder, rung offsets "
         + ", ".join(f"{100 * o:+.1f}" for o in terrains["ladder"].ladder.offsets)

@@ -22,6 +22,7 @@ import csv
 import math
 import time
 import traceback
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -31,7 +32,7 @@ import natmo.planner as planner  # planner.plan_sequence: looked up at call time
 from natmo import checks
 from natmo.bench import markdown as md
 from natmo.bench.metrics import EXECUTED_METRICS, MOTION_METRICS, executed_metrics, plan_metrics
-from natmo.bench.suite import RUN_METRICS, Suite
+from natmo.bench.suite import RUN_METRICS, BenchTask, Suite
 from natmo.envs.validation import validate
 from natmo.errors import ConfigError, NatmoError
 from natmo.io import atomic_write_bytes
@@ -57,51 +58,49 @@ COLUMNS = (
 )
 
 
-def task_name(task: dict[str, Any]) -> str:
+def task_name(task: BenchTask) -> str:
     """The file stem of a run's Plan, log and video: the task's ``name``, or ``<suite>_<sampler>_<seed>``."""
-    return task.get("name") or f"{task['suite']}_{task['sampler']}_{task['seed']:03d}"
+    return task.name or f"{task.suite}_{task.sampler}_{task.seed:03d}"
 
 
-def run_task(task: dict[str, Any]) -> dict[str, Any]:
+def run_task(task: BenchTask) -> dict[str, Any]:
     """Plan (and optionally validate) one seeded run; never raises for a planning failure.
 
     Args:
-        task: From :meth:`Suite.tasks`, plus ``out`` (the results folder) and optionally
+        task: From :meth:`Suite.tasks`, with ``out`` (the results folder) set and optionally
             ``library`` (a primitive-library folder for the prior), ``name`` (the file stem, see
-            :func:`task_name`), ``step_log`` (write the OMPL step log; default True) and ``video``
-            (a video of the validation in ``videos/<name>.mp4`` where rendering works; default False).
+            :func:`task_name`), ``step_log`` (write the OMPL step log) and ``video`` (a video of the
+            validation in ``videos/<name>.mp4`` where rendering works).
     """
-    from dataclasses import replace
-
     row = _failure_row(task, "")
-    robot = Robot.load(task.get("robot", "hrp2"))
-    terrain = planner.load_terrain(task["terrain"], seed=task["seed"])
+    robot = Robot.load(task.robot)
+    terrain = planner.load_terrain(task.terrain, seed=task.seed)
     t0 = time.perf_counter()
     try:
         plan = planner.plan_sequence(
             terrain,
             robot=robot,
-            sampler=task["sampler"],
-            time_limit=task["time_limit"],
-            total_time=task["total_time"],
-            seed=task["seed"],
+            sampler=task.sampler,
+            time_limit=task.time_limit,
+            total_time=task.total_time,
+            seed=task.seed,
             nominal=_provider(task, robot),
-            options=replace(planner.PlannerOptions(), max_samples=task.get("max_samples", 3000)),
+            options=replace(planner.PlannerOptions(), max_samples=task.max_samples),
         )
     except NatmoError as exc:
         row.update(time_s=time.perf_counter() - t0, error=f"{type(exc).__name__}: {exc}")
         return row
     row["time_s"] = time.perf_counter() - t0
     _record_plan(row, plan, robot)
-    out, name = Path(task["out"]), task_name(task)
+    out, name = Path(task.out), task_name(task)
     row["plan"] = str(plan.save(out / "plans" / f"{name}.plan.json").relative_to(out))
-    if task.get("step_log", True):
+    if task.step_log:
         try:
             write_step_log(plan, out / "logs" / f"{name}.log", robot=robot)
         except Exception as exc:  # a log problem must not lose the run
             row["error"] = f"log: {exc}"
-    if task.get("validate"):
-        _validate_into(row, plan, robot, video=out / "videos" / f"{name}.mp4" if task.get("video") else None, out=out)
+    if task.validate:
+        _validate_into(row, plan, robot, video=out / "videos" / f"{name}.mp4" if task.video else None, out=out)
     return row
 
 
@@ -135,24 +134,24 @@ def _validate_into(row: dict[str, Any], plan, robot, *, video: Path | None, out:
         row["error"] = "; ".join(report.failures)[:300]
 
 
-def _provider(task: dict[str, Any], robot):
+def _provider(task: BenchTask, robot):
     """The primitive library's nominal-path provider for the prior and fixed samplers, if any."""
-    if task["sampler"] == Sampler.UNIFORM or not task.get("library"):
+    if task.sampler == Sampler.UNIFORM or not task.library:
         return None
 
-    return library_provider(PrimitiveLibrary(task["library"], robot).load())
+    return library_provider(PrimitiveLibrary(task.library, robot).load())
 
 
-def _failure_row(task: dict[str, Any], error: str) -> dict[str, Any]:
+def _failure_row(task: BenchTask, error: str) -> dict[str, Any]:
     """A row with no figures (NaN) and ``error``; run_task fills it in as the run goes."""
-    row: dict[str, Any] = {k: task.get(k) for k in ("suite", "seed", "sampler")}
+    row: dict[str, Any] = {"suite": task.suite, "seed": task.seed, "sampler": task.sampler}
     nan = RUN_METRICS + ("steps_without_primitive",) + MOTION_METRICS + EXECUTED_METRICS + VALIDATION_FIGURES
     row.update({k: math.nan for k in nan})
     row.update(success=False, validated=None, error=error[:500], plan="", video="", video_message="")
     return row
 
 
-def _guarded(task: dict[str, Any]) -> dict[str, Any]:
+def _guarded(task: BenchTask) -> dict[str, Any]:
     """run_task, with any crash turned into that run's failure row."""
     try:
         return run_task(task)
@@ -186,7 +185,8 @@ def run_suite(
     _check_suite_args(suite, out, workers=workers, backend=backend, library=library)
     out = Path(out)
     with checks.output_dir(out):  # removed again if nothing gets written (an interrupt, a refusal)
-        tasks = [dict(t, out=str(out), library=None if library is None else str(library)) for t in suite.tasks()]
+        lib = None if library is None else str(library)
+        tasks = [replace(t, out=str(out), library=lib) for t in suite.tasks()]
         rows = run_rows(
             tasks, workers=workers, backend=backend, address=address, progress=progress, desc=f"suite {suite.name}"
         )
@@ -195,7 +195,7 @@ def run_suite(
 
 
 def run_rows(
-    tasks: list[dict[str, Any]],
+    tasks: list[BenchTask],
     *,
     workers: int = 1,
     backend: str = "local",

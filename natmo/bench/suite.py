@@ -55,7 +55,7 @@ from natmo.schema import (
 from natmo.world.terrain import load_terrain, terrain_file
 from natmo.world.types import SAMPLERS
 
-__all__ = ["Suite", "load_suite", "builtin_suites", "RUN_METRICS", "ALL_METRICS"]
+__all__ = ["Suite", "BenchTask", "load_suite", "builtin_suites", "RUN_METRICS", "ALL_METRICS"]
 
 #: Figures every run has.
 RUN_METRICS = ("success", "time_s", "samples", "validity_checks", "nodes", "steps", "validated")
@@ -65,6 +65,42 @@ _FAMILY_KEYS = {
     "ladder": {"uneven", "spacing", "inclination_deg", "first_height", "distance", "rung_radius", "width"},
     "flat": {"distance", "tolerance"},
 }
+
+
+@dataclass(frozen=True)
+class BenchTask:
+    """One seeded run of a benchmark: everything it needs (it is sent to a worker process as it is).
+
+    Attributes:
+        suite: The suite's name.
+        seed: The run's seed (terrain draw and planner).
+        sampler: The planner's sampler (a :class:`~natmo.world.types.Sampler` name).
+        terrain: The terrain config mapping of this seed (:meth:`Suite.terrain_config`).
+        time_limit, total_time: Planning time per step and per run [s].
+        max_samples: Samples per step planning.
+        validate: Execute the Plan in MuJoCo.
+        robot: Shipped robot name or robot YAML path.
+        out: The results folder (set by the runner).
+        library: A primitive-library folder for the prior (None: the interpolated stand-in).
+        name: The file stem of its Plan, log and video (``""``: ``<suite>_<sampler>_<seed>``).
+        step_log: Write the OMPL step log.
+        video: Record a video of the validation (where rendering works).
+    """
+
+    suite: str
+    seed: int
+    sampler: str
+    terrain: Any
+    time_limit: float
+    total_time: float
+    max_samples: int = 3000
+    validate: bool = False
+    robot: str = "hrp2"
+    out: str = ""
+    library: str | None = None
+    name: str = ""
+    step_log: bool = True
+    video: bool = False
 
 
 @dataclass(frozen=True)
@@ -95,20 +131,20 @@ class Suite:
             cfg.setdefault(section, {})[key] = float(rng.uniform(lo, hi))
         return cfg
 
-    def tasks(self) -> list[dict[str, Any]]:
+    def tasks(self) -> list[BenchTask]:
         """One task per (seed, sampler), in a fixed order; each carries everything it needs."""
         return [
-            {
-                "suite": self.name,
-                "seed": seed,
-                "sampler": sampler,
-                "terrain": self.terrain_config(seed),
-                "time_limit": self.time_limit,
-                "total_time": self.total_time,
-                "max_samples": self.max_samples,
-                "validate": self.validate,
-                "robot": self.robot,
-            }
+            BenchTask(
+                suite=self.name,
+                seed=seed,
+                sampler=sampler,
+                terrain=self.terrain_config(seed),
+                time_limit=self.time_limit,
+                total_time=self.total_time,
+                max_samples=self.max_samples,
+                validate=self.validate,
+                robot=self.robot,
+            )
             for seed in self.seeds
             for sampler in self.samplers
         ]
