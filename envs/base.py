@@ -128,6 +128,11 @@ def _check_options(options: dict | None, keys: frozenset[str]) -> dict:
     return options
 
 
+def _forwarded(name: str, doc: str) -> property:
+    """A property of the environment that is its simulator's attribute ``name`` (read and set)."""
+    return property(lambda self: getattr(self.sim, name), lambda self, value: setattr(self.sim, name, value), doc=doc)
+
+
 class SimulatorAPI:
     """The physics service of an environment: one-line delegations to its ``self.sim``.
 
@@ -149,6 +154,12 @@ class SimulatorAPI:
     grasp_refusal = property(lambda self: self.sim.grasp_refusal, doc="Hand -> why its last closing did not attach.")
     feet = property(lambda self: self.sim.feet, doc="The robot's foot contacts.")
     grasps = property(lambda self: self.sim.grasps, doc="The robot's hand grasps.")
+    actuation = property(lambda self: self.sim.actuation, doc="``position`` or ``motor`` (the scene's actuators).")
+    grasp_tolerance = _forwarded("grasp_tolerance", "Largest grasp-frame distance to a rung axis that attaches [m].")
+    grasp_speed = _forwarded("grasp_speed", "Largest grasp-frame speed relative to the rung that attaches [m/s].")
+    grasp_torquescale = _forwarded("grasp_torquescale", "The grasp welds' torquescale.")
+    min_base_height = _forwarded("min_base_height", "Fall criterion: lowest base height [m].")
+    max_tilt = _forwarded("max_tilt", "Fall criterion: largest base tilt from vertical [rad].")
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         return self.sim.state()
@@ -384,7 +395,7 @@ class HumanoidEnv(EnvReward, SimulatorAPI, gym.Env, EzPickle):
         self.record_constructor_arguments(args)
         _check_arguments(args)
         self._set_options(args)
-        self._build_scene(posture)
+        self._build_scene(args)
         if self.camera not in self.names.cameras:  # refused now, not at the first render()
             raise ConfigError(f"camera: unknown camera {self.camera!r}; the scene has {list(self.names.cameras)}")
         self._rendering = EnvRendering(
@@ -407,35 +418,28 @@ class HumanoidEnv(EnvReward, SimulatorAPI, gym.Env, EzPickle):
         self.frame_skip = a["frame_skip"]
         self.gains = a["gains"] if a["gains"] is not None else PDGains()
         self.reset_noise_scale = float(a["reset_noise_scale"])
-        self.grasp_tolerance = float(a["grasp_tolerance"])
-        self.grasp_speed = float(a["grasp_speed"])
-        self.actuation = a["actuation"]
-        self.grasp_torquescale = float(a["grasp_torquescale"])
-        self.min_base_height = float(a["min_base_height"])
-        self.max_tilt = math.radians(a["max_tilt_deg"])
         self._set_reward_options(a)
         self.reference_phase = a["reference_phase"]
         self.reference = None if a["reference_plan"] is None else PlanReference(a["reference_plan"], self.robot)
         self.render_mode = a["render_mode"]
         self.width, self.height, self.camera = a["width"], a["height"], a["camera"]
-        self._max_tilt_deg = a["max_tilt_deg"]
 
-    def _build_scene(self, posture: str) -> None:
+    def _build_scene(self, a: dict) -> None:
         """Build the simulator and size the action and observation spaces."""
         self.sim = Simulator(
             self.robot,
             self._terrain0,
             gains=self.gains,
-            actuation=self.actuation,
-            grasp_tolerance=self.grasp_tolerance,
-            grasp_speed=self.grasp_speed,
-            grasp_torquescale=self.grasp_torquescale,
-            min_base_height=self.min_base_height,
-            max_tilt_deg=self._max_tilt_deg,
+            actuation=a["actuation"],
+            grasp_tolerance=a["grasp_tolerance"],
+            grasp_speed=a["grasp_speed"],
+            grasp_torquescale=a["grasp_torquescale"],
+            min_base_height=a["min_base_height"],
+            max_tilt_deg=a["max_tilt_deg"],
         )
         self.dt = self.sim.physics_dt * self.frame_skip
         self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.dt))}
-        self.q_nominal = self.robot.posture(posture)
+        self.q_nominal = self.robot.posture(a["posture"])
         r = self.robot
         self.n_joints = r.n_joints
         self.action_space = spaces.Box(-1.0, 1.0, shape=(r.n_joints + len(self.grasps),), dtype=np.float32)

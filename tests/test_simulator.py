@@ -59,6 +59,8 @@ def test_the_environment_delegates_its_physics_api_to_the_simulator():
     assert env.foot_contacts() == sim.foot_contacts() and env.grasped() == sim.grasped()
     np.testing.assert_array_equal(env.site_position("right_hand"), sim.site_position("right_hand"))
     assert env.nearest_rung("left_hand") == sim.nearest_rung("left_hand")
+    env.grasp_tolerance = 0.05  # the grasp rule's settings are the simulator's
+    assert sim.grasp_tolerance == 0.05 and env.grasp_speed == sim.grasp_speed == 0.1 and env.actuation == "position"
     methods = [n for n, m in vars(SimulatorAPI).items() if callable(m) and not n.startswith("__")]
     assert len(methods) >= 20
     for name in methods:  # every delegation exists on the simulator, documented as there
