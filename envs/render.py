@@ -10,10 +10,11 @@ that works, which Gymnasium's ``OffScreenViewer`` reads when it creates its GL c
 Without any GL library, asking for a frame raises :class:`RenderError` with a message saying what
 to install; nothing else breaks.
 
-:class:`OffscreenRenderer` and :class:`HumanViewer` are thin layers over Gymnasium's
-``MujocoRenderer``: the scene's named cameras, natmo's frame sizes (at most the model's offscreen
-buffer), no shadows or reflections, MuJoCo's contact-force arrows and extra arrows (the grasp
-welds' forces in the validation video), and errors as :class:`RenderError`.
+:class:`OffscreenRenderer` and :class:`HumanViewer` each own one of Gymnasium's MuJoCo viewers
+(``OffScreenViewer``, ``WindowViewer``: those its ``MujocoRenderer`` manages for its envs): the
+scene's named cameras, natmo's frame sizes (at most the model's offscreen buffer), no shadows or
+reflections, MuJoCo's contact-force arrows and extra arrows (the grasp welds' forces in the
+validation video), and errors as :class:`RenderError`.
 """
 
 from __future__ import annotations
@@ -22,13 +23,21 @@ import functools
 import os
 import subprocess
 import sys
+import warnings
 
 import mujoco
 import numpy as np
 
 from natmo.errors import NatmoError
 
-__all__ = ["RenderError", "select_gl_backend", "OffscreenRenderer", "HumanViewer", "rendering_available"]
+__all__ = [
+    "RenderError",
+    "select_gl_backend",
+    "OffscreenRenderer",
+    "HumanViewer",
+    "EnvRendering",
+    "rendering_available",
+]
 
 _PROBE = (
     "import os, sys; os.environ['MUJOCO_GL'] = sys.argv[1]; os.environ['PYOPENGL_PLATFORM'] = sys.argv[1];"
@@ -83,13 +92,14 @@ def rendering_available() -> tuple[bool, str]:
         return False, str(exc)
 
 
-def _gymnasium_renderer(*args, **kwargs):
-    """Gymnasium's ``MujocoRenderer`` (imported on first use: it loads GLFW)."""
+def _gymnasium_viewer(mode: str, *args, **kwargs):
+    """Gymnasium's ``OffScreenViewer`` (``mode="rgb_array"``) or ``WindowViewer`` (``"human"``), made
+    with these arguments (the module is imported on first use: it loads GLFW)."""
     try:
-        from gymnasium.envs.mujoco.mujoco_rendering import MujocoRenderer
+        from gymnasium.envs.mujoco.mujoco_rendering import OffScreenViewer, WindowViewer
     except ImportError as exc:
         raise RenderError(f"cannot import Gymnasium's MuJoCo renderer: {exc}") from exc
-    return MujocoRenderer(*args, **kwargs)
+    return (WindowViewer if mode == "human" else OffScreenViewer)(*args, **kwargs)
 
 
 def _camera_id(model: mujoco.MjModel, camera: str | int) -> int:
@@ -117,7 +127,7 @@ def _arrow_marker(start, end, rgba) -> dict:
 
 
 class OffscreenRenderer:
-    """RGB frames of a model from one of its cameras, headless (Gymnasium's ``MujocoRenderer``).
+    """RGB frames of a model from one of its cameras, headless (Gymnasium's ``OffScreenViewer``).
 
     Args:
         model: The compiled MuJoCo model.
@@ -149,11 +159,12 @@ class OffscreenRenderer:
         flags = {}
         if contact_forces:
             flags = {mujoco.mjtVisFlag.mjVIS_CONTACTFORCE: True, mujoco.mjtVisFlag.mjVIS_CONTACTPOINT: True}
-        self._renderer = _gymnasium_renderer(
-            model, data, width=width, height=height, camera_id=cam, max_geom=10000, visual_options=flags
-        )
-        try:
-            viewer = self._renderer._get_viewer("rgb_array")  # creates the GL context now, errors included
+        self._camera = cam
+        self._viewer = None
+        try:  # the viewer creates its GL context now, errors included
+            viewer = _gymnasium_viewer("rgb_array", model, data, width, height, max_geom=10000, visual_options=flags)
+        except RenderError:
+            raise
         except Exception as exc:  # GL errors surface as ImportError/RuntimeError/mujoco.FatalError
             backend = os.environ.get("MUJOCO_GL")
             raise RenderError(f"cannot create an offscreen renderer (MUJOCO_GL={backend}): {exc}") from exc
@@ -168,19 +179,22 @@ class OffscreenRenderer:
             arrows: Extra arrows to draw, each ``(start, end, rgba)`` in world coordinates [m]
                 (e.g. the grasp welds' forces, which MuJoCo's contact-force view does not show).
         """
+        if self._viewer is None:
+            raise RenderError("this renderer is closed")
         for start, end, rgba in arrows:
             self._viewer.add_marker(**_arrow_marker(start, end, rgba))
-        return np.ascontiguousarray(self._renderer.render("rgb_array"))
+        return np.ascontiguousarray(self._viewer.render("rgb_array", camera_id=self._camera))
 
     def close(self) -> None:
         """Free the GL context."""
-        r, self._renderer = getattr(self, "_renderer", None), None
-        if r is not None:
-            r.close()
+        viewer, self._viewer = getattr(self, "_viewer", None), None
+        if viewer is not None:
+            viewer.close()
 
 
 class HumanViewer:
-    """Gymnasium's MuJoCo window (``MujocoRenderer`` in ``"human"`` mode), drawn after each step.
+    """Gymnasium's MuJoCo window (its ``WindowViewer``, as in ``MujocoRenderer``'s ``"human"`` mode),
+    drawn after each step.
 
     Raises:
         RenderError: The window cannot open (no display).
@@ -189,20 +203,70 @@ class HumanViewer:
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData):
         if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")) and sys.platform.startswith("linux"):
             raise RenderError('render_mode="human" needs a display (DISPLAY is unset); use render_mode="rgb_array"')
-        self._renderer = _gymnasium_renderer(model, data, camera_id=-1)  # a free camera the mouse moves
-        try:
-            self._renderer._get_viewer("human")
+        self._viewer = None
+        try:  # a free camera the mouse moves
+            self._viewer = _gymnasium_viewer("human", model, data)
+        except RenderError:
+            raise
         except Exception as exc:
-            self._renderer = None
             raise RenderError(f"cannot open MuJoCo's window: {exc}") from exc
 
     def sync(self) -> None:
         """Show the current state."""
-        if self._renderer is not None:
-            self._renderer.render("human")
+        if self._viewer is not None:
+            self._viewer.render()
 
     def close(self) -> None:
         """Close the window."""
-        r, self._renderer = getattr(self, "_renderer", None), None
-        if r is not None:
-            r.close()
+        viewer, self._viewer = getattr(self, "_viewer", None), None
+        if viewer is not None:
+            viewer.close()
+
+
+class EnvRendering:
+    """What an environment's ``render()`` draws in its render mode, made on first use.
+
+    ``"rgb_array"``: frames of an :class:`OffscreenRenderer`; ``"human"``: a :class:`HumanViewer`
+    synced at each call or, where it cannot open (no display), one ``RuntimeWarning`` and no window;
+    ``None``: nothing.
+
+    Args:
+        model, data: The scene and the state it draws.
+        mode: ``None``, ``"rgb_array"`` or ``"human"``.
+        width, height, camera: Of the ``rgb_array`` frames.
+    """
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, mode: str | None, *, width, height, camera):
+        self.model, self.data, self.mode = model, data, mode
+        self.width, self.height, self.camera = width, height, camera
+        self._renderer: OffscreenRenderer | None = None
+        self._viewer: HumanViewer | None = None
+        self._viewer_failed = False
+
+    def render(self) -> np.ndarray | None:
+        """The current frame (``"rgb_array"``), else None (``"human"``: the window shows the state)."""
+        if self.mode == "rgb_array":
+            if self._renderer is None:
+                self._renderer = OffscreenRenderer(
+                    self.model, self.data, width=self.width, height=self.height, camera=self.camera
+                )
+            return self._renderer.render()
+        if self.mode == "human":
+            if self._viewer is None and not self._viewer_failed:
+                try:
+                    self._viewer = HumanViewer(self.model, self.data)
+                except RenderError as exc:  # degrade to a message, never crash the run
+                    self._viewer_failed = True
+                    warnings.warn(f"natmo: no human rendering: {exc}", RuntimeWarning, stacklevel=3)
+            if self._viewer is not None:
+                self._viewer.sync()
+        return None
+
+    def close(self) -> None:
+        """Free the renderer and close the window (a later :meth:`render` opens new ones)."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None

@@ -35,8 +35,16 @@ import numpy as np
 import ompl.base as ob
 import ompl.geometric as og
 from natmo.planner.constraint import StanceSpace
-from natmo.planner.samplers import NominalPath, PriorSampler, Sampler, UniformSampler, adapt_nominal_path
+from natmo.planner.samplers import (
+    NominalPath,
+    PriorSampler,
+    Sampler,
+    StateSampler,
+    UniformSampler,
+    adapt_nominal_path,
+)
 
+from natmo.errors import ConfigError
 from natmo.robot.configuration import q_from_x, x_from_q
 from natmo.world.plan import StepStats
 
@@ -56,6 +64,8 @@ __all__ = [
     "time_parameterize",
     "stock_planner",
     "NatmoValidStateSampler",
+    "set_validity_checker",
+    "path_with_ends",
 ]
 
 
@@ -104,7 +114,7 @@ class _Tree:
 
 
 class SampledRRTConnect(ob.Planner):
-    """RRT-Connect on a :class:`StanceSpace`, drawing from a natmo :class:`Sampler`.
+    """RRT-Connect on a :class:`StanceSpace`, drawing from a natmo :class:`~natmo.planner.samplers.StateSampler`.
 
     Each iteration draws an ambient sample, projects it onto the stance (OMPL's Newton
     projection), extends one tree toward it by at most ``step`` (the new point projected as
@@ -122,7 +132,7 @@ class SampledRRTConnect(ob.Planner):
     def __init__(
         self,
         space: StanceSpace,
-        sampler: Sampler,
+        sampler: StateSampler,
         rng: np.random.Generator,
         *,
         step: float = 0.4,
@@ -238,7 +248,7 @@ def solve_step(
     *,
     q_start: np.ndarray,
     q_goal: np.ndarray,
-    sampler: str,
+    sampler: Sampler | str,
     nominal: NominalPath,
     rng: np.random.Generator,
     time_limit: float,
@@ -254,7 +264,7 @@ def solve_step(
         stance: The stance held during the step.
         validity: The step's validity test.
         q_start, q_goal: The step's ends (valid, on the stance).
-        sampler: ``"primitive"``, ``"interpolated"``, ``"uniform"`` or ``"fixed"``.
+        sampler: A :class:`~natmo.planner.samplers.Sampler` (or its name).
         nominal: The step's nominal path (used by all but ``"uniform"``).
         rng: Numpy generator (sampling and shortcutting).
         time_limit: Planning time limit [s].
@@ -269,15 +279,15 @@ def solve_step(
     """
     space = StanceSpace(robot, stance, base_box=base_box)
     try:
-        if sampler == "uniform":
+        if sampler == Sampler.UNIFORM:
             outcome = run_planner(
                 space, validity, q_start, q_goal, UniformSampler(space.low, space.high), rng=rng,
                 time_limit=time_limit, max_samples=max_samples,
             )  # fmt: skip
         else:
-            waypoints = _with_ends(adapt_nominal_path(nominal, space), q_start, q_goal)
+            waypoints = path_with_ends(adapt_nominal_path(nominal, space), q_start, q_goal)
             outcome = check_fixed_path(space, validity, waypoints)
-            if sampler != "fixed" and not outcome.success:  # the prior: sample around the path
+            if sampler != Sampler.FIXED and not outcome.success:  # the prior: sample around the path
                 checks, rejected = outcome.stats.validity_checks, outcome.reason
                 outcome = run_planner(
                     space, validity, q_start, q_goal, PriorSampler(waypoints, space.low, space.high), rng=rng,
@@ -291,12 +301,12 @@ def solve_step(
         if not outcome.success:
             return outcome, None, None
         pts = outcome.waypoints
-        if sampler == "uniform" or not (keep_nominal and outcome.stats.nominal_as_is):
+        if sampler == Sampler.UNIFORM or not (keep_nominal and outcome.stats.nominal_as_is):
             pts = shortcut(space, pts, rng=rng, attempts=shortcut_attempts)
         pts = densify(space, validity, pts)
         path = np.array([q_from_x(x) for x in pts])
         path[0], path[-1] = q_start, q_goal
-        if sampler != "uniform":
+        if sampler != Sampler.UNIFORM:
             outcome.stats.nominal_distance = nominal_distance(path, waypoints)
         return outcome, path, time_parameterize(robot, path)
     finally:
@@ -311,7 +321,9 @@ def nominal_distance(path: np.ndarray, nominal: np.ndarray) -> float:
     return float(np.sqrt(np.mean(d**2)))
 
 
-def _with_ends(waypoints: np.ndarray, q_start, q_goal) -> np.ndarray:
+def path_with_ends(waypoints: np.ndarray, q_start, q_goal) -> np.ndarray:
+    """Ambient waypoints from ``q_start``'s to ``q_goal``'s vector: those of ``waypoints`` that are not
+    (within 1e-6) an end, between the two ends."""
     xs, xg = x_from_q(q_start), x_from_q(q_goal)
     pts = [xs] + [w for w in waypoints if np.linalg.norm(w - xs) > 1e-6 and np.linalg.norm(w - xg) > 1e-6] + [xg]
     return np.array(pts)
@@ -322,14 +334,14 @@ def run_planner(
     validity: StepValidity,
     q_start: np.ndarray,
     q_goal: np.ndarray,
-    sampler: Sampler,
+    sampler: StateSampler,
     *,
     rng: np.random.Generator,
     time_limit: float,
     max_samples: int | None = None,
 ) -> StepOutcome:
     """Plan one step with :class:`SampledRRTConnect` and return its path and statistics."""
-    _set_validity(space, validity)
+    set_validity_checker(space, validity)
     checks0 = validity.checks
     if np.linalg.norm(x_from_q(q_goal) - x_from_q(q_start)) < 1e-9:  # nothing to plan
         return StepOutcome(True, np.array([x_from_q(q_start), x_from_q(q_goal)]), StepStats(nodes=1))
@@ -351,7 +363,7 @@ def run_planner(
 
 def check_fixed_path(space: StanceSpace, validity: StepValidity, waypoints: np.ndarray) -> StepOutcome:
     """The adapted nominal path executed as is: every waypoint and every motion between them checked."""
-    _set_validity(space, validity)
+    set_validity_checker(space, validity)
     t0 = time.perf_counter()
     checks0 = validity.checks
     states = [space.state(x) for x in waypoints]
@@ -462,7 +474,6 @@ def time_parameterize(
 
 def stock_planner(name: str, si: ob.SpaceInformation) -> ob.Planner:
     """A stock OMPL planner by name (``"RRTConnect"``, ``"PRM"``, ``"RRT"``, ``"KPIECE1"``)."""
-    from natmo.errors import ConfigError
 
     table = {"RRTConnect": og.RRTConnect, "PRM": og.PRM, "RRT": og.RRT, "KPIECE1": og.KPIECE1}
     if name not in table:
@@ -483,7 +494,7 @@ class NatmoValidStateSampler(ob.ValidStateSampler):
         self,
         si: ob.SpaceInformation,
         space: StanceSpace,
-        sampler: Sampler,
+        sampler: StateSampler,
         validity: StepValidity,
         rng: np.random.Generator,
         *,
@@ -510,7 +521,9 @@ class NatmoValidStateSampler(ob.ValidStateSampler):
         return self.sample(state)
 
 
-def _set_validity(space: StanceSpace, validity: StepValidity) -> None:
+def set_validity_checker(space: StanceSpace, validity: StepValidity) -> None:
+    """Make ``validity`` the state validity checker of ``space``'s OMPL space information (checked at
+    a resolution of 1 % of the space's extent along motions), and set the space information up."""
     n = space.robot.nv
 
     def fn(state) -> bool:  # no reference to ``space``: a cycle through C++ would never be collected

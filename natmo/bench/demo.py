@@ -22,13 +22,22 @@ from __future__ import annotations
 
 import os
 import time
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from natmo import checks
 from natmo.bench import markdown as md
-from natmo.io import atomic_write_bytes, json_bytes
+from natmo.bench.runner import run_rows
+from natmo.bench.suite import BenchTask, suite_from_dict
+from natmo.errors import ConfigError
+from natmo.io import atomic_write_bytes, json_bytes, read_yaml
+from natmo.primitives.library import library_for
+from natmo.robot import Robot
+from natmo.world.terrain import builtin_terrain, load_terrain
+from natmo.world.types import SAMPLERS, Sampler
 
 __all__ = ["run_demo"]
 
@@ -40,7 +49,6 @@ def _say(msg: str) -> None:
 def build_library(robot, *, folder: Path | None = None, progress: bool = True):
     """The shipped primitive library in the cache, built where missing or stale, or an explicit
     ``folder`` as it is (refused, not rebuilt, when stale); returns (library, statuses)."""
-    from natmo.primitives.library import library_for
 
     def report(name: str, status: str) -> None:
         if progress:
@@ -92,8 +100,6 @@ def run_demo(
         library: Primitive-library folder (default: the cache).
         robot: Shipped robot name or robot YAML path.
     """
-    from natmo.bench.runner import run_rows
-    from natmo.robot import Robot
 
     # every argument, before any work (a configuration error is an error, not a report of failed runs)
     budgets = _check_args(out, seed, samplers, climb, time_limit, total_time, max_samples, video, library)
@@ -121,11 +127,6 @@ def run_demo(
 
 def _check_args(out, seed, samplers, climb, time_limit, total_time, max_samples, video, library) -> dict[str, Any]:
     """run_demo's arguments checked (errors name the parameter); the budgets for :func:`demo_tasks`."""
-    from natmo import checks
-    from natmo.errors import ConfigError
-    from natmo.io import read_yaml
-    from natmo.planner import SAMPLERS
-    from natmo.world.terrain import builtin_terrain
 
     checks.writable_dir("out", out)
     seed = checks.nonneg_int("seed", seed)
@@ -150,13 +151,12 @@ def _check_args(out, seed, samplers, climb, time_limit, total_time, max_samples,
 
 def demo_tasks(
     *, seed, samplers, climb, time_limit, total_time, max_samples, out, library, video, robot="hrp2"
-) -> list[dict[str, Any]]:
+) -> list[BenchTask]:
     """The runner's tasks of the demo: :data:`DEMO_SUITES` with one seed, the ladder climbing ``climb`` rungs.
 
     Each run's files are named ``<terrain>_<sampler>`` (``plans/ladder_primitive.plan.json``,
     ``videos/ladder_primitive.mp4``); no OMPL step logs.
     """
-    from natmo.bench.suite import suite_from_dict
 
     budgets = dict(
         seeds=[seed],
@@ -169,17 +169,16 @@ def demo_tasks(
     tasks = []
     for raw in DEMO_SUITES:
         for task in suite_from_dict(dict(raw, **budgets)).tasks():
-            if raw["terrain"] == "ladder":
-                task["terrain"].setdefault("goal", {})["climb_rungs"] = climb
-            name = f"{task['suite']}_{task['sampler']}"
-            tasks.append(dict(task, out=str(out), library=str(library), name=name, step_log=False, video=video))
+            if raw["terrain"] == "ladder":  # each task's terrain mapping is its own
+                task.terrain.setdefault("goal", {})["climb_rungs"] = climb
+            name = f"{task.suite}_{task.sampler}"
+            tasks.append(replace(task, out=str(out), library=str(library), name=name, step_log=False, video=video))
     return tasks
 
 
-def _say_terrains(tasks: list[dict[str, Any]]) -> None:
-    from natmo.planner import load_terrain
+def _say_terrains(tasks: list[BenchTask]) -> None:
 
-    terrains = {t["suite"]: load_terrain(t["terrain"], seed=t["seed"]) for t in tasks}
+    terrains = {t.suite: load_terrain(t.terrain, seed=t.seed) for t in tasks}
     _say(
         "[2/3] terrains: uneven ladder, rung offsets "
         + ", ".join(f"{100 * o:+.1f}" for o in terrains["ladder"].ladder.offsets)
@@ -273,7 +272,7 @@ def _plot(out: Path, runs) -> None:
     ]
     fig, axes = plt.subplots(1, len(keys), figsize=(3.2 * len(keys), 3.0))
     labels = [f"{r['suite']}\n{r['sampler']}" for r in ok]
-    colors = ["tab:blue" if r["sampler"] == "primitive" else "tab:orange" for r in ok]
+    colors = ["tab:blue" if r["sampler"] == Sampler.PRIMITIVE else "tab:orange" for r in ok]
     for ax, (k, title) in zip(axes, keys, strict=True):
         ax.bar(range(len(ok)), [r.get(k, 0) or 0 for r in ok], color=colors)
         ax.set_xticks(range(len(ok)), labels, fontsize=7)

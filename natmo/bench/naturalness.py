@@ -24,9 +24,15 @@ from typing import Any
 import numpy as np
 
 from natmo.bench import markdown as md
-from natmo.bench.report import Section, _plt, _png
+from natmo.bench.report import Section, figure_png, pyplot
+from natmo.envs import render
+from natmo.envs.flat import FlatWalkEnv
+from natmo.envs.ladder import LadderClimbEnv
 from natmo.errors import NatmoError
+from natmo.robot import Robot
 from natmo.world.measures import executed
+from natmo.world.plan import Plan
+from natmo.world.types import Sampler
 
 __all__ = [
     "NATURALNESS_MEASURES",
@@ -63,9 +69,9 @@ NATURALNESS_MEASURES = (
 )
 #: The measures issue 18's target names (the section's verdict).
 TARGET_MEASURES = ("torque_integral", "ang_mom_peak", "still_limb_travel", "joint_travel_arms")
-PRIOR = "primitive"
+PRIOR = Sampler.PRIMITIVE
 #: The samplers the prior is paired with: the interpolated stand-in path and uniform sampling.
-OTHERS = ("interpolated", "uniform")
+OTHERS = (Sampler.INTERPOLATED, Sampler.UNIFORM)
 #: The share of seeds on which the prior must be lower (with a lower median difference).
 TARGET_SHARE = 0.75
 
@@ -226,7 +232,7 @@ def pair_table(pairs: list[Paired]) -> list[str]:
 def difference_plot(pairs: dict[str, list[Paired]]) -> bytes:
     """One PNG: per comparison a panel, per measure a strip of the seeds' relative differences
     ``(prior - other) / |other|`` [%] (planned dots, executed triangles), medians as bars, 0 marked."""
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(1, len(pairs), figsize=(5 * len(pairs), 4.2), sharey=True, squeeze=False)
     labels = list(NATURALNESS_MEASURES)
     for ax, (other, ps) in zip(axes[0], pairs.items(), strict=True):
@@ -259,7 +265,7 @@ def difference_plot(pairs: dict[str, list[Paired]]) -> bytes:
     axes[0][0].set_yticks(range(len(labels)), labels)
     axes[0][0].invert_yaxis()
     fig.tight_layout()
-    return _png(fig)
+    return figure_png(fig)
 
 
 def _relative_axis(ax, values: list[np.ndarray]) -> None:
@@ -302,11 +308,6 @@ def render_configuration(plan, q: np.ndarray, *, camera: str = "track", width: i
     """
     import mujoco
 
-    from natmo.envs.flat import FlatWalkEnv
-    from natmo.envs.ladder import LadderClimbEnv
-    from natmo.envs.render import OffscreenRenderer
-    from natmo.robot import Robot
-
     robot = plan.load_robot() if plan.robot else Robot.load("hrp2")
     terrain = plan.terrain_object()
     env = (LadderClimbEnv if terrain.kind == "ladder" else FlatWalkEnv)(
@@ -316,7 +317,7 @@ def render_configuration(plan, q: np.ndarray, *, camera: str = "track", width: i
     try:
         robot.to_mujoco(q, env.data)
         mujoco.mj_forward(env.model, env.data)
-        renderer = OffscreenRenderer(env.model, env.data, width=width, height=height, camera=camera)
+        renderer = render.OffscreenRenderer(env.model, env.data, width=width, height=height, camera=camera)
         return renderer.render()
     finally:
         if renderer is not None:
@@ -341,8 +342,6 @@ def _frame_plans(folder: Path, rows: list[dict]) -> tuple[tuple[str, int] | None
 def step_frames(folder: Path, rows: list[dict]) -> tuple[bytes | None, list[str]]:
     """Frames of the same step from each sampler's Plan side by side (one PNG), and the lines that say
     which seed and step they show, or why there are none (no Plans, no common step, no rendering)."""
-    from natmo.envs.render import rendering_available
-    from natmo.world.plan import Plan
 
     key, files = _frame_plans(folder, rows)
     if key is None:
@@ -364,21 +363,21 @@ def step_frames(folder: Path, rows: list[dict]) -> tuple[bytes | None, list[str]
         + (f" on {change.target}" if change.target else "")
         + f"), each Plan's path sample nearest the middle of the step, camera `track`{absent}."
     )
-    ok, why = rendering_available()
+    ok, why = render.rendering_available()  # looked up at call time (tests replace it)
     if not ok:
         return None, [line, f"- frames not rendered: rendering is unavailable here ({why})."]
     try:
         images = {s: render_configuration(p, middle_configuration(p.steps[k])) for s, p in plans.items()}
     except NatmoError as exc:
         return None, [line, f"- frames not rendered: {exc}"]
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(1, len(images), figsize=(3.6 * len(images), 3.5), squeeze=False)
     for ax, (s, img) in zip(axes[0], images.items(), strict=True):
         ax.imshow(img)
         ax.set_title(s)
         ax.axis("off")
     fig.tight_layout()
-    return _png(fig), [line]
+    return figure_png(fig), [line]
 
 
 _TITLE = "Naturalness: the prior's Plans against the interpolated path and uniform sampling"
@@ -398,15 +397,15 @@ def section_verdict(pairs: dict[str, list[Paired]]) -> tuple[str, list[str]]:
         target = [p for p in ps if p.column.removesuffix("_executed") in TARGET_MEASURES]
         if target and target[0].other_runs == 0:
             lines.append(f"- prior vs {other}: {other} was not run in this folder: no pairs.")
-            judged_on = judged_on and other != "interpolated"  # the target is judged against the stand-in
+            judged_on = judged_on and other != Sampler.INTERPOLATED  # the target is judged against the stand-in
             continue
         if all(p.n == 0 for p in target):
             planned = target[0].other_planned if target else 0
             why = f"{other} planned no seed" if planned == 0 else f"no seed where both {other} and the prior planned"
             lines.append(f"- prior vs {other}: {why}: no pairs, nothing compared.")
-            ok = ok and other == "uniform"  # "lower than uniform's wherever uniform plans"
+            ok = ok and other == Sampler.UNIFORM  # "lower than uniform's wherever uniform plans"
             continue
-        judged = [p for p in target if p.n or other != "uniform"]  # uniform's: wherever it has pairs
+        judged = [p for p in target if p.n or other != Sampler.UNIFORM]  # uniform's: wherever it has pairs
         missed = [p for p in judged if verdict(p) != "lower"]
         text = f"- prior vs {other}: lower on {len(judged) - len(missed)} of the {len(judged)} target rows"
         if len(judged) < len(target):

@@ -23,10 +23,22 @@ from pathlib import Path
 
 import numpy as np
 
+from natmo import checks
 from natmo.bench import markdown as md
+from natmo.errors import ConfigError
 from natmo.io import atomic_write_bytes
+from natmo.primitives.arm1dof import optimize_arm
+from natmo.primitives.climbing import CLIMB_ORDER, check_feasibility, climbing_step
+from natmo.primitives.reaching import compare_reaching
+from natmo.primitives.sensitivity import choose_coordinates, sensitivity_table
+from natmo.primitives.walking import walking_metrics, walking_step
+from natmo.robot import Robot, Stance, coordinates_for
+from natmo.robot.config import resolve_robot_config
+from natmo.robot.roles import role_joint, table1_columns
+from natmo.world.terrain import load_terrain
+from natmo.world.types import Sampler
 
-__all__ = ["Section", "build_report"]
+__all__ = ["Section", "build_report", "figure_png", "pyplot"]
 
 
 @dataclass
@@ -40,7 +52,8 @@ class Section:
     figures: list[tuple[str, bytes]] = field(default_factory=list)  # (caption, PNG bytes)
 
 
-def _png(fig) -> bytes:
+def figure_png(fig) -> bytes:
+    """A Matplotlib figure as PNG bytes (100 dpi), the figure closed afterwards."""
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=100)
     import matplotlib.pyplot as plt
@@ -49,7 +62,8 @@ def _png(fig) -> bytes:
     return buf.getvalue()
 
 
-def _plt():
+def pyplot():
+    """``matplotlib.pyplot`` on the headless Agg backend (imported on first use: Matplotlib is slow to load)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -59,11 +73,10 @@ def _plt():
 
 
 def arm_section() -> Section:
-    from natmo.primitives.arm1dof import optimize_arm
 
     free, grav = optimize_arm(gravity=False), optimize_arm(gravity=True)
     ok = free.overshoot < 1e-6 and grav.overshoot > np.radians(5)
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(5, 3))
     ax.plot(free.times, np.degrees(free.theta), label="no gravity")
     ax.plot(grav.times, np.degrees(grav.theta), label="gravity")
@@ -83,14 +96,11 @@ def arm_section() -> Section:
             f"{np.degrees(grav.lowest):.1f} deg; largest deviation from the gravity-free path "
             f"{np.degrees(np.abs(grav.theta - free.theta).max()):.1f} deg",
         ],
-        [("theta(t) of the torque-optimal motions", _png(fig))],
+        [("theta(t) of the torque-optimal motions", figure_png(fig))],
     )
 
 
 def reaching_section(*, quick: bool, robot_name: str = "hrp2") -> Section:
-    from natmo.primitives.reaching import compare_reaching
-    from natmo.robot import Robot
-    from natmo.robot.roles import role_joint
 
     robot = Robot.load(robot_name)
     kw = {"maxiter": 30, "samples": 10} if quick else {"maxiter": 100}
@@ -100,7 +110,7 @@ def reaching_section(*, quick: bool, robot_name: str = "hrp2") -> Section:
     rows = md.table(
         ["objective", "chest twist [deg]", "hand deviation", "joint travel [rad]", "iterations", "time [s]"], []
     )
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(5, 3))
     for name, (res, m) in out.items():
         cells = [name, f"{np.degrees(m.chest_twist):.1f}", f"{m.hand_deviation:.3f}", f"{m.joint_travel:.2f}"]
@@ -121,14 +131,11 @@ def reaching_section(*, quick: bool, robot_name: str = "hrp2") -> Section:
             "",
             *rows,
         ],
-        [("waist yaw during the reach", _png(fig))],
+        [("waist yaw during the reach", figure_png(fig))],
     )
 
 
 def table1_section(robot_name: str = "hrp2") -> Section:
-    from natmo.primitives.sensitivity import choose_coordinates, sensitivity_table
-    from natmo.robot import Robot, Stance, coordinates_for
-    from natmo.robot.roles import table1_columns
 
     robot = Robot.load(robot_name)
     q = robot.posture("half_sitting")
@@ -150,9 +157,6 @@ def table1_section(robot_name: str = "hrp2") -> Section:
 
 
 def walking_section(robot_name: str = "hrp2") -> Section:
-    from natmo.primitives.walking import walking_metrics, walking_step
-    from natmo.robot import Robot
-    from natmo.robot.roles import role_joint
 
     robot = Robot.load(robot_name)
     t0 = time.perf_counter()
@@ -174,7 +178,7 @@ def walking_section(robot_name: str = "hrp2") -> Section:
     ok = mo["knee_mean_deg"] < mb["knee_mean_deg"] and max(mo["arm_swing_right_deg"], mo["arm_swing_left_deg"]) > max(
         mb["arm_swing_right_deg"], mb["arm_swing_left_deg"]
     )
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(8, 3))
     knee = 7 + robot.joint_index(role_joint(robot, "right_knee"))
     sh = 7 + robot.joint_index(role_joint(robot, "right_shoulder_pitch"))
@@ -191,14 +195,11 @@ def walking_section(robot_name: str = "hrp2") -> Section:
         "set) stretches the knees and swings the body and arms about the CoG.",
         "reproduced" if ok else "not reproduced",
         [f"One left step, both variants computed in {secs:.1f} s.", "", *rows],
-        [("knee and shoulder during the step", _png(fig))],
+        [("knee and shoulder during the step", figure_png(fig))],
     )
 
 
 def climbing_section(robot_name: str = "hrp2") -> Section:
-    from natmo.primitives.climbing import CLIMB_ORDER, check_feasibility, climbing_step
-    from natmo.robot import Robot
-    from natmo.world.terrain import load_terrain
 
     robot = Robot.load(robot_name)
     n = len(load_terrain("ladder").ladder.rungs)
@@ -262,9 +263,9 @@ def _num(value: float, fmt: str) -> str:
 def _planner_verdict(med: dict[str, tuple]) -> tuple[str, list[str]]:
     """The planner claim's verdict and the lines that say why, from per sampler (solved, runs, median
     samples, arm travel, leg travel); a sampler that solved nothing has no median, and is said so."""
-    if "primitive" not in med or "uniform" not in med:
+    if Sampler.PRIMITIVE not in med or Sampler.UNIFORM not in med:
         return "not run", []
-    (np_, n_p, sp, ap, _), (nu, n_u, su, au, _) = med["primitive"], med["uniform"]
+    (np_, n_p, sp, ap, _), (nu, n_u, su, au, _) = med[Sampler.PRIMITIVE], med[Sampler.UNIFORM]
     success = f"- success: the prior solved {np_} of {n_p}, uniform sampling {nu} of {n_u}"
     if np_ == 0:
         why = "the prior solved none" + (", uniform sampling solved some" if nu else ", nor did uniform sampling")
@@ -338,7 +339,6 @@ def build_report(
             ``climbing``, ``planner``, ``naturalness``); default all.
         robot: Shipped robot name or robot YAML path of the reaching, Table I, walking and climbing sections.
     """
-    from natmo import checks
 
     out = checks.writable_dir("out", out)  # created only once every input is checked and computed
     makers = {
@@ -350,8 +350,6 @@ def build_report(
         "planner": lambda: planner_section(None if bench is None else Path(bench)),
         "naturalness": lambda: _naturalness(None if bench is None else Path(bench)),
     }
-    from natmo.errors import ConfigError
-    from natmo.robot.config import resolve_robot_config
 
     resolve_robot_config(robot)  # an unknown robot fails before any section runs
     names = list(makers) if only is None else list(only)

@@ -22,14 +22,26 @@ import csv
 import math
 import time
 import traceback
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+import natmo.planner as planner  # planner.plan_sequence: looked up at call time (tests replace it)
+from natmo import checks
 from natmo.bench import markdown as md
 from natmo.bench.metrics import EXECUTED_METRICS, MOTION_METRICS, executed_metrics, plan_metrics
-from natmo.bench.suite import RUN_METRICS, Suite
+from natmo.bench.suite import RUN_METRICS, BenchTask, Suite
+from natmo.envs.validation import validate
+from natmo.errors import ConfigError, NatmoError
+from natmo.io import atomic_write_bytes
+from natmo.parallel import run_tasks
+from natmo.planner.benchmark import write_step_log
+from natmo.primitives.library import PrimitiveLibrary
+from natmo.primitives.provider import library_provider
+from natmo.robot import Robot
+from natmo.world.types import Sampler
 
 __all__ = ["run_task", "run_rows", "run_suite", "summarize", "task_name", "COLUMNS", "VALIDATION_FIGURES"]
 
@@ -46,57 +58,49 @@ COLUMNS = (
 )
 
 
-def task_name(task: dict[str, Any]) -> str:
+def task_name(task: BenchTask) -> str:
     """The file stem of a run's Plan, log and video: the task's ``name``, or ``<suite>_<sampler>_<seed>``."""
-    return task.get("name") or f"{task['suite']}_{task['sampler']}_{task['seed']:03d}"
+    return task.name or f"{task.suite}_{task.sampler}_{task.seed:03d}"
 
 
-def run_task(task: dict[str, Any]) -> dict[str, Any]:
+def run_task(task: BenchTask) -> dict[str, Any]:
     """Plan (and optionally validate) one seeded run; never raises for a planning failure.
 
     Args:
-        task: From :meth:`Suite.tasks`, plus ``out`` (the results folder) and optionally
+        task: From :meth:`Suite.tasks`, with ``out`` (the results folder) set and optionally
             ``library`` (a primitive-library folder for the prior), ``name`` (the file stem, see
-            :func:`task_name`), ``step_log`` (write the OMPL step log; default True) and ``video``
-            (a video of the validation in ``videos/<name>.mp4`` where rendering works; default False).
+            :func:`task_name`), ``step_log`` (write the OMPL step log) and ``video`` (a video of the
+            validation in ``videos/<name>.mp4`` where rendering works).
     """
-    from dataclasses import replace
-
-    from natmo.errors import NatmoError
-    from natmo.planner import PlannerOptions, load_terrain, plan_sequence
-    from natmo.robot import Robot
-
     row = _failure_row(task, "")
-    robot = Robot.load(task.get("robot", "hrp2"))
-    terrain = load_terrain(task["terrain"], seed=task["seed"])
+    robot = Robot.load(task.robot)
+    terrain = planner.load_terrain(task.terrain, seed=task.seed)
     t0 = time.perf_counter()
     try:
-        plan = plan_sequence(
+        plan = planner.plan_sequence(
             terrain,
             robot=robot,
-            sampler=task["sampler"],
-            time_limit=task["time_limit"],
-            total_time=task["total_time"],
-            seed=task["seed"],
+            sampler=task.sampler,
+            time_limit=task.time_limit,
+            total_time=task.total_time,
+            seed=task.seed,
             nominal=_provider(task, robot),
-            options=replace(PlannerOptions(), max_samples=task.get("max_samples", 3000)),
+            options=replace(planner.PlannerOptions(), max_samples=task.max_samples),
         )
     except NatmoError as exc:
         row.update(time_s=time.perf_counter() - t0, error=f"{type(exc).__name__}: {exc}")
         return row
     row["time_s"] = time.perf_counter() - t0
     _record_plan(row, plan, robot)
-    out, name = Path(task["out"]), task_name(task)
+    out, name = Path(task.out), task_name(task)
     row["plan"] = str(plan.save(out / "plans" / f"{name}.plan.json").relative_to(out))
-    if task.get("step_log", True):
+    if task.step_log:
         try:
-            from natmo.planner.benchmark import write_step_log
-
             write_step_log(plan, out / "logs" / f"{name}.log", robot=robot)
         except Exception as exc:  # a log problem must not lose the run
             row["error"] = f"log: {exc}"
-    if task.get("validate"):
-        _validate_into(row, plan, robot, video=out / "videos" / f"{name}.mp4" if task.get("video") else None, out=out)
+    if task.validate:
+        _validate_into(row, plan, robot, video=out / "videos" / f"{name}.mp4" if task.video else None, out=out)
     return row
 
 
@@ -113,7 +117,6 @@ def _record_plan(row: dict[str, Any], plan, robot) -> None:
 
 def _validate_into(row: dict[str, Any], plan, robot, *, video: Path | None, out: Path) -> None:
     """Execute the Plan in MuJoCo (:func:`natmo.envs.validate`); its outcome and figures into the row."""
-    from natmo.envs.validation import validate
 
     t0 = time.perf_counter()
     report = validate(plan, robot=robot, video=video, print_report=False)
@@ -131,26 +134,24 @@ def _validate_into(row: dict[str, Any], plan, robot, *, video: Path | None, out:
         row["error"] = "; ".join(report.failures)[:300]
 
 
-def _provider(task: dict[str, Any], robot):
+def _provider(task: BenchTask, robot):
     """The primitive library's nominal-path provider for the prior and fixed samplers, if any."""
-    if task["sampler"] == "uniform" or not task.get("library"):
+    if task.sampler == Sampler.UNIFORM or not task.library:
         return None
-    from natmo.primitives.library import PrimitiveLibrary
-    from natmo.primitives.provider import library_provider
 
-    return library_provider(PrimitiveLibrary(task["library"], robot).load())
+    return library_provider(PrimitiveLibrary(task.library, robot).load())
 
 
-def _failure_row(task: dict[str, Any], error: str) -> dict[str, Any]:
+def _failure_row(task: BenchTask, error: str) -> dict[str, Any]:
     """A row with no figures (NaN) and ``error``; run_task fills it in as the run goes."""
-    row: dict[str, Any] = {k: task.get(k) for k in ("suite", "seed", "sampler")}
+    row: dict[str, Any] = {"suite": task.suite, "seed": task.seed, "sampler": task.sampler}
     nan = RUN_METRICS + ("steps_without_primitive",) + MOTION_METRICS + EXECUTED_METRICS + VALIDATION_FIGURES
     row.update({k: math.nan for k in nan})
     row.update(success=False, validated=None, error=error[:500], plan="", video="", video_message="")
     return row
 
 
-def _guarded(task: dict[str, Any]) -> dict[str, Any]:
+def _guarded(task: BenchTask) -> dict[str, Any]:
     """run_task, with any crash turned into that run's failure row."""
     try:
         return run_task(task)
@@ -180,12 +181,12 @@ def run_suite(
         library: Primitive-library folder for the prior (None: the planner's interpolated nominal path).
         progress: Show a progress bar.
     """
-    from natmo import checks
 
     _check_suite_args(suite, out, workers=workers, backend=backend, library=library)
     out = Path(out)
     with checks.output_dir(out):  # removed again if nothing gets written (an interrupt, a refusal)
-        tasks = [dict(t, out=str(out), library=None if library is None else str(library)) for t in suite.tasks()]
+        lib = None if library is None else str(library)
+        tasks = [replace(t, out=str(out), library=lib) for t in suite.tasks()]
         rows = run_rows(
             tasks, workers=workers, backend=backend, address=address, progress=progress, desc=f"suite {suite.name}"
         )
@@ -194,7 +195,7 @@ def run_suite(
 
 
 def run_rows(
-    tasks: list[dict[str, Any]],
+    tasks: list[BenchTask],
     *,
     workers: int = 1,
     backend: str = "local",
@@ -206,7 +207,6 @@ def run_rows(
 
     A crash (in the run, or of its worker) is that run's failure row; the other runs go on.
     """
-    from natmo.parallel import run_tasks
 
     results = run_tasks(
         _guarded, tasks, workers=workers, backend=backend, address=address, progress=progress, desc=desc
@@ -226,8 +226,6 @@ def _check_suite_args(suite: Suite, out, *, workers: int, backend: str, library)
             library folder that does not exist.
         LibraryError: A library folder whose primitives are refused (stale, corrupt, another robot).
     """
-    from natmo import checks
-    from natmo.errors import ConfigError
 
     if not isinstance(suite, Suite):
         raise ConfigError(f"suite: expected a Suite (natmo.bench.suite.load_suite), got {type(suite).__name__}")
@@ -236,10 +234,8 @@ def _check_suite_args(suite: Suite, out, *, workers: int, backend: str, library)
     checks.positive_int("workers", workers)
     checks.choice("backend", backend, ("local", "ray"))
     checks.writable_dir("out", out)
-    if library is not None and any(s != "uniform" for s in suite.samplers):
+    if library is not None and any(s != Sampler.UNIFORM for s in suite.samplers):
         checks.existing_dir("library", library)
-        from natmo.primitives.library import PrimitiveLibrary
-        from natmo.robot import Robot
 
         PrimitiveLibrary(library, Robot.load(suite.robot)).load()  # refuses stale or corrupt files now
 
@@ -247,8 +243,6 @@ def _check_suite_args(suite: Suite, out, *, workers: int, backend: str, library)
 def write_results(suite: Suite, rows: list[dict[str, Any]], out: Path) -> None:
     """CSV, OMPL database, plots and the Markdown summary of a finished suite."""
     import io
-
-    from natmo.io import atomic_write_bytes
 
     text = io.StringIO()
     writer = csv.DictWriter(text, fieldnames=COLUMNS)
@@ -304,20 +298,20 @@ def summarize(suite: Suite, rows: list[dict[str, Any]]) -> str:
         cells += [_stat(_column(ok, s, k)) for k in keys]
         out.append(md.row(cells))
     out.append(md.row(["RL baseline (see `natmo rl`)", "—", "—", *["—"] * len(keys)]))
-    if {"primitive", "uniform"} <= set(samplers):
+    if {Sampler.PRIMITIVE, Sampler.UNIFORM} <= set(samplers):
         out += ["", "## Prior vs uniform", ""]
         for k in ("samples", "time_s", "joint_travel_arms", "joint_travel_legs", "torque_integral", "ang_mom_peak"):
             if k not in keys:
                 continue
             p, u = (
-                _column([r for r in rows if r.get("success")], "primitive", k),
-                _column([r for r in rows if r.get("success")], "uniform", k),
+                _column([r for r in rows if r.get("success")], Sampler.PRIMITIVE, k),
+                _column([r for r in rows if r.get("success")], Sampler.UNIFORM, k),
             )
             if len(p) and len(u) and np.median(p) > 0:
                 mu, mp = np.median(u), np.median(p)
                 out.append(f"- {k}: uniform / prior = {mu / mp:.2f} (medians {mu:.3g} / {mp:.3g})")
-        sp = sum(1 for r in rows if r["sampler"] == "primitive" and r.get("success"))
-        su = sum(1 for r in rows if r["sampler"] == "uniform" and r.get("success"))
+        sp = sum(1 for r in rows if r["sampler"] == Sampler.PRIMITIVE and r.get("success"))
+        su = sum(1 for r in rows if r["sampler"] == Sampler.UNIFORM and r.get("success"))
         out.append(f"- success: prior {sp}, uniform {su} of {len(suite.seeds)}")
     failures = [r for r in rows if r.get("error")]
     if failures:

@@ -35,7 +35,8 @@ import numpy as np
 
 from natmo.bench.metrics import EXECUTED_METRICS, MOTION_METRICS
 from natmo.errors import ConfigError
-from natmo.io import read_yaml
+from natmo.io import names_a_path, read_yaml
+from natmo.robot.config import builtin_config_dir, resolve_robot_config
 from natmo.schema import (
     OPTIONAL,
     AnyOf,
@@ -51,8 +52,10 @@ from natmo.schema import (
     fail,
     validate,
 )
+from natmo.world.terrain import load_terrain, terrain_file
+from natmo.world.types import SAMPLERS
 
-__all__ = ["Suite", "load_suite", "builtin_suites", "RUN_METRICS", "ALL_METRICS"]
+__all__ = ["Suite", "BenchTask", "load_suite", "builtin_suites", "RUN_METRICS", "ALL_METRICS"]
 
 #: Figures every run has.
 RUN_METRICS = ("success", "time_s", "samples", "validity_checks", "nodes", "steps", "validated")
@@ -62,6 +65,42 @@ _FAMILY_KEYS = {
     "ladder": {"uneven", "spacing", "inclination_deg", "first_height", "distance", "rung_radius", "width"},
     "flat": {"distance", "tolerance"},
 }
+
+
+@dataclass(frozen=True)
+class BenchTask:
+    """One seeded run of a benchmark: everything it needs (it is sent to a worker process as it is).
+
+    Attributes:
+        suite: The suite's name.
+        seed: The run's seed (terrain draw and planner).
+        sampler: The planner's sampler (a :class:`~natmo.world.types.Sampler` name).
+        terrain: The terrain config mapping of this seed (:meth:`Suite.terrain_config`).
+        time_limit, total_time: Planning time per step and per run [s].
+        max_samples: Samples per step planning.
+        validate: Execute the Plan in MuJoCo.
+        robot: Shipped robot name or robot YAML path.
+        out: The results folder (set by the runner).
+        library: A primitive-library folder for the prior (None: the interpolated stand-in).
+        name: The file stem of its Plan, log and video (``""``: ``<suite>_<sampler>_<seed>``).
+        step_log: Write the OMPL step log.
+        video: Record a video of the validation (where rendering works).
+    """
+
+    suite: str
+    seed: int
+    sampler: str
+    terrain: Any
+    time_limit: float
+    total_time: float
+    max_samples: int = 3000
+    validate: bool = False
+    robot: str = "hrp2"
+    out: str = ""
+    library: str | None = None
+    name: str = ""
+    step_log: bool = True
+    video: bool = False
 
 
 @dataclass(frozen=True)
@@ -84,7 +123,6 @@ class Suite:
 
     def terrain_config(self, seed: int) -> dict[str, Any]:
         """The terrain mapping of one seed: the base config with the family's values drawn from the seed."""
-        from natmo.world.terrain import terrain_file
 
         cfg = read_yaml(terrain_file(self.terrain), what="terrain config file")
         rng = np.random.default_rng([0x5EED, seed])
@@ -93,20 +131,20 @@ class Suite:
             cfg.setdefault(section, {})[key] = float(rng.uniform(lo, hi))
         return cfg
 
-    def tasks(self) -> list[dict[str, Any]]:
+    def tasks(self) -> list[BenchTask]:
         """One task per (seed, sampler), in a fixed order; each carries everything it needs."""
         return [
-            {
-                "suite": self.name,
-                "seed": seed,
-                "sampler": sampler,
-                "terrain": self.terrain_config(seed),
-                "time_limit": self.time_limit,
-                "total_time": self.total_time,
-                "max_samples": self.max_samples,
-                "validate": self.validate,
-                "robot": self.robot,
-            }
+            BenchTask(
+                suite=self.name,
+                seed=seed,
+                sampler=sampler,
+                terrain=self.terrain_config(seed),
+                time_limit=self.time_limit,
+                total_time=self.total_time,
+                max_samples=self.max_samples,
+                validate=self.validate,
+                robot=self.robot,
+            )
             for seed in self.seeds
             for sampler in self.samplers
         ]
@@ -114,7 +152,6 @@ class Suite:
 
 def builtin_suites() -> dict[str, Path]:
     """Shipped suites by name (``configs/bench/*.yaml``)."""
-    from natmo.robot.config import builtin_config_dir
 
     folder = builtin_config_dir().parent / "bench"
     return {p.stem: p for p in sorted(folder.glob("*.yaml"))}
@@ -126,7 +163,6 @@ def load_suite(name_or_path: str | Path) -> Suite:
     Raises:
         ConfigError: Unknown suite; malformed file; unknown sampler, metric or family key.
     """
-    from natmo.io import names_a_path
 
     p = Path(name_or_path)
     if not names_a_path(name_or_path):  # a bare name is a shipped suite, whatever the folder holds
@@ -138,8 +174,7 @@ def load_suite(name_or_path: str | Path) -> Suite:
 
 
 def _suite_schema() -> Section:
-    """The suite file's schema (built on use: the sampler names come from natmo.planner)."""
-    from natmo.planner import SAMPLERS
+    """The suite file's schema (built on use)."""
 
     return Section(
         {
@@ -162,7 +197,6 @@ def _suite_schema() -> Section:
 
 def suite_from_dict(raw: Any, *, path: Path | None = None) -> Suite:
     """Validate a parsed suite mapping (``path`` names it in errors)."""
-    from natmo.world.terrain import load_terrain
 
     where = str(path) if path else "suite"
     doc = validate(_suite_schema(), raw, where)
@@ -207,7 +241,6 @@ def suite_from_dict(raw: Any, *, path: Path | None = None) -> Suite:
 
 def _robot(value: Any, path: Path | None, where: str) -> str:
     """The suite's ``robot``: a shipped robot name, or a YAML path (relative to the suite file)."""
-    from natmo.robot.config import resolve_robot_config
 
     if path is not None and (path.parent / value).is_file():
         value = str((path.parent / value).resolve())

@@ -37,6 +37,8 @@ from gymnasium import spaces
 
 from natmo.envs.ladder import LadderClimbEnv
 from natmo.errors import ConfigError, ConfigurationError
+from natmo.world.plan import Plan
+from natmo.world.terrain import terrain_from_dict
 
 __all__ = [
     "LadderReachEnv",
@@ -108,10 +110,11 @@ class LadderReachEnv(LadderClimbEnv):
         n_rungs = len(self.terrain.ladder.rungs)
         if not isinstance(target_rung, int) or isinstance(target_rung, bool) or not 0 <= target_rung < n_rungs:
             raise ConfigError(f"target_rung must be an integer in [0, {n_rungs - 1}], got {target_rung!r}")
-        self._ezpickle_kwargs.pop("n_target_rungs", None)
-        self._ezpickle_kwargs.update(
+        args = {k: v for k, v in self.constructor_arguments.items() if k != "n_target_rungs"}
+        args.update(
             hand=hand, target_rung=target_rung, arrival_speed_weight=arrival_speed_weight, arrival_radius=arrival_radius
         )
+        self.record_constructor_arguments(args)
 
     def reward_terms(self, torque_cost: float = 0.0):
         """The base terms plus ``reward_arrival`` (see ``arrival_speed_weight``)."""
@@ -196,8 +199,7 @@ def rung_climb_plan(*, seed: int = 3, max_samples: int = 1500, library=None):
     """The planner's one-rung climb of the shipped ladder (its uneven rungs and the planner's seed
     ``seed``), with the library prior (the shipped primitives in the cache unless ``library``) and
     a sample budget (deterministic: the time limits never bind)."""
-    from natmo.planner import PlannerOptions, load_terrain, plan_sequence
-    from natmo.world.terrain import terrain_from_dict
+    from natmo.planner import PlannerOptions, load_terrain, plan_sequence  # OMPL, for this helper only
 
     terrain = load_terrain("ladder", seed=seed)
     terrain = terrain_from_dict({**terrain.to_dict(), "source": {**terrain.source, "goal": {"climb_rungs": 1}}})
@@ -223,8 +225,6 @@ def make_rung_climb(*, plan: Any = None, reference_phase: Any = (0.0, 0.5), **kw
         reference_phase: As :class:`~natmo.envs.base.HumanoidEnv`.
         **kwargs: As :class:`~natmo.envs.ladder.LadderClimbEnv`.
     """
-    from natmo.world.plan import Plan
-
     plan = rung_climb_plan() if plan is None else plan
     terrain = (Plan.load(plan) if not isinstance(plan, Plan) else plan).terrain_object()
     kwargs.setdefault("success_hold", 0.5)
