@@ -21,10 +21,8 @@ FOLDERS = {"natmo": "natmo", "envs": "natmo.envs", "planner": "natmo.planner", "
 MAX_CLASS_LINES = 300
 MAX_FILE_LINES = 600
 
-# Private names that cross a module boundary today and are owned by someone else's ongoing work.
-# envs/timing.py, envs/validation.py and envs/wbc.py are being edited by the lead engineer, who
-# will make these two helpers public (or move them); remove the entries then. Nothing else may be
-# added here: make the helper public in the module that owns it instead.
+# Private names allowed across a module boundary: none. Make the helper public in the module that
+# owns it instead (the test also fails on entries that have gone stale).
 PRIVATE_NAME_ALLOWLIST: set[tuple[str, str]] = set()
 
 # Files and classes over the size limits that others own right now (being edited elsewhere): not
