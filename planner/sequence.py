@@ -551,21 +551,9 @@ def _transition_remove(s: _Search, contacts, q, limb: str, target: Target) -> np
         return None
     check = _validity(s, contacts, balance=_stance(rest))
     check.min_margin = max(check.min_margin, s.options.transition_margin)
-    hint = getattr(s.nominal, "start_configuration", None) if s.sampler in ("primitive", "fixed") else None
-    if hint is not None:
-        surfaces = {n: h.surface for n, h in rest.items()}
-        source = contacts[limb].surface
-        ctx = StepContext(len(s.steps), ChangeKind.ADD, limb, target.surface, _stance(rest), q, q, source, surfaces)
-        q_hint = hint(ctx)
-        if q_hint is not None:  # the primitive's start: its posture is the reference
-            ref = Posture(q_hint[7:], rotation=base_rotation(q_hint))
-            for posture in (ref, None):
-                try:
-                    q_t = project(robot, q_hint, stance, limit_margin=LIMIT_MARGIN, posture=posture).q
-                except ProjectionError:
-                    continue
-                if check.check(q_t).ok:
-                    return q_t
+    q_t = _from_hint(s, "start_configuration", rest, q, limb, target.surface, contacts[limb].surface, stance, check)
+    if q_t is not None:
+        return q_t
     feet = [h.contact.pose.translation for n, h in rest.items() if n in FEET]
     support = [h.contact.pose.translation for h in rest.values()]
     # CoM over the remaining feet first (the robust weight shift), then other compromises.
@@ -596,6 +584,28 @@ def _transition_remove(s: _Search, contacts, q, limb: str, target: Target) -> np
     return None
 
 
+def _from_hint(s: _Search, hint: str, held, q, limb: str, target: str, source, stance: Stance, check):
+    """The provider's ``hint`` configuration (``start_configuration``: where the coming ``add``
+    step's primitive starts; ``end_configuration``: where it sets the limb down) projected onto
+    ``stance`` toward its own posture, when it passes ``check``; else None."""
+    hint = getattr(s.nominal, hint, None) if s.sampler in ("primitive", "fixed") else None
+    if hint is None:
+        return None
+    surfaces = {n: h.surface for n, h in held.items()}
+    q_hint = hint(StepContext(len(s.steps), ChangeKind.ADD, limb, target, _stance(held), q, q, source, surfaces))
+    if q_hint is None:
+        return None
+    ref = Posture(q_hint[7:], rotation=base_rotation(q_hint))  # the primitive's posture is the reference
+    for posture in (ref, None):
+        try:
+            q_t = project(s.robot, q_hint, stance, limit_margin=LIMIT_MARGIN, posture=posture).q
+        except ProjectionError:
+            continue
+        if check.check(q_t).ok:
+            return q_t
+    return None
+
+
 def _transition_add(s: _Search, contacts, q, limb: str, new: _Held, moving) -> np.ndarray | None:
     """A configuration in the current stance with ``limb`` at its new contact, balanced on the current stance.
 
@@ -606,6 +616,10 @@ def _transition_add(s: _Search, contacts, q, limb: str, new: _Held, moving) -> n
     robot = s.robot
     both = Stance([h.contact for h in contacts.values()] + [new.contact])
     check = _validity(s, contacts, balance=_stance(contacts), extra={limb: moving})
+    source = moving[0] if isinstance(moving, tuple) else None
+    q_t = _from_hint(s, "end_configuration", contacts, q, limb, new.surface, source, both, check)
+    if q_t is not None:  # where the step's primitive sets the limb down (walking)
+        return q_t
     com = CoordinateSet(robot, [CoM("xy")])
     rng = _rng(s, 1)
     com_xy = robot.com(q)[:2]

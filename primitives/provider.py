@@ -300,12 +300,35 @@ class LibraryProvider:
     def start_configuration(self, ctx: StepContext) -> np.ndarray | None:
         """The first configuration of the ``add`` step's primitive, moved rigidly to its anchor contact.
 
-        Not yet on the actual stance: the planner projects it and checks it as a transition.
+        A climbing primitive's first configuration; a walking primitive's at the start of its
+        swing (the weight already over the stance foot: where the weight shift before the swing
+        is to end). Not yet on the actual stance: the planner projects it and checks it as a
+        transition.
+        """
+        return self._swing_end(ctx, 0)
+
+    def end_configuration(self, ctx: StepContext) -> np.ndarray | None:
+        """Where the ``add`` step's walking primitive sets its foot down (the end of its swing),
+        moved rigidly to its anchor contact; None for other primitives (a climbing move ends where
+        the planner's transition puts it).
+
+        Not yet on the actual stance: the planner projects it, the limb at its actual target,
+        and checks it as the step's transition.
         """
         prim = self._primitive(ctx)
-        if prim is None or prim.kind != "climbing":
+        return None if prim is None or prim.kind != "walking" else self._swing_end(ctx, -1)
+
+    def _swing_end(self, ctx: StepContext, end: int) -> np.ndarray | None:
+        prim = self._primitive(ctx)
+        if prim is None or prim.kind not in ("climbing", "walking"):
             return None
-        q = prim.path[0]
+        if prim.kind == "walking":
+            seg = _segment(prim, ChangeKind.ADD)
+            if seg is None:
+                return None
+            q = seg[0][end]
+        else:
+            q = prim.path[0]
         transform = ctx.stance[prim.anchor_contact].pose * prim.anchor_pose.inverse()
         base = transform * pin.XYZQUATToSE3(q[:7])
         return np.concatenate([pin.SE3ToXYZQUAT(base), q[7:]])

@@ -10,7 +10,12 @@ where they end).
 Prescribed coordinates (``eta1``):
 
 * CoM horizontal path: ``x_c`` a minimum-jerk (quintic) blend over the whole step from the middle
-  of the initial feet to the middle of the final feet; ``y_c`` a quintic blend from between the
+  of the initial feet to the middle of the final feet, or with ``support_travel`` ``f`` three
+  quintic blends: during the first double support to ``f/2`` of the way (middle of the initial
+  feet to middle of the final ones) behind the stance sole's centre, through single support to
+  ``f/2`` ahead of it, and on to the middle of the final feet in the second double support (a
+  small ``f`` keeps the CoM over the sole's centre while one foot holds the robot: little ankle
+  torque to carry it); ``y_c`` a quintic blend from between the
   feet to over the stance foot's centre during the first double support, held there during single
   support, and back between the feet during the second double support. The CoM stays over the
   stance sole through single support: a quasi-static step, statically balanced at every via point.
@@ -83,6 +88,12 @@ class WalkingParams:
         via_points: Number of via points (evenly spaced over the step).
         com_shift: Fraction of the way from between the feet to over the stance foot's centre
             that the CoM moves sideways.
+        support_travel: None: the CoM's forward path is one quintic over the whole step; a
+            fraction ``f`` in [0, 1]: the CoM moves ``f`` of its forward travel during single
+            support, centred on the stance sole, the rest during the double supports.
+        foot_y: Lateral offset of each foot from the centre line [m] (the step planner's
+            ``PlannerOptions.foot_y``, so that the primitive steps where the planner puts the feet);
+            None: where half sitting puts them.
         torque_vars: Coordinates minimizing ``tau^T tau`` (joints by name or by role).
         momentum_vars: Coordinates minimizing ``L^T L`` (joints by name or by role).
         bounds: Offsets ``(low, high)`` from nominal for the optimized coordinates [m, rad].
@@ -91,6 +102,14 @@ class WalkingParams:
             from the warm start that cancels L (the problem is under-determined: 7 variables, 3
             components of L). A positive weight pulls the set back toward nominal, which trades
             arm swing for waist yaw (measured: 1e-2 gives 1-2.5 deg of shoulder swing instead of 13-15).
+        max_change: Largest change of an optimized coordinate from one via point to the next [m,
+            rad] (:func:`~natmo.primitives.posture.optimize_postures`' trust region: no jumps
+            between IK branches, no arm flicking from via point to via point); None: no limit.
+        min_knee_deg: Both knees bent at least this much [deg] at every via point: the torque
+            solve's admissible set (``admissible=`` of
+            :func:`~natmo.primitives.posture.optimize_postures`), so that raising ``com_z`` for
+            the torque does not stretch a leg into its singularity (the swing leg at lift-off and
+            touchdown of a long stride); None: no such constraint.
     """
 
     stride: float = 0.25
@@ -99,10 +118,14 @@ class WalkingParams:
     single_support: float = 0.8
     via_points: int = 70
     com_shift: float = 1.0
+    support_travel: float | None = None
+    foot_y: float | None = None
     torque_vars: tuple[str, ...] = DEFAULT_TORQUE_VARS
     momentum_vars: tuple[str, ...] = DEFAULT_MOMENTUM_VARS
     bounds: tuple[tuple[str, float, float], ...] = tuple((k, *v) for k, v in DEFAULT_BOUNDS.items())
     regularization: float = 0.0
+    max_change: float | None = None
+    min_knee_deg: float | None = None
 
     def __post_init__(self):
         for name in ("stride", "double_support", "single_support"):
@@ -110,6 +133,10 @@ class WalkingParams:
                 raise ConfigError(f"walking: {name} must be > 0, got {getattr(self, name)!r}")
         if self.step_height < 0:
             raise ConfigError(f"walking: step_height must be >= 0, got {self.step_height!r}")
+        if self.support_travel is not None and not 0.0 <= self.support_travel <= 1.0:
+            raise ConfigError(f"walking: support_travel must be in [0, 1], got {self.support_travel!r}")
+        if self.foot_y is not None and not self.foot_y > 0:
+            raise ConfigError(f"walking: foot_y must be > 0, got {self.foot_y!r}")
         if not isinstance(self.via_points, int) or self.via_points < 3:
             raise ConfigError(f"walking: via_points must be an integer >= 3, got {self.via_points!r}")
 
@@ -176,9 +203,16 @@ def walking_via_points(robot: Robot, *, side: str, params: WalkingParams) -> tup
     swing, support = f"{side}_foot", f"{other}_foot"
     q_half = robot.posture("half_sitting")
     z_half = float(robot.com(q_half)[2])
+    p = params
     support_c = make_contact(robot, support, q=q_half)
     swing_half = make_contact(robot, swing, q=q_half).pose
-    p = params
+    if p.foot_y is not None:  # both feet at the planner's lateral offset
+        sign = 1.0 if side == "left" else -1.0
+        pose = support_c.pose.copy()
+        pose.translation[1] = -sign * p.foot_y
+        support_c = make_contact(robot, support, pose)
+        swing_half = swing_half.copy()
+        swing_half.translation[1] = sign * p.foot_y
     start = pin.SE3(swing_half.rotation, swing_half.translation + np.array([-p.stride / 2, 0.0, 0.0]))
     end = pin.SE3(swing_half.rotation, swing_half.translation + np.array([p.stride / 2, 0.0, 0.0]))
     ds1 = Stance([support_c, make_contact(robot, swing, start)])
@@ -193,7 +227,7 @@ def walking_via_points(robot: Robot, *, side: str, params: WalkingParams) -> tup
     eta0[c0.indices(["body_roll", "body_pitch", "body_yaw"])] = 0.0
     q0 = project(robot, q_half, ds1, coordinates=c0, targets=eta0).q
     mid1 = 0.5 * (support_c.pose.translation + end.translation)
-    y_support = support_c.pose.translation[1]
+    x_support, y_support = support_c.pose.translation[:2]
     times = np.linspace(0.0, p.duration, p.via_points)
     t1, t2 = p.double_support, p.double_support + p.single_support
     short = "lf" if side == "left" else "rf"
@@ -211,7 +245,16 @@ def walking_via_points(robot: Robot, *, side: str, params: WalkingParams) -> tup
             y = y0 + (mid1[1] - y0) * _quintic((t - t2) / (p.duration - t2))
         cs = sets[id(st)]
         eta = cs.value(q0)  # joints at their half-sitting values (q0 keeps them)
-        x = mid0[0] + (mid1[0] - mid0[0]) * _quintic(t / p.duration)
+        if p.support_travel is None:
+            x = mid0[0] + (mid1[0] - mid0[0]) * _quintic(t / p.duration)
+        else:
+            xa, xb = (x_support + k * 0.5 * p.support_travel * (mid1[0] - mid0[0]) for k in (-1, 1))
+            if t < t1 - 1e-9:
+                x = mid0[0] + (xa - mid0[0]) * _quintic(t / t1)
+            elif t <= t2 + 1e-9:
+                x = xa + (xb - xa) * _quintic((t - t1) / (t2 - t1))
+            else:
+                x = xb + (mid1[0] - xb) * _quintic((t - t2) / (p.duration - t2))
         eta[cs.indices(["com_x", "com_y", "com_z"])] = [x, y, z_half]
         eta[cs.indices(["body_roll", "body_pitch", "body_yaw"])] = 0.0
         if st is ss:
@@ -239,6 +282,14 @@ def walking_step(robot: Robot, *, side: str, params: WalkingParams | None = None
     params = params or WalkingParams()
     vps, q0, anchor = walking_via_points(robot, side=side, params=params)
     bounds = {resolve_roles(robot, [n])[0]: (lo, hi) for n, lo, hi in params.bounds}
+    admissible = None
+    if params.min_knee_deg is not None:
+        knees = [7 + robot.joint_index(role_joint(robot, f"{s}_knee")) for s in ("left", "right")]
+        least = np.radians(params.min_knee_deg)
+
+        def admissible(q) -> bool:
+            return bool(np.all(np.asarray(q)[knees] >= least))
+
     res = optimize_postures(
         robot,
         vps,
@@ -247,6 +298,8 @@ def walking_step(robot: Robot, *, side: str, params: WalkingParams | None = None
         momentum_vars=resolve_roles(robot, params.momentum_vars) if optimize else (),
         bounds=bounds,
         regularization=params.regularization,
+        max_change=params.max_change,
+        admissible=admissible,
     )
     other = "right" if side == "left" else "left"
     return WalkingStep(side, res, vps, f"{other}_foot", f"{side}_foot", anchor, optimize)
