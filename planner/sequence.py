@@ -596,13 +596,17 @@ def _from_hint(s: _Search, hint: str, held, q, limb: str, target: str, source, s
     if q_hint is None:
         return None
     ref = Posture(q_hint[7:], rotation=base_rotation(q_hint))  # the primitive's posture is the reference
-    for posture in (ref, None):
-        try:
-            q_t = project(s.robot, q_hint, stance, limit_margin=LIMIT_MARGIN, posture=posture).q
-        except ProjectionError:
-            continue
-        if check.check(q_t).ok:
-            return q_t
+    # On flat ground the CoM stays where the walking primitive balances it, over the sole it keeps
+    com = [(CoordinateSet(s.robot, [CoM("xy")]), s.robot.com(q_hint)[:2])] if s.terrain.kind == TerrainKind.FLAT else []
+    for coords, tgt in [*com, (None, None)]:
+        for posture in (ref, None):
+            try:
+                q_t = project(s.robot, q_hint, stance, coordinates=coords, targets=tgt, limit_margin=LIMIT_MARGIN,
+                              posture=posture).q  # fmt: skip
+            except ProjectionError:
+                continue
+            if check.check(q_t).ok:
+                return q_t
     return None
 
 

@@ -201,15 +201,18 @@ def warp_path(
     anchor_pose: pin.SE3,
     ctx: StepContext,
     limb: str | None,
+    keep_com: bool = False,
 ) -> np.ndarray:
     """A primitive's path moved onto a step: rigidly to its anchor, then warped to its two ends.
 
     Returns the ``(K, nq)`` path, starting at ``ctx.q_start`` and ending at ``ctx.q_goal``; inner
     points are projected onto ``ctx.stance`` with ``limb``'s frame (when given) on the
-    primitive's arc displaced to the step's ends (a point whose projection fails keeps its
+    primitive's arc displaced to the step's ends, and with ``keep_com`` the CoM's horizontal
+    position on the primitive's own CoM path displaced the same way (a walking step's balance
+    over its one sole is where the primitive put it; a point whose projection fails keeps its
     warped joint values; the planner projects again).
     """
-    from natmo.robot import CoordinateSet, FramePosition, project
+    from natmo.robot import CoM, CoordinateSet, FramePosition, project
     from natmo.robot.configuration import q_from_x, x_from_q
 
     transform = ctx.stance[anchor].pose * anchor_pose.inverse()
@@ -223,21 +226,28 @@ def warp_path(
     x = np.array([x_from_q(q) for q in moved])
     x += (1 - w) * (x_from_q(ctx.q_start) - x[0]) + w * (x_from_q(ctx.q_goal) - x[-1])
     out = [np.asarray(ctx.q_start, dtype=float)]
-    coords = None
+    parts, tracks = [], []
     if limb is not None:
         frame = robot.contact_spec(limb).frame
-        coords = CoordinateSet(robot, [FramePosition(frame, "limb")])
+        parts.append(FramePosition(frame, "limb"))
         arc = np.array([robot.frame_placement(q, frame).translation for q in moved])
         p0 = robot.frame_placement(ctx.q_start, frame).translation
         p1 = robot.frame_placement(ctx.q_goal, frame).translation
-        arc += (1 - w) * (p0 - arc[0]) + w * (p1 - arc[-1])
+        tracks.append(arc + (1 - w) * (p0 - arc[0]) + w * (p1 - arc[-1]))
+    if keep_com:
+        parts.append(CoM("xy"))
+        com = np.array([robot.com(q)[:2] for q in moved])
+        c0, c1 = robot.com(ctx.q_start)[:2], robot.com(ctx.q_goal)[:2]
+        tracks.append(com + (1 - w) * (c0 - com[0]) + w * (c1 - com[-1]))
+    coords = CoordinateSet(robot, parts) if parts else None
+    targets = np.hstack(tracks) if tracks else None
     for k in range(1, len(x) - 1):
         q = q_from_x(x[k])
         try:
             if coords is None:
                 q = project(robot, q, ctx.stance, limit_margin=0.01).q
             else:
-                q = project(robot, q, ctx.stance, coordinates=coords, targets=arc[k], limit_margin=0.01).q
+                q = project(robot, q, ctx.stance, coordinates=coords, targets=targets[k], limit_margin=0.01).q
         except ProjectionError:
             pass
         out.append(q)
@@ -274,8 +284,9 @@ class LibraryProvider:
             return None
         limb = ctx.contact if ctx.kind == ChangeKind.ADD else None
         path = warp_path(
-            self.robot, seg[0], seg[1], anchor=prim.anchor_contact, anchor_pose=prim.anchor_pose, ctx=ctx, limb=limb
-        )
+            self.robot, seg[0], seg[1], anchor=prim.anchor_contact, anchor_pose=prim.anchor_pose, ctx=ctx, limb=limb,
+            keep_com=prim.kind == "walking",
+        )  # fmt: skip
         first = ctx.stance.contacts[0]
         return PrimitiveNominalPath(path, seg[1], first.name, first.pose.copy(), prim.name)
 

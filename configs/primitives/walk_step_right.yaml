@@ -6,7 +6,7 @@ kind: walking
 parameters:
   side: right              # the swing foot
   stride: 0.4              # how far the swing foot moves forward, from stride/2 behind to stride/2 ahead [m]: twice the planner's first stride candidate (PlannerOptions.stride 0.2: the rear foot lands 0.2 m ahead of the other)
-  step_height: 0.03        # peak lift of the swing foot [m]
+  step_height: 0.03        # peak lift of the swing foot [m]: 1 cm above what the planner's swing clearance asks
   double_support: 0.25     # each double-support phase [s]
   single_support: 0.8      # single-support phase [s]
   via_points: 70
