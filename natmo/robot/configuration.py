@@ -146,6 +146,10 @@ class Configuration:
             pin.jacobianCenterOfMass(self.model, self.data)  # from the joint Jacobians already computed
             self._com_ready = True
 
+    def com_jacobian_ready(self) -> None:
+        """Fill the data's centre of mass and its Jacobian (``data.com[0]``, ``data.Jcom``) once per configuration."""
+        self._com()
+
     def com(self) -> np.ndarray:
         """Centre of mass [m], world frame."""
         self._com()

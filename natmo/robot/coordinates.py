@@ -64,10 +64,12 @@ class Coordinate:
     def bind(self, robot: Robot) -> None:
         """Resolve names against the robot (called once by the set)."""
 
-    def value(self, robot: Robot, q: np.ndarray) -> np.ndarray:
+    def value(self, robot: Robot, q: np.ndarray, data=None) -> np.ndarray:
+        """The block's value at q; ``data``: a Pinocchio data holding q's kinematics (default ``robot.data``)."""
         raise NotImplementedError
 
-    def jacobian(self, robot: Robot, q: np.ndarray) -> np.ndarray:
+    def jacobian(self, robot: Robot, q: np.ndarray, data=None) -> np.ndarray:
+        """The block's Jacobian at q; ``data`` as in :meth:`value`."""
         raise NotImplementedError
 
     def bias(self, robot: Robot, q: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -81,11 +83,11 @@ class CoM(Coordinate):
         self._idx = _axes(axes)
         self.names = tuple(f"com_{a}" for a in axes)
 
-    def value(self, robot, q):
-        return robot.data.com[0][self._idx]
+    def value(self, robot, q, data=None):
+        return (robot.data if data is None else data).com[0][self._idx]
 
-    def jacobian(self, robot, q):
-        return robot.data.Jcom[self._idx]
+    def jacobian(self, robot, q, data=None):
+        return (robot.data if data is None else data).Jcom[self._idx]
 
     def bias(self, robot, q, v):
         return robot.data.acom[0][self._idx]
@@ -107,11 +109,11 @@ class FramePosition(Coordinate):
     def bind(self, robot):
         self._fid = robot.frame_id(self.frame)
 
-    def value(self, robot, q):
-        return robot.data.oMf[self._fid].translation[self._idx]
+    def value(self, robot, q, data=None):
+        return (robot.data if data is None else data).oMf[self._fid].translation[self._idx]
 
-    def jacobian(self, robot, q):
-        return pin.getFrameJacobian(robot.model, robot.data, self._fid, _LWA)[:3][self._idx]
+    def jacobian(self, robot, q, data=None):
+        return pin.getFrameJacobian(robot.model, robot.data if data is None else data, self._fid, _LWA)[:3][self._idx]
 
     def bias(self, robot, q, v):
         return pin.getFrameClassicalAcceleration(robot.model, robot.data, self._fid, _LWA).linear[self._idx]
@@ -127,13 +129,14 @@ class FrameOrientation(Coordinate):
     def bind(self, robot):
         self._fid = robot.frame_id(self.frame)
 
-    def value(self, robot, q):
-        return pin.rpy.matrixToRpy(robot.data.oMf[self._fid].rotation)
+    def value(self, robot, q, data=None):
+        return pin.rpy.matrixToRpy((robot.data if data is None else data).oMf[self._fid].rotation)
 
-    def jacobian(self, robot, q):
-        rpy = self.value(robot, q)
+    def jacobian(self, robot, q, data=None):
+        data = robot.data if data is None else data
+        rpy = self.value(robot, q, data)
         j_inv = pin.rpy.computeRpyJacobianInverse(rpy, _LWA)
-        return j_inv @ pin.getFrameJacobian(robot.model, robot.data, self._fid, _LWA)[3:]
+        return j_inv @ pin.getFrameJacobian(robot.model, data, self._fid, _LWA)[3:]
 
     def bias(self, robot, q, v):
         rpy = self.value(robot, q)
@@ -158,10 +161,10 @@ class Joints(Coordinate):
         self._sel = np.zeros((len(idx), robot.nv))
         self._sel[np.arange(len(idx)), 6 + idx] = 1.0
 
-    def value(self, robot, q):
+    def value(self, robot, q, data=None):
         return q[7 + self._idx]
 
-    def jacobian(self, robot, q):
+    def jacobian(self, robot, q, data=None):
         return self._sel
 
     def bias(self, robot, q, v):
@@ -208,8 +211,11 @@ class CoordinateSet:
         return np.array(out, dtype=int)
 
     def value(self, q) -> np.ndarray:
-        """``eta(q)``."""
+        """``eta(q)`` (from the robot's work configuration's kinematics when it holds q: no recomputation)."""
         robot = self.robot
+        config = robot.work_configuration_at(q)
+        if config is not None:
+            return self.value_at(config)
         q = robot.check_q(q)
         pin.forwardKinematics(robot.model, robot.data, q)
         pin.updateFramePlacements(robot.model, robot.data)
@@ -217,13 +223,34 @@ class CoordinateSet:
         return np.concatenate([it.value(robot, q) for it in self.items])
 
     def jacobian(self, q) -> np.ndarray:
-        """``J(q)`` with ``eta_dot = J v``, shape ``(dim, nv)``."""
+        """``J(q)`` with ``eta_dot = J v``, shape ``(dim, nv)`` (from the robot's work configuration as :meth:`value`)."""
         robot = self.robot
+        config = robot.work_configuration_at(q)
+        if config is not None:
+            return self.jacobian_at(config)
         q = robot.check_q(q)
         pin.jacobianCenterOfMass(robot.model, robot.data, q)
         pin.computeJointJacobians(robot.model, robot.data, q)
         pin.updateFramePlacements(robot.model, robot.data)
         return np.vstack([it.jacobian(robot, q) for it in self.items])
+
+    def value_at(self, config) -> np.ndarray:
+        """``eta`` at a :class:`~natmo.robot.Configuration`, from its own kinematics (no recomputation)."""
+        data = self._kinematics(config)
+        return np.concatenate([it.value(self.robot, config.q, data) for it in self.items])
+
+    def jacobian_at(self, config) -> np.ndarray:
+        """``J`` at a :class:`~natmo.robot.Configuration`, from its own kinematics (no recomputation)."""
+        data = self._kinematics(config)
+        return np.vstack([it.jacobian(self.robot, config.q, data) for it in self.items])
+
+    def _kinematics(self, config):
+        """The configuration's data with the frame placements and the CoM (and its Jacobian) filled in."""
+        if config.robot is not self.robot and config.model is not self.robot.model:
+            raise FrameError("value_at/jacobian_at: a configuration of another robot")
+        config.com_jacobian_ready()
+        pin.updateFramePlacements(config.model, config.data)
+        return config.data
 
     def bias(self, q, v) -> np.ndarray:
         """``Jdot(q, v) v``, so that ``eta_ddot = J a + Jdot v``."""

@@ -341,6 +341,15 @@ class Robot:
             return self._work
         return self._work.update(q)
 
+    def work_configuration_at(self, q) -> Configuration | None:
+        """The work configuration (:meth:`work_configuration`) if it holds exactly ``q`` (its kinematics
+        are then current and can be read instead of recomputed), else None."""
+        work = self._work
+        if work is None:
+            return None
+        q = np.asarray(q)
+        return work if q is work.q or (q.shape == work.q.shape and np.array_equal(q, work.q)) else None
+
     def frame_placement(self, q, frame: str) -> pin.SE3:
         """World placement of a frame at configuration q (runs forward kinematics)."""
         q = self.check_q(q)
