@@ -341,6 +341,14 @@ class LibraryProvider:
         else:
             q = prim.path[0]
         transform = ctx.stance[prim.anchor_contact].pose * prim.anchor_pose.inverse()
+        if prim.kind == "walking" and end == 0:
+            # the swing starts with the CoM between the feet as the primitive has it: moved forward by
+            # half of how far the rear foot actually is from where the primitive's starts (the first
+            # step starts with the feet side by side, not a stride apart)
+            frame = self.robot.contact_spec(prim.moving_contact).frame
+            actual = self.robot.frame_placement(ctx.q_start, frame).translation
+            planned = (transform * self.robot.frame_placement(q, frame)).translation
+            transform = pin.SE3(np.eye(3), np.array([0.5 * (actual[0] - planned[0]), 0.0, 0.0])) * transform
         base = transform * pin.XYZQUATToSE3(q[:7])
         return np.concatenate([pin.SE3ToXYZQUAT(base), q[7:]])
 
