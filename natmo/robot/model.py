@@ -339,6 +339,8 @@ class Robot:
         if self._work is None:
             self._work = Configuration(self, q)
             return self._work
+        if self.work_configuration_at(q) is not None:  # it already holds q: its kinematics are current
+            return self._work
         return self._work.update(q)
 
     def work_configuration_at(self, q) -> Configuration | None:
