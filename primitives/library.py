@@ -487,7 +487,17 @@ def _build_walking(robot: Robot, spec: PrimitiveSpec) -> Primitive:
             "side": side,
             **{
                 k: getattr(params, k)
-                for k in ("stride", "step_height", "double_support", "single_support", "via_points", "com_shift", "support_travel", "foot_y", "max_change", "min_knee_deg")
+                for k in (
+                    "stride",
+                    "step_height",
+                    "double_support",
+                    "single_support",
+                    "via_points",
+                    "com_shift",
+                    "foot_y",
+                    "max_change",
+                    "min_knee_deg",
+                )
             },
         },
         cost=cost,

@@ -90,7 +90,19 @@ _VAR_OBJECTIVE = Section(
 _WALKING = {
     "side": Str(choices=("left", "right"), default=OPTIONAL),
     "via_points": _VIA_POINTS,
-    **dict.fromkeys(("stride", "step_height", "double_support", "single_support", "com_shift", "foot_y", "support_travel", "max_change", "min_knee_deg"), _NUM),
+    **dict.fromkeys(
+        (
+            "stride",
+            "step_height",
+            "double_support",
+            "single_support",
+            "com_shift",
+            "foot_y",
+            "max_change",
+            "min_knee_deg",
+        ),
+        _NUM,
+    ),
 }
 _CLIMBING = {
     "limb": Str(choices=("left_hand", "right_hand", "left_foot", "right_foot")),

@@ -10,12 +10,7 @@ where they end).
 Prescribed coordinates (``eta1``):
 
 * CoM horizontal path: ``x_c`` a minimum-jerk (quintic) blend over the whole step from the middle
-  of the initial feet to the middle of the final feet, or with ``support_travel`` ``f`` three
-  quintic blends: during the first double support to ``f/2`` of the way (middle of the initial
-  feet to middle of the final ones) behind the stance sole's centre, through single support to
-  ``f/2`` ahead of it, and on to the middle of the final feet in the second double support (a
-  small ``f`` keeps the CoM over the sole's centre while one foot holds the robot: little ankle
-  torque to carry it); ``y_c`` a quintic blend from between the
+  of the initial feet to the middle of the final feet; ``y_c`` a quintic blend from between the
   feet to over the stance foot's centre during the first double support, held there during single
   support, and back between the feet during the second double support. The CoM stays over the
   stance sole through single support: a quasi-static step, statically balanced at every via point.
@@ -88,9 +83,6 @@ class WalkingParams:
         via_points: Number of via points (evenly spaced over the step).
         com_shift: Fraction of the way from between the feet to over the stance foot's centre
             that the CoM moves sideways.
-        support_travel: None: the CoM's forward path is one quintic over the whole step; a
-            fraction ``f`` in [0, 1]: the CoM moves ``f`` of its forward travel during single
-            support, centred on the stance sole, the rest during the double supports.
         foot_y: Lateral offset of each foot from the centre line [m] (the step planner's
             ``PlannerOptions.foot_y``, so that the primitive steps where the planner puts the feet);
             None: where half sitting puts them.
@@ -118,7 +110,6 @@ class WalkingParams:
     single_support: float = 0.8
     via_points: int = 70
     com_shift: float = 1.0
-    support_travel: float | None = None
     foot_y: float | None = None
     torque_vars: tuple[str, ...] = DEFAULT_TORQUE_VARS
     momentum_vars: tuple[str, ...] = DEFAULT_MOMENTUM_VARS
@@ -133,8 +124,6 @@ class WalkingParams:
                 raise ConfigError(f"walking: {name} must be > 0, got {getattr(self, name)!r}")
         if self.step_height < 0:
             raise ConfigError(f"walking: step_height must be >= 0, got {self.step_height!r}")
-        if self.support_travel is not None and not 0.0 <= self.support_travel <= 1.0:
-            raise ConfigError(f"walking: support_travel must be in [0, 1], got {self.support_travel!r}")
         if self.foot_y is not None and not self.foot_y > 0:
             raise ConfigError(f"walking: foot_y must be > 0, got {self.foot_y!r}")
         if not isinstance(self.via_points, int) or self.via_points < 3:
@@ -227,7 +216,7 @@ def walking_via_points(robot: Robot, *, side: str, params: WalkingParams) -> tup
     eta0[c0.indices(["body_roll", "body_pitch", "body_yaw"])] = 0.0
     q0 = project(robot, q_half, ds1, coordinates=c0, targets=eta0).q
     mid1 = 0.5 * (support_c.pose.translation + end.translation)
-    x_support, y_support = support_c.pose.translation[:2]
+    y_support = support_c.pose.translation[1]
     times = np.linspace(0.0, p.duration, p.via_points)
     t1, t2 = p.double_support, p.double_support + p.single_support
     short = "lf" if side == "left" else "rf"
@@ -245,16 +234,7 @@ def walking_via_points(robot: Robot, *, side: str, params: WalkingParams) -> tup
             y = y0 + (mid1[1] - y0) * _quintic((t - t2) / (p.duration - t2))
         cs = sets[id(st)]
         eta = cs.value(q0)  # joints at their half-sitting values (q0 keeps them)
-        if p.support_travel is None:
-            x = mid0[0] + (mid1[0] - mid0[0]) * _quintic(t / p.duration)
-        else:
-            xa, xb = (x_support + k * 0.5 * p.support_travel * (mid1[0] - mid0[0]) for k in (-1, 1))
-            if t < t1 - 1e-9:
-                x = mid0[0] + (xa - mid0[0]) * _quintic(t / t1)
-            elif t <= t2 + 1e-9:
-                x = xa + (xb - xa) * _quintic((t - t1) / (t2 - t1))
-            else:
-                x = xb + (mid1[0] - xb) * _quintic((t - t2) / (p.duration - t2))
+        x = mid0[0] + (mid1[0] - mid0[0]) * _quintic(t / p.duration)
         eta[cs.indices(["com_x", "com_y", "com_z"])] = [x, y, z_half]
         eta[cs.indices(["body_roll", "body_pitch", "body_yaw"])] = 0.0
         if st is ss:

@@ -38,8 +38,9 @@ def plans(robot, library):
 
     terrain = load_terrain(load_suite("flat").terrain_config(0), seed=0)
     return {
-        sampler: plan_sequence(terrain, robot=robot, sampler=sampler, library=library, seed=0, time_limit=600.0,
-                               total_time=3000.0)  # fmt: skip
+        sampler: plan_sequence(
+            terrain, robot=robot, sampler=sampler, library=library, seed=0, time_limit=600.0, total_time=3000.0
+        )
         for sampler in ("primitive", "interpolated")
     }
 

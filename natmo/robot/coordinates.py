@@ -113,7 +113,8 @@ class FramePosition(Coordinate):
         return (robot.data if data is None else data).oMf[self._fid].translation[self._idx]
 
     def jacobian(self, robot, q, data=None):
-        return pin.getFrameJacobian(robot.model, robot.data if data is None else data, self._fid, _LWA)[:3][self._idx]
+        data = robot.data if data is None else data
+        return pin.getFrameJacobian(robot.model, data, self._fid, _LWA)[:3][self._idx]
 
     def bias(self, robot, q, v):
         return pin.getFrameClassicalAcceleration(robot.model, robot.data, self._fid, _LWA).linear[self._idx]
@@ -223,7 +224,7 @@ class CoordinateSet:
         return np.concatenate([it.value(robot, q) for it in self.items])
 
     def jacobian(self, q) -> np.ndarray:
-        """``J(q)`` with ``eta_dot = J v``, shape ``(dim, nv)`` (from the robot's work configuration as :meth:`value`)."""
+        """``J(q)`` with ``eta_dot = J v``, shape ``(dim, nv)`` (from the work configuration as :meth:`value`)."""
         robot = self.robot
         config = robot.work_configuration_at(q)
         if config is not None:
