@@ -146,7 +146,8 @@ def build_reaching_primitive(robot: Robot, spec):
     """Library builder for ``kind: reaching`` specs (:func:`natmo.primitives.library.register_builder`).
 
     Spec parameters (all optional): ``target_offset`` [m] (right hand, from half-sitting),
-    ``duration`` [s], ``via_points`` (including both ends), ``samples``, ``maxiter``; objective key
+    ``duration`` [s], ``via_points`` (including both ends), ``samples``, ``maxiter``, ``ftol``
+    (SLSQP's tolerance on the objective, default 1e-6); objective key
     ``objective`` (one of :data:`~natmo.primitives.trajopt.OBJECTIVES`, default ``os_accel``: the
     paper's choice for reaching).
     """
@@ -166,7 +167,7 @@ def build_reaching_primitive(robot: Robot, spec):
         samples=int(p.get("samples", 25)),
     )
     opt = TrajectoryOptimizer(problem, objective=objective)
-    res = opt.solve(opt.initial_guess(q_end), maxiter=int(p.get("maxiter", 100)))
+    res = opt.solve(opt.initial_guess(q_end), maxiter=int(p.get("maxiter", 100)), ftol=float(p.get("ftol", 1e-6)))
     m = reaching_metrics(res, target, problem)
     anchor = problem.stance["left_foot"]
     return Primitive(

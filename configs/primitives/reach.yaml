@@ -10,5 +10,6 @@ parameters:
   via_points: 5                        # including both ends
   samples: 25                          # quadrature samples
   maxiter: 100                         # SLSQP iterations
+  ftol: 1.0e-4                         # SLSQP's objective tolerance: 43 iterations instead of 80 at 1e-6, the objective 0.2 % higher
 objective:
   objective: os_accel                  # torque | torque_gc | os_accel | joint_accel (eqs. 7-9)
