@@ -103,6 +103,7 @@ class Configuration:
         pin.computeJointJacobians(self.model, self.data, q)  # runs forward kinematics too
         self._q = q
         self._com_ready = False
+        self._frames_ready = False
         return self
 
     def _fid(self, frame: str | int) -> int:
@@ -145,6 +146,12 @@ class Configuration:
         if not self._com_ready:
             pin.jacobianCenterOfMass(self.model, self.data)  # from the joint Jacobians already computed
             self._com_ready = True
+
+    def frames_ready(self) -> None:
+        """Fill every frame placement of the data (``data.oMf``) once per configuration."""
+        if not self._frames_ready:
+            pin.updateFramePlacements(self.model, self.data)
+            self._frames_ready = True
 
     def com_jacobian_ready(self) -> None:
         """Fill the data's centre of mass and its Jacobian (``data.com[0]``, ``data.Jcom``) once per configuration."""

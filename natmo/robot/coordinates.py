@@ -250,7 +250,7 @@ class CoordinateSet:
         if config.robot is not self.robot and config.model is not self.robot.model:
             raise FrameError("value_at/jacobian_at: a configuration of another robot")
         config.com_jacobian_ready()
-        pin.updateFramePlacements(config.model, config.data)
+        config.frames_ready()
         return config.data
 
     def bias(self, q, v) -> np.ndarray:
