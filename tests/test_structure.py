@@ -28,7 +28,6 @@ PRIVATE_NAME_ALLOWLIST: set[tuple[str, str]] = set()
 # Files and classes over the size limits that others own right now (being edited elsewhere): not
 # split here. Everything else of the library must stay within the limits.
 SIZE_ALLOWLIST_FILES = {
-    "envs/validation.py",  # the Plan validator (lead engineer)
     "envs/wbc.py",  # the whole-body controller (lead engineer)
     "envs/control.py",
     "planner/sequence.py",
