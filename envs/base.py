@@ -137,8 +137,10 @@ class SimulatorAPI:
     """The physics service of an environment: one-line delegations to its ``self.sim``.
 
     Each method and property is :class:`~natmo.envs.simulator.Simulator`'s of the same name (see
-    there). The Plan validator (:mod:`natmo.envs.validation`), :class:`~natmo.envs.rewards.RewardScore`
-    and the validation video drive the physics through these; they may use ``env.sim`` directly.
+    there): those that the environments' own code, :class:`~natmo.envs.rewards.RewardScore`,
+    :mod:`natmo.rl`'s environments and the tests use on an environment. Everything else of the
+    physics is ``env.sim``'s only (the Plan validator, :mod:`natmo.envs.validation`, drives
+    ``env.sim`` directly).
     """
 
     sim: Simulator
@@ -147,19 +149,14 @@ class SimulatorAPI:
     data = property(lambda self: self.sim.data, doc="The MuJoCo data (``self.sim.data``).")
     names = property(lambda self: self.sim.names, doc="The scene's names (``self.sim.names``).")
     time = property(lambda self: self.sim.time, doc="Simulated time since the last reset [s].")
-    physics_dt = property(lambda self: self.sim.physics_dt, doc="The physics time step [s].")
     floor_geom = property(lambda self: self.sim.floor_geom, doc="MuJoCo id of the floor geom.")
     rung_geoms = property(lambda self: self.sim.rung_geoms, doc="MuJoCo ids of the rung geoms, bottom up.")
-    robot_geoms = property(lambda self: self.sim.robot_geoms, doc="Mask over the geoms: the robot's (read-only).")
     grasp_refusal = property(lambda self: self.sim.grasp_refusal, doc="Hand -> why its last closing did not attach.")
     feet = property(lambda self: self.sim.feet, doc="The robot's foot contacts.")
     grasps = property(lambda self: self.sim.grasps, doc="The robot's hand grasps.")
     actuation = property(lambda self: self.sim.actuation, doc="``position`` or ``motor`` (the scene's actuators).")
     grasp_tolerance = _forwarded("grasp_tolerance", "Largest grasp-frame distance to a rung axis that attaches [m].")
     grasp_speed = _forwarded("grasp_speed", "Largest grasp-frame speed relative to the rung that attaches [m/s].")
-    grasp_torquescale = _forwarded("grasp_torquescale", "The grasp welds' torquescale.")
-    min_base_height = _forwarded("min_base_height", "Fall criterion: lowest base height [m].")
-    max_tilt = _forwarded("max_tilt", "Fall criterion: largest base tilt from vertical [rad].")
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         return self.sim.state()
@@ -170,17 +167,8 @@ class SimulatorAPI:
     def base_height(self) -> float:
         return self.sim.base_height()
 
-    def base_tilt(self) -> float:
-        return self.sim.base_tilt()
-
     def site_position(self, contact: str) -> np.ndarray:
         return self.sim.site_position(contact)
-
-    def site_pose(self, contact: str) -> pin.SE3:
-        return self.sim.site_pose(contact)
-
-    def foot_of_geom(self, geom: int) -> str | None:
-        return self.sim.foot_of_geom(geom)
 
     def apply_torques(self, tau: np.ndarray) -> None:
         self.sim.apply_torques(tau)
@@ -191,26 +179,11 @@ class SimulatorAPI:
     def step_physics(self, n: int = 1) -> None:
         self.sim.step_physics(n)
 
-    def joint_torques(self) -> np.ndarray:
-        return self.sim.joint_torques()
-
     def torque_cost(self) -> float:
         return self.sim.torque_cost()
 
-    def diverged(self) -> bool:
-        return self.sim.diverged()
-
     def fall_reason(self) -> str | None:
         return self.sim.fall_reason()
-
-    def friction_ratio(self, min_force: float = 0.0) -> float:
-        return self.sim.friction_ratio(min_force)
-
-    def centers_of_pressure(self) -> dict[str, tuple[np.ndarray, float]]:
-        return self.sim.centers_of_pressure()
-
-    def grasp_wrenches(self, q: np.ndarray | None = None) -> dict[str, np.ndarray]:
-        return self.sim.grasp_wrenches(q)
 
     def foot_contacts(self) -> dict[str, set[int]]:
         return self.sim.foot_contacts()

@@ -237,27 +237,28 @@ def test_envs_pickle_with_their_constructor_arguments():
     assert clone.observation_space.shape == env.observation_space.shape == (83,)
 
 
-def test_the_public_physics_api_steps_and_measures_the_simulation():
-    """What the Plan validator uses: physics steps, contact forces, the base, the robot's geoms."""
+def test_the_simulators_physics_api_steps_and_measures_the_simulation():
+    """What the Plan validator uses (``env.sim``): physics steps, contact forces, the base, the robot's geoms."""
     env = gym.make("natmo/FlatWalk-v0").unwrapped
     env.reset(seed=0)
     for _ in range(25):
         env.step(np.zeros(env.action_space.shape, np.float32))
-    t0 = env.time
-    env.step_physics(3)
-    assert env.time == pytest.approx(t0 + 3 * env.physics_dt) and env.physics_dt == pytest.approx(0.002)
-    cops = env.centers_of_pressure()
+    sim = env.sim
+    t0 = sim.time
+    sim.step_physics(3)
+    assert sim.time == pytest.approx(t0 + 3 * sim.physics_dt) and sim.physics_dt == pytest.approx(0.002)
+    cops = sim.centers_of_pressure()
     assert set(cops) == {"right_foot", "left_foot"}
     assert sum(fn for _, fn in cops.values()) == pytest.approx(env.robot.mass * 9.81, rel=0.02)  # carries its weight
     weight = env.robot.mass * 9.81
-    light = env.friction_ratio(0.05 * weight)
-    assert env.friction_ratio() >= light > 0 and env.friction_ratio(10 * weight) == 0.0  # no contact carries 10x
-    assert env.base_height() == pytest.approx(env.base_pose().translation[2])
-    assert 0 <= env.base_tilt() < np.radians(2.0)
-    assert np.allclose(env.site_pose("left_foot").translation, env.site_position("left_foot"))
-    soles = {env.foot_of_geom(g) for g in np.flatnonzero(env.robot_geoms)} - {None}
-    assert soles == {"right_foot", "left_foot"} and env.foot_of_geom(env.floor_geom) is None
-    assert not env.robot_geoms[env.floor_geom] and not env.robot_geoms.flags.writeable
+    light = sim.friction_ratio(0.05 * weight)
+    assert sim.friction_ratio() >= light > 0 and sim.friction_ratio(10 * weight) == 0.0  # no contact carries 10x
+    assert sim.base_height() == pytest.approx(sim.base_pose().translation[2])
+    assert 0 <= sim.base_tilt() < np.radians(2.0)
+    assert np.allclose(sim.site_pose("left_foot").translation, sim.site_position("left_foot"))
+    soles = {sim.foot_of_geom(g) for g in np.flatnonzero(sim.robot_geoms)} - {None}
+    assert soles == {"right_foot", "left_foot"} and sim.foot_of_geom(sim.floor_geom) is None
+    assert not sim.robot_geoms[sim.floor_geom] and not sim.robot_geoms.flags.writeable
     with pytest.raises(ConfigError, match="actuation='motor'"):
         env.apply_torques(np.zeros(env.n_joints))
     env.close()
@@ -267,15 +268,15 @@ def test_grasp_wrenches_are_reported_while_a_hand_is_attached():
     env = gym.make("natmo/LadderClimb-v0", reset_noise_scale=0.0).unwrapped
     q = _reach_posture(env)
     env.reset(seed=0, options={"q": q})
-    assert env.grasp_wrenches() == {}
+    assert env.sim.grasp_wrenches() == {}
     assert env.set_grasp("right_hand", True)
     action = _hold(env, q)
     action[env.n_joints + env.grasps.index("right_hand")] = 1.0  # keep the right hand closed
     for _ in range(5):
         env.step(action)
-    w = env.grasp_wrenches()
+    w = env.sim.grasp_wrenches()
     assert set(w) == {"right_hand"} and w["right_hand"].shape == (6,) and np.linalg.norm(w["right_hand"]) > 0.1
     env.set_grasp("right_hand", False)
     env.step_physics()
-    assert env.grasp_wrenches() == {}
+    assert env.sim.grasp_wrenches() == {}
     env.close()

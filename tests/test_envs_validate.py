@@ -94,8 +94,8 @@ def test_the_hand_made_climb_keeps_its_legs_off_the_next_rung(robot, ladder):
             mujoco.mj_forward(m, d)
             for c in d.contact[: d.ncon]:
                 g0, g1 = int(c.geom[0]), int(c.geom[1])
-                robot_terrain = env.robot_geoms[g0] != env.robot_geoms[g1]
-                if robot_terrain and env.foot_of_geom(g0) is None and env.foot_of_geom(g1) is None:
+                robot_terrain = env.sim.robot_geoms[g0] != env.sim.robot_geoms[g1]
+                if robot_terrain and env.sim.foot_of_geom(g0) is None and env.sim.foot_of_geom(g1) is None:
                     worst = min(worst, float(c.dist))
     env.close()
     assert worst > -0.002  # m: no penetration of the ladder or the floor

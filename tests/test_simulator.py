@@ -55,14 +55,15 @@ def test_the_environment_delegates_its_physics_api_to_the_simulator():
     env.step(np.zeros(env.action_space.shape, np.float32))
     sim = env.sim
     assert env.model is sim.model and env.data is sim.data and env.terrain is sim.terrain
-    assert env.base_height() == sim.base_height() and env.base_tilt() == sim.base_tilt()
+    assert env.base_height() == sim.base_height()
+    np.testing.assert_array_equal(env.base_pose().translation, sim.base_pose().translation)
     assert env.foot_contacts() == sim.foot_contacts() and env.grasped() == sim.grasped()
     np.testing.assert_array_equal(env.site_position("right_hand"), sim.site_position("right_hand"))
     assert env.nearest_rung("left_hand") == sim.nearest_rung("left_hand")
     env.grasp_tolerance = 0.05  # the grasp rule's settings are the simulator's
     assert sim.grasp_tolerance == 0.05 and env.grasp_speed == sim.grasp_speed == 0.1 and env.actuation == "position"
     methods = [n for n, m in vars(SimulatorAPI).items() if callable(m) and not n.startswith("__")]
-    assert len(methods) >= 20
+    assert len(methods) >= 10  # what the envs, RewardScore, natmo.rl and the tests use on an env
     for name in methods:  # every delegation exists on the simulator, documented as there
         assert getattr(SimulatorAPI, name).__doc__ == getattr(Simulator, name).__doc__ is not None, name
     env.close()
