@@ -30,7 +30,6 @@ PRIVATE_NAME_ALLOWLIST: set[tuple[str, str]] = set()
 SIZE_ALLOWLIST_FILES = {
     "envs/wbc.py",  # the whole-body controller (lead engineer)
     "envs/control.py",
-    "planner/sequence.py",
     "primitives/library.py",
 }
 SIZE_ALLOWLIST_FOLDERS = ("primitives/",)  # the primitives' optimization is being reworked

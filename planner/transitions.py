@@ -1,0 +1,221 @@
+"""Transition configurations of the contact-sequence search: where a step ends, a configuration that
+lies in both stances (:func:`transition_remove`: balanced without the limb to lift;
+:func:`transition_add`: the limb at its new contact), projected toward :func:`nominal_posture`;
+and the step validity, seeds and failure records the search's steps share.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from typing import TYPE_CHECKING
+
+import numpy as np
+from natmo.planner.moves import FEET, Held, Search, Target, stance_of
+from natmo.planner.samplers import Sampler
+
+from natmo.errors import ProjectionError
+from natmo.robot.configuration import base_rotation
+from natmo.robot.contacts import Stance
+from natmo.robot.coordinates import CoM, CoordinateSet, FramePosition
+from natmo.robot.ik import Posture, project
+from natmo.world.prior import StepContext
+from natmo.world.types import ChangeKind, Failure, TerrainKind
+from natmo.world.validity import MAX_BASE_TILT_DEG, StepValidity, Swing
+
+if TYPE_CHECKING:
+    from natmo.robot.model import Robot
+
+__all__ = [
+    "LIMIT_MARGIN",
+    "step_validity",
+    "search_rng",
+    "transition_remove",
+    "transition_add",
+    "nominal_posture",
+    "top_failure",
+]
+
+
+# Transition configurations keep their joints this far inside the limits [rad]: OMPL's
+# projections and geodesic motions near a configuration at a limit leave the bounds and fail.
+LIMIT_MARGIN = 0.01
+
+
+def step_validity(
+    s: Search, contacts: dict[str, Held], *, balance: Stance, extra: dict | None = None, swing: Swing | None = None
+):
+    surfaces = {n: h.surface for n, h in contacts.items()}
+    surfaces.update(extra or {})
+    return StepValidity(
+        s.robot,
+        s.collision,
+        balance,
+        surfaces=surfaces,
+        min_margin=s.options.min_margin,
+        swing=swing,
+        max_tilt_deg=MAX_BASE_TILT_DEG[s.terrain.kind],
+        bound_scale=s.options.load_safety,
+    )
+
+
+def search_rng(s: Search, *tags: int) -> np.random.Generator:
+    return np.random.default_rng([s.rng_seed, len(s.steps), s.attempts, *tags])
+
+
+def transition_remove(s: Search, contacts, q, limb: str, target: Target) -> np.ndarray | None:
+    """A configuration in the current stance, balanced without ``limb``.
+
+    First candidate: where the primitive of the coming move starts (the provider's
+    ``start_configuration``, when it has one), so that the move begins as its primitive does;
+    then the CoM over the remaining feet, over the remaining support, and plain projection.
+    """
+    robot = s.robot
+    stance = stance_of(contacts)
+    rest = {n: h for n, h in contacts.items() if n != limb}
+    if not rest:
+        return None
+    check = step_validity(s, contacts, balance=stance_of(rest))
+    ladder = s.terrain.kind == "ladder"
+    margin = s.options.climb_transition_margin if ladder else s.options.transition_margin
+    check.min_margin = max(check.min_margin, margin)
+    hint = getattr(s.nominal, "start_configuration", None) if Sampler(s.sampler).uses_library else None
+    if hint is not None:
+        surfaces = {n: h.surface for n, h in rest.items()}
+        source = contacts[limb].surface
+        ctx = StepContext(len(s.steps), ChangeKind.ADD, limb, target.surface, stance_of(rest), q, q, source, surfaces)
+        q_hint = hint(ctx)
+        if q_hint is not None:  # the primitive's start: its posture is the reference
+            ref = Posture(q_hint[7:], rotation=base_rotation(q_hint))
+            for posture in (ref, None):
+                try:
+                    q_t = project(robot, q_hint, stance, limit_margin=LIMIT_MARGIN, posture=posture).q
+                except ProjectionError:
+                    continue
+                if check.check(q_t).ok:
+                    return q_t
+    feet = [h.contact.pose.translation for n, h in rest.items() if n in FEET]
+    support = [h.contact.pose.translation for h in rest.values()]
+    # CoM over the remaining feet first (the robust weight shift), then other compromises.
+    targets: list[np.ndarray | None] = []
+    if feet:
+        targets.append(np.mean(feet, axis=0)[:2])
+    targets.append(np.mean(support, axis=0)[:2])
+    if feet and len(support) > len(feet):
+        targets.append(0.5 * (np.mean(feet, axis=0)[:2] + robot.com(q)[:2]))
+    targets.append(None)
+    com = CoordinateSet(robot, [CoM("xy")])
+    # Regularized toward the nominal posture first, so that a Plan's posture does not drift step
+    # after step; the least-norm projections from q only where no regularized one is valid.
+    for posture in (nominal_posture(robot), None):
+        for tgt in targets:
+            try:
+                if tgt is None:
+                    q_t = project(robot, q, stance, limit_margin=LIMIT_MARGIN, posture=posture).q
+                else:
+                    q_t = project(
+                        robot, q, stance, coordinates=com, targets=tgt, limit_margin=LIMIT_MARGIN, posture=posture
+                    ).q
+            except ProjectionError:
+                continue
+            if check.check(q_t).ok:
+                return q_t
+    s.failures.append(f"step {len(s.steps)}: no configuration balanced without {limb} ({top_failure(s, check)})")
+    return None
+
+
+def transition_add(s: Search, contacts, q, limb: str, new: Held, moving) -> np.ndarray | None:
+    """A configuration in the current stance with ``limb`` at its new contact, balanced on the current stance.
+
+    On a ladder the robot is kept upright: the CoM is first brought as high above the highest
+    foot as it is in half sitting (then 5 and 10 cm lower), so that a climb ends standing with its
+    base risen by the climbed height; then plain projection and CoM (xy) targets.
+    """
+    robot = s.robot
+    both = Stance([h.contact for h in contacts.values()] + [new.contact])
+    check = step_validity(s, contacts, balance=stance_of(contacts), extra={limb: moving})
+    com = CoordinateSet(robot, [CoM("xy")])
+    rng = search_rng(s, 1)
+    com_xy = robot.com(q)[:2]
+    feet = [h.contact.pose.translation for n, h in contacts.items() if n in FEET]
+    seeds = [q]
+    group = robot.joint_indices(limb.replace("_foot", "_leg").replace("_hand", "_arm"))
+    preset = _reach_preset(robot, limb)
+    if preset is not None:
+        qp = q.copy()
+        qp[7 + group] = preset
+        seeds.append(qp)
+    for _ in range(4):
+        qs = seeds[-1].copy()
+        qs[7 + group] += rng.normal(0.0, 0.3, len(group))
+        qs[7:] = np.clip(qs[7:], robot.lower, robot.upper)
+        seeds.append(qs)
+    targets: list[tuple[CoordinateSet | None, np.ndarray | None]] = []
+    if s.terrain.kind == TerrainKind.LADDER:  # upright first: the base as high above the feet as in half sitting
+        top = max(c.pose.translation[2] for c in both.contacts if c.name in FEET)
+        stand = robot.posture("half_sitting")[2]  # its soles are at z = 0
+        base_z = CoordinateSet(robot, [FramePosition(robot.base_frame, "base", "z")])
+        targets += [(base_z, np.array([top + stand - d])) for d in (0.0, 0.03, 0.06)]
+        com3 = CoordinateSet(robot, [CoM()])
+        targets += [(com3, np.array([*com_xy, top + robot.com(robot.posture())[2] - d])) for d in (0.05, 0.10)]
+    targets += [(None, None), (com, com_xy)]
+    if feet:
+        targets.append((com, np.mean(feet, axis=0)[:2]))
+    # Each target regularized toward the nominal posture (the result hardly depends on the seed),
+    # on a ladder then toward the current joints with the base upright (the half-sitting arms can
+    # put a shin against the rung above); last, the least-norm projections from every seed. (On
+    # flat ground the current joints are a weight shift's: a foot set down so lands with the CoM
+    # at the old sole's edge, and the walk falls.)
+    postures = (nominal_posture(robot),) + ((Posture(q[7:]),) if s.terrain.kind == TerrainKind.LADDER else ())
+    regularized = [(posture, q, c, t) for c, t in targets for posture in postures]
+    plain = [(None, seed_q, c, t) for seed_q in seeds for c, t in targets]
+    for posture, seed_q, coords, tgt in regularized + plain:
+        try:
+            q_t = project(
+                robot,
+                seed_q,
+                both,
+                coordinates=coords,
+                targets=tgt,
+                max_iter=150,
+                limit_margin=LIMIT_MARGIN,
+                posture=posture,
+            ).q
+        except ProjectionError:
+            continue
+        if check.check(q_t).ok:
+            return q_t
+    s.failures.append(
+        f"step {len(s.steps)}: no transition configuration to put {limb} on {new.surface} ({top_failure(s, check)})"
+    )
+    return None
+
+
+def nominal_posture(robot: Robot) -> Posture:
+    """The posture every transition is regularized toward: half sitting with the base upright."""
+    return Posture(robot.posture("half_sitting")[7:])
+
+
+def _reach_preset(robot: Robot, limb: str) -> np.ndarray | None:
+    """Joint angles of a limb raised forward (a projection seed for reaching a rung) [rad]."""
+    if limb in FEET:  # hip yaw, roll, pitch, knee, ankle pitch, roll
+        return np.clip(np.array([0.0, 0.0, -1.3, 1.6, -0.3, 0.0]), *_limits(robot, limb))
+    return np.clip(np.array([-1.6, 0.0, 0.0, -0.3, 0.0, 0.0]), *_limits(robot, limb))
+
+
+def _limits(robot: Robot, limb: str) -> tuple[np.ndarray, np.ndarray]:
+    g = robot.joint_indices(limb.replace("_foot", "_leg").replace("_hand", "_arm"))
+    return robot.lower[g], robot.upper[g]
+
+
+def top_failure(s: Search, check: StepValidity) -> str:
+    """Why a step's or a transition's candidates failed: their most frequent failure
+    (:meth:`StepValidity.top`), recorded in ``s.causes`` with the step's index."""
+    top = check.top()
+    if top is None:
+        s.causes.append(Failure("projection", "", math.nan, len(s.steps)))
+        return "every projection failed"
+    failure, n = top
+    s.causes.append(replace(failure, step=len(s.steps)))
+    at = f" at {failure.where}" if failure.where else ""
+    return f"most often {failure.kind}{at}: {n} of {sum(check.failures.values())} failed checks"
