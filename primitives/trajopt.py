@@ -250,7 +250,7 @@ class TrajectoryOptimizer:
             cost = float(w @ np.sum(s.resid**2, axis=1))
             wa = 2 * w[:, None]
             g_via = traj.basis.T @ (wa * s.alpha) + traj.basis_d.T @ (wa * s.beta) + traj.basis_dd.T @ (wa * s.gamma)
-        cons, cons_grad = self._limit_margins(s.q, s.dq2)
+        cons, cons_grad = _limit_margins(self.robot, self.traj.basis, self._grad_from_via, s.q, s.dq2)
         out = Evaluation(
             q=s.q,
             v=s.v,
@@ -291,45 +291,12 @@ class TrajectoryOptimizer:
             if self.objective != "os_accel":
                 resid.append(sample["r"])
             if need_grad:
-                s.alpha[j], s.beta[j], s.gamma[j] = self._residual_derivatives(s.q[j], e2d[j], e2dd[j], sample)
+                s.alpha[j], s.beta[j], s.gamma[j] = _residual_derivatives(
+                    self._sample, self.robot.model, self.n2, s.q[j], e2d[j], e2dd[j], sample
+                )
         if resid:
             s.resid = np.array(resid)
         return s
-
-    def _residual_derivatives(self, q, e2d, e2dd, sample: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``r . dr/d(eta2, eta2_dot, eta2_ddot)`` of one sample's residual ``r``.
-
-        Forward differences along the sample's own eta2, eta2_dot and eta2_ddot; the q direction
-        moves along ``dq = T^-1[:, eta2] d eta2``, which stays on the constraint to first order, so
-        no IK is needed.
-        """
-        h, r = 1e-6, sample["r"]
-        alpha, beta, gamma = np.zeros(self.n2), np.zeros(self.n2), np.zeros(self.n2)
-        for c in range(self.n2):
-            rq = self._sample(pin.integrate(self.robot.model, q, sample["e2cols"][:, c] * h), e2d, e2dd)["r"]
-            ed = e2d.copy()
-            ed[c] += h
-            rv = self._sample(q, ed, e2dd, u=sample["u"])["r"]
-            edd = e2dd.copy()
-            edd[c] += h
-            ra = self._sample(q, e2d, edd, u=sample["u"])["r"]
-            alpha[c], beta[c], gamma[c] = r @ (rq - r) / h, r @ (rv - r) / h, r @ (ra - r) / h
-        return alpha, beta, gamma
-
-    def _limit_margins(self, q: np.ndarray, dq2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Joint-limit margins (smooth minimum over the samples, per joint and side) and their gradients."""
-        robot, traj = self.robot, self.traj
-        cons, cons_grad = [], []
-        for margins, sign in ((q[:, 7:] - robot.lower, 1.0), (robot.upper - q[:, 7:], -1.0)):
-            shift = margins.min(axis=0)
-            ex = np.exp(-_SOFTMIN * (margins - shift))
-            cons.append(shift - np.log(ex.sum(axis=0)) / _SOFTMIN)
-            pw = ex / ex.sum(axis=0)  # (n, nj) weights of each sample
-            # d soft_i / d eta2_j = sign * pw[j, i] * dq2[j, 6 + i, :]; then chain through the basis.
-            dj = sign * pw[:, :, None] * dq2[:, 6:, :]  # (n, nj, n2)
-            cg = np.einsum("jk,jic->ikc", traj.basis, dj)  # (nj, n_via, n2)
-            cons_grad.append(np.array([self._grad_from_via(g) for g in cg]))
-        return np.concatenate(cons), np.vstack(cons_grad)
 
     def _project(self, j: int, target: np.ndarray, neighbour: np.ndarray) -> np.ndarray:
         """Configuration of sample j: IK warm-started from its last solution, else from its neighbour."""
@@ -427,7 +394,7 @@ class TrajectoryOptimizer:
             x = last_good["x"]
             ev = self.evaluate(x, gradient=False)
         if np.isnan(ev.tau).any():  # the joint-acceleration objective skips inverse dynamics
-            tau, balanced = self._torques(ev)
+            tau, balanced = _torques(self.dyn, self.robot.n_joints, ev)
             ev = replace(ev, tau=tau, balanced=balanced)
         return TrajectoryResult(
             objective=self.objective,
@@ -448,22 +415,12 @@ class TrajectoryOptimizer:
             min_joint_margin=float(ev.cons.min()),
         )
 
-    def _torques(self, ev: Evaluation) -> tuple[np.ndarray, bool]:
-        """Joint torques of an evaluated trajectory by inverse dynamics with contacts (NaN where infeasible)."""
-        tau, ok = np.empty((len(ev.q), self.robot.n_joints)), True
-        for j, (q, v, a) in enumerate(zip(ev.q, ev.v, ev.a, strict=True)):
-            try:
-                tau[j] = self.dyn.inverse_dynamics(q, v, a).tau
-            except InfeasibleError:
-                tau[j], ok = np.nan, False
-        return tau, ok
-
     def costs(self, ev: Evaluation) -> dict[str, float]:
         """Every objective's value on an evaluated trajectory (to compare the optima)."""
         w = self.traj.weights
         z = np.zeros(self.robot.nv)
         if np.isnan(ev.tau).any():
-            ev = replace(ev, tau=self._torques(ev)[0])
+            ev = replace(ev, tau=_torques(self.dyn, self.robot.n_joints, ev)[0])
         tau_static = np.array([self.dyn.inverse_dynamics(q, z, z).tau for q in ev.q])
         e2dd = self.traj.basis_dd @ ev.via
         return {
@@ -472,3 +429,55 @@ class TrajectoryOptimizer:
             "os_accel": float(w @ np.sum(e2dd**2, axis=1)),
             "joint_accel": float(w @ np.sum(ev.a**2, axis=1)),
         }
+
+
+# ---------------------------------------------------------------- the optimizer's helpers
+def _residual_derivatives(
+    sample_at, model, n2: int, q, e2d, e2dd, sample: dict
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``r . dr/d(eta2, eta2_dot, eta2_ddot)`` of one sample's residual ``r`` (``sample_at``:
+    :class:`TrajectoryOptimizer`'s sampling of ``(q, e2d, e2dd, u=...)``, ``model`` the robot's).
+
+    Forward differences along the sample's own eta2, eta2_dot and eta2_ddot; the q direction
+    moves along ``dq = T^-1[:, eta2] d eta2``, which stays on the constraint to first order, so
+    no IK is needed.
+    """
+    h, r = 1e-6, sample["r"]
+    alpha, beta, gamma = np.zeros(n2), np.zeros(n2), np.zeros(n2)
+    for c in range(n2):
+        rq = sample_at(pin.integrate(model, q, sample["e2cols"][:, c] * h), e2d, e2dd)["r"]
+        ed = e2d.copy()
+        ed[c] += h
+        rv = sample_at(q, ed, e2dd, u=sample["u"])["r"]
+        edd = e2dd.copy()
+        edd[c] += h
+        ra = sample_at(q, e2d, edd, u=sample["u"])["r"]
+        alpha[c], beta[c], gamma[c] = r @ (rq - r) / h, r @ (rv - r) / h, r @ (ra - r) / h
+    return alpha, beta, gamma
+
+
+def _limit_margins(robot, basis, grad_from_via, q: np.ndarray, dq2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Joint-limit margins (smooth minimum over the samples, per joint and side) and their gradients
+    (``basis``: the trajectory's sample basis; ``grad_from_via``: via-point gradient -> variables)."""
+    cons, cons_grad = [], []
+    for margins, sign in ((q[:, 7:] - robot.lower, 1.0), (robot.upper - q[:, 7:], -1.0)):
+        shift = margins.min(axis=0)
+        ex = np.exp(-_SOFTMIN * (margins - shift))
+        cons.append(shift - np.log(ex.sum(axis=0)) / _SOFTMIN)
+        pw = ex / ex.sum(axis=0)  # (n, nj) weights of each sample
+        # d soft_i / d eta2_j = sign * pw[j, i] * dq2[j, 6 + i, :]; then chain through the basis.
+        dj = sign * pw[:, :, None] * dq2[:, 6:, :]  # (n, nj, n2)
+        cg = np.einsum("jk,jic->ikc", basis, dj)  # (nj, n_via, n2)
+        cons_grad.append(np.array([grad_from_via(g) for g in cg]))
+    return np.concatenate(cons), np.vstack(cons_grad)
+
+
+def _torques(dyn: ContactDynamics, n_joints: int, ev: Evaluation) -> tuple[np.ndarray, bool]:
+    """Joint torques of an evaluated trajectory by inverse dynamics with contacts (NaN where infeasible)."""
+    tau, ok = np.empty((len(ev.q), n_joints)), True
+    for j, (q, v, a) in enumerate(zip(ev.q, ev.v, ev.a, strict=True)):
+        try:
+            tau[j] = dyn.inverse_dynamics(q, v, a).tau
+        except InfeasibleError:
+            tau[j], ok = np.nan, False
+    return tau, ok

@@ -30,9 +30,8 @@ PRIVATE_NAME_ALLOWLIST: set[tuple[str, str]] = set()
 SIZE_ALLOWLIST_FILES = {
     "envs/wbc.py",  # the whole-body controller (lead engineer)
     "envs/control.py",
-    "primitives/library.py",
 }
-SIZE_ALLOWLIST_FOLDERS = ("primitives/",)  # the primitives' optimization is being reworked
+SIZE_ALLOWLIST_FOLDERS: tuple[str, ...] = ()  # e.g. ("primitives/",) while a folder is being reworked
 
 # Underscore attributes that are public API of the standard library (namedtuple's methods, the
 # process-exit call of a forked worker) and may be used anywhere.
