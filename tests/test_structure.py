@@ -29,7 +29,6 @@ PRIVATE_NAME_ALLOWLIST: set[tuple[str, str]] = set()
 # split here. Everything else of the library must stay within the limits.
 SIZE_ALLOWLIST_FILES = {
     "envs/wbc.py",  # the whole-body controller (lead engineer)
-    "envs/control.py",
 }
 SIZE_ALLOWLIST_FOLDERS: tuple[str, ...] = ()  # e.g. ("primitives/",) while a folder is being reworked
 
