@@ -283,8 +283,9 @@ class HumanoidEnv(EnvReward, SimulatorAPI, gym.Env, EzPickle):
     Subclasses set the task: :meth:`_progress`, :meth:`_targets`, :meth:`_success`.
 
     The physics is ``self.sim``, a :class:`~natmo.envs.simulator.Simulator`; a controller may drive
-    it directly (the Plan validator, :mod:`natmo.envs.validation`, does, at every physics step),
-    through ``env.sim`` or the same methods on the environment (:class:`SimulatorAPI`).
+    it directly (the Plan validator, :mod:`natmo.envs.validation`, does, at every physics step,
+    through ``env.sim``); the environment forwards the part of it used on an environment
+    (:class:`SimulatorAPI`).
 
     Args:
         robot: Shipped robot name or robot YAML path (or a loaded :class:`~natmo.robot.Robot`).
