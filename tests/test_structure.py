@@ -28,13 +28,9 @@ PRIVATE_NAME_ALLOWLIST: set[tuple[str, str]] = set()
 # Files and classes over the size limits that others own right now (being edited elsewhere): not
 # split here. Everything else of the library must stay within the limits.
 SIZE_ALLOWLIST_FILES = {
-    "envs/validation.py",  # the Plan validator (lead engineer)
     "envs/wbc.py",  # the whole-body controller (lead engineer)
-    "envs/control.py",
-    "planner/sequence.py",
-    "primitives/library.py",
 }
-SIZE_ALLOWLIST_FOLDERS = ("primitives/",)  # the primitives' optimization is being reworked
+SIZE_ALLOWLIST_FOLDERS: tuple[str, ...] = ()  # e.g. ("primitives/",) while a folder is being reworked
 
 # Underscore attributes that are public API of the standard library (namedtuple's methods, the
 # process-exit call of a forked worker) and may be used anywhere.
