@@ -13,8 +13,6 @@ import textwrap
 from collections.abc import Iterator
 from pathlib import Path
 
-import pytest
-
 ROOT = Path(__file__).resolve().parents[1]
 FOLDERS = {"natmo": "natmo", "envs": "natmo.envs", "planner": "natmo.planner", "primitives": "natmo.primitives"}
 
@@ -27,9 +25,7 @@ PRIVATE_NAME_ALLOWLIST: set[tuple[str, str]] = set()
 
 # Files and classes over the size limits that others own right now (being edited elsewhere): not
 # split here. Everything else of the library must stay within the limits.
-SIZE_ALLOWLIST_FILES = {
-    "envs/wbc.py",  # the whole-body controller (lead engineer)
-}
+SIZE_ALLOWLIST_FILES: set[str] = set()  # e.g. {"envs/x.py"} while a file is being split
 SIZE_ALLOWLIST_FOLDERS: tuple[str, ...] = ()  # e.g. ("primitives/",) while a folder is being reworked
 
 # Underscore attributes that are public API of the standard library (namedtuple's methods, the
@@ -222,6 +218,6 @@ def test_no_class_or_file_of_the_library_is_over_the_size_limits():
     assert not bad, "split these (or their classes):\n" + "\n".join(bad)
 
 
-@pytest.mark.parametrize("rel", sorted(SIZE_ALLOWLIST_FILES))
-def test_the_size_allowlist_names_existing_files(rel):
-    assert (ROOT / rel).is_file(), f"{rel} is gone: remove it from SIZE_ALLOWLIST_FILES"
+def test_the_size_allowlist_names_existing_files():
+    gone = [rel for rel in sorted(SIZE_ALLOWLIST_FILES) if not (ROOT / rel).is_file()]
+    assert not gone, f"{gone} are gone: remove them from SIZE_ALLOWLIST_FILES"

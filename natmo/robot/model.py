@@ -310,19 +310,14 @@ class Robot(MujocoConversions):
         """
         if self._work is None:
             self._work = Configuration(self, q)
-            return self._work
-        if self.work_configuration_at(q) is not None:  # it already holds q: its kinematics are current
-            return self._work
-        return self._work.update(q)
+        elif self.work_configuration_at(q) is None:  # when it holds q already, its kinematics are current
+            self._work.update(q)
+        return self._work
 
     def work_configuration_at(self, q) -> Configuration | None:
-        """The work configuration (:meth:`work_configuration`) if it holds exactly ``q`` (its kinematics
-        are then current and can be read instead of recomputed), else None."""
-        work = self._work
-        if work is None:
-            return None
-        q = np.asarray(q)
-        return work if q is work.q or (q.shape == work.q.shape and np.array_equal(q, work.q)) else None
+        """The work configuration if it holds exactly ``q`` (its kinematics current), else None."""
+        w, q = self._work, np.asarray(q)
+        return w if w is not None and (q is w.q or (q.shape == w.q.shape and np.array_equal(q, w.q))) else None
 
     def frame_placement(self, q, frame: str) -> pin.SE3:
         """World placement of a frame at configuration q (runs forward kinematics)."""
