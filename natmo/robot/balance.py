@@ -38,7 +38,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
-from natmo.errors import ConfigError
+from natmo.errors import ConfigError, InfeasibleError
 from natmo.robot.contacts import FootContact, HandGrasp, Stance
 from natmo.robot.qp import StructuredQP
 
@@ -338,10 +338,14 @@ class Equilibrium:
             hi[6 + k : 6 + 2 * k] = 1.0 + g_rel
             g_unc = grav[6 + self._uncoupled] / self._limit[self._uncoupled]
             hi[-1] = 1.0 - np.abs(g_unc).max(initial=0.0)
-        if static_relax is None:
-            y = self._qp.solve(rows, lo, hi, self._cost)
-        else:
-            y = self._qp.solve_relaxed(rows, lo, hi + dynamic_relax, self._cost, static_lower_shift=-static_relax)
+        try:
+            if static_relax is None:
+                y = self._qp.solve(rows, lo, hi, self._cost)
+            else:
+                y = self._qp.solve_relaxed(rows, lo, hi + dynamic_relax, self._cost, static_lower_shift=-static_relax)
+        except InfeasibleError:  # no force balances the base at all (e.g. every support on one line)
+            zero = np.zeros(n)
+            return EquilibriumResult(False, -np.inf, zero, grav[6:].copy(), self, q.copy(), None)
         x, s = y[:n], float(y[n])
         f = x * w
         tau = grav[6:] - jg[6:] @ f
@@ -349,6 +353,8 @@ class Equilibrium:
 
     def _shares(self, res: EquilibriumResult) -> np.ndarray:
         """Each group's share of the multipliers (see the module doc), normalized to sum 1."""
+        if not np.isfinite(res.margin):  # nothing balances the base: no group to blame
+            return np.zeros(len(self._groups))
         if res.duals is None:
             return self._shares_by_relaxation(res)
         lam = np.abs(res.duals)
