@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import math
 import sqlite3
 from dataclasses import replace
 
@@ -12,6 +13,7 @@ import yaml
 from natmo.bench.runner import _guarded, run_suite
 from natmo.bench.suite import BenchTask, load_suite, suite_from_dict
 from natmo.errors import ConfigError
+from natmo.metrics import ResultRow, read_csv
 
 
 @pytest.fixture(scope="module")
@@ -25,7 +27,7 @@ def tiny_results(tmp_path_factory):
 def test_tiny_suite_writes_every_output(tiny_results):
     suite, out, rows = tiny_results
     assert len(rows) == len(suite.seeds) * len(suite.samplers) == 4
-    assert all(r["success"] for r in rows), [r["error"] for r in rows]
+    assert all(r.success for r in rows), [r.error for r in rows]
     with open(out / "results.csv") as f:
         table = list(csv.DictReader(f))
     assert [(r["seed"], r["sampler"]) for r in table] == [
@@ -41,7 +43,7 @@ def test_tiny_suite_writes_every_output(tiny_results):
     planners = {name for (name,) in db.execute("SELECT name FROM plannerConfigs")}
     n_runs = db.execute("SELECT COUNT(*) FROM runs").fetchone()[0]
     db.close()
-    assert {"natmo_primitive", "natmo_uniform"} <= planners and n_runs >= sum(r["steps"] for r in rows)
+    assert {"natmo_primitive", "natmo_uniform"} <= planners and n_runs >= sum(r.steps for r in rows)
     summary = (out / "summary.md").read_text()
     assert "| primitive | 2/2 |" in summary and "| uniform | 2/2 |" in summary and "RL baseline" in summary
     assert "## Prior vs uniform" in summary
@@ -49,12 +51,24 @@ def test_tiny_suite_writes_every_output(tiny_results):
     assert len(list((out / "plans").glob("*.plan.json"))) == 4
 
 
+def test_the_tiny_suite_rows_are_typed_and_read_back_exactly(tiny_results):
+    suite, out, rows = tiny_results
+    assert all(isinstance(r, ResultRow) for r in rows)
+    for r in rows:
+        assert type(r.seed) is int and r.success is True and r.validated is None  # the suite does not validate
+        assert type(r.samples) is int and type(r.steps) is int and type(r.nodes) is int
+        assert type(r.time_s) is float and type(r.torque_integral) is float and r.torque_integral > 0
+        assert math.isnan(r.torque_integral_executed) and r.error is None and r.video is None
+        assert r.plan == f"plans/tiny_{r.sampler}_{r.seed:03d}.plan.json"
+    assert read_csv(out / "results.csv") == rows  # the file holds the rows exactly
+
+
 def test_rows_do_not_depend_on_the_number_of_workers(tiny_results, tmp_path):
     suite, _, rows = tiny_results
     rows2 = run_suite(suite, tmp_path, workers=2, progress=False)
     for a, b in zip(rows, rows2, strict=True):
         for key in ("seed", "sampler", "success", "samples", "steps", "joint_travel_arms", "torque_integral"):
-            assert a[key] == pytest.approx(b[key]), key
+            assert getattr(a, key) == pytest.approx(getattr(b, key)), key
 
 
 def test_a_failing_or_crashing_run_is_recorded_and_the_suite_goes_on(tmp_path):
@@ -62,9 +76,9 @@ def test_a_failing_or_crashing_run_is_recorded_and_the_suite_goes_on(tmp_path):
     assert isinstance(task, BenchTask) and (task.suite, task.seed, task.sampler) == ("tiny", 0, "primitive")
     task = replace(task, out=str(tmp_path), library=None)
     failed = _guarded(replace(task, time_limit=-1.0))
-    assert failed["success"] is False and "time_limit" in failed["error"]
+    assert failed.success is False and "time_limit" in failed.error and failed.samples is None
     crashed = _guarded(replace(task, terrain=42))
-    assert crashed["success"] is False and crashed["error"].startswith("crash:")
+    assert crashed.success is False and crashed.error.startswith("crash:") and math.isnan(crashed.time_s)
 
 
 def _raw(**changes):

@@ -14,6 +14,7 @@ import stat
 import subprocess
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -553,25 +554,20 @@ def test_ladder_reach_names_the_bad_entry_of_its_own_action():
 
 def _bench_folder(tmp_path, *, prior_ok: int, uniform_ok: int, n: int = 6):
     """A bench results folder (results.csv as `natmo bench` writes it) with these successes per sampler."""
-    import csv
+    from natmo.metrics import ResultRow, write_csv
 
-    from natmo.bench.runner import COLUMNS
-
-    folder = tmp_path / "bench"
-    folder.mkdir()
-    with open(folder / "results.csv", "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=COLUMNS)
-        writer.writeheader()
-        for sampler, good in (("primitive", prior_ok), ("uniform", uniform_ok)):
-            for seed in range(n):
-                ok = seed < good
-                writer.writerow(
-                    {c: "" for c in COLUMNS}
-                    | {"suite": "ladder", "seed": seed, "sampler": sampler, "success": ok}
-                    | ({"samples": 100 + seed, "joint_travel_arms": 3.0, "joint_travel_legs": 5.0} if ok else {})
-                    | ({} if ok else {"error": "no contact sequence found"})
-                )
-    return folder
+    rows = [
+        ResultRow(suite="ladder", seed=seed, sampler=sampler, success=seed < good)
+        for sampler, good in (("primitive", prior_ok), ("uniform", uniform_ok))
+        for seed in range(n)
+    ]
+    planned = {"joint_travel_arms": 3.0, "joint_travel_legs": 5.0}
+    rows = [
+        replace(r, samples=100 + r.seed, **planned) if r.success else replace(r, error="no contact sequence found")
+        for r in rows
+    ]
+    write_csv(tmp_path / "bench" / "results.csv", rows)
+    return tmp_path / "bench"
 
 
 def test_report_creates_no_folder_when_refused(capsys, tmp_path):
@@ -608,14 +604,14 @@ def test_markdown_tables_have_as_many_cells_as_their_header(tmp_path, robot):
     from natmo.bench.demo import _write_report
     from natmo.bench.markdown import split_row
     from natmo.bench.report import build_report
-    from natmo.bench.runner import COLUMNS, summarize
+    from natmo.bench.runner import summarize
     from natmo.bench.suite import load_suite
+    from natmo.metrics import ResultRow
 
-    row = {c: None for c in COLUMNS} | {"suite": "ladder", "seed": 3, "sampler": "primitive", "success": True}
-    row |= {"time_s": 2.5, "samples": 26, "steps": 18, "joint_travel_arms": 5.9, "joint_travel_legs": 9.1}
-    row |= {"joint_travel_torso": 0.4, "torque_integral": 3.2e5, "ang_mom_peak": 1.98, "validated": True}
-    failed = {c: None for c in COLUMNS} | {"suite": "flat", "seed": 3, "sampler": "uniform", "success": False}
-    failed["error"] = "InfeasibleError: a | in a message"
+    row = ResultRow(suite="ladder", seed=3, sampler="primitive", success=True, time_s=2.5, samples=26, steps=18)
+    row = replace(row, joint_travel_arms=5.9, joint_travel_legs=9.1, joint_travel_torso=0.4, validated=True)
+    row = replace(row, torque_integral=3.2e5, ang_mom_peak=1.98)
+    failed = ResultRow(suite="flat", seed=3, sampler="uniform", error="InfeasibleError: a | in a message")
     demo = tmp_path / "demo"
     demo.mkdir()
     _write_report(demo, [row, failed], seed=3, total=10.0, library=PrimitiveLibrary(tmp_path, robot), statuses={})
@@ -623,7 +619,7 @@ def test_markdown_tables_have_as_many_cells_as_their_header(tmp_path, robot):
     assert _assert_tables_well_formed(summary, "demo summary.md") == 1
     assert "peak \\|L\\|" in summary and "peak |L|" in split_row(summary.splitlines()[4])
 
-    bench = summarize(load_suite("tiny"), [dict(row, sampler="primitive"), dict(failed, sampler="uniform")])
+    bench = summarize(load_suite("tiny"), [row, failed])
     assert _assert_tables_well_formed(bench, "bench summary.md") == 1
 
     folder = _bench_folder(tmp_path, prior_ok=6, uniform_ok=0)

@@ -177,14 +177,14 @@ def test_the_validator_measures_the_executed_motion_beside_the_planned_one(robot
 
 
 def test_bench_rows_carry_planned_and_executed_columns(robot, q_half, flat, tmp_path):
-    from natmo.bench.runner import COLUMNS, _validate_into
+    from natmo.bench.runner import COLUMNS, validation_figures
+    from natmo.metrics import ResultRow
 
     for m in MEASURES:
         assert m in COLUMNS and executed(m) in COLUMNS
     plan = _standing_plan(robot, flat, q_half, np.linspace(0.0, 0.5, 13))
-    row: dict = {}
-    _validate_into(row, plan, robot, video=None, out=tmp_path)
-    assert row["validated"] and row["torque_integral_executed"] > 0 and row["joint_travel_arms_executed"] < 0.05
+    row = ResultRow(seed=0, **validation_figures(plan, robot, video=None, out=tmp_path))
+    assert row.validated and row.torque_integral_executed > 0 and row.joint_travel_arms_executed < 0.05
 
 
 def test_rl_episodes_are_measured_alike():

@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-import csv
 import io
 import math
 import shutil
 import subprocess
+from dataclasses import replace
 from types import SimpleNamespace
 
 import numpy as np
@@ -26,6 +26,8 @@ from natmo.bench.naturalness import (
 )
 from natmo.bench.report import build_report
 from natmo.errors import ConfigError
+from natmo.io import json_bytes
+from natmo.metrics import ResultRow, write_csv
 from natmo.world.measures import executed
 
 
@@ -91,16 +93,13 @@ NAN = math.nan
 
 def _results(folder, runs):
     """A hand-made results.csv: ``runs`` are (seed, sampler, success, validated, {column: value}),
-    every measure's column 1.0 unless given."""
-    cols = ["suite", "seed", "sampler", "success", "validated", "plan"]
-    cols += [c for m in NATURALNESS_MEASURES for c in (m, executed(m))]
-    folder.mkdir(parents=True, exist_ok=True)
-    with open(folder / "results.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=cols)
-        w.writeheader()
-        for seed, sampler, success, validated, values in runs:
-            head = {"suite": "hand", "seed": seed, "sampler": sampler, "success": success, "validated": validated}
-            w.writerow({c: 1.0 for c in cols[6:]} | values | head | {"plan": ""})
+    every naturalness measure's column 1.0 unless given."""
+    ones = {c: 1.0 for m in NATURALNESS_MEASURES for c in (m, executed(m))}
+    rows = [
+        ResultRow(suite="hand", seed=seed, sampler=sampler, success=success, validated=validated, **(ones | values))
+        for seed, sampler, success, validated, values in runs
+    ]
+    write_csv(folder / "results.csv", rows)
     return folder
 
 
@@ -152,13 +151,13 @@ def test_a_sampler_that_planned_nothing_or_did_not_run_has_no_pairs(tmp_path):
     result, lines = section_verdict(all_pairs(rows))
     assert "- prior vs uniform: uniform planned no seed: no pairs, nothing compared." in lines
     assert result == "not reproduced"  # peak |L| and arm travel are not lower than interpolated's
-    no_uniform = [r for r in rows if r["sampler"] != "uniform"]
+    no_uniform = [r for r in rows if r.sampler != "uniform"]
     assert verdict(paired(no_uniform, "torque_integral", "uniform")) == "no pairs: uniform was not run"
-    no_interp = [r | {"success": "False"} if r["sampler"] == "interpolated" else r for r in rows]
+    no_interp = [replace(r, success=False) if r.sampler == "interpolated" else r for r in rows]
     result, lines = section_verdict(all_pairs(no_interp))
     assert result == "not reproduced"
     assert "- prior vs interpolated: interpolated planned no seed: no pairs, nothing compared." in lines
-    only_prior = [r for r in rows if r["sampler"] == "primitive"]
+    only_prior = [r for r in rows if r.sampler == "primitive"]
     assert section_verdict(all_pairs(only_prior))[0] == "not run"  # no stand-in: nothing to judge the target on
     no_prior = _results(tmp_path / "b", [r for r in _hand_runs() if r[1] != "primitive"])
     assert naturalness_section(no_prior).verdict == "not run"
@@ -218,7 +217,7 @@ def planned_bench(tmp_path_factory):
     raw = yaml.safe_load(open(load_suite("tiny").path)) | {"seeds": 1, "samplers": ["primitive", "interpolated"]}
     out = tmp_path_factory.mktemp("natural")
     rows = run_suite(suite_from_dict(raw | {"name": "natural"}), out, workers=1, progress=False)
-    assert all(r["success"] for r in rows), [r["error"] for r in rows]
+    assert all(r.success for r in rows), [r.error for r in rows]
     return out
 
 
@@ -253,13 +252,10 @@ def test_frames_without_rendering_are_said_and_the_section_goes_on(planned_bench
 
 
 def test_a_demo_folder_pairs_its_runs_alike(tmp_path):
-    import json
-
     rows = read_rows(_results(tmp_path / "bench", _hand_runs()))
-    runs = [{k: (v == "True" if k in ("success", "validated") else v) for k, v in r.items()} for r in rows]
-    for r in runs:  # summary.json holds numbers and booleans, not the CSV's text
-        r.update({k: float(v) for k, v in r.items() if k not in ("suite", "sampler", "success", "validated", "plan")})
-    (tmp_path / "demo").mkdir()
-    (tmp_path / "demo" / "summary.json").write_text(json.dumps({"format": "natmo-demo", "runs": runs}))
+    (tmp_path / "demo").mkdir()  # summary.json holds the rows as numbers, booleans and null (NaN)
+    doc = {"format": "natmo-demo", "runs": [r.to_dict() for r in rows]}
+    (tmp_path / "demo" / "summary.json").write_bytes(json_bytes(doc))
+    assert read_rows(tmp_path / "demo") == rows
     t = paired(read_rows(tmp_path / "demo"), "torque_integral", "interpolated")
     assert list(t.diff) == [-1.0, -1.0, -1.0, 5.0] and verdict(t) == "lower"

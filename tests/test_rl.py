@@ -14,7 +14,8 @@ from gymnasium.utils.env_checker import check_env
 import natmo.rl  # noqa: F401  (registers natmo/LadderReach-v0)
 from natmo.cli import main
 from natmo.errors import ConfigError, LibraryError
-from natmo.metrics import RESULT_COLUMNS, result_row
+from natmo.io import json_bytes
+from natmo.metrics import RESULT_COLUMNS, RL_EPISODE_COLUMNS, ResultRow, result_row
 from natmo.rl.envs import REACH_ENV_ID, LadderReachEnv
 
 HAVE_SB3 = importlib.util.find_spec("stable_baselines3") is not None
@@ -135,13 +136,13 @@ def test_ppo_smoke_trains_saves_loads_and_evaluates(trained):
     a = evaluate(lm, episodes=2, seed=11)
     b = evaluate(trained.model_path, episodes=2, seed=11)
     assert len(a.episodes) == 2
-    for row in a.episodes + [a.summary]:
-        assert list(row)[: len(RESULT_COLUMNS)] == list(RESULT_COLUMNS)
+    assert list(a.summary)[: len(RESULT_COLUMNS)] == list(RESULT_COLUMNS)
+    assert all(isinstance(r, ResultRow) and r.method == "rl-ppo" and r.env == REACH_ENV_ID for r in a.episodes)
     assert a.summary["method"] == "rl-ppo" and a.summary["samples"] == side["timesteps"]
     assert 0.0 <= a.summary["success"] <= 1.0
     assert a.summary["joint_travel_arms"] > 0  # the policy moves the arm it drives
-    assert [r["return"] for r in a.episodes] == [r["return"] for r in b.episodes]  # seeded
-    assert [r["seed"] for r in a.episodes] == [11, 12]
+    assert [r.episode_return for r in a.episodes] == [r.episode_return for r in b.episodes]  # seeded
+    assert [r.seed for r in a.episodes] == [11, 12]
 
 
 @needs_sb3
@@ -156,6 +157,7 @@ def test_cli_eval_writes_rows(trained, capsys, tmp_path):
 
     back = read_eval(out)
     assert back.summary["method"] == "rl-ppo" and len(back.episodes) == 1
+    assert json.loads(json_bytes(back.episodes[0].to_dict(RL_EPISODE_COLUMNS))) == doc["episodes"][0]  # exactly
     doc["summary"].pop("torque_integral")
     out.write_text(json.dumps(doc))
     with pytest.raises(LibraryError, match=r"summary lacks column\(s\) \['torque_integral'\]"):

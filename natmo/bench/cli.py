@@ -53,7 +53,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         suite = replace(suite, seeds=suite.seeds[: args.seeds])
     out = checks.writable_dir("--out", args.out or f"natmo-bench-{suite.name}")
     rows = run_suite(suite, out, workers=args.workers, backend=args.backend, address=args.address, library=args.library)
-    ok = sum(bool(r.get("success")) for r in rows)
+    ok = sum(r.success for r in rows)
     print(f"{len(rows)} runs, {ok} planned; results in {out}/ (summary.md, results.csv, ompl.db, plots)")
     return 0
 

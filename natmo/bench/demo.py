@@ -34,6 +34,7 @@ from natmo.bench.runner import run_rows
 from natmo.bench.suite import BenchTask, suite_from_dict
 from natmo.errors import ConfigError
 from natmo.io import atomic_write_bytes, json_bytes, read_yaml
+from natmo.metrics import ResultRow
 from natmo.primitives.library import library_for
 from natmo.robot import Robot
 from natmo.world.terrain import builtin_terrain, load_terrain
@@ -186,16 +187,16 @@ def _say_terrains(tasks: list[BenchTask]) -> None:
     )
 
 
-def _say_row(row: dict[str, Any]) -> None:
-    name = f"    {row['suite']} / {row['sampler']}"
-    if not row.get("success"):
-        _say(f"{name}: plan FAILED ({row.get('error')})")
+def _say_row(row: ResultRow) -> None:
+    name = f"    {row.suite} / {row.sampler}"
+    if not row.success:
+        _say(f"{name}: plan FAILED ({row.error})")
         return
     _say(
-        f"{name}: {row['steps']} steps, {row['samples']} samples, planned in {row['time_s']:.1f} s; MuJoCo: "
-        + ("success" if row["validated"] else "FAILED")
-        + f" (base rise {row['base_rise']:+.2f} m, max tracking error {row['max_tracking_error']:.3f} rad)"
-        + ("" if row["validated"] else f" -- {row['error'][:160]}")
+        f"{name}: {row.steps} steps, {row.samples} samples, planned in {row.time_s:.1f} s; MuJoCo: "
+        + ("success" if row.validated else "FAILED")
+        + f" (base rise {row.base_rise:+.2f} m, max tracking error {row.max_tracking_error:.3f} rad)"
+        + ("" if row.validated else f" -- {(row.error or '')[:160]}")
     )
 
 
@@ -218,14 +219,14 @@ _COLUMNS = (
 )
 
 
-def _cell(row, key, fmt):
-    v = row.get(key)
+def _cell(row: ResultRow, key: str, fmt: str) -> str:
+    v = row.value(key)
     if v is None or (isinstance(v, float) and not np.isfinite(v)):
         return "—"
     return fmt.format(v)
 
 
-def _write_report(out: Path, runs, *, seed: int, total: float, library, statuses) -> None:
+def _write_report(out: Path, runs: list[ResultRow], *, seed: int, total: float, library, statuses) -> None:
     lines = [
         "# natmo demo",
         "",
@@ -237,31 +238,29 @@ def _write_report(out: Path, runs, *, seed: int, total: float, library, statuses
     lines += ["", "## Per run", ""]
     for row in runs:
         lines.append(
-            f"- **{row['suite']} / {row['sampler']}**: "
+            f"- **{row.suite} / {row.sampler}**: "
             + (
-                f"plan `{row.get('plan', '')}`; validation {'succeeded' if row.get('validated') else 'failed'}"
-                + (f" ({row.get('error')})" if row.get("error") else "")
-                + (f"; video `{row['video']}`" if row.get("video") else f"; no video ({row.get('video_message', '')})")
-                if row.get("success")
-                else f"planning failed: {row.get('error')}"
+                f"plan `{row.plan or ''}`; validation {'succeeded' if row.validated else 'failed'}"
+                + (f" ({row.error})" if row.error else "")
+                + (f"; video `{row.video}`" if row.video else f"; no video ({row.video_message or ''})")
+                if row.success
+                else f"planning failed: {row.error}"
             )
         )
     lines += ["", "## Primitive library", ""] + [f"- {n}: {s}" for n, s in statuses.items()]
     atomic_write_bytes(out / "summary.md", ("\n".join(lines) + "\n").encode())
-    atomic_write_bytes(
-        out / "summary.json",
-        json_bytes({"format": "natmo-demo", "version": 1, "seed": seed, "total_s": total, "runs": runs}, indent=1),
-    )
+    doc = {"format": "natmo-demo", "version": 1, "seed": seed, "total_s": total, "runs": [r.to_dict() for r in runs]}
+    atomic_write_bytes(out / "summary.json", json_bytes(doc, indent=1))
     _plot(out, runs)
 
 
-def _plot(out: Path, runs) -> None:
+def _plot(out: Path, runs: list[ResultRow]) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    ok = [r for r in runs if r.get("success")]
+    ok = [r for r in runs if r.success]
     if not ok:
         return
     keys = [
@@ -271,10 +270,10 @@ def _plot(out: Path, runs) -> None:
         ("ang_mom_peak", "peak |L| [kg m²/s]"),
     ]
     fig, axes = plt.subplots(1, len(keys), figsize=(3.2 * len(keys), 3.0))
-    labels = [f"{r['suite']}\n{r['sampler']}" for r in ok]
-    colors = ["tab:blue" if r["sampler"] == Sampler.PRIMITIVE else "tab:orange" for r in ok]
+    labels = [f"{r.suite}\n{r.sampler}" for r in ok]
+    colors = ["tab:blue" if r.sampler == Sampler.PRIMITIVE else "tab:orange" for r in ok]
     for ax, (k, title) in zip(axes, keys, strict=True):
-        ax.bar(range(len(ok)), [r.get(k, 0) or 0 for r in ok], color=colors)
+        ax.bar(range(len(ok)), [0 if r.value(k) is None else r.value(k) for r in ok], color=colors)
         ax.set_xticks(range(len(ok)), labels, fontsize=7)
         ax.set_title(title, fontsize=9)
     fig.tight_layout()

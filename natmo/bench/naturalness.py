@@ -14,8 +14,6 @@ headless with natmo's MuJoCo scenes; where rendering is unavailable the section 
 
 from __future__ import annotations
 
-import csv
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,11 +22,12 @@ from typing import Any
 import numpy as np
 
 from natmo.bench import markdown as md
-from natmo.bench.report import Section, figure_png, pyplot
+from natmo.bench.report import Section, figure_png, pyplot, read_rows
 from natmo.envs import render
 from natmo.envs.flat import FlatWalkEnv
 from natmo.envs.ladder import LadderClimbEnv
 from natmo.errors import NatmoError
+from natmo.metrics import ResultRow
 from natmo.robot import Robot
 from natmo.world.measures import executed
 from natmo.world.plan import Plan
@@ -76,29 +75,9 @@ OTHERS = (Sampler.INTERPOLATED, Sampler.UNIFORM)
 TARGET_SHARE = 0.75
 
 
-def _float(value: Any) -> float:
-    try:
-        return float(value)
-    except (TypeError, ValueError):
-        return math.nan
-
-
-def _true(value: Any) -> bool:
-    return value is True or str(value) == "True"
-
-
-def read_rows(folder: Path) -> list[dict[str, Any]]:
-    """The runs of a bench folder (``results.csv``) or a demo folder (``summary.json``), as dicts."""
-    if (folder / "results.csv").is_file():
-        with open(folder / "results.csv", newline="") as f:
-            return list(csv.DictReader(f))
-    return list(json.loads((folder / "summary.json").read_text())["runs"])
-
-
-def _key(row: dict) -> tuple[str, int] | None:
-    """What pairs two runs: ``(suite, seed)``; None for a row without a seed."""
-    seed = _float(row.get("seed"))
-    return (str(row.get("suite", "")), int(seed)) if math.isfinite(seed) else None
+def _key(row: ResultRow) -> tuple[str, int]:
+    """What pairs two runs: ``(suite, seed)``."""
+    return (row.suite, row.seed)
 
 
 @dataclass(frozen=True)
@@ -147,7 +126,9 @@ class Paired:
         return float(np.mean(self.diff < 0)) if self.n else math.nan
 
 
-def paired(rows: list[dict], measure: str, other: str, *, executed_values: bool = False, prior: str = PRIOR) -> Paired:
+def paired(
+    rows: list[ResultRow], measure: str, other: str, *, executed_values: bool = False, prior: str = PRIOR
+) -> Paired:
     """The prior's and ``other``'s values of ``measure`` on the seeds where both planned.
 
     A run counts where it planned (``success``) and its value is finite; with ``executed_values``
@@ -156,16 +137,15 @@ def paired(rows: list[dict], measure: str, other: str, *, executed_values: bool 
     """
     column = executed(measure) if executed_values else measure
 
-    def usable(r: dict) -> bool:
-        ok = _true(r.get("success")) and (_true(r.get("validated")) or not executed_values)
-        return ok and math.isfinite(_float(r.get(column)))
+    def usable(r: ResultRow) -> bool:
+        return r.success and (bool(r.validated) or not executed_values) and math.isfinite(r.value(column))
 
     def values(sampler: str) -> dict[tuple[str, int], float]:
-        return {_key(r): _float(r[column]) for r in rows if r.get("sampler") == sampler and usable(r) and _key(r)}
+        return {_key(r): r.value(column) for r in rows if r.sampler == sampler and usable(r)}
 
     mine, theirs = values(prior), values(other)
     keys = tuple(sorted(set(mine) & set(theirs)))
-    runs = [r for r in rows if r.get("sampler") == other]
+    runs = [r for r in rows if r.sampler == other]
     return Paired(
         column,
         other,
@@ -173,7 +153,7 @@ def paired(rows: list[dict], measure: str, other: str, *, executed_values: bool 
         np.array([mine[k] for k in keys], float),
         np.array([theirs[k] for k in keys], float),
         other_runs=len(runs),
-        other_planned=sum(_true(r.get("success")) for r in runs),
+        other_planned=sum(r.success for r in runs),
     )
 
 
@@ -189,11 +169,11 @@ def verdict(p: Paired) -> str:
     return "lower" if p.median_diff < 0 and p.share_lower >= TARGET_SHARE else "not lower"
 
 
-def _has_executed(rows: list[dict]) -> bool:
-    return any(math.isfinite(_float(r.get(executed(m)))) for r in rows for m in NATURALNESS_MEASURES)
+def _has_executed(rows: list[ResultRow]) -> bool:
+    return any(math.isfinite(r.value(executed(m))) for r in rows for m in NATURALNESS_MEASURES)
 
 
-def all_pairs(rows: list[dict]) -> dict[str, list[Paired]]:
+def all_pairs(rows: list[ResultRow]) -> dict[str, list[Paired]]:
     """Per other sampler, the :class:`Paired` of each measure, planned then (where any run was
     executed) executed, in :data:`NATURALNESS_MEASURES` order."""
     kinds = (False, True) if _has_executed(rows) else (False,)
@@ -325,13 +305,13 @@ def render_configuration(plan, q: np.ndarray, *, camera: str = "track", width: i
         env.close()
 
 
-def _frame_plans(folder: Path, rows: list[dict]) -> tuple[tuple[str, int] | None, dict[str, Path]]:
+def _frame_plans(folder: Path, rows: list[ResultRow]) -> tuple[tuple[str, int] | None, dict[str, Path]]:
     """The seed whose planned runs cover the most of the compared samplers (the smallest such seed),
     and those runs' Plan files."""
     found: dict[tuple[str, int], dict[str, Path]] = {}
     for r in rows:
-        if r.get("sampler") in (PRIOR, *OTHERS) and _true(r.get("success")) and r.get("plan") and _key(r):
-            found.setdefault(_key(r), {})[r["sampler"]] = folder / str(r["plan"])
+        if r.sampler in (PRIOR, *OTHERS) and r.success and r.plan:
+            found.setdefault(_key(r), {})[r.sampler] = folder / r.plan
     if not found:
         return None, {}
     key = min(found, key=lambda k: (-len(found[k]), k))
@@ -339,7 +319,7 @@ def _frame_plans(folder: Path, rows: list[dict]) -> tuple[tuple[str, int] | None
     return key, {s: found[key][s] for s in order}
 
 
-def step_frames(folder: Path, rows: list[dict]) -> tuple[bytes | None, list[str]]:
+def step_frames(folder: Path, rows: list[ResultRow]) -> tuple[bytes | None, list[str]]:
     """Frames of the same step from each sampler's Plan side by side (one PNG), and the lines that say
     which seed and step they show, or why there are none (no Plans, no common step, no rendering)."""
 
@@ -351,7 +331,7 @@ def step_frames(folder: Path, rows: list[dict]) -> tuple[bytes | None, list[str]
     except NatmoError as exc:
         return None, [f"- frames: a Plan file cannot be read ({exc}); no frames."]
     k = frame_step(plans)
-    ran = {r.get("sampler") for r in rows}
+    ran = {r.sampler for r in rows}
     missing = [f"{s} ({'did not plan it' if s in ran else 'not run'})" for s in (PRIOR, *OTHERS) if s not in plans]
     where = f"seed {key[1]}" + (f" of `{key[0]}`" if key[0] else "")
     absent = f"; no Plan at this seed of {', '.join(missing)}" if missing else ""
@@ -432,7 +412,7 @@ def naturalness_section(folder: Path | None) -> Section:
     if folder is None:
         return Section(_TITLE, _CLAIM, "not run", ["Pass `--bench DIR` (a `natmo bench` folder)."])
     rows = read_rows(folder)
-    if not any(r.get("sampler") == PRIOR for r in rows):
+    if not any(r.sampler == PRIOR for r in rows):
         return Section(_TITLE, _CLAIM, "not run", [f"`{folder}` has no run of the prior (`{PRIOR}`)."])
     pairs = all_pairs(rows)
     result, findings = section_verdict(pairs)

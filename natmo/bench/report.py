@@ -12,7 +12,6 @@ page is self-contained: its figures are embedded as PNG data; videos are linked 
 from __future__ import annotations
 
 import base64
-import csv
 import html
 import io
 import json
@@ -25,8 +24,9 @@ import numpy as np
 
 from natmo import checks
 from natmo.bench import markdown as md
-from natmo.errors import ConfigError
+from natmo.errors import ConfigError, LibraryError
 from natmo.io import atomic_write_bytes
+from natmo.metrics import BENCH_COLUMNS, ResultRow, read_csv
 from natmo.primitives.arm1dof import optimize_arm
 from natmo.primitives.climbing import CLIMB_ORDER, check_feasibility, climbing_step
 from natmo.primitives.reaching import compare_reaching
@@ -38,7 +38,7 @@ from natmo.robot.roles import role_joint, table1_columns
 from natmo.world.terrain import load_terrain
 from natmo.world.types import Sampler
 
-__all__ = ["Section", "build_report", "figure_png", "pyplot"]
+__all__ = ["Section", "build_report", "figure_png", "pyplot", "read_rows"]
 
 
 @dataclass
@@ -237,14 +237,13 @@ def planner_section(folder: Path | None) -> Section:
             "not run",
             ["Pass `--bench DIR` (a `natmo bench` folder) or `--demo DIR` (a `natmo demo` folder)."],
         )
-    rows = _planner_rows(folder)
-    by: dict[str, list[dict]] = {}
-    for r in rows:
-        by.setdefault(r["sampler"], []).append(r)
+    by: dict[str, list[ResultRow]] = {}
+    for r in read_rows(folder):
+        by.setdefault(r.sampler, []).append(r)
     table, med = [], {}
     for s, rs in by.items():
-        ok = [r for r in rs if r["success"]]
-        ms, ma, ml = (float(np.median([r[k] for r in ok])) if ok else math.nan for k in _PLANNER_KEYS)
+        ok = [r for r in rs if r.success]
+        ms, ma, ml = (float(np.median([_number(r.value(k)) for r in ok])) if ok else math.nan for k in _PLANNER_KEYS)
         med[s] = (len(ok), len(rs), ms, ma, ml)
         table.append([s, f"{len(ok)}/{len(rs)}", _num(ms, ".0f"), _num(ma, ".1f"), _num(ml, ".1f")])
     header = ["sampler", "planned", "median samples", "median arm travel [rad]", "median leg travel [rad]"]
@@ -254,6 +253,10 @@ def planner_section(folder: Path | None) -> Section:
 
 
 _PLANNER_KEYS = ("samples", "joint_travel_arms", "joint_travel_legs")
+
+
+def _number(value: float | None) -> float:
+    return math.nan if value is None else float(value)
 
 
 def _num(value: float, fmt: str) -> str:
@@ -288,36 +291,24 @@ def _planner_verdict(med: dict[str, tuple]) -> tuple[str, list[str]]:
     return ("reproduced" if ok else "not reproduced"), lines
 
 
-def _planner_rows(folder: Path) -> list[dict]:
-    def num(v):
-        try:
-            return float(v)
-        except (TypeError, ValueError):
-            return float("nan")
+def read_rows(folder: Path) -> list[ResultRow]:
+    """The runs of a bench folder (``results.csv``) or a demo folder (``summary.json``'s ``runs``).
 
+    Raises:
+        LibraryError: A file with a missing or unknown column, or a value that does not parse (the
+            message names the file, the row and the column); a demo summary that is not JSON or has
+            no ``runs`` list.
+    """
     if (folder / "results.csv").is_file():
-        with open(folder / "results.csv") as f:
-            return [
-                {
-                    "sampler": r["sampler"],
-                    "success": r["success"] == "True",
-                    "samples": num(r["samples"]),
-                    "joint_travel_arms": num(r["joint_travel_arms"]),
-                    "joint_travel_legs": num(r["joint_travel_legs"]),
-                }
-                for r in csv.DictReader(f)
-            ]
-    doc = json.loads((folder / "summary.json").read_text())
-    return [
-        {
-            "sampler": r["sampler"],
-            "success": bool(r.get("success")),
-            "samples": num(r.get("samples")),
-            "joint_travel_arms": num(r.get("joint_travel_arms")),
-            "joint_travel_legs": num(r.get("joint_travel_legs")),
-        }
-        for r in doc["runs"]
-    ]
+        return read_csv(folder / "results.csv", columns=BENCH_COLUMNS)
+    path = folder / "summary.json"
+    try:
+        runs = json.loads(path.read_bytes()).get("runs")
+    except (OSError, ValueError, AttributeError) as exc:
+        raise LibraryError(f"{path}: not a natmo demo summary ({exc})") from None
+    if not isinstance(runs, list):
+        raise LibraryError(f"{path}: no 'runs' list")
+    return [ResultRow.from_dict(r, columns=BENCH_COLUMNS, where=f"{path}: runs[{i}]") for i, r in enumerate(runs)]
 
 
 def _naturalness(folder: Path | None) -> Section:
@@ -358,6 +349,8 @@ def build_report(
         raise ConfigError(f"unknown report section(s) {bad}; choose from {list(makers)}")
     if bench is not None and not any((Path(bench) / f).is_file() for f in ("results.csv", "summary.json")):
         raise ConfigError(f"--bench {bench}: not a natmo bench folder (results.csv) or demo folder (summary.json)")
+    if bench is not None and {"planner", "naturalness"} & set(names):
+        read_rows(Path(bench))  # a file that does not read is refused before any section runs
     sections = []
     for name in names:
         t0 = time.perf_counter()

@@ -2,9 +2,9 @@
 
 Each task (a seed and a sampler) builds its terrain from the suite, plans with
 :func:`natmo.planner.plan_sequence`, computes the motion-quality metrics, optionally executes the
-Plan in MuJoCo (:func:`natmo.envs.validate`), and returns one row. A crash in one run is recorded
-as that run's failure and the suite goes on. Rows depend only on the task (its seed), never on
-the number of workers.
+Plan in MuJoCo (:func:`natmo.envs.validate`), and returns one row (a :class:`~natmo.metrics.ResultRow`).
+A crash in one run is recorded as that run's failure and the suite goes on. Rows depend only on
+the task (its seed), never on the number of workers.
 
 The results folder holds:
 
@@ -18,8 +18,6 @@ The results folder holds:
 
 from __future__ import annotations
 
-import csv
-import math
 import time
 import traceback
 from dataclasses import replace
@@ -31,11 +29,12 @@ import numpy as np
 import natmo.planner as planner  # planner.plan_sequence: looked up at call time (tests replace it)
 from natmo import checks
 from natmo.bench import markdown as md
-from natmo.bench.metrics import EXECUTED_METRICS, MOTION_METRICS, executed_metrics, plan_metrics
-from natmo.bench.suite import RUN_METRICS, BenchTask, Suite
+from natmo.bench.metrics import EXECUTED_METRICS, executed_metrics, plan_metrics
+from natmo.bench.suite import BenchTask, Suite
 from natmo.envs.validation import validate
 from natmo.errors import ConfigError, NatmoError
 from natmo.io import atomic_write_bytes
+from natmo.metrics import BENCH_COLUMNS, ResultRow, write_csv
 from natmo.parallel import run_tasks
 from natmo.planner.benchmark import write_step_log
 from natmo.primitives.library import PrimitiveLibrary
@@ -43,19 +42,24 @@ from natmo.primitives.provider import library_provider
 from natmo.robot import Robot
 from natmo.world.types import Sampler
 
-__all__ = ["run_task", "run_rows", "run_suite", "summarize", "task_name", "COLUMNS", "VALIDATION_FIGURES"]
+__all__ = [
+    "run_task",
+    "run_rows",
+    "run_suite",
+    "summarize",
+    "task_name",
+    "plan_figures",
+    "validation_figures",
+    "COLUMNS",
+    "VALIDATION_FIGURES",
+]
 
 #: Figures of a run's MuJoCo validation (NaN when the run is not validated).
 VALIDATION_FIGURES = ("base_rise", "foot_slip", "max_tracking_error", "validation_s")
-COLUMNS = (
-    ("suite", "seed", "sampler")
-    + RUN_METRICS
-    + ("steps_without_primitive",)
-    + MOTION_METRICS
-    + EXECUTED_METRICS
-    + VALIDATION_FIGURES
-    + ("error", "plan", "video", "video_message")
-)
+#: The columns of ``results.csv``, in file order: the fields of a :class:`~natmo.metrics.ResultRow`
+#: that a benchmark run has (the suite, seed and sampler, :data:`~natmo.bench.suite.RUN_METRICS`,
+#: ``steps_without_primitive``, the planned and executed measures, the validation figures, texts).
+COLUMNS = BENCH_COLUMNS
 
 
 def task_name(task: BenchTask) -> str:
@@ -63,7 +67,7 @@ def task_name(task: BenchTask) -> str:
     return task.name or f"{task.suite}_{task.sampler}_{task.seed:03d}"
 
 
-def run_task(task: BenchTask) -> dict[str, Any]:
+def run_task(task: BenchTask) -> ResultRow:
     """Plan (and optionally validate) one seeded run; never raises for a planning failure.
 
     Args:
@@ -72,7 +76,6 @@ def run_task(task: BenchTask) -> dict[str, Any]:
             :func:`task_name`), ``step_log`` (write the OMPL step log) and ``video`` (a video of the
             validation in ``videos/<name>.mp4`` where rendering works).
     """
-    row = _failure_row(task, "")
     robot = Robot.load(task.robot)
     terrain = planner.load_terrain(task.terrain, seed=task.seed)
     t0 = time.perf_counter()
@@ -88,50 +91,53 @@ def run_task(task: BenchTask) -> dict[str, Any]:
             options=replace(planner.PlannerOptions(), max_samples=task.max_samples),
         )
     except NatmoError as exc:
-        row.update(time_s=time.perf_counter() - t0, error=f"{type(exc).__name__}: {exc}")
-        return row
-    row["time_s"] = time.perf_counter() - t0
-    _record_plan(row, plan, robot)
+        return replace(_failure_row(task, ""), time_s=time.perf_counter() - t0, error=f"{type(exc).__name__}: {exc}")
+    figures: dict[str, Any] = {"time_s": time.perf_counter() - t0, **plan_figures(plan, robot)}
     out, name = Path(task.out), task_name(task)
-    row["plan"] = str(plan.save(out / "plans" / f"{name}.plan.json").relative_to(out))
+    figures["plan"] = str(plan.save(out / "plans" / f"{name}.plan.json").relative_to(out))
     if task.step_log:
         try:
             write_step_log(plan, out / "logs" / f"{name}.log", robot=robot)
         except Exception as exc:  # a log problem must not lose the run
-            row["error"] = f"log: {exc}"
+            figures["error"] = f"log: {exc}"
     if task.validate:
-        _validate_into(row, plan, robot, video=out / "videos" / f"{name}.mp4" if task.video else None, out=out)
-    return row
+        video = out / "videos" / f"{name}.mp4" if task.video else None
+        figures.update(validation_figures(plan, robot, video=video, out=out))
+    return ResultRow(suite=task.suite, seed=task.seed, sampler=task.sampler, **figures)
 
 
-def _record_plan(row: dict[str, Any], plan, robot) -> None:
-    """The planning figures and motion-quality metrics of a planned run, into its row."""
-    row["success"] = bool(plan.stats.success)
-    row["samples"] = plan.stats.samples
-    row["validity_checks"] = plan.stats.validity_checks
-    row["nodes"] = sum(s.stats.nodes for s in plan.steps)
-    row["steps"] = len(plan.steps)
-    row["steps_without_primitive"] = int(plan.stats.steps_without_primitive)
-    row.update(plan_metrics(plan, robot))
+def plan_figures(plan, robot) -> dict[str, Any]:
+    """The planning figures and motion-quality metrics of a planned run: :class:`ResultRow` fields."""
+    return {
+        "success": bool(plan.stats.success),
+        "samples": plan.stats.samples,
+        "validity_checks": plan.stats.validity_checks,
+        "nodes": sum(s.stats.nodes for s in plan.steps),
+        "steps": len(plan.steps),
+        "steps_without_primitive": int(plan.stats.steps_without_primitive),
+        **plan_metrics(plan, robot),
+    }
 
 
-def _validate_into(row: dict[str, Any], plan, robot, *, video: Path | None, out: Path) -> None:
-    """Execute the Plan in MuJoCo (:func:`natmo.envs.validate`); its outcome and figures into the row."""
+def validation_figures(plan, robot, *, video: Path | None, out: Path) -> dict[str, Any]:
+    """Execute the Plan in MuJoCo (:func:`natmo.envs.validate`): its outcome and figures, as
+    :class:`ResultRow` fields (``error``: the failures, where it failed)."""
 
     t0 = time.perf_counter()
     report = validate(plan, robot=robot, video=video, print_report=False)
-    row.update(
+    figures = dict(
         validated=bool(report.success),
         base_rise=report.base_rise,
         foot_slip=report.foot_slip,
         max_tracking_error=max(report.tracking_error, default=0.0),
         validation_s=time.perf_counter() - t0,
-        video=str(report.video.relative_to(out)) if report.video else "",
+        video=str(report.video.relative_to(out)) if report.video else None,
         video_message=report.video_message,
         **executed_metrics(report.measures),
     )
     if not report.success:
-        row["error"] = "; ".join(report.failures)[:300]
+        figures["error"] = "; ".join(report.failures)[:300]
+    return figures
 
 
 def _provider(task: BenchTask, robot):
@@ -142,16 +148,12 @@ def _provider(task: BenchTask, robot):
     return library_provider(PrimitiveLibrary(task.library, robot).load())
 
 
-def _failure_row(task: BenchTask, error: str) -> dict[str, Any]:
-    """A row with no figures (NaN) and ``error``; run_task fills it in as the run goes."""
-    row: dict[str, Any] = {"suite": task.suite, "seed": task.seed, "sampler": task.sampler}
-    nan = RUN_METRICS + ("steps_without_primitive",) + MOTION_METRICS + EXECUTED_METRICS + VALIDATION_FIGURES
-    row.update({k: math.nan for k in nan})
-    row.update(success=False, validated=None, error=error[:500], plan="", video="", video_message="")
-    return row
+def _failure_row(task: BenchTask, error: str) -> ResultRow:
+    """A run's row with no figures (NaN, None) and ``error``."""
+    return ResultRow(suite=task.suite, seed=task.seed, sampler=task.sampler, error=error[:500])
 
 
-def _guarded(task: BenchTask) -> dict[str, Any]:
+def _guarded(task: BenchTask) -> ResultRow:
     """run_task, with any crash turned into that run's failure row."""
     try:
         return run_task(task)
@@ -169,7 +171,7 @@ def run_suite(
     address: str | None = None,
     library: str | Path | None = None,
     progress: bool = True,
-) -> list[dict[str, Any]]:
+) -> list[ResultRow]:
     """Run every task of a suite and write the results folder; returns the rows.
 
     Args:
@@ -202,7 +204,7 @@ def run_rows(
     address: str | None = None,
     progress: bool = True,
     desc: str = "",
-) -> list[dict[str, Any]]:
+) -> list[ResultRow]:
     """:func:`run_task` for every task on :func:`natmo.parallel.run_tasks`; one row per task, in order.
 
     A crash (in the run, or of its worker) is that run's failure row; the other runs go on.
@@ -240,15 +242,9 @@ def _check_suite_args(suite: Suite, out, *, workers: int, backend: str, library)
         PrimitiveLibrary(library, Robot.load(suite.robot)).load()  # refuses stale or corrupt files now
 
 
-def write_results(suite: Suite, rows: list[dict[str, Any]], out: Path) -> None:
+def write_results(suite: Suite, rows: list[ResultRow], out: Path) -> None:
     """CSV, OMPL database, plots and the Markdown summary of a finished suite."""
-    import io
-
-    text = io.StringIO()
-    writer = csv.DictWriter(text, fieldnames=COLUMNS)
-    writer.writeheader()
-    writer.writerows({c: r.get(c, "") for c in COLUMNS} for r in rows)
-    atomic_write_bytes(out / "results.csv", text.getvalue().encode())
+    write_csv(out / "results.csv", rows, columns=COLUMNS)
     logs = sorted((out / "logs").glob("*.log"))
     if logs:
         try:
@@ -264,8 +260,8 @@ def write_results(suite: Suite, rows: list[dict[str, Any]], out: Path) -> None:
     atomic_write_bytes(out / "summary.md", summarize(suite, rows).encode())
 
 
-def _column(rows, sampler: str, key: str) -> np.ndarray:
-    vals = [r.get(key) for r in rows if r.get("sampler") == sampler]
+def _column(rows: list[ResultRow], sampler: str, key: str) -> np.ndarray:
+    vals = [r.value(key) for r in rows if r.sampler == sampler]
     return np.array([float(v) for v in vals if v is not None and v == v], dtype=float)  # drop NaN/None
 
 
@@ -276,9 +272,9 @@ def _stat(values: np.ndarray) -> str:
     return f"{med:.3g} [{q1:.3g}, {q3:.3g}]"
 
 
-def summarize(suite: Suite, rows: list[dict[str, Any]]) -> str:
+def summarize(suite: Suite, rows: list[ResultRow]) -> str:
     """Markdown: per sampler the success rate and median [IQR] of every metric; prior/uniform ratios."""
-    samplers = list(dict.fromkeys(r["sampler"] for r in rows))
+    samplers = list(dict.fromkeys(r.sampler for r in rows))
     keys = [
         m for m in suite.metrics if m not in ("success", "validated") and (suite.validate or m not in EXECUTED_METRICS)
     ]
@@ -291,10 +287,10 @@ def summarize(suite: Suite, rows: list[dict[str, Any]]) -> str:
     header = ["sampler", "success", "validated"] + keys
     out += [md.row(header), md.rule(len(header))]
     for s in samplers:
-        mine = [r for r in rows if r["sampler"] == s]
-        ok = [r for r in mine if r.get("success")]
-        val = [r for r in mine if r.get("validated") is not None]
-        cells = [s, f"{len(ok)}/{len(mine)}", f"{sum(bool(r['validated']) for r in val)}/{len(val)}" if val else "—"]
+        mine = [r for r in rows if r.sampler == s]
+        ok = [r for r in mine if r.success]
+        val = [r for r in mine if r.validated is not None]
+        cells = [s, f"{len(ok)}/{len(mine)}", f"{sum(bool(r.validated) for r in val)}/{len(val)}" if val else "—"]
         cells += [_stat(_column(ok, s, k)) for k in keys]
         out.append(md.row(cells))
     out.append(md.row(["RL baseline (see `natmo rl`)", "—", "—", *["—"] * len(keys)]))
@@ -304,29 +300,29 @@ def summarize(suite: Suite, rows: list[dict[str, Any]]) -> str:
             if k not in keys:
                 continue
             p, u = (
-                _column([r for r in rows if r.get("success")], Sampler.PRIMITIVE, k),
-                _column([r for r in rows if r.get("success")], Sampler.UNIFORM, k),
+                _column([r for r in rows if r.success], Sampler.PRIMITIVE, k),
+                _column([r for r in rows if r.success], Sampler.UNIFORM, k),
             )
             if len(p) and len(u) and np.median(p) > 0:
                 mu, mp = np.median(u), np.median(p)
                 out.append(f"- {k}: uniform / prior = {mu / mp:.2f} (medians {mu:.3g} / {mp:.3g})")
-        sp = sum(1 for r in rows if r["sampler"] == Sampler.PRIMITIVE and r.get("success"))
-        su = sum(1 for r in rows if r["sampler"] == Sampler.UNIFORM and r.get("success"))
+        sp = sum(1 for r in rows if r.sampler == Sampler.PRIMITIVE and r.success)
+        su = sum(1 for r in rows if r.sampler == Sampler.UNIFORM and r.success)
         out.append(f"- success: prior {sp}, uniform {su} of {len(suite.seeds)}")
-    failures = [r for r in rows if r.get("error")]
+    failures = [r for r in rows if r.error]
     if failures:
         out += ["", "## Failures", ""]
-        out += [f"- seed {r['seed']} {r['sampler']}: {r['error']}" for r in failures]
+        out += [f"- seed {r.seed} {r.sampler}: {r.error}" for r in failures]
     return "\n".join(out) + "\n"
 
 
-def _plots(suite: Suite, rows: list[dict[str, Any]], out: Path) -> None:
+def _plots(suite: Suite, rows: list[ResultRow], out: Path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    samplers = list(dict.fromkeys(r["sampler"] for r in rows))
+    samplers = list(dict.fromkeys(r.sampler for r in rows))
     groups = {
         "planning.png": ("time_s", "samples", "validity_checks"),
         "motion.png": ("joint_travel_arms", "joint_travel_legs", "torque_integral", "ang_mom_peak"),
@@ -334,7 +330,7 @@ def _plots(suite: Suite, rows: list[dict[str, Any]], out: Path) -> None:
     for fname, keys in groups.items():
         fig, axes = plt.subplots(1, len(keys), figsize=(3.2 * len(keys), 3.2))
         for ax, k in zip(np.atleast_1d(axes), keys, strict=True):
-            data = [_column([r for r in rows if r.get("success")], s, k) for s in samplers]
+            data = [_column([r for r in rows if r.success], s, k) for s in samplers]
             ax.boxplot([d if len(d) else [np.nan] for d in data], tick_labels=samplers)
             ax.set_title(k, fontsize=9)
             if k in ("samples", "validity_checks", "time_s") and all(len(d) and d.min() > 0 for d in data):

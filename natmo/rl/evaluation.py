@@ -7,11 +7,12 @@ hash, and the observation and action shapes of the environment built now. Each m
 with a message naming the file and both values.
 
 Episode ``k`` is reset with ``seed + k`` (the ladder's rungs are drawn from it), so the same model,
-seed and episode count give the same rows. Each episode gives a result row in
-:data:`natmo.metrics.RESULT_COLUMNS` (plus every measure of :mod:`natmo.world.measures`, under its
-name and as ``<measure>_executed`` -- a policy's motion is its executed one --, and ``seed``,
-``return``, ``episode_length``, ``fall_reason``, ``env``); the summary row averages them
-(``success`` is then the success rate).
+seed and episode count give the same rows. Each episode gives a :class:`natmo.metrics.ResultRow`,
+written in the columns :data:`natmo.metrics.RL_EPISODE_COLUMNS`: those of
+:data:`~natmo.metrics.RESULT_COLUMNS`, every measure of :mod:`natmo.world.measures` under its name
+and as ``<measure>_executed`` (a policy's motion is its executed one), and ``seed``, ``env``,
+``return``, ``episode_length``, ``fall_reason``, ``rollout_s``; the summary row (a dict,
+:func:`natmo.metrics.result_row`) averages them (``success`` is then the success rate).
 For the RL rows, ``time_s`` is the *training* wall time and ``samples`` the training environment
 steps: the offline budget that bought the policy, stated again in ``budget``.
 """
@@ -29,7 +30,7 @@ import numpy as np
 
 from natmo.errors import ConfigError, LibraryError
 from natmo.io import read_versioned_json, write_versioned_json
-from natmo.metrics import RESULT_COLUMNS, result_row
+from natmo.metrics import RESULT_COLUMNS, RL_EPISODE_COLUMNS, ResultRow, result_row
 from natmo.rl import ALGORITHMS, require_sb3
 from natmo.rl.metrics import EpisodeRecorder
 from natmo.rl.training import MODEL_FORMAT, MODEL_VERSION, check_env_id, sha256_file
@@ -84,9 +85,9 @@ class LoadedModel:
 
 @dataclass(frozen=True)
 class EvalResult:
-    """Rows of an evaluation: one per episode, and their summary."""
+    """Rows of an evaluation: one per episode, and their summary (an aggregate: ``success`` a rate)."""
 
-    episodes: list[dict]
+    episodes: list[ResultRow]
     summary: dict
 
 
@@ -221,24 +222,24 @@ def evaluate(
         env.close()
     summary = result_row(
         method=lm.method,
-        success=_mean([float(r["success"]) for r in rows]),
+        success=_mean([float(r.success) for r in rows]),
         time_s=float(side["wall_time_s"]),
         samples=int(side["timesteps"]),
         budget=lm.budget,
-        **{c: _mean([r.get(c) for r in rows]) for c in _MEASURE_COLUMNS},
+        **{c: _mean([r.value(c) for r in rows]) for c in _MEASURE_COLUMNS},
         env=lm.env_id,
         episodes=episodes,
         first_seed=seed,
         deterministic=deterministic,
-        **{"return": _mean([r["return"] for r in rows])},
-        return_std=float(np.std([r["return"] for r in rows])),
-        episode_length=_mean([float(r["episode_length"]) for r in rows]),
-        falls=sum(1 for r in rows if r["fall_reason"]),
+        **{"return": _mean([r.episode_return for r in rows])},
+        return_std=float(np.std([r.episode_return for r in rows])),
+        episode_length=_mean([float(r.episode_length) for r in rows]),
+        falls=sum(1 for r in rows if r.fall_reason),
     )
     return EvalResult(rows, summary)
 
 
-def _episode_row(lm: LoadedModel, env, rec: EpisodeRecorder, *, seed: int, deterministic: bool) -> dict:
+def _episode_row(lm: LoadedModel, env, rec: EpisodeRecorder, *, seed: int, deterministic: bool) -> ResultRow:
     """Roll out one episode (reset with ``seed``, the policy seeded with it too) and score it."""
     side = lm.sidecar
     lm.model.set_random_seed(seed)
@@ -253,7 +254,7 @@ def _episode_row(lm: LoadedModel, env, rec: EpisodeRecorder, *, seed: int, deter
         total += float(reward)
         n += 1
         done = terminated or truncated
-    return result_row(
+    return ResultRow(
         method=lm.method,
         success=bool(info.get("success", False)),
         time_s=float(side["wall_time_s"]),
@@ -262,7 +263,7 @@ def _episode_row(lm: LoadedModel, env, rec: EpisodeRecorder, *, seed: int, deter
         **rec.metrics(),
         seed=seed,
         env=lm.env_id,
-        **{"return": total},
+        episode_return=total,
         episode_length=n,
         fall_reason=str(info.get("fall_reason", "")),
         rollout_s=time.perf_counter() - t0,
@@ -281,7 +282,7 @@ def write_eval(path: str | Path, result: EvalResult, *, model: LoadedModel) -> P
             "model_sha256": model.sidecar["model_sha256"],
             "columns": list(RESULT_COLUMNS),
             "summary": result.summary,
-            "episodes": result.episodes,
+            "episodes": [r.to_dict(RL_EPISODE_COLUMNS) for r in result.episodes],
         },
     )
 
@@ -290,15 +291,17 @@ def read_eval(path: str | Path) -> EvalResult:
     """Read the rows ``natmo rl eval`` wrote (``eval.json``), e.g. for the benchmark's summary table.
 
     Raises:
-        LibraryError: Missing, corrupt, another format or version, or rows without the result columns.
+        LibraryError: Missing, corrupt, another format or version, a summary without the result
+            columns, an episode row with a missing or unknown column or a value of the wrong kind.
     """
     doc = read_versioned_json(path, fmt=EVAL_FORMAT, version=EVAL_VERSION)
     rows, summary = doc.get("episodes"), doc.get("summary")
     if not isinstance(rows, list) or not isinstance(summary, dict):
         raise LibraryError(f"{path}: no 'episodes' list or 'summary' row; corrupt")
-    for i, row in enumerate([summary, *rows]):
-        missing = [c for c in RESULT_COLUMNS if not isinstance(row, dict) or c not in row]
-        if missing:
-            where = "summary" if i == 0 else f"episodes[{i - 1}]"
-            raise LibraryError(f"{path}: {where} lacks column(s) {missing}")
-    return EvalResult(rows, summary)
+    missing = [c for c in RESULT_COLUMNS if c not in summary]
+    if missing:
+        raise LibraryError(f"{path}: summary lacks column(s) {missing}")
+    episodes = [
+        ResultRow.from_dict(r, columns=RL_EPISODE_COLUMNS, where=f"{path}: episodes[{i}]") for i, r in enumerate(rows)
+    ]
+    return EvalResult(episodes, summary)

@@ -47,6 +47,7 @@ import numpy as np
 import pinocchio as pin
 
 from natmo.errors import ConfigurationError, InfeasibleError
+from natmo.metrics import MEASURES, executed  # the measures' names: defined with the result rows' columns
 from natmo.robot import ContactDynamics
 from natmo.robot.config import GraspSpec
 from natmo.robot.configuration import base_tilt
@@ -77,19 +78,6 @@ __all__ = [
     "grasp_load",
 ]
 
-#: The measures, in table order (a bench row's planned columns; ``<name>_executed`` beside each).
-MEASURES: tuple[str, ...] = (
-    "joint_travel_arms",
-    "joint_travel_legs",
-    "joint_travel_torso",
-    "torque_integral",
-    "ang_mom_peak",
-    "ang_mom_mean",
-    "still_limb_travel",
-    "base_tilt_max",
-    "grasp_load_peak",
-)
-
 #: Limb -> the robot description's joint groups it sums (grippers and head are left out).
 LIMB_GROUPS: dict[str, tuple[str, ...]] = {
     "arms": ("right_arm", "left_arm"),
@@ -102,11 +90,6 @@ EXECUTED_RATE = 50.0
 
 _STILL_GROUPS = ("left_arm", "right_arm", "left_leg", "right_leg")
 _TRAVEL_KEYS = tuple(f"joint_travel_{limb}" for limb in LIMB_GROUPS)
-
-
-def executed(name: str) -> str:
-    """The column of a measure's executed value: ``torque_integral`` -> ``torque_integral_executed``."""
-    return f"{name}_executed"
 
 
 @dataclass(frozen=True)
