@@ -222,9 +222,10 @@ class ResultRow:
                 v = _NAN
             elif isinstance(v, float) and math.isnan(v) and kind == "int | None":
                 v = None
-            if not _fits(kind, v):
-                raise LibraryError(f"{where}: column {c!r}: {v!r} is not {kind}")
-            values[name] = v
+            try:
+                values[name] = _coerce(kind, v)
+            except TypeError:
+                raise LibraryError(f"{where}: column {c!r}: {v!r} is not {kind}") from None
         return cls(**values)
 
     def to_csv_dict(self, columns: tuple[str, ...] = BENCH_COLUMNS) -> dict[str, str]:
@@ -272,18 +273,6 @@ def _coerce(kind: str, v: Any) -> Any:
     raise TypeError
 
 
-def _fits(kind: str, v: Any) -> bool:
-    """Whether a JSON value is one of ``kind`` (an int is a float; a bool is neither)."""
-    if v is None:
-        return kind.endswith("| None")
-    base = kind.removesuffix(" | None")
-    if base == "bool":
-        return isinstance(v, bool)
-    if base == "str":
-        return isinstance(v, str)
-    return not isinstance(v, bool) and isinstance(v, int | float) and (base == "float" or isinstance(v, int))
-
-
 def _parse(kind: str, text: str | None) -> Any:
     """A CSV cell as a value of ``kind``, the inverse of :meth:`ResultRow.to_csv_dict`; ValueError if it is not one."""
     if text is None:  # csv.DictReader: a line with fewer cells than the header
@@ -318,7 +307,7 @@ def write_csv(path: str | Path, rows: Iterable[ResultRow], *, columns: tuple[str
     text = io.StringIO()
     writer = csv.DictWriter(text, fieldnames=columns)
     writer.writeheader()
-    writer.writerows(r.to_dict(columns) for r in rows)
+    writer.writerows(r.to_csv_dict(columns) for r in rows)
     return atomic_write_bytes(path, text.getvalue().encode())
 
 
