@@ -18,6 +18,7 @@ from natmo.errors import ProjectionError
 from natmo.robot.configuration import base_rotation
 from natmo.robot.contacts import Stance
 from natmo.robot.coordinates import CoM, CoordinateSet, FramePosition
+from natmo.robot.holding import kept_body, static_torque_sq
 from natmo.robot.ik import Posture, project
 from natmo.world.prior import StepContext
 from natmo.world.types import ChangeKind, Failure, TerrainKind
@@ -40,6 +41,9 @@ __all__ = [
 # Transition configurations keep their joints this far inside the limits [rad]: OMPL's
 # projections and geodesic motions near a configuration at a limit leave the bounds and fail.
 LIMIT_MARGIN = 0.01
+# A hand set on its rung keeps the body where it is when that costs at most this much more to hold
+# than the primitive's configuration (planner/transitions._cheapest).
+KEPT_TORQUE_RATIO = 1.25
 
 
 def step_validity(
@@ -70,7 +74,6 @@ def transition_remove(s: Search, contacts, q, limb: str, target: Target) -> np.n
     ``start_configuration``, when it has one), so that the move begins as its primitive does;
     then the CoM over the remaining feet, over the remaining support, and plain projection.
     """
-    robot = s.robot
     stance = stance_of(contacts)
     rest = {n: h for n, h in contacts.items() if n != limb}
     if not rest:
@@ -80,8 +83,16 @@ def transition_remove(s: Search, contacts, q, limb: str, target: Target) -> np.n
     margin = s.options.climb_transition_margin if ladder else s.options.transition_margin
     check.min_margin = max(check.min_margin, margin)
     q_t = _from_hint(s, "start_configuration", rest, q, limb, target.surface, contacts[limb].surface, stance, check)
-    if q_t is not None:
-        return q_t
+    if q_t is None:
+        q_t = _remove_plain(s, rest, q, stance, check)
+    if q_t is None:
+        s.failures.append(f"step {len(s.steps)}: no configuration balanced without {limb} ({top_failure(s, check)})")
+    return q_t
+
+
+def _remove_plain(s: Search, rest, q, stance: Stance, check) -> np.ndarray | None:
+    """The CoM over the remaining feet, over the remaining support, and plain projection: the first valid."""
+    robot = s.robot
     feet = [h.contact.pose.translation for n, h in rest.items() if n in FEET]
     support = [h.contact.pose.translation for h in rest.values()]
     # CoM over the remaining feet first (the robust weight shift), then other compromises.
@@ -108,7 +119,6 @@ def transition_remove(s: Search, contacts, q, limb: str, target: Target) -> np.n
                 continue
             if check.check(q_t).ok:
                 return q_t
-    s.failures.append(f"step {len(s.steps)}: no configuration balanced without {limb} ({top_failure(s, check)})")
     return None
 
 
@@ -125,7 +135,8 @@ def _from_hint(s: Search, hint: str, held, q, limb: str, target: str, source, st
         return None
     ref = Posture(q_hint[7:], rotation=base_rotation(q_hint))  # the primitive's posture is the reference
     # On flat ground the CoM stays where the walking primitive balances it, over the sole it keeps
-    com = [(CoordinateSet(s.robot, [CoM("xy")]), s.robot.com(q_hint)[:2])] if s.terrain.kind == TerrainKind.FLAT else []
+    flat = s.terrain.kind == TerrainKind.FLAT
+    com = [(CoordinateSet(s.robot, [CoM("xy")]), s.robot.com(q_hint)[:2])] if flat else []
     for coords, tgt in [*com, (None, None)]:
         for posture in (ref, None):
             try:
@@ -134,8 +145,32 @@ def _from_hint(s: Search, hint: str, held, q, limb: str, target: str, source, st
             except ProjectionError:
                 continue
             if check.check(q_t).ok:
-                return q_t
+                return q_t if flat else _cheapest(s, q_t, q, stance, stance_of(held), check, limb)
     return None
+
+
+def _cheapest(s: Search, q_t, q, stance: Stance, hold: Stance, check, limb: str) -> np.ndarray:
+    """On a ladder, the step's end that costs least to hold on ``hold`` (static ``tau^T tau``,
+    :func:`~natmo.robot.holding.static_torque_sq`) among the primitive's configuration ``q_t`` and
+    the current one ``q`` where it already lies in ``stance`` (a weight shift where none is
+    needed is none); a hand set on its rung keeps the body where it is
+    (:func:`~natmo.robot.holding.kept_body`: only the moving arm changes) unless that costs
+    :data:`KEPT_TORQUE_RATIO` times more."""
+    robot = s.robot
+    cost = static_torque_sq(robot, q_t, hold)
+    if float(np.max(np.abs(stance.error(robot.work_configuration(q))))) < 1e-6:
+        if static_torque_sq(robot, q, hold) < cost and check.check(q).ok:
+            return q
+        return q_t
+    if limb in FEET:
+        return q_t
+    try:
+        kept = kept_body(robot, q, stance, limit_margin=LIMIT_MARGIN)
+    except ProjectionError:
+        return q_t
+    if static_torque_sq(robot, kept, hold) <= KEPT_TORQUE_RATIO * cost and check.check(kept).ok:
+        return kept
+    return q_t
 
 
 def transition_add(s: Search, contacts, q, limb: str, new: Held, moving) -> np.ndarray | None:
@@ -143,15 +178,25 @@ def transition_add(s: Search, contacts, q, limb: str, new: Held, moving) -> np.n
 
     On a ladder the robot is kept upright: the CoM is first brought as high above the highest
     foot as it is in half sitting (then 5 and 10 cm lower), so that a climb ends standing with its
-    base risen by the climbed height; then plain projection and CoM (xy) targets.
+    base risen by the climbed height; then plain projection and CoM (xy) targets. A primitive's
+    ``end_configuration`` (where it sets the limb down) comes first.
     """
-    robot = s.robot
     both = Stance([h.contact for h in contacts.values()] + [new.contact])
     check = step_validity(s, contacts, balance=stance_of(contacts), extra={limb: moving})
     source = moving[0] if isinstance(moving, tuple) else None
     q_t = _from_hint(s, "end_configuration", contacts, q, limb, new.surface, source, both, check)
-    if q_t is not None:  # where the step's primitive sets the limb down (walking)
-        return q_t
+    if q_t is None:  # no primitive's: the plain candidates
+        q_t = _add_plain(s, contacts, q, limb, both, check)
+    if q_t is None:
+        s.failures.append(
+            f"step {len(s.steps)}: no transition configuration to put {limb} on {new.surface} ({top_failure(s, check)})"
+        )
+    return q_t
+
+
+def _add_plain(s: Search, contacts, q, limb: str, both: Stance, check) -> np.ndarray | None:
+    """The plain candidates of :func:`transition_add`: the first valid."""
+    robot = s.robot
     com = CoordinateSet(robot, [CoM("xy")])
     rng = search_rng(s, 1)
     com_xy = robot.com(q)[:2]
@@ -203,9 +248,6 @@ def transition_add(s: Search, contacts, q, limb: str, new: Held, moving) -> np.n
             continue
         if check.check(q_t).ok:
             return q_t
-    s.failures.append(
-        f"step {len(s.steps)}: no transition configuration to put {limb} on {new.surface} ({top_failure(s, check)})"
-    )
     return None
 
 

@@ -45,6 +45,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
+from natmo.primitives.holds import cheapest_hold, kept_hold
 from natmo.primitives.posture import PostureResult, ViaPoint, optimize_postures
 
 from natmo.errors import ConfigError, InfeasibleError, ProjectionError
@@ -113,6 +114,10 @@ class ClimbingParams:
         clearance_tries: Factors on ``hand_clearance``/``foot_clearance`` and ``lift`` tried in
             turn until every via point passes the planner's validity test (collisions with the
             rungs, the swinging sole's clearance; see :func:`check_clearance`).
+        hold_torque: A stated move's ends (with the ladder's terrain) are the configurations that
+            cost least to hold on the three holding limbs (eq. 10 over the CoM's place,
+            :func:`~natmo.robot.holding.lowest_torque_posture`), collision-free and balanced;
+            False: the first collision-free projections.
     """
 
     foot_rung: int = 0
@@ -133,6 +138,7 @@ class ClimbingParams:
     start: tuple[tuple[str, int], ...] | None = None
     to: int | None = None
     clearance_tries: tuple[float, ...] = (1.0, 0.5, 1.5)
+    hold_torque: bool = True
 
     def __post_init__(self):
         if not isinstance(self.via_points, int) or self.via_points < 3:
@@ -335,9 +341,15 @@ def move_configurations(robot: Robot, ladder, *, limb: str, params: ClimbingPara
         seed = q0.copy()
         seed[7 + idx] = np.clip(preset[1], robot.lower[idx], robot.upper[idx])
         for s in (q0, seed):
-            q1 = _balanced(robot, s, st1, end)
+            q = q1 = _balanced(robot, s, st1, end)
             first = first or (q0, q1)
             if free(q0) and free(q1):
+                if params.hold_torque and terrain is not None:
+                    moving = st0.without(limb) if limb in st0 else st0
+                    q0 = cheapest_hold(robot, q0, st0, moving, free, foot=limb in FEET)
+                    q1 = kept_hold(robot, q0, st1, moving, free) if limb.endswith("hand") else None
+                    if q1 is None:  # a foot's move, or a hand's that cannot end with the body where it started
+                        q1 = cheapest_hold(robot, q, st1, moving, free, foot=limb in FEET)
                 return st0, q0, st1, q1, rungs
     return st0, *first[:1], st1, first[1], rungs  # none collision-free: check_clearance will say so
 

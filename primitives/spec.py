@@ -54,6 +54,7 @@ from natmo.schema import (
     OPTIONAL,
     AnyOf,
     Anything,
+    Bool,
     Const,
     Interval,
     ListOf,
@@ -109,6 +110,7 @@ _CLIMBING = {
     "terrain": Anything(default=OPTIONAL),  # a shipped terrain name, a path or a mapping (load_terrain)
     "start": MapOf(AnyOf(Const("ground"), Num(integer=True, ge=0)), default=OPTIONAL),
     "via_points": _VIA_POINTS,
+    "hold_torque": Bool(default=OPTIONAL),
     **dict.fromkeys(("foot_rung", "hand_offset", "to"), _COUNT),
     **dict.fromkeys(
         ("grasp_pitch_deg", "hand_width", "foot_width", "duration", "hand_clearance", "foot_clearance", "lift"), _NUM

@@ -1,0 +1,49 @@
+"""The ends of a climbing move that cost least to hold (:class:`~natmo.primitives.climbing.ClimbingParams`
+``hold_torque``): the paper's eq. 10 at the move's first and last configurations.
+
+A move is held on its three holding limbs while the fourth moves, so its ends are chosen for the
+static torque under that stance (:func:`~natmo.robot.holding.lowest_torque_posture`), collision-free
+and balanced there with :data:`HOLD_MARGIN` within :data:`HOLD_BOUND_SCALE` of the bounds; a hand's
+move ends with the body where it started (:func:`kept_hold`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from natmo.errors import ProjectionError
+from natmo.robot import Equilibrium, Robot, Stance
+from natmo.robot.holding import kept_body, lowest_torque_posture
+
+__all__ = ["HOLD_MARGIN", "HOLD_BOUND_SCALE", "kept_hold", "cheapest_hold"]
+
+# The move's ends are held on the three holding limbs with this margin, within this fraction of the
+# grasp bounds and torque limits (the planner's climb_transition_margin and load_safety).
+HOLD_MARGIN = 0.05
+HOLD_BOUND_SCALE = 0.8
+
+
+def kept_hold(robot: Robot, q0: np.ndarray, stance: Stance, moving: Stance, free) -> np.ndarray | None:
+    """A hand's move ends with the body where it started (:func:`~natmo.robot.holding.kept_body`:
+    only the moving arm changes), when collision-free and balanced as in :func:`cheapest_hold`; else None."""
+    try:
+        q1 = kept_body(robot, q0, stance)
+    except ProjectionError:
+        return None
+    ok = free(q1) and Equilibrium(robot, moving, bound_scale=HOLD_BOUND_SCALE).check(q1).margin >= HOLD_MARGIN
+    return q1 if ok else None
+
+
+def cheapest_hold(robot: Robot, q: np.ndarray, stance: Stance, moving: Stance, free, foot: bool) -> np.ndarray:
+    """The end configuration that costs least to hold during the move (eq. 10 at the move's ends,
+    :func:`~natmo.robot.holding.lowest_torque_posture`): in ``stance``, static torque under the
+    stance of the three holding limbs ``moving``, collision-free and balanced there with margin
+    :data:`HOLD_MARGIN` within :data:`HOLD_BOUND_SCALE` of the bounds; ``q`` where none is. A foot's
+    move keeps the CoM where ``q`` has it along x, only its height is searched (the swinging leg
+    needs the room; with offsets ahead of it too, none was ever the cheapest accepted one)."""
+    eq = Equilibrium(robot, moving, bound_scale=HOLD_BOUND_SCALE)
+    grid = {"com_back": (0.0,), "from_feet": False} if foot else {}
+    best, _ = lowest_torque_posture(
+        robot, q, stance, torque_stance=moving, accept=lambda c: free(c) and eq.check(c).margin >= HOLD_MARGIN, **grid
+    )
+    return q if best is None else best

@@ -1,0 +1,92 @@
+"""The posture that costs least to hold (natmo.robot.holding) and the climbing moves' ends built on it."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from natmo.primitives.climbing import ClimbingParams, move_configurations
+from natmo.primitives.library import climbing_terrain
+from natmo.primitives.spec import builtin_specs, load_spec
+
+from natmo.robot import ContactDynamics, Equilibrium, Robot, Stance
+from natmo.robot.holding import lowest_torque_posture, static_torque_sq
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return Robot.load("hrp2")
+
+
+@pytest.fixture(scope="module")
+def crouch(robot):
+    """Standing on both feet with the knees bent 80 deg (the soles kept flat, the base lowered)."""
+    from natmo.robot import project
+
+    q = robot.posture("half_sitting")
+    stance = Stance.from_configuration(robot, q, ["left_foot", "right_foot"])
+    qc = q.copy()
+    for side in ("R", "L"):
+        qc[7 + robot.joint_index(f"{side}LEG_JOINT3")] = np.radians(80.0)
+        qc[7 + robot.joint_index(f"{side}LEG_JOINT2")] = -np.radians(40.0)
+        qc[7 + robot.joint_index(f"{side}LEG_JOINT4")] = -np.radians(40.0)
+    qc[2] -= 0.1
+    return stance, project(robot, qc, stance, max_iter=200).q
+
+
+def test_static_torque_is_the_contact_inverse_dynamics_at_rest(robot, crouch):
+    stance, q = crouch
+    z = np.zeros(robot.nv)
+    tau = ContactDynamics(robot, stance).inverse_dynamics(q, z, z).tau
+    assert static_torque_sq(robot, q, stance) == pytest.approx(float(tau @ tau), rel=1e-9)
+    # bent knees cost more to hold than half sitting's
+    assert static_torque_sq(robot, q, stance) > 2.0 * static_torque_sq(robot, robot.posture("half_sitting"), stance)
+
+
+def test_a_crouch_is_raised_toward_straighter_knees_at_lower_torque(robot, crouch):
+    stance, q = crouch
+    eq = Equilibrium(robot, stance)
+    best, cost = lowest_torque_posture(robot, q, stance, accept=lambda c: eq.check(c).margin >= 0.0)
+    assert best is not None
+    assert float(np.max(np.abs(stance.error(robot.work_configuration(best))))) < 1e-6  # in the stance
+    assert cost == pytest.approx(static_torque_sq(robot, best, stance))
+    assert cost < 0.5 * static_torque_sq(robot, q, stance)
+    knee = 7 + robot.joint_index("RLEG_JOINT3")
+    assert best[knee] < q[knee] - np.radians(10.0)
+    assert robot.com(best)[2] > robot.com(q)[2] + 0.02
+
+
+def test_the_search_keeps_to_what_the_caller_accepts(robot, crouch):
+    stance, q = crouch
+    z0 = robot.com(q)[2]
+    low = lambda c: robot.com(c)[2] <= z0 + 1e-3  # noqa: E731  nothing higher than the crouch
+    best, cost = lowest_torque_posture(robot, q, stance, accept=low)
+    assert best is not None and robot.com(best)[2] <= z0 + 1e-3
+    assert lowest_torque_posture(robot, q, stance, accept=lambda c: False) == (None, float("inf"))
+
+
+@pytest.fixture(scope="module")
+def move(robot):
+    spec = load_spec(next(p for p in builtin_specs() if p.stem == "ladder_right_hand_up"), robot=robot)
+    terrain, _ = climbing_terrain(spec)
+    return spec, terrain
+
+
+def test_a_hand_move_ends_near_where_it_started_and_holds_cheaper(robot, move):
+    spec, terrain = move
+    params = spec.climbing_params()
+    st0, q0, st1, q1, _ = move_configurations(robot, terrain.ladder, limb="right_hand", params=params, terrain=terrain)
+    plain = move_configurations(
+        robot, terrain.ladder, limb="right_hand", params=ClimbingParams(**{**params.__dict__, "hold_torque": False}),
+        terrain=terrain,
+    )  # fmt: skip
+    moving = st0.without("right_hand")
+    # the ends cost less to hold on the three holding limbs than the first collision-free projections'
+    assert static_torque_sq(robot, q0, moving) < 0.5 * static_torque_sq(robot, plain[1], moving)
+    # the body stays where it started: the other joints change less than between the plain ends
+    arm = robot.joint_indices("right_arm")
+    others = 7 + np.setdiff1d(np.arange(robot.n_joints), arm)
+    kept = np.abs(q1[others] - q0[others]).sum()
+    assert kept < 0.5 * np.abs(plain[3][others] - plain[1][others]).sum()
+    # both balanced on the three holding limbs within 80 % of their bounds
+    eq = Equilibrium(robot, moving, bound_scale=0.8)
+    assert min(eq.check(q0).margin, eq.check(q1).margin) >= 0.05
