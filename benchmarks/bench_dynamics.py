@@ -44,7 +44,8 @@ def main() -> None:
     rng = np.random.default_rng(args.seed)
     q = robot.posture("half_sitting")
     z = np.zeros(robot.nv)
-    model, data = robot.model, robot.data
+    model = robot.model
+    data = model.createData()
     rows = []
 
     def fk_all():

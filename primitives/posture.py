@@ -220,13 +220,14 @@ class _ViaSolver:
     def momentum_jacobian(self, q: np.ndarray, idx: np.ndarray) -> np.ndarray:
         """Gauss-Newton Jacobian of L with respect to the coordinates ``idx``: ``A_g(q)/dt dq/dx``."""
         robot = self.opt.robot
-        pin.computeCentroidalMap(robot.model, robot.data, q)
-        return robot.data.Ag[3:] / self.dt @ self.dq_dx(q, idx)
+        ag = pin.computeCentroidalMap(robot.model, self.opt.data, q)
+        return ag[3:] / self.dt @ self.dq_dx(q, idx)
 
 
 class _Optimizer:
     def __init__(self, robot: Robot):
         self.robot = robot
+        self.data = robot.model.createData()  # the centroidal map's (eq. 11's Jacobian)
         self.zero = np.zeros(robot.nv)
         self._dyn: dict[int, ContactDynamics] = {}
         self._eq: dict[int, Equilibrium] = {}

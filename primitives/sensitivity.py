@@ -90,7 +90,7 @@ def sensitivity_table(robot: Robot, stance: Stance, coords: CoordinateSet, q, *,
         plus = pin.integrate(robot.model, q, eps * u[:, i])
         minus = pin.integrate(robot.model, q, -eps * u[:, i])
         torque[i] = (cost(plus) - cost(minus)) / (2 * eps)
-    ag = pin.computeCentroidalMap(robot.model, robot.data, q)
+    ag = pin.computeCentroidalMap(robot.model, robot.model.createData(), q)
     momentum = ag[3:6] @ u[:, : coords.dim]
     scale = np.array([POSITION_SCALE if _is_position(n) else ANGLE_SCALE for n in coords.names])
     return SensitivityTable(coords.names, torque, momentum, scale)

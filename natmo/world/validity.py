@@ -89,7 +89,7 @@ class CollisionChecker:
                     continue
                 gm.addCollisionPair(pin.CollisionPair(i, j))
         gd = gm.createData()
-        pin.computeCollisions(model, robot.data, gm, gd, ref, False)
+        pin.computeCollisions(model, model.createData(), gm, gd, ref, False)
         touching = [k for k, r in enumerate(gd.collisionResults) if r.isCollision()]
         self._touching = set()
         for k in touching:
