@@ -90,3 +90,20 @@ def test_a_hand_move_ends_near_where_it_started_and_holds_cheaper(robot, move):
     # both balanced on the three holding limbs within 80 % of their bounds
     eq = Equilibrium(robot, moving, bound_scale=0.8)
     assert min(eq.check(q0).margin, eq.check(q1).margin) >= 0.05
+
+
+def test_a_climbing_move_from_its_cheapest_ends_costs_less_torque_through_the_move(robot, move):
+    """The primitive's mean static tau^T tau over its via points (the three holding limbs'
+    stance), built from the cheapest ends and from the first collision-free projections."""
+    from dataclasses import replace
+
+    from natmo.primitives.climbing import climbing_step
+
+    spec, terrain = move
+    params = spec.climbing_params()
+    held = climbing_step(robot, terrain.ladder, limb="right_hand", params=params, terrain=terrain)
+    plain = climbing_step(
+        robot, terrain.ladder, limb="right_hand", params=replace(params, hold_torque=False), terrain=terrain
+    )
+    assert held.result.success and plain.result.success
+    assert held.result.tau_sq.mean() < 0.5 * plain.result.tau_sq.mean()
