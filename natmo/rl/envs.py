@@ -17,7 +17,13 @@ cores. This task is the first motion of a climb, on the same scene, robot, physi
 * reward: the base terms with progress = minus the distance from the grasp frame to the rung's
   axis [m] (``progress_weight * d(progress)/dt``, ``progress_reward="delta"``: no ratchet) and its
   own defaults (progress weight 2, alive 0.05 per step, success 50, no stall or fall penalty: the
-  reward its figures were measured with), so that reaching early beats standing still;
+  reward its figures were measured with), so that reaching early beats standing still; plus an
+  **approach-speed cost** (``reward_approach``: the grasp frame's speed above a limit that falls
+  with the distance to the rung, ``v_lim(d) = approach_speed_floor + approach_speed_gain * d``) and a
+  small **closing bonus** (``reward_closing``: the grasp command closed within ``arrival_radius``),
+  so that the hand learns to arrive slowly enough for the grasp speed rule, which stays as it is;
+* joint targets: optionally low-pass filtered (``target_time_constant``) and rate limited
+  (``max_target_rate``) between the commanded and the applied targets (:class:`TargetFilter`);
 * termination: success or a fall (as the base); 150 steps (3 s) per episode.
 
 Registered by importing :mod:`natmo.rl` (``gymnasium.make("natmo/LadderReach-v0")``). Nothing
@@ -27,6 +33,7 @@ wrapper.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -42,6 +49,7 @@ from natmo.world.terrain import terrain_from_dict
 
 __all__ = [
     "LadderReachEnv",
+    "TargetFilter",
     "JointSubsetAction",
     "make_ladder_reach",
     "make_rung_climb",
@@ -64,7 +72,70 @@ _REACH_DEFAULTS = {
     "stall_penalty": 0.0,
     "fall_penalty": 0.0,
 }
+# The approach shaping and target filter of the registered task (the setting its README figures were measured with).
+_APPROACH = {
+    "approach_speed_weight": 4.0,
+    "approach_speed_floor": 0.05,
+    "approach_speed_gain": 2.5,
+    "closing_reward": 0.05,
+    "target_time_constant": 0.0,
+    "max_target_rate": 1.0,
+}
 _ARM_OF_HAND = {"right_hand": "right_arm", "left_hand": "left_arm"}
+
+
+def _nonnegative(name: str, value: Any, *, allow_inf: bool = False) -> float:
+    """``value`` as a float, refused (ConfigError) unless a number >= 0 (finite unless ``allow_inf``)."""
+    ok = isinstance(value, int | float) and not isinstance(value, bool) and value >= 0
+    if not ok or not (math.isfinite(value) or (allow_inf and value == math.inf)):
+        raise ConfigError(f"{name} must be a {'' if allow_inf else 'finite '}number >= 0, got {value!r}")
+    return float(value)
+
+
+class TargetFilter:
+    """Joint targets between the policy's command and the actuators: a first-order low-pass filter
+    (time constant ``time_constant`` [s]; 0: none) followed by a rate limit (at most ``max_rate``
+    [rad/s], i.e. ``max_rate * dt`` per step, per joint; ``inf``: none). With both off the applied
+    targets are the commanded ones. A slam (one big jump of the command) then moves the targets
+    gradually, and exploration noise on the command is smoothed.
+
+    Args:
+        dt: The environment step [s].
+        time_constant: Low-pass time constant [s] (each step moves ``1 - exp(-dt / time_constant)``
+            of the way to the command).
+        max_rate: Largest target speed [rad/s].
+    """
+
+    def __init__(self, dt: float, *, time_constant: float = 0.0, max_rate: float = math.inf):
+        self.dt = float(dt)
+        self.time_constant = _nonnegative("target_time_constant", time_constant)
+        self.max_rate = _nonnegative("max_target_rate", max_rate, allow_inf=True)
+        if self.max_rate == 0:
+            raise ConfigError("max_target_rate must be > 0 (inf: no limit), got 0")
+        self.alpha = 1.0 - math.exp(-self.dt / self.time_constant) if self.time_constant > 0 else 1.0
+        self.targets: np.ndarray | None = None
+
+    @property
+    def active(self) -> bool:
+        """Whether the filter changes anything."""
+        return self.alpha < 1.0 or math.isfinite(self.max_rate)
+
+    def reset(self, targets: np.ndarray) -> None:
+        """Start from the targets the actuators hold now [rad]."""
+        self.targets = np.array(targets, dtype=float)
+
+    def __call__(self, commanded: np.ndarray) -> np.ndarray:
+        """The applied targets [rad] for this step's ``commanded`` ones (advances the filter)."""
+        commanded = np.asarray(commanded, dtype=float)
+        if self.targets is None or not self.active:
+            self.targets = commanded.copy()
+            return commanded
+        step = self.alpha * (commanded - self.targets)
+        if math.isfinite(self.max_rate):
+            limit = self.max_rate * self.dt
+            step = np.clip(step, -limit, limit)
+        self.targets = self.targets + step
+        return self.targets.copy()
 
 
 class LadderReachEnv(LadderClimbEnv):
@@ -79,7 +150,22 @@ class LadderReachEnv(LadderClimbEnv):
             the grasp speed rule refuses a hand that arrives fast, and this term says so. Default 0
             (off): measured at 1, PPO learns to stop the hand just outside ``arrival_radius``
             (README, *RL baseline*).
-        arrival_radius: Where that cost applies [m].
+        arrival_radius: Where the arrival cost and the closing bonus apply [m].
+        approach_speed_weight: Cost per m/s of the grasp frame's speed over the approach limit
+            ``v_lim(d) = approach_speed_floor + approach_speed_gain * d``, ``d`` the distance to the
+            rung's axis (``info["reward_approach"]``): the limit falls smoothly to the floor at the
+            rung, so there is no radius to stop short of; above 2 (the progress weight) a motion
+            faster than the limit costs more than its progress earns. 0: off.
+        approach_speed_floor: ``v_lim`` at the rung's axis [m/s] (default 0.05, half the grasp
+            speed rule's 0.1 m/s, so that a hand that follows the limit is slow enough within the
+            grasp tolerance).
+        approach_speed_gain: The slope of ``v_lim`` [1/s] (a hand that follows the limit closes the
+            distance exponentially, time constant ``1 / gain``).
+        closing_reward: Bonus per step while the reaching hand's grasp command is closed within
+            ``arrival_radius`` of the rung's axis (``info["reward_closing"]``), whether or not the
+            grasp attaches: it keeps the command closed where a slow hand grasps. 0: off.
+        target_time_constant: Low-pass filter of the joint targets [s] (:class:`TargetFilter`; 0: none).
+        max_target_rate: Rate limit of the joint targets [rad/s] (:class:`TargetFilter`; inf: none).
         **kwargs: As :class:`~natmo.envs.ladder.LadderClimbEnv` (``n_target_rungs`` is fixed to 2,
             the two target points above). Reward weights default to ``progress_weight=2``,
             ``alive_reward=0.05``, ``success_reward=50``, ``progress_reward="delta"``, no stall or fall penalty.
@@ -92,12 +178,27 @@ class LadderReachEnv(LadderClimbEnv):
         target_rung: int = 2,
         arrival_speed_weight: float = 0.0,
         arrival_radius: float = 0.1,
+        approach_speed_weight: float = _APPROACH["approach_speed_weight"],
+        approach_speed_floor: float = _APPROACH["approach_speed_floor"],
+        approach_speed_gain: float = _APPROACH["approach_speed_gain"],
+        closing_reward: float = _APPROACH["closing_reward"],
+        target_time_constant: float = _APPROACH["target_time_constant"],
+        max_target_rate: float = _APPROACH["max_target_rate"],
         **kwargs: Any,
     ):
-        for name, value in (("arrival_speed_weight", arrival_speed_weight), ("arrival_radius", arrival_radius)):
-            if not (isinstance(value, int | float) and np.isfinite(value) and value >= 0):
-                raise ConfigError(f"{name} must be a finite number >= 0, got {value!r}")
-        self.arrival_speed_weight, self.arrival_radius = float(arrival_speed_weight), float(arrival_radius)
+        own = {
+            "arrival_speed_weight": arrival_speed_weight,
+            "arrival_radius": arrival_radius,
+            "approach_speed_weight": approach_speed_weight,
+            "approach_speed_floor": approach_speed_floor,
+            "approach_speed_gain": approach_speed_gain,
+            "closing_reward": closing_reward,
+        }
+        for name, value in own.items():
+            setattr(self, name, _nonnegative(name, value))
+        self._closing = False
+        filter_args = {"time_constant": target_time_constant, "max_rate": max_target_rate}
+        TargetFilter(0.02, **filter_args)  # refuses bad values before the scene is built
         if hand not in _ARM_OF_HAND:
             raise ConfigError(f"hand must be one of {sorted(_ARM_OF_HAND)}, got {hand!r}")
         if "n_target_rungs" in kwargs:
@@ -111,18 +212,52 @@ class LadderReachEnv(LadderClimbEnv):
         if not isinstance(target_rung, int) or isinstance(target_rung, bool) or not 0 <= target_rung < n_rungs:
             raise ConfigError(f"target_rung must be an integer in [0, {n_rungs - 1}], got {target_rung!r}")
         args = {k: v for k, v in self.constructor_arguments.items() if k != "n_target_rungs"}
-        args.update(
-            hand=hand, target_rung=target_rung, arrival_speed_weight=arrival_speed_weight, arrival_radius=arrival_radius
-        )
+        self.target_filter = TargetFilter(self.dt, **filter_args)
+        args.update(own, hand=hand, target_rung=target_rung)
+        args.update(target_time_constant=target_time_constant, max_target_rate=max_target_rate)
         self.record_constructor_arguments(args)
 
+    def approach_speed_limit(self, distance: float) -> float:
+        """``v_lim(d)`` [m/s]: the grasp frame's speed above which ``reward_approach`` charges."""
+        return self.approach_speed_floor + self.approach_speed_gain * float(distance)
+
+    def approach_terms(self, distance: float, speed: float, closing: bool) -> dict[str, float]:
+        """The reach's own reward terms for the grasp frame at ``distance`` [m] from the rung's axis,
+        moving at ``speed`` [m/s], with its grasp command ``closing``: ``reward_arrival``,
+        ``reward_approach`` and ``reward_closing`` (see the constructor's arguments)."""
+        near = distance <= self.arrival_radius
+        arrival = self.arrival_speed_weight * max(0.0, speed - self.grasp_speed) if near else 0.0
+        approach = self.approach_speed_weight * max(0.0, speed - self.approach_speed_limit(distance))
+        return {
+            "reward_arrival": -arrival,
+            "reward_approach": -approach,
+            "reward_closing": self.closing_reward if closing and near else 0.0,
+        }
+
     def reward_terms(self, torque_cost: float = 0.0):
-        """The base terms plus ``reward_arrival`` (see ``arrival_speed_weight``)."""
+        """The base terms plus :meth:`approach_terms` (0 on a diverged state)."""
         out = super().reward_terms(torque_cost)
-        cost = 0.0
-        if out.q is not None and self.arrival_speed_weight > 0 and self.hand_distance() <= self.arrival_radius:
-            cost = self.arrival_speed_weight * max(0.0, self.grasp_speed_of(self.hand) - self.grasp_speed)
-        out.terms["reward_arrival"] = -cost
+        if out.q is None:
+            out.terms.update(dict.fromkeys(("reward_arrival", "reward_approach", "reward_closing"), 0.0))
+        else:
+            distance, speed = self.hand_distance(), self.grasp_speed_of(self.hand)
+            out.terms.update(self.approach_terms(distance, speed, self._closing))
+        return out
+
+    def set_grasp(self, hand: str, close: bool) -> bool:
+        """As the simulator's; records the reaching hand's command for ``reward_closing``."""
+        if hand == self.hand:
+            self._closing = bool(close)
+        return super().set_grasp(hand, close)
+
+    def action_to_targets(self, action: np.ndarray) -> np.ndarray:
+        """The commanded joint targets through :attr:`target_filter` (advances it: one call per step)."""
+        return self.target_filter(super().action_to_targets(action))
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        self._closing = False
+        out = super().reset(seed=seed, options=options)
+        self.target_filter.reset(self.data.ctrl[: self.n_joints])
         return out
 
     def _nearest_axis_point(self) -> np.ndarray:
