@@ -7,6 +7,7 @@ natmo rl eval out/rl/LadderReach-v0-ppo-s0/model.zip --episodes 20 --seed 1000
 from __future__ import annotations
 
 import argparse
+import json
 import math
 from pathlib import Path
 
@@ -14,6 +15,21 @@ from natmo.io import json_bytes
 from natmo.metrics import RESULT_COLUMNS
 
 __all__ = ["register"]
+
+
+def _hyperparameters(text: str | None) -> dict | None:
+    """``--hyperparameters``: a JSON object of overrides of the algorithm's defaults (None: none)."""
+    from natmo.errors import ConfigError
+
+    if text is None:
+        return None
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ConfigError(f"--hyperparameters: not JSON ({exc}): {text!r}") from None
+    if not isinstance(value, dict):
+        raise ConfigError(f"--hyperparameters: must be a JSON object, got {text!r}")
+    return value
 
 
 def _cmd_train(args: argparse.Namespace) -> int:
@@ -31,6 +47,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
     for name, value in (("--out", args.out), ("--tensorboard", args.tensorboard)):
         if value is not None:
             checks.writable_dir(name, value)
+    hyperparameters = _hyperparameters(args.hyperparameters)
     from natmo.rl.training import train
 
     res = train(
@@ -45,6 +62,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
         eval_episodes=args.eval_episodes,
         checkpoint_freq=args.checkpoint_freq,
         tensorboard=args.tensorboard,
+        hyperparameters=hyperparameters,
         progress=not args.no_progress,
     )
     print(f"trained {args.algo} on {args.env}: {res.timesteps} steps in {res.wall_time_s:.1f} s")
@@ -111,6 +129,12 @@ def register(subparsers) -> None:
     t.add_argument("--eval-episodes", type=int, default=3, help="episodes per evaluation (default 3)")
     t.add_argument("--checkpoint-freq", type=int, default=None, help="checkpoint every N steps (default steps/4)")
     t.add_argument("--tensorboard", default=None, metavar="DIR", help="write TensorBoard logs to DIR (off by default)")
+    t.add_argument(
+        "--hyperparameters",
+        default=None,
+        metavar="JSON",
+        help='overrides of the algorithm\'s defaults, a JSON object, e.g. \'{"use_sde": true}\' (recorded in the sidecar)',
+    )
     t.add_argument("--no-progress", action="store_true", help="no progress bar")
     t.set_defaults(func=_cmd_train)
 
