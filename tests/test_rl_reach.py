@@ -52,11 +52,33 @@ def test_closing_bonus_only_near_the_rung_and_arrival_cost_as_before(reach):
     assert u.approach_terms(0.05, 0.0, closing=False)["reward_closing"] == 0.0
     assert u.approach_terms(0.3, 0.0, closing=True)["reward_closing"] == 0.0
     assert u.approach_terms(0.05, 1.0, closing=True)["reward_arrival"] == 0.0  # off by default
-    env = LadderReachEnv(arrival_speed_weight=1.0, approach_speed_weight=0.0, closing_reward=0.0)
+    env = LadderReachEnv(arrival_speed_weight=1.0, approach_speed_weight=0.0, closing_reward=0.0, proximity_reward=0.0)
     terms = env.approach_terms(0.05, 1.0, closing=True)
-    assert terms == {"reward_arrival": pytest.approx(-0.9), "reward_approach": 0.0, "reward_closing": 0.0}
+    assert terms == {
+        "reward_arrival": pytest.approx(-0.9),
+        "reward_approach": 0.0,
+        "reward_closing": 0.0,
+        "reward_proximity": 0.0,
+    }
     assert env.approach_terms(0.15, 1.0, closing=True)["reward_arrival"] == 0.0  # outside arrival_radius
     env.close()
+
+
+def test_proximity_bonus_pays_per_step_and_grasping_beats_hovering(reach):
+    u = reach
+    assert (u.proximity_reward, u.proximity_radius) == (2.0, 0.1)
+    bonus = [u.approach_terms(d, 0.0, closing=False)["reward_proximity"] for d in (0.2, 0.1, 0.05, 0.0)]
+    assert bonus == pytest.approx([0.0, 0.0, 1.0, 2.0])
+    # coming 1 cm closer pays more per step (2 / 0.1 m) than the approach cost charges for the same
+    # speed over the limit there (4 * 2.5 /s per m): exploration noise does not make stopping short pay
+    noisy = [u.approach_terms(d, 0.3, closing=False) for d in (0.06, 0.05)]
+    per_step = [t["reward_proximity"] + t["reward_approach"] for t in noisy]
+    assert per_step[1] > per_step[0]
+    # the success step pays the bonus for the rest of the episode: hovering at the rung never beats it
+    hold = u.approach_terms(0.0, 0.0, closing=True, success=True, remaining_steps=100)["reward_proximity"]
+    assert hold == pytest.approx(2.0 * 101)
+    u.reset(seed=3)
+    assert u.remaining_steps() == 150
 
 
 @pytest.mark.parametrize(
@@ -68,6 +90,7 @@ def test_closing_bonus_only_near_the_rung_and_arrival_cost_as_before(reach):
         ({"target_time_constant": -0.1}, "target_time_constant"),
         ({"max_target_rate": 0.0}, "max_target_rate must be > 0"),
         ({"max_target_rate": -math.inf}, "max_target_rate"),
+        ({"proximity_radius": 0.0}, "proximity_radius must be > 0"),
     ],
 )
 def test_reach_refuses_bad_shaping_arguments(kwargs, needle):
@@ -157,4 +180,5 @@ def test_the_env_still_refuses_a_fast_grasp_and_accepts_a_still_one():
     _, reward, terminated, _, info = env.step(hold)
     assert info["grasped"][u.hand] and info["success"] and terminated
     assert info["reward_success"] == 50.0
+    assert info["reward_proximity"] == pytest.approx(u.proximity_reward * (1 - u.hand_distance() / 0.1 + 149), abs=0.01)
     env.close()

@@ -20,7 +20,9 @@ cores. This task is the first motion of a climb, on the same scene, robot, physi
   reward its figures were measured with), so that reaching early beats standing still; plus an
   **approach-speed cost** (``reward_approach``: the grasp frame's speed above a limit that falls
   with the distance to the rung, ``v_lim(d) = approach_speed_floor + approach_speed_gain * d``) and a
-  small **closing bonus** (``reward_closing``: the grasp command closed within ``arrival_radius``),
+  small **closing bonus** (``reward_closing``: the grasp command closed within ``arrival_radius``)
+  and a **proximity bonus** per step near the rung (``reward_proximity``; the success step pays it
+  for the rest of the episode),
   so that the hand learns to arrive slowly enough for the grasp speed rule, which stays as it is;
 * joint targets: optionally low-pass filtered (``target_time_constant``) and rate limited
   (``max_target_rate``) between the commanded and the applied targets (:class:`TargetFilter`);
@@ -78,7 +80,9 @@ _APPROACH = {
     "approach_speed_floor": 0.05,
     "approach_speed_gain": 2.5,
     "closing_reward": 0.05,
-    "target_time_constant": 0.0,
+    "proximity_reward": 2.0,
+    "proximity_radius": 0.1,
+    "target_time_constant": 0.2,
     "max_target_rate": 1.0,
 }
 _ARM_OF_HAND = {"right_hand": "right_arm", "left_hand": "left_arm"}
@@ -164,6 +168,15 @@ class LadderReachEnv(LadderClimbEnv):
         closing_reward: Bonus per step while the reaching hand's grasp command is closed within
             ``arrival_radius`` of the rung's axis (``info["reward_closing"]``), whether or not the
             grasp attaches: it keeps the command closed where a slow hand grasps. 0: off.
+        proximity_reward: Bonus per step for the grasp frame near the rung's axis,
+            ``proximity_reward * max(0, 1 - d / proximity_radius)`` (``info["reward_proximity"]``);
+            the success step also pays it for the episode's remaining steps (``episode_time``), so
+            that hovering at the rung never beats grasping it. Unlike the progress term (paid once
+            per metre), it pays every step: a hand that comes closer while slowing down earns more
+            per step than the approach cost charges for the policy's exploration noise there. 0: off.
+        proximity_radius: Where the proximity bonus starts [m].
+        episode_time: The episode's length [s] (the registration's 150 steps of 0.02 s), for the
+            success step's proximity bonus.
         target_time_constant: Low-pass filter of the joint targets [s] (:class:`TargetFilter`; 0: none).
         max_target_rate: Rate limit of the joint targets [rad/s] (:class:`TargetFilter`; inf: none).
         **kwargs: As :class:`~natmo.envs.ladder.LadderClimbEnv` (``n_target_rungs`` is fixed to 2,
@@ -182,6 +195,9 @@ class LadderReachEnv(LadderClimbEnv):
         approach_speed_floor: float = _APPROACH["approach_speed_floor"],
         approach_speed_gain: float = _APPROACH["approach_speed_gain"],
         closing_reward: float = _APPROACH["closing_reward"],
+        proximity_reward: float = _APPROACH["proximity_reward"],
+        proximity_radius: float = _APPROACH["proximity_radius"],
+        episode_time: float = _REACH_STEPS * 0.02,
         target_time_constant: float = _APPROACH["target_time_constant"],
         max_target_rate: float = _APPROACH["max_target_rate"],
         **kwargs: Any,
@@ -193,9 +209,14 @@ class LadderReachEnv(LadderClimbEnv):
             "approach_speed_floor": approach_speed_floor,
             "approach_speed_gain": approach_speed_gain,
             "closing_reward": closing_reward,
+            "proximity_reward": proximity_reward,
+            "proximity_radius": proximity_radius,
+            "episode_time": episode_time,
         }
         for name, value in own.items():
             setattr(self, name, _nonnegative(name, value))
+        if self.proximity_radius <= 0:
+            raise ConfigError(f"proximity_radius must be > 0, got {proximity_radius!r}")
         self._closing = False
         filter_args = {"time_constant": target_time_constant, "max_rate": max_target_rate}
         TargetFilter(0.02, **filter_args)  # refuses bad values before the scene is built
@@ -221,27 +242,43 @@ class LadderReachEnv(LadderClimbEnv):
         """``v_lim(d)`` [m/s]: the grasp frame's speed above which ``reward_approach`` charges."""
         return self.approach_speed_floor + self.approach_speed_gain * float(distance)
 
-    def approach_terms(self, distance: float, speed: float, closing: bool) -> dict[str, float]:
+    def approach_terms(
+        self, distance: float, speed: float, closing: bool, *, success: bool = False, remaining_steps: int = 0
+    ) -> dict[str, float]:
         """The reach's own reward terms for the grasp frame at ``distance`` [m] from the rung's axis,
         moving at ``speed`` [m/s], with its grasp command ``closing``: ``reward_arrival``,
-        ``reward_approach`` and ``reward_closing`` (see the constructor's arguments)."""
+        ``reward_approach``, ``reward_closing`` and ``reward_proximity`` (see the constructor's
+        arguments; a ``success`` step pays the proximity bonus also for ``remaining_steps``)."""
         near = distance <= self.arrival_radius
         arrival = self.arrival_speed_weight * max(0.0, speed - self.grasp_speed) if near else 0.0
         approach = self.approach_speed_weight * max(0.0, speed - self.approach_speed_limit(distance))
+        proximity = self.proximity_reward * max(0.0, 1.0 - distance / self.proximity_radius)
+        if success:
+            proximity += self.proximity_reward * max(0, int(remaining_steps))
         return {
             "reward_arrival": -arrival,
             "reward_approach": -approach,
             "reward_closing": self.closing_reward if closing and near else 0.0,
+            "reward_proximity": proximity,
         }
+
+    def remaining_steps(self) -> int:
+        """Environment steps left in the episode (``episode_time`` less the simulated time)."""
+        return max(0, int(round((self.episode_time - self.time) / self.dt)))
 
     def reward_terms(self, torque_cost: float = 0.0):
         """The base terms plus :meth:`approach_terms` (0 on a diverged state)."""
         out = super().reward_terms(torque_cost)
         if out.q is None:
-            out.terms.update(dict.fromkeys(("reward_arrival", "reward_approach", "reward_closing"), 0.0))
+            names = ("reward_arrival", "reward_approach", "reward_closing", "reward_proximity")
+            out.terms.update(dict.fromkeys(names, 0.0))
         else:
             distance, speed = self.hand_distance(), self.grasp_speed_of(self.hand)
-            out.terms.update(self.approach_terms(distance, speed, self._closing))
+            out.terms.update(
+                self.approach_terms(
+                    distance, speed, self._closing, success=out.success, remaining_steps=self.remaining_steps()
+                )
+            )
         return out
 
     def set_grasp(self, hand: str, close: bool) -> bool:
