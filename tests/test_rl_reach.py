@@ -182,3 +182,25 @@ def test_the_env_still_refuses_a_fast_grasp_and_accepts_a_still_one():
     assert info["reward_success"] == 50.0
     assert info["reward_proximity"] == pytest.approx(u.proximity_reward * (1 - u.hand_distance() / 0.1 + 149), abs=0.01)
     env.close()
+
+
+# ---------------------------------------------------------------------------------------- the CLI's overrides
+@pytest.mark.parametrize(
+    ("text", "needle"),
+    [
+        ("[1]", "--hyperparameters: must be a JSON object"),
+        ("{use_sde: 1}", "--hyperparameters: not JSON"),
+        ('{"bogus": 1}', r"hyperparameters: unknown for ppo: \['bogus'\]"),
+    ],
+)
+def test_cli_train_refuses_bad_hyperparameters_before_training(text, needle, capsys, tmp_path):
+    import re
+
+    from natmo.cli import main
+
+    pytest.importorskip("stable_baselines3")
+    out = tmp_path / "run"
+    argv = ["rl", "train", "--env", REACH_ENV_ID, "--steps", "10", "--out", str(out), "--hyperparameters", text]
+    assert main(argv) == 2
+    assert re.search(needle, capsys.readouterr().err)
+    assert not out.exists()

@@ -133,7 +133,7 @@ def register(subparsers) -> None:
         "--hyperparameters",
         default=None,
         metavar="JSON",
-        help='overrides of the algorithm\'s defaults, a JSON object, e.g. \'{"use_sde": true}\' (recorded in the sidecar)',
+        help="overrides of the algorithm's defaults, a JSON object, e.g. '{\"use_sde\": true}' (in the sidecar)",
     )
     t.add_argument("--no-progress", action="store_true", help="no progress bar")
     t.set_defaults(func=_cmd_train)
