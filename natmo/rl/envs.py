@@ -24,8 +24,9 @@ cores. This task is the first motion of a climb, on the same scene, robot, physi
   and a **proximity bonus** per step near the rung (``reward_proximity``; the success step pays it
   for the rest of the episode),
   so that the hand learns to arrive slowly enough for the grasp speed rule, which stays as it is;
-* joint targets: optionally low-pass filtered (``target_time_constant``) and rate limited
-  (``max_target_rate``) between the commanded and the applied targets (:class:`TargetFilter`);
+* joint targets: low-pass filtered (``target_time_constant``, default 0.2 s) and rate limited
+  (``max_target_rate``, default 1 rad/s) between the commanded and the applied targets
+  (:class:`TargetFilter`; 0 and ``inf`` turn them off);
 * termination: success or a fall (as the base); 150 steps (3 s) per episode.
 
 Registered by importing :mod:`natmo.rl` (``gymnasium.make("natmo/LadderReach-v0")``). Nothing
