@@ -41,9 +41,10 @@ __all__ = [
 # Transition configurations keep their joints this far inside the limits [rad]: OMPL's
 # projections and geodesic motions near a configuration at a limit leave the bounds and fail.
 LIMIT_MARGIN = 0.01
-# A hand set on its rung keeps the body where it is when that costs at most this much more to hold
-# than the primitive's configuration (planner/transitions._cheapest).
-KEPT_TORQUE_RATIO = 1.25
+# A foot set on a rung from the primitive's configuration has its base at most 3 cm below half
+# sitting's height above the highest foot (the first two upright targets; else the plain candidates):
+# a climb must end standing, risen by its height within 5 cm (the validator's test).
+UPRIGHT_HINT_TARGETS = 2
 
 
 def step_validity(
@@ -125,19 +126,25 @@ def _remove_plain(s: Search, rest, q, stance: Stance, check) -> np.ndarray | Non
 def _from_hint(s: Search, hint: str, held, q, limb: str, target: str, source, stance: Stance, check):
     """The provider's ``hint`` configuration (``start_configuration``: where the coming ``add``
     step's primitive starts; ``end_configuration``: where it sets the limb down) projected onto
-    ``stance`` toward its own posture, when it passes ``check``; else None."""
-    hint = getattr(s.nominal, hint, None) if Sampler(s.sampler).uses_library else None
-    if hint is None:
+    ``stance`` toward its own posture, when it passes ``check``; else None. On flat ground with the
+    primitive's CoM (xy) held; a foot set on a rung only with the body upright (the first
+    :data:`UPRIGHT_HINT_TARGETS` of :func:`transition_add`'s upright targets: the climb ends
+    standing, risen by its height)."""
+    hint_of = getattr(s.nominal, hint, None) if Sampler(s.sampler).uses_library else None
+    if hint_of is None:
         return None
     surfaces = {n: h.surface for n, h in held.items()}
-    q_hint = hint(StepContext(len(s.steps), ChangeKind.ADD, limb, target, stance_of(held), q, q, source, surfaces))
+    q_hint = hint_of(StepContext(len(s.steps), ChangeKind.ADD, limb, target, stance_of(held), q, q, source, surfaces))
     if q_hint is None:
         return None
     ref = Posture(q_hint[7:], rotation=base_rotation(q_hint))  # the primitive's posture is the reference
     # On flat ground the CoM stays where the walking primitive balances it, over the sole it keeps
     flat = s.terrain.kind == TerrainKind.FLAT
     com = [(CoordinateSet(s.robot, [CoM("xy")]), s.robot.com(q_hint)[:2])] if flat else []
-    for coords, tgt in [*com, (None, None)]:
+    rising = not flat and limb in FEET and hint == "end_configuration"  # a climb's body rises with its feet
+    if rising:
+        com = _upright_targets(s.robot, stance, s.robot.com(q_hint)[:2])[:UPRIGHT_HINT_TARGETS]
+    for coords, tgt in [*com] if rising else [*com, (None, None)]:
         for posture in (ref, None):
             try:
                 q_t = project(s.robot, q_hint, stance, coordinates=coords, targets=tgt, limit_margin=LIMIT_MARGIN,
@@ -145,32 +152,30 @@ def _from_hint(s: Search, hint: str, held, q, limb: str, target: str, source, st
             except ProjectionError:
                 continue
             if check.check(q_t).ok:
-                return q_t if flat else _cheapest(s, q_t, q, stance, stance_of(held), check, limb)
+                return q_t if flat else _no_shift(s, q_t, q, stance, stance_of(held), check)
     return None
 
 
-def _cheapest(s: Search, q_t, q, stance: Stance, hold: Stance, check, limb: str) -> np.ndarray:
-    """On a ladder, the step's end that costs least to hold on ``hold`` (static ``tau^T tau``,
-    :func:`~natmo.robot.holding.static_torque_sq`) among the primitive's configuration ``q_t`` and
-    the current one ``q`` where it already lies in ``stance`` (a weight shift where none is
-    needed is none); a hand set on its rung keeps the body where it is
-    (:func:`~natmo.robot.holding.kept_body`: only the moving arm changes) unless that costs
-    :data:`KEPT_TORQUE_RATIO` times more."""
+def _no_shift(s: Search, q_t, q, stance: Stance, hold: Stance, check) -> np.ndarray:
+    """On a ladder, the current configuration ``q`` instead of the primitive's ``q_t`` where ``q``
+    already lies in ``stance``, passes ``check`` and costs less to hold on ``hold`` (static
+    ``tau^T tau``, :func:`~natmo.robot.holding.static_torque_sq`): a weight shift where none is
+    needed is none."""
     robot = s.robot
-    cost = static_torque_sq(robot, q_t, hold)
     if float(np.max(np.abs(stance.error(robot.work_configuration(q))))) < 1e-6:
-        if static_torque_sq(robot, q, hold) < cost and check.check(q).ok:
-            return q
-        return q_t
-    if limb in FEET:
-        return q_t
-    try:
-        kept = kept_body(robot, q, stance, limit_margin=LIMIT_MARGIN)
-    except ProjectionError:
-        return q_t
-    if static_torque_sq(robot, kept, hold) <= KEPT_TORQUE_RATIO * cost and check.check(kept).ok:
-        return kept
+        cheaper = static_torque_sq(robot, q, hold) < static_torque_sq(robot, q_t, hold)
+        return q if cheaper and check.check(q).ok else q_t
     return q_t
+
+
+def _kept_hand(s: Search, q, both: Stance, check) -> np.ndarray | None:
+    """A hand set on its rung with the body where it is (:func:`~natmo.robot.holding.kept_body`:
+    only the moving arm changes, as the climbing primitives' hand moves end), where that is valid."""
+    try:
+        kept = kept_body(s.robot, q, both, limit_margin=LIMIT_MARGIN)
+    except ProjectionError:
+        return None
+    return kept if check.check(kept).ok else None
 
 
 def transition_add(s: Search, contacts, q, limb: str, new: Held, moving) -> np.ndarray | None:
@@ -179,12 +184,17 @@ def transition_add(s: Search, contacts, q, limb: str, new: Held, moving) -> np.n
     On a ladder the robot is kept upright: the CoM is first brought as high above the highest
     foot as it is in half sitting (then 5 and 10 cm lower), so that a climb ends standing with its
     base risen by the climbed height; then plain projection and CoM (xy) targets. A primitive's
-    ``end_configuration`` (where it sets the limb down) comes first.
+    ``end_configuration`` (where it sets the limb down) comes first; with the library on a ladder,
+    before it, a hand set on its rung with the body kept where it is.
     """
     both = Stance([h.contact for h in contacts.values()] + [new.contact])
     check = step_validity(s, contacts, balance=stance_of(contacts), extra={limb: moving})
     source = moving[0] if isinstance(moving, tuple) else None
-    q_t = _from_hint(s, "end_configuration", contacts, q, limb, new.surface, source, both, check)
+    q_t = None
+    if s.terrain.kind == TerrainKind.LADDER and limb not in FEET and Sampler(s.sampler).uses_library:
+        q_t = _kept_hand(s, q, both, check)
+    if q_t is None:
+        q_t = _from_hint(s, "end_configuration", contacts, q, limb, new.surface, source, both, check)
     if q_t is None:  # no primitive's: the plain candidates
         q_t = _add_plain(s, contacts, q, limb, both, check)
     if q_t is None:
@@ -213,14 +223,7 @@ def _add_plain(s: Search, contacts, q, limb: str, both: Stance, check) -> np.nda
         qs[7 + group] += rng.normal(0.0, 0.3, len(group))
         qs[7:] = np.clip(qs[7:], robot.lower, robot.upper)
         seeds.append(qs)
-    targets: list[tuple[CoordinateSet | None, np.ndarray | None]] = []
-    if s.terrain.kind == TerrainKind.LADDER:  # upright first: the base as high above the feet as in half sitting
-        top = max(c.pose.translation[2] for c in both.contacts if c.name in FEET)
-        stand = robot.posture("half_sitting")[2]  # its soles are at z = 0
-        base_z = CoordinateSet(robot, [FramePosition(robot.base_frame, "base", "z")])
-        targets += [(base_z, np.array([top + stand - d])) for d in (0.0, 0.03, 0.06)]
-        com3 = CoordinateSet(robot, [CoM()])
-        targets += [(com3, np.array([*com_xy, top + robot.com(robot.posture())[2] - d])) for d in (0.05, 0.10)]
+    targets = _upright_targets(robot, both, com_xy) if s.terrain.kind == TerrainKind.LADDER else []
     targets += [(None, None), (com, com_xy)]
     if feet:
         targets.append((com, np.mean(feet, axis=0)[:2]))
@@ -249,6 +252,18 @@ def _add_plain(s: Search, contacts, q, limb: str, both: Stance, check) -> np.nda
         if check.check(q_t).ok:
             return q_t
     return None
+
+
+def _upright_targets(robot: Robot, both: Stance, com_xy) -> list[tuple[CoordinateSet, np.ndarray]]:
+    """On a ladder, upright first: the base as high above the highest foot as in half sitting (then
+    3 and 6 cm lower), then the CoM 5 and 10 cm below its half-sitting height above that foot."""
+    top = max(c.pose.translation[2] for c in both.contacts if c.name in FEET)
+    stand = robot.posture("half_sitting")[2]  # its soles are at z = 0
+    base_z = CoordinateSet(robot, [FramePosition(robot.base_frame, "base", "z")])
+    com3 = CoordinateSet(robot, [CoM()])
+    return [(base_z, np.array([top + stand - d])) for d in (0.0, 0.03, 0.06)] + [
+        (com3, np.array([*com_xy, top + robot.com(robot.posture())[2] - d])) for d in (0.05, 0.10)
+    ]
 
 
 def nominal_posture(robot: Robot) -> Posture:
