@@ -41,10 +41,10 @@ __all__ = [
 # Transition configurations keep their joints this far inside the limits [rad]: OMPL's
 # projections and geodesic motions near a configuration at a limit leave the bounds and fail.
 LIMIT_MARGIN = 0.01
-# A foot set on a rung from the primitive's configuration has its base at most 3 cm below half
-# sitting's height above the highest foot (the first two upright targets; else the plain candidates):
-# a climb must end standing, risen by its height within 5 cm (the validator's test).
-UPRIGHT_HINT_TARGETS = 2
+# A hand is set on its rung with the body kept only where the base is at most this far below half
+# sitting's height above the highest foot [m]: a climb must end standing, risen by its height within
+# 5 cm (the validator's test), and a body kept crouched would end it crouched.
+KEPT_CROUCH = 0.03
 
 
 def step_validity(
@@ -127,9 +127,7 @@ def _from_hint(s: Search, hint: str, held, q, limb: str, target: str, source, st
     """The provider's ``hint`` configuration (``start_configuration``: where the coming ``add``
     step's primitive starts; ``end_configuration``: where it sets the limb down) projected onto
     ``stance`` toward its own posture, when it passes ``check``; else None. On flat ground with the
-    primitive's CoM (xy) held; a foot set on a rung only with the body upright (the first
-    :data:`UPRIGHT_HINT_TARGETS` of :func:`transition_add`'s upright targets: the climb ends
-    standing, risen by its height)."""
+    primitive's CoM (xy) held."""
     hint_of = getattr(s.nominal, hint, None) if Sampler(s.sampler).uses_library else None
     if hint_of is None:
         return None
@@ -141,10 +139,7 @@ def _from_hint(s: Search, hint: str, held, q, limb: str, target: str, source, st
     # On flat ground the CoM stays where the walking primitive balances it, over the sole it keeps
     flat = s.terrain.kind == TerrainKind.FLAT
     com = [(CoordinateSet(s.robot, [CoM("xy")]), s.robot.com(q_hint)[:2])] if flat else []
-    rising = not flat and limb in FEET and hint == "end_configuration"  # a climb's body rises with its feet
-    if rising:
-        com = _upright_targets(s.robot, stance, s.robot.com(q_hint)[:2])[:UPRIGHT_HINT_TARGETS]
-    for coords, tgt in [*com] if rising else [*com, (None, None)]:
+    for coords, tgt in [*com, (None, None)]:
         for posture in (ref, None):
             try:
                 q_t = project(s.robot, q_hint, stance, coordinates=coords, targets=tgt, limit_margin=LIMIT_MARGIN,
@@ -170,7 +165,11 @@ def _no_shift(s: Search, q_t, q, stance: Stance, hold: Stance, check) -> np.ndar
 
 def _kept_hand(s: Search, q, both: Stance, check) -> np.ndarray | None:
     """A hand set on its rung with the body where it is (:func:`~natmo.robot.holding.kept_body`:
-    only the moving arm changes, as the climbing primitives' hand moves end), where that is valid."""
+    only the moving arm changes, as the climbing primitives' hand moves end), where that is valid
+    and the body is upright (its base at most :data:`KEPT_CROUCH` below standing height)."""
+    top = max(c.pose.translation[2] for c in both.contacts if c.name in FEET)
+    if q[2] < top + s.robot.posture("half_sitting")[2] - KEPT_CROUCH:
+        return None
     try:
         kept = kept_body(s.robot, q, both, limit_margin=LIMIT_MARGIN)
     except ProjectionError:

@@ -1,6 +1,6 @@
 """``natmo rl train`` and ``natmo rl eval``: the stable-baselines3 baseline from the command line.
 
-natmo rl train --env natmo/LadderReach-v0 --algo ppo --steps 150000 --seed 0 --n-envs 4
+natmo rl train --env natmo/LadderReach-v0 --algo ppo --steps 300000 --seed 0 --n-envs 4
 natmo rl eval out/rl/LadderReach-v0-ppo-s0/model.zip --episodes 20 --seed 1000
 """
 
