@@ -18,7 +18,7 @@ from natmo.errors import ProjectionError
 from natmo.robot.configuration import base_rotation
 from natmo.robot.contacts import Stance
 from natmo.robot.coordinates import CoM, CoordinateSet, FramePosition
-from natmo.robot.holding import kept_body, static_torque_sq
+from natmo.robot.holding import in_stance, kept_body, static_torque_sq
 from natmo.robot.ik import Posture, project
 from natmo.world.prior import StepContext
 from natmo.world.types import ChangeKind, Failure, TerrainKind
@@ -157,7 +157,7 @@ def _no_shift(s: Search, q_t, q, stance: Stance, hold: Stance, check) -> np.ndar
     ``tau^T tau``, :func:`~natmo.robot.holding.static_torque_sq`): a weight shift where none is
     needed is none."""
     robot = s.robot
-    if float(np.max(np.abs(stance.error(robot.work_configuration(q))))) < 1e-6:
+    if in_stance(robot, q, stance):
         cheaper = static_torque_sq(robot, q, hold) < static_torque_sq(robot, q_t, hold)
         return q if cheaper and check.check(q).ok else q_t
     return q_t
@@ -167,8 +167,7 @@ def _kept_hand(s: Search, q, both: Stance, check) -> np.ndarray | None:
     """A hand set on its rung with the body where it is (:func:`~natmo.robot.holding.kept_body`:
     only the moving arm changes, as the climbing primitives' hand moves end), where that is valid
     and the body is upright (its base at most :data:`KEPT_CROUCH` below standing height)."""
-    top = max(c.pose.translation[2] for c in both.contacts if c.name in FEET)
-    if q[2] < top + s.robot.posture("half_sitting")[2] - KEPT_CROUCH:
+    if q[2] < _standing_base_z(s.robot, both) - KEPT_CROUCH:
         return None
     try:
         kept = kept_body(s.robot, q, both, limit_margin=LIMIT_MARGIN)
@@ -257,12 +256,17 @@ def _upright_targets(robot: Robot, both: Stance, com_xy) -> list[tuple[Coordinat
     """On a ladder, upright first: the base as high above the highest foot as in half sitting (then
     3 and 6 cm lower), then the CoM 5 and 10 cm below its half-sitting height above that foot."""
     top = max(c.pose.translation[2] for c in both.contacts if c.name in FEET)
-    stand = robot.posture("half_sitting")[2]  # its soles are at z = 0
     base_z = CoordinateSet(robot, [FramePosition(robot.base_frame, "base", "z")])
     com3 = CoordinateSet(robot, [CoM()])
-    return [(base_z, np.array([top + stand - d])) for d in (0.0, 0.03, 0.06)] + [
+    return [(base_z, np.array([_standing_base_z(robot, both) - d])) for d in (0.0, 0.03, 0.06)] + [
         (com3, np.array([*com_xy, top + robot.com(robot.posture())[2] - d])) for d in (0.05, 0.10)
     ]
+
+
+def _standing_base_z(robot: Robot, stance: Stance) -> float:
+    """The base's height when standing as in half sitting on the stance's highest foot [m]."""
+    top = max(c.pose.translation[2] for c in stance.contacts if c.name in FEET)
+    return top + robot.posture("half_sitting")[2]  # half sitting's soles are at z = 0
 
 
 def nominal_posture(robot: Robot) -> Posture:

@@ -27,7 +27,7 @@ if TYPE_CHECKING:
     from natmo.robot.contacts import Stance
     from natmo.robot.model import Robot
 
-__all__ = ["static_torque_sq", "lowest_torque_posture", "kept_body", "COM_BACK", "COM_RISE"]
+__all__ = ["static_torque_sq", "in_stance", "lowest_torque_posture", "kept_body", "COM_BACK", "COM_RISE"]
 
 #: CoM targets of the search: horizontal offsets from the feet's centre along x [m] (negative:
 #: behind them, toward the robot's back) and heights relative to the configuration's own CoM [m].
@@ -46,6 +46,11 @@ def static_torque_sq(robot: Robot, q, stance: Stance, dynamics: ContactDynamics 
     except InfeasibleError:
         return float("inf")
     return float(tau @ tau)
+
+
+def in_stance(robot: Robot, q, stance: Stance, tol: float = 1e-6) -> bool:
+    """Whether ``q`` meets every contact of ``stance`` within ``tol`` [m, rad]."""
+    return float(np.max(np.abs(stance.error(robot.work_configuration(q))))) < tol
 
 
 def lowest_torque_posture(
@@ -82,13 +87,14 @@ def lowest_torque_posture(
     """
     q = np.asarray(q, dtype=float)
     posture = posture or Posture(robot.posture("half_sitting")[7:])
-    dyn = ContactDynamics(robot, torque_stance or stance)
+    hold = torque_stance or stance
+    dyn = ContactDynamics(robot, hold)
     feet = [stance[f].pose.translation for f in FEET if f in stance] or [c.pose.translation for c in stance.contacts]
     com0 = robot.com(q)
     origin = np.mean(feet, axis=0) if from_feet else com0
     z0 = com0[2]
     com = CoordinateSet(robot, [CoM()])
-    candidates = [q] if float(np.max(np.abs(stance.error(robot.work_configuration(q))))) < 1e-6 else []
+    candidates = [q] if in_stance(robot, q, stance) else []
     for back in com_back:
         for rise in com_rise:
             target = np.array([origin[0] + back, origin[1], z0 + rise])
@@ -98,7 +104,7 @@ def lowest_torque_posture(
                 )
             except ProjectionError:
                 continue
-    costs = [static_torque_sq(robot, qc, torque_stance or stance, dyn) for qc in candidates]
+    costs = [static_torque_sq(robot, qc, hold, dyn) for qc in candidates]
     for k in np.argsort(costs, kind="stable"):  # the cheapest accepted one (accept is the costly test)
         if np.isfinite(costs[k]) and accept(candidates[k]):
             return candidates[k], costs[k]
