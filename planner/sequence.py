@@ -248,16 +248,26 @@ def _try_move(s: Search, contacts, q, limb: str, target: Target):
     q_cur = q
     cur = dict(contacts)
     previous = cur[limb].surface if limb in cur else None
-    if limb in cur:  # remove step: weight off the limb within the current stance
-        q_t = transition_remove(s, cur, q_cur, limb, target)
-        if q_t is None:
-            return None, None
+    if limb not in cur:  # a free hand: added directly
+        return _try_add(s, cur, q_cur, limb, target, previous)
+    # remove step: weight off the limb within the current stance; the next transition where the
+    # add step after it cannot be planned
+    n_before = len(s.steps)
+    for q_t in transition_remove(s, cur, q_cur, limb, target):
         change = ContactChange(ChangeKind.REMOVE, limb, None, cur[limb].surface)
         step = _plan_step(s, cur, q_cur, q_t, change, limb, next_target=target.surface)
         if step is None:
-            return None, None
-        q_cur = step.path[-1]
-        cur.pop(limb)
+            continue
+        rest = {n: h for n, h in cur.items() if n != limb}
+        after, q_end = _try_add(s, rest, step.path[-1], limb, target, previous)
+        if after is not None:
+            return after, q_end
+        del s.steps[n_before:]
+    return None, None
+
+
+def _try_add(s: Search, cur, q_cur, limb: str, target: Target, previous):
+    """Plan the ``add`` step that sets ``limb`` on ``target``; (contacts after, final q) or (None, None)."""
     new = Held(contact_on(s, limb, target.surface, pose=target.pose), target.surface, target.level)
     moving = target.surface if previous is None else (previous, target.surface)
     q_t = transition_add(s, cur, q_cur, limb, new, moving)
@@ -267,6 +277,7 @@ def _try_move(s: Search, contacts, q, limb: str, target: Target):
     step = _plan_step(s, cur, q_cur, q_t, change, limb, moving_surface=moving)
     if step is None:
         return None, None
+    cur = dict(cur)
     cur[limb] = new
     return cur, step.path[-1]
 

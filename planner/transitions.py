@@ -18,7 +18,7 @@ from natmo.errors import ProjectionError
 from natmo.robot.configuration import base_rotation
 from natmo.robot.contacts import Stance
 from natmo.robot.coordinates import CoM, CoordinateSet, FramePosition
-from natmo.robot.holding import in_stance, kept_body, static_torque_sq
+from natmo.robot.holding import in_stance, kept_body
 from natmo.robot.ik import Posture, project
 from natmo.world.prior import StepContext
 from natmo.world.types import ChangeKind, Failure, TerrainKind
@@ -68,12 +68,14 @@ def search_rng(s: Search, *tags: int) -> np.random.Generator:
     return np.random.default_rng([s.rng_seed, len(s.steps), s.attempts, *tags])
 
 
-def transition_remove(s: Search, contacts, q, limb: str, target: Target) -> np.ndarray | None:
-    """A configuration in the current stance, balanced without ``limb``.
+def transition_remove(s: Search, contacts, q, limb: str, target: Target) -> list[np.ndarray]:
+    """Configurations in the current stance, balanced without ``limb``, best first (empty: none).
 
-    First candidate: where the primitive of the coming move starts (the provider's
+    The primitive's: where the primitive of the coming move starts (the provider's
     ``start_configuration``, when it has one), so that the move begins as its primitive does;
-    then the CoM over the remaining feet, over the remaining support, and plain projection.
+    else the CoM over the remaining feet, over the remaining support, and plain projection. On a
+    ladder with the library, the current configuration comes before it where it is already
+    balanced without ``limb`` (:func:`_no_shift`): no weight shift where none is needed.
     """
     stance = stance_of(contacts)
     rest = {n: h for n, h in contacts.items() if n != limb}
@@ -88,7 +90,10 @@ def transition_remove(s: Search, contacts, q, limb: str, target: Target) -> np.n
         q_t = _remove_plain(s, rest, q, stance, check)
     if q_t is None:
         s.failures.append(f"step {len(s.steps)}: no configuration balanced without {limb} ({top_failure(s, check)})")
-    return q_t
+        return []
+    if ladder and Sampler(s.sampler).uses_library and _no_shift(s, q, stance, check):
+        return [q, q_t]
+    return [q_t]
 
 
 def _remove_plain(s: Search, rest, q, stance: Stance, check) -> np.ndarray | None:
@@ -147,20 +152,19 @@ def _from_hint(s: Search, hint: str, held, q, limb: str, target: str, source, st
             except ProjectionError:
                 continue
             if check.check(q_t).ok:
-                return q_t if flat else _no_shift(s, q_t, q, stance, stance_of(held), check)
+                return q_t
     return None
 
 
-def _no_shift(s: Search, q_t, q, stance: Stance, hold: Stance, check) -> np.ndarray:
-    """On a ladder, the current configuration ``q`` instead of the primitive's ``q_t`` where ``q``
-    already lies in ``stance``, passes ``check`` and costs less to hold on ``hold`` (static
-    ``tau^T tau``, :func:`~natmo.robot.holding.static_torque_sq`): a weight shift where none is
-    needed is none."""
-    robot = s.robot
-    if in_stance(robot, q, stance):
-        cheaper = static_torque_sq(robot, q, hold) < static_torque_sq(robot, q_t, hold)
-        return q if cheaper and check.check(q).ok else q_t
-    return q_t
+def _no_shift(s: Search, q, stance: Stance, check) -> bool:
+    """Whether the current configuration ``q`` can stay as it is for a ``remove`` step: it lies in
+    ``stance`` and passes ``check`` (balanced without the limb, with the transition margin).
+
+    Measured on 8 ladders of ``natmo bench ladder-priors`` (planning only, against the interpolated
+    stand-in): moving to the coming primitive's start instead -- which costs less to hold -- made
+    the weight shifts 2-3x longer (7-8 s against 3 s over a climb's six foot shifts) and ~25k
+    N^2 m^2 s dearer than what the cheaper hold saved in the move after it."""
+    return in_stance(s.robot, q, stance) and check.check(q).ok
 
 
 def _kept_hand(s: Search, q, both: Stance, check) -> np.ndarray | None:

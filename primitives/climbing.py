@@ -27,16 +27,16 @@ The free limb follows a prescribed collision-avoiding arc (:func:`limb_arc`): a 
 off, then backs away from the ladder (-x), rises, comes back in over its target and sets down; a
 hand backs away, rises and comes back in; its orientation is interpolated (slerp). With the
 ladder's terrain given, the step planner's own validity test is a constraint of the optimization
-(every via point collision-free, a swinging sole 1 cm clear of its supports; :func:`check_clearance`)
-and the arc's clearance is scaled until every via point passes.
-Every via point uses the 3-contact stance of the three holding limbs (the free limb's pose is a
-coordinate of that mode, prescribed on the rung at the first and last via points, where the
-schedule holds all four contacts). The other prescribed coordinates (``com_y``, body roll and yaw,
-waist yaw, head, grippers) blend from the start stance's posture to the end stance's. Optimized per
-via point, as in the paper: ``L^T L`` over ``(com_x, com_z, body_pitch, waist_pitch)`` subject to
-static equilibrium with friction at every contact (:class:`natmo.robot.Equilibrium` margin >= 0:
-friction pyramids, grasp wrench bounds, torque limits). A free hand that is not the moving limb
-is described by its arm's joints, so it keeps its posture relative to the body.
+(every via point collision-free, a swinging sole 1 cm clear of its supports; :func:`check_clearance`):
+the smallest clearance that passes is kept. Every via point uses the 3-contact stance of the three
+holding limbs (the free limb's pose is a coordinate of that mode, prescribed on the rung at the
+first and last via points, where the schedule holds all four contacts). The other prescribed
+coordinates (``com_y``, body roll and yaw, waist yaw, head, grippers) blend from the start stance's
+posture to the end stance's. Optimized per via point, as in the paper: ``L^T L`` over ``(com_x,
+com_z, body_pitch, waist_pitch)`` subject to static equilibrium with friction at every contact
+(:class:`natmo.robot.Equilibrium` margin >= 0: friction pyramids, grasp wrench bounds, torque
+limits). A free hand that is not the moving limb is described by its arm's joints, so it keeps its
+posture relative to the body.
 """
 
 from __future__ import annotations
@@ -105,6 +105,7 @@ class ClimbingParams:
         torque_vars: Coordinates minimizing the static ``tau^T tau`` first (eq. 10; none by default).
         bounds: Offsets ``(name, low, high)`` from nominal for the optimized coordinates [m, rad].
         regularization: See :func:`~natmo.primitives.posture.optimize_postures`.
+        joint_velocity_weight: Weight of the joints' speed beside ``L^T L`` (``optimize_postures``).
         max_change: Largest change of an optimized coordinate between via points [m, rad].
         start: The move's start stance as ``((contact, level), ...)``, level a rung index or
             :data:`GROUND_LEVEL` (-1, feet only: on the ground at the ladder's foot where the robot
@@ -112,8 +113,8 @@ class ClimbingParams:
             the 4-contact climbing cycle of ``foot_rung`` and ``hand_offset`` (the table above).
         to: The rung the moving limb goes to (with ``start``).
         clearance_tries: Factors on ``hand_clearance``/``foot_clearance`` and ``lift`` tried in
-            turn until every via point passes the planner's validity test (collisions with the
-            rungs, the swinging sole's clearance; see :func:`check_clearance`).
+            turn, smallest first, until every via point passes the planner's validity test (rung
+            collisions, a swinging sole's clearance; :func:`check_clearance`): the shortest arc.
         hold_torque: A stated move's ends (with the ladder's terrain) are the configurations that
             cost least to hold on the three holding limbs (eq. 10 over the CoM's place,
             :func:`~natmo.robot.holding.lowest_torque_posture`), collision-free and balanced;
@@ -127,7 +128,7 @@ class ClimbingParams:
     foot_width: float = 0.18
     duration: float = 5.0
     via_points: int = 30
-    hand_clearance: float = 0.10
+    hand_clearance: float = 0.025
     foot_clearance: float = 0.12
     lift: float = 0.03
     momentum_vars: tuple[str, ...] = DEFAULT_CLIMB_VARS
@@ -137,8 +138,9 @@ class ClimbingParams:
     max_change: float = 0.03
     start: tuple[tuple[str, int], ...] | None = None
     to: int | None = None
-    clearance_tries: tuple[float, ...] = (1.0, 0.5, 1.5)
+    clearance_tries: tuple[float, ...] = (1.0, 1.5, 2.0)
     hold_torque: bool = True
+    joint_velocity_weight: float = 0.01
 
     def __post_init__(self):
         if not isinstance(self.via_points, int) or self.via_points < 3:
@@ -499,6 +501,7 @@ def _optimize_move(
         regularization=params.regularization,
         max_change=params.max_change,
         admissible=admissible,
+        joint_velocity_weight=params.joint_velocity_weight,
     )
     return vps, res
 
@@ -578,8 +581,7 @@ def check_feasibility(robot: Robot, step: ClimbingStep) -> dict[str, float]:
     err = max(float(np.max(np.abs(moving.error(robot.work_configuration(qk))))) for qk in q)
     lim = max(float(np.max(np.maximum(robot.lower - qk[7:], qk[7:] - robot.upper))) for qk in q)
     end = min(
-        Equilibrium(robot, step.start_stance).check(q[0]).margin,
-        Equilibrium(robot, step.end_stance).check(q[-1]).margin,
+        Equilibrium(robot, st).check(qk).margin for st, qk in ((step.start_stance, q[0]), (step.end_stance, q[-1]))
     )
     err = max(
         err,

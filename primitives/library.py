@@ -70,7 +70,7 @@ __all__ = [
 
 # Revision of the builders' algorithms: bump it when a change to the optimization should make
 # every library file out of date (the spec digest covers the spec and its resolved parameters).
-BUILD_REVISION = 6
+BUILD_REVISION = 7
 
 
 def build_digest(spec: PrimitiveSpec) -> str:
@@ -398,10 +398,11 @@ def _build_climbing(robot: Robot, spec: PrimitiveSpec) -> Primitive:
         stances=stance_poses([step.start_stance, step.via_points[0].stance, step.end_stance]),
         coordinates={"all": list(step.via_points[0].coords.names), "momentum_vars": momentum},
         objective={
-            "momentum": "L^T L per via point (eq. 11, backward differences) over momentum_vars, "
-            "subject to static equilibrium with friction (margin >= 0)",
+            "momentum": "L^T L + joint_velocity_weight |v_joints|^2 per via point (eq. 11, backward "
+            "differences) over momentum_vars, subject to static equilibrium with friction (margin >= 0)",
             "bounds": _bounds(robot, params.bounds),
             "regularization": params.regularization,
+            "joint_velocity_weight": params.joint_velocity_weight,
         },
         parameters={
             "limb": step.limb,

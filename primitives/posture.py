@@ -16,7 +16,9 @@ caller:
   arms) minimize ``L^T L`` (eq. 11), ``L = robot.angular_momentum(q_k, v_k)`` the angular
   momentum about the CoG with the **backward** finite difference
   ``v_k = log(q_{k-1}^{-1} q_k) / (t_k - t_{k-1})`` (``pin.difference``) with the previous via
-  point; ``L_0`` is zero (the primitive starts at rest).
+  point; ``L_0`` is zero (the primitive starts at rest). With ``joint_velocity_weight`` ``w_v``,
+  ``L^T L + w_v |v_joints|^2``: L alone is blind to a straight holding arm turning about its own
+  axis (shoulder and wrist yaw counter-rotating), between two such postures at every via point.
 
 The exact procedure (one **sequential pass** over ``k = 0 .. m``, no further passes): at via point
 ``k`` the variables start from the previous via point's optimized offsets from their nominal values
@@ -27,7 +29,7 @@ The exact procedure (one **sequential pass** over ``k = 0 .. m``, no further pas
    projection cannot reach costs a large penalty, so the optimum stays reachable;
 2. ``momentum_vars`` are optimized with the torque variables held: without a balance constraint by
    bounded nonlinear least squares (``scipy.optimize.least_squares``, trust-region reflective) on
-   the residual ``(L, sqrt(reg) (x - x_nominal))`` with its Gauss-Newton Jacobian
+   the residual ``(L, sqrt(w_v) v_joints, sqrt(reg) (x - x_nominal))`` with its Gauss-Newton Jacobian
    ``A_g(q) / dt * dq/dx`` (``A_g`` Pinocchio's centroidal momentum matrix, ``dq/dx`` the columns of
    ``T^-1`` of eq. 4, the coordinates' Jacobian stacked over the stance's); with
    ``equilibrium=True`` (climbing) the same least-squares solve first, kept when its result is
@@ -217,11 +219,23 @@ class _ViaSolver:
         rhs[idx, np.arange(len(idx))] = 1.0
         return np.linalg.lstsq(t, rhs, rcond=None)[0]
 
-    def momentum_jacobian(self, q: np.ndarray, idx: np.ndarray) -> np.ndarray:
-        """Gauss-Newton Jacobian of L with respect to the coordinates ``idx``: ``A_g(q)/dt dq/dx``."""
+    def objective_residual(self, q: np.ndarray, joint_weight: float) -> np.ndarray:
+        """``(L, sqrt(joint_weight) v_joints)``: the residual whose square is eq. 11's objective (with
+        the joint-velocity term; ``joint_weight`` 0: L alone)."""
+        if joint_weight <= 0.0:
+            return self.momentum(q)
+        v = np.zeros(q.size - 1) if self.q_prev is None else pin.difference(self.opt.robot.model, self.q_prev, q)
+        return np.concatenate([self.momentum(q), np.sqrt(joint_weight) * v[6:] / self.dt])
+
+    def objective_jacobian(self, q: np.ndarray, idx: np.ndarray, joint_weight: float) -> np.ndarray:
+        """Gauss-Newton Jacobian of :meth:`objective_residual` with respect to the coordinates ``idx``
+        (L's: ``A_g(q)/dt dq/dx``)."""
         robot = self.opt.robot
         ag = pin.computeCentroidalMap(robot.model, self.opt.data, q)
-        return ag[3:] / self.dt @ self.dq_dx(q, idx)
+        dq = self.dq_dx(q, idx) / self.dt
+        if joint_weight <= 0.0:
+            return ag[3:] @ dq
+        return np.vstack([ag[3:] @ dq, np.sqrt(joint_weight) * dq[6:]])
 
 
 class _Optimizer:
@@ -275,6 +289,7 @@ def optimize_postures(
     max_change: float | None = None,
     max_iter: int = 30,
     admissible=None,
+    joint_velocity_weight: float = 0.0,
 ) -> PostureResult:
     """Instantaneous posture optimization over a sequence of via points (see the module doc).
 
@@ -296,6 +311,8 @@ def optimize_postures(
         admissible: With ``equilibrium``, a further constraint ``admissible(q) -> bool`` on the
             momentum solve's result (the climbing primitives pass the step planner's collision
             and swing-clearance test): a posture that fails it counts as unbalanced.
+        joint_velocity_weight: Weight ``w_v`` of ``|v_joints|^2`` beside ``L^T L`` [(kg m^2/s)^2 per
+            (rad/s)^2] (0: ``L^T L`` alone).
 
     Returns:
         The optimized via-point configurations with costs and statistics; ``success`` is False
@@ -306,8 +323,9 @@ def optimize_postures(
     """
     times = _via_point_times(via_points, torque_vars, momentum_vars)
     cfg = _Settings(
-        list(torque_vars), list(momentum_vars), dict(bounds or {}), max_change, equilibrium, regularization, max_iter
-    )
+        list(torque_vars), list(momentum_vars), dict(bounds or {}), max_change, equilibrium, regularization, max_iter,
+        float(joint_velocity_weight),
+    )  # fmt: skip
     opt = _Optimizer(robot)
     opt.q_init = robot.check_q(q_init, "q_init").copy()
     opt.admissible = admissible
@@ -368,6 +386,7 @@ class _Settings:
     equilibrium: bool
     regularization: float
     max_iter: int
+    joint_velocity_weight: float = 0.0
 
 
 def _solve_via_point(s: _ViaSolver, k: int, cfg: _Settings, offset: dict[str, float]):
@@ -397,9 +416,9 @@ def _solve_via_point(s: _ViaSolver, k: int, cfg: _Settings, offset: dict[str, fl
     if k == 0 or not len(im_idx) or held:
         m_status = "skipped"
     elif cfg.equilibrium:
-        m_status = _solve_momentum_balanced(s, im_idx, im_lo, im_hi, cfg.regularization, cfg.max_iter)
+        m_status = _solve_momentum_balanced(s, im_idx, im_lo, im_hi, cfg)
     else:
-        m_status = _solve_momentum(s, im_idx, im_lo, im_hi, cfg.regularization, cfg.max_iter)
+        m_status = _solve_momentum(s, im_idx, im_lo, im_hi, cfg)
     q = s.q_of(s.eta)
     if q is None:
         return None, (t_status, m_status), offset, ["final posture out of reach"]
@@ -460,22 +479,24 @@ def _solve_torque(s: _ViaSolver, idx, lo, hi, max_iter: int) -> str:
     return "ok" if ok else str(res.message)
 
 
-def _solve_momentum(s: _ViaSolver, idx, lo, hi, reg: float, max_iter: int) -> str:
+def _solve_momentum(s: _ViaSolver, idx, lo, hi, cfg: _Settings) -> str:
+    reg, max_iter, wv = cfg.regularization, cfg.max_iter, cfg.joint_velocity_weight
     x_nom = s.vp.targets[idx]
     w = np.sqrt(reg)
-    fallback = np.full(3 + len(idx), 1e6)
+    n_res = 3 + (s.opt.robot.nv - 6 if wv > 0.0 else 0) + len(idx)
+    fallback = np.full(n_res, 1e6)
 
     def residual(x):
         q = s.q_of(s.with_vars(idx, x))
         if q is None:
             return fallback
-        return np.concatenate([s.momentum(q), w * (x - x_nom)])
+        return np.concatenate([s.objective_residual(q, wv), w * (x - x_nom)])
 
     def jac(x):
         q = s.q_of(s.with_vars(idx, x))
         if q is None:
-            return np.zeros((3 + len(idx), len(idx)))
-        return np.vstack([s.momentum_jacobian(q, idx), w * np.eye(len(idx))])
+            return np.zeros((n_res, len(idx)))
+        return np.vstack([s.objective_jacobian(q, idx, wv), w * np.eye(len(idx))])
 
     x0 = np.clip(s.eta[idx], lo + 1e-12, hi - 1e-12) if np.all(np.isfinite(lo)) else s.eta[idx]
     res = least_squares(residual, x0, jac=jac, bounds=(lo, hi), method="trf", max_nfev=max_iter, ftol=1e-4, xtol=1e-5)
@@ -485,7 +506,8 @@ def _solve_momentum(s: _ViaSolver, idx, lo, hi, reg: float, max_iter: int) -> st
     return "ok" if res.status >= 0 else str(res.message)
 
 
-def _solve_momentum_balanced(s: _ViaSolver, idx, lo, hi, reg: float, max_iter: int) -> str:
+def _solve_momentum_balanced(s: _ViaSolver, idx, lo, hi, cfg: _Settings) -> str:
+    reg, max_iter, wv = cfg.regularization, cfg.max_iter, cfg.joint_velocity_weight
     eq = s.opt.equilibrium(s.vp.stance)
     admissible = s.opt.admissible
 
@@ -506,7 +528,7 @@ def _solve_momentum_balanced(s: _ViaSolver, idx, lo, hi, reg: float, max_iter: i
     x0 = s.eta[idx].copy()
     x_nom = np.clip(s.vp.targets[idx], lo, hi)
     # The unconstrained least-squares optimum, when balanced (and admissible), is also the constrained one.
-    status = _solve_momentum(s, idx, lo, hi, reg, max_iter)
+    status = _solve_momentum(s, idx, lo, hi, cfg)
     x_ls = s.eta[idx].copy()
     if status == "ok" and good(x_ls):
         return "ok"
@@ -515,15 +537,16 @@ def _solve_momentum_balanced(s: _ViaSolver, idx, lo, hi, reg: float, max_iter: i
         q = s.q_of(s.with_vars(idx, x))
         if q is None:
             return _PENALTY
-        lm = s.momentum(q)
+        r = s.objective_residual(q, wv)
         d = x - s.vp.targets[idx]
-        return float(lm @ lm + reg * d @ d)
+        return float(r @ r + reg * d @ d)
 
     def grad(x):
         q = s.q_of(s.with_vars(idx, x))
         if q is None:
             return np.zeros(len(idx))
-        return 2.0 * s.momentum(q) @ s.momentum_jacobian(q, idx) + 2.0 * reg * (x - s.vp.targets[idx])
+        r = s.objective_residual(q, wv)
+        return 2.0 * r @ s.objective_jacobian(q, idx, wv) + 2.0 * reg * (x - s.vp.targets[idx])
 
     candidates = [x_ls, x0, x_nom]
     message = "least squares"

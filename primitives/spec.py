@@ -26,7 +26,8 @@ and :class:`~natmo.primitives.climbing.ClimbingParams`):
   ``hand_width``, ``foot_width``, ``duration``, ``via_points``, ``hand_clearance``,
   ``foot_clearance``, ``lift``, ``start`` (the move's start stance: contact -> rung index or
   ``ground``; a hand left out is free) and ``to`` (the moving limb's target rung); objective
-  keys ``torque_vars``, ``momentum_vars``, ``bounds``, ``regularization``.
+  keys ``torque_vars``, ``momentum_vars``, ``bounds``, ``regularization``,
+  ``joint_velocity_weight``.
 * weight_shift: ``before`` (the climbing move it prepares: the name of a climbing spec in the same
   folder, else a shipped one; the shift ends where that move's primitive starts, in its start
   stance), ``after`` (the move before it, which ends in that stance: where the shift starts),
@@ -88,6 +89,11 @@ _VAR_OBJECTIVE = Section(
     },
     nullable=True,
 )
+#: A climbing spec's objective: the same, and the weight of the joints' speed beside L^T L.
+_CLIMB_OBJECTIVE = Section(
+    {**_VAR_OBJECTIVE.fields, "joint_velocity_weight": Num(ge=0, default=OPTIONAL)},
+    nullable=True,
+)
 _WALKING = {
     "side": Str(choices=("left", "right"), default=OPTIONAL),
     "via_points": _VIA_POINTS,
@@ -129,7 +135,7 @@ SPEC_SCHEMA = Tagged(
     "kind",
     {
         "walking": Section({**_HEAD, "parameters": Section(_WALKING, nullable=True), "objective": _VAR_OBJECTIVE}),
-        "climbing": Section({**_HEAD, "parameters": Section(_CLIMBING, nullable=True), "objective": _VAR_OBJECTIVE}),
+        "climbing": Section({**_HEAD, "parameters": Section(_CLIMBING, nullable=True), "objective": _CLIMB_OBJECTIVE}),
         "weight_shift": Section({**_HEAD, "parameters": Section(_WEIGHT_SHIFT), "objective": _VAR_OBJECTIVE}),
         "reaching": Section(
             {
@@ -218,8 +224,9 @@ class PrimitiveSpec:
         for key in ("momentum_vars", "torque_vars"):
             if key in o:
                 p[key] = tuple(o[key])
-        if "regularization" in o:
-            p["regularization"] = o["regularization"]
+        for key in ("regularization", "joint_velocity_weight"):
+            if key in o:
+                p[key] = o[key]
         return _construct(ClimbingParams, self.source, p)
 
     def weight_shift_params(self):

@@ -107,3 +107,36 @@ def test_a_climbing_move_from_its_cheapest_ends_costs_less_torque_through_the_mo
     )
     assert held.result.success and plain.result.success
     assert held.result.tau_sq.mean() < 0.5 * plain.result.tau_sq.mean()
+
+
+def test_a_holding_arm_does_not_turn_about_itself_from_via_point_to_via_point(robot):
+    """``ladder_left_hand_grasp``: the right hand holds its rung with the arm nearly straight while
+    the left hand reaches its rung. L^T L alone is blind to the straight arm turning about its own
+    axis (shoulder and wrist yaw counter-rotating), and the via points jumped between two such
+    postures; with the joints' speed weighted beside it the arms travel less than 2.5x a straight
+    line between the move's ends, and the move is timed shorter."""
+    from dataclasses import replace
+
+    from natmo.planner.step_planner import time_parameterize
+    from natmo.primitives.climbing import climbing_step
+
+    from natmo.world.measures import group_travel
+
+    spec = load_spec(next(p for p in builtin_specs() if p.stem == "ladder_left_hand_grasp"), robot=robot)
+    terrain, _ = climbing_terrain(spec)
+    params = spec.climbing_params()
+    assert params.joint_velocity_weight > 0
+    steps = {
+        w: climbing_step(robot, terrain.ladder, limb="left_hand", params=replace(params, joint_velocity_weight=w),
+                         terrain=terrain)
+        for w in (params.joint_velocity_weight, 0.0)
+    }  # fmt: skip
+
+    def ratio(step):
+        q = step.result.q
+        return group_travel(robot, q)["joint_travel_arms"] / group_travel(robot, q[[0, -1]])["joint_travel_arms"]
+
+    weighted, plain = steps[params.joint_velocity_weight], steps[0.0]
+    assert weighted.result.success and plain.result.success
+    assert ratio(weighted) < 2.5 < 4.0 < ratio(plain)
+    assert time_parameterize(robot, weighted.result.q)[-1] < 0.6 * time_parameterize(robot, plain.result.q)[-1]

@@ -214,6 +214,15 @@ def test_ladder_primitive_valid(robot, ladder_plan):
     assert plan.terrain_object().fingerprint == _ladder().fingerprint
 
 
+def test_ladder_weight_shifts_where_none_is_needed_are_none(robot, ladder_plan):
+    """With the library on a ladder, a ``remove`` step whose start already balances without the limb
+    (with the transition margin) keeps it: its path does not move, and the Plan stays valid."""
+    removes = [st for st in ladder_plan.steps if st.change.kind == "remove"]
+    kept = [st for st in removes if np.abs(np.asarray(st.path[-1]) - np.asarray(st.path[0])).max() < 1e-9]
+    assert removes and kept
+    assert verify_plan(ladder_plan, robot) == []
+
+
 def test_ladder_fixed_valid_or_named_failure(robot):
     """The nominal path as is succeeds only where it is feasible: a valid plan, or a failure naming the step."""
     try:

@@ -18,7 +18,7 @@ parameters:
   foot_width: 0.18         # [m]
   duration: 5.0            # [s]
   via_points: 30
-  hold_torque: false       # the move cannot be made from its cheapest-to-hold ends (its via points leave the reach)
+  hold_torque: false       # from its cheapest-to-hold ends the weight shift before it costs more than the stand-in between the same ends
 objective:
   momentum_vars: [com_x, com_z, body_pitch, waist_pitch]
   # weight of |x - x_nominal|^2 [(kg m^2/s)^2 per unit^2]: L^T L trades evenly with staying near
