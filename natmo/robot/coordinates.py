@@ -194,6 +194,8 @@ class CoordinateSet:
             dup = sorted({n for n in self.names if self.names.count(n) > 1})
             raise FrameError(f"coordinates named twice: {dup}")
         self.dim = len(self.names)
+        ends = np.cumsum([0] + [it.dim for it in self.items])
+        self._slices = [slice(int(a), int(b)) for a, b in zip(ends[:-1], ends[1:], strict=True)]
         self.eta1 = self.indices(fixed)
         self.eta2 = np.array([i for i in range(self.dim) if i not in set(self.eta1.tolist())], dtype=int)
 
@@ -237,13 +239,21 @@ class CoordinateSet:
 
     def value_at(self, config) -> np.ndarray:
         """``eta`` at a :class:`~natmo.robot.Configuration`, from its own kinematics (no recomputation)."""
-        data = self._kinematics(config)
-        return np.concatenate([it.value(self.robot, config.q, data) for it in self.items])
+        data, q = self._kinematics(config), config.q
+        out = np.empty(self.dim)
+        for it, sl in zip(self.items, self._slices, strict=True):
+            out[sl] = it.value(self.robot, q, data)
+        return out
 
-    def jacobian_at(self, config) -> np.ndarray:
-        """``J`` at a :class:`~natmo.robot.Configuration`, from its own kinematics (no recomputation)."""
-        data = self._kinematics(config)
-        return np.vstack([it.jacobian(self.robot, config.q, data) for it in self.items])
+    def jacobian_at(self, config, *, out: np.ndarray | None = None) -> np.ndarray:
+        """``J`` at a :class:`~natmo.robot.Configuration`, from its own kinematics (no recomputation);
+        written into ``out`` (dim, nv) when given."""
+        data, q = self._kinematics(config), config.q
+        if out is None:
+            out = np.empty((self.dim, self.robot.nv))
+        for it, sl in zip(self.items, self._slices, strict=True):
+            out[sl] = it.jacobian(self.robot, q, data)
+        return out
 
     def _kinematics(self, config):
         """The configuration's data with the frame placements and the CoM (and its Jacobian) filled in."""

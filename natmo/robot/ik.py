@@ -16,6 +16,7 @@ accumulating each step's displacement.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
@@ -136,9 +137,12 @@ def project(
     posture = _fixed_target(posture, q, stance)
     metric = None if posture is None else posture.weights(robot.n_joints)
     regularize = posture is not None
+    system = _System(robot, stance, coordinates, targets, lo, hi, damping, metric)
+    config = robot.work_configuration(q)
     for it in range(max_iter + 1):
-        config = robot.work_configuration(q)
-        e = _residual(config, stance, coordinates, targets)
+        if it:
+            config.update(q)  # the work configuration, moved: one kinematics pass per iteration
+        e = system.residual(config)
         err = float(np.max(np.abs(e)))
         if err < tol and not regularize:
             return ProjectionResult(q, it, err)
@@ -150,12 +154,9 @@ def project(
             stall += 1
             if stall >= 8:
                 break
-        jac = stance.jacobian(config)
-        if coordinates is not None:
-            jac = np.vstack([jac, coordinates.jacobian(q)])
-        d = posture.error(q) if regularize else None
-        dq = _step(jac, e, q, lo, hi, damping, metric=metric if regularize else None, d=d)
-        n = np.linalg.norm(dq)
+        jac = system.jacobian(config)
+        dq = system.step(jac, e, q, posture.error(q) if regularize else None)
+        n = math.sqrt(dq @ dq)
         if regularize and err < tol and n < posture.tol:
             return ProjectionResult(q, it, err)
         if regularize and it >= max_iter // 2:  # the posture has had its iterations: meet the stance
@@ -163,13 +164,91 @@ def project(
         if n > max_step:
             dq *= max_step / n
         q = pin.integrate(robot.model, q, dq)
-        q[7:] = np.clip(q[7:], lo, hi)
+        np.clip(q[7:], lo, hi, out=q[7:])
     raise ProjectionError(
         f"projection onto {stance} did not converge: contact error {err:.3g} after {it} iterations "
         f"(tolerance {tol:g}); the stance may be out of reach",
         q=q,
         error=err,
     )
+
+
+class _System:
+    """The stacked constraints of one projection (the stance's SE(3) errors, then the coordinates'
+    errors), their Jacobian and the damped least-norm step, with the contact frame ids, the
+    buffers and the metric resolved once per projection instead of once per iteration."""
+
+    def __init__(self, robot, stance, coordinates, targets, lo, hi, damping, metric):
+        self.model = robot.model
+        self.contacts = [(c.pose, c.frame_id) for c in stance.contacts]
+        self.coordinates, self.targets = coordinates, targets
+        self.n_stance = stance.dim
+        self.dim = stance.dim + (0 if coordinates is None else coordinates.dim)
+        self.nv = robot.nv
+        self.lo_limit, self.hi_limit = lo + 1e-12, hi - 1e-12  # a joint this near its limit is at it
+        self.damping = damping
+        self.metric = metric
+        self.inv_w = None if metric is None else 1.0 / metric
+        self.relative: list[pin.SE3] = []  # each contact frame's placement in its target's frame
+
+    def residual(self, config: Configuration) -> np.ndarray:
+        """Stacked stance errors ``log6(T_target^-1 T(q))`` and coordinate errors at ``config``."""
+        model, data = self.model, config.data
+        e = np.empty(self.dim)
+        rel = self.relative = []
+        for i, (pose, fid) in enumerate(self.contacts):
+            m = pose.actInv(pin.updateFramePlacement(model, data, fid))
+            rel.append(m)
+            e[6 * i : 6 * i + 6] = pin.log6(m).vector
+        if self.coordinates is not None:
+            e[self.n_stance :] = self.coordinates.value_at(config) - self.targets
+        return e
+
+    def jacobian(self, config: Configuration) -> np.ndarray:
+        """The residual's Jacobian (dim, nv) at the configuration of the last :meth:`residual`."""
+        model, data = self.model, config.data
+        jac = np.empty((self.dim, self.nv))
+        local = pin.ReferenceFrame.LOCAL
+        for i, ((_, fid), m) in enumerate(zip(self.contacts, self.relative, strict=True)):
+            jac[6 * i : 6 * i + 6] = pin.Jlog6(m) @ pin.getFrameJacobian(model, data, fid, local)
+        if self.coordinates is not None:
+            self.coordinates.jacobian_at(config, out=jac[self.n_stance :])
+        return jac
+
+    def step(self, jac: np.ndarray, e: np.ndarray, q: np.ndarray, d: np.ndarray | None) -> np.ndarray:
+        """Damped least-norm correction ``dq`` (nv,); joints at a limit that it pushes outward are frozen.
+
+        With the metric (the diagonal W) and ``d`` (a desired step), the step nearest ``d`` in W that
+        meets the linearized constraints: ``d + W^-1 J^T (J W^-1 J^T)^-1 (-e - J d)``.
+        """
+        damp = self.damping + 1e-3 * float(e @ e)
+        regularized = d is not None
+        inv_w = self.inv_w if regularized else None
+        joints = q[7:]
+        at_lo, at_hi = joints <= self.lo_limit, joints >= self.hi_limit
+        free = None
+        for _ in range(3):  # second pass with the joints blocked at their limits removed
+            if free is None:  # every joint free: the weights and the desired step as they are
+                jw = jac.copy() if inv_w is None else jac * inv_w
+                df = d
+            else:  # blocked joints cannot move
+                jw = jac * (free if inv_w is None else inv_w * free)
+                df = None if d is None else d * free
+            a = jw @ jac.T
+            a.flat[:: len(e) + 1] += damp
+            if df is None:
+                dq = jw.T @ np.linalg.solve(a, -e)
+            else:
+                dq = df + jw.T @ np.linalg.solve(a, -e - jac @ df)
+            if not (at_lo.any() or at_hi.any()):
+                break
+            pushing_out = (at_lo & (dq[6:] < 0)) | (at_hi & (dq[6:] > 0))
+            if not pushing_out.any():
+                break
+            if free is None:
+                free = np.ones(self.nv)
+            free[6:][pushing_out] = 0.0
+        return dq
 
 
 def _fixed_target(posture: Posture | None, q: np.ndarray, stance: Stance) -> Posture | None:
@@ -189,45 +268,3 @@ def _check_targets(coordinates: CoordinateSet | None, targets) -> np.ndarray | N
     if targets.shape != (coordinates.dim,):
         raise ConfigurationError(f"targets: expected shape ({coordinates.dim},), got {targets.shape}")
     return targets
-
-
-def _residual(config: Configuration, stance: Stance, coordinates: CoordinateSet | None, targets) -> np.ndarray:
-    """Stacked stance errors and coordinate errors at a configuration."""
-    e = stance.error(config)
-    if coordinates is None:
-        return e
-    return np.concatenate([e, coordinates.value(config.q) - targets])
-
-
-def _step(
-    jac: np.ndarray,
-    e: np.ndarray,
-    q: np.ndarray,
-    lo: np.ndarray,
-    hi: np.ndarray,
-    damping: float,
-    *,
-    metric: np.ndarray | None = None,
-    d: np.ndarray | None = None,
-) -> np.ndarray:
-    """Damped least-norm correction ``dq`` (nv,); joints at a limit that it pushes outward are frozen.
-
-    With ``metric`` (the diagonal W) and ``d`` (a desired step), the step nearest ``d`` in W that
-    meets the linearized constraints: ``d + W^-1 J^T (J W^-1 J^T)^-1 (-e - J d)``.
-    """
-    nv = jac.shape[1]
-    damp = (damping + 1e-3 * float(e @ e)) * np.eye(len(e))
-    inv_w = np.ones(nv) if metric is None else 1.0 / metric
-    want = np.zeros(nv) if d is None else d
-    free = np.ones(nv, dtype=bool)
-    for _ in range(3):  # second pass with the joints blocked at their limits removed
-        wf = inv_w * free  # blocked joints cannot move
-        df = want * free
-        jw = jac * wf
-        dq = df + jw.T @ np.linalg.solve(jw @ jac.T + damp, -e - jac @ df)
-        pushing_out = np.zeros(nv, dtype=bool)
-        pushing_out[6:] = ((q[7:] <= lo + 1e-12) & (dq[6:] < 0)) | ((q[7:] >= hi - 1e-12) & (dq[6:] > 0))
-        if not pushing_out.any():
-            break
-        free &= ~pushing_out
-    return dq
