@@ -92,6 +92,12 @@ class Posture:
         return d
 
 
+#: A regularized step below this norm [rad, m] has reached its fixed point: with the damping, the
+#: posture's pull leaves a stance error ``-damping * multiplier`` (~1e-7, above ``tol``) and further
+#: regularized iterations move q by less than this, so the projection goes on to meet the stance.
+_POSTURE_STILL = 1e-10
+
+
 def project(
     robot: Robot,
     q0,
@@ -143,7 +149,7 @@ def project(
         if it:
             config.update(q)  # the work configuration, moved: one kinematics pass per iteration
         e = system.residual(config)
-        err = float(np.max(np.abs(e)))
+        err = float(np.abs(e).max())
         if err < tol and not regularize:
             return ProjectionResult(q, it, err)
         if it == max_iter:
@@ -159,12 +165,15 @@ def project(
         n = math.sqrt(dq @ dq)
         if regularize and err < tol and n < posture.tol:
             return ProjectionResult(q, it, err)
-        if regularize and it >= max_iter // 2:  # the posture has had its iterations: meet the stance
+        if regularize and (it >= max_iter // 2 or n < _POSTURE_STILL):
+            # the posture has had its iterations, or has reached the point that the damping leaves
+            # it (its step vanishes with the stance met but for ~1e-7): meet the stance
             regularize, best, stall = False, np.inf, 0
         if n > max_step:
             dq *= max_step / n
         q = pin.integrate(robot.model, q, dq)
-        np.clip(q[7:], lo, hi, out=q[7:])
+        joints = q[7:]
+        np.minimum(np.maximum(joints, lo, out=joints), hi, out=joints)  # np.clip's values, cheaper
     raise ProjectionError(
         f"projection onto {stance} did not converge: contact error {err:.3g} after {it} iterations "
         f"(tolerance {tol:g}); the stance may be out of reach",
