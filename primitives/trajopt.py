@@ -220,19 +220,27 @@ class TrajectoryOptimizer:
         return out
 
     # ---------------------------------------------------------------- evaluation
-    def evaluate(self, x: np.ndarray, *, gradient: bool = True) -> Evaluation:
+    def evaluate(self, x: np.ndarray, *, gradient: bool = True, dynamics: bool = True) -> Evaluation:
         """Sample the trajectory of variables x: q, v, a, tau, the objective, constraints, gradients.
 
         Args:
             x: The variables.
             gradient: Also compute the objective's gradient (:attr:`Evaluation.grad`); without it,
                 only values.
+            dynamics: Also the samples' velocities, accelerations and torques (``v``, ``a``, ``tau``,
+                ``balanced``). Without them (the operational-space acceleration objective only: its
+                cost, gradient and joint-limit constraints need the samples' q and ``T^-1``), they
+                are NaN and ``balanced`` True until an evaluation of the same x that asks for them
+                fills them in, from the same q.
 
         Raises:
             ProjectionError: A sample's coordinates are out of reach.
         """
         key = np.asarray(x, dtype=float).tobytes()
+        light = not dynamics and self.objective == "os_accel"
         if self._memo is not None and self._memo[0] == key and (self._memo[1].grad is not None or not gradient):
+            if not (light or self._memo[2]):
+                self._memo = (key, self._with_dynamics(self._memo[1]), True)
             return self._memo[1]
         self.evaluations += 1
         p, traj = self.p, self.traj
@@ -241,7 +249,7 @@ class TrajectoryOptimizer:
         eta = np.tile(self.eta_start, (p.samples, 1))
         eta[:, self.idx2] = np.clip(e2, self._lo2, self._hi2)  # the spline may overshoot a joint's range
         need_grad = gradient and self.objective != "os_accel"
-        s = self._sample_all(eta, e2d, e2dd, need_grad)
+        s = self._sample_all(eta, e2d, e2dd, need_grad, dynamics=not light)
         w = traj.weights
         if self.objective == "os_accel":
             cost = float(w @ np.sum(e2dd**2, axis=1))
@@ -264,11 +272,25 @@ class TrajectoryOptimizer:
             cons=cons,
             cons_grad=cons_grad,
         )
-        self._memo = (key, out)
+        self._memo = (key, out, not light)
         return out
 
-    def _sample_all(self, eta: np.ndarray, e2d: np.ndarray, e2dd: np.ndarray, need_grad: bool) -> _Samples:
-        """Every sample of the trajectory: projected q, v, a, tau, residuals and their derivatives."""
+    def _with_dynamics(self, ev: Evaluation) -> Evaluation:
+        """An evaluation made without dynamics, with its samples' v, a, tau and balance (from its q)."""
+        _, e2d, e2dd = self.traj.evaluate(ev.via)
+        v, a, tau, balanced = np.empty_like(ev.v), np.empty_like(ev.a), np.empty_like(ev.tau), True
+        for j, q in enumerate(ev.q):
+            self.robot.work_configuration(q)  # as after sample j's projection
+            sample = self._sample(q, e2d[j], e2dd[j])
+            v[j], a[j], tau[j] = sample["v"], sample["a"], sample["tau"]
+            balanced &= sample["balanced"]
+        return replace(ev, v=v, a=a, tau=tau, balanced=balanced)
+
+    def _sample_all(
+        self, eta: np.ndarray, e2d: np.ndarray, e2dd: np.ndarray, need_grad: bool, *, dynamics: bool = True
+    ) -> _Samples:
+        """Every sample of the trajectory: projected q, v, a, tau, residuals and their derivatives
+        (without ``dynamics``: q and ``T^-1``'s columns only, v, a and tau NaN)."""
         robot, n = self.robot, self.p.samples
         s = _Samples(
             q=np.empty((n, robot.nq)),
@@ -285,6 +307,10 @@ class TrajectoryOptimizer:
         for j in range(n):
             s.q[j] = self._project(j, eta[j], s.q[j - 1] if j else self.p.q0)
             self._q_cache[j] = s.q[j]
+            if not dynamics:
+                s.dq2[j] = self._inverse_map(s.q[j])[:, self.idx2]
+                s.v[j] = s.a[j] = s.tau[j] = np.nan
+                continue
             sample = self._sample(s.q[j], e2d[j], e2dd[j])
             s.v[j], s.a[j], s.tau[j], s.dq2[j] = sample["v"], sample["a"], sample["tau"], sample["e2cols"]
             s.balanced &= sample["balanced"]
@@ -317,8 +343,7 @@ class TrajectoryOptimizer:
         robot, model, data, p = self.robot, self.robot.model, self.robot.data, self.p
         coords = p.coords
         if u is None:
-            t = np.vstack([coords.jacobian(q), p.stance.frame_jacobians(robot.work_configuration(q))])
-            u = np.linalg.inv(t)
+            u = self._inverse_map(q)
         ed = np.zeros(coords.dim)
         ed[self.idx2] = e2d
         v = u[:, : coords.dim] @ ed
@@ -344,16 +369,22 @@ class TrajectoryOptimizer:
                 r = tau - self.dyn.inverse_dynamics(q, z, z).tau
         return {"v": v, "a": a, "tau": tau, "r": r, "u": u, "e2cols": u[:, self.idx2], "balanced": balanced}
 
+    def _inverse_map(self, q: np.ndarray) -> np.ndarray:
+        """``T(q)^-1`` (eq. 4: the coordinates' and the contacts' Jacobians stacked), shape (nv, nv)."""
+        p = self.p
+        t = np.vstack([p.coords.jacobian(q), p.stance.frame_jacobians(self.robot.work_configuration(q))])
+        return np.linalg.inv(t)
+
     # ---------------------------------------------------------------- optimization
     def solve(self, x0: np.ndarray, *, maxiter: int = 100, ftol: float = 1e-6, callback=None) -> TrajectoryResult:
         """Run SLSQP from x0 and return the optimized trajectory."""
         t0 = time.perf_counter()
-        scale = max(self.evaluate(x0, gradient=False).cost, 1e-12)
+        scale = max(self.evaluate(x0, gradient=False, dynamics=False).cost, 1e-12)
         last_good = {"x": np.asarray(x0, dtype=float)}
 
         def fun(x):
             try:
-                ev = self.evaluate(x, gradient=False)
+                ev = self.evaluate(x, gradient=False, dynamics=False)
             except ProjectionError:
                 return 1e3  # out of reach: a barrier SLSQP's line search backs off from
             last_good["x"] = x
@@ -361,19 +392,19 @@ class TrajectoryOptimizer:
 
         def jac(x):
             try:
-                return self.evaluate(x).grad / scale
+                return self.evaluate(x, dynamics=False).grad / scale
             except ProjectionError:
                 return np.zeros(self.n_vars)
 
         def cons(x):
             try:
-                return self.evaluate(x, gradient=False).cons
+                return self.evaluate(x, gradient=False, dynamics=False).cons
             except ProjectionError:
                 return -np.ones(2 * self.robot.n_joints)
 
         def cons_jac(x):
             try:
-                return self.evaluate(x, gradient=False).cons_grad
+                return self.evaluate(x, gradient=False, dynamics=False).cons_grad
             except ProjectionError:
                 return np.zeros((2 * self.robot.n_joints, self.n_vars))
 
