@@ -57,6 +57,11 @@ def read_yaml(path: str | Path, *, what: str = "file") -> Any:
     except OSError as exc:
         raise ConfigError(f"{path}: {what} cannot be read: {exc.strerror or exc}") from None
     try:
+        # libyaml's safe loader where PyYAML has it: ~10x faster, the same documents
+        return yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
+    except yaml.YAMLError:
+        pass
+    try:  # an invalid file: the pure-Python parser's message, which quotes the offending line
         return yaml.safe_load(text)
     except yaml.YAMLError as exc:
         raise ConfigError(f"{path}: not valid YAML: {' '.join(str(exc).split())}") from None
