@@ -39,9 +39,10 @@ _AXES = {"x": 0, "y": 1, "z": 2}
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
-def _axes(axes: str) -> list[int]:
+def _axes(axes: str) -> np.ndarray:
+    """The positions of the named axes, an index array (a list would be converted at every use)."""
     try:
-        return [_AXES[a] for a in axes]
+        return np.array([_AXES[a] for a in axes], dtype=int)
     except KeyError:
         raise FrameError(f"axes must be letters of 'xyz', got {axes!r}") from None
 

@@ -219,7 +219,7 @@ class _System:
         jac = np.empty((self.dim, self.nv))
         local = pin.ReferenceFrame.LOCAL
         for i, ((_, fid), m) in enumerate(zip(self.contacts, self.relative, strict=True)):
-            jac[6 * i : 6 * i + 6] = pin.Jlog6(m) @ pin.getFrameJacobian(model, data, fid, local)
+            np.matmul(pin.Jlog6(m), pin.getFrameJacobian(model, data, fid, local), out=jac[6 * i : 6 * i + 6])
         if self.coordinates is not None:
             self.coordinates.jacobian_at(config, out=jac[self.n_stance :])
         return jac
