@@ -134,9 +134,11 @@ class FrameOrientation(Coordinate):
     def value(self, robot, q, data=None):
         return pin.rpy.matrixToRpy((robot.data if data is None else data).oMf[self._fid].rotation)
 
-    def jacobian(self, robot, q, data=None):
+    def jacobian(self, robot, q, data=None, rpy=None):
+        """The block's Jacobian at q; ``rpy``: its value there when already known (as :meth:`value` gives it)."""
         data = robot.data if data is None else data
-        rpy = self.value(robot, q, data)
+        if rpy is None:
+            rpy = self.value(robot, q, data)
         j_inv = pin.rpy.computeRpyJacobianInverse(rpy, _LWA)
         return j_inv @ pin.getFrameJacobian(robot.model, data, self._fid, _LWA)[3:]
 
@@ -197,6 +199,10 @@ class CoordinateSet:
         self.dim = len(self.names)
         ends = np.cumsum([0] + [it.dim for it in self.items])
         self._slices = [slice(int(a), int(b)) for a, b in zip(ends[:-1], ends[1:], strict=True)]
+        self._orientation_slices = [
+            sl for it, sl in zip(self.items, self._slices, strict=True) if isinstance(it, FrameOrientation)
+        ]
+        self._rpy_at: tuple[np.ndarray | None, list[np.ndarray]] = (None, [])
         self.eta1 = self.indices(fixed)
         self.eta2 = np.array([i for i in range(self.dim) if i not in set(self.eta1.tolist())], dtype=int)
 
@@ -244,6 +250,9 @@ class CoordinateSet:
         out = np.empty(self.dim)
         for it, sl in zip(self.items, self._slices, strict=True):
             out[sl] = it.value(self.robot, q, data)
+        # The orientations' roll-pitch-yaw, for jacobian_at at the same state (a Configuration's q
+        # is a new array at each update, so its identity names the state).
+        self._rpy_at = (q, [out[sl].copy() for sl in self._orientation_slices])
         return out
 
     def jacobian_at(self, config, *, out: np.ndarray | None = None) -> np.ndarray:
@@ -252,8 +261,13 @@ class CoordinateSet:
         data, q = self._kinematics(config), config.q
         if out is None:
             out = np.empty((self.dim, self.robot.nv))
+        at, rpys = self._rpy_at
+        rpys = iter(rpys if at is q else [None] * len(self._orientation_slices))
         for it, sl in zip(self.items, self._slices, strict=True):
-            out[sl] = it.jacobian(self.robot, q, data)
+            if isinstance(it, FrameOrientation):
+                out[sl] = it.jacobian(self.robot, q, data, rpy=next(rpys))
+            else:
+                out[sl] = it.jacobian(self.robot, q, data)
         return out
 
     def _kinematics(self, config):
