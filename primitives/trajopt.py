@@ -240,7 +240,7 @@ class TrajectoryOptimizer:
         light = not dynamics and self.objective == "os_accel"
         if self._memo is not None and self._memo[0] == key and (self._memo[1].grad is not None or not gradient):
             if not (light or self._memo[2]):
-                self._memo = (key, self._with_dynamics(self._memo[1]), True)
+                self._memo = (key, _with_dynamics(self, self._memo[1]), True)
             return self._memo[1]
         self.evaluations += 1
         p, traj = self.p, self.traj
@@ -275,17 +275,6 @@ class TrajectoryOptimizer:
         self._memo = (key, out, not light)
         return out
 
-    def _with_dynamics(self, ev: Evaluation) -> Evaluation:
-        """An evaluation made without dynamics, with its samples' v, a, tau and balance (from its q)."""
-        _, e2d, e2dd = self.traj.evaluate(ev.via)
-        v, a, tau, balanced = np.empty_like(ev.v), np.empty_like(ev.a), np.empty_like(ev.tau), True
-        for j, q in enumerate(ev.q):
-            self.robot.work_configuration(q)  # as after sample j's projection
-            sample = self._sample(q, e2d[j], e2dd[j])
-            v[j], a[j], tau[j] = sample["v"], sample["a"], sample["tau"]
-            balanced &= sample["balanced"]
-        return replace(ev, v=v, a=a, tau=tau, balanced=balanced)
-
     def _sample_all(
         self, eta: np.ndarray, e2d: np.ndarray, e2dd: np.ndarray, need_grad: bool, *, dynamics: bool = True
     ) -> _Samples:
@@ -308,7 +297,7 @@ class TrajectoryOptimizer:
             s.q[j] = self._project(j, eta[j], s.q[j - 1] if j else self.p.q0)
             self._q_cache[j] = s.q[j]
             if not dynamics:
-                s.dq2[j] = self._inverse_map(s.q[j])[:, self.idx2]
+                s.dq2[j] = _inverse_map(self.p, s.q[j])[:, self.idx2]
                 s.v[j] = s.a[j] = s.tau[j] = np.nan
                 continue
             sample = self._sample(s.q[j], e2d[j], e2dd[j])
@@ -343,7 +332,7 @@ class TrajectoryOptimizer:
         robot, model, data, p = self.robot, self.robot.model, self.robot.data, self.p
         coords = p.coords
         if u is None:
-            u = self._inverse_map(q)
+            u = _inverse_map(p, q)
         ed = np.zeros(coords.dim)
         ed[self.idx2] = e2d
         v = u[:, : coords.dim] @ ed
@@ -368,12 +357,6 @@ class TrajectoryOptimizer:
                 z = np.zeros(robot.nv)
                 r = tau - self.dyn.inverse_dynamics(q, z, z).tau
         return {"v": v, "a": a, "tau": tau, "r": r, "u": u, "e2cols": u[:, self.idx2], "balanced": balanced}
-
-    def _inverse_map(self, q: np.ndarray) -> np.ndarray:
-        """``T(q)^-1`` (eq. 4: the coordinates' and the contacts' Jacobians stacked), shape (nv, nv)."""
-        p = self.p
-        t = np.vstack([p.coords.jacobian(q), p.stance.frame_jacobians(self.robot.work_configuration(q))])
-        return np.linalg.inv(t)
 
     # ---------------------------------------------------------------- optimization
     def solve(self, x0: np.ndarray, *, maxiter: int = 100, ftol: float = 1e-6, callback=None) -> TrajectoryResult:
@@ -463,6 +446,24 @@ class TrajectoryOptimizer:
 
 
 # ---------------------------------------------------------------- the optimizer's helpers
+def _inverse_map(p: TrajectoryProblem, q: np.ndarray) -> np.ndarray:
+    """``T(q)^-1`` (eq. 4: the coordinates' and the contacts' Jacobians stacked), shape (nv, nv)."""
+    t = np.vstack([p.coords.jacobian(q), p.stance.frame_jacobians(p.robot.work_configuration(q))])
+    return np.linalg.inv(t)
+
+
+def _with_dynamics(opt: TrajectoryOptimizer, ev: Evaluation) -> Evaluation:
+    """An evaluation made without dynamics, with its samples' v, a, tau and balance (from its q)."""
+    _, e2d, e2dd = opt.traj.evaluate(ev.via)
+    v, a, tau, balanced = np.empty_like(ev.v), np.empty_like(ev.a), np.empty_like(ev.tau), True
+    for j, q in enumerate(ev.q):
+        opt.robot.work_configuration(q)  # as after sample j's projection
+        sample = opt._sample(q, e2d[j], e2dd[j])
+        v[j], a[j], tau[j] = sample["v"], sample["a"], sample["tau"]
+        balanced &= sample["balanced"]
+    return replace(ev, v=v, a=a, tau=tau, balanced=balanced)
+
+
 def _residual_derivatives(
     sample_at, model, n2: int, q, e2d, e2dd, sample: dict
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

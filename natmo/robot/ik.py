@@ -92,9 +92,10 @@ class Posture:
         return d
 
 
-#: A regularized step below this norm [rad, m] has reached its fixed point: with the damping, the
-#: posture's pull leaves a stance error ``-damping * multiplier`` (~1e-7, above ``tol``) and further
-#: regularized iterations move q by less than this, so the projection goes on to meet the stance.
+#: A regularized step below this norm [rad, m] has reached its fixed point (the posture has had its
+#: iterations): with the damping, the posture's pull leaves a stance error ``-damping * multiplier``
+#: (~1e-7, above ``tol``) and further regularized iterations move q by less than this, so the
+#: projection goes on to meet the stance.
 _POSTURE_STILL = 1e-10
 
 
@@ -165,15 +166,12 @@ def project(
         n = math.sqrt(dq @ dq)
         if regularize and err < tol and n < posture.tol:
             return ProjectionResult(q, it, err)
-        if regularize and (it >= max_iter // 2 or n < _POSTURE_STILL):
-            # the posture has had its iterations, or has reached the point that the damping leaves
-            # it (its step vanishes with the stance met but for ~1e-7): meet the stance
+        if regularize and (it >= max_iter // 2 or n < _POSTURE_STILL):  # the posture is done: meet the stance
             regularize, best, stall = False, np.inf, 0
         if n > max_step:
             dq *= max_step / n
         q = pin.integrate(robot.model, q, dq)
-        joints = q[7:]
-        np.minimum(np.maximum(joints, lo, out=joints), hi, out=joints)  # np.clip's values, cheaper
+        np.minimum(np.maximum(q[7:], lo, out=q[7:]), hi, out=q[7:])  # np.clip's values, cheaper
     raise ProjectionError(
         f"projection onto {stance} did not converge: contact error {err:.3g} after {it} iterations "
         f"(tolerance {tol:g}); the stance may be out of reach",
