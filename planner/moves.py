@@ -16,7 +16,7 @@ import numpy as np
 import pinocchio as pin
 from natmo.planner.samplers import NominalPath
 
-from natmo.errors import InfeasibleError
+from natmo.errors import ConfigError, InfeasibleError
 from natmo.robot.contacts import Stance, make_contact
 from natmo.robot.reach import chain_length
 from natmo.robot.roles import joint_body_frame, role_joint, side_of
@@ -68,6 +68,10 @@ class Target:
     level: float
 
 
+#: The orders a ladder's moves may take (:attr:`PlannerOptions.climb_order`).
+CLIMB_ORDERS = ("lateral", "feet_first")
+
+
 @dataclass
 class PlannerOptions:
     """Tunables of :func:`~natmo.planner.sequence.plan_sequence` (defaults suit the shipped terrains).
@@ -81,6 +85,14 @@ class PlannerOptions:
         max_hand_gap: Largest such number.
         final_hand_gap: Ladder goal: the hands end at least this many rungs above the feet (or on
             the top rung), so the robot can stand upright at the end.
+        climb_order: Which move a ladder tries first where a foot and a hand may both move.
+            ``"lateral"``: a hand follows the foot on its side (right foot, right hand, left foot,
+            left hand); ``"feet_first"``: the feet move whenever the hands are high enough, then
+            the hands (right and left hand, right and left foot). Measured on 8 ladders of
+            ``natmo bench ladder-priors`` (seeds 0-4, 11, 15, 19; planning only), the prior's Plans
+            with lateral have a lower torque integral on all 8 (-5 to -59 %) and both orders plan
+            all 8; the stand-in's on the 5 it plans with both (-5 to -21 %; it plans seed 11 only
+            feet first).
         min_margin: Smallest admissible equilibrium margin.
         transition_margin: Smallest margin of a ``remove`` step's end without the removed contact
             (a weight shift that leaves some slack before a limb is lifted).
@@ -107,6 +119,7 @@ class PlannerOptions:
     min_hand_gap: int = 2
     max_hand_gap: int = 3
     final_hand_gap: int = 3
+    climb_order: str = "lateral"
     min_margin: float = 0.0
     transition_margin: float = 0.02
     climb_transition_margin: float = 0.05
@@ -115,6 +128,10 @@ class PlannerOptions:
     shortcut_attempts: int = 30
     keep_nominal: bool = False
     max_steps: int = 200
+
+    def __post_init__(self):
+        if self.climb_order not in CLIMB_ORDERS:
+            raise ConfigError(f"climb_order must be one of {list(CLIMB_ORDERS)}, got {self.climb_order!r}")
 
 
 @dataclass
@@ -220,6 +237,9 @@ def candidate_moves(s: Search, contacts: dict[str, Held], q: np.ndarray) -> list
             out.append((hand, _hand_target(s, hand, rungs[k], q)))
         if lh != rh:
             break
+    if o.climb_order == "lateral" and lf_level != rf_level:  # the hand on the side of the foot that is up
+        up = "right" if rf_level > lf_level else "left"
+        out.sort(key=lambda m: m[0] != f"{up}_hand")
     return out
 
 
