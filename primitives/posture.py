@@ -311,8 +311,7 @@ def optimize_postures(
         admissible: With ``equilibrium``, a further constraint ``admissible(q) -> bool`` on the
             momentum solve's result (the climbing primitives pass the step planner's collision
             and swing-clearance test): a posture that fails it counts as unbalanced.
-        joint_velocity_weight: Weight ``w_v`` of ``|v_joints|^2`` beside ``L^T L`` [(kg m^2/s)^2 per
-            (rad/s)^2] (0: ``L^T L`` alone).
+        joint_velocity_weight: ``w_v`` of ``|v_joints|^2`` beside ``L^T L`` [(kg m^2/s)^2 / (rad/s)^2].
 
     Returns:
         The optimized via-point configurations with costs and statistics; ``success`` is False
@@ -322,13 +321,10 @@ def optimize_postures(
         ConfigError: No via points, a name not among a via point's coordinates, or non-increasing times.
     """
     times = _via_point_times(via_points, torque_vars, momentum_vars)
-    cfg = _Settings(
-        list(torque_vars), list(momentum_vars), dict(bounds or {}), max_change, equilibrium, regularization, max_iter,
-        float(joint_velocity_weight),
-    )  # fmt: skip
+    variables = list(torque_vars), list(momentum_vars), dict(bounds or {})
+    cfg = _Settings(*variables, max_change, equilibrium, regularization, max_iter, float(joint_velocity_weight))
     opt = _Optimizer(robot)
-    opt.q_init = robot.check_q(q_init, "q_init").copy()
-    opt.admissible = admissible
+    opt.q_init, opt.admissible = robot.check_q(q_init, "q_init").copy(), admissible
     t0 = time.perf_counter()
     qs, etas, stats, failures, tau_sq, mom, margin = [], [], [], [], [], [], []
     q_prev, q_start = None, opt.q_init.copy()
