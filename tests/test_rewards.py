@@ -223,10 +223,28 @@ def test_the_rung_climb_rsi_env_starts_on_the_plan_in_its_first_half(robot, clim
     env.close()
 
 
+def _goal_stance_phase(plan, robot) -> float:
+    """A phase of the Plan inside the first ``remove`` step that starts with both soles on the goal
+    rung and both hands grasping (every goal contact in place, none moving)."""
+    ref = PlanReference(plan, robot)
+    goal = f"rung {plan.terrain_object().climb_rungs - 1}"
+    surfaces = {}
+    for k, step in enumerate(plan.steps):
+        feet_up = all(surfaces.get(f) == goal for f in ("left_foot", "right_foot"))
+        if step.change.kind == "remove" and feet_up and {"left_hand", "right_hand"} <= set(surfaces):
+            return (ref.starts[k] + 0.5 * step.duration) / ref.duration
+        if step.change.kind == "add":
+            surfaces[step.change.name] = step.change.target
+        else:
+            surfaces.pop(step.change.name, None)
+    raise AssertionError("the Plan never holds the goal stance between steps")
+
+
 @pytest.mark.parametrize("hold", [0.0, 0.5])
 def test_success_counts_once_the_goal_stance_has_held(robot, climb_plan, hold):
     env = LadderClimbEnv(robot=robot, terrain=climb_plan.terrain_object(), success_hold=hold)
-    env.reset(options={"plan": climb_plan, "phase": 0.7})  # both soles on rung 0, the hands welded
+    # both soles on the goal rung, the hands welded (a phase of the Plan, whatever its order of moves)
+    env.reset(options={"plan": climb_plan, "phase": _goal_stance_phase(climb_plan, robot)})
     first = None
     for k in range(40):  # the Plan's posture held by the position actuators, 0.02 s per call
         env.step_physics(env.frame_skip)
