@@ -160,10 +160,10 @@ def _no_shift(s: Search, q, stance: Stance, check) -> bool:
     """Whether the current configuration ``q`` can stay as it is for a ``remove`` step: it lies in
     ``stance`` and passes ``check`` (balanced without the limb, with the transition margin).
 
-    Measured on 8 ladders of ``natmo bench ladder-priors`` (planning only, against the interpolated
-    stand-in): moving to the coming primitive's start instead -- which costs less to hold -- made
-    the weight shifts 2-3x longer (7-8 s against 3 s over a climb's six foot shifts) and ~25k
-    N^2 m^2 s dearer than what the cheaper hold saved in the move after it."""
+    Measured on 3 ladders of ``natmo bench ladder-priors`` (seeds 1, 16, 17, planning only, against
+    the interpolated stand-in): moving to the coming primitive's start instead -- which costs less
+    to hold -- made a climb's six foot shifts last 7-8 s against 3 s and cost ~25k N^2 m^2 s more
+    than the cheaper hold saved in the moves after them."""
     return in_stance(s.robot, q, stance) and check.check(q).ok
 
 
