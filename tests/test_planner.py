@@ -353,3 +353,24 @@ def test_stock_prm_with_prior_valid_state_sampler(robot, flat_plan):
     space.clear()
     again = resolve_step(problem, robot, cc, sampler="uniform", seed=0, time_limit=600.0, max_samples=50)
     assert again["step"] == problem.index and again["samples"] <= 50
+
+
+def test_climb_order_decides_which_limb_moves_after_a_foot(robot):
+    """With the right foot a rung up (rung 1, the left on rung 0) and both hands on rung 3, both the
+    left foot and the right hand may move: lateral tries the hand on the side of the foot that is
+    up, feet first the other foot. An unknown order is refused."""
+    from natmo.planner.moves import Held, PlannerOptions, Search, candidate_moves
+
+    terrain = _ladder(rungs=8, climb=4)
+    levels = {"right_foot": 1, "left_foot": 0, "right_hand": 3, "left_hand": 3}
+    contacts = {n: Held(None, f"rung {k}", k) for n, k in levels.items()}
+    q = robot.posture("half_sitting")
+    first = {}
+    for order in ("lateral", "feet_first"):
+        s = Search(robot, terrain, "primitive", 1.0, 0, PlannerOptions(climb_order=order), None, None, None, 0.0)
+        moves = candidate_moves(s, contacts, q)
+        assert {m[0] for m in moves} == {"left_foot", "right_hand"}
+        first[order] = moves[0][0]
+    assert first == {"lateral": "right_hand", "feet_first": "left_foot"}
+    with pytest.raises(ConfigError, match="climb_order"):
+        PlannerOptions(climb_order="hands_first")
