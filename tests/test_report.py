@@ -17,11 +17,13 @@ from natmo.bench import markdown
 from natmo.bench.naturalness import (
     NATURALNESS_MEASURES,
     all_pairs,
+    contact_sequence,
     frame_step,
     naturalness_section,
     paired,
     read_rows,
     section_verdict,
+    sequence_split,
     verdict,
 )
 from natmo.bench.report import build_report
@@ -197,6 +199,29 @@ def test_the_naturalness_section_is_in_the_report_with_its_plot(tmp_path):
 
 def _plans(*changes):
     return SimpleNamespace(steps=[SimpleNamespace(change=SimpleNamespace(kind=k, name=n)) for k, n in changes])
+
+
+def test_the_pairs_split_by_whether_both_samplers_took_the_same_contact_sequence(tmp_path):
+    """Seeds 0 and 1 the same sequence, 2 and 3 not: torque differences -1, -1 | -1, +5; peak |L|
+    -1, -1 | +1, +1; still-limb travel (no pair at seed 0) -1 | -1, -1; arm travel 0, 0 | 0, 0."""
+    rows = read_rows(_results(tmp_path, _hand_runs()))
+    climb = SimpleNamespace(
+        steps=[SimpleNamespace(change=SimpleNamespace(kind=k, name=n, target=t))
+               for k, n, t in (("add", "right_hand", "rung 2"), ("remove", "right_foot", "ground"))]
+    )  # fmt: skip
+    seq = contact_sequence(climb)
+    assert seq == (("add", "right_hand", "rung 2"), ("remove", "right_foot", "ground"))
+    other = seq[::-1]
+    sequences = {(("hand", s), "primitive"): seq for s in range(4)}
+    sequences |= {(("hand", s), "interpolated"): seq if s < 2 else other for s in range(4)}
+    line = sequence_split(rows, sequences, "interpolated")
+    assert line == (
+        "- contact sequences, prior vs interpolated: the same on 2 of the 4 seeds both planned; there the prior "
+        "is lower on torque_integral 2/2, ang_mom_peak 2/2, still_limb_travel 1/1, joint_travel_arms 0/2; on the "
+        "2 others on torque_integral 1/2, ang_mom_peak 0/2, still_limb_travel 2/2, joint_travel_arms 0/2 (planned "
+        "values; the verdict is on every pair)."
+    )
+    assert sequence_split(rows, {}, "interpolated") is None  # no Plan read: no line
 
 
 def test_the_frames_show_the_first_common_step_that_moves_a_limb():

@@ -51,6 +51,8 @@ __all__ = [
     "middle_configuration",
     "render_configuration",
     "step_frames",
+    "contact_sequence",
+    "sequence_split",
     "naturalness_section",
 ]
 
@@ -360,6 +362,51 @@ def step_frames(folder: Path, rows: list[ResultRow]) -> tuple[bytes | None, list
     return figure_png(fig), [line]
 
 
+def contact_sequence(plan) -> tuple[tuple[str, str, str], ...]:
+    """A Plan's contact changes in order: ``(kind, limb, target)`` of each step."""
+    return tuple((str(st.change.kind), st.change.name, str(st.change.target)) for st in plan.steps)
+
+
+def sequence_split(rows: list[ResultRow], sequences: dict, other: str) -> str | None:
+    """One line: on how many of the seeds where both planned (and both Plans were read) the prior and
+    ``other`` took the same contact sequence, and on how many of those and of the others the prior's
+    planned value of each target measure is lower (``sequences``: ``(suite, seed), sampler`` ->
+    :func:`contact_sequence`). None where no seed has both sequences."""
+    keys = [
+        k for k in paired(rows, "torque_integral", other).keys if (k, PRIOR) in sequences and (k, other) in sequences
+    ]
+    if not keys:
+        return None
+    same = {k for k in keys if sequences[(k, PRIOR)] == sequences[(k, other)]}
+
+    def counts(subset: set) -> str:
+        parts = []
+        for m in TARGET_MEASURES:
+            p = paired(rows, m, other)
+            lower = [d < 0 for k, d in zip(p.keys, p.diff, strict=True) if k in subset]
+            parts.append(f"{m} {sum(lower)}/{len(lower)}")
+        return ", ".join(parts)
+
+    rest = set(keys) - same
+    return (
+        f"- contact sequences, prior vs {other}: the same on {len(same)} of the {len(keys)} seeds both planned; "
+        f"there the prior is lower on {counts(same) if same else 'none'}; on the {len(rest)} others on "
+        f"{counts(rest) if rest else 'none'} (planned values; the verdict is on every pair)."
+    )
+
+
+def _sequences(folder: Path, rows: list[ResultRow]) -> dict:
+    """The contact sequence of every planned run whose Plan file can be read."""
+    out = {}
+    for r in rows:
+        if r.success and r.plan and r.sampler in (PRIOR, *OTHERS):
+            try:
+                out[(_key(r), r.sampler)] = contact_sequence(Plan.load(folder / r.plan))
+            except NatmoError:
+                continue
+    return out
+
+
 _TITLE = "Naturalness: the prior's Plans against the interpolated path and uniform sampling"
 _CLAIM = (
     "Motion optimized offline for torque and angular momentum makes the planned motion natural (target, "
@@ -423,6 +470,8 @@ def naturalness_section(folder: Path | None) -> Section:
         "",
         *findings,
     ]
+    sequences = _sequences(folder, rows)
+    body += [line for other in OTHERS if (line := sequence_split(rows, sequences, other)) is not None]
     for other, ps in pairs.items():
         body += ["", f"Prior minus {other}:", "", *pair_table(ps)]
     png, frame_lines = step_frames(folder, rows)
