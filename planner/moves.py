@@ -69,7 +69,7 @@ class Target:
 
 
 #: The orders a ladder's moves may take (:attr:`PlannerOptions.climb_order`).
-CLIMB_ORDERS = ("lateral", "feet_first")
+CLIMB_ORDERS = ("lateral", "feet_first", "staggered")
 
 
 @dataclass
@@ -86,13 +86,16 @@ class PlannerOptions:
         final_hand_gap: Ladder goal: the hands end at least this many rungs above the feet (or on
             the top rung), so the robot can stand upright at the end.
         climb_order: Which move a ladder tries first where a foot and a hand may both move.
-            ``"lateral"``: a hand follows the foot on its side (right foot, right hand, left foot,
-            left hand); ``"feet_first"``: the feet move whenever the hands are high enough, then
-            the hands (right and left hand, right and left foot). Measured on 8 ladders of
-            ``natmo bench ladder-priors`` (seeds 0-4, 11, 15, 19; planning only), the prior's Plans
-            with lateral have a lower torque integral on all 8 (-5 to -59 %) and both orders plan
-            all 8; the stand-in's on the 5 it plans with both (-5 to -21 %; it plans seed 11 only
-            feet first).
+            ``"staggered"`` (default): where the hands are level, the right hand goes a rung ahead
+            before the feet move, so that the feet climb as a pair (right, then left) under hands a
+            rung apart and every hand moves with both feet on one rung; ``"lateral"``: a hand
+            follows the foot on its side (right foot, right hand, left foot, left hand);
+            ``"feet_first"``: the feet move whenever the hands are high enough, then the hands.
+            Measured on ``natmo bench ladder-priors`` (20 ladders, validated, paired with the
+            stand-in on the 12 seeds both plan): staggered lowers the prior's torque integral
+            below the stand-in's on 9 of 12 (lateral: 5 of 12) with the same weight shifts; a
+            hand moving while one foot is a rung above the other holds ~9k N^2 m^2 against ~3.6k
+            with the feet level.
         min_margin: Smallest admissible equilibrium margin.
         transition_margin: Smallest margin of a ``remove`` step's end without the removed contact
             (a weight shift that leaves some slack before a limb is lifted).
@@ -119,7 +122,7 @@ class PlannerOptions:
     min_hand_gap: int = 2
     max_hand_gap: int = 3
     final_hand_gap: int = 3
-    climb_order: str = "lateral"
+    climb_order: str = "staggered"
     min_margin: float = 0.0
     transition_margin: float = 0.02
     climb_transition_margin: float = 0.05
@@ -240,6 +243,8 @@ def candidate_moves(s: Search, contacts: dict[str, Held], q: np.ndarray) -> list
     if o.climb_order == "lateral" and lf_level != rf_level:  # the hand on the side of the foot that is up
         up = "right" if rf_level > lf_level else "left"
         out.sort(key=lambda m: m[0] != f"{up}_hand")
+    elif o.climb_order == "staggered" and lh == rh:  # level hands: one goes ahead before the feet move
+        out.sort(key=lambda m: m[0] not in HANDS)
     return out
 
 

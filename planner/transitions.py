@@ -45,6 +45,9 @@ LIMIT_MARGIN = 0.01
 # sitting's height above the highest foot [m]: a climb must end standing, risen by its height within
 # 5 cm (the validator's test), and a body kept crouched would end it crouched.
 KEPT_CROUCH = 0.03
+# How long an ``add`` step holds its start, where the provider does not say [s] (a foot's move on
+# a ladder lasts ~5 s, a hand's ~2 s at the planner's timing).
+HOLD_DURATION = 3.0
 
 
 def step_validity(
@@ -74,8 +77,9 @@ def transition_remove(s: Search, contacts, q, limb: str, target: Target) -> list
     The primitive's: where the primitive of the coming move starts (the provider's
     ``start_configuration``, when it has one), so that the move begins as its primitive does;
     else the CoM over the remaining feet, over the remaining support, and plain projection. On a
-    ladder with the library, the current configuration comes before it where it is already
-    balanced without ``limb`` (:func:`_no_shift`): no weight shift where none is needed.
+    ladder with the library, the current configuration is a candidate too where it is already
+    balanced without ``limb`` (:func:`_no_shift`: no weight shift where none is needed), and the
+    two come cheapest first (:func:`_shift_cost`).
     """
     stance = stance_of(contacts)
     rest = {n: h for n, h in contacts.items() if n != limb}
@@ -91,9 +95,39 @@ def transition_remove(s: Search, contacts, q, limb: str, target: Target) -> list
     if q_t is None:
         s.failures.append(f"step {len(s.steps)}: no configuration balanced without {limb} ({top_failure(s, check)})")
         return []
-    if ladder and Sampler(s.sampler).uses_library and _no_shift(s, q, stance, check):
-        return [q, q_t]
-    return [q_t]
+    if not (ladder and Sampler(s.sampler).uses_library and _no_shift(s, q, stance, check)):
+        return [q_t]
+    hold = _hold_duration(s, rest, q, limb, target.surface, contacts[limb].surface)
+    kept, shifted = (_shift_cost(s, q, c, stance, stance_of(rest), hold) for c in (q, q_t))
+    return [q, q_t] if kept <= shifted else [q_t, q]
+
+
+def _hold_duration(s: Search, held, q, limb: str, target: str, source) -> float:
+    """How long the coming ``add`` step holds its start [s]: its primitive's swing (the provider's
+    ``swing_path``) as the planner times a path, else :data:`HOLD_DURATION`."""
+    from natmo.planner.step_planner import time_parameterize
+
+    fn = getattr(s.nominal, "swing_path", None)
+    if fn is None:
+        return HOLD_DURATION
+    surfaces = {n: h.surface for n, h in held.items()}
+    path = fn(StepContext(len(s.steps), ChangeKind.ADD, limb, target, stance_of(held), q, q, source, surfaces))
+    return HOLD_DURATION if path is None else float(time_parameterize(s.robot, path)[-1])
+
+
+def _shift_cost(s: Search, q, q_t, stance: Stance, rest: Stance, hold: float) -> float:
+    """The estimated ``int tau^T tau dt`` [N^2 m^2 s] of shifting the weight from ``q`` to ``q_t``
+    and holding ``q_t`` on ``rest`` while the limb moves: the shift timed as the planner times a
+    path (the trapezoid of the two ends' static torques in ``stance``), then the ``add`` step's
+    ``hold`` seconds: its start's half of their trapezoid, ``q_t``'s static torque in ``rest`` (where
+    the add step ends is the same for every candidate)."""
+    from natmo.planner.step_planner import time_parameterize
+    from natmo.robot.holding import static_torque_sq
+
+    robot = s.robot
+    shift = float(time_parameterize(robot, np.array([q, q_t]))[-1])
+    ends = 0.5 * (static_torque_sq(robot, q, stance) + static_torque_sq(robot, q_t, stance))
+    return shift * ends + 0.5 * hold * static_torque_sq(robot, q_t, rest)
 
 
 def _remove_plain(s: Search, rest, q, stance: Stance, check) -> np.ndarray | None:
@@ -160,10 +194,10 @@ def _no_shift(s: Search, q, stance: Stance, check) -> bool:
     """Whether the current configuration ``q`` can stay as it is for a ``remove`` step: it lies in
     ``stance`` and passes ``check`` (balanced without the limb, with the transition margin).
 
-    Measured on 3 ladders of ``natmo bench ladder-priors`` (seeds 1, 16, 17, planning only, against
-    the interpolated stand-in): moving to the coming primitive's start instead -- which costs less
-    to hold -- made a climb's six foot shifts last 7-8 s against 3 s and cost ~25k N^2 m^2 s more
-    than the cheaper hold saved in the moves after them."""
+    Kept is not always cheaper: seed 0 of ``natmo bench ladder-priors`` kept a configuration that
+    held 8.5k N^2 m^2 on one sole and two grasps through a 5.4 s foot move (75k N^2 m^2 s), where the
+    stand-in's weight shift reached one holding 1.4k; :func:`transition_remove` orders the two
+    candidates by :func:`_shift_cost`."""
     return in_stance(s.robot, q, stance) and check.check(q).ok
 
 

@@ -318,6 +318,14 @@ class LibraryProvider:
         """
         return self._swing_end(ctx, 0)
 
+    def swing_path(self, ctx: StepContext) -> np.ndarray | None:
+        """The ``add`` step's primitive's path while its limb moves, as the primitive has it (not
+        warped onto the step; the planner times it to know how long the step's start is held);
+        None without a primitive."""
+        prim = self._primitive(ctx)
+        seg = None if prim is None else _segment(prim, ChangeKind.ADD)
+        return None if seg is None else seg[0]
+
     def end_configuration(self, ctx: StepContext) -> np.ndarray | None:
         """Where the ``add`` step's walking primitive sets its foot down (the end of its swing),
         moved rigidly to its anchor contact; None for other primitives (a climbing move ends where

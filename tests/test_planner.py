@@ -223,6 +223,44 @@ def test_ladder_weight_shifts_where_none_is_needed_are_none(robot, ladder_plan):
     assert verify_plan(ladder_plan, robot) == []
 
 
+def test_ladder_weight_shift_keeps_or_moves_by_the_cheaper_estimate(robot, monkeypatch):
+    """Where a ladder's weight shift may keep its configuration or move to the primitive's start, the
+    candidate with the lower estimated torque integral (the shift timed as the planner times a path,
+    then the hold while the limb moves) comes first; the estimate is that of the static torques."""
+    from natmo.planner import transitions
+    from natmo.robot.holding import static_torque_sq
+
+    calls = []
+    real = transitions._shift_cost
+
+    def spy(s, q, q_t, stance, rest, hold):
+        cost = real(s, q, q_t, stance, rest, hold)
+        calls.append((np.array(q), np.array(q_t), cost, hold))
+        if np.array_equal(q, q_t):  # kept: half a second in the stance, then the hold without the limb
+            expected = 0.5 * static_torque_sq(robot, q, stance) + 0.5 * hold * static_torque_sq(robot, q, rest)
+            assert cost == pytest.approx(expected, rel=1e-9)
+        return cost
+
+    chosen = []
+    real_remove = transitions.transition_remove
+
+    def remove(s, contacts, q, limb, target):
+        out = real_remove(s, contacts, q, limb, target)
+        if len(out) == 2:
+            (_, _, first, _), (_, _, second, _) = calls[-2:]
+            kept_first = np.array_equal(out[0], q)
+            chosen.append((kept_first, first, second))
+        return out
+
+    monkeypatch.setattr(transitions, "_shift_cost", spy)
+    monkeypatch.setattr("natmo.planner.sequence.transition_remove", remove)
+    plan = plan_sequence(_ladder(), robot=robot, sampler="primitive", **CLOCK, seed=3)
+    assert chosen and plan.stats.success
+    for kept_first, kept_cost, shift_cost in chosen:
+        assert kept_first == (kept_cost <= shift_cost)
+    assert all(h > 0.5 for *_, h in calls)  # the primitive's swing as the planner times it
+
+
 def test_ladder_fixed_valid_or_named_failure(robot):
     """The nominal path as is succeeds only where it is feasible: a valid plan, or a failure naming the step."""
     try:
@@ -358,19 +396,32 @@ def test_stock_prm_with_prior_valid_state_sampler(robot, flat_plan):
 def test_climb_order_decides_which_limb_moves_after_a_foot(robot):
     """With the right foot a rung up (rung 1, the left on rung 0) and both hands on rung 3, both the
     left foot and the right hand may move: lateral tries the hand on the side of the foot that is
-    up, feet first the other foot. An unknown order is refused."""
+    up, feet first the other foot. With both feet on rung 0 and both hands on rung 3, staggered
+    sends the right hand ahead before the feet move; the other orders move the right foot first.
+    An unknown order is refused."""
     from natmo.planner.moves import Held, PlannerOptions, Search, candidate_moves
 
     terrain = _ladder(rungs=8, climb=4)
-    levels = {"right_foot": 1, "left_foot": 0, "right_hand": 3, "left_hand": 3}
-    contacts = {n: Held(None, f"rung {k}", k) for n, k in levels.items()}
     q = robot.posture("half_sitting")
-    first = {}
-    for order in ("lateral", "feet_first"):
-        s = Search(robot, terrain, "primitive", 1.0, 0, PlannerOptions(climb_order=order), None, None, None, 0.0)
-        moves = candidate_moves(s, contacts, q)
-        assert {m[0] for m in moves} == {"left_foot", "right_hand"}
-        first[order] = moves[0][0]
-    assert first == {"lateral": "right_hand", "feet_first": "left_foot"}
+    hands = ("right_hand", "left_hand")  # the right one moves first where they are level
+
+    def first_moves(levels: dict[str, int]) -> dict[str, str]:
+        contacts = {n: Held(None, f"rung {k}", k) for n, k in levels.items()}
+        first = {}
+        for order in ("lateral", "feet_first", "staggered"):
+            s = Search(robot, terrain, "primitive", 1.0, 0, PlannerOptions(climb_order=order), None, None, None, 0.0)
+            moves = candidate_moves(s, contacts, q)
+            lower_foot, lower_hand = (min(pair, key=levels.get) for pair in (("right_foot", "left_foot"), hands))
+            assert {m[0] for m in moves} == {lower_foot, lower_hand}
+            first[order] = moves[0][0]
+        return first
+
+    one_up = first_moves({"right_foot": 1, "left_foot": 0, "right_hand": 3, "left_hand": 3})
+    assert one_up == {"lateral": "right_hand", "feet_first": "left_foot", "staggered": "right_hand"}
+    level = first_moves({"right_foot": 0, "left_foot": 0, "right_hand": 3, "left_hand": 3})
+    assert level == {"lateral": "right_foot", "feet_first": "right_foot", "staggered": "right_hand"}
+    # staggered hands (the right one rung ahead): the feet move first in every order
+    ahead = first_moves({"right_foot": 0, "left_foot": 0, "right_hand": 4, "left_hand": 3})
+    assert ahead == {"lateral": "right_foot", "feet_first": "right_foot", "staggered": "right_foot"}
     with pytest.raises(ConfigError, match="climb_order"):
         PlannerOptions(climb_order="hands_first")
