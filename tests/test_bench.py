@@ -116,3 +116,22 @@ def test_unknown_and_malformed_suite_files(tmp_path):
     bad.write_text("format: [1\n")
     with pytest.raises(ConfigError, match="not valid YAML"):
         load_suite(bad)
+
+
+def test_the_held_out_ladder_suite_is_ladder_priors_on_other_ladders():
+    """``ladder-heldout`` runs what ``ladder-priors`` runs (samplers, budgets, validation, family) on
+    20 ladders none of which is one of ``ladder-priors``'."""
+    from natmo.planner import load_terrain
+
+    held, shipped = load_suite("ladder-heldout"), load_suite("ladder-priors")
+    assert len(held.seeds) == 20 and not set(held.seeds) & set(shipped.seeds)
+    first, other = held.tasks()[0], shipped.tasks()[0]
+    assert (first.time_limit, first.total_time, first.max_samples, first.validate) == (
+        other.time_limit, other.total_time, other.max_samples, other.validate
+    )
+    assert {t.sampler for t in held.tasks()} == {t.sampler for t in shipped.tasks()}
+
+    def prints(suite):
+        return {load_terrain(suite.terrain_config(s), seed=s).fingerprint for s in suite.seeds}
+
+    assert len(prints(held) | prints(shipped)) == 40
