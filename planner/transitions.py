@@ -195,9 +195,9 @@ def _no_shift(s: Search, q, stance: Stance, check) -> bool:
     ``stance`` and passes ``check`` (balanced without the limb, with the transition margin).
 
     Kept is not always cheaper: seed 0 of ``natmo bench ladder-priors`` kept a configuration that
-    held 8.5k N^2 m^2 on one sole and two grasps through a 5.4 s foot move (75k N^2 m^2 s), where the
-    stand-in's weight shift reached one holding 1.4k; :func:`transition_remove` orders the two
-    candidates by :func:`_shift_cost`."""
+    held 14.8k N^2 m^2 on one sole and two grasps once the other foot was lifted (75k N^2 m^2 s over
+    the 5.4 s move), where the stand-in's weight shift led to 3.7k; :func:`transition_remove` orders
+    the two candidates by :func:`_shift_cost`."""
     return in_stance(s.robot, q, stance) and check.check(q).ok
 
 
