@@ -13,12 +13,13 @@ from typing import TYPE_CHECKING
 import numpy as np
 from natmo.planner.moves import FEET, Held, Search, Target, stance_of
 from natmo.planner.samplers import Sampler
+from natmo.planner.step_planner import time_parameterize
 
 from natmo.errors import ProjectionError
 from natmo.robot.configuration import base_rotation
 from natmo.robot.contacts import Stance
 from natmo.robot.coordinates import CoM, CoordinateSet, FramePosition
-from natmo.robot.holding import in_stance, kept_body
+from natmo.robot.holding import in_stance, kept_body, static_torque_sq
 from natmo.robot.ik import Posture, project
 from natmo.world.prior import StepContext
 from natmo.world.types import ChangeKind, Failure, TerrainKind
@@ -105,8 +106,6 @@ def transition_remove(s: Search, contacts, q, limb: str, target: Target) -> list
 def _hold_duration(s: Search, held, q, limb: str, target: str, source) -> float:
     """How long the coming ``add`` step holds its start [s]: its primitive's swing (the provider's
     ``swing_path``) as the planner times a path, else :data:`HOLD_DURATION`."""
-    from natmo.planner.step_planner import time_parameterize
-
     fn = getattr(s.nominal, "swing_path", None)
     if fn is None:
         return HOLD_DURATION
@@ -121,9 +120,6 @@ def _shift_cost(s: Search, q, q_t, stance: Stance, rest: Stance, hold: float) ->
     path (the trapezoid of the two ends' static torques in ``stance``), then the ``add`` step's
     ``hold`` seconds: its start's half of their trapezoid, ``q_t``'s static torque in ``rest`` (where
     the add step ends is the same for every candidate)."""
-    from natmo.planner.step_planner import time_parameterize
-    from natmo.robot.holding import static_torque_sq
-
     robot = s.robot
     shift = float(time_parameterize(robot, np.array([q, q_t]))[-1])
     ends = 0.5 * (static_torque_sq(robot, q, stance) + static_torque_sq(robot, q_t, stance))
