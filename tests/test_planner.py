@@ -228,6 +228,7 @@ def test_ladder_weight_shift_keeps_or_moves_by_the_cheaper_estimate(robot, monke
     candidate with the lower estimated torque integral (the shift timed as the planner times a path,
     then the hold while the limb moves) comes first; the estimate is that of the static torques."""
     from natmo.planner import transitions
+
     from natmo.robot.holding import static_torque_sq
 
     calls = []
