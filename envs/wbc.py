@@ -69,6 +69,11 @@ class WBCSettings:
             so that the centre of pressure it asks for keeps off the edges (a sole on an edge rolls).
         grasp_safety: The controller keeps grasp wrenches within this fraction of their bounds.
         torque_limits: Impose the joint torque limits in the QP.
+        torque_weight: Weight of the joint torques' ``|tau / W|^2`` (W the robot's weight in N, so a
+            torque in units of W m); it spreads the contact forces over the contacts the way that
+            costs the least torque.
+        grasp_bound_scaling: Regularize a grasp wrench in units of its bounds (True) or, like the
+            sole forces, of the robot's weight (False).
     """
 
     com_kp: float = 60.0
@@ -87,11 +92,13 @@ class WBCSettings:
     cop_margin: float = 0.015
     grasp_safety: float = 0.8
     torque_limits: bool = True
+    torque_weight: float = 0.0
+    grasp_bound_scaling: bool = True
 
     def __post_init__(self):
         for name in self.__dataclass_fields__:
             value = getattr(self, name)
-            if name != "torque_limits" and not (np.isfinite(value) and value >= 0):
+            if name not in ("torque_limits", "grasp_bound_scaling") and not (np.isfinite(value) and value >= 0):
                 raise ConfigError(f"WBCSettings.{name} must be a finite number >= 0, got {value!r}")
 
 
@@ -160,7 +167,15 @@ def _kd(kp: float) -> float:
 class _ContactBlock:
     """Static rows of one contact: wrench map, force rows, normal-force rows, bound vector."""
 
-    def __init__(self, contact: Contact, cop_margin: float = 0.0, *, weight: float = 1.0, grasp_safety: float = 1.0):
+    def __init__(
+        self,
+        contact: Contact,
+        cop_margin: float = 0.0,
+        *,
+        weight: float = 1.0,
+        grasp_safety: float = 1.0,
+        bound_scaling: bool = True,
+    ):
         self.contact = contact
         self.g = shrunk_contact(contact, cop_margin).wrench_map()
         self.c, self.lo, self.hi = contact.force_rows()
@@ -168,7 +183,8 @@ class _ContactBlock:
         self.is_foot = isinstance(contact, FootContact)
         self.reg = np.ones(self.n)
         if not self.is_foot:  # grasps: in units of their bounds (a moment of 5 N m is a large one)
-            self.reg = np.maximum(1.0, (weight / np.maximum(self.hi, 1e-9)) ** 2)
+            if bound_scaling:
+                self.reg = np.maximum(1.0, (weight / np.maximum(self.hi, 1e-9)) ** 2)
             self.lo, self.hi = grasp_safety * self.lo, grasp_safety * self.hi
         if self.is_foot:
             k = len(contact.corners)
@@ -217,7 +233,11 @@ class WholeBodyController:
         b = self._blocks.get(id(contact))
         if b is None or b.contact is not contact:
             b = self._blocks[id(contact)] = _ContactBlock(
-                contact, self.settings.cop_margin, weight=self.weight, grasp_safety=self.settings.grasp_safety
+                contact,
+                self.settings.cop_margin,
+                weight=self.weight,
+                grasp_safety=self.settings.grasp_safety,
+                bound_scaling=self.settings.grasp_bound_scaling,
             )
         return b
 
@@ -272,6 +292,10 @@ class WholeBodyController:
         self._com_and_posture_costs(P, c, q, v, q_ref, v_ref, a_ref, com_ref, (jcom, com, vcom, acom_drift))
         self._swing_and_force_costs(P, c, v, swing, blocks)
         A, lo, hi, jg, r_tau = self._constraints(M, nle, v, contacts, blocks, n)
+        if self.settings.torque_weight > 0:  # tau = [M_j, -(J_c^T G)_j] x + h_j
+            t = A[r_tau:] / self.weight
+            P += self.settings.torque_weight * (t.T @ t)
+            c += self.settings.torque_weight * (t.T @ (nle[6:] / self.weight))
         return self._solve_step(P, c, A, lo, hi, jg, M, nle, blocks, r_tau)
 
     def _com_and_posture_costs(self, P, c, q, v, q_ref, v_ref, a_ref, com_ref, com_state) -> None:

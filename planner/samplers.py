@@ -199,13 +199,20 @@ class PriorSampler(StateSampler):
     A waypoint ``k`` is drawn uniformly, then ``x = path[k] + sigma * N(0, I)`` with
     ``sigma = sigma0 * (1 + failures / growth)``, clipped to the bounds. ``sigma0`` is
     ``base_sigma`` [m] for the base position, ``rot_sigma`` [rad] for its rotation vector and
-    ``joint_sigma`` [rad] for the joints.
+    ``joint_sigma`` [rad] for the joints. With a ``focus`` range ``(i, j)`` (the part of the path
+    that is not valid as it is, from the last valid waypoint before it to the first after it),
+    ``k`` is drawn from ``i..j`` with probability ``focus_share``, else from the whole path.
 
     Args:
         waypoints: Adapted nominal path, ambient vectors ``(K, n)``.
         low, high: Ambient bounds.
         base_sigma, rot_sigma, joint_sigma: Initial spreads.
         growth: Failures after which the spread has doubled.
+        focus: Waypoint range ``(i, j)``, inclusive, most samples are drawn around (None: all).
+        focus_share: Fraction of the samples drawn around the focus range.
+
+    Raises:
+        ConfigError: No waypoint, a focus range outside the path, a share outside [0, 1].
     """
 
     name = Sampler.PRIMITIVE.value
@@ -220,6 +227,8 @@ class PriorSampler(StateSampler):
         rot_sigma: float = 0.01,
         joint_sigma: float = 0.02,
         growth: float = 25.0,
+        focus: tuple[int, int] | None = None,
+        focus_share: float = 0.7,
     ):
         super().__init__()
         if len(waypoints) == 0:
@@ -229,6 +238,12 @@ class PriorSampler(StateSampler):
         n = self.waypoints.shape[1]
         self.sigma0 = np.concatenate([np.full(3, base_sigma), np.full(3, rot_sigma), np.full(n - 6, joint_sigma)])
         self.growth = growth
+        if focus is not None and not (0 <= focus[0] <= focus[1] < len(self.waypoints)):
+            raise ConfigError(f"primitive prior: focus {focus} is not a range of the {len(self.waypoints)} waypoints")
+        if not 0.0 <= focus_share <= 1.0:
+            raise ConfigError(f"primitive prior: focus_share must be in [0, 1], got {focus_share}")
+        self.focus = focus
+        self.focus_share = focus_share
 
     @property
     def sigma(self) -> np.ndarray:
@@ -236,6 +251,9 @@ class PriorSampler(StateSampler):
         return np.minimum(self.sigma0 * (1.0 + self.failures / self.growth), (self.high - self.low) / 2)
 
     def _sample(self, rng):
-        k = int(rng.integers(len(self.waypoints)))
+        if self.focus is not None and rng.random() < self.focus_share:
+            k = int(rng.integers(self.focus[0], self.focus[1] + 1))
+        else:
+            k = int(rng.integers(len(self.waypoints)))
         x = self.waypoints[k] + self.sigma * rng.standard_normal(self.waypoints.shape[1])
         return np.clip(x, self.low, self.high)

@@ -14,8 +14,10 @@ the same path; stock planners (``og.RRTConnect``, ``og.PRM``) run on the same sp
 
 The prior samplers (``primitive``, ``interpolated``) first check the adapted nominal path as it
 is; where it is valid (every waypoint and every motion between them) it is the step's path, with
-0 samples and no shortcutting (the primitive's motion is kept); otherwise RRT-Connect samples
-around it. ``fixed`` stops at that check.
+0 samples and no shortcutting (the primitive's motion is kept). Otherwise the path's valid ends
+seed RRT-Connect's two trees (:func:`valid_ends`: the longest valid chain of waypoints out of the
+start, and the longest one into the goal), and the prior draws most of its samples around the
+part between them, the part that needs repair. ``fixed`` stops at the first check.
 
 Post-processing: :func:`shortcut` (random shortcuts checked with the constrained motion
 validator, so the path stays on the stance; not applied to a nominal path taken as is),
@@ -178,14 +180,22 @@ class SampledRRTConnect(ob.Planner):
             return "trapped", k
         return status, tree.add(x_new, s_new, k)
 
-    def plan(self, start: np.ndarray, goal: np.ndarray, stop) -> np.ndarray | None:
-        """Plan between two ambient vectors on the manifold until ``stop()``; the path ``(N, n)`` or None."""
+    def plan(self, start: np.ndarray, goal: np.ndarray, stop, *, prefix=(), suffix=()) -> np.ndarray | None:
+        """Plan between two ambient vectors on the manifold until ``stop()``; the path ``(N, n)`` or None.
+
+        ``prefix`` and ``suffix`` are chains of valid points (each motion valid) that the start's and the
+        goal's trees begin with: ``start, *prefix`` and ``*suffix, goal``.
+        """
         t0 = time.perf_counter()
         space = self.space
         n = space.robot.nv
         a, b = _Tree(n), _Tree(n)
         a.add(start, space.state(start), -1)
+        for x in prefix:
+            a.add(x, space.state(x), len(a.states) - 1)
         b.add(goal, space.state(goal), -1)
+        for x in reversed(list(suffix)):
+            b.add(x, space.state(x), len(b.states) - 1)
         self._trees = [a, b]
         self.stats = {"samples": 0, "projections_failed": 0, "iterations": 0}
         self.result = None
@@ -289,9 +299,13 @@ def solve_step(
             outcome = check_fixed_path(space, validity, waypoints)
             if sampler != Sampler.FIXED and not outcome.success:  # the prior: sample around the path
                 checks, rejected = outcome.stats.validity_checks, outcome.reason
+                checks0 = validity.checks
+                ia, ib = valid_ends(space, validity, waypoints)
+                checks += validity.checks - checks0
                 outcome = run_planner(
-                    space, validity, q_start, q_goal, PriorSampler(waypoints, space.low, space.high), rng=rng,
-                    time_limit=time_limit, max_samples=max_samples,
+                    space, validity, q_start, q_goal, PriorSampler(waypoints, space.low, space.high, focus=(ia, ib)),
+                    rng=rng, time_limit=time_limit, max_samples=max_samples,
+                    prefix=waypoints[1 : ia + 1], suffix=waypoints[ib:-1],
                 )  # fmt: skip
                 outcome.stats.validity_checks += checks
                 outcome.stats.nominal_as_is = False
@@ -339,15 +353,23 @@ def run_planner(
     rng: np.random.Generator,
     time_limit: float,
     max_samples: int | None = None,
+    prefix=(),
+    suffix=(),
 ) -> StepOutcome:
-    """Plan one step with :class:`SampledRRTConnect` and return its path and statistics."""
+    """Plan one step with :class:`SampledRRTConnect` and return its path and statistics.
+
+    ``prefix``/``suffix``: valid chains the start's and the goal's trees begin with (see
+    :meth:`SampledRRTConnect.plan`).
+    """
     set_validity_checker(space, validity)
     checks0 = validity.checks
     if np.linalg.norm(x_from_q(q_goal) - x_from_q(q_start)) < 1e-9:  # nothing to plan
         return StepOutcome(True, np.array([x_from_q(q_start), x_from_q(q_goal)]), StepStats(nodes=1))
     planner = SampledRRTConnect(space, sampler, rng, max_samples=max_samples)
     deadline = time.perf_counter() + float(time_limit)
-    path = planner.plan(x_from_q(q_start), x_from_q(q_goal), lambda: time.perf_counter() > deadline)
+    path = planner.plan(
+        x_from_q(q_start), x_from_q(q_goal), lambda: time.perf_counter() > deadline, prefix=prefix, suffix=suffix
+    )
     stats = StepStats(
         **planner.stats,
         validity_checks=validity.checks - checks0,
@@ -380,6 +402,26 @@ def check_fixed_path(space: StanceSpace, validity: StepValidity, waypoints: np.n
     stats = StepStats(time=time.perf_counter() - t0, nodes=len(waypoints), validity_checks=validity.checks - checks0)
     ok = not reason
     return StepOutcome(ok, waypoints if ok else np.empty((0, space.robot.nv)), stats, reason)
+
+
+def valid_ends(space: StanceSpace, validity: StepValidity, waypoints: np.ndarray) -> tuple[int, int]:
+    """``(ia, ib)``: ``waypoints[:ia + 1]`` is the longest valid chain from the first waypoint (every
+    waypoint and motion valid), ``waypoints[ib:]`` the longest one into the last that starts after
+    ``ia``. The two ends are taken valid (a step's start and goal are)."""
+    set_validity_checker(space, validity)
+    states = [space.state(x) for x in waypoints]
+    si, last = space.si, len(waypoints) - 1
+
+    def link(i: int, j: int) -> bool:
+        return validity.check(q_from_x(waypoints[j])).ok and si.checkMotion(states[i], states[j])
+
+    ia = 0
+    while ia < last - 1 and link(ia, ia + 1):
+        ia += 1
+    ib = last
+    while ib - 1 > ia and link(ib, ib - 1):
+        ib -= 1
+    return ia, ib
 
 
 def _motion_failure(space: StanceSpace, validity: StepValidity, xa: np.ndarray, xb: np.ndarray) -> str:

@@ -127,7 +127,10 @@ def test_the_held_out_ladder_suite_is_ladder_priors_on_other_ladders():
     assert len(held.seeds) == 20 and not set(held.seeds) & set(shipped.seeds)
     first, other = held.tasks()[0], shipped.tasks()[0]
     assert (first.time_limit, first.total_time, first.max_samples, first.validate) == (
-        other.time_limit, other.total_time, other.max_samples, other.validate
+        other.time_limit,
+        other.total_time,
+        other.max_samples,
+        other.validate,
     )
     assert {t.sampler for t in held.tasks()} == {t.sampler for t in shipped.tasks()}
 

@@ -96,6 +96,24 @@ def test_a_foot_step_survives_link_mass_errors(robot, flat, scale, noise):
     assert rep.success, rep.failures
 
 
+def test_a_torque_weight_spreads_the_load_for_less_torque(robot, climb):
+    step = climb.steps[2]  # both hands on rung 3, both feet on the ground: the load can be shared
+    q = step.path[0]
+    st = Stance.from_configuration(robot, q, list(step.contacts))
+    z = np.zeros(robot.nv)
+    out = {}
+    for name, kw in (("default", {}), ("torque", {"torque_weight": 1.0}), ("weight", {"grasp_bound_scaling": False})):
+        res = WholeBodyController(robot, settings=WBCSettings(**kw)).compute(
+            q, z, q, z, z, [ContactLoad(c, 1.0) for c in st.contacts]
+        )
+        assert res.ok and np.abs(res.a).max() < 1e-3  # standing still either way
+        moments = sum(np.abs(res.forces[h][3:]).sum() for h in ("left_hand", "right_hand"))
+        out[name] = (float(res.tau @ res.tau), moments)
+    assert out["torque"][0] < 0.85 * out["default"][0]  # measured 1369 against 1775 N^2 m^2
+    # in units of their bounds the grasps' moments are dear; in units of the weight they are not
+    assert out["default"][1] < 0.1 < 1.0 < out["weight"][1]
+
+
 def test_the_torque_limits_are_relaxed_not_broken(fresh_robot):
     r = fresh_robot
     r.torque_limit = r.torque_limit * 0.0  # no torque and unloaded feet: no motion is consistent with the contacts

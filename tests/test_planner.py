@@ -159,6 +159,64 @@ def test_prior_spread_grows_with_failures():
     assert far > 5 * near
 
 
+def test_prior_focus_draws_around_the_part_to_repair():
+    pts = np.zeros((5, 36))
+    pts[3] = 3.0
+    s = PriorSampler(pts, np.full(36, -5.0), np.full(36, 5.0), focus=(3, 3), focus_share=0.8)
+    rng = np.random.default_rng(2)
+    near3 = np.mean([np.linalg.norm(s.sample(rng) - pts[3]) < 1.0 for _ in range(400)])
+    assert 0.7 < near3 < 0.9  # 80 % around the focus, the rest around all five (one fifth of them at 3)
+    with pytest.raises(ConfigError, match="focus"):
+        PriorSampler(pts, np.full(36, -5.0), np.full(36, 5.0), focus=(2, 5))
+    with pytest.raises(ConfigError, match="focus_share"):
+        PriorSampler(pts, np.full(36, -5.0), np.full(36, 5.0), focus_share=1.5)
+
+
+class _Band:
+    """A validity test that rejects a band of the right shoulder's pitch near a zero elbow yaw."""
+
+    def __init__(self, robot):
+        self.i = 7 + robot.joint_names.index("RARM_JOINT0")
+        self.j = 7 + robot.joint_names.index("RARM_JOINT2")
+        self.checks = 0
+
+    def check(self, q):
+        from types import SimpleNamespace
+
+        self.checks += 1
+        bad = -0.6 < q[self.i] < -0.4 and abs(q[self.j]) < 0.15
+        return SimpleNamespace(ok=not bad, reason="band" if bad else "")
+
+
+def test_valid_ends_seed_the_trees_and_the_planner_repairs_between(robot):
+    from natmo.planner.step_planner import PriorSampler as Prior
+    from natmo.planner.step_planner import run_planner, valid_ends
+
+    q0 = robot.posture("half_sitting")
+    stance = Stance.from_configuration(robot, q0, ["left_foot", "right_foot"])
+    space = StanceSpace(robot, stance, base_box=(np.full(3, -2.0), np.full(3, 2.0)))
+    band = _Band(robot)
+    path = []
+    for t in np.linspace(0.0, 1.0, 11):  # the shoulder from 0 to -1 rad: waypoints 5 (-0.5) in the band
+        q = q0.copy()
+        q[band.i], q[band.j] = -t, 0.0
+        path.append(x_from_q(q))
+    path = np.array(path)
+    ia, ib = valid_ends(space, band, path)
+    # waypoint 4 (-0.4) is valid but the motion from it to 5 is not; 6 (-0.6) is valid, 5 is not
+    assert (ia, ib) == (4, 6)
+    rng = np.random.default_rng(0)
+    sampler = Prior(path, space.low, space.high, focus=(ia, ib))
+    out = run_planner(
+        space, band, q_from_x(path[0]), q_from_x(path[-1]), sampler, rng=rng, time_limit=600.0, max_samples=3000,
+        prefix=path[1 : ia + 1], suffix=path[ib:-1],
+    )  # fmt: skip
+    assert out.success
+    assert all(band.check(q_from_x(x)).ok for x in out.waypoints)
+    assert out.stats.nodes >= len(path) - (ib - ia - 1)  # the trees began with the valid ends
+    space.clear()
+
+
 # ---------------------------------------------------------------------------- plans
 def test_flat_walk_primitive_valid_and_reproducible(robot, flat_plan):
     plan = flat_plan
