@@ -112,6 +112,11 @@ class PlannerOptions:
             shortcutting): the primitive's motion is kept. False (default): every path is
             shortcut alike (measured on 3 ladders: shortcut primitive paths move the limbs that
             keep their contact 2x less and take half the time of kept ones).
+        repair: Where a nominal path is not valid as it is, its valid ends seed the two
+            trees of RRT-Connect and most samples go between them (True, default); False: the
+            trees grow from the step's ends alone, samples around the whole path (measured on
+            ``ladder-priors``: median 352 samples against 685, and slower steps where a path was
+            repaired; see the README's *Economy on ladders*).
         max_steps: Give up after this many steps in the plan.
     """
 
@@ -130,6 +135,7 @@ class PlannerOptions:
     max_samples: int | None = 3000
     shortcut_attempts: int = 30
     keep_nominal: bool = False
+    repair: bool = True
     max_steps: int = 200
 
     def __post_init__(self):

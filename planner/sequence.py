@@ -345,7 +345,7 @@ def _plan_step(
         robot, stance, validity, q_start=q_start, q_goal=q_goal, sampler=s.sampler, nominal=nominal,
         rng=search_rng(s, 2), time_limit=s.time_limit, base_box=_base_box(contacts, change.pose),
         max_samples=s.options.max_samples, shortcut_attempts=s.options.shortcut_attempts,
-        keep_nominal=s.options.keep_nominal,
+        keep_nominal=s.options.keep_nominal, repair=s.options.repair,
     )  # fmt: skip
     record = {"step": index, "change": f"{change.kind} {change.name} {change.target}", "sampler": s.sampler}
     record.update(outcome.stats.to_dict())

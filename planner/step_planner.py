@@ -266,6 +266,7 @@ def solve_step(
     max_samples: int | None = None,
     shortcut_attempts: int = 30,
     keep_nominal: bool = False,
+    repair: bool = True,
 ) -> tuple[StepOutcome, np.ndarray | None, np.ndarray | None]:
     """Plan one step end to end: sampler, planner, shortcutting, densifying, time stamps.
 
@@ -282,6 +283,8 @@ def solve_step(
         max_samples: Sample budget (None: time only).
         shortcut_attempts: Random shortcut attempts.
         keep_nominal: Keep a nominal path that is valid as it is (no shortcutting).
+        repair: Seed the trees with the nominal path's valid ends and sample mostly between them
+            (False: trees from the two ends only, samples around the whole path).
 
     Returns:
         ``(outcome, path, times)``: the planner's outcome, the post-processed path ``(N, nq)`` and its
@@ -299,13 +302,15 @@ def solve_step(
             outcome = check_fixed_path(space, validity, waypoints)
             if sampler != Sampler.FIXED and not outcome.success:  # the prior: sample around the path
                 checks, rejected = outcome.stats.validity_checks, outcome.reason
-                checks0 = validity.checks
-                ia, ib = valid_ends(space, validity, waypoints)
-                checks += validity.checks - checks0
+                prefix, suffix, focus = (), (), None
+                if repair:
+                    checks0 = validity.checks
+                    ia, ib = valid_ends(space, validity, waypoints)
+                    checks += validity.checks - checks0
+                    prefix, suffix, focus = waypoints[1 : ia + 1], waypoints[ib:-1], (ia, ib)
                 outcome = run_planner(
-                    space, validity, q_start, q_goal, PriorSampler(waypoints, space.low, space.high, focus=(ia, ib)),
-                    rng=rng, time_limit=time_limit, max_samples=max_samples,
-                    prefix=waypoints[1 : ia + 1], suffix=waypoints[ib:-1],
+                    space, validity, q_start, q_goal, PriorSampler(waypoints, space.low, space.high, focus=focus),
+                    rng=rng, time_limit=time_limit, max_samples=max_samples, prefix=prefix, suffix=suffix,
                 )  # fmt: skip
                 outcome.stats.validity_checks += checks
                 outcome.stats.nominal_as_is = False

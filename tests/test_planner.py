@@ -393,6 +393,22 @@ def test_ladder_same_seed_same_plan(robot, ladder_plan):
     assert all(np.array_equal(a.path, b.path) for a, b in zip(again.steps, ladder_plan.steps, strict=True))
 
 
+def test_repair_off_grows_the_trees_from_the_ends_alone(robot, ladder_plan, monkeypatch):
+    import natmo.planner.step_planner as sp
+    from natmo.planner import PlannerOptions
+
+    repaired = [s for s in ladder_plan.steps if s.stats.nominal_rejected]
+    assert repaired and all(s.stats.samples > 0 for s in repaired)  # the default repairs them
+    calls = []
+    real = sp.valid_ends
+    monkeypatch.setattr(sp, "valid_ends", lambda *a, **k: calls.append(1) or real(*a, **k))
+    plan = plan_sequence(
+        _ladder(), robot=robot, sampler="primitive", **CLOCK, seed=3, options=PlannerOptions(repair=False)
+    )
+    assert calls == [] and verify_plan(plan, robot) == []
+    assert any(s.stats.nominal_rejected and s.stats.samples > 0 for s in plan.steps)
+
+
 def test_nominal_provider_is_adapted(robot):
     """A provider's nominal path computed in another frame is moved onto the actual contacts."""
     from natmo.planner.samplers import interpolated_nominal_path
