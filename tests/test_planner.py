@@ -189,7 +189,6 @@ class _Band:
 
 
 def test_valid_ends_seed_the_trees_and_the_planner_repairs_between(robot):
-    from natmo.planner.step_planner import PriorSampler as Prior
     from natmo.planner.step_planner import run_planner, valid_ends
 
     q0 = robot.posture("half_sitting")
@@ -206,7 +205,7 @@ def test_valid_ends_seed_the_trees_and_the_planner_repairs_between(robot):
     # waypoint 4 (-0.4) is valid but the motion from it to 5 is not; 6 (-0.6) is valid, 5 is not
     assert (ia, ib) == (4, 6)
     rng = np.random.default_rng(0)
-    sampler = Prior(path, space.low, space.high, focus=(ia, ib))
+    sampler = PriorSampler(path, space.low, space.high, focus=(ia, ib))
     out = run_planner(
         space, band, q_from_x(path[0]), q_from_x(path[-1]), sampler, rng=rng, time_limit=600.0, max_samples=3000,
         prefix=path[1 : ia + 1], suffix=path[ib:-1],
