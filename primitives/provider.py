@@ -202,6 +202,7 @@ def warp_path(
     ctx: StepContext,
     limb: str | None,
     keep_com: bool = False,
+    clear_axes: tuple[tuple[int, float], ...] = ((2, 1.0),),
 ) -> np.ndarray:
     """A primitive's path moved onto a step: rigidly to its anchor, then warped to its two ends.
 
@@ -210,7 +211,9 @@ def warp_path(
     primitive's arc displaced to the step's ends, and with ``keep_com`` the CoM's horizontal
     position on the primitive's own CoM path displaced the same way (a walking step's balance
     over its one sole is where the primitive put it; a point whose projection fails keeps its
-    warped joint values; the planner projects again).
+    warped joint values; the planner projects again). ``clear_axes``: ``(axis, safe side)`` of
+    the world coordinates of the limb's arc that are warped so as to keep the limb no closer to
+    its target than the primitive's arc (:func:`_clear_blend`; default: up only).
     """
     from natmo.robot import CoM, CoordinateSet, FramePosition, project
     from natmo.robot.configuration import q_from_x, x_from_q
@@ -233,7 +236,12 @@ def warp_path(
         arc = np.array([robot.frame_placement(q, frame).translation for q in moved])
         p0 = robot.frame_placement(ctx.q_start, frame).translation
         p1 = robot.frame_placement(ctx.q_goal, frame).translation
-        tracks.append(arc + (1 - w) * (p0 - arc[0]) + w * (p1 - arc[-1]))
+        track = arc + (1 - w) * (p0 - arc[0]) + w * (p1 - arc[-1])
+        for axis, sign in clear_axes:
+            d0, d1 = p0[axis] - arc[0, axis], p1[axis] - arc[-1, axis]
+            if sign * (d1 - d0) > 1e-6:  # the target on the safe side of the primitive's: keep away from it
+                track[:, axis] = arc[:, axis] + _clear_blend(u, arc[:, 2], d0, d1)
+        tracks.append(track)
     if keep_com:
         parts.append(CoM("xy"))
         com = np.array([robot.com(q)[:2] for q in moved])
@@ -253,6 +261,33 @@ def warp_path(
         out.append(q)
     out.append(np.asarray(ctx.q_goal, dtype=float))
     return np.array(out)
+
+
+#: A climbing limb's arc keeps its clearance upward and back from the ladder (-x).
+CLIMB_CLEAR_AXES = ((2, 1.0), (0, -1.0))
+
+
+def _smoothstep(s: np.ndarray) -> np.ndarray:
+    s = np.clip(s, 0.0, 1.0)
+    return s**3 * (10 - 15 * s + 6 * s**2)
+
+
+def _clear_blend(u: np.ndarray, z: np.ndarray, d0: float, d1: float) -> np.ndarray:
+    """One coordinate of a limb's arc displacement, from ``d0`` at its start to ``d1`` by the arc's
+    highest point (``z``'s maximum at phase ``u``), then ``d1``.
+
+    :func:`warp_path` uses it where the step's target lies on the safe side of the primitive's
+    (higher, or farther back from a ladder): from the arc's highest point on, the limb is as far
+    from its target as on the primitive's own arc, and before it, farther than with the plain
+    blend. The plain blend ``(1 - w) d0 + w d1`` brings it in nearer: measured,
+    a sole 1-2 cm above its rung 12 cm behind its placement, and a toe 1.6 cm farther in over a
+    rung closer than the primitive's, both inside the planner's 2 cm rung clearance. Where the
+    target lies the other way, the plain blend already keeps the limb farther from it (keeping the
+    primitive's displacement longer instead would lift a foot toward the rung above).
+    """
+    up = float(u[int(np.argmax(z))])
+    w = _smoothstep(u / up) if up > 1e-9 else np.ones_like(u)
+    return d0 + (d1 - d0) * w
 
 
 class LibraryProvider:
@@ -285,7 +320,7 @@ class LibraryProvider:
         limb = ctx.contact if ctx.kind == ChangeKind.ADD else None
         path = warp_path(
             self.robot, seg[0], seg[1], anchor=prim.anchor_contact, anchor_pose=prim.anchor_pose, ctx=ctx, limb=limb,
-            keep_com=prim.kind == "walking",
+            keep_com=prim.kind == "walking", clear_axes=CLIMB_CLEAR_AXES if prim.kind == "climbing" else ((2, 1.0),),
         )  # fmt: skip
         first = ctx.stance.contacts[0]
         return PrimitiveNominalPath(path, seg[1], first.name, first.pose.copy(), prim.name)

@@ -7,7 +7,13 @@ import pytest
 from natmo.planner import PlannerOptions, load_terrain, plan_sequence
 from natmo.planner.sequence import StepContext
 from natmo.primitives.library import PrimitiveLibrary
-from natmo.primitives.provider import library_provider, primitive_for_step, step_signature, warp_path
+from natmo.primitives.provider import (
+    CLIMB_CLEAR_AXES,
+    library_provider,
+    primitive_for_step,
+    step_signature,
+    warp_path,
+)
 from natmo.primitives.spec import builtin_specs, load_spec
 
 from natmo.robot import Robot, Stance
@@ -290,3 +296,27 @@ def test_a_4_rung_climb_does_not_lean_more_rung_after_rung(robot, library):
     per_rung = [max(tilts[i : i + cycle]) for i in range(2 + cycle, len(tilts), cycle)]
     assert len(per_rung) >= 2 and max(tilts) <= 35.0, tilts
     assert max(per_rung[1:]) <= per_rung[0] + 3.0, per_rung  # rung after rung, the climb leans no more
+
+
+def test_a_warped_foot_comes_no_nearer_a_higher_closer_rung_than_on_the_primitive(robot, library):
+    prim = library.get("ladder_right_foot_onto")
+    q1 = prim.path[-1].copy()
+    q1[:3] += [-0.02, 0.0, 0.03]  # the step's rung 3 cm higher and 2 cm nearer than the primitive's
+    stance = Stance.from_configuration(robot, prim.path[0], ["left_foot", "left_hand", "right_hand"])
+    ctx = StepContext(3, "add", "right_foot", "rung 0", stance, prim.path[0], q1, "ground", {})
+    kw = dict(anchor=prim.anchor_contact, anchor_pose=prim.anchor_pose, ctx=ctx, limb="right_foot")
+    path = warp_path(robot, prim.path, prim.times, clear_axes=CLIMB_CLEAR_AXES, **kw)
+    frame = robot.contact_spec("right_foot").frame
+    sole = np.array([robot.frame_placement(q, frame).translation for q in path])
+    arc = np.array([robot.frame_placement(q, frame).translation for q in prim.path])
+    mine, theirs = sole - sole[-1], arc - arc[-1]  # relative to the target
+    top = int(np.argmax(arc[:, 2]))
+    u = (prim.times - prim.times[0]) / (prim.times[-1] - prim.times[0])
+    w = u**3 * (10 - 15 * u + 6 * u**2)
+    assert (1 - w[top]) * 0.03 > 0.005  # a plain blend would bring the sole in > 5 mm lower at the top
+    assert np.all(mine[top:, 2] >= theirs[top:, 2] - 1e-3)  # as high above the rung as on the primitive
+    assert np.all(mine[top:, 0] <= theirs[top:, 0] + 1e-3)  # and no farther in over it
+    plain = warp_path(robot, prim.path, prim.times, **kw)  # the default: up only
+    low = np.array([robot.frame_placement(q, frame).translation for q in plain]) - sole[-1]
+    assert np.all(low[top:, 2] >= theirs[top:, 2] - 1e-3)
+    assert np.max(low[top:, 0] - theirs[top:, 0]) > 0.003  # x blended plainly: in nearer, by (1 - w) 2 cm
