@@ -203,6 +203,7 @@ def warp_path(
     limb: str | None,
     keep_com: bool = False,
     clear_axes: tuple[tuple[int, float], ...] = ((2, 1.0),),
+    keep_orientation: bool = False,
 ) -> np.ndarray:
     """A primitive's path moved onto a step: rigidly to its anchor, then warped to its two ends.
 
@@ -213,9 +214,13 @@ def warp_path(
     over its one sole is where the primitive put it; a point whose projection fails keeps its
     warped joint values; the planner projects again). ``clear_axes``: ``(axis, safe side)`` of
     the world coordinates of the limb's arc that are warped so as to keep the limb no closer to
-    its target than the primitive's arc (:func:`_clear_blend`; default: up only).
+    its target than the primitive's arc (:func:`_clear_blend`; default: up only). With
+    ``keep_orientation`` the limb's frame also turns as on the primitive, the rotations between
+    its and the step's ends blended in (a foot the primitive keeps flat stays flat: from the
+    joints' blend alone, a foot coming in over rung 0 pitched 4.6° toe down, and its toe met the
+    rung).
     """
-    from natmo.robot import CoM, CoordinateSet, FramePosition, project
+    from natmo.robot import CoM, CoordinateSet, FrameOrientation, FramePosition, project
     from natmo.robot.configuration import q_from_x, x_from_q
 
     transform = ctx.stance[anchor].pose * anchor_pose.inverse()
@@ -242,6 +247,14 @@ def warp_path(
             if sign * (d1 - d0) > 1e-6:  # the target on the safe side of the primitive's: keep away from it
                 track[:, axis] = arc[:, axis] + _clear_blend(u, arc[:, 2], d0, d1)
         tracks.append(track)
+        if keep_orientation:  # the limb turned as on the primitive, the ends' offsets blended in
+            parts.append(FrameOrientation(frame, "limb"))
+            rot = [robot.frame_placement(q, frame).rotation for q in moved]
+            e0 = robot.frame_placement(ctx.q_start, frame).rotation @ rot[0].T
+            e1 = robot.frame_placement(ctx.q_goal, frame).rotation @ rot[-1].T
+            turn = pin.log3(e1 @ e0.T)
+            blend = [pin.exp3(wk * turn) @ e0 @ r for wk, r in zip(w[:, 0], rot, strict=True)]
+            tracks.append(np.array([pin.rpy.matrixToRpy(r) for r in blend]))
     if keep_com:
         parts.append(CoM("xy"))
         com = np.array([robot.com(q)[:2] for q in moved])
@@ -273,20 +286,22 @@ def _smoothstep(s: np.ndarray) -> np.ndarray:
 
 
 def _clear_blend(u: np.ndarray, z: np.ndarray, d0: float, d1: float) -> np.ndarray:
-    """One coordinate of a limb's arc displacement, from ``d0`` at its start to ``d1`` by the arc's
-    highest point (``z``'s maximum at phase ``u``), then ``d1``.
+    """One coordinate of a limb's arc displacement: from ``d0`` at its start to ``d1`` by the time the
+    arc (heights ``z`` at phases ``u``) first comes up to its target's height, then ``d1``.
 
     :func:`warp_path` uses it where the step's target lies on the safe side of the primitive's
-    (higher, or farther back from a ladder): from the arc's highest point on, the limb is as far
-    from its target as on the primitive's own arc, and before it, farther than with the plain
-    blend. The plain blend ``(1 - w) d0 + w d1`` brings it in nearer: measured,
-    a sole 1-2 cm above its rung 12 cm behind its placement, and a toe 1.6 cm farther in over a
-    rung closer than the primitive's, both inside the planner's 2 cm rung clearance. Where the
-    target lies the other way, the plain blend already keeps the limb farther from it (keeping the
-    primitive's displacement longer instead would lift a foot toward the rung above).
+    (higher, or farther back from a ladder): from there on, the limb is as far from its target as
+    on the primitive's own arc, and before it, farther than with the plain blend. The plain blend
+    ``(1 - w) d0 + w d1`` brings it in nearer: measured, a sole 1-2 cm above its rung 12 cm behind
+    its placement, and a toe 1.6 cm farther in over a rung closer than the primitive's, both inside
+    the planner's 2 cm rung clearance. Where the target lies the other way, the plain blend already
+    keeps the limb farther from it (keeping the primitive's displacement longer instead would
+    lift a foot toward the rung above). An arc that does not rise to its target takes its highest
+    point.
     """
-    up = float(u[int(np.argmax(z))])
-    w = _smoothstep(u / up) if up > 1e-9 else np.ones_like(u)
+    up = np.flatnonzero(z[1:] >= z[-1] - 1e-3)
+    k = int(up[0]) + 1 if z[0] < z[-1] - 1e-3 and up.size else int(np.argmax(z))
+    w = _smoothstep(u / u[k]) if u[k] > 1e-9 else np.ones_like(u)
     return d0 + (d1 - d0) * w
 
 
@@ -317,10 +332,13 @@ class LibraryProvider:
         seg = None if prim is None else _segment(prim, ctx.kind)
         if seg is None:
             return None
+        from natmo.robot.holding import FEET
+
         limb = ctx.contact if ctx.kind == ChangeKind.ADD else None
         path = warp_path(
             self.robot, seg[0], seg[1], anchor=prim.anchor_contact, anchor_pose=prim.anchor_pose, ctx=ctx, limb=limb,
             keep_com=prim.kind == "walking", clear_axes=CLIMB_CLEAR_AXES if prim.kind == "climbing" else ((2, 1.0),),
+            keep_orientation=prim.kind == "climbing" and limb in FEET,
         )  # fmt: skip
         first = ctx.stance.contacts[0]
         return PrimitiveNominalPath(path, seg[1], first.name, first.pose.copy(), prim.name)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 import pytest
 from natmo.planner import PlannerOptions, load_terrain, plan_sequence
 from natmo.planner.sequence import StepContext
@@ -310,13 +311,38 @@ def test_a_warped_foot_comes_no_nearer_a_higher_closer_rung_than_on_the_primitiv
     sole = np.array([robot.frame_placement(q, frame).translation for q in path])
     arc = np.array([robot.frame_placement(q, frame).translation for q in prim.path])
     mine, theirs = sole - sole[-1], arc - arc[-1]  # relative to the target
-    top = int(np.argmax(arc[:, 2]))
+    top = int(np.flatnonzero(theirs[:, 2] >= -1e-3)[0])  # where the primitive's sole comes up to the rung's height
     u = (prim.times - prim.times[0]) / (prim.times[-1] - prim.times[0])
     w = u**3 * (10 - 15 * u + 6 * u**2)
-    assert (1 - w[top]) * 0.03 > 0.005  # a plain blend would bring the sole in > 5 mm lower at the top
+    assert (1 - w[top]) * 0.03 > 0.005  # a plain blend would bring the sole in > 5 mm lower there
     assert np.all(mine[top:, 2] >= theirs[top:, 2] - 1e-3)  # as high above the rung as on the primitive
     assert np.all(mine[top:, 0] <= theirs[top:, 0] + 1e-3)  # and no farther in over it
     plain = warp_path(robot, prim.path, prim.times, **kw)  # the default: up only
     low = np.array([robot.frame_placement(q, frame).translation for q in plain]) - sole[-1]
     assert np.all(low[top:, 2] >= theirs[top:, 2] - 1e-3)
     assert np.max(low[top:, 0] - theirs[top:, 0]) > 0.003  # x blended plainly: in nearer, by (1 - w) 2 cm
+
+
+def test_a_warped_foot_turns_as_on_the_primitive(robot, library):
+    prim = library.get("ladder_left_foot_onto")
+    q1 = prim.path[-1].copy()
+    q1[:3] += [-0.03, 0.0, 0.03]
+    q1[7:] += 0.05 * np.sin(np.arange(len(q1) - 7))  # other joints at the target: the blend turns the foot
+    stance = Stance.from_configuration(robot, prim.path[0], ["right_foot", "left_hand", "right_hand"])
+    ctx = StepContext(3, "add", "left_foot", "rung 0", stance, prim.path[0], q1, "ground", {})
+    kw = dict(anchor=prim.anchor_contact, anchor_pose=prim.anchor_pose, ctx=ctx, limb="left_foot")
+    frame = robot.contact_spec("left_foot").frame
+    e1 = robot.frame_placement(q1, frame).rotation @ robot.frame_placement(prim.path[-1], frame).rotation.T
+
+    def worst(path):  # largest angle [deg] between the warped foot and the primitive's, the end offset blended
+        u = (prim.times - prim.times[0]) / (prim.times[-1] - prim.times[0])
+        w = u**3 * (10 - 15 * u + 6 * u**2)
+        angles = []
+        for q, p, wk in zip(path[1:-1], prim.path[1:-1], w[1:-1], strict=True):
+            want = pin.exp3(wk * pin.log3(e1)) @ robot.frame_placement(p, frame).rotation
+            angles.append(np.linalg.norm(pin.log3(robot.frame_placement(q, frame).rotation.T @ want)))
+        return float(np.degrees(max(angles)))
+
+    kept = warp_path(robot, prim.path, prim.times, keep_orientation=True, **kw)
+    assert worst(kept) < 0.5
+    assert worst(warp_path(robot, prim.path, prim.times, **kw)) > 2.0  # the joints' blend alone turns it
