@@ -39,7 +39,9 @@ Popovic 1995): the path is moved rigidly to the step's anchor contact, then a sm
 step's start and ends at its transition configuration exactly, and every inner point is projected
 onto the actual stance with the moving limb on the primitive's own arc, displaced the same way in
 Cartesian space. The primitive's shape -- the arc that clears the rungs, the CoM and body motion
--- is kept; only its ends move.
+-- is kept; only its ends move. Where the step's rung is higher or farther back than the
+primitive's, the arc takes that offset by the time it first comes up to the rung's height (so it
+comes no nearer the rung than the primitive's), and a climbing foot turns as on the primitive.
 """
 
 from __future__ import annotations
@@ -238,15 +240,7 @@ def warp_path(
     if limb is not None:
         frame = robot.contact_spec(limb).frame
         parts.append(FramePosition(frame, "limb"))
-        arc = np.array([robot.frame_placement(q, frame).translation for q in moved])
-        p0 = robot.frame_placement(ctx.q_start, frame).translation
-        p1 = robot.frame_placement(ctx.q_goal, frame).translation
-        track = arc + (1 - w) * (p0 - arc[0]) + w * (p1 - arc[-1])
-        for axis, sign in clear_axes:
-            d0, d1 = p0[axis] - arc[0, axis], p1[axis] - arc[-1, axis]
-            if sign * (d1 - d0) > 1e-6:  # the target on the safe side of the primitive's: keep away from it
-                track[:, axis] = arc[:, axis] + _clear_blend(u, arc[:, 2], d0, d1)
-        tracks.append(track)
+        tracks.append(_limb_track(robot, frame, moved, ctx, u, w, clear_axes))
         if keep_orientation:  # the limb turned as on the primitive, the ends' offsets blended in
             parts.append(FrameOrientation(frame, "limb"))
             rot = [robot.frame_placement(q, frame).rotation for q in moved]
@@ -274,6 +268,21 @@ def warp_path(
         out.append(q)
     out.append(np.asarray(ctx.q_goal, dtype=float))
     return np.array(out)
+
+
+def _limb_track(robot: Robot, frame: str, moved: np.ndarray, ctx: StepContext, u, w, clear_axes) -> np.ndarray:
+    """The positions ``(K, 3)`` of a limb's frame along a warped primitive: its arc on ``moved``
+    displaced from the arc's ends to the step's (blend ``w`` at phases ``u``; :func:`_clear_blend`
+    on ``clear_axes``)."""
+    arc = np.array([robot.frame_placement(q, frame).translation for q in moved])
+    p0 = robot.frame_placement(ctx.q_start, frame).translation
+    p1 = robot.frame_placement(ctx.q_goal, frame).translation
+    track = arc + (1 - w) * (p0 - arc[0]) + w * (p1 - arc[-1])
+    for axis, sign in clear_axes:
+        d0, d1 = p0[axis] - arc[0, axis], p1[axis] - arc[-1, axis]
+        if sign * (d1 - d0) > 1e-6:  # the target on the safe side of the primitive's: keep away from it
+            track[:, axis] = arc[:, axis] + _clear_blend(u, arc[:, 2], d0, d1)
+    return track
 
 
 #: A climbing limb's arc keeps its clearance upward and back from the ladder (-x).

@@ -392,18 +392,19 @@ def test_ladder_same_seed_same_plan(robot, ladder_plan):
     assert all(np.array_equal(a.path, b.path) for a, b in zip(again.steps, ladder_plan.steps, strict=True))
 
 
-def test_repair_off_grows_the_trees_from_the_ends_alone(robot, ladder_plan, monkeypatch):
+def test_repair_off_grows_the_trees_from_the_ends_alone(robot, monkeypatch):
     import natmo.planner.step_planner as sp
     from natmo.planner import PlannerOptions
 
-    repaired = [s for s in ladder_plan.steps if s.stats.nominal_rejected]
-    assert repaired and all(s.stats.samples > 0 for s in repaired)  # the default repairs them
     calls = []
     real = sp.valid_ends
     monkeypatch.setattr(sp, "valid_ends", lambda *a, **k: calls.append(1) or real(*a, **k))
-    plan = plan_sequence(
-        _ladder(), robot=robot, sampler="primitive", **CLOCK, seed=3, options=PlannerOptions(repair=False)
-    )
+    ladder = _ladder(seed=0)  # a ladder where some warped primitives are not valid as they are
+    plan = plan_sequence(ladder, robot=robot, sampler="primitive", **CLOCK, seed=3)
+    assert calls and any(s.stats.nominal_rejected and s.stats.samples > 0 for s in plan.steps)  # repaired
+    calls.clear()
+    off = PlannerOptions(repair=False)
+    plan = plan_sequence(ladder, robot=robot, sampler="primitive", **CLOCK, seed=3, options=off)
     assert calls == [] and verify_plan(plan, robot) == []
     assert any(s.stats.nominal_rejected and s.stats.samples > 0 for s in plan.steps)
 
