@@ -194,6 +194,18 @@ def _segment(prim: Primitive, kind: str) -> tuple[np.ndarray, np.ndarray] | None
     return prim.path[mask], prim.times[mask] - prim.times[mask][0]
 
 
+#: Any limb's arc keeps its clearance upward (walking primitives: their two ends are level).
+CLEAR_UP = ((2, 1.0),)
+#: A climbing limb's arc keeps its clearance upward and back from the ladder (-x).
+CLIMB_CLEAR_AXES = (*CLEAR_UP, (0, -1.0))
+
+
+def _smoothstep(s: np.ndarray) -> np.ndarray:
+    """The minimum-jerk blend ``10 s^3 - 15 s^4 + 6 s^5`` of a phase clipped to [0, 1]."""
+    s = np.clip(s, 0.0, 1.0)
+    return s**3 * (10 - 15 * s + 6 * s**2)
+
+
 def warp_path(
     robot: Robot,
     path: np.ndarray,
@@ -204,7 +216,7 @@ def warp_path(
     ctx: StepContext,
     limb: str | None,
     keep_com: bool = False,
-    clear_axes: tuple[tuple[int, float], ...] = ((2, 1.0),),
+    clear_axes: tuple[tuple[int, float], ...] = CLEAR_UP,
     keep_orientation: bool = False,
 ) -> np.ndarray:
     """A primitive's path moved onto a step: rigidly to its anchor, then warped to its two ends.
@@ -232,7 +244,7 @@ def warp_path(
         moved.append(np.concatenate([pin.SE3ToXYZQUAT(base), q[7:]]))
     moved = np.array(moved)
     u = (times - times[0]) / max(times[-1] - times[0], 1e-9)
-    w = (u**3 * (10 - 15 * u + 6 * u**2))[:, None]
+    w = _smoothstep(u)[:, None]
     x = np.array([x_from_q(q) for q in moved])
     x += (1 - w) * (x_from_q(ctx.q_start) - x[0]) + w * (x_from_q(ctx.q_goal) - x[-1])
     out = [np.asarray(ctx.q_start, dtype=float)]
@@ -240,10 +252,12 @@ def warp_path(
     if limb is not None:
         frame = robot.contact_spec(limb).frame
         parts.append(FramePosition(frame, "limb"))
-        tracks.append(_limb_track(robot, frame, moved, ctx, u, w, clear_axes))
-        if keep_orientation:  # the limb turned as on the primitive, the ends' offsets blended in
+        placed = [robot.frame_placement(q, frame) for q in moved]
+        tracks.append(_limb_track(robot, frame, np.array([m.translation for m in placed]), ctx, u, w, clear_axes))
+        if keep_orientation:  # the limb turned as on the primitive, the ends' offsets blended in (feet:
+            # their roll-pitch-yaw stays far from the +-90 deg pitch where it is singular)
             parts.append(FrameOrientation(frame, "limb"))
-            rot = [robot.frame_placement(q, frame).rotation for q in moved]
+            rot = [m.rotation for m in placed]
             e0 = robot.frame_placement(ctx.q_start, frame).rotation @ rot[0].T
             e1 = robot.frame_placement(ctx.q_goal, frame).rotation @ rot[-1].T
             turn = pin.log3(e1 @ e0.T)
@@ -270,11 +284,10 @@ def warp_path(
     return np.array(out)
 
 
-def _limb_track(robot: Robot, frame: str, moved: np.ndarray, ctx: StepContext, u, w, clear_axes) -> np.ndarray:
-    """The positions ``(K, 3)`` of a limb's frame along a warped primitive: its arc on ``moved``
-    displaced from the arc's ends to the step's (blend ``w`` at phases ``u``; :func:`_clear_blend`
-    on ``clear_axes``)."""
-    arc = np.array([robot.frame_placement(q, frame).translation for q in moved])
+def _limb_track(robot: Robot, frame: str, arc: np.ndarray, ctx: StepContext, u, w, clear_axes) -> np.ndarray:
+    """The positions ``(K, 3)`` of a limb's frame along a warped primitive: its arc (the frame's
+    positions on the rigidly moved primitive) displaced from the arc's ends to the step's (blend
+    ``w`` at phases ``u``; :func:`_clear_blend` on ``clear_axes``)."""
     p0 = robot.frame_placement(ctx.q_start, frame).translation
     p1 = robot.frame_placement(ctx.q_goal, frame).translation
     track = arc + (1 - w) * (p0 - arc[0]) + w * (p1 - arc[-1])
@@ -283,15 +296,6 @@ def _limb_track(robot: Robot, frame: str, moved: np.ndarray, ctx: StepContext, u
         if sign * (d1 - d0) > 1e-6:  # the target on the safe side of the primitive's: keep away from it
             track[:, axis] = arc[:, axis] + _clear_blend(u, arc[:, 2], d0, d1)
     return track
-
-
-#: A climbing limb's arc keeps its clearance upward and back from the ladder (-x).
-CLIMB_CLEAR_AXES = ((2, 1.0), (0, -1.0))
-
-
-def _smoothstep(s: np.ndarray) -> np.ndarray:
-    s = np.clip(s, 0.0, 1.0)
-    return s**3 * (10 - 15 * s + 6 * s**2)
 
 
 def _clear_blend(u: np.ndarray, z: np.ndarray, d0: float, d1: float) -> np.ndarray:
@@ -346,7 +350,7 @@ class LibraryProvider:
         limb = ctx.contact if ctx.kind == ChangeKind.ADD else None
         path = warp_path(
             self.robot, seg[0], seg[1], anchor=prim.anchor_contact, anchor_pose=prim.anchor_pose, ctx=ctx, limb=limb,
-            keep_com=prim.kind == "walking", clear_axes=CLIMB_CLEAR_AXES if prim.kind == "climbing" else ((2, 1.0),),
+            keep_com=prim.kind == "walking", clear_axes=CLIMB_CLEAR_AXES if prim.kind == "climbing" else CLEAR_UP,
             keep_orientation=prim.kind == "climbing" and limb in FEET,
         )  # fmt: skip
         first = ctx.stance.contacts[0]
