@@ -72,8 +72,10 @@ class WBCSettings:
         torque_weight: Weight of the joint torques' ``|tau / W|^2`` (W the robot's weight in N, so a
             torque in units of W m); it spreads the contact forces over the contacts the way that
             costs the least torque.
-        grasp_bound_scaling: Regularize a grasp wrench in units of its bounds (True) or, like the
-            sole forces, of the robot's weight (False).
+        grasp_bound_scaling: Regularize each force variable in the units loads are shared in
+            (True: :meth:`~natmo.robot.contacts.Contact.force_units`, a grasp's wrench in units of
+            its bounds, as the planner's inverse dynamics does) or all in units of the robot's
+            weight (False).
     """
 
     com_kp: float = 60.0
@@ -181,10 +183,9 @@ class _ContactBlock:
         self.c, self.lo, self.hi = contact.force_rows()
         self.n = contact.n_force
         self.is_foot = isinstance(contact, FootContact)
-        self.reg = np.ones(self.n)
-        if not self.is_foot:  # grasps: in units of their bounds (a moment of 5 N m is a large one)
-            if bound_scaling:
-                self.reg = np.maximum(1.0, (weight / np.maximum(self.hi, 1e-9)) ** 2)
+        # forces in the units loads are shared in (the planner's inverse dynamics uses the same)
+        self.reg = (weight / contact.force_units(weight)) ** 2 if bound_scaling else np.ones(self.n)
+        if not self.is_foot:
             self.lo, self.hi = grasp_safety * self.lo, grasp_safety * self.hi
         if self.is_foot:
             k = len(contact.corners)

@@ -83,6 +83,8 @@ class PlannerOptions:
         hand_height: Preferred height of the first grasps above the feet [m].
         min_hand_gap: Smallest number of rungs between the feet's rung and the hands' rung.
         max_hand_gap: Largest such number.
+        min_hand_rise: A foot moves up only where the lower hand's rung is at least this much
+            higher than the foot's target rung [m] (None: the rung count ``min_hand_gap`` alone).
         final_hand_gap: Ladder goal: the hands end at least this many rungs above the feet (or on
             the top rung), so the robot can stand upright at the end.
         climb_order: Which move a ladder tries first where a foot and a hand may both move.
@@ -126,6 +128,7 @@ class PlannerOptions:
     hand_height: float = 1.0
     min_hand_gap: int = 2
     max_hand_gap: int = 3
+    min_hand_rise: float | None = None
     final_hand_gap: int = 3
     climb_order: str = "staggered"
     min_margin: float = 0.0
@@ -232,7 +235,10 @@ def candidate_moves(s: Search, contacts: dict[str, Held], q: np.ndarray) -> list
     lf_level, rf_level = contacts["left_foot"].level, contacts["right_foot"].level
     foot = "right_foot" if rf_level <= lf_level else "left_foot"
     nxt = int(min(lf_level, rf_level)) + 1 if lf_level == rf_level else int(max(lf_level, rf_level))
-    if nxt <= goal and nxt <= hands_level - o.min_hand_gap:
+    risen = o.min_hand_rise is None or (
+        nxt <= goal and rungs[int(hands_level)].height - rungs[nxt].height >= o.min_hand_rise - 1e-9
+    )
+    if nxt <= goal and nxt <= hands_level - o.min_hand_gap and risen:
         out.append((foot, _foot_target(s, foot, rungs[nxt])))
     lh, rh = contacts["left_hand"].level, contacts["right_hand"].level
     hand = "right_hand" if rh <= lh else "left_hand"

@@ -15,12 +15,15 @@ from natmo.errors import ProjectionError
 from natmo.robot import Equilibrium, Robot, Stance
 from natmo.robot.holding import kept_body, lowest_torque_posture
 
-__all__ = ["HOLD_MARGIN", "HOLD_BOUND_SCALE", "kept_hold", "cheapest_hold"]
+__all__ = ["HOLD_MARGIN", "HOLD_BOUND_SCALE", "REACH_MARGIN", "kept_hold", "cheapest_hold"]
 
 # The move's ends are held on the three holding limbs with this margin, within this fraction of the
 # grasp bounds and torque limits (the planner's climb_transition_margin and load_safety).
 HOLD_MARGIN = 0.05
 HOLD_BOUND_SCALE = 0.8
+#: A hand's move starts where the hand reaches its next rung with the body kept and every joint this
+#: far inside its limits [rad] (a body pressed against the ladder folds the reaching elbow to its stop).
+REACH_MARGIN = 0.1
 
 
 def kept_hold(robot: Robot, q0: np.ndarray, stance: Stance, moving: Stance, free) -> np.ndarray | None:
@@ -34,16 +37,29 @@ def kept_hold(robot: Robot, q0: np.ndarray, stance: Stance, moving: Stance, free
     return q1 if ok else None
 
 
-def cheapest_hold(robot: Robot, q: np.ndarray, stance: Stance, moving: Stance, free, foot: bool) -> np.ndarray:
+def cheapest_hold(
+    robot: Robot, q: np.ndarray, stance: Stance, moving: Stance, free, foot: bool, *, reach: Stance | None = None
+) -> np.ndarray:
     """The end configuration that costs least to hold during the move (eq. 10 at the move's ends,
     :func:`~natmo.robot.holding.lowest_torque_posture`): in ``stance``, static torque under the
     stance of the three holding limbs ``moving``, collision-free and balanced there with margin
     :data:`HOLD_MARGIN` within :data:`HOLD_BOUND_SCALE` of the bounds; ``q`` where none is. A foot's
     move keeps the CoM where ``q`` has it along x, only its height is searched (the swinging leg
-    needs the room; with offsets ahead of it too, none was ever the cheapest accepted one)."""
+    needs the room; with offsets ahead of it too, none was ever the cheapest accepted one). With
+    ``reach`` (a hand's end stance), the body must also let the hand reach it as :func:`kept_hold`
+    does, every joint :data:`REACH_MARGIN` inside its limits."""
     eq = Equilibrium(robot, moving, bound_scale=HOLD_BOUND_SCALE)
     grid = {"com_back": (0.0,), "from_feet": False} if foot else {}
-    best, _ = lowest_torque_posture(
-        robot, q, stance, torque_stance=moving, accept=lambda c: free(c) and eq.check(c).margin >= HOLD_MARGIN, **grid
-    )
+
+    def accept(c) -> bool:
+        if not (free(c) and eq.check(c).margin >= HOLD_MARGIN):
+            return False
+        if reach is not None:
+            try:
+                kept_body(robot, c, reach, limit_margin=REACH_MARGIN)
+            except ProjectionError:
+                return False
+        return True
+
+    best, _ = lowest_torque_posture(robot, q, stance, torque_stance=moving, accept=accept, **grid)
     return q if best is None else best

@@ -61,6 +61,16 @@ class Contact:
         """Admissible forces as ``(C, lower, upper)`` with ``lower <= C f <= upper``."""
         raise NotImplementedError
 
+    def force_units(self, weight: float) -> np.ndarray:
+        """The unit of each force variable [N, N m] in which contact loads are shared.
+
+        The contact forces that carry the robot are the smallest in these units (the planner's
+        inverse dynamics and the whole-body controller alike): a sole's corner forces in units of
+        the robot's weight, a grasp's wrench components in units of the smaller of the weight and
+        their bound (a 20 N m moment is a large one for a hand, a small one for a sole).
+        """
+        return np.full(self.n_force, float(weight))
+
     def at(self, pose: pin.SE3) -> Contact:
         """The same contact at another world placement."""
         return replace(self, pose=pose.copy())
@@ -125,6 +135,9 @@ class HandGrasp(Contact):
     def force_rows(self):
         lim = np.concatenate([self.force_limit, self.moment_limit])
         return np.eye(6), -lim, lim
+
+    def force_units(self, weight: float) -> np.ndarray:
+        return np.minimum(float(weight), np.concatenate([self.force_limit, self.moment_limit]))
 
 
 def make_contact(robot: Robot, name: str, pose: pin.SE3 | None = None, *, q=None) -> Contact:
@@ -244,6 +257,10 @@ class Stance:
             r += cm.shape[0]
             col += c.n_force
         return mat, np.concatenate([b[1] for b in blocks]), np.concatenate([b[2] for b in blocks])
+
+    def force_units(self, weight: float) -> np.ndarray:
+        """Every contact's :meth:`Contact.force_units`, stacked (n_force,)."""
+        return np.concatenate([c.force_units(weight) for c in self.contacts])
 
     def force_slices(self) -> dict[str, slice]:
         """Contact name -> slice of its force variables."""

@@ -7,8 +7,10 @@ The equation of motion (eq. 1) with the stance's contact wrenches ``w = G f``,
 has six rows (the floating base) without actuation. :class:`ContactDynamics` finds the contact
 forces by a constraint-based method -- a QP: the base rows balanced exactly, each foot's corner
 forces inside their friction pyramids (unilateral, CoP inside the sole), each grasp's wrench
-inside its bounds, and the smallest forces in the least-squares sense -- then reads the joint
-torques off the actuated rows. :func:`torque_from_eta` is eq. 6: the torque as a function of the
+inside its bounds, and the smallest forces in the least-squares sense, each force variable in the
+units the controller shares loads in (:meth:`~natmo.robot.contacts.Contact.force_units`: a grasp's
+moment in units of its bound, not of the robot's weight) -- then reads the joint torques off the
+actuated rows. :func:`torque_from_eta` is eq. 6: the torque as a function of the
 operational-space accelerations ``eta_ddot`` of a coordinate set.
 """
 
@@ -82,8 +84,10 @@ class ContactDynamics:
         c, lo, hi = stance.force_rows()
         scale = self.weight
         self._c, self._lo, self._hi = c, lo / scale - 1e-12, hi / scale + 1e-12
+        # cost sum_i (f_i / unit_i)^2 in the variables f / W: weights (W / unit_i)^2
+        self._cost = (self.weight / stance.force_units(self.weight)) ** 2
         self._qp = StructuredQP(
-            np.eye(stance.n_force),
+            np.diag(self._cost),
             c,
             lo / scale,
             hi / scale,
@@ -117,10 +121,11 @@ class ContactDynamics:
     def _solve(self, jg: np.ndarray, rhs: np.ndarray) -> InverseDynamicsResult:
         a6 = jg[:6]
         b = rhs[:6] / self.weight
-        # The QP's cost is strictly convex: when the least-norm balancing force is admissible it
-        # is the QP's minimizer, and the QP need not run.
+        # The QP's cost is strictly convex: when the (weighted) least-norm balancing force is
+        # admissible it is the QP's minimizer, and the QP need not run.
+        w_inv = 1.0 / self._cost
         try:
-            x = a6.T @ np.linalg.solve(a6 @ a6.T, b)
+            x = w_inv * (a6.T @ np.linalg.solve((a6 * w_inv) @ a6.T, b))
             cx = self._c @ x
             admissible = (cx >= self._lo).all() and (cx <= self._hi).all()
         except np.linalg.LinAlgError:  # contacts that cannot balance every base wrench

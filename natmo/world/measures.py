@@ -273,19 +273,23 @@ def _contact_id(dyn, robot: Robot, q, v, a) -> tuple[np.ndarray, float]:
 
 def plan_motions(plan: Plan, robot: Robot, *, solver: str = "daqp") -> list[Motion]:
     """The Plan as planned: per step its path and stamps, finite-difference velocities, and torques and
-    grasp loads from contact inverse dynamics (:class:`natmo.robot.ContactDynamics`) under the step's stance.
+    grasp loads from contact inverse dynamics (:class:`natmo.robot.ContactDynamics`) under the step's stance
+    on the Plan's terrain (:func:`~natmo.world.terrain.with_friction`: a sole on a rung is held on the
+    rung's line, as the planner and the controller hold it).
 
     Where a sample's motion has no admissible contact forces its static torques stand in; where
     neither has, the torque is NaN (left out of the integral).
     """
 
     out = []
+    terrain = plan.terrain_object()
     for step in plan.steps:
         path, times = np.asarray(step.path, dtype=float), np.asarray(step.times, dtype=float)
         if len(path) < 2:
             continue
         v, a = path_derivatives(robot, path, times)
-        dyn = ContactDynamics(robot, step.stance(robot), solver=solver)
+        # the stance as the planner and the controller hold it: a sole on a rung on the rung's line
+        dyn = ContactDynamics(robot, step.stance(robot, terrain), solver=solver)
         found = [_contact_id(dyn, robot, path[k], v[k], a[k]) for k in range(len(path))]
         tau = np.array([t for t, _ in found])
         out.append(Motion(times, path, v, tau, step.change.name, np.array([g for _, g in found])))
