@@ -128,7 +128,7 @@ class PlannerOptions:
     hand_height: float = 1.0
     min_hand_gap: int = 2
     max_hand_gap: int = 3
-    min_hand_rise: float | None = None
+    min_hand_rise: float | None = 0.6
     final_hand_gap: int = 3
     climb_order: str = "staggered"
     min_margin: float = 0.0
