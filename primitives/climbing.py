@@ -348,9 +348,8 @@ def move_configurations(robot: Robot, ladder, *, limb: str, params: ClimbingPara
             if free(q0) and free(q1):
                 if params.hold_torque and terrain is not None:
                     moving = st0.without(limb) if limb in st0 else st0
-                    hand = limb.endswith("hand")
-                    q0 = cheapest_hold(robot, q0, st0, moving, free, foot=not hand, reach=st1 if hand else None)
-                    q1 = kept_hold(robot, q0, st1, moving, free) if hand else None
+                    q0 = cheapest_hold(robot, q0, st0, moving, free, foot=limb in FEET, reach=st1)
+                    q1 = kept_hold(robot, q0, st1, moving, free) if limb.endswith("hand") else None
                     if q1 is None:  # a foot's move, or a hand's that cannot end with the body where it started
                         q1 = cheapest_hold(robot, q, st1, moving, free, foot=limb in FEET)
                 return st0, q0, st1, q1, rungs

@@ -4,7 +4,8 @@
 A move is held on its three holding limbs while the fourth moves, so its ends are chosen for the
 static torque under that stance (:func:`~natmo.robot.holding.lowest_torque_posture`), collision-free
 and balanced there with :data:`HOLD_MARGIN` within :data:`HOLD_BOUND_SCALE` of the bounds; a hand's
-move ends with the body where it started (:func:`kept_hold`).
+move ends with the body where it started (:func:`kept_hold`), so it starts where that body lets the
+hand reach its next rung (:data:`REACH_MARGIN`).
 """
 
 from __future__ import annotations
@@ -46,15 +47,15 @@ def cheapest_hold(
     :data:`HOLD_MARGIN` within :data:`HOLD_BOUND_SCALE` of the bounds; ``q`` where none is. A foot's
     move keeps the CoM where ``q`` has it along x, only its height is searched (the swinging leg
     needs the room; with offsets ahead of it too, none was ever the cheapest accepted one). With
-    ``reach`` (a hand's end stance), the body must also let the hand reach it as :func:`kept_hold`
-    does, every joint :data:`REACH_MARGIN` inside its limits."""
+    ``reach`` (the move's end stance), a hand's move must also start where the body lets the hand
+    reach it as :func:`kept_hold` does, every joint :data:`REACH_MARGIN` inside its limits."""
     eq = Equilibrium(robot, moving, bound_scale=HOLD_BOUND_SCALE)
     grid = {"com_back": (0.0,), "from_feet": False} if foot else {}
 
     def accept(c) -> bool:
         if not (free(c) and eq.check(c).margin >= HOLD_MARGIN):
             return False
-        if reach is not None:
+        if reach is not None and not foot:
             try:
                 kept_body(robot, c, reach, limit_margin=REACH_MARGIN)
             except ProjectionError:

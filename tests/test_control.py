@@ -114,6 +114,29 @@ def test_a_torque_weight_spreads_the_load_for_less_torque(robot, climb):
     assert out["default"][1] < 0.1 < 1.0 < out["weight"][1]
 
 
+def test_the_planner_shares_the_load_as_the_controller_does(robot, ladder, climb):
+    """``ContactDynamics`` (the planner's torques, the primitives' objective) and the controller's QP
+    find the same contact forces for the same motion: each force variable in its contact's
+    ``force_units`` (a grasp moment in units of its bound), on two feet and two hands and on one
+    sole on rung 0 (a line) and two hands."""
+    from natmo.robot import ContactDynamics
+
+    z = np.zeros(robot.nv)
+    wbc = WholeBodyController(robot, settings=WBCSettings(cop_margin=0.0))  # the soles as the planner has them
+    for k in (2, 5):
+        step = climb.steps[k]
+        st = step.stance(robot, ladder)
+        q = step.path[len(step.path) // 2]
+        res = wbc.compute(q, z, q, z, z, [ContactLoad(c, 1.0) for c in st.contacts])
+        assert res.ok and not res.relaxed
+        planned = ContactDynamics(robot, st).inverse_dynamics(q, z, res.a).wrenches
+        for c in st.contacts:
+            executed = wbc._block(c).g @ res.forces[c.name]
+            assert np.abs(executed - planned[c.name]).max() < 1.0, (k, c.name)  # N, N m
+        grasp_moments = [np.abs(planned[h][3:]).max() for h in ("left_hand", "right_hand") if h in planned]
+        assert max(grasp_moments) < 1.0  # N m, of 20 N m bounds
+
+
 def test_the_torque_limits_are_relaxed_not_broken(fresh_robot):
     r = fresh_robot
     r.torque_limit = r.torque_limit * 0.0  # no torque and unloaded feet: no motion is consistent with the contacts

@@ -399,12 +399,14 @@ def test_repair_off_grows_the_trees_from_the_ends_alone(robot, monkeypatch):
     calls = []
     real = sp.valid_ends
     monkeypatch.setattr(sp, "valid_ends", lambda *a, **k: calls.append(1) or real(*a, **k))
-    ladder = _ladder(seed=0)  # a ladder where some warped primitives are not valid as they are
-    plan = plan_sequence(ladder, robot=robot, sampler="primitive", **CLOCK, seed=3)
+    # the stand-in's straight paths: some are not valid as they are (the library's warped
+    # primitives are, on the 1-rung climbs of these ladders)
+    ladder = _ladder()
+    plan = plan_sequence(ladder, robot=robot, sampler="interpolated", **CLOCK, seed=3)
     assert calls and any(s.stats.nominal_rejected and s.stats.samples > 0 for s in plan.steps)  # repaired
     calls.clear()
     off = PlannerOptions(repair=False)
-    plan = plan_sequence(ladder, robot=robot, sampler="primitive", **CLOCK, seed=3, options=off)
+    plan = plan_sequence(ladder, robot=robot, sampler="interpolated", **CLOCK, seed=3, options=off)
     assert calls == [] and verify_plan(plan, robot) == []
     assert any(s.stats.nominal_rejected and s.stats.samples > 0 for s in plan.steps)
 

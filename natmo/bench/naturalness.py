@@ -57,7 +57,7 @@ __all__ = [
 ]
 
 #: The measures compared, in table order (each ``natmo.world.measures`` measure but the grasp load,
-#: which the planner's least-norm forces put at a grasp's bound on every grasping step).
+#: a margin to the grasps' bounds, not a cost of the motion).
 NATURALNESS_MEASURES = (
     "torque_integral",
     "ang_mom_peak",
