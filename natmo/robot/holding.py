@@ -1,7 +1,8 @@
 """The posture that costs least to hold (the paper's eq. 10 at one configuration).
 
 The static torque of a configuration under a stance is the torque that holds it still, gravity
-carried by the least-norm admissible contact forces (:meth:`ContactDynamics.inverse_dynamics` at
+carried by the smallest admissible contact forces in the units loads are shared in
+(:meth:`~natmo.robot.contacts.Contact.force_units`; :meth:`ContactDynamics.inverse_dynamics` at
 zero velocity and acceleration) -- what a Plan's measures and the posture optimization
 (:mod:`natmo.primitives.posture`) integrate. Table I ranks the CoM's height ``z_c`` first for it;
 on a ladder the CoM's distance behind the feet matters as much (the hands pull what the soles do
