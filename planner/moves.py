@@ -235,10 +235,12 @@ def candidate_moves(s: Search, contacts: dict[str, Held], q: np.ndarray) -> list
     lf_level, rf_level = contacts["left_foot"].level, contacts["right_foot"].level
     foot = "right_foot" if rf_level <= lf_level else "left_foot"
     nxt = int(min(lf_level, rf_level)) + 1 if lf_level == rf_level else int(max(lf_level, rf_level))
-    risen = o.min_hand_rise is None or (
-        nxt <= goal and rungs[int(hands_level)].height - rungs[nxt].height >= o.min_hand_rise - 1e-9
-    )
-    if nxt <= goal and nxt <= hands_level - o.min_hand_gap and risen:
+    rise = o.min_hand_rise
+    if (
+        nxt <= goal
+        and nxt <= hands_level - o.min_hand_gap
+        and (rise is None or rungs[int(hands_level)].height - rungs[nxt].height >= rise - 1e-9)
+    ):
         out.append((foot, _foot_target(s, foot, rungs[nxt])))
     lh, rh = contacts["left_hand"].level, contacts["right_hand"].level
     hand = "right_hand" if rh <= lh else "left_hand"

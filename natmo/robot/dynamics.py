@@ -86,6 +86,7 @@ class ContactDynamics:
         self._c, self._lo, self._hi = c, lo / scale - 1e-12, hi / scale + 1e-12
         # cost sum_i (f_i / unit_i)^2 in the variables f / W: weights (W / unit_i)^2
         self._cost = (self.weight / stance.force_units(self.weight)) ** 2
+        self._cost_inv = 1.0 / self._cost
         self._qp = StructuredQP(
             np.diag(self._cost),
             c,
@@ -123,7 +124,7 @@ class ContactDynamics:
         b = rhs[:6] / self.weight
         # The QP's cost is strictly convex: when the (weighted) least-norm balancing force is
         # admissible it is the QP's minimizer, and the QP need not run.
-        w_inv = 1.0 / self._cost
+        w_inv = self._cost_inv
         try:
             x = w_inv * (a6.T @ np.linalg.solve((a6 * w_inv) @ a6.T, b))
             cx = self._c @ x
