@@ -85,6 +85,12 @@ class PlannerOptions:
         max_hand_gap: Largest such number.
         min_hand_rise: A foot moves up only where the lower hand's rung is at least this much
             higher than the foot's target rung [m] (None: the rung count ``min_hand_gap`` alone).
+        hand_rise: Where the lower hand's rung is less than this much above the foot's target [m],
+            the hands move up first wherever they may, and the foot's move comes after them (a
+            preference of the order, not a rule: the search still falls back to the foot). None:
+            no preference. Measured, planning only, on ``natmo bench ladder-priors``: a foot
+            moving up under hands 0.9-1.0 m above its target holds 35-39k N^2 m^2 s, under
+            0.76 m 50-56k (the same move, the same sampler), the legs straighter under higher hands.
         final_hand_gap: Ladder goal: the hands end at least this many rungs above the feet (or on
             the top rung), so the robot can stand upright at the end.
         climb_order: Which move a ladder tries first where a foot and a hand may both move.
@@ -129,6 +135,7 @@ class PlannerOptions:
     min_hand_gap: int = 2
     max_hand_gap: int = 3
     min_hand_rise: float | None = 0.6
+    hand_rise: float | None = 0.85
     final_hand_gap: int = 3
     climb_order: str = "staggered"
     min_margin: float = 0.0
@@ -235,11 +242,11 @@ def candidate_moves(s: Search, contacts: dict[str, Held], q: np.ndarray) -> list
     lf_level, rf_level = contacts["left_foot"].level, contacts["right_foot"].level
     foot = "right_foot" if rf_level <= lf_level else "left_foot"
     nxt = int(min(lf_level, rf_level)) + 1 if lf_level == rf_level else int(max(lf_level, rf_level))
-    rise = o.min_hand_rise
+    rise = rungs[int(hands_level)].height - rungs[nxt].height if nxt < len(rungs) else 0.0
     if (
         nxt <= goal
         and nxt <= hands_level - o.min_hand_gap
-        and (rise is None or rungs[int(hands_level)].height - rungs[nxt].height >= rise - 1e-9)
+        and (o.min_hand_rise is None or rise >= o.min_hand_rise - 1e-9)
     ):
         out.append((foot, _foot_target(s, foot, rungs[nxt])))
     lh, rh = contacts["left_hand"].level, contacts["right_hand"].level
@@ -258,6 +265,8 @@ def candidate_moves(s: Search, contacts: dict[str, Held], q: np.ndarray) -> list
         up = "right" if rf_level > lf_level else "left"
         out.sort(key=lambda m: m[0] != f"{up}_hand")
     elif o.climb_order == "staggered" and lh == rh:  # level hands: one goes ahead before the feet move
+        out.sort(key=lambda m: m[0] not in HANDS)
+    if o.hand_rise is not None and rise < o.hand_rise - 1e-9:  # hands low over the foot's target: they go first
         out.sort(key=lambda m: m[0] not in HANDS)
     return out
 

@@ -486,8 +486,10 @@ def test_climb_order_decides_which_limb_moves_after_a_foot(robot):
         contacts = {n: Held(None, f"rung {k}", k) for n, k in levels.items()}
         first = {}
         for order in ("lateral", "feet_first", "staggered"):
-            s = Search(robot, terrain, "primitive", 1.0, 0, PlannerOptions(climb_order=order), None, None, None, 0.0)
-            moves = candidate_moves(s, contacts, q)
+            options = PlannerOptions(climb_order=order, hand_rise=None)
+            moves = candidate_moves(
+                Search(robot, terrain, "primitive", 1.0, 0, options, None, None, None, 0.0), contacts, q
+            )
             lower_foot, lower_hand = (min(pair, key=levels.get) for pair in (("right_foot", "left_foot"), hands))
             assert {m[0] for m in moves} == {lower_foot, lower_hand}
             first[order] = moves[0][0]
@@ -502,3 +504,33 @@ def test_climb_order_decides_which_limb_moves_after_a_foot(robot):
     assert ahead == {"lateral": "right_foot", "feet_first": "right_foot", "staggered": "right_foot"}
     with pytest.raises(ConfigError, match="climb_order"):
         PlannerOptions(climb_order="hands_first")
+
+
+def test_hands_low_over_a_foots_target_move_up_first_in_every_order(robot):
+    """Both feet on rung 0, the hands on rungs 3 and 4: the right foot may move to rung 1 and the
+    left hand to rung 4. Where the left hand's rung is less than ``hand_rise`` above rung 1, the
+    hand comes first in every climb order and the foot's move stays a candidate after it; where it
+    is higher, each order keeps its own choice (the foot, the hands being a rung apart)."""
+    from natmo.planner.moves import Held, PlannerOptions, Search, candidate_moves
+
+    terrain = _ladder(rungs=8, climb=4)
+    q = robot.posture("half_sitting")
+    levels = {"right_foot": 0, "left_foot": 0, "right_hand": 4, "left_hand": 3}
+    contacts = {n: Held(None, f"rung {k}", k) for n, k in levels.items()}
+    rungs = terrain.ladder.rungs
+    rise = rungs[3].height - rungs[1].height
+    assert 0.4 < rise < 0.85  # this seed's rungs: two apart, below the default preference
+    for order in ("lateral", "feet_first", "staggered"):
+        for hand_rise, first in ((rise + 0.02, "left_hand"), (rise - 0.02, "right_foot"), (None, "right_foot")):
+            options = PlannerOptions(climb_order=order, hand_rise=hand_rise)
+            moves = candidate_moves(
+                Search(robot, terrain, "primitive", 1.0, 0, options, None, None, None, 0.0), contacts, q
+            )
+            assert [m[0] for m in moves][:1] == [first], (order, hand_rise)
+            assert {m[0] for m in moves} == {"right_foot", "left_hand"}
+        default = candidate_moves(
+            Search(robot, terrain, "primitive", 1.0, 0, PlannerOptions(climb_order=order), None, None, None, 0.0),
+            contacts,
+            q,
+        )
+        assert default[0][0] == "left_hand"

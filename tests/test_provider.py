@@ -200,7 +200,9 @@ def test_every_step_of_a_2_rung_climb_has_a_primitive(robot, library):
     assert plan.stats.success and plan.stats.steps >= 18
     assert plan.stats.steps_without_primitive == 0 and plan.stats.missing_primitives == []
     removes = [st.stats.nominal for st in plan.steps if st.change.kind == "remove"]
-    assert len(removes) == 8 and all(library.get(n).kind == "weight_shift" for n in removes), removes
+    adds = [st for st in plan.steps if st.change.kind == "add"]
+    assert len(removes) == len(adds) - 2 >= 8, removes  # every move after the first two grasps frees a limb
+    assert all(library.get(n).kind == "weight_shift" for n in removes), removes
 
 
 def test_warped_path_keeps_the_step_ends_and_the_primitive_shape(robot, library):

@@ -225,7 +225,8 @@ def test_the_rung_climb_rsi_env_starts_on_the_plan_in_its_first_half(robot, clim
 
 def _goal_stance_phase(plan, robot) -> float:
     """A phase of the Plan inside the first ``remove`` step that starts with both soles on the goal
-    rung and both hands grasping (every goal contact in place, none moving)."""
+    rung and both hands grasping (every goal contact in place, none moving), else its end where
+    the Plan ends in that stance (its last move a foot's onto the goal rung)."""
     ref = PlanReference(plan, robot)
     goal = f"rung {plan.terrain_object().climb_rungs - 1}"
     surfaces = {}
@@ -237,7 +238,11 @@ def _goal_stance_phase(plan, robot) -> float:
             surfaces[step.change.name] = step.change.target
         else:
             surfaces.pop(step.change.name, None)
-    raise AssertionError("the Plan never holds the goal stance between steps")
+    if all(surfaces.get(f) == goal for f in ("left_foot", "right_foot")) and {"left_hand", "right_hand"} <= set(
+        surfaces
+    ):
+        return 1.0
+    raise AssertionError("the Plan never holds the goal stance")
 
 
 @pytest.mark.parametrize("hold", [0.0, 0.5])
