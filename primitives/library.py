@@ -70,7 +70,7 @@ __all__ = [
 
 # Revision of the builders' algorithms: bump it when a change to the optimization should make
 # every library file out of date (the spec digest covers the spec and its resolved parameters).
-BUILD_REVISION = 8
+BUILD_REVISION = 9
 
 
 def build_digest(spec: PrimitiveSpec) -> str:

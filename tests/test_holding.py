@@ -140,3 +140,24 @@ def test_a_holding_arm_does_not_turn_about_itself_from_via_point_to_via_point(ro
     assert weighted.result.success and plain.result.success
     assert ratio(weighted) < 2.5 < 4.0 < ratio(plain)
     assert time_parameterize(robot, weighted.result.q)[-1] < 0.6 * time_parameterize(robot, plain.result.q)[-1]
+
+
+@pytest.mark.parametrize("name", ["ladder_right_foot_up", "ladder_left_foot_up"])
+def test_a_foot_moves_ends_cost_less_to_hold_where_the_body_may_lean(robot, name, monkeypatch):
+    """A foot's move starts and ends in the cheapest hold over the CoM's height and the base's
+    pitch toward the ladder (``HOLD_PITCHES``); with the base level alone, both ends cost more
+    (measured: 8-10 % at the start of both up moves)."""
+    import natmo.primitives.holds as holds
+
+    spec = load_spec(next(p for p in builtin_specs() if p.stem == name), robot=robot)
+    terrain, _ = climbing_terrain(spec)
+    limb, params = spec.parameters["limb"], spec.climbing_params()
+    assert len(holds.HOLD_PITCHES) > 1 and 0.0 in holds.HOLD_PITCHES
+    costs = []
+    for pitches in (holds.HOLD_PITCHES, (0.0,)):
+        monkeypatch.setattr(holds, "HOLD_PITCHES", pitches)
+        st0, q0, _, q1, _ = move_configurations(robot, terrain.ladder, limb=limb, params=params, terrain=terrain)
+        moving = st0.without(limb)
+        costs.append([static_torque_sq(robot, q, moving) for q in (q0, q1)])
+    (lean0, lean1), (level0, level1) = costs
+    assert lean0 < 0.97 * level0 and lean1 < 0.99 * level1

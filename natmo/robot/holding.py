@@ -15,9 +15,11 @@ candidates that the caller's test accepts (collisions, balance).
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 from typing import TYPE_CHECKING
 
 import numpy as np
+import pinocchio as pin
 
 from natmo.errors import InfeasibleError, ProjectionError
 from natmo.robot.coordinates import CoM, CoordinateSet, FrameOrientation, FramePosition
@@ -65,10 +67,12 @@ def lowest_torque_posture(
     com_back: Sequence[float] = COM_BACK,
     com_rise: Sequence[float] = COM_RISE,
     from_feet: bool = True,
+    pitches: Sequence[float] = (0.0,),
     max_iter: int = 150,
 ) -> tuple[np.ndarray | None, float]:
     """The candidate with the lowest static ``tau^T tau`` among ``q`` and its projections onto
-    ``stance`` with the CoM at ``(feet_x + back, feet_y, com_z(q) + rise)`` for every pair of the grid.
+    ``stance`` with the CoM at ``(feet_x + back, feet_y, com_z(q) + rise)`` for every pair of the grid
+    (and every base pitch of ``pitches``).
 
     Args:
         robot: The robot.
@@ -81,6 +85,8 @@ def lowest_torque_posture(
         posture: Regularization of the projections (default half sitting, base level).
         com_back, com_rise: The grid (see :data:`COM_BACK`, :data:`COM_RISE`).
         from_feet: ``com_back`` is measured from the feet's centre; False: from ``q``'s own CoM.
+        pitches: Base pitches [rad] of the projections' reference orientation (``posture``'s,
+            rotated about world y; positive leans forward): each grid point is tried with each.
         max_iter: Iteration limit of each projection.
 
     Returns:
@@ -96,15 +102,17 @@ def lowest_torque_posture(
     z0 = com0[2]
     com = CoordinateSet(robot, [CoM()])
     candidates = [q] if in_stance(robot, q, stance) else []
+    leaned = [posture if p == 0.0 else replace(posture, rotation=pin.utils.rotate("y", p)) for p in pitches]
     for back in com_back:
         for rise in com_rise:
             target = np.array([origin[0] + back, origin[1], z0 + rise])
-            try:
-                candidates.append(
-                    project(robot, q, stance, coordinates=com, targets=target, max_iter=max_iter, posture=posture).q
-                )
-            except ProjectionError:
-                continue
+            for ref in leaned:
+                try:
+                    candidates.append(
+                        project(robot, q, stance, coordinates=com, targets=target, max_iter=max_iter, posture=ref).q
+                    )
+                except ProjectionError:
+                    continue
     costs = [static_torque_sq(robot, qc, hold, dyn) for qc in candidates]
     for k in np.argsort(costs, kind="stable"):  # the cheapest accepted one (accept is the costly test)
         if np.isfinite(costs[k]) and accept(candidates[k]):
