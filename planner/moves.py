@@ -88,9 +88,11 @@ class PlannerOptions:
         hand_rise: Where the lower hand's rung is less than this much above the foot's target [m],
             the hands move up first wherever they may, and the foot's move comes after them (a
             preference of the order, not a rule: the search still falls back to the foot). None:
-            no preference. Measured, planning only, on ``natmo bench ladder-priors``: a foot
-            moving up under hands 0.9-1.0 m above its target holds 35-39k N^2 m^2 s, under
-            0.76 m 50-56k (the same move, the same sampler), the legs straighter under higher hands.
+            no preference. Measured with validation on ``natmo bench ladder-priors`` (61e84c2
+            against 165cd61): the prior's executed ``int tau^T tau dt`` falls on all 20 ladders
+            (median -16 %), the stand-in's by 9 %; on seed 15 the left foot onto rung 1 held 38.6k
+            N^2 m^2 s under hands 1.01 m above its target (the stand-in's), 53.8k under 0.76 m (the
+            prior's), and with both hands higher the hands move while both feet stand on one rung.
         final_hand_gap: Ladder goal: the hands end at least this many rungs above the feet (or on
             the top rung), so the robot can stand upright at the end.
         climb_order: Which move a ladder tries first where a foot and a hand may both move.
