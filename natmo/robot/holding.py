@@ -85,8 +85,9 @@ def lowest_torque_posture(
         posture: Regularization of the projections (default half sitting, base level).
         com_back, com_rise: The grid (see :data:`COM_BACK`, :data:`COM_RISE`).
         from_feet: ``com_back`` is measured from the feet's centre; False: from ``q``'s own CoM.
-        pitches: Base pitches [rad] of the projections' reference orientation (``posture``'s,
-            rotated about world y; positive leans forward): each grid point is tried with each.
+        pitches: Base pitches [rad] of the projections' reference orientation, each grid point
+            tried with each: 0 keeps ``posture``'s own, another the rotation about world y from
+            level, yaw 0 (positive leans forward, toward +x).
         max_iter: Iteration limit of each projection.
 
     Returns:
