@@ -1,9 +1,9 @@
 """``natmo/FlatWalk-v0``: walk on flat ground to a goal region (scene from ``configs/terrain/flat.yaml``).
 
-Task specifics (the rest is in :mod:`natmo.envs.base`): the goal is the disc of radius
-``goal_tolerance`` about ``(goal_distance, 0)``; progress is minus the base's horizontal distance
-to the goal's centre [m]; the target contact in the observation is the goal's centre; success is
-both soles on the floor with their midpoint inside the goal region.
+Task specifics (the rest is in :mod:`natmo.envs.base`): the goal is the terrain's goal region (a
+disc of radius ``goal.tolerance`` about ``goal.position``); progress is minus the base's
+horizontal distance to the goal's centre [m]; the target contact in the observation is the goal's
+centre; success is both soles on the floor with their midpoint inside the goal region.
 """
 
 from __future__ import annotations
@@ -32,18 +32,17 @@ class FlatWalkEnv(HumanoidEnv):
         super().__init__(terrain=terrain, **kwargs)
         if self.terrain.kind != "flat":
             raise ConfigError(f"FlatWalkEnv needs a flat terrain, got a {self.terrain.kind!r} terrain")
-        self.goal = np.array([self.terrain.goal_distance, 0.0, 0.0])
+        self.goal = np.asarray(self.terrain.goal.position, dtype=float).copy()
 
     def _progress(self) -> float:
-        goal = np.array([self.terrain.goal_distance, 0.0])
-        return -float(np.linalg.norm(self.base_pose().translation[:2] - goal))
+        return -float(np.linalg.norm(self.base_pose().translation[:2] - self.goal[:2]))
 
     def _targets(self, base: pin.SE3) -> np.ndarray:
-        return base.actInv(np.array([self.terrain.goal_distance, 0.0, 0.0]))[None, :]
+        return base.actInv(self.goal)[None, :]
 
     def _success(self) -> bool:
         contacts = self.foot_contacts()
         if not all(self.floor_geom in contacts[f] for f in self.feet):
             return False
         mid = np.mean([self.site_position(f)[:2] for f in self.feet], axis=0)
-        return bool(np.linalg.norm(mid - [self.terrain.goal_distance, 0.0]) <= self.terrain.goal_tolerance)
+        return bool(np.linalg.norm(mid - self.goal[:2]) <= self.terrain.goal.tolerance)

@@ -30,7 +30,7 @@ __all__ = [
     "terrain_scene",
     "SceneNames",
     "grasp_bodies",
-    "RAIL_RADIUS",
+    "geom_name",
     "CAMERAS",
 ]
 
@@ -124,8 +124,7 @@ def flat_ground_scene(robot: Robot, *, friction: float = 0.8, gains: PDGains = P
 # Terrain-aware scenes (ladder, flat ground with a goal region)
 # ---------------------------------------------------------------------------------------------
 
-RAIL_RADIUS = 0.025  # [m], radius of a ladder rail (the rails are visual and collision capsules)
-LADDER_BODY = "ladder"
+LADDER_BODY = "bars"  # the static body of every bar (rungs, rails, handrails): no collision with grasping hands
 
 
 @dataclass(frozen=True)
@@ -133,12 +132,13 @@ class SceneNames:
     """Names of the elements :func:`terrain_scene` adds, for lookups in the compiled model.
 
     Attributes:
-        floor: The ground plane geom.
-        rungs: Rung geoms, bottom first (``rung_0``...).
-        rails: Rail geoms.
-        goal: The flat-ground goal region (a visual-only geom) or None.
+        floor: The floor plane geom.
+        rungs: A ladder's rung geoms, bottom first (``rung_0``...).
+        rails: A ladder's rail geoms.
+        goal: The goal region (a visual-only geom) or None.
         welds: Grasp contact name -> its weld equality constraint (inactive until a grasp).
         cameras: Fixed cameras.
+        surfaces: Terrain surface name -> its geom (patches, bars; the ground: the floor).
     """
 
     floor: str = "floor"
@@ -147,6 +147,7 @@ class SceneNames:
     goal: str | None = None
     welds: dict[str, str] | None = None
     cameras: tuple[str, ...] = ()
+    surfaces: dict[str, str] | None = None
 
 
 def _look_at_quat(pos, target) -> list[float]:
@@ -175,6 +176,11 @@ def grasp_bodies(robot: Robot, grasp: str) -> tuple[str, ...]:
     return tuple(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b) for b in out)
 
 
+def geom_name(surface: str) -> str:
+    """The MuJoCo geom name of a terrain surface (``"rung 3"`` -> ``"rung_3"``)."""
+    return surface.replace(" ", "_")
+
+
 def terrain_scene(
     robot: Robot,
     terrain,
@@ -187,16 +193,16 @@ def terrain_scene(
 
     Built from the same ``Terrain`` value the planner uses, so both see identical geometry:
 
-    * the ground: an infinite plane at z = 0 with the terrain's ground friction;
-    * a ladder (``terrain.kind == "ladder"``): each rung a capsule along world y of the rung's
-      radius and length centred at ``Rung.center``, two rails (capsules of radius
-      :data:`RAIL_RADIUS`) just outside the rung ends, from the ground to ``Ladder.top`` along
-      ``Ladder.rail_x``; all in a static body ``"ladder"``. The hands do not collide with the
-      ladder (a grasp is a weld, see below), the rest of the robot does;
-    * flat ground: a visual-only disc marking the goal region (``goal_distance`` along +x,
-      radius ``goal_tolerance``);
+    * the floor: an infinite plane at ``terrain.floor`` with the terrain's ground friction;
+    * every patch but the ground a box (a rectangle) or a convex mesh (another polygon) of its
+      ``thickness`` below it, with its friction (``tread_1``, ``stone_left_3``, ``landing``...);
+    * every bar (rungs, rails, handrails) a capsule of its radius between its ends, in one static
+      body ``"bars"``: the hands do not collide with bars (a grasp is a weld, see below), the
+      rest of the robot does;
+    * every obstacle a box;
+    * a visual-only disc marking the goal region;
     * one inactive weld equality per hand grasp (``grasp_<contact>``: the hand body to the
-      world), switched on by the environment when the hand closes within tolerance of a rung;
+      world), switched on by the environment when the hand closes within tolerance of a bar;
     * fixed cameras: ``side`` (from -y), ``oblique`` (front-left, above), ``back`` (behind the
       robot) and ``track`` (follows the robot's centre of mass).
 
@@ -217,19 +223,20 @@ def terrain_scene(
     spec.visual.global_.offwidth = 1280
     spec.visual.global_.offheight = 960
     _add_floor_and_lights(spec, terrain)
-    rungs, rails, goal = (), (), None
-    if terrain.kind == "ladder":
-        rungs, rails, views, targets = _add_ladder(spec, robot, terrain.ladder)
-    else:
-        goal, views, targets = _add_goal(spec, terrain)
+    surfaces = _add_surfaces(spec, robot, terrain)
+    goal = _add_goal(spec, terrain)
+    views, targets = _views(terrain)
     cameras = _add_cameras(spec, views, targets)
     welds = _add_grasp_welds(spec, robot)
     model = spec.compile()
-    return model, SceneNames(floor="floor", rungs=rungs, rails=rails, goal=goal, welds=welds, cameras=cameras)
+    names = [s.name for s in terrain.bars]
+    rungs = tuple(geom_name(n) for n in names if n.startswith("rung "))
+    rails = tuple(geom_name(n) for n in names if n.startswith("rail "))
+    return model, SceneNames("floor", rungs, rails, goal, welds, cameras, surfaces)
 
 
 def _add_floor_and_lights(spec: mujoco.MjSpec, terrain) -> None:
-    """The checkered ground plane ``floor`` (the terrain's ground friction) and two lights."""
+    """The checkered floor plane ``floor`` (the terrain's ground friction, at its floor height) and two lights."""
     tex = spec.add_texture()
     tex.name = "grid"
     tex.type = mujoco.mjtTexture.mjTEXTURE_2D
@@ -243,7 +250,9 @@ def _add_floor_and_lights(spec: mujoco.MjSpec, terrain) -> None:
     mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "grid"
     mat.texrepeat = [8.0, 8.0]
     mat.reflectance = 0.0
-    add_floor(spec, float(terrain.ground_friction)).material = "grid"
+    floor = add_floor(spec, float(terrain.ground_friction))
+    floor.material = "grid"
+    floor.pos = [0.0, 0.0, float(terrain.floor)]
     for pos, diffuse in (([0.0, -2.0, 4.0], 0.6), ([2.0, 2.0, 4.0], 0.4)):
         light = spec.worldbody.add_light()
         light.pos = pos
@@ -252,68 +261,100 @@ def _add_floor_and_lights(spec: mujoco.MjSpec, terrain) -> None:
         light.castshadow = False
 
 
-def _add_ladder(spec: mujoco.MjSpec, robot: Robot, lad) -> tuple[tuple[str, ...], tuple[str, ...], dict, dict]:
-    """The static ``ladder`` body (rungs, rails; no collision with the grasping hands); its rung and
-    rail names and the camera positions and targets framing it."""
-    body = spec.worldbody.add_body()
-    body.name = LADDER_BODY
-    rungs, rails = [], []
-    for rung in lad.rungs:
+def _add_surfaces(spec: mujoco.MjSpec, robot: Robot, terrain) -> dict[str, str]:
+    """The terrain's patches (boxes or convex meshes), bars (capsules in the static body ``"bars"``,
+    excluded from collisions with the grasping hands) and obstacles (boxes); surface -> geom name."""
+    from natmo.world.surfaces import Bar, Patch, polygon_area
+
+    out: dict[str, str] = {}
+    bars = spec.worldbody.add_body()
+    bars.name = LADDER_BODY
+    for s in terrain.surfaces:
+        if isinstance(s, Patch) and s.infinite:
+            out[s.name] = "floor"
+            continue
+        body = bars if isinstance(s, Bar) else spec.worldbody
         g = body.add_geom()
-        g.name = f"rung_{rung.index}"
-        g.type = mujoco.mjtGeom.mjGEOM_CAPSULE
-        half = 0.5 * rung.length
-        c = np.asarray(rung.center, float)
-        g.fromto = [c[0], c[1] - half, c[2], c[0], c[1] + half, c[2]]
-        g.size = [rung.radius, 0.0, 0.0]
-        g.friction = [rung.friction, 0.02, 0.001]
+        g.name = geom_name(s.name)
+        g.friction = [float(s.friction), 0.02, 0.001]
         g.contype = 1
         g.conaffinity = 1
-        g.rgba = [0.78, 0.55, 0.28, 1.0]
-        rungs.append(g.name)
-    for side, sign in (("left", 1.0), ("right", -1.0)):
-        g = body.add_geom()
-        g.name = f"rail_{side}"
-        g.type = mujoco.mjtGeom.mjGEOM_CAPSULE
-        y = sign * (0.5 * lad.width + RAIL_RADIUS)
-        g.fromto = [lad.rail_x(0.0), y, 0.0, lad.rail_x(lad.top), y, lad.top]
-        g.size = [RAIL_RADIUS, 0.0, 0.0]
-        g.contype = 1
-        g.conaffinity = 1
-        g.rgba = [0.55, 0.38, 0.2, 1.0]
-        rails.append(g.name)
+        if isinstance(s, Bar):
+            g.type = mujoco.mjtGeom.mjGEOM_CAPSULE
+            g.fromto = [*map(float, s.a), *map(float, s.b)]
+            g.size = [float(s.radius), 0.0, 0.0]
+            g.rgba = [0.78, 0.55, 0.28, 1.0] if s.standable else [0.55, 0.38, 0.2, 1.0]
+        elif isinstance(s, Patch):
+            _patch_geom(spec, g, s, polygon_area)
+        out[s.name] = g.name
+    for o in terrain.obstacles:
+        g = spec.worldbody.add_geom()
+        g.name = geom_name(o.name)
+        g.type = mujoco.mjtGeom.mjGEOM_BOX
+        g.pos = o.center.tolist()
+        g.size = o.half_size.tolist()
+        g.quat = [float(np.cos(o.yaw / 2)), 0.0, 0.0, float(np.sin(o.yaw / 2))]
+        g.rgba = [0.7, 0.3, 0.3, 1.0]
     for grasp in _grasp_names(robot):
         for b in grasp_bodies(robot, grasp):
             ex = spec.add_exclude()
             ex.bodyname1 = b
             ex.bodyname2 = LADDER_BODY
-    mid = np.array([lad.rail_x(0.5 * lad.top), 0.0, 0.5 * lad.top])
-    views = {
-        "side": mid + np.array([-0.3, -3.2, 0.2]),
-        "oblique": mid + np.array([-2.2, 2.2, 0.9]),
-        "back": mid + np.array([-3.0, 0.0, 0.6]),
-    }
-    targets = {"side": mid + [-0.3, 0.0, 0.0], "oblique": mid + [-0.3, 0.0, 0.0], "back": mid}
-    return tuple(rungs), tuple(rails), views, targets
+    return out
 
 
-def _add_goal(spec: mujoco.MjSpec, terrain) -> tuple[str, dict, dict]:
-    """The flat course's visual-only goal disc; its name and the camera positions and targets."""
+def _patch_geom(spec: mujoco.MjSpec, g, patch, polygon_area) -> None:
+    """A patch's solid: a box where it is a horizontal rectangle, else a convex mesh of its prism."""
+    v = patch.vertices
+    depth = max(float(patch.thickness), 0.01)
+    g.rgba = [0.55, 0.6, 0.65, 1.0]
+    edges = np.roll(v, -1, axis=0) - v
+    rect = len(v) == 4 and abs(patch.normal[2]) > 1 - 1e-9 and abs(float(np.dot(edges[0], edges[1]))) < 1e-9
+    if rect:
+        lx, ly = float(np.linalg.norm(edges[0])), float(np.linalg.norm(edges[1]))
+        yaw = float(np.arctan2(edges[0][1], edges[0][0]))
+        c = patch.center
+        g.type = mujoco.mjtGeom.mjGEOM_BOX
+        g.pos = [float(c[0]), float(c[1]), float(c[2]) - 0.5 * depth]
+        g.size = [0.5 * lx, 0.5 * ly, 0.5 * depth]
+        g.quat = [float(np.cos(yaw / 2)), 0.0, 0.0, float(np.sin(yaw / 2))]
+        return
+    mesh = spec.add_mesh()
+    mesh.name = f"mesh_{g.name}"
+    mesh.uservert = np.vstack([v, v - [0.0, 0.0, depth]]).flatten().tolist()
+    g.type = mujoco.mjtGeom.mjGEOM_MESH
+    g.meshname = mesh.name
+
+
+def _add_goal(spec: mujoco.MjSpec, terrain) -> str:
+    """The visual-only goal disc; its name."""
+    goal = terrain.goal
     g = spec.worldbody.add_geom()
-    g.name = "goal"
+    g.name = "goal_region"
     g.type = mujoco.mjtGeom.mjGEOM_CYLINDER
-    g.pos = [float(terrain.goal_distance), 0.0, 0.001]
-    g.size = [float(terrain.goal_tolerance), 0.001, 0.0]
+    z = terrain.surface(goal.surface).height if goal.surface is not None else float(goal.position[2])
+    g.pos = [float(goal.position[0]), float(goal.position[1]), z + 0.001]
+    g.size = [float(goal.tolerance), 0.001, 0.0]
     g.contype = 0
     g.conaffinity = 0
     g.rgba = [0.2, 0.8, 0.3, 0.5]
-    mid = np.array([0.5 * terrain.goal_distance, 0.0, 0.7])
+    return g.name
+
+
+def _views(terrain) -> tuple[dict, dict]:
+    """Camera positions and targets framing the start, the surfaces and the goal."""
+    pts = [np.zeros(3), np.asarray(terrain.goal.position, float)]
+    pts += [s.center for s in terrain.surfaces if not getattr(s, "infinite", False)]
+    pts = np.array(pts)
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    mid = 0.5 * (lo + hi) + np.array([0.0, 0.0, 0.7])
+    span = float(max(np.linalg.norm(hi[:2] - lo[:2]), 1.0))
     views = {
-        "side": mid + np.array([0.0, -3.5, 0.3]),
-        "oblique": mid + np.array([-2.2, 2.4, 1.0]),
-        "back": np.array([-2.5, 0.0, 1.2]),
+        "side": mid + np.array([-0.3, -2.6 - 0.6 * span, 0.3]),
+        "oblique": mid + np.array([-1.8 - 0.4 * span, 1.8 + 0.4 * span, 1.0]),
+        "back": np.array([lo[0] - 2.5, mid[1], mid[2] + 0.5]),
     }
-    return g.name, views, {"side": mid, "oblique": mid, "back": mid}
+    return views, {"side": mid, "oblique": mid, "back": mid}
 
 
 def _add_cameras(spec: mujoco.MjSpec, views: dict, targets: dict) -> tuple[str, ...]:

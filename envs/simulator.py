@@ -271,6 +271,16 @@ class _GraspWelds:
                 best, dist = rung.index, dd
         return best, dist
 
+    def nearest_bar(self, hand: str) -> tuple[str, float]:
+        """(name, distance [m]) of the graspable bar (rung, rail, handrail) whose axis is nearest a
+        hand's grasp frame; ("", inf) on a terrain without bars."""
+        p = self.data.site_xpos[self.index.contact_site[hand]]
+        bars = [b for b in self.terrain.bars if b.graspable]
+        if not bars:
+            return "", math.inf
+        best = min(bars, key=lambda b: b.distance(p))
+        return best.name, best.distance(p)
+
     def grasp_speed_of(self, hand: str) -> float:
         """Speed of a hand's grasp frame relative to the (static) rungs [m/s]."""
         res = np.empty(6)
@@ -295,9 +305,9 @@ class _GraspWelds:
             return False
         if d.eq_active[eq]:
             return True
-        _, dist = self.nearest_rung(hand)
+        _, dist = self.nearest_bar(hand)
         if dist > self.grasp_tolerance:
-            self.grasp_refusal[hand] = f"{dist:.3f} m from the nearest rung axis > {self.grasp_tolerance:g} m"
+            self.grasp_refusal[hand] = f"{dist:.3f} m from the nearest bar's axis > {self.grasp_tolerance:g} m"
             return False
         speed = self.grasp_speed_of(hand)
         if speed > self.grasp_speed:

@@ -193,7 +193,7 @@ def test_a_hand_attaches_only_near_a_rung_and_slow(robot, ladder):
     far = q.copy()
     far[0] -= 0.1
     env.reset(seed=0, options={"q": far})
-    assert not env.set_grasp("left_hand", True) and "from the nearest rung" in env.grasp_refusal["left_hand"]
+    assert not env.set_grasp("left_hand", True) and "from the nearest bar" in env.grasp_refusal["left_hand"]
     env.close()
 
 

@@ -214,7 +214,7 @@ def test_terrain_file_with_a_bad_value(tmp_path):
     with pytest.raises(ConfigError, match=expect(path, "goal.climb_rungs", "9")):
         load_terrain(path)
     path = spoil(builtin_terrain("flat"), tmp_path, "tolerance: 0.10", "tolerence: 0.10")
-    allowed = r"allowed keys of goal: \['climb_rungs', 'distance', 'tolerance'\]"
+    allowed = r"allowed keys of goal: \['bearing', 'distance', 'tolerance', 'x', 'y', 'yaw', 'yaw_tolerance'\]"
     with pytest.raises(
         ConfigError, match=rf"^{re.escape(str(path))}: goal.tolerence: unknown key; {allowed}, got 0.1$"
     ):

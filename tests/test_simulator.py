@@ -73,9 +73,10 @@ def test_grasps_attach_only_near_a_rung_and_say_why_not(robot, ladder):
     sim = Simulator(robot, ladder, grasp_tolerance=0.03, grasp_speed=0.1)
     sim.reset(robot.posture("half_sitting"))
     rung, dist = sim.nearest_rung("right_hand")
-    assert rung >= 0 and dist > 0.03
+    bar, bar_dist = sim.nearest_bar("right_hand")
+    assert rung >= 0 and dist > 0.03 and bar_dist <= dist and bar in {b.name for b in ladder.bars}
     assert not sim.set_grasp("right_hand", True)
-    assert sim.grasp_refusal["right_hand"] == f"{dist:.3f} m from the nearest rung axis > 0.03 m"
+    assert sim.grasp_refusal["right_hand"] == f"{bar_dist:.3f} m from the nearest bar's axis > 0.03 m"
     assert sim.grasped() == {"right_hand": False, "left_hand": False}
     sim.attach("left_hand")  # no checks: welded where it is
     sim.forward()

@@ -60,8 +60,9 @@ def test_bad_ladder_configs_name_the_key(change, message):
 def test_unknown_terrain_and_type():
     with pytest.raises(ConfigError, match="unknown terrain 'moon'"):
         load_terrain("moon")
-    with pytest.raises(ConfigError, match=r"^terrain: type: must be one of \['flat', 'ladder'\], got 'stairs'$"):
-        load_terrain({"format": 1, "type": "stairs"})
+    kinds = r"\['flat', 'stairs', 'stones', 'ladder', 'surfaces'\]"
+    with pytest.raises(ConfigError, match=rf"^terrain: type: must be one of {kinds}, got 'escalator'$"):
+        load_terrain({"format": 1, "type": "escalator"})
 
 
 def _plan(robot, q_half):

@@ -45,6 +45,9 @@ class TerrainKind(StrEnum):
 
     FLAT = "flat"
     LADDER = "ladder"
+    STAIRS = "stairs"
+    STONES = "stones"
+    SURFACES = "surfaces"
 
 
 class Sampler(StrEnum):

@@ -9,7 +9,7 @@
   half-sitting soles overlap by 2 cm in y in this model); :attr:`CollisionChecker.excluded` lists
   them. A contact's own geometry (a sole, a palm and finger) is not checked against the surface
   it is on, is leaving or is moving to; soles are kept above the ground by checking their corner sites
-  (``z >= -1 mm``) instead of the sole box against the half-space, and a swinging foot must keep
+  (``z >= floor - 1 mm``) instead of the sole box against the half-space, and a swinging foot must keep
   1 cm of clearance away from its two ends (:class:`Swing`), so it is lifted, not dragged.
 * **Static equilibrium** under the step's stance (:class:`natmo.robot.Equilibrium`: friction
   pyramids, grasp wrench bounds and joint torque limits), margin ``>= min_margin``.
@@ -35,7 +35,7 @@ import pinocchio as pin
 from natmo.robot.balance import FRICTION, KINDS, SOLE_EDGE, Equilibrium, EquilibriumResult
 from natmo.robot.config import FootSpec
 from natmo.robot.configuration import base_tilt
-from natmo.world.types import GROUND, Failure, TerrainKind, surface_name
+from natmo.world.types import GROUND, Failure, TerrainKind
 
 if TYPE_CHECKING:
     from natmo.robot.contacts import Stance
@@ -65,6 +65,7 @@ class CollisionChecker:
 
     def __init__(self, robot: Robot, terrain: Terrain, *, reference: np.ndarray | None = None):
         self.robot = robot
+        self.floor = float(terrain.floor)
         model = robot.model
         gm = pin.buildGeomFromMJCF(model, str(robot.config.model_path), pin.GeometryType.COLLISION)
         self.n_robot = gm.ngeoms
@@ -341,7 +342,7 @@ class StepValidity:
             )
         pin.framesForwardKinematics(robot.model, self._data, q)
         low = min(self._data.oMf[f].translation[2] for f in self._corners)
-        if low < -1e-3:
+        if low < self.collision.floor - 1e-3:
             return ValidityResult(
                 False, f"ground: a sole corner at z = {low:.3f} m", failure=Failure("ground", "", low)
             )
@@ -383,26 +384,25 @@ def _tree_distance(model: pin.Model, a: int, b: int) -> int:
 
 
 def _terrain_objects(terrain: Terrain):
-    """(name, coal geometry, placement) of the terrain's obstacles; names are ``surface[:part]``."""
-    out = [(GROUND, coal.Halfspace(np.array([0.0, 0.0, 1.0]), 0.0), pin.SE3.Identity())]
-    lad = terrain.ladder
-    if lad is None:
-        return out
-    along_y = pin.SE3(pin.utils.rotate("x", math.pi / 2), np.zeros(3))
-    for rung in lad.rungs:
-        out.append(
-            (
-                surface_name("rung", rung.index),
-                coal.Cylinder(rung.radius, rung.length),
-                pin.SE3(along_y.rotation, rung.center),
-            )
-        )
-    radius = 0.025
-    for side, y in (("left", lad.width / 2 + radius), ("right", -lad.width / 2 - radius)):
-        z_top = lad.top
-        a = np.array([lad.rail_x(0.0), y, 0.0])
-        b = np.array([lad.rail_x(z_top), y, z_top])
-        axis = (b - a) / np.linalg.norm(b - a)
-        rot = pin.Quaternion.FromTwoVectors(np.array([0.0, 0.0, 1.0]), axis).toRotationMatrix()
-        out.append((f"rail:{side}", coal.Cylinder(radius, float(np.linalg.norm(b - a))), pin.SE3(rot, (a + b) / 2)))
+    """(name, coal geometry, placement) of the terrain's solids: the floor (a half-space, named as the
+    ground), every patch's solid (a box or a convex prism), every bar (a cylinder) and every obstacle
+    (a box); a surface's solid is named as the surface."""
+    from natmo.world.surfaces import Bar, Patch
+
+    up = np.array([0.0, 0.0, 1.0])
+    out = [(GROUND, coal.Halfspace(up, float(terrain.floor)), pin.SE3.Identity())]
+    for s in terrain.surfaces:
+        if isinstance(s, Patch) and s.infinite:
+            continue
+        if isinstance(s, Bar):
+            rot = pin.Quaternion.FromTwoVectors(up, s.axis).toRotationMatrix()
+            out.append((s.name, coal.Cylinder(s.radius, s.length), pin.SE3(rot, s.center)))
+            continue
+        depth = max(float(s.thickness), 0.01)
+        pts = coal.StdVec_Vec3s()
+        for p in np.vstack([s.vertices, s.vertices - [0.0, 0.0, depth]]) - s.center:
+            pts.append(p)
+        out.append((s.name, coal.Convex.convexHull(pts, False, None), pin.SE3(np.eye(3), s.center.copy())))
+    for o in terrain.obstacles:
+        out.append((o.name, coal.Box(*(2.0 * o.half_size)), pin.SE3(o.rotation, o.center.copy())))
     return out
