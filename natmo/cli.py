@@ -8,7 +8,8 @@ Each sub-package adds its own subcommands: a module ``natmo.<pkg>.cli`` with a f
 
 Errors: every natmo error, file-system error or unexpected exception ends the command with one
 line on stderr (``natmo: error: ...``) and exit status 2; Ctrl-C with ``natmo: interrupted`` and
-exit status 130. ``NATMO_TRACEBACK=1`` prints the full traceback of an unexpected exception.
+exit status 130; SIGTERM (a job scheduler, ``timeout``) is unwound the same way and ends with
+``natmo: terminated`` and exit status 143. ``NATMO_TRACEBACK=1`` prints the full traceback of an unexpected exception.
 Arguments are checked with :mod:`natmo.checks` before any work starts.
 """
 
@@ -22,6 +23,7 @@ from dataclasses import asdict
 
 from natmo.errors import NatmoError
 from natmo.io import json_bytes
+from natmo.parallel import Terminated, sigterm_as_interrupt
 
 __all__ = ["main", "build_parser"]
 
@@ -68,11 +70,16 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the process exit code.
 
     0 on success, the command's own status (1: e.g. a plan that fails in physics), 2 for any
-    error (one line on stderr: ``natmo: error: ...``), 130 for an interrupt (Ctrl-C).
+    error (one line on stderr: ``natmo: error: ...``), 130 for an interrupt (Ctrl-C), 143 for
+    SIGTERM (handled as an interrupt: workers stopped, half-written results removed).
     """
     try:
-        args = build_parser().parse_args(argv)
-        return args.func(args)
+        with sigterm_as_interrupt():
+            args = build_parser().parse_args(argv)
+            return args.func(args)
+    except Terminated:
+        print("natmo: terminated", file=sys.stderr)
+        return 143
     except KeyboardInterrupt:
         print("natmo: interrupted", file=sys.stderr)
         return 130

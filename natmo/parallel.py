@@ -24,6 +24,10 @@ frames of its traceback in ``error``); the other tasks go on. An interrupt (Ctrl
 failure: local workers ignore SIGINT (a terminal sends it to the whole process group), the parent
 stops them (SIGTERM, which unwinds a task as an exit so that its atomic writes remove their
 temporary files; SIGKILL after a grace period) and only then lets the KeyboardInterrupt propagate.
+SIGTERM to the parent (a job scheduler, ``timeout``, ``kill``) is handled the same way inside
+:func:`sigterm_as_interrupt` (the ``natmo`` command runs every subcommand in it): it raises
+:class:`Terminated`, a KeyboardInterrupt, so the same unwinding stops the workers and removes a
+half-written results folder.
 """
 
 from __future__ import annotations
@@ -35,18 +39,20 @@ import pickle
 import signal
 import socket
 import sys
+import threading
 import time
 import traceback
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
+from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any
 from urllib.parse import urlparse
 
 from natmo.errors import ConfigError
 
-__all__ = ["TaskResult", "run_tasks", "BACKENDS"]
+__all__ = ["TaskResult", "run_tasks", "BACKENDS", "Terminated", "sigterm_as_interrupt"]
 
 BACKENDS = ("local", "ray")
 _START_METHOD = "forkserver"
@@ -79,6 +85,35 @@ class TaskResult:
     value: Any = None
     error: str | None = None
     seconds: float = 0.0
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM received inside :func:`sigterm_as_interrupt`: an interrupt from outside (a job
+    scheduler, ``timeout``, ``kill``), unwound exactly as Ctrl-C (workers stopped, half-written
+    results removed); the ``natmo`` command then exits with status 143 (128 + SIGTERM)."""
+
+
+def _raise_terminated(signum, frame) -> None:
+    # one stop: a second SIGTERM (a scheduler's reminder, the process group's copy) must not cut
+    # the cleanup of the first short; SIGKILL still ends the process
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    raise Terminated(f"terminated by signal {signum}")
+
+
+@contextmanager
+def sigterm_as_interrupt() -> Iterator[None]:
+    """Within the block, SIGTERM raises :class:`Terminated` in the main thread instead of ending the
+    process at once (which would leave its worker processes running and its files half-written).
+    The previous handler is restored on exit. Outside the main thread (where Python cannot set
+    signal handlers) the block runs unchanged."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _raise_terminated)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def _error_text(exc: BaseException) -> str:
