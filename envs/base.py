@@ -84,7 +84,7 @@ from natmo.errors import ConfigError, ConfigurationError
 from natmo.robot.model import Robot
 from natmo.world.terrain import Terrain, load_terrain
 
-__all__ = ["HumanoidEnv", "SimulatorAPI", "EnvReward"]
+__all__ = ["HumanoidEnv", "SimulatorAPI", "EnvReward", "check_action"]
 
 
 def _check_arguments(a: dict) -> None:
@@ -102,8 +102,9 @@ def _check_arguments(a: dict) -> None:
         raise ConfigError(f"render_mode must be None, 'human' or 'rgb_array', got {a['render_mode']!r}")
 
 
-def _check_action(action, shape: tuple[int, ...]) -> np.ndarray:
-    """A finite action of the action space's shape, clipped to [-1, 1] (ConfigurationError otherwise)."""
+def check_action(action, shape: tuple[int, ...]) -> np.ndarray:
+    """A finite numeric action of ``shape``, clipped to [-1, 1] (ConfigurationError otherwise: not
+    numbers, the wrong shape, a non-finite entry named by its index in ``action``)."""
     try:
         a = np.asarray(action, dtype=np.float64)
     except (TypeError, ValueError) as exc:
@@ -518,7 +519,7 @@ class HumanoidEnv(EnvReward, SimulatorAPI, gym.Env, EzPickle):
         return self._observation(), self._info(fall=None, success=False)
 
     def step(self, action):
-        a = _check_action(action, self.action_space.shape)
+        a = check_action(action, self.action_space.shape)
         self._last_refused = []
         for k, hand in enumerate(self.grasps):
             close = a[self.n_joints + k] > 0.0

@@ -28,22 +28,31 @@ __all__ = [
     "to_jsonable",
     "json_bytes",
     "read_yaml",
+    "MAX_YAML_BYTES",
+    "MAX_YAML_DEPTH",
     "names_a_path",
     "dataclass_from_dict",
     "FileRecord",
 ]
 
 
+#: The largest configuration file :func:`read_yaml` parses [bytes]; the shipped ones are under 4 kB.
+MAX_YAML_BYTES = 1 << 18
+#: The deepest nesting of mappings and lists :func:`read_yaml` accepts; the shipped files nest 4 deep.
+MAX_YAML_DEPTH = 32
+
+
 def read_yaml(path: str | Path, *, what: str = "file") -> Any:
-    """Parse a YAML configuration file.
+    """Parse a YAML configuration file, once, with bounded size and nesting.
 
     Args:
         path: The file.
         what: What it is, for the message (``"robot config file"``, ``"terrain config file"``...).
 
     Raises:
-        ConfigError: The file is missing, unreadable, not UTF-8 or not valid YAML; the message
-            names the file.
+        ConfigError: The file is missing, unreadable, larger than :data:`MAX_YAML_BYTES`, not UTF-8,
+            not valid YAML (the message quotes the offending line) or nested deeper than
+            :data:`MAX_YAML_DEPTH`; the message names the file.
     """
     import yaml
 
@@ -51,20 +60,54 @@ def read_yaml(path: str | Path, *, what: str = "file") -> Any:
     if not path.is_file():
         raise ConfigError(f"{path}: {what} not found")
     try:
+        size = path.stat().st_size
+        if size > MAX_YAML_BYTES:  # refused before reading: a configuration file is small
+            raise ConfigError(
+                f"{path}: {what} is {size:,} bytes; configuration files are limited to {MAX_YAML_BYTES:,} bytes"
+            )
         text = path.read_bytes().decode("utf-8")
     except UnicodeDecodeError as exc:
         raise ConfigError(f"{path}: {what} is not UTF-8 text (byte {exc.start}: {exc.reason})") from None
     except OSError as exc:
         raise ConfigError(f"{path}: {what} cannot be read: {exc.strerror or exc}") from None
     try:
-        # libyaml's safe loader where PyYAML has it: ~10x faster, the same documents
-        return yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
-    except yaml.YAMLError:
-        pass
-    try:  # an invalid file: the pure-Python parser's message, which quotes the offending line
-        return yaml.safe_load(text)
+        # libyaml's safe loader where PyYAML has it: ~10x faster, the same documents, and its
+        # parser refuses nesting beyond 1000 levels itself
+        data = yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
     except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: not valid YAML: {' '.join(str(exc).split())}") from None
+        if "maximum nesting depth" in str(getattr(exc, "problem", "")):  # libyaml's own bound (1000)
+            raise ConfigError(f"{path}: {what} is nested deeper than {MAX_YAML_DEPTH} levels") from None
+        raise ConfigError(f"{path}: not valid YAML: {_yaml_problem(exc, text)}") from None
+    except RecursionError:  # the pure-Python composer recurses per level
+        raise ConfigError(f"{path}: {what} is nested deeper than {MAX_YAML_DEPTH} levels") from None
+    if _depth(data) > MAX_YAML_DEPTH:
+        raise ConfigError(f"{path}: {what} is nested deeper than {MAX_YAML_DEPTH} levels")
+    return data
+
+
+def _yaml_problem(exc: Exception, text: str) -> str:
+    """A YAML error in one line, with the offending line quoted (libyaml's marks carry no snippet)."""
+    parts = [getattr(exc, "context", None), getattr(exc, "problem", None)]
+    message = "; ".join(p for p in parts if p) or " ".join(str(exc).split())
+    mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
+    if mark is not None:
+        lines = text.splitlines()
+        quoted = lines[mark.line].strip()[:80] if mark.line < len(lines) else ""
+        message += f" (line {mark.line + 1}, column {mark.column + 1}: {quoted!r})"
+    return message
+
+
+def _depth(data: Any) -> int:
+    """The nesting depth of mappings and lists in ``data`` (0 for a scalar), without recursion."""
+    deepest, stack = 0, [(data, 0)]
+    while stack:
+        node, depth = stack.pop()
+        if isinstance(node, dict | list):
+            deepest = max(deepest, depth + 1)
+            if deepest > MAX_YAML_DEPTH:
+                return deepest
+            stack.extend((child, depth + 1) for child in (node.values() if isinstance(node, dict) else node))
+    return deepest
 
 
 def names_a_path(value: str | os.PathLike) -> bool:

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from natmo.errors import ConfigError
+
 __all__ = ["register"]
 
 
@@ -71,6 +73,16 @@ def _cmd_report(args: argparse.Namespace) -> int:
     return 0
 
 
+def _ladder_text() -> str:
+    """The demo's ladder, as its file describes it (``shipped 8-rung ladder``), for the help text."""
+    from natmo.bench.demo import shipped_ladder_rungs
+
+    try:
+        return f"shipped {shipped_ladder_rungs()}-rung ladder"
+    except (ConfigError, KeyError, TypeError):  # a broken install must not break every command's parser
+        return "shipped ladder"
+
+
 def register(sub) -> None:
     """Add the ``demo``, ``bench`` and ``report`` subcommands."""
     p = sub.add_parser("demo", help="the main job: plan an uneven ladder and a flat course, validate in MuJoCo, report")
@@ -78,7 +90,7 @@ def register(sub) -> None:
     p.add_argument("--seed", type=int, default=3, help="seed of the terrain and planners (default: 3)")
     p.add_argument("--time-limit", type=float, default=30.0, help="planning time per step [s] (default: 30)")
     p.add_argument("--max-samples", type=int, default=3000, help="samples per step planning (default: 3000)")
-    p.add_argument("--climb", type=int, default=2, help="rungs to climb on the 6-rung ladder (default: 2)")
+    p.add_argument("--climb", type=int, default=2, help=f"rungs to climb on the {_ladder_text()} (default: 2)")
     p.add_argument("--no-video", action="store_true", help="skip the validation videos")
     p.add_argument("--library", default=None, help="primitive-library folder (default: the cache)")
     p.add_argument("--robot", default="hrp2", help="shipped robot name or robot YAML path (default: hrp2)")

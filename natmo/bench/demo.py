@@ -30,7 +30,7 @@ import numpy as np
 
 from natmo import checks
 from natmo.bench import markdown as md
-from natmo.bench.runner import run_rows
+from natmo.bench.runner import check_runnable, run_rows
 from natmo.bench.suite import BenchTask, suite_from_dict
 from natmo.errors import ConfigError
 from natmo.io import atomic_write_bytes, json_bytes, read_yaml
@@ -65,7 +65,7 @@ DEMO_SUITES = (
     {
         "format": 1,
         "name": "ladder",
-        "description": "the shipped 6-rung ladder, its uneven rungs drawn from the seed",
+        "description": "the shipped ladder, its uneven rungs drawn from the seed",
         "terrain": "ladder",
         "validate": True,
     },
@@ -91,7 +91,9 @@ def run_demo(
     Args:
         out: Report folder (created).
         seed: Seed of the uneven ladder and of the planners.
-        climb: Rungs to climb on the shipped 6-rung ladder (both feet end on that rung).
+        climb: Rungs to climb on the shipped ladder (``configs/terrain/ladder.yaml``; both feet end
+            on that rung); a climb the planner refuses before searching
+            (:func:`natmo.planner.check_ladder`) is refused here before any work.
         samplers: Samplers to compare.
         time_limit: Planning time per step [s] (generous: the sample budget binds, so the result
             does not depend on the machine's load).
@@ -105,6 +107,8 @@ def run_demo(
     # every argument, before any work (a configuration error is an error, not a report of failed runs)
     budgets = _check_args(out, seed, samplers, climb, time_limit, total_time, max_samples, video, library)
     model = Robot.load(robot)
+    # a climb that cannot run is refused now, with the planner's own reason, not reported as failed runs
+    check_runnable(demo_tasks(**budgets, out=out, library="", video=video, robot=str(robot)), where=f"climb {climb}")
     t_start = time.perf_counter()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -126,6 +130,11 @@ def run_demo(
     return out
 
 
+def shipped_ladder_rungs() -> int:
+    """The number of rungs of the shipped ladder (``configs/terrain/ladder.yaml``), which the demo climbs."""
+    return read_yaml(builtin_terrain("ladder"), what="terrain config file")["ladder"]["rungs"]
+
+
 def _check_args(out, seed, samplers, climb, time_limit, total_time, max_samples, video, library) -> dict[str, Any]:
     """run_demo's arguments checked (errors name the parameter); the budgets for :func:`demo_tasks`."""
 
@@ -139,8 +148,7 @@ def _check_args(out, seed, samplers, climb, time_limit, total_time, max_samples,
     time_limit = checks.positive_float("time_limit", time_limit)
     total_time = checks.positive_float("total_time", total_time)
     max_samples = checks.positive_int("max_samples", max_samples)
-    n_rungs = read_yaml(builtin_terrain("ladder"), what="terrain config file")["ladder"]["rungs"]
-    climb = checks.int_in("climb", climb, 1, n_rungs)
+    climb = checks.int_in("climb", climb, 1, shipped_ladder_rungs())
     if not isinstance(video, bool):
         raise ConfigError(f"video: must be True or False, got {video!r}")
     if library is not None:

@@ -32,7 +32,7 @@ from natmo.bench import markdown as md
 from natmo.bench.metrics import EXECUTED_METRICS, executed_metrics, plan_metrics
 from natmo.bench.suite import BenchTask, Suite
 from natmo.envs.validation import validate
-from natmo.errors import ConfigError, NatmoError
+from natmo.errors import ConfigError, InfeasibleError, NatmoError
 from natmo.io import atomic_write_bytes
 from natmo.metrics import BENCH_COLUMNS, ResultRow, write_csv
 from natmo.parallel import run_tasks
@@ -45,6 +45,7 @@ from natmo.world.types import Sampler
 __all__ = [
     "run_task",
     "run_rows",
+    "check_runnable",
     "run_suite",
     "summarize",
     "task_name",
@@ -88,7 +89,7 @@ def run_task(task: BenchTask) -> ResultRow:
             total_time=task.total_time,
             seed=task.seed,
             nominal=_provider(task, robot),
-            options=replace(planner.PlannerOptions(), max_samples=task.max_samples),
+            options=_options(task),
         )
     except NatmoError as exc:
         return replace(_failure_row(task, ""), time_s=time.perf_counter() - t0, error=f"{type(exc).__name__}: {exc}")
@@ -104,6 +105,39 @@ def run_task(task: BenchTask) -> ResultRow:
         video = out / "videos" / f"{name}.mp4" if task.video else None
         figures.update(validation_figures(plan, robot, video=video, out=out))
     return ResultRow(suite=task.suite, seed=task.seed, sampler=task.sampler, **figures)
+
+
+def _options(task: BenchTask):
+    """The planner's options of a run."""
+    return replace(planner.PlannerOptions(), max_samples=task.max_samples)
+
+
+def check_runnable(tasks: list[BenchTask], *, where: str) -> None:
+    """Refuse, before any run starts, tasks whose terrain no run can plan: the planner's own
+    pre-search check (:func:`natmo.planner.check_ladder`: rung width, reach, a handhold above the
+    goal) on each task's terrain, once per suite, seed and robot.
+
+    Args:
+        tasks: The runs, as :func:`run_rows` gets them.
+        where: What the message names first (the suite file, ``climb``...).
+
+    Raises:
+        ConfigError: ``WHERE: SUITE seed N: this ladder cannot be climbed: ...``.
+    """
+    robots: dict[str, Robot] = {}
+    seen = set()
+    for task in tasks:
+        if (task.suite, task.seed, task.robot) in seen:
+            continue
+        seen.add((task.suite, task.seed, task.robot))
+        if task.robot not in robots:
+            robots[task.robot] = Robot.load(task.robot)
+        robot = robots[task.robot]
+        terrain = planner.load_terrain(task.terrain, seed=task.seed)
+        try:
+            planner.check_ladder(robot, terrain, _options(task))
+        except InfeasibleError as exc:
+            raise ConfigError(f"{where}: {task.suite} seed {task.seed}: {exc}") from None
 
 
 def plan_figures(plan, robot) -> dict[str, Any]:
@@ -225,7 +259,7 @@ def _check_suite_args(suite: Suite, out, *, workers: int, backend: str, library)
 
     Raises:
         ConfigError: Not a Suite, no seeds, bad workers or backend, an unwritable results folder, a
-            library folder that does not exist.
+            library folder that does not exist, a terrain no run can plan (:func:`check_runnable`).
         LibraryError: A library folder whose primitives are refused (stale, corrupt, another robot).
     """
 
@@ -240,6 +274,7 @@ def _check_suite_args(suite: Suite, out, *, workers: int, backend: str, library)
         checks.existing_dir("library", library)
 
         PrimitiveLibrary(library, Robot.load(suite.robot)).load()  # refuses stale or corrupt files now
+    check_runnable(suite.tasks(), where=str(suite.path) if suite.path else f"suite {suite.name!r}")
 
 
 def write_results(suite: Suite, rows: list[ResultRow], out: Path) -> None:

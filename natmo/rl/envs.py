@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 import gymnasium
@@ -45,8 +46,9 @@ import numpy as np
 import pinocchio as pin
 from gymnasium import spaces
 
+from natmo.envs.base import check_action
 from natmo.envs.ladder import LadderClimbEnv
-from natmo.errors import ConfigError, ConfigurationError
+from natmo.errors import ConfigError
 from natmo.world.plan import Plan
 from natmo.world.terrain import terrain_from_dict
 
@@ -221,7 +223,7 @@ class LadderReachEnv(LadderClimbEnv):
         self._closing = False
         filter_args = {"time_constant": target_time_constant, "max_rate": max_target_rate}
         TargetFilter(0.02, **filter_args)  # refuses bad values before the scene is built
-        if hand not in _ARM_OF_HAND:
+        if not isinstance(hand, str) or hand not in _ARM_OF_HAND:
             raise ConfigError(f"hand must be one of {sorted(_ARM_OF_HAND)}, got {hand!r}")
         if "n_target_rungs" in kwargs:
             raise ConfigError("LadderReachEnv fixes n_target_rungs (its two target points); do not pass it")
@@ -351,14 +353,9 @@ class JointSubsetAction(gymnasium.ActionWrapper):
         self.action_space = spaces.Box(-1.0, 1.0, shape=(self.index.size,), dtype=np.float32)
 
     def action(self, action):
-        a = np.asarray(action, dtype=np.float64)
-        if a.shape != self.action_space.shape:
-            raise ConfigurationError(f"action: expected shape {self.action_space.shape}, got {a.shape}")
-        if not np.all(np.isfinite(a)):  # named in this action's indices, not the full action's
-            bad = np.flatnonzero(~np.isfinite(a)).tolist()
-            raise ConfigurationError(f"action: non-finite entries at indices {bad}; nothing was applied")
         full = np.zeros(self.full_size)
-        full[self.index] = a
+        # checked as the env checks its own (ConfigurationError), entries named in this action's indices
+        full[self.index] = check_action(action, self.action_space.shape)
         return full
 
 
@@ -399,6 +396,8 @@ def make_rung_climb(*, plan: Any = None, reference_phase: Any = (0.0, 0.5), **kw
         **kwargs: As :class:`~natmo.envs.ladder.LadderClimbEnv`.
     """
     plan = rung_climb_plan() if plan is None else plan
+    if not isinstance(plan, Plan | str | Path):
+        raise ConfigError(f"plan: expected a Plan or a plan file path, got {type(plan).__name__} {plan!r}")
     terrain = (Plan.load(plan) if not isinstance(plan, Plan) else plan).terrain_object()
     kwargs.setdefault("success_hold", 0.5)
     return LadderClimbEnv(terrain=terrain, reference_plan=plan, reference_phase=reference_phase, **kwargs)
