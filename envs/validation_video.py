@@ -3,12 +3,12 @@ offscreen frames of the simulation, streamed to a file, with the contact and gra
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from natmo.envs.render import OffscreenRenderer, RenderError
+
+from natmo.io import AtomicWrite
 
 if TYPE_CHECKING:
     from natmo.envs.simulator import Simulator
@@ -36,9 +36,8 @@ class ValidationVideo:
             sim.model, sim.data, width=width, height=height, camera=camera, contact_forces=contact_forces
         )
         self.every = max(1, int(round(1.0 / (fps * sim.model.opt.timestep))))
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, self.tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
-        os.close(fd)
+        self.target = AtomicWrite(path)  # the frames stream into target.tmp
+        self.tmp = str(self.target.tmp)
         if path.suffix.lower() == ".gif":
             self.writer = imageio.get_writer(self.tmp, mode="I", duration=1.0 / fps, loop=0)
         else:
@@ -66,13 +65,10 @@ class ValidationVideo:
         try:
             self.writer.close()
             if self.frames:
-                os.chmod(self.tmp, 0o644)
-                os.replace(self.tmp, self.path)
-                return self.path
+                return self.target.commit()
             return None
         finally:
-            if os.path.exists(self.tmp):
-                os.unlink(self.tmp)
+            self.target.discard()
 
 
 def open_video(sim: Simulator, opts: ValidateOptions) -> tuple[ValidationVideo | None, str]:

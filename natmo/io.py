@@ -22,6 +22,7 @@ import numpy as np
 from natmo.errors import ConfigError, LibraryError
 
 __all__ = [
+    "AtomicWrite",
     "atomic_write_bytes",
     "write_versioned_json",
     "read_versioned_json",
@@ -127,28 +128,65 @@ def _umask() -> int:
     return mask
 
 
-def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
-    """Write ``data`` to ``path`` atomically (temporary file in the same folder, fsync, rename).
+class AtomicWrite:
+    """The one way natmo writes a file: into a temporary file beside the target, renamed over it
+    only once complete, so a reader never sees half a file and an interrupted write leaves none.
 
-    The file gets the user's normal permissions (``0o666`` less the umask, as ``open`` gives),
-    not the private ``0o600`` of a temporary file, so a shared cache or results folder stays
-    readable to the others who may read it.
+    For writers that want a file name (stable-baselines3's ``save``, imageio's video writer,
+    matplotlib's ``savefig``, OMPL's database): ``with AtomicWrite(path) as tmp: writer(tmp)``
+    commits when the block ends and discards the temporary file when it raises (an interrupt
+    included); or call :meth:`commit` / :meth:`discard` where the writing spans several calls.
+    The temporary file keeps the target's suffix (writers choose their format by it), and the
+    committed file gets the user's normal permissions (``0o666`` less the umask, as ``open``
+    gives), not the private ``0o600`` of a temporary file, so a shared cache or results folder
+    stays readable to the others who may read it.
+
+    Args:
+        path: The target (its folder is created).
+
+    Attributes:
+        path: The target.
+        tmp: The temporary file to write.
     """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            os.fchmod(f.fileno(), 0o666 & ~_umask())
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=f".tmp{self.path.suffix}", dir=self.path.parent)
+        os.close(fd)
+        self.tmp = Path(tmp)
+
+    def commit(self) -> Path:
+        """Flush the written temporary file to disk, give it the normal permissions and rename it
+        over the target; returns the target."""
+        fd = os.open(self.tmp, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+        os.chmod(self.tmp, 0o666 & ~_umask())
+        os.replace(self.tmp, self.path)
+        return self.path
+
+    def discard(self) -> None:
+        """Remove the temporary file (nothing once committed)."""
+        self.tmp.unlink(missing_ok=True)
+
+    def __enter__(self) -> Path:
+        return self.tmp
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if exc_type is None:
+            self.commit()
+        else:
+            self.discard()
+
+
+def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically, with the user's normal permissions (:class:`AtomicWrite`)."""
+    with AtomicWrite(path) as tmp, open(tmp, "wb") as f:
+        f.write(data)
+    return Path(path)
 
 
 def to_jsonable(obj: Any) -> Any:

@@ -30,6 +30,7 @@ from natmo.planner.step_planner import (
 from natmo.planner.verify import step_surfaces
 
 from natmo.errors import ConfigError
+from natmo.io import atomic_write_bytes
 from natmo.robot.configuration import x_from_q
 from natmo.world.measures import still_limb_travel
 from natmo.world.types import ChangeKind, Sampler
@@ -116,10 +117,7 @@ def write_benchmark_log(
                     vals.append(repr(float(v)))
             lines.append("; ".join(vals) + "; ")
         lines.append(".")
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text("\n".join(lines) + "\n")
-    tmp.replace(path)
-    return path
+    return atomic_write_bytes(path, ("\n".join(lines) + "\n").encode())
 
 
 def write_step_log(plan: Plan, path: Path, *, robot: Robot | None = None) -> Path:

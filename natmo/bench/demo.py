@@ -33,7 +33,7 @@ from natmo.bench import markdown as md
 from natmo.bench.runner import check_runnable, run_rows
 from natmo.bench.suite import BenchTask, suite_from_dict
 from natmo.errors import ConfigError
-from natmo.io import atomic_write_bytes, json_bytes, read_yaml
+from natmo.io import AtomicWrite, atomic_write_bytes, json_bytes, read_yaml
 from natmo.metrics import ResultRow
 from natmo.primitives.library import library_for
 from natmo.robot import Robot
@@ -285,7 +285,6 @@ def _plot(out: Path, runs: list[ResultRow]) -> None:
         ax.set_xticks(range(len(ok)), labels, fontsize=7)
         ax.set_title(title, fontsize=9)
     fig.tight_layout()
-    tmp = out / ".comparison.tmp.png"
-    fig.savefig(tmp, dpi=110)
+    with AtomicWrite(out / "comparison.png") as tmp:
+        fig.savefig(tmp, dpi=110)
     plt.close(fig)
-    tmp.replace(out / "comparison.png")

@@ -33,7 +33,7 @@ from natmo.bench.metrics import EXECUTED_METRICS, executed_metrics, plan_metrics
 from natmo.bench.suite import BenchTask, Suite
 from natmo.envs.validation import validate
 from natmo.errors import ConfigError, InfeasibleError, NatmoError
-from natmo.io import atomic_write_bytes
+from natmo.io import AtomicWrite, atomic_write_bytes
 from natmo.metrics import BENCH_COLUMNS, ResultRow, write_csv
 from natmo.parallel import run_tasks
 from natmo.planner.benchmark import write_step_log
@@ -285,12 +285,10 @@ def write_results(suite: Suite, rows: list[ResultRow], out: Path) -> None:
         try:
             from ompl import tools as ot
 
-            db = out / "ompl.db"
-            if db.exists():
-                db.unlink()
-            ot.readBenchmarkLog(str(db), [str(p) for p in logs], False)
+            with AtomicWrite(out / "ompl.db") as db:  # a fresh database, not one added to an old one
+                ot.readBenchmarkLog(str(db), [str(p) for p in logs], False)
         except Exception as exc:  # noqa: BLE001 -- the summary says so
-            (out / "ompl.db.error.txt").write_text(f"readBenchmarkLog failed: {exc}\n")
+            atomic_write_bytes(out / "ompl.db.error.txt", f"readBenchmarkLog failed: {exc}\n".encode())
     _plots(suite, rows, out)
     atomic_write_bytes(out / "summary.md", summarize(suite, rows).encode())
 
@@ -372,7 +370,6 @@ def _plots(suite: Suite, rows: list[ResultRow], out: Path) -> None:
                 ax.set_yscale("log")
         fig.suptitle(f"{suite.name}: {len(suite.seeds)} seeds", fontsize=10)
         fig.tight_layout()
-        tmp = out / f".{fname}.tmp.png"
-        fig.savefig(tmp, dpi=110)
+        with AtomicWrite(out / fname) as tmp:
+            fig.savefig(tmp, dpi=110)
         plt.close(fig)
-        tmp.replace(out / fname)

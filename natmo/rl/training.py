@@ -25,8 +25,6 @@ import hashlib
 import inspect
 import io
 import math
-import os
-import tempfile
 import time
 from dataclasses import dataclass
 from datetime import UTC, datetime
@@ -37,7 +35,7 @@ import gymnasium
 import numpy as np
 
 from natmo.errors import ConfigError
-from natmo.io import atomic_write_bytes, write_versioned_json
+from natmo.io import AtomicWrite, atomic_write_bytes, write_versioned_json
 from natmo.rl import ALGORITHMS, require_sb3
 
 __all__ = [
@@ -166,15 +164,9 @@ def sha256_file(path: Path) -> str:
 
 
 def _save_model_atomic(model, path: Path) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".zip", dir=path.parent)
-    os.close(fd)
-    try:
+    """stable-baselines3's save through :class:`~natmo.io.AtomicWrite` (whole or not at all, 0o666 less the umask)."""
+    with AtomicWrite(path) as tmp:
         model.save(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def _write_sidecar(model_path: Path, body: dict[str, Any], *, robot_hash: str) -> Path:
