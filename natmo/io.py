@@ -22,28 +22,38 @@ import numpy as np
 from natmo.errors import ConfigError, LibraryError
 
 __all__ = [
+    "AtomicWrite",
     "atomic_write_bytes",
     "write_versioned_json",
     "read_versioned_json",
     "to_jsonable",
     "json_bytes",
     "read_yaml",
+    "MAX_YAML_BYTES",
+    "MAX_YAML_DEPTH",
     "names_a_path",
     "dataclass_from_dict",
     "FileRecord",
 ]
 
 
+#: The largest configuration file :func:`read_yaml` parses [bytes]; the shipped ones are under 4 kB.
+MAX_YAML_BYTES = 1 << 18
+#: The deepest nesting of mappings and lists :func:`read_yaml` accepts; the shipped files nest 4 deep.
+MAX_YAML_DEPTH = 32
+
+
 def read_yaml(path: str | Path, *, what: str = "file") -> Any:
-    """Parse a YAML configuration file.
+    """Parse a YAML configuration file, once, with bounded size and nesting.
 
     Args:
         path: The file.
         what: What it is, for the message (``"robot config file"``, ``"terrain config file"``...).
 
     Raises:
-        ConfigError: The file is missing, unreadable, not UTF-8 or not valid YAML; the message
-            names the file.
+        ConfigError: The file is missing, unreadable, larger than :data:`MAX_YAML_BYTES`, not UTF-8,
+            not valid YAML (the message quotes the offending line) or nested deeper than
+            :data:`MAX_YAML_DEPTH`; the message names the file.
     """
     import yaml
 
@@ -51,20 +61,54 @@ def read_yaml(path: str | Path, *, what: str = "file") -> Any:
     if not path.is_file():
         raise ConfigError(f"{path}: {what} not found")
     try:
+        size = path.stat().st_size
+        if size > MAX_YAML_BYTES:  # refused before reading: a configuration file is small
+            raise ConfigError(
+                f"{path}: {what} is {size:,} bytes; configuration files are limited to {MAX_YAML_BYTES:,} bytes"
+            )
         text = path.read_bytes().decode("utf-8")
     except UnicodeDecodeError as exc:
         raise ConfigError(f"{path}: {what} is not UTF-8 text (byte {exc.start}: {exc.reason})") from None
     except OSError as exc:
         raise ConfigError(f"{path}: {what} cannot be read: {exc.strerror or exc}") from None
     try:
-        # libyaml's safe loader where PyYAML has it: ~10x faster, the same documents
-        return yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
-    except yaml.YAMLError:
-        pass
-    try:  # an invalid file: the pure-Python parser's message, which quotes the offending line
-        return yaml.safe_load(text)
+        # libyaml's safe loader where PyYAML has it: ~10x faster, the same documents, and its
+        # parser refuses nesting beyond 1000 levels itself
+        data = yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
     except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: not valid YAML: {' '.join(str(exc).split())}") from None
+        if "maximum nesting depth" in str(getattr(exc, "problem", "")):  # libyaml's own bound (1000)
+            raise ConfigError(f"{path}: {what} is nested deeper than {MAX_YAML_DEPTH} levels") from None
+        raise ConfigError(f"{path}: not valid YAML: {_yaml_problem(exc, text)}") from None
+    except RecursionError:  # the pure-Python composer recurses per level
+        raise ConfigError(f"{path}: {what} is nested deeper than {MAX_YAML_DEPTH} levels") from None
+    if _depth(data) > MAX_YAML_DEPTH:
+        raise ConfigError(f"{path}: {what} is nested deeper than {MAX_YAML_DEPTH} levels")
+    return data
+
+
+def _yaml_problem(exc: Exception, text: str) -> str:
+    """A YAML error in one line, with the offending line quoted (libyaml's marks carry no snippet)."""
+    parts = [getattr(exc, "context", None), getattr(exc, "problem", None)]
+    message = "; ".join(p for p in parts if p) or " ".join(str(exc).split())
+    mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
+    if mark is not None:
+        lines = text.splitlines()
+        quoted = lines[mark.line].strip()[:80] if mark.line < len(lines) else ""
+        message += f" (line {mark.line + 1}, column {mark.column + 1}: {quoted!r})"
+    return message
+
+
+def _depth(data: Any) -> int:
+    """The nesting depth of mappings and lists in ``data`` (0 for a scalar), without recursion."""
+    deepest, stack = 0, [(data, 0)]
+    while stack:
+        node, depth = stack.pop()
+        if isinstance(node, dict | list):
+            deepest = max(deepest, depth + 1)
+            if deepest > MAX_YAML_DEPTH:
+                return deepest
+            stack.extend((child, depth + 1) for child in (node.values() if isinstance(node, dict) else node))
+    return deepest
 
 
 def names_a_path(value: str | os.PathLike) -> bool:
@@ -84,28 +128,65 @@ def _umask() -> int:
     return mask
 
 
-def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
-    """Write ``data`` to ``path`` atomically (temporary file in the same folder, fsync, rename).
+class AtomicWrite:
+    """The one way natmo writes a file: into a temporary file beside the target, renamed over it
+    only once complete, so a reader never sees half a file and an interrupted write leaves none.
 
-    The file gets the user's normal permissions (``0o666`` less the umask, as ``open`` gives),
-    not the private ``0o600`` of a temporary file, so a shared cache or results folder stays
-    readable to the others who may read it.
+    For writers that want a file name (stable-baselines3's ``save``, imageio's video writer,
+    matplotlib's ``savefig``, OMPL's database): ``with AtomicWrite(path) as tmp: writer(tmp)``
+    commits when the block ends and discards the temporary file when it raises (an interrupt
+    included); or call :meth:`commit` / :meth:`discard` where the writing spans several calls.
+    The temporary file keeps the target's suffix (writers choose their format by it), and the
+    committed file gets the user's normal permissions (``0o666`` less the umask, as ``open``
+    gives), not the private ``0o600`` of a temporary file, so a shared cache or results folder
+    stays readable to the others who may read it.
+
+    Args:
+        path: The target (its folder is created).
+
+    Attributes:
+        path: The target.
+        tmp: The temporary file to write.
     """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            os.fchmod(f.fileno(), 0o666 & ~_umask())
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=f".tmp{self.path.suffix}", dir=self.path.parent)
+        os.close(fd)
+        self.tmp = Path(tmp)
+
+    def commit(self) -> Path:
+        """Flush the written temporary file to disk, give it the normal permissions and rename it
+        over the target; returns the target."""
+        fd = os.open(self.tmp, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+        os.chmod(self.tmp, 0o666 & ~_umask())
+        os.replace(self.tmp, self.path)
+        return self.path
+
+    def discard(self) -> None:
+        """Remove the temporary file (nothing once committed)."""
+        self.tmp.unlink(missing_ok=True)
+
+    def __enter__(self) -> Path:
+        return self.tmp
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if exc_type is None:
+            self.commit()
+        else:
+            self.discard()
+
+
+def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically, with the user's normal permissions (:class:`AtomicWrite`)."""
+    with AtomicWrite(path) as tmp, open(tmp, "wb") as f:
+        f.write(data)
+    return Path(path)
 
 
 def to_jsonable(obj: Any) -> Any:
