@@ -17,7 +17,7 @@ stand-in). See :mod:`natmo.planner.samplers` for the protocol.
 """
 
 from natmo.planner.samplers import SAMPLERS, InterpolatedNominalPath, Sampler, adapt_nominal_path
-from natmo.planner.sequence import PlannerOptions, check_ladder, plan_sequence
+from natmo.planner.sequence import PlannerOptions, check_terrain, plan_sequence
 from natmo.planner.verify import verify_plan
 
 from natmo.world import ContactChange, Ladder, NominalPath, Plan, PlanStep, Rung, StepContext, Terrain, load_terrain
@@ -28,7 +28,7 @@ __all__ = [
     "Ladder",
     "Rung",
     "plan_sequence",
-    "check_ladder",
+    "check_terrain",
     "PlannerOptions",
     "StepContext",
     "NominalPath",

@@ -1,25 +1,19 @@
-"""Contact-sequence planning: a stance graph search with per-step OMPL motion planning.
+"""Contact-sequence planning: a search over stances with per-step OMPL motion planning.
 
 After Hauser et al. and Bretl: the planner chooses the next contact change, finds a *transition
 configuration* that lies in both stances (projection with a CoM target over the new support,
-then validity), plans the step's motion on the current stance's constrained space, and moves on;
-when no candidate of a move works it backtracks to the previous move (depth-first search with
-heuristic ordering of the candidates).
+then validity), plans the step's motion on the current stance's constrained space, and moves on.
 
 A *move* relocates one limb: a ``remove`` step (shift the weight within the current stance to a
 configuration balanced without that limb) followed by an ``add`` step (bring the free limb to its
-new contact). Free hands (at the start) are added directly.
+new contact). Free hands (at the start) are added directly. Which move comes next is the
+best-first search's choice (:mod:`natmo.planner.search`) among the contact candidates that the
+terrain's surfaces offer (:mod:`natmo.planner.candidates`), on any terrain: ladders, stairs,
+stepping stones, flat ground with a goal pose and obstacles, surfaces written by hand.
 
-* Flat ground: the rear foot moves ahead of the other by one of the stride candidates until both
-  feet stand at the goal distance (their midpoint within the goal tolerance).
-* Ladder: both hands grasp rungs, then the feet climb one rung at a time and the hands follow,
-  keeping hands at least ``min_hand_gap`` rungs above the feet, until both feet stand on rung
-  ``terrain.climb_rungs`` (1 = the first rung).
-
-The search is here (:func:`plan_sequence`: the depth-first search and the planning of each step);
-its options, state and candidate moves are in :mod:`natmo.planner.moves`, its transition
-configurations in :mod:`natmo.planner.transitions` (their public names are importable from here
-as before).
+Here: :func:`plan_sequence` (the whole planning), :func:`try_move` (a move's steps) and the
+planning of one step; the search's options and state are in :mod:`natmo.planner.moves`, its
+transition configurations in :mod:`natmo.planner.transitions`.
 """
 
 from __future__ import annotations
@@ -33,20 +27,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
-from natmo.planner.moves import (
-    FEET,
-    HANDS,
-    Held,
-    PlannerOptions,
-    Search,
-    Target,
-    candidate_moves,
-    check_ladder,
-    contact_on,
-    goal_reached,
-    stance_of,
-)
+from natmo.planner.moves import FEET, HANDS, Held, PlannerOptions, Search, Target, contact_on, stance_of
 from natmo.planner.samplers import SAMPLERS, NominalPath, Sampler, interpolated_nominal_path
+from natmo.planner.search import best_first, check_terrain
 from natmo.planner.step_planner import solve_step
 from natmo.planner.transitions import (
     LIMIT_MARGIN,
@@ -62,7 +45,7 @@ from natmo.errors import ConfigError, InfeasibleError
 from natmo.robot.contacts import Stance
 from natmo.world.plan import ContactChange, Plan, PlanStats, PlanStep
 from natmo.world.prior import StepContext
-from natmo.world.types import GROUND, ChangeKind, Failure
+from natmo.world.types import ChangeKind, Failure
 from natmo.world.validity import CollisionChecker, Swing
 
 if TYPE_CHECKING:
@@ -76,7 +59,8 @@ __all__ = [
     "StepContext",
     "PlannerOptions",
     "plan_sequence",
-    "check_ladder",
+    "check_terrain",
+    "try_move",
     "limb_travel",
     "base_box",
     "nominal_posture",
@@ -127,42 +111,43 @@ def plan_sequence(
     Raises:
         ConfigError: Unknown sampler, non-positive time limit, or a terrain that is not a Terrain.
         LibraryError: An explicit library folder with a refused (truncated, stale) or no primitive file.
-        InfeasibleError: A ladder that no sequence can climb (refused before the search: rungs
-            narrower than the limbs' spacing or beyond their reach, no handhold above the goal;
-            ``err.causes``), or no contact
-            sequence found; the message names the step and the reason, ``err.causes`` holds one
-            :class:`~natmo.world.types.Failure` per failed step or transition.
+        InfeasibleError: A goal that no sequence reaches (refused before the search,
+            :func:`~natmo.planner.search.check_terrain`: no foothold way, beyond the step budget, no
+            handhold; ``err.causes``), or no contact sequence found within the search's budget;
+            the message names the step and the reason, ``err.causes`` holds one
+            :class:`~natmo.world.types.Failure` per failed step or transition, and ``err.plan`` the
+            partial Plan of the stance the search got nearest the goal from.
     """
     from natmo.robot.model import Robot
 
     seed = _check_arguments(terrain, sampler, time_limit, total_time, seed, options, library)
     robot = robot if isinstance(robot, Robot) else Robot.load("hrp2" if robot is None else robot)
     options = PlannerOptions() if options is None else options
-    check_ladder(robot, terrain, options)
+    guide = check_terrain(robot, terrain, options)
     if nominal is None and Sampler(sampler).uses_library:
         nominal = _library_provider(robot, library)
     total = 50.0 * time_limit if total_time is None else float(total_time)
     t0 = time.perf_counter()
-    search = Search(
-        robot,
-        terrain,
-        sampler,
-        float(time_limit),
-        int(seed),
-        options,
-        nominal,
-        progress,
-        CollisionChecker(robot, terrain),
-        t0 + total,
-    )
+    search = Search(robot, terrain, sampler, float(time_limit), int(seed), options, nominal, progress,
+                    CollisionChecker(robot, terrain), t0 + total, guide, _coverage(library))  # fmt: skip
     q0 = robot.posture("half_sitting")
-    contacts = {n: Held(contact_on(search, n, GROUND, q=q0), GROUND, -1.0) for n in FEET}
-    ok = _dfs(search, contacts, q0, depth=0)
+    ok, node = best_first(search, _start_stance(search, q0), q0, try_move)
+    search.steps[:] = node.plan_steps()
     stats = _plan_stats(search, ok, time.perf_counter() - t0, time_limit)
     plan = Plan(robot.model_hash, terrain.to_dict(), list(search.steps), sampler, int(seed), stats, robot.config.name)
     if not ok:
         raise _no_sequence(search, plan)
     return plan
+
+
+def _start_stance(s: Search, q0: np.ndarray) -> dict[str, Held]:
+    """Both soles where half sitting puts them, on the surface under them."""
+    contacts = {}
+    for n in FEET:
+        pose = s.robot.frame_placement(q0, s.robot.contact_spec(n).frame)
+        surface = s.terrain.surface_at(pose.translation)
+        contacts[n] = Held(contact_on(s, n, surface, q=q0), surface, float(pose.translation[2]))
+    return contacts
 
 
 def _no_sequence(search: Search, plan: Plan) -> InfeasibleError:
@@ -171,7 +156,8 @@ def _no_sequence(search: Search, plan: Plan) -> InfeasibleError:
     why = search.failures[-1] if search.failures else "no candidate move"
     err = InfeasibleError(
         f"no contact sequence found on {search.terrain.kind} terrain with sampler {search.sampler!r} "
-        f"after {search.attempts} attempted steps; {_most_often(search.causes)}last failure: {why}"
+        f"after {search.attempts} attempted steps; {_most_often(search.causes)}last failure: {why}; "
+        f"the partial plan has {len(plan.steps)} steps"
     )
     err.plan, err.failures, err.causes = plan, list(search.failures), tuple(search.causes)
     return err
@@ -195,6 +181,21 @@ def _check_arguments(terrain, sampler, time_limit, total_time, seed, options, li
     if not isinstance(terrain, Terrain):
         raise ConfigError(f"terrain: expected a Terrain (natmo.planner.load_terrain), got {type(terrain).__name__}")
     return nonneg_int("seed", seed)
+
+
+def _coverage(library) -> Callable[[StepContext], bool]:
+    """Whether the library serves a move: ``library``'s primitives (a PrimitiveLibrary), else the
+    shipped specs' (every sampler's search prefers the moves the library optimizes alike)."""
+    from natmo.primitives.library import PrimitiveLibrary
+    from natmo.primitives.provider import covers, move_signatures
+    from natmo.primitives.spec import builtin_specs, load_spec
+
+    if isinstance(library, PrimitiveLibrary):
+        specs = [library.get(n) for n in library.names()]
+    else:
+        specs = [load_spec(p) for p in builtin_specs()]
+    moves = move_signatures(specs)
+    return lambda ctx: covers(moves, ctx)
 
 
 def _library_provider(robot: Robot, library) -> Callable[[StepContext], NominalPath | None]:
@@ -225,25 +226,7 @@ def _plan_stats(search: Search, ok: bool, elapsed: float, time_limit: float) -> 
     )
 
 
-def _dfs(s: Search, contacts: dict[str, Held], q: np.ndarray, depth: int) -> bool:
-    if goal_reached(s, contacts):
-        return True
-    if time.perf_counter() > s.deadline or len(s.steps) >= s.options.max_steps:
-        s.failures.append("search time or step budget exhausted")
-        s.causes.append(Failure("budget", "", math.nan, len(s.steps)))
-        return False
-    for limb, target in candidate_moves(s, contacts, q):
-        n_before = len(s.steps)
-        new_contacts, q_end = _try_move(s, contacts, q, limb, target)
-        if new_contacts is not None and _dfs(s, new_contacts, q_end, depth + 1):
-            return True
-        del s.steps[n_before:]
-        if time.perf_counter() > s.deadline:
-            return False
-    return False
-
-
-def _try_move(s: Search, contacts, q, limb: str, target: Target):
+def try_move(s: Search, contacts, q, limb: str, target: Target):
     """Plan the steps that move ``limb`` to ``target``; (contacts after, final q) or (None, None)."""
     q_cur = q
     cur = dict(contacts)
@@ -255,7 +238,7 @@ def _try_move(s: Search, contacts, q, limb: str, target: Target):
     n_before = len(s.steps)
     for q_t in transition_remove(s, cur, q_cur, limb, target):
         change = ContactChange(ChangeKind.REMOVE, limb, None, cur[limb].surface)
-        step = _plan_step(s, cur, q_cur, q_t, change, limb, next_target=target.surface)
+        step = _plan_step(s, cur, q_cur, q_t, change, limb, next_target=target.surface, next_pose=target.pose)
         if step is None:
             continue
         rest = {n: h for n, h in cur.items() if n != limb}
@@ -314,6 +297,7 @@ def _plan_step(
     *,
     moving_surface: str | tuple[str, ...] | None = None,
     next_target: str | None = None,
+    next_pose: pin.SE3 | None = None,
 ) -> PlanStep | None:
     """Plan the motion of one step in the stance ``contacts``; append it to the plan or record why not
     (``next_target``: a ``remove`` step's coming target, for the provider)."""
@@ -333,8 +317,9 @@ def _plan_step(
     else:
         source = moving_surface[0] if isinstance(moving_surface, tuple) else None
     surfaces = {n: h.surface for n, h in contacts.items()}
+    pose = change.pose if change.kind == ChangeKind.ADD else next_pose
     ctx = StepContext(index, change.kind, change.name, change.target, stance, q_start, q_goal, source, surfaces,
-                      next_target)  # fmt: skip
+                      next_target, pose, s.terrain)  # fmt: skip
     asked = s.nominal is not None and s.sampler != Sampler.INTERPOLATED
     nominal = s.nominal(ctx) if asked else None
     origin = getattr(nominal, "primitive", "primitive") if nominal is not None else "interpolated"

@@ -11,7 +11,7 @@ from dataclasses import replace
 from typing import TYPE_CHECKING
 
 import numpy as np
-from natmo.planner.moves import FEET, Held, Search, Target, stance_of
+from natmo.planner.moves import FEET, HANDS, Held, Search, Target, stance_of
 from natmo.planner.samplers import Sampler
 from natmo.planner.step_planner import time_parameterize
 
@@ -22,8 +22,8 @@ from natmo.robot.coordinates import CoM, CoordinateSet, FramePosition
 from natmo.robot.holding import in_stance, kept_body, static_torque_sq
 from natmo.robot.ik import Posture, project
 from natmo.world.prior import StepContext
-from natmo.world.types import ChangeKind, Failure, TerrainKind
-from natmo.world.validity import MAX_BASE_TILT_DEG, StepValidity, Swing
+from natmo.world.types import ChangeKind, Failure
+from natmo.world.validity import StepValidity, Swing, max_tilt_deg
 
 if TYPE_CHECKING:
     from natmo.robot.model import Robot
@@ -63,9 +63,14 @@ def step_validity(
         surfaces=surfaces,
         min_margin=s.options.min_margin,
         swing=swing,
-        max_tilt_deg=MAX_BASE_TILT_DEG[s.terrain.kind],
+        max_tilt_deg=max_tilt_deg(surfaces),
         bound_scale=s.options.load_safety,
     )
+
+
+def holds(contacts) -> bool:
+    """Whether a hand holds (or moves to) a bar in the stance: the robot climbs, leaning on its hands."""
+    return any(h in contacts for h in HANDS)
 
 
 def search_rng(s: Search, *tags: int) -> np.random.Generator:
@@ -77,40 +82,39 @@ def transition_remove(s: Search, contacts, q, limb: str, target: Target) -> list
 
     The primitive's: where the primitive of the coming move starts (the provider's
     ``start_configuration``, when it has one), so that the move begins as its primitive does;
-    else the CoM over the remaining feet, over the remaining support, and plain projection. On a
-    ladder with the library, the current configuration is a candidate too where it is already
-    balanced without ``limb`` (:func:`_no_shift`: no weight shift where none is needed), and the
-    two come cheapest first (:func:`_shift_cost`).
+    else the CoM over the remaining feet, over the remaining support, and plain projection. Where
+    a hand holds (climbing), with the library, the current configuration is a candidate too where
+    it is already balanced without ``limb`` (:func:`_no_shift`: no weight shift where none is
+    needed), and the two come cheapest first (:func:`_shift_cost`).
     """
     stance = stance_of(contacts)
     rest = {n: h for n, h in contacts.items() if n != limb}
     if not rest:
         return None
     check = step_validity(s, contacts, balance=stance_of(rest))
-    ladder = s.terrain.kind == "ladder"
-    margin = s.options.climb_transition_margin if ladder else s.options.transition_margin
+    climbing = holds(contacts)
+    margin = s.options.climb_transition_margin if climbing else s.options.transition_margin
     check.min_margin = max(check.min_margin, margin)
-    q_t = _from_hint(s, "start_configuration", rest, q, limb, target.surface, contacts[limb].surface, stance, check)
+    q_t = _from_hint(s, "start_configuration", rest, q, limb, target, contacts[limb].surface, stance, check)
     if q_t is None:
         q_t = _remove_plain(s, rest, q, stance, check)
     if q_t is None:
         s.failures.append(f"step {len(s.steps)}: no configuration balanced without {limb} ({top_failure(s, check)})")
         return []
-    if not (ladder and Sampler(s.sampler).uses_library and _no_shift(s, q, stance, check)):
+    if not (climbing and Sampler(s.sampler).uses_library and _no_shift(s, q, stance, check)):
         return [q_t]
-    hold = _hold_duration(s, rest, q, limb, target.surface, contacts[limb].surface)
+    hold = _hold_duration(s, rest, q, limb, target, contacts[limb].surface)
     kept, shifted = (_shift_cost(s, q, c, stance, stance_of(rest), hold) for c in (q, q_t))
     return [q, q_t] if kept <= shifted else [q_t, q]
 
 
-def _hold_duration(s: Search, held, q, limb: str, target: str, source) -> float:
+def _hold_duration(s: Search, held, q, limb: str, target: Target, source) -> float:
     """How long the coming ``add`` step holds its start [s]: its primitive's swing (the provider's
     ``swing_path``) as the planner times a path, else :data:`HOLD_DURATION`."""
     fn = getattr(s.nominal, "swing_path", None)
     if fn is None:
         return HOLD_DURATION
-    surfaces = {n: h.surface for n, h in held.items()}
-    path = fn(StepContext(len(s.steps), ChangeKind.ADD, limb, target, stance_of(held), q, q, source, surfaces))
+    path = fn(_add_context(s, held, q, limb, target, source))
     return HOLD_DURATION if path is None else float(time_parameterize(s.robot, path)[-1])
 
 
@@ -158,22 +162,28 @@ def _remove_plain(s: Search, rest, q, stance: Stance, check) -> np.ndarray | Non
     return None
 
 
-def _from_hint(s: Search, hint: str, held, q, limb: str, target: str, source, stance: Stance, check):
+def _add_context(s: Search, held, q, limb: str, target: Target, source) -> StepContext:
+    """The coming ``add`` step's context, as the provider is asked about it before it is planned."""
+    surfaces = {n: h.surface for n, h in held.items()}
+    return StepContext(len(s.steps), ChangeKind.ADD, limb, target.surface, stance_of(held), q, q, source, surfaces,
+                       None, target.pose, s.terrain)  # fmt: skip
+
+
+def _from_hint(s: Search, hint: str, held, q, limb: str, target: Target, source, stance: Stance, check):
     """The provider's ``hint`` configuration (``start_configuration``: where the coming ``add``
     step's primitive starts; ``end_configuration``: where it sets the limb down) projected onto
-    ``stance`` toward its own posture, when it passes ``check``; else None. On flat ground with the
-    primitive's CoM (xy) held."""
+    ``stance`` toward its own posture, when it passes ``check``; else None. Where no hand holds
+    (walking), with the primitive's CoM (xy) held."""
     hint_of = getattr(s.nominal, hint, None) if Sampler(s.sampler).uses_library else None
     if hint_of is None:
         return None
-    surfaces = {n: h.surface for n, h in held.items()}
-    q_hint = hint_of(StepContext(len(s.steps), ChangeKind.ADD, limb, target, stance_of(held), q, q, source, surfaces))
+    q_hint = hint_of(_add_context(s, held, q, limb, target, source))
     if q_hint is None:
         return None
     ref = Posture(q_hint[7:], rotation=base_rotation(q_hint))  # the primitive's posture is the reference
-    # On flat ground the CoM stays where the walking primitive balances it, over the sole it keeps
-    flat = s.terrain.kind == TerrainKind.FLAT
-    com = [(CoordinateSet(s.robot, [CoM("xy")]), s.robot.com(q_hint)[:2])] if flat else []
+    # walking, the CoM stays where the walking primitive balances it, over the sole it keeps
+    walking = not holds(held)
+    com = [(CoordinateSet(s.robot, [CoM("xy")]), s.robot.com(q_hint)[:2])] if walking else []
     for coords, tgt in [*com, (None, None)]:
         for posture in (ref, None):
             try:
@@ -213,20 +223,21 @@ def _kept_hand(s: Search, q, both: Stance, check) -> np.ndarray | None:
 def transition_add(s: Search, contacts, q, limb: str, new: Held, moving) -> np.ndarray | None:
     """A configuration in the current stance with ``limb`` at its new contact, balanced on the current stance.
 
-    On a ladder the robot is kept upright: the CoM is first brought as high above the highest
-    foot as it is in half sitting (then 5 and 10 cm lower), so that a climb ends standing with its
-    base risen by the climbed height; then plain projection and CoM (xy) targets. A primitive's
-    ``end_configuration`` (where it sets the limb down) comes first; with the library on a ladder,
-    before it, a hand set on its rung with the body kept where it is.
+    Where a hand holds or moves (climbing) the robot is kept upright: the CoM is first brought as
+    high above the highest foot as it is in half sitting (then 5 and 10 cm lower), so that a climb
+    ends standing with its base risen by the climbed height; then plain projection and CoM (xy)
+    targets. A primitive's ``end_configuration`` (where it sets the limb down) comes first; with
+    the library, before it, a hand set on its bar with the body kept where it is.
     """
     both = Stance([h.contact for h in contacts.values()] + [new.contact])
     check = step_validity(s, contacts, balance=stance_of(contacts), extra={limb: moving})
     source = moving[0] if isinstance(moving, tuple) else None
     q_t = None
-    if s.terrain.kind == TerrainKind.LADDER and limb not in FEET and Sampler(s.sampler).uses_library:
+    if limb in HANDS and Sampler(s.sampler).uses_library:
         q_t = _kept_hand(s, q, both, check)
     if q_t is None:
-        q_t = _from_hint(s, "end_configuration", contacts, q, limb, new.surface, source, both, check)
+        target = Target(new.surface, new.contact.pose, new.level)
+        q_t = _from_hint(s, "end_configuration", contacts, q, limb, target, source, both, check)
     if q_t is None:  # no primitive's: the plain candidates
         q_t = _add_plain(s, contacts, q, limb, both, check)
     if q_t is None:
@@ -255,16 +266,17 @@ def _add_plain(s: Search, contacts, q, limb: str, both: Stance, check) -> np.nda
         qs[7 + group] += rng.normal(0.0, 0.3, len(group))
         qs[7:] = np.clip(qs[7:], robot.lower, robot.upper)
         seeds.append(qs)
-    targets = _upright_targets(robot, both, com_xy) if s.terrain.kind == TerrainKind.LADDER else []
+    climbing = holds(both.names)
+    targets = _upright_targets(robot, both, com_xy) if climbing else []
     targets += [(None, None), (com, com_xy)]
     if feet:
         targets.append((com, np.mean(feet, axis=0)[:2]))
     # Each target regularized toward the nominal posture (the result hardly depends on the seed),
-    # on a ladder then toward the current joints with the base upright (the half-sitting arms can
-    # put a shin against the rung above); last, the least-norm projections from every seed. (On
-    # flat ground the current joints are a weight shift's: a foot set down so lands with the CoM
-    # at the old sole's edge, and the walk falls.)
-    postures = (nominal_posture(robot),) + ((Posture(q[7:]),) if s.terrain.kind == TerrainKind.LADDER else ())
+    # climbing then toward the current joints with the base upright (the half-sitting arms can
+    # put a shin against the rung above); last, the least-norm projections from every seed. (In a
+    # walk the current joints are a weight shift's: a foot set down so lands with the CoM at the
+    # old sole's edge, and the walk falls.)
+    postures = (nominal_posture(robot),) + ((Posture(q[7:]),) if climbing else ())
     regularized = [(posture, q, c, t) for c, t in targets for posture in postures]
     plain = [(None, seed_q, c, t) for seed_q in seeds for c, t in targets]
     for posture, seed_q, coords, tgt in regularized + plain:
@@ -287,7 +299,7 @@ def _add_plain(s: Search, contacts, q, limb: str, both: Stance, check) -> np.nda
 
 
 def _upright_targets(robot: Robot, both: Stance, com_xy) -> list[tuple[CoordinateSet, np.ndarray]]:
-    """On a ladder, upright first: the base as high above the highest foot as in half sitting (then
+    """Climbing, upright first: the base as high above the highest foot as in half sitting (then
     3 and 6 cm lower), then the CoM 5 and 10 cm below its half-sitting height above that foot."""
     top = max(c.pose.translation[2] for c in both.contacts if c.name in FEET)
     base_z = CoordinateSet(robot, [FramePosition(robot.base_frame, "base", "z")])

@@ -5,7 +5,7 @@ and checks every configuration of every step's path: contact error ``<= tol`` [m
 limits, collisions (the planner's :class:`~natmo.world.validity.CollisionChecker` with the
 step's contact surfaces ignored), a swinging foot's clearance and static equilibrium under the step's stance (the last
 configuration of a ``remove`` step also without the removed contact), and the base's tilt
-within :data:`MAX_BASE_TILT_DEG` for the terrain's kind (a posture that drifts step after step
+within :data:`MAX_BASE_TILT_DEG` (walking or climbing) (a posture that drifts step after step
 is refused, although each configuration may be valid).
 """
 
@@ -19,8 +19,9 @@ from natmo import checks
 from natmo.errors import ConfigError
 from natmo.robot.config import FootSpec
 from natmo.world.plan import Plan, plan_problems
-from natmo.world.types import ChangeKind, surface_name
+from natmo.world.types import ChangeKind
 from natmo.world.validity import MAX_BASE_TILT_DEG, CollisionChecker, StepValidity, Swing
+from natmo.world.validity import max_tilt_deg as tilt_of
 
 if TYPE_CHECKING:
     from natmo.robot.model import Robot
@@ -32,8 +33,8 @@ __all__ = ["MAX_BASE_TILT_DEG", "verify_plan", "step_surfaces", "step_swing"]
 def verify_plan(plan: Plan, robot: Robot, *, tol: float = 1e-4, max_tilt_deg: float | None = None) -> list[str]:
     """Problems found in a plan (an empty list when every configuration is valid).
 
-    ``max_tilt_deg`` bounds the base's tilt (default: :data:`MAX_BASE_TILT_DEG` of the terrain's
-    kind); each configuration past it is named with its value.
+    ``max_tilt_deg`` bounds the base's tilt (default: per step, :func:`~natmo.world.validity.max_tilt_deg`
+    of its contacts: climbing where a hand holds or moves); each configuration past it is named with its value.
 
     A structurally malformed plan (:func:`~natmo.world.plan.plan_problems`: ``times`` not as
     long as ``path``, unknown contact names...) returns those problems without checking further.
@@ -53,12 +54,12 @@ def verify_plan(plan: Plan, robot: Robot, *, tol: float = 1e-4, max_tilt_deg: fl
     terrain = plan.terrain_object()
     collision = CollisionChecker(robot, terrain)
     problems: list[str] = []
-    tilt_limit = MAX_BASE_TILT_DEG[terrain.kind] if max_tilt_deg is None else max_tilt_deg
-    surfaces = step_surfaces(plan)
+    surfaces = step_surfaces(plan, terrain)
     for i, step in enumerate(plan.steps):
         surf = surfaces[i]
         stance = step.stance(robot, terrain, surf)
         swing = step_swing(robot, step)
+        tilt_limit = tilt_of(surf) if max_tilt_deg is None else max_tilt_deg
         check = StepValidity(robot, collision, stance, surfaces=surf, swing=swing, max_tilt_deg=tilt_limit)
         for k, q in enumerate(step.path):
             err = float(np.max(np.abs(stance.error(robot.work_configuration(q)))))
@@ -86,13 +87,18 @@ def step_swing(robot: Robot, step) -> Swing | None:
     return Swing(step.change.name, robot.frame_placement(step.path[0], frame).translation, step.change.pose.translation)
 
 
-def step_surfaces(plan: Plan) -> list[dict[str, str | tuple[str, ...]]]:
+def step_surfaces(plan: Plan, terrain=None) -> list[dict[str, str | tuple[str, ...]]]:
     """Per step, the surface(s) each contact's geometry may touch (replayed from the contact changes).
 
     A held contact touches its surface; the limb that moves to a new contact may touch the
-    surface it left and the one it goes to (as in the planner).
+    surface it left and the one it goes to (as in the planner). The feet start on the surface
+    under them at the first step (``terrain``: the Plan's own by default).
     """
-    on: dict[str, str] = {n: surface_name("ground") for n in ("left_foot", "right_foot")}
+    terrain = plan.terrain_object() if terrain is None else terrain
+    first = plan.steps[0].contacts if plan.steps else {}
+    on: dict[str, str] = {
+        n: terrain.surface_at(first[n].translation) if n in first else "ground" for n in ("left_foot", "right_foot")
+    }
     left: dict[str, str] = {}
     out = []
     for step in plan.steps:

@@ -69,6 +69,8 @@ __all__ = [
     "step_signature",
     "describe_move",
     "warp_path",
+    "move_signatures",
+    "covers",
 ]
 
 
@@ -83,25 +85,31 @@ class PrimitiveNominalPath:
     primitive: str
 
 
-def _level(surface: str | None) -> int | None:
-    """Level of a surface name: None (free), -1 (ground) or the rung index."""
-    return None if surface is None else surface_level(surface)
-
-
 def _pair(limb: str) -> str:
     side, kind = limb.split("_")
     return f"{'left' if side == 'right' else 'right'}_{kind}"
 
 
-def signature(limb: str, source: int | None, target: int, other: int | None) -> tuple[str, str, str, str]:
-    """The contact change as (limb, from, to, other limb of the pair): from/to ``free``,
-    ``ground`` or ``rung``; the other ``free``, ``behind`` (below the target level) or ``level``."""
+def surface_class(surface: str | None, terrain=None) -> str:
+    """The class of the surface a contact is on: ``"free"`` (none), ``"patch"``, ``"bar"`` (horizontal)
+    or ``"rail"`` (an upright bar), by the terrain's surface, else by its name (``"ground"`` a patch,
+    ``"rung i"`` a bar)."""
+    if surface is None:
+        return "free"
+    if terrain is not None and terrain.has_surface(surface):
+        found = terrain.surface(surface)
+        return "rail" if found.kind == "bar" and not found.horizontal else found.kind
+    return "patch" if surface_level(surface) == GROUND_LEVEL else "bar"
 
-    def kind(level):
-        return "free" if level is None else "ground" if level == GROUND_LEVEL else "rung"
 
-    rel = "free" if other is None else "level" if other == target else "behind"
-    return limb, kind(source), kind(target), rel
+def signature(limb: str, source: str, target: str, other: str) -> tuple[str, str, str, str]:
+    """The contact change as (limb, from, to, other limb of the pair): from/to ``free``, ``patch``
+    or ``bar``; the other ``free``, ``behind`` (lower than the target) or ``level`` (at its height)."""
+    return limb, source, target, other
+
+
+#: The other limb of a pair is ``level`` with a target within this height of it [m].
+LEVEL_TOLERANCE = 0.05
 
 
 def step_signature(ctx: StepContext) -> tuple[str, str, str, str] | None:
@@ -115,18 +123,61 @@ def step_signature(ctx: StepContext) -> tuple[str, str, str, str] | None:
         target = ctx.next_target
     else:
         return None
-    other = ctx.surfaces.get(_pair(ctx.contact))
-    return signature(ctx.contact, _level(ctx.source), _level(target), _level(other))
+    pair = _pair(ctx.contact)
+    other = ctx.surfaces.get(pair)
+    if other is None:
+        rel = "free"
+    elif ctx.target_pose is not None and pair in ctx.stance:
+        dz = float(ctx.stance[pair].pose.translation[2] - ctx.target_pose.translation[2])
+        rel = "level" if abs(dz) <= LEVEL_TOLERANCE else "behind" if dz < 0 else "ahead"
+    else:  # told by names only: level on the same surface
+        rel = "level" if other == target else "behind"
+    t = ctx.terrain
+    return signature(ctx.contact, surface_class(ctx.source, t), surface_class(target, t), rel)
 
 
 def primitive_signature(prim: Primitive) -> tuple[str, str, str, str] | None:
     """The signature of the move of a climbing primitive, or of the move a weight shift prepares
-    (from its ``start``/``to`` parameters)."""
-    start, to = prim.parameters.get("start"), prim.parameters.get("to")
-    limb = prim.moving_contact
-    if prim.kind not in _STEP_KINDS.values() or start is None or to is None or limb is None:
+    (from its ``start``/``to`` parameters: rung indices or ``ground``)."""
+    if prim.kind not in _STEP_KINDS.values():
         return None
-    return signature(limb, start.get(limb), int(to), start.get(_pair(limb)))
+    return _signature_of(prim.moving_contact, prim.parameters)
+
+
+def move_signatures(specs) -> frozenset:
+    """The moves a set of primitive specs (:class:`~natmo.primitives.spec.PrimitiveSpec`) serves:
+    ``("walking", foot)`` per walking step, ``("climbing", signature)`` per climbing move."""
+    out = set()
+    for spec in specs:
+        if spec.kind == "walking":
+            out.add(("walking", f"{spec.parameters['side']}_foot"))
+        elif spec.kind == "climbing":
+            sig = _signature_of(spec.parameters.get("limb"), spec.parameters)
+            if sig is not None:
+                out.add(("climbing", sig))
+    return frozenset(out)
+
+
+def covers(moves: frozenset, ctx: StepContext) -> bool:
+    """Whether an ``add`` step (its context) is one of ``moves`` (:func:`move_signatures`)."""
+    walking = not any(n.endswith("hand") for n in ctx.stance.names)
+    if ctx.contact.endswith("foot") and walking and surface_class(ctx.target, ctx.terrain) == "patch":
+        return surface_class(ctx.source, ctx.terrain) in ("free", "patch") and ("walking", ctx.contact) in moves
+    sig = step_signature(ctx)
+    return sig is not None and ("climbing", sig) in moves
+
+
+def _signature_of(limb: str | None, parameters: dict) -> tuple[str, str, str, str] | None:
+    start, to = parameters.get("start"), parameters.get("to")
+    if start is None or to is None or limb is None:
+        return None
+
+    def cls(level):  # a spec names the ground, a built primitive stores its level
+        return "free" if level is None else "patch" if level in (GROUND, GROUND_LEVEL) else "bar"
+
+    other = start.get(_pair(limb))
+    rel = "free" if other is None else "level" if other == to else "behind"
+    return signature(limb, cls(start.get(limb)), cls(int(to)), rel)
 
 
 # The primitive kind that serves each kind of ladder step.
@@ -155,7 +206,10 @@ def primitive_for_step(ctx: StepContext, library: PrimitiveLibrary) -> str | Non
     moving contact, start and target levels), not by its name.
     """
     walking = not any(n.endswith("hand") for n in ctx.stance.names)
-    if ctx.contact.endswith("foot") and ctx.target == GROUND and ctx.source in (None, GROUND) and walking:
+    dest = ctx.target if ctx.kind == ChangeKind.ADD or ctx.next_target is None else ctx.next_target
+    on_patches = surface_class(dest, ctx.terrain) == "patch"
+    source = surface_class(ctx.source, ctx.terrain)
+    if ctx.contact.endswith("foot") and on_patches and source in ("free", "patch") and walking:
         return next(
             (
                 n

@@ -35,8 +35,7 @@ from natmo.primitives.posture import PostureResult, ViaPoint, optimize_postures
 from natmo.errors import ConfigError
 from natmo.robot import Equilibrium, Robot, Stance, coordinates_for
 from natmo.robot.roles import resolve_roles
-from natmo.world.types import TerrainKind
-from natmo.world.validity import MAX_BASE_TILT_DEG
+from natmo.world.validity import max_tilt_deg
 
 __all__ = [
     "DEFAULT_SHIFT_BOUNDS",
@@ -134,7 +133,7 @@ def shift_validity(robot: Robot, terrain, stance: Stance):
     from natmo.world.validity import StepValidity
 
     surfaces = {n: terrain.surface_at(stance[n].pose.translation) for n in stance.names}
-    tilt = MAX_BASE_TILT_DEG[TerrainKind(terrain.kind)]
+    tilt = max_tilt_deg(stance.names)
     return StepValidity(
         robot, collision_checker(robot, terrain), stance, surfaces=surfaces, min_margin=0.0, max_tilt_deg=tilt
     )

@@ -1,6 +1,6 @@
 """Failures that name their cause: what binds an equilibrium (the LP's multipliers, checked by
 relaxing one group at a time), Failure records counted by the validity test, impossible ladders
-refused before the search, and one source of a contact's friction (the too slippery ladder's
+(goals) refused before the search, and one source of a contact's friction (the too slippery ladder's
 search: tests/test_friction.py)."""
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import pinocchio as pin
 import pytest
 from natmo.envs.timing import _controller_stance
 from natmo.envs.wbc import WBCSettings
-from natmo.planner import check_ladder, load_terrain, plan_sequence
+from natmo.planner import check_terrain, load_terrain, plan_sequence
 from natmo.primitives.climbing import ClimbingParams, ladder_stance
 
 from natmo.errors import ConfigError, InfeasibleError
@@ -175,34 +175,31 @@ def test_validity_failures_are_records_counted_by_kind(robot):
     assert (top.kind, top.where, n) == ("sole edge", "left_foot, right_foot", 3)
 
 
-# ---------------------------------------------------------------------------- impossible ladders
-def test_a_rung_out_of_reach_is_refused_before_search_naming_reach(robot):
-    with pytest.raises(InfeasibleError, match=r"^this ladder cannot be climbed: rung 0's foothold is 1.96 m") as err:
+# ---------------------------------------------------------------------------- impossible goals
+def test_a_rung_out_of_reach_is_refused_before_search_naming_the_way(robot):
+    with pytest.raises(InfeasibleError, match=r"^this goal cannot be reached: no foothold way links the start") as err:
         plan_sequence(_ladder(first_height=1.8), robot=robot, sampler="interpolated", seed=3, **CLOCK)
-    causes = err.value.causes
-    assert {c.kind for c in causes} == {"reach"} and causes[0].where == "rung 0" and causes[0].value > 1.53
-    assert {c.where for c in causes[1:]} == {"left_hand rung 1", "right_hand rung 1"}
-    assert err.value.plan is None
+    (cause,) = err.value.causes
+    assert cause.kind == "unreachable" and cause.where == "rung 0"
+    assert "reach 'ground' at best" in str(err.value) and err.value.plan is None
 
 
-def test_a_rung_narrower_than_the_limbs_spacing_is_refused_naming_rung_width(robot):
-    with pytest.raises(InfeasibleError) as err:
-        plan_sequence(_ladder(width=0.001), robot=robot, sampler="interpolated", seed=3, **CLOCK)
-    assert [(c.kind, c.where) for c in err.value.causes] == [("rung width", "hands"), ("rung width", "feet")]
-    assert str(err.value).startswith(
-        "this ladder cannot be climbed: the rungs are 0.001 m long, and the hands grasp 0.25 m off their "
-        "centre (PlannerOptions.hand_y): beyond the rung"
-    )
-    check_ladder(robot, _ladder(width=0.6))  # the shipped width passes
+def test_a_rung_narrower_than_a_sole_holds_no_foothold(robot):
+    with pytest.raises(InfeasibleError, match="no foothold on 'rung 0' lies within 0.5 m of the goal") as err:
+        plan_sequence(_ladder(width=0.1), robot=robot, sampler="interpolated", seed=3, **CLOCK)
+    assert [(c.kind, c.where) for c in err.value.causes] == [("unreachable", "rung 0")]
+    check_terrain(robot, _ladder(width=0.6))  # the shipped width passes
 
 
 def test_a_climb_to_the_top_is_refused_naming_the_handhold(robot):
-    """The hands hold a rung min_hand_gap above the feet: on 8 rungs a climb of 7 has none."""
+    """Soles on a rung stand only with both hands 0.6 m above them: the top rung of the shipped ladder
+    has nothing so high to hold (its rails end one spacing above it)."""
     n = len(load_terrain("ladder").ladder.rungs)
-    with pytest.raises(InfeasibleError, match=rf"the top rung is {n - 1}: climb at most {n - 2} rungs") as err:
-        plan_sequence(_ladder(climb=n - 1), robot=robot, sampler="interpolated", seed=3, **CLOCK)
-    assert [(c.kind, c.where) for c in err.value.causes] == [("handhold", f"rung {n - 2}")]
-    check_ladder(robot, _ladder(climb=n - 2))
+    expect = rf"the feet are to end on 'rung {n - 1}'.*the highest is 0.28 m above"
+    with pytest.raises(InfeasibleError, match=expect) as err:
+        plan_sequence(_ladder(climb=n), robot=robot, sampler="interpolated", seed=3, **CLOCK)
+    assert [(c.kind, c.where) for c in err.value.causes] == [("handhold", f"rung {n - 1}")]
+    check_terrain(robot, _ladder(climb=n - 2))
 
 
 def test_overlapping_rungs_are_refused_naming_the_rungs():
@@ -218,14 +215,15 @@ def test_overlapping_rungs_are_refused_naming_the_rungs():
     assert (cause.kind, cause.where) == ("rung overlap", "rung 2, rung 3") and cause.value < 0.04
 
 
-def test_climbable_ladders_are_not_refused(robot):
-    """The checks are necessary conditions: the shipped ladder and the benchmark suite's ladders pass."""
-    from natmo.bench.suite import load_suite
+def test_reachable_goals_are_not_refused(robot):
+    """The checks are necessary conditions: the shipped ladder and every shipped suite's terrains pass."""
+    from natmo.bench.suite import builtin_suites, load_suite
 
     for seed in range(10):
-        check_ladder(robot, _ladder(seed=seed, climb=4))
-    for task in load_suite("ladder").tasks():
-        check_ladder(robot, load_terrain(task.terrain, seed=task.seed))
+        check_terrain(robot, _ladder(seed=seed, climb=4))
+    for name in builtin_suites():
+        for task in load_suite(name).tasks()[:4]:
+            check_terrain(robot, load_terrain(task.terrain, seed=task.seed))
 
 
 # ---------------------------------------------------------------------------- friction

@@ -379,11 +379,17 @@ def test_bad_input_raises_typed_errors(robot):
         load_terrain({**raw, "ladder": {**raw["ladder"], "spacing": -0.3}})
 
 
-def test_rung_out_of_reach_is_infeasible(robot):
-    far = _ladder(distance=2.5)  # the ladder stands 2.5 m away: no grasp can be reached (refused before search)
-    with pytest.raises(InfeasibleError, match=r"^this ladder cannot be climbed: rung 0's foothold is 2.59 m") as err:
-        plan_sequence(far, robot=robot, sampler="primitive", **CLOCK, seed=0)
-    assert {c.kind for c in err.value.causes} == {"reach"} and err.value.plan is None
+def test_a_far_ladder_is_walked_to_and_a_high_one_refused(robot):
+    """A ladder 2.5 m away is no refusal: the foothold way walks there; one whose first rung is out
+    of every step's reach is refused before the search, naming the way's end."""
+    from natmo.planner import check_terrain
+    from natmo.planner.search import start_soles
+
+    guide = check_terrain(robot, _ladder(distance=2.5))
+    assert min(guide.distance(p) for p in start_soles(robot)) > 2.5
+    with pytest.raises(InfeasibleError, match=r"^this goal cannot be reached: no foothold way") as err:
+        plan_sequence(_ladder(first_height=0.9), robot=robot, sampler="primitive", **CLOCK, seed=0)
+    assert [c.kind for c in err.value.causes] == ["unreachable"] and err.value.plan is None
 
 
 def test_ladder_same_seed_same_plan(robot, ladder_plan):
@@ -468,69 +474,3 @@ def test_stock_prm_with_prior_valid_state_sampler(robot, flat_plan):
     space.clear()
     again = resolve_step(problem, robot, cc, sampler="uniform", seed=0, time_limit=600.0, max_samples=50)
     assert again["step"] == problem.index and again["samples"] <= 50
-
-
-def test_climb_order_decides_which_limb_moves_after_a_foot(robot):
-    """With the right foot a rung up (rung 1, the left on rung 0) and both hands on rung 3, both the
-    left foot and the right hand may move: lateral tries the hand on the side of the foot that is
-    up, feet first the other foot. With both feet on rung 0 and both hands on rung 3, staggered
-    sends the right hand ahead before the feet move; the other orders move the right foot first.
-    An unknown order is refused."""
-    from natmo.planner.moves import Held, PlannerOptions, Search, candidate_moves
-
-    terrain = _ladder(rungs=8, climb=4)
-    q = robot.posture("half_sitting")
-    hands = ("right_hand", "left_hand")  # the right one moves first where they are level
-
-    def first_moves(levels: dict[str, int]) -> dict[str, str]:
-        contacts = {n: Held(None, f"rung {k}", k) for n, k in levels.items()}
-        first = {}
-        for order in ("lateral", "feet_first", "staggered"):
-            options = PlannerOptions(climb_order=order, hand_rise=None)
-            moves = candidate_moves(
-                Search(robot, terrain, "primitive", 1.0, 0, options, None, None, None, 0.0), contacts, q
-            )
-            lower_foot, lower_hand = (min(pair, key=levels.get) for pair in (("right_foot", "left_foot"), hands))
-            assert {m[0] for m in moves} == {lower_foot, lower_hand}
-            first[order] = moves[0][0]
-        return first
-
-    one_up = first_moves({"right_foot": 1, "left_foot": 0, "right_hand": 3, "left_hand": 3})
-    assert one_up == {"lateral": "right_hand", "feet_first": "left_foot", "staggered": "right_hand"}
-    level = first_moves({"right_foot": 0, "left_foot": 0, "right_hand": 3, "left_hand": 3})
-    assert level == {"lateral": "right_foot", "feet_first": "right_foot", "staggered": "right_hand"}
-    # staggered hands (the right one rung ahead): the feet move first in every order
-    ahead = first_moves({"right_foot": 0, "left_foot": 0, "right_hand": 4, "left_hand": 3})
-    assert ahead == {"lateral": "right_foot", "feet_first": "right_foot", "staggered": "right_foot"}
-    with pytest.raises(ConfigError, match="climb_order"):
-        PlannerOptions(climb_order="hands_first")
-
-
-def test_hands_low_over_a_foots_target_move_up_first_in_every_order(robot):
-    """Both feet on rung 0, the hands on rungs 3 and 4: the right foot may move to rung 1 and the
-    left hand to rung 4. Where the left hand's rung is less than ``hand_rise`` above rung 1, the
-    hand comes first in every climb order and the foot's move stays a candidate after it; where it
-    is higher, each order keeps its own choice (the foot, the hands being a rung apart)."""
-    from natmo.planner.moves import Held, PlannerOptions, Search, candidate_moves
-
-    terrain = _ladder(rungs=8, climb=4)
-    q = robot.posture("half_sitting")
-    levels = {"right_foot": 0, "left_foot": 0, "right_hand": 4, "left_hand": 3}
-    contacts = {n: Held(None, f"rung {k}", k) for n, k in levels.items()}
-    rungs = terrain.ladder.rungs
-    rise = rungs[3].height - rungs[1].height
-    assert 0.4 < rise < 0.85  # this seed's rungs: two apart, below the default preference
-    for order in ("lateral", "feet_first", "staggered"):
-        for hand_rise, first in ((rise + 0.02, "left_hand"), (rise - 0.02, "right_foot"), (None, "right_foot")):
-            options = PlannerOptions(climb_order=order, hand_rise=hand_rise)
-            moves = candidate_moves(
-                Search(robot, terrain, "primitive", 1.0, 0, options, None, None, None, 0.0), contacts, q
-            )
-            assert [m[0] for m in moves][:1] == [first], (order, hand_rise)
-            assert {m[0] for m in moves} == {"right_foot", "left_hand"}
-        default = candidate_moves(
-            Search(robot, terrain, "primitive", 1.0, 0, PlannerOptions(climb_order=order), None, None, None, 0.0),
-            contacts,
-            q,
-        )
-        assert default[0][0] == "left_hand"

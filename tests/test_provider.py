@@ -108,7 +108,7 @@ def test_each_weight_shift_gets_the_primitive_of_the_move_it_prepares(
 def test_signatures_and_steps_without_a_matching_primitive(robot, library):
     # a hand skipping a rung is the same contact change as one rung up (the warp stretches the path)
     ctx = _ctx(robot, "add", "right_hand", "rung 4", "rung 2", {"left_hand": "rung 2"})
-    assert step_signature(ctx) == ("right_hand", "rung", "rung", "behind")
+    assert step_signature(ctx) == ("right_hand", "bar", "bar", "behind")
     # a weight shift whose coming move is not stated, a foot stepping down to the ground: none,
     # and the provider says which move it has no primitive for
     provider = library_provider(library, robot=robot)
@@ -132,7 +132,7 @@ def test_a_library_without_a_weight_shift_names_the_move_it_lacks(robot, library
     why = library_provider(lacking, robot=robot).missing(ctx)
     assert why == (
         f"no primitive in {tmp_path} for the weight shift before right_foot moves from ground to rung 0, "
-        "left_foot on ground (signature ('right_foot', 'ground', 'rung', 'behind'))"
+        "left_foot on ground (signature ('right_foot', 'patch', 'bar', 'behind'))"
     )
     plan = plan_sequence(_with_goal("ladder", 3, {"climb_rungs": 1}), sampler="primitive", library=lacking,
                          robot=robot, time_limit=600.0, total_time=3000.0, seed=3,
@@ -197,11 +197,11 @@ def test_every_step_of_a_2_rung_climb_has_a_primitive(robot, library):
     plan = plan_sequence(_with_goal("ladder", 3, {"climb_rungs": 2}), sampler="primitive", library=library,
                          robot=robot, time_limit=600.0, total_time=3000.0, seed=3,
                          options=PlannerOptions(max_samples=1500))  # fmt: skip
-    assert plan.stats.success and plan.stats.steps >= 18
+    assert plan.stats.success and plan.stats.steps >= 14
     assert plan.stats.steps_without_primitive == 0 and plan.stats.missing_primitives == []
     removes = [st.stats.nominal for st in plan.steps if st.change.kind == "remove"]
     adds = [st for st in plan.steps if st.change.kind == "add"]
-    assert len(removes) == len(adds) - 2 >= 8, removes  # every move after the first two grasps frees a limb
+    assert len(removes) == len(adds) - 2 >= 6, removes  # every move after the first two grasps frees a limb
     assert all(library.get(n).kind == "weight_shift" for n in removes), removes
 
 

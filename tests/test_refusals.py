@@ -114,14 +114,14 @@ def test_demo_climb_beyond_the_shipped_ladder_is_refused_before_any_run(capsys, 
     out = tmp_path / "demo"
     rc, err = _run(capsys, "demo", "--climb", "7", "--out", str(out), "--no-video")
     assert rc == 2 and err.count("\n") == 1, err
-    assert err.startswith("natmo: error: climb 7: ladder seed 3: this ladder cannot be climbed") and (
-        "climb at most 6 rungs" in err
+    assert err.startswith("natmo: error: climb 7: ladder seed 3: this goal cannot be reached") and (
+        "the feet are to end on 'rung 6'" in err and "nothing graspable reaches 0.6 m above it" in err
     ), err
     assert not out.exists()
 
     from natmo.bench.demo import run_demo
 
-    with pytest.raises(ConfigError, match="climb at most 6 rungs"):
+    with pytest.raises(ConfigError, match="the feet are to end on 'rung 7'"):
         run_demo(out=out, climb=8, video=False)
     assert not out.exists()
 
@@ -132,7 +132,7 @@ def test_demo_climb_within_the_planners_bound_passes_the_check(tmp_path):
 
     budgets = dict(seed=3, samplers=("primitive",), time_limit=1.0, total_time=1.0, max_samples=1)
     check_runnable(demo_tasks(**budgets, climb=6, out=tmp_path, library="", video=False), where="climb 6")
-    with pytest.raises(ConfigError, match="^climb 7: ladder seed 3: .*climb at most 6 rungs"):
+    with pytest.raises(ConfigError, match="^climb 7: ladder seed 3: .*nothing graspable reaches 0.6 m above"):
         check_runnable(demo_tasks(**budgets, climb=7, out=tmp_path, library="", video=False), where="climb 7")
 
 
@@ -147,8 +147,8 @@ def test_suite_whose_ladder_cannot_be_climbed_is_refused_before_any_run(capsys, 
     out = tmp_path / "res"
     rc, err = _run(capsys, "bench", str(suite), "--out", str(out))
     assert rc == 2 and err.count("\n") == 1, err
-    assert f"natmo: error: {suite}: s7 seed 0: this ladder cannot be climbed" in err, err
-    assert "climb_rungs 7" in err and "climb at most 6 rungs" in err, err
+    assert f"natmo: error: {suite}: s7 seed 0: this goal cannot be reached" in err, err
+    assert "the feet are to end on 'rung 6'" in err and "nothing graspable reaches" in err, err
     assert not out.exists()
 
 

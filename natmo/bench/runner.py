@@ -114,8 +114,8 @@ def _options(task: BenchTask):
 
 def check_runnable(tasks: list[BenchTask], *, where: str) -> None:
     """Refuse, before any run starts, tasks whose terrain no run can plan: the planner's own
-    pre-search check (:func:`natmo.planner.check_ladder`: rung width, reach, a handhold above the
-    goal) on each task's terrain, once per suite, seed and robot.
+    pre-search check (:func:`natmo.planner.check_terrain`: a foothold way to the goal, the step
+    budget, a handhold above a goal on a bar) on each task's terrain, once per suite, seed and robot.
 
     Args:
         tasks: The runs, as :func:`run_rows` gets them.
@@ -135,7 +135,7 @@ def check_runnable(tasks: list[BenchTask], *, where: str) -> None:
         robot = robots[task.robot]
         terrain = planner.load_terrain(task.terrain, seed=task.seed)
         try:
-            planner.check_ladder(robot, terrain, _options(task))
+            planner.check_terrain(robot, terrain, _options(task))
         except InfeasibleError as exc:
             raise ConfigError(f"{where}: {task.suite} seed {task.seed}: {exc}") from None
 

@@ -32,6 +32,9 @@ __all__ = ["Rung", "Ladder", "Generated", "GENERATORS", "RAIL_RADIUS", "ground_p
 
 #: Radius of a ladder's rails [m].
 RAIL_RADIUS = 0.025
+#: How far a landing's face stands behind the rails' line at its height [m]: the toe room a fixed
+#: ladder leaves between its rungs and the wall (OSHA 1910.23 asks 7 in., 18 cm).
+LANDING_STANDOFF = 0.18
 
 
 @dataclass(frozen=True)
@@ -246,7 +249,7 @@ def ladder(doc: dict, where: str, seed, offsets=None) -> Generated:
         goal = Goal(goal_rung.center.copy(), 0.5, goal_rung.bar().name)
     else:
         z = lad["first_height"] + n * spacing  # the landing's top: where the next rung would be
-        x = nominal.rail_x(z) + lad["rung_radius"] + 0.02
+        x = nominal.rail_x(z) + LANDING_STANDOFF  # the rungs' toe room in front of its face
         depth, wide = landing["depth"], landing["width"]
         surfaces.append(_box_patch("landing", [x + 0.5 * depth, 0.0], [depth, wide], z, mu, z))
         top = z + landing["rail_extension"]

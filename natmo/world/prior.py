@@ -25,6 +25,7 @@ import pinocchio as pin
 
 if TYPE_CHECKING:
     from natmo.robot.contacts import Stance
+    from natmo.world.terrain import Terrain
 
 __all__ = ["NominalPath", "StepContext"]
 
@@ -55,6 +56,9 @@ class StepContext:
         surfaces: Held contact name -> its surface during the step.
         next_target: For ``"remove"``: the surface the contact goes to next (the coming ``"add"``
             step's target; the move the weight shift prepares). None: not stated.
+        target_pose: Where the contact goes: an ``"add"`` step's placement, a ``"remove"`` step's
+            coming one (None: not stated).
+        terrain: The terrain the step is on (None: not stated; surfaces are then told by name).
     """
 
     index: int
@@ -67,3 +71,5 @@ class StepContext:
     source: str | None = None
     surfaces: dict[str, str] = field(default_factory=dict)
     next_target: str | None = None
+    target_pose: pin.SE3 | None = None
+    terrain: Terrain | None = None

@@ -35,18 +35,25 @@ import pinocchio as pin
 from natmo.robot.balance import FRICTION, KINDS, SOLE_EDGE, Equilibrium, EquilibriumResult
 from natmo.robot.config import FootSpec
 from natmo.robot.configuration import base_tilt
-from natmo.world.types import GROUND, Failure, TerrainKind
+from natmo.world.types import GROUND, Failure
 
 if TYPE_CHECKING:
     from natmo.robot.contacts import Stance
     from natmo.robot.model import Robot
     from natmo.world.terrain import Terrain
 
-__all__ = ["MAX_BASE_TILT_DEG", "CollisionChecker", "StepValidity", "Swing", "ValidityResult"]
+__all__ = ["MAX_BASE_TILT_DEG", "max_tilt_deg", "CollisionChecker", "StepValidity", "Swing", "ValidityResult"]
 
-#: The largest base tilt (from the vertical) a Plan may have, per terrain kind [deg]. On a ladder
-#: the climbing primitives lean the body toward the rungs (up to ~30 deg); walking stays upright.
-MAX_BASE_TILT_DEG = {TerrainKind.FLAT: 10.0, TerrainKind.LADDER: 35.0}
+#: The largest base tilt (from the vertical) a Plan may have [deg]: walking (no hand holds or moves)
+#: and climbing (a hand holds or moves to a bar). Climbing, the primitives lean the body toward the
+#: bars (up to ~30 deg); walking stays upright.
+MAX_BASE_TILT_DEG = {"walking": 10.0, "climbing": 35.0}
+
+
+def max_tilt_deg(contacts) -> float:
+    """The largest base tilt of a step whose contacts (names, a stance's or a mapping's keys) are
+    these [deg]: :data:`MAX_BASE_TILT_DEG`'s climbing where a hand is among them, else walking's."""
+    return MAX_BASE_TILT_DEG["climbing" if any(str(n).endswith("_hand") for n in contacts) else "walking"]
 
 
 class CollisionChecker:
