@@ -1,9 +1,11 @@
-"""MuJoCo Gymnasium environments (ladder climbing, flat-ground walking) and the validation of Plans.
+"""MuJoCo Gymnasium environments (ladder climbing, flat-ground walking, any course) and the validation of Plans.
 
 Importing this package registers (cheaply: no MuJoCo model is built until ``gymnasium.make``):
 
 * ``natmo/LadderClimb-v0`` (:class:`natmo.envs.ladder.LadderClimbEnv`, 1000 steps = 20 s),
 * ``natmo/FlatWalk-v0`` (:class:`natmo.envs.flat.FlatWalkEnv`, 1000 steps = 20 s),
+* ``natmo/Course-v0`` (:class:`natmo.envs.course.CourseEnv`, any terrain to its goal region:
+  stairs, stepping stones, a ladder onto a landing, surfaces written by hand; 2000 steps = 40 s),
 
 and the same without the namespace, so that ``gymnasium.make("natmo.envs:LadderClimb-v0")``
 works without importing natmo first. ``import natmo`` imports this module, so
@@ -24,6 +26,7 @@ import gymnasium
 __all__ = [
     "LadderClimbEnv",
     "FlatWalkEnv",
+    "CourseEnv",
     "HumanoidEnv",
     "Simulator",
     "validate",
@@ -35,6 +38,7 @@ __all__ = [
 ENV_IDS = {
     "LadderClimb-v0": ("natmo.envs.ladder:LadderClimbEnv", 1000),
     "FlatWalk-v0": ("natmo.envs.flat:FlatWalkEnv", 1000),
+    "Course-v0": ("natmo.envs.course:CourseEnv", 2000),
 }
 
 
@@ -51,6 +55,7 @@ register_envs()
 _LAZY = {
     "LadderClimbEnv": "natmo.envs.ladder",
     "FlatWalkEnv": "natmo.envs.flat",
+    "CourseEnv": "natmo.envs.course",
     "HumanoidEnv": "natmo.envs.base",
     "Simulator": "natmo.envs.simulator",
     "validate": "natmo.envs.validation",

@@ -49,11 +49,9 @@ def perturb_masses(model: mujoco.MjModel, n_robot_bodies: int, scale: float, noi
 
 def make_env(robot: Robot, terr: Terrain, opts: ValidateOptions):
     """The task's environment with torque actuators, the simulated masses perturbed as asked."""
-    from natmo.envs.flat import FlatWalkEnv
-    from natmo.envs.ladder import LadderClimbEnv
+    from natmo.envs.course import env_class
 
-    cls = LadderClimbEnv if terr.kind == "ladder" else FlatWalkEnv
-    env = cls(
+    env = env_class(terr)(
         robot=robot,
         terrain=terr,
         reset_noise_scale=0.0,
@@ -282,7 +280,7 @@ class PlanRun:
 
     # ------------------------------------------------------------------ the outcome
     def report(self) -> ValidationReport:
-        """The report; contacts still pending count as not made, a ladder climb must have happened."""
+        """The report; contacts still pending count as not made, a climb the Plan makes must have happened."""
         wall = time.perf_counter() - self.wall0
         sim, robot, plan, opts = self.sim, self.robot, self.plan, self.opts
         for name, (k_step, _, _, _) in self.contacts.pending.items():
@@ -292,10 +290,9 @@ class PlanRun:
                 )
         self.score.finish()
         rise = sim.base_height() - self.base0
-        ladder = self.terr.kind == "ladder"
-        climb = climb_required(robot, plan) if ladder else 0.0
+        climb = climb_required(robot, plan)
         planned_rise = float(plan.steps[-1].path[-1][2] - plan.steps[0].path[0][2])
-        if ladder and climb > 0 and rise < climb - opts.climb_tolerance:
+        if climb > opts.climb_tolerance and rise < climb - opts.climb_tolerance:
             self.failures.append(
                 f"the base rose {rise:.3f} m, the plan climbs {climb:.3f} m (tolerance {opts.climb_tolerance} m; "
                 f"the plan's own base rises {planned_rise:.3f} m)"

@@ -322,6 +322,7 @@ def stance_cost(s: Search, contacts: dict[str, Held], limb: str) -> float:
     * a foot landing on a patch farther ahead of the other (on a patch too) than the longest of
       :attr:`PlannerOptions.stride` costs ten weights per 10 cm beyond it, squared (a long walking
       step where nothing else reaches);
+    * a sole set over a patch's edge costs the weight per 10 % of its area off the patch;
     * each sole on a bar while fewer than two hands hold costs ten weights (a sole on a bar is a
       line, which holds no moment about the bar).
     """
@@ -352,7 +353,18 @@ def stance_cost(s: Search, contacts: dict[str, Held], limb: str) -> float:
     hands = sum(h in contacts for h in HANDS)
     on_bars = sum(isinstance(s.terrain.surface(contacts[f].surface), Bar) for f in FEET if f in contacts)
     cost += 10.0 * w * on_bars * max(0, 2 - hands)
+    if limb in FEET and isinstance(s.terrain.surface(contacts[limb].surface), Patch):
+        cost += w * (1.0 - _support_share(s, contacts[limb].contact)) / 0.1
     return cost
+
+
+def _support_share(s: Search, foot) -> float:
+    """The share of a sole's area its support polygon on the patch has (1: all on it)."""
+    full = s.reach.get(("sole area", foot.name))
+    if full is None:
+        whole = make_contact(s.robot, foot.name, pin.SE3.Identity()).corners
+        full = s.reach.setdefault(("sole area", foot.name), abs(polygon_area(whole)))
+    return min(1.0, abs(polygon_area(foot.corners)) / full) if full > 0 else 1.0
 
 
 def candidate_moves(

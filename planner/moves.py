@@ -141,7 +141,7 @@ class PlannerOptions:
     hand_high: float = 1.2
     max_turn: float = 0.4
     max_rise: float = 0.42
-    sole_support: float = 0.6
+    sole_support: float = 0.8
     hand_rise: float = 0.85
     min_hand_rise: float | None = 0.6
     comfort_weight: float = 3.0

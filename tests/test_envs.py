@@ -15,7 +15,8 @@ from natmo.errors import ConfigError, ConfigurationError
 from natmo.robot import CoM, CoordinateSet, Stance, make_contact, project
 from natmo.world.terrain import load_terrain
 
-IDS = ["natmo/LadderClimb-v0", "natmo/FlatWalk-v0"]
+EPISODE_STEPS = {"natmo/LadderClimb-v0": 1000, "natmo/FlatWalk-v0": 1000, "natmo/Course-v0": 2000}
+IDS = list(EPISODE_STEPS)
 
 
 @pytest.fixture(scope="module", params=IDS)
@@ -26,9 +27,9 @@ def env(request):
 
 
 def test_ids_are_registered_with_episode_limits():
-    for env_id in IDS:
+    for env_id, steps in EPISODE_STEPS.items():
         spec = gym.spec(env_id)
-        assert spec.max_episode_steps == 1000
+        assert spec.max_episode_steps == steps
     e = gym.make("natmo.envs:LadderClimb-v0")  # the module:id form imports natmo.envs itself
     assert e.unwrapped.terrain.kind == "ladder"
     e.close()

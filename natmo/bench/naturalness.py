@@ -24,8 +24,7 @@ import numpy as np
 from natmo.bench import markdown as md
 from natmo.bench.report import Section, figure_png, pyplot, read_rows
 from natmo.envs import render
-from natmo.envs.flat import FlatWalkEnv
-from natmo.envs.ladder import LadderClimbEnv
+from natmo.envs.course import env_class
 from natmo.errors import NatmoError
 from natmo.metrics import ResultRow
 from natmo.robot import Robot
@@ -292,9 +291,7 @@ def render_configuration(plan, q: np.ndarray, *, camera: str = "track", width: i
 
     robot = plan.load_robot() if plan.robot else Robot.load("hrp2")
     terrain = plan.terrain_object()
-    env = (LadderClimbEnv if terrain.kind == "ladder" else FlatWalkEnv)(
-        robot=robot, terrain=terrain, reset_noise_scale=0.0
-    )
+    env = env_class(terrain)(robot=robot, terrain=terrain, reset_noise_scale=0.0)
     renderer = None
     try:
         robot.to_mujoco(q, env.data)
