@@ -20,7 +20,8 @@ included). The actuators' control range must be off (the feed-forward offsets th
 
 :class:`Trajectory` turns a Plan step's samples ``(times, path)`` into ``q_ref(t), v_ref(t),
 a_ref(t)``: a C2 cubic spline (zero velocity at both ends) of the tangent displacements
-``pin.difference(q_0, q_i)``, mapped back with ``pin.integrate``.
+``pin.difference(q_0, q_i)``, mapped back with ``pin.integrate``. A configuration repeated at the
+start or the end of a step is a hold (:mod:`natmo.world.pacing`): the reference rests there.
 """
 
 from __future__ import annotations
@@ -82,11 +83,20 @@ class Trajectory:
         self.t0, self.t1 = float(times[0]), float(times[-1])
         self.q0 = robot.check_q(path[0])
         self._spline = None
-        if len(times) > 1:
-            x = np.array([pin.difference(robot.model, self.q0, robot.check_q(q)) for q in path])
-            self._spline = CubicSpline(times, x, axis=0, bc_type="clamped")
-            if smoothing > 0 and times[-1] - times[0] > 4 * smoothing:
-                self._spline = _smoothed(self._spline, times[0], times[-1], smoothing)
+        # a configuration repeated at the start or the end is a hold: at rest there, the spline between
+        first, last = 0, len(path) - 1
+        while first < last and np.array_equal(path[first], path[first + 1]):
+            first += 1
+        while last > first and np.array_equal(path[last], path[last - 1]):
+            last -= 1
+        self.q0 = robot.check_q(path[first])
+        self.motion = (float(times[first]), float(times[last]))  # [s]: at rest outside
+        if last > first:
+            x = np.array([pin.difference(robot.model, self.q0, robot.check_q(q)) for q in path[first : last + 1]])
+            t = times[first : last + 1]
+            self._spline = CubicSpline(t, x, axis=0, bc_type="clamped")
+            if smoothing > 0 and t[-1] - t[0] > 4 * smoothing:
+                self._spline = _smoothed(self._spline, t[0], t[-1], smoothing)
 
     @property
     def duration(self) -> float:
@@ -94,12 +104,14 @@ class Trajectory:
         return self.t1 - self.t0
 
     def __call__(self, t: float) -> Reference:
-        """The reference at time ``t`` [s] (held at the end points outside ``[t0, t1]``)."""
+        """The reference at time ``t`` [s] (held at the end points outside the motion: before
+        ``t0``, after ``t1``, and over a hold -- a configuration repeated at either end)."""
         nv = self.robot.nv
         if self._spline is None:
             return Reference(self.q0.copy(), np.zeros(nv), np.zeros(nv))
-        if t <= self.t0 or t >= self.t1:
-            x = self._spline(min(max(t, self.t0), self.t1))
+        m0, m1 = self.motion
+        if t <= m0 or t >= m1:
+            x = self._spline(min(max(t, m0), m1))
             return Reference(pin.integrate(self.robot.model, self.q0, x), np.zeros(nv), np.zeros(nv))
         x = self._spline(t)
         return Reference(pin.integrate(self.robot.model, self.q0, x), self._spline(t, 1), self._spline(t, 2))

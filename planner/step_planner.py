@@ -22,8 +22,9 @@ part between them, the part that needs repair. ``fixed`` stops at the first chec
 Post-processing: :func:`shortcut` (random shortcuts checked with the constrained motion
 validator, so the path stays on the stance; not applied to a nominal path taken as is),
 :func:`densify` (projected interpolation, every added point re-checked) and
-:func:`time_parameterize` (quasi-static: each segment takes the time the fastest joint needs at a
-fraction of its velocity limit).
+:func:`~natmo.world.pacing.pace_path` (time-optimal under the stance's joint velocity, torque and
+contact wrench limits, TOPP-RA, at a comfort fraction; :func:`time_parameterize` keeps the
+quasi-static law for the search's estimates).
 """
 
 from __future__ import annotations
@@ -46,8 +47,10 @@ from natmo.planner.samplers import (
     adapt_nominal_path,
 )
 
-from natmo.errors import ConfigError
+from natmo.errors import ConfigError, InfeasibleError
 from natmo.robot.configuration import q_from_x, x_from_q
+from natmo.world.pace import quasi_static_times, time_optimal
+from natmo.world.pacing import DEFAULT_COMFORT, PaceOptions, pace_path
 from natmo.world.plan import StepStats
 
 if TYPE_CHECKING:
@@ -267,6 +270,7 @@ def solve_step(
     shortcut_attempts: int = 30,
     keep_nominal: bool = False,
     repair: bool = True,
+    pacing: PaceOptions | None = None,
 ) -> tuple[StepOutcome, np.ndarray | None, np.ndarray | None]:
     """Plan one step end to end: sampler, planner, shortcutting, densifying, time stamps.
 
@@ -285,10 +289,14 @@ def solve_step(
         keep_nominal: Keep a nominal path that is valid as it is (no shortcutting).
         repair: Seed the trees with the nominal path's valid ends and sample mostly between them
             (False: trees from the two ends only, samples around the whole path).
+        pacing: How the path is timed (:class:`~natmo.world.pacing.PaceOptions`; default:
+            time-optimal under the stance's limits at :data:`~natmo.world.pacing.DEFAULT_COMFORT`,
+            then a hold for the contact change). A path that no timing makes feasible fails the step.
 
     Returns:
-        ``(outcome, path, times)``: the planner's outcome, the post-processed path ``(N, nq)`` and its
-        time stamps [s] (both None on failure).
+        ``(outcome, path, times)``: the planner's outcome, the post-processed path ``(N, nq)`` (its
+        last configuration repeated for the hold) and its time stamps [s] (both None on failure);
+        the outcome's statistics record the timing and what binds.
     """
     space = StanceSpace(robot, stance, base_box=base_box)
     try:
@@ -327,7 +335,13 @@ def solve_step(
         path[0], path[-1] = q_start, q_goal
         if sampler != Sampler.UNIFORM:
             outcome.stats.nominal_distance = nominal_distance(path, waypoints)
-        return outcome, path, time_parameterize(robot, path)
+        try:
+            paced = pace_path(robot, path, stance, options=pacing, where="the step's path")
+        except InfeasibleError as exc:  # a path the robot cannot follow at any speed is no step
+            outcome.success, outcome.reason = False, str(exc)
+            return outcome, None, None
+        outcome.stats = paced.stats(outcome.stats)
+        return outcome, paced.path, paced.times
     finally:
         space.clear()
 
@@ -481,42 +495,30 @@ def time_parameterize(
     robot: Robot,
     path: np.ndarray,
     *,
+    stance: Stance | None = None,
+    comfort: float = DEFAULT_COMFORT,
     speed: float = 0.3,
     base_speed: float = 0.2,
     base_rate: float = 0.5,
     min_dt: float = 0.02,
     min_duration: float = 0.5,
 ) -> np.ndarray:
-    """Quasi-static time stamps [s] of a path of Pinocchio configurations ``(N, nq)``.
+    """Time stamps [s] of a path of Pinocchio configurations ``(N, nq)``.
 
-    Each segment is given the time ``max(|dtheta_j| / (speed * v_max_j), |dp| / base_speed,
-    |dr| / base_rate, min_dt)`` (every joint within ``speed`` of its velocity limit, the base
-    within ``base_speed`` [m/s] and ``base_rate`` [rad/s]); the path is then traversed with a
-    minimum-jerk profile over that normalized length (zero velocity and acceleration at both ends,
-    peak speed 1.875x the mean, so the total is stretched by 1.875 to stay within the limits) and
-    lasts at least ``min_duration`` [s].
+    With a ``stance``: time-optimal under its limits, at ``comfort`` of that speed
+    (:func:`natmo.world.pace.time_optimal`; no hold). Without one: the quasi-static law
+    (:func:`natmo.world.pace.quasi_static_times` with ``speed``, ``base_speed`` [m/s], ``base_rate``
+    [rad/s], ``min_dt`` and ``min_duration`` [s]), which the contact search uses to estimate how
+    long a weight shift or a hold lasts.
+
+    Raises:
+        InfeasibleError: (with a stance) no timing makes the path feasible.
     """
-    seg = [0.0]
-    vmax = speed * robot.velocity_limit
-    for qa, qb in zip(path[:-1], path[1:], strict=True):
-        xa, xb = x_from_q(qa), x_from_q(qb)
-        seg.append(
-            max(
-                float(np.max(np.abs(xb[6:] - xa[6:]) / vmax)),
-                float(np.linalg.norm(xb[:3] - xa[:3])) / base_speed,
-                float(np.linalg.norm(xb[3:6] - xa[3:6])) / base_rate,
-                min_dt,
-            )
-        )
-    u = np.cumsum(seg)
-    total = max(1.875 * u[-1], min_duration)
-    tau = np.linspace(0.0, 1.0, 2001)
-    s_of_tau = 10 * tau**3 - 15 * tau**4 + 6 * tau**5  # minimum-jerk progress
-    times = total * np.interp(u / u[-1], s_of_tau, tau)
-    # keep the stamps strictly increasing where the profile is flat at the ends
-    for i in range(1, len(times)):
-        times[i] = max(times[i], times[i - 1] + 1e-3)
-    return times
+    if stance is not None:
+        return time_optimal(robot, path, stance, comfort=comfort).times
+    return quasi_static_times(
+        robot, path, speed=speed, base_speed=base_speed, base_rate=base_rate, min_dt=min_dt, min_duration=min_duration
+    )
 
 
 def stock_planner(name: str, si: ob.SpaceInformation) -> ob.Planner:

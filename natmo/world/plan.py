@@ -51,7 +51,9 @@ __all__ = [
 ]
 
 PLAN_FORMAT = "natmo-plan"
-PLAN_VERSION = 1
+#: 2: steps carry their timing (``StepStats.timing``, ``binding``, ``hold``...); a hold is the last
+#: configuration repeated. Version-1 files (quasi-static timing) are refused: re-plan.
+PLAN_VERSION = 2
 #: The longest a step may last [s]: the planner's steps take seconds; a longer one is a corrupt or
 #: hand-edited file, refused before the validator or the retimer allocates samples for it.
 MAX_STEP_SECONDS = 600.0
@@ -101,6 +103,13 @@ class StepStats(FileRecord):
             (NaN: not measured).
         limb_travel: Joint travel per limb group [rad] (:func:`natmo.planner.sequence.limb_travel`).
         retime_factor: How much the step's time stamps were stretched (``natmo retime``; 1: not).
+        timing: How the step was timed (:data:`natmo.world.pacing.TIMINGS`: ``"toppra"``,
+            ``"quasi-static"``; ``""``: not recorded).
+        comfort: The fraction of the time-optimal speed it moves at (NaN: not time-optimal).
+        optimal_duration: Its motion's time-optimal duration, without the hold [s] (NaN: not computed).
+        binding: What limits its time-optimal motion, with the share of the time each limit binds
+            (``"CoP at left_foot 90 %, velocity of RLEG_JOINT3 10 %"``; ``""``: not computed).
+        hold: Seconds its last configuration is held at rest for its contact change [s].
     """
 
     RECORD: ClassVar[str] = "step statistics"
@@ -121,6 +130,11 @@ class StepStats(FileRecord):
     nominal_distance: float = math.nan
     limb_travel: dict[str, Any] = field(default_factory=dict)
     retime_factor: float = 1.0
+    timing: str = ""
+    comfort: float = math.nan
+    optimal_duration: float = math.nan
+    binding: str = ""
+    hold: float = 0.0
 
 
 @dataclass

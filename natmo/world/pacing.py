@@ -1,0 +1,215 @@
+"""How a Plan's steps are timed: the time-optimal law at a comfort fraction, or the quasi-static one.
+
+``timing="toppra"`` (the default) times each step's path time-optimally under the joint velocity
+and torque limits and the stance's contact wrench limits (:func:`natmo.world.pace.time_optimal`,
+TOPP-RA), then at ``comfort`` of that speed, and ends the step with a *hold*: its last
+configuration kept at rest for ``hold`` seconds while its contact change happens (a removed
+contact unloaded, an added foot touching down and loaded, a grasp attached), so that no contact
+changes its load while the robot accelerates on a stance the timing did not assume. In the
+stored Plan the hold is the last configuration repeated at the hold's end; the validator's
+reference (:class:`natmo.envs.control.Trajectory`) keeps a repeated configuration at rest.
+
+``timing="quasi-static"`` is the law natmo had before (kept for comparison): joints within 30 %
+of their speed limits, the base within 0.2 m/s, a minimum-jerk profile, no hold.
+
+Consecutive steps do not flow into each other: each starts and ends at rest. At the boundary the
+two paths meet at an angle (a weight shift, then a swing), which only a blended path -- checked
+again for contacts, collisions and balance -- could take without stopping.
+
+:func:`time_plan` re-times a whole Plan on its own terrain's stances and records, per step, in its
+:class:`~natmo.world.plan.StepStats`: the timing, the comfort, the time-optimal duration, the hold
+and what binds (``binding``: ``"CoP at left_foot 90 %, velocity of RLEG_JOINT3 10 %"``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from natmo.errors import ConfigError
+from natmo.world.pace import PaceLimits, check_comfort, quasi_static_times, time_optimal
+
+if TYPE_CHECKING:
+    from natmo.robot.contacts import Stance
+    from natmo.robot.model import Robot
+    from natmo.world.plan import Plan
+
+__all__ = [
+    "TOPPRA",
+    "QUASI_STATIC",
+    "TIMINGS",
+    "DEFAULT_COMFORT",
+    "DEFAULT_HOLD",
+    "PaceOptions",
+    "StepPace",
+    "pace_path",
+    "time_plan",
+    "strip_hold",
+    "pace_options",
+]
+
+TOPPRA = "toppra"
+QUASI_STATIC = "quasi-static"
+TIMINGS = (TOPPRA, QUASI_STATIC)
+#: The fraction of the time-optimal speed natmo plans at (measured with validation: see the module's
+#: users' docs; at 1 the controller has no margin left for its feedback).
+DEFAULT_COMFORT = 0.8
+#: Seconds a step's last configuration is held for its contact change (the validator's load ramp).
+DEFAULT_HOLD = 0.2
+
+
+@dataclass(frozen=True)
+class PaceOptions:
+    """How steps are timed.
+
+    Attributes:
+        timing: ``"toppra"`` (time-optimal at ``comfort``) or ``"quasi-static"`` (the old law).
+        comfort: Fraction of the time-optimal speed in (0, 1] (``toppra`` only).
+        hold: Seconds at rest at the end of each step, for its contact change (``toppra`` only;
+            the quasi-static law has none).
+        limits: The limits of the time-optimal law (:class:`~natmo.world.pace.PaceLimits`).
+    """
+
+    timing: str = TOPPRA
+    comfort: float = DEFAULT_COMFORT
+    hold: float = DEFAULT_HOLD
+    limits: PaceLimits = field(default_factory=PaceLimits)
+
+    def __post_init__(self):
+        if self.timing not in TIMINGS:
+            raise ConfigError(f"timing must be one of {list(TIMINGS)}, got {self.timing!r}")
+        check_comfort(self.comfort)
+        if not (isinstance(self.hold, int | float) and math.isfinite(self.hold) and 0 <= self.hold <= 5):
+            raise ConfigError(f"hold must be a number of seconds in [0, 5], got {self.hold!r}")
+        if not isinstance(self.limits, PaceLimits):
+            raise ConfigError(f"limits must be a PaceLimits, got {type(self.limits).__name__}")
+
+
+def pace_options(timing: str | None = None, comfort: float | None = None, **kwargs) -> PaceOptions:
+    """:class:`PaceOptions` from optional values (None: the default), checked (ConfigError)."""
+    base = PaceOptions()
+    return replace(
+        base,
+        timing=base.timing if timing is None else timing,
+        comfort=base.comfort if comfort is None else comfort,
+        **kwargs,
+    )
+
+
+@dataclass(frozen=True)
+class StepPace:
+    """A timed step path.
+
+    Attributes:
+        path: The configurations ``(N, nq)``, the last one repeated at the hold's end (if any).
+        times: Their stamps [s], from 0.
+        timing: The law (:data:`TIMINGS`).
+        comfort: The fraction of the time-optimal speed (NaN: quasi-static).
+        optimal_duration: The time-optimal duration of the motion, without the hold [s] (NaN: quasi-static).
+        binding: What binds, as text (``""``: quasi-static).
+        hold: The hold at the end [s].
+    """
+
+    path: np.ndarray
+    times: np.ndarray
+    timing: str
+    comfort: float
+    optimal_duration: float
+    binding: str
+    hold: float
+
+    def stats(self, stats):
+        """``stats`` (a :class:`~natmo.world.plan.StepStats`) with this timing recorded."""
+        return replace(
+            stats,
+            timing=self.timing,
+            comfort=self.comfort,
+            optimal_duration=self.optimal_duration,
+            binding=self.binding,
+            hold=self.hold,
+        )
+
+
+def strip_hold(path, times) -> tuple[np.ndarray, np.ndarray, float]:
+    """The path and stamps without a trailing hold (the last configuration repeated), and its length [s]."""
+    path, times = np.asarray(path, float), np.asarray(times, float)
+    n = len(path)
+    while n > 1 and np.array_equal(path[n - 1], path[n - 2]):
+        n -= 1
+    hold = float(times[-1] - times[n - 1]) if len(times) else 0.0
+    return path[:n], times[:n], hold
+
+
+def pace_path(
+    robot: Robot,
+    path,
+    stance: Stance,
+    *,
+    options: PaceOptions | None = None,
+    times=None,
+    where: str = "path",
+) -> StepPace:
+    """Time one step's path (a trailing hold of the input is dropped first).
+
+    Args:
+        robot: The robot.
+        path: Configurations ``(N, nq)`` on the stance.
+        stance: The contacts held (their friction from the terrain; soles on rungs as lines).
+        options: How (:class:`PaceOptions`; default: its defaults).
+        times: The path's current stamps [s] (to name an instant in an error).
+        where: What the path is, for errors.
+
+    Raises:
+        ConfigError: Bad options or path.
+        InfeasibleError: No timing makes the path feasible (:func:`~natmo.world.pace.time_optimal`).
+    """
+    options = options if options is not None else PaceOptions()
+    path = np.asarray(path, float)
+    if times is not None and len(times) == len(path):
+        path, times, _ = strip_hold(path, times)
+    else:
+        path, _, _ = strip_hold(path, np.zeros(len(path)))
+        times = None
+    if options.timing == QUASI_STATIC:
+        t = quasi_static_times(robot, path)
+        return StepPace(path, t, QUASI_STATIC, math.nan, math.nan, "", 0.0)
+    timed = time_optimal(
+        robot, path, stance, comfort=options.comfort, limits=options.limits, times=times, where=where
+    )
+    t = timed.times
+    hold = float(options.hold)
+    if hold > 0:
+        path = np.vstack([path, path[-1:]])
+        t = np.append(t, t[-1] + hold)
+    return StepPace(path, t, TOPPRA, timed.comfort, timed.optimal_duration, timed.summary(), hold)
+
+
+def time_plan(plan: Plan, robot: Robot, *, options: PaceOptions | None = None) -> Plan:
+    """A copy of the Plan with every step re-timed (see the module docstring), on the Plan's terrain.
+
+    Each step's :class:`~natmo.world.plan.StepStats` records the timing, what binds and the hold;
+    ``retime_factor`` is reset to 1.
+
+    Raises:
+        ConfigError: Bad options; a malformed plan.
+        InfeasibleError: A step whose path no timing makes feasible: names the step, the instant
+            and the binding limit.
+    """
+    from natmo.world.plan import plan_problems
+
+    options = options if options is not None else PaceOptions()
+    problems = plan_problems(plan, robot)
+    if problems:
+        raise ConfigError(f"timing: malformed plan: {problems[0]}")
+    terrain = plan.terrain_object()
+    steps = []
+    for k, step in enumerate(plan.steps):
+        ch = step.change
+        where = f"step {k} ({ch.kind} {ch.name}" + (f" on {ch.target})" if ch.target else ")")
+        paced = pace_path(robot, step.path, step.stance(robot, terrain), options=options, times=step.times, where=where)
+        stats = replace(paced.stats(step.stats), retime_factor=1.0)
+        steps.append(replace(step, path=paced.path, times=paced.times, stats=stats))
+    return replace(plan, steps=steps)
