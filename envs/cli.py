@@ -2,12 +2,15 @@
 
 natmo validate PLAN_FILE [--video out.mp4|out.gif] [--camera side] [--robot NAME|PATH] [--json FILE]
                [--solver daqp] [--push T,JX,JY,JZ] [--mass-scale K] [--mass-noise E]
+               [--timing plan|toppra|quasi-static] [--comfort C]
     Execute a Plan in MuJoCo physics with the whole-body torque controller; print the report; exit
     0 on success, 1 when the plan fails in physics, 2 on a natmo error (wrong robot or terrain...).
     The robot is the one the Plan names unless --robot says otherwise.
-natmo retime PLAN_FILE [--out FILE]
-    Check every step's timing against the whole-body controller's contact model and stretch the
-    infeasible ones (natmo.envs.timing); write the retimed Plan (default: over PLAN_FILE).
+natmo retime PLAN_FILE [--out FILE] [--timing toppra|quasi-static|plan] [--comfort C]
+    Time every step anew (time-optimal under torque and contact limits at a comfort fraction, the
+    old quasi-static law, or the Plan's own stamps), check it against the whole-body controller's
+    contact model and stretch the infeasible ones (natmo.envs.timing); print what binds each step;
+    write the retimed Plan (default: over PLAN_FILE).
 natmo example-plan {stand,com-shift,step,reach-grasp,climb-rung} OUT [--seed S]
     Write one of the small hand-made Plans (natmo.envs.plans) to try the validator with.
 """
@@ -83,6 +86,8 @@ def _cmd_validate(args: argparse.Namespace) -> int:
         mass_scale=args.mass_scale,
         mass_noise=args.mass_noise,
         mass_seed=args.mass_seed,
+        timing=args.timing,
+        comfort=args.comfort,
         print_report=True,
     )
     if args.json:
@@ -106,10 +111,15 @@ def _cmd_retime(args: argparse.Namespace) -> int:
     plan = Plan.load(args.plan, robot=robot)
     if robot is None:  # the robot the Plan names; older Plans name none: HRP-2
         robot = plan.load_robot() if plan.robot else Robot.load("hrp2")
-    new, verdicts = retime(plan, robot)
-    for v in verdicts:
+    if args.comfort is not None:
+        from natmo.world.pace import check_comfort
+
+        check_comfort(args.comfort, "--comfort")
+    new, verdicts = retime(plan, robot, timing=args.timing, comfort=args.comfort)
+    for v, step in zip(verdicts, new.steps, strict=True):
         state = "feasible" if v.feasible else f"NOT feasible at any factor (first at t = {v.worst_time:.2f} s)"
-        print(f"  step {v.index:3d}  x{v.factor:<5g} {v.duration:6.2f} s  {state}")
+        binds = f"  binds: {step.stats.binding}" if step.stats.binding else ""
+        print(f"  step {v.index:3d}  x{v.factor:<5g} {v.duration:6.2f} s  {state}{binds}")
     path = new.save(args.out or args.plan)
     print(f"wrote {path} ({plan.duration:.2f} s -> {new.duration:.2f} s)")
     return 0 if all(v.feasible for v in verdicts) else 1
@@ -161,11 +171,30 @@ def register(subparsers) -> None:
     p.add_argument("--mass-scale", type=float, default=1.0, help="factor on the simulated link masses (default 1)")
     p.add_argument("--mass-noise", type=float, default=0.0, help="random per-link mass error, +- this fraction")
     p.add_argument("--mass-seed", type=int, default=0, help="seed of --mass-noise")
+    p.add_argument(
+        "--timing",
+        default="plan",
+        choices=("plan", "toppra", "quasi-static"),
+        help="plan: the Plan's own stamps (default); toppra or quasi-static: time it anew first",
+    )
+    p.add_argument("--comfort", type=float, default=None, help="with --timing toppra: fraction of the optimal speed")
     p.set_defaults(func=_cmd_validate)
-    r = subparsers.add_parser("retime", help="stretch a Plan's infeasible steps to timings the controller can follow")
+    r = subparsers.add_parser(
+        "retime", help="time a Plan's steps anew (time-optimal) and stretch those the controller cannot follow"
+    )
     r.add_argument("plan", help="plan file")
     r.add_argument("--out", default=None, help="where to write the retimed Plan (default: over the input)")
     r.add_argument("--robot", default=None, help="robot name or YAML path (default: the robot the plan names)")
+    r.add_argument(
+        "--timing",
+        default="toppra",
+        choices=("toppra", "quasi-static", "plan"),
+        help="toppra: time-optimal under torque and contact limits (default); quasi-static: the old law; "
+        "plan: keep the Plan's stamps and only stretch",
+    )
+    r.add_argument(
+        "--comfort", type=float, default=None, help="fraction of the time-optimal speed in (0, 1] (default 0.8)"
+    )
     r.set_defaults(func=_cmd_retime)
     e = subparsers.add_parser("example-plan", help="write a small hand-made Plan (no planner) to try `natmo validate`")
     e.add_argument("kind", choices=_EXAMPLES)

@@ -6,7 +6,8 @@ its samples, so that at every sample time the reference *is* the Plan's configur
 which contacts the Plan holds at ``t`` and where. ``env.reset(options={"plan": ..., "phase": f})``
 (:class:`natmo.envs.base.HumanoidEnv`) puts the simulation there (DeepMimic's reference-state
 initialization); the imitation reward (:mod:`natmo.envs.rewards`) compares the simulated state
-with it.
+with it. The reference moves at the Plan's own timing -- the planner's time-optimal one
+(:mod:`natmo.world.pacing`) -- or at one given anew (``timing=``).
 """
 
 from __future__ import annotations
@@ -60,10 +61,20 @@ class PlanReference:
     Args:
         plan: The Plan (or its file).
         robot: The robot it was made for.
+        timing: ``"plan"`` (default): the Plan's own stamps (the planner's time-optimal timing,
+            holds included: a repeated configuration is held at rest); ``"toppra"`` or
+            ``"quasi-static"``: the Plan timed anew (:func:`natmo.world.pacing.time_plan`).
+        comfort: With a new timing, the fraction of the time-optimal speed (None: the default).
     """
 
-    def __init__(self, plan, robot: Robot):
+    def __init__(self, plan, robot: Robot, *, timing: str = "plan", comfort: float | None = None):
         self.plan = load_plan(plan, robot)
+        if timing != "plan":
+            from natmo.world.pacing import pace_options, time_plan
+
+            self.plan = time_plan(self.plan, robot, options=pace_options(timing, comfort))
+        elif comfort is not None:
+            raise ConfigError(f"PlanReference: comfort needs timing='toppra', got timing='plan', comfort {comfort!r}")
         self.robot = robot
         self.trajectories = [Trajectory(robot, s.times, s.path) for s in self.plan.steps]
         self.starts = np.concatenate([[0.0], np.cumsum([t.duration for t in self.trajectories])])

@@ -8,12 +8,14 @@ wrenches within :attr:`~natmo.envs.wbc.WBCSettings.grasp_safety` of their bounds
 (:class:`natmo.robot.ContactDynamics`: the base rows of the equation of motion balanced exactly),
 with every joint torque of that solution within its limit (the robot's ``torque_limit``).
 
-:func:`retime` stretches each infeasible step by the smallest factor of a list that makes it
-feasible (accelerations fall with the square of the factor) and writes the new time stamps into
-the Plan, each step's factor in its ``stats.retime_factor`` -- a stored, visible timing, not a
-hidden slow-down. A step that is infeasible even statically keeps the largest factor and is
-reported (``feasible`` False): no timing makes it hold. ``natmo retime PLAN_FILE`` does this on a
-file.
+:func:`retime` first times every step anew (:func:`natmo.world.pacing.time_plan`: time-optimal
+under the stance's torque and contact limits at a comfort fraction, or the old quasi-static law;
+``timing="plan"`` keeps the Plan's stamps), then stretches each step that is still infeasible for
+the controller by the smallest factor of a list that makes it feasible (accelerations fall with
+the square of the factor) and writes the new time stamps into the Plan, each step's factor in its
+``stats.retime_factor`` -- a stored, visible timing, not a hidden slow-down. A step that is
+infeasible even statically keeps the largest factor and is reported (``feasible`` False): no
+timing makes it hold. ``natmo retime PLAN_FILE [--timing T] [--comfort C]`` does this on a file.
 """
 
 from __future__ import annotations
@@ -101,7 +103,7 @@ def timing_feasibility(
         plan: The Plan.
         robot: Its robot.
         factors: Candidate factors, increasing, the first normally 1.
-        smoothing: The reference's time filter [s] (as the validator's).
+        smoothing: The reference's time filter [s] (as the validator's: not on time-optimal steps).
         samples: Instants checked per step.
         settings: The controller's :class:`~natmo.envs.wbc.WBCSettings` (its CoP margin and grasp safety).
 
@@ -128,8 +130,9 @@ def timing_feasibility(
         dyn = ContactDynamics(robot, _controller_stance(robot, step, terrain, settings), solver="daqp")
         times = np.asarray(step.times, float)
         verdict = None
+        sigma = 0.0 if step.stats.timing == "toppra" else smoothing
         for f in factors:
-            traj = Trajectory(robot, times * f, step.path, smoothing=smoothing)
+            traj = Trajectory(robot, times * f, step.path, smoothing=sigma)
             bad = _first_infeasible(dyn, traj, samples)
             verdict = StepTiming(k, f, bad is None, bad, float(times[-1] - times[0]) * f)
             if bad is None:
@@ -138,12 +141,33 @@ def timing_feasibility(
     return out
 
 
-def retime(plan: Plan, robot: Robot, **kwargs) -> tuple[Plan, list[StepTiming]]:
-    """A copy of the Plan whose steps are stretched to feasible timings (see :func:`timing_feasibility`).
+def retime(
+    plan: Plan, robot: Robot, *, timing: str = "toppra", comfort: float | None = None, **kwargs
+) -> tuple[Plan, list[StepTiming]]:
+    """A copy of the Plan timed anew and stretched where the controller needs it (see the module docstring).
+
+    Args:
+        plan: The Plan.
+        robot: Its robot.
+        timing: ``"toppra"`` (default), ``"quasi-static"`` (:data:`natmo.world.pacing.TIMINGS`) or
+            ``"plan"`` (keep the Plan's stamps: only stretch).
+        comfort: The fraction of the time-optimal speed (None: the default).
+        **kwargs: :func:`timing_feasibility`'s options.
 
     Returns:
-        The retimed Plan (each step's ``stats.retime_factor`` set) and the per-step verdicts.
+        The retimed Plan (each step's timing and ``stats.retime_factor`` set) and the per-step verdicts.
+
+    Raises:
+        ConfigError: An unknown timing, a comfort outside (0, 1], a malformed plan.
+        InfeasibleError: A step whose path no timing makes feasible under the planner's limits
+            (naming the step, the instant and the limit).
     """
+    from natmo.world.pacing import pace_options, time_plan
+
+    if timing != "plan":
+        plan = time_plan(plan, robot, options=pace_options(timing, comfort))
+    elif comfort is not None:
+        raise ConfigError(f"retime: comfort applies to a new timing, not to timing='plan' (got comfort {comfort!r})")
     verdicts = timing_feasibility(plan, robot, **kwargs)
     steps = [
         replace(s, times=np.asarray(s.times, float) * v.factor, stats=replace(s.stats, retime_factor=v.factor))

@@ -137,6 +137,10 @@ def validate(
     if problems:
         more = f" (and {len(problems) - 1} more problems)" if len(problems) > 1 else ""
         raise ConfigError(f"validate: malformed plan: {problems[0]}{more}")
+    if opts.timing != "plan":
+        from natmo.world.pacing import pace_options, time_plan
+
+        plan = time_plan(plan, robot, options=pace_options(opts.timing, opts.comfort))
     run = PlanRun(plan, robot, terr, opts)
     try:
         for idx, (step, traj) in enumerate(zip(plan.steps, run.trajectories, strict=True)):

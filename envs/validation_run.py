@@ -33,7 +33,7 @@ if TYPE_CHECKING:
     from natmo.world.plan import Plan
     from natmo.world.terrain import Terrain
 
-__all__ = ["PlanRun", "Phase", "make_env", "perturb_masses", "climb_required"]
+__all__ = ["PlanRun", "Phase", "make_env", "perturb_masses", "climb_required", "step_smoothing"]
 
 
 def perturb_masses(model: mujoco.MjModel, n_robot_bodies: int, scale: float, noise: float, seed: int) -> None:
@@ -95,7 +95,7 @@ class PlanRun:
         self.plan, self.robot, self.terr, self.opts = plan, robot, terr, opts
         self.wbc = WholeBodyController(robot, settings=opts.settings, solver=opts.solver)
         self.trajectories = [
-            Trajectory(robot, np.asarray(s.times) * opts.time_scale, s.path, smoothing=opts.smoothing)
+            Trajectory(robot, np.asarray(s.times) * opts.time_scale, s.path, smoothing=step_smoothing(s, opts))
             for s in plan.steps
         ]
         self.env = env = make_env(robot, terr, opts)  # last: nothing after it can fail but the reset
@@ -328,6 +328,11 @@ class PlanRun:
             reward_steps=self.score.steps,
             reward_ended=self.score.ended,
         )
+
+
+def step_smoothing(step, opts: ValidateOptions) -> float:
+    """The reference's time filter for a step [s]: ``opts.smoothing`` unless the step is time-optimal."""
+    return 0.0 if step.stats.timing == "toppra" else opts.smoothing
 
 
 def equilibrium(robot, stance, q, cache: dict, key):

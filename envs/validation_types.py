@@ -257,7 +257,12 @@ class ValidateOptions:
             planned). For diagnosis only: the Plan's own timing is what is validated by default
             (see :func:`natmo.envs.timing.retime` to make a Plan's timing feasible).
         smoothing: The reference's Gaussian time filter [s] (see :class:`~natmo.envs.control.Trajectory`;
-            it keeps the Plan's timing and every step's end configurations; 0: the plain spline).
+            it keeps the Plan's timing and every step's end configurations; 0: the plain spline),
+            applied to the steps the quasi-static law timed; a time-optimal step's profile is
+            tracked as it is (its accelerations are the ones its limits were checked at).
+        timing: ``"plan"`` (default): execute the Plan's own stamps; ``"toppra"`` or
+            ``"quasi-static"``: time the Plan anew first (:func:`natmo.world.pacing.time_plan`).
+        comfort: With a new timing: the fraction of the time-optimal speed (None: the default).
         push: An impulse on the base (robustness probe), or None.
         mass_scale: Factor on every simulated link mass and inertia (the controller's model keeps
             the nominal ones).
@@ -283,6 +288,8 @@ class ValidateOptions:
     solver: str = "daqp"
     time_scale: float = 1.0
     smoothing: float = 0.1
+    timing: str = "plan"
+    comfort: float | None = None
     push: Push | None = None
     mass_scale: float = 1.0
     mass_noise: float = 0.0
@@ -299,6 +306,11 @@ class ValidateOptions:
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
                 raise ConfigError(f"validate: {name} must be a number > 0, got {value!r}")
         checks.nonneg_float("validate: settle", self.settle)
+        checks.choice("validate: timing", self.timing, ("plan", "toppra", "quasi-static"))
+        if self.comfort is not None:
+            from natmo.world.pace import check_comfort
+
+            check_comfort(self.comfort, "validate: comfort")
         checks.positive_float("validate: mass_scale", self.mass_scale)
         checks.fraction("validate: mass_noise", self.mass_noise)
         checks.nonneg_int("validate: mass_seed", self.mass_seed)

@@ -54,6 +54,9 @@ MEASURES: tuple[str, ...] = (
     "still_limb_travel",
     "base_tilt_max",
     "grasp_load_peak",
+    "torque_per_metre",
+    "cost_of_transport",
+    "pace",
 )
 
 
@@ -77,8 +80,9 @@ BENCH_COLUMNS: tuple[str, ...] = (
     ("suite", "seed", "sampler")
     + ("success", "time_s", "samples", "validity_checks", "nodes", "steps", "validated", "steps_without_primitive")
     + MEASURES
-    + ("nominal_distance",)
+    + ("nominal_distance", "duration_s", "rungs_per_minute")
     + tuple(executed(m) for m in MEASURES)
+    + ("rungs_per_minute_executed",)
     + ("base_rise", "foot_slip", "max_tracking_error", "validation_s", "error", "plan", "video", "video_message")
 )
 
@@ -112,8 +116,15 @@ class ResultRow:
             training environment steps).
         validated: The Plan was executed to the end in MuJoCo.
         steps_without_primitive: Steps planned without a primitive's nominal path.
-        joint_travel_arms ... grasp_load_peak: The measures of :data:`MEASURES`, as planned (RL: as executed).
+        joint_travel_arms ... pace: The measures of :data:`MEASURES`, as planned (RL: as executed):
+            ``torque_per_metre`` [N² m s] is ``torque_integral`` per metre the base moves,
+            ``cost_of_transport`` [-] the positive joint work over ``m g d``, ``pace`` [m/s] the
+            base's displacement over the duration.
         nominal_distance: Mean RMS distance of the path from its nominal path (the planner's statistic).
+        duration_s: The Plan's duration [s] (its steps' timing, holds included).
+        rungs_per_minute: Ladder: the rungs the feet climb per minute of the Plan [1/min] (NaN on
+            flat ground); ``rungs_per_minute_executed``: per minute of its execution in MuJoCo
+            (NaN unless executed to the end).
         joint_travel_arms_executed ... grasp_load_peak_executed: The measures as executed in MuJoCo.
         base_rise, foot_slip, max_tracking_error, validation_s: The MuJoCo validation's figures.
         error: Why the run failed (or what went wrong beside it); plan, video: its files, relative to
@@ -143,7 +154,12 @@ class ResultRow:
     still_limb_travel: float = _NAN
     base_tilt_max: float = _NAN
     grasp_load_peak: float = _NAN
+    torque_per_metre: float = _NAN
+    cost_of_transport: float = _NAN
+    pace: float = _NAN
     nominal_distance: float = _NAN
+    duration_s: float = _NAN
+    rungs_per_minute: float = _NAN
     joint_travel_arms_executed: float = _NAN
     joint_travel_legs_executed: float = _NAN
     joint_travel_torso_executed: float = _NAN
@@ -153,6 +169,10 @@ class ResultRow:
     still_limb_travel_executed: float = _NAN
     base_tilt_max_executed: float = _NAN
     grasp_load_peak_executed: float = _NAN
+    torque_per_metre_executed: float = _NAN
+    cost_of_transport_executed: float = _NAN
+    pace_executed: float = _NAN
+    rungs_per_minute_executed: float = _NAN
     base_rise: float = _NAN
     foot_slip: float = _NAN
     max_tracking_error: float = _NAN

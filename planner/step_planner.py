@@ -49,8 +49,8 @@ from natmo.planner.samplers import (
 
 from natmo.errors import ConfigError, InfeasibleError
 from natmo.robot.configuration import q_from_x, x_from_q
-from natmo.world.pace import quasi_static_times, time_optimal
-from natmo.world.pacing import DEFAULT_COMFORT, PaceOptions, pace_path
+from natmo.world.pace import time_optimal
+from natmo.world.pacing import DEFAULT_COMFORT, PaceOptions, pace_path, quasi_static_times
 from natmo.world.plan import StepStats
 
 if TYPE_CHECKING:
@@ -507,7 +507,7 @@ def time_parameterize(
 
     With a ``stance``: time-optimal under its limits, at ``comfort`` of that speed
     (:func:`natmo.world.pace.time_optimal`; no hold). Without one: the quasi-static law
-    (:func:`natmo.world.pace.quasi_static_times` with ``speed``, ``base_speed`` [m/s], ``base_rate``
+    (:func:`natmo.world.pacing.quasi_static_times` with ``speed``, ``base_speed`` [m/s], ``base_rate``
     [rad/s], ``min_dt`` and ``min_duration`` [s]), which the contact search uses to estimate how
     long a weight shift or a hold lasts.
 

@@ -52,7 +52,13 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
         suite = replace(suite, seeds=suite.seeds[: args.seeds])
     out = checks.writable_dir("--out", args.out or f"natmo-bench-{suite.name}")
-    rows = run_suite(suite, out, workers=args.workers, backend=args.backend, address=args.address, library=args.library)
+    from natmo.world.pacing import pace_options
+
+    pace_options(args.timing, args.comfort)  # refused before any run
+    rows = run_suite(
+        suite, out, workers=args.workers, backend=args.backend, address=args.address, library=args.library,
+        timing=args.timing, comfort=args.comfort,
+    )  # fmt: skip
     ok = sum(r.success for r in rows)
     print(f"{len(rows)} runs, {ok} planned; results in {out}/ (summary.md, results.csv, ompl.db, plots)")
     return 0
@@ -94,6 +100,16 @@ def register(sub) -> None:
         "--library",
         default=None,
         help="primitive-library folder for the prior (default: the cache, built there when missing)",
+    )
+    p.add_argument(
+        "--timing",
+        default="toppra",
+        choices=("toppra", "quasi-static"),
+        help="how the Plans are timed: toppra (time-optimal under torque and contact limits, default) or "
+        "quasi-static (the old law, for comparison)",
+    )
+    p.add_argument(
+        "--comfort", type=float, default=None, help="fraction of the time-optimal speed in (0, 1] (default 0.8)"
     )
     p.set_defaults(func=_cmd_bench)
     p = sub.add_parser("report", help="the paper's claims reproduced with numbers: Markdown and one HTML page")

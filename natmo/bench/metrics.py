@@ -20,10 +20,11 @@ if TYPE_CHECKING:
 
 __all__ = ["MOTION_METRICS", "EXECUTED_METRICS", "path_derivatives", "plan_metrics", "executed_metrics"]
 
-#: Planned figures a benchmark row may carry (suites may select among them).
-MOTION_METRICS = MEASURES + ("nominal_distance",)
-#: The executed value of each measure (NaN for a run that is not validated).
-EXECUTED_METRICS = tuple(executed(m) for m in MEASURES)
+#: Planned figures a benchmark row may carry (suites may select among them): the measures, the
+#: planner's ``nominal_distance``, the Plan's duration [s] and, on a ladder, its rungs per minute.
+MOTION_METRICS = MEASURES + ("nominal_distance", "duration_s", "rungs_per_minute")
+#: The executed value of each measure and the executed rungs per minute (NaN for a run that is not validated).
+EXECUTED_METRICS = tuple(executed(m) for m in MEASURES) + ("rungs_per_minute_executed",)
 
 
 def plan_metrics(plan: Plan, robot: Robot, *, solver: str = "daqp") -> dict[str, float]:
@@ -43,4 +44,4 @@ def plan_metrics(plan: Plan, robot: Robot, *, solver: str = "daqp") -> dict[str,
 def executed_metrics(measures: dict[str, float]) -> dict[str, float]:
     """A validation report's measures (:attr:`natmo.envs.validation.ValidationReport.measures`) as
     ``<measure>_executed`` columns."""
-    return {executed(m): float(measures.get(m, float("nan"))) for m in MEASURES}
+    return {executed(m): float(measures.get(m, float("nan"))) for m in MEASURES}  # rungs: the runner's

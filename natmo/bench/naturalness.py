@@ -60,6 +60,8 @@ __all__ = [
 #: a margin to the grasps' bounds, not a cost of the motion).
 NATURALNESS_MEASURES = (
     "torque_integral",
+    "torque_per_metre",
+    "cost_of_transport",
     "ang_mom_peak",
     "ang_mom_mean",
     "still_limb_travel",
@@ -68,8 +70,9 @@ NATURALNESS_MEASURES = (
     "joint_travel_torso",
     "base_tilt_max",
 )
-#: The measures issue 18's target names (the section's verdict).
-TARGET_MEASURES = ("torque_integral", "ang_mom_peak", "still_limb_travel", "joint_travel_arms")
+#: The measures the section's verdict is on: issue 18's four, and issue 32's torque integral per
+#: metre walked or climbed (the Plans timed time-optimally: a longer path costs time, not only torque).
+TARGET_MEASURES = ("torque_integral", "ang_mom_peak", "still_limb_travel", "joint_travel_arms", "torque_per_metre")
 PRIOR = Sampler.PRIMITIVE
 #: The samplers the prior is paired with: the interpolated stand-in path and uniform sampling.
 OTHERS = (Sampler.INTERPOLATED, Sampler.UNIFORM)
@@ -410,9 +413,11 @@ def _sequences(folder: Path, rows: list[ResultRow]) -> dict:
 _TITLE = "Naturalness: the prior's Plans against the interpolated path and uniform sampling"
 _CLAIM = (
     "Motion optimized offline for torque and angular momentum makes the planned motion natural (target, "
-    "issue 18: paired seed by seed, the prior's Plans lower than the interpolated stand-in's on the torque "
-    "integral, peak |L|, still-limb travel and arm travel, in the median of the differences and on >= 75 % "
-    "of the seeds, planned and executed; and lower than uniform sampling's wherever uniform plans)."
+    "issues 18 and 32: paired seed by seed, the prior's Plans lower than the interpolated stand-in's on the "
+    "torque integral, peak |L|, still-limb travel, arm travel and the torque integral per metre walked or "
+    "climbed, in the median of the differences and on >= 75 % of the seeds, planned and executed, every Plan "
+    "timed time-optimally under its torque and contact limits; and lower than uniform sampling's wherever "
+    "uniform plans). The cost of transport (positive joint work over m g d) is reported beside them."
 )
 
 

@@ -40,11 +40,15 @@ from natmo.planner.benchmark import write_step_log
 from natmo.primitives.library import PrimitiveLibrary
 from natmo.primitives.provider import library_provider
 from natmo.robot import Robot
+from natmo.world.pacing import TOPPRA, PaceOptions, pace_options, time_plan
 from natmo.world.types import Sampler
 
 __all__ = [
     "run_task",
     "run_rows",
+    "retimed",
+    "rungs_climbed",
+    "executed_duration",
     "run_suite",
     "summarize",
     "task_name",
@@ -90,6 +94,7 @@ def run_task(task: BenchTask) -> ResultRow:
             nominal=_provider(task, robot),
             options=replace(planner.PlannerOptions(), max_samples=task.max_samples),
         )
+        plan = retimed(plan, robot, timing=task.timing, comfort=task.comfort)
     except NatmoError as exc:
         return replace(_failure_row(task, ""), time_s=time.perf_counter() - t0, error=f"{type(exc).__name__}: {exc}")
     figures: dict[str, Any] = {"time_s": time.perf_counter() - t0, **plan_figures(plan, robot)}
@@ -106,8 +111,18 @@ def run_task(task: BenchTask) -> ResultRow:
     return ResultRow(suite=task.suite, seed=task.seed, sampler=task.sampler, **figures)
 
 
+def retimed(plan, robot, *, timing: str = TOPPRA, comfort: float | None = None):
+    """The Plan, re-timed (:func:`natmo.world.pacing.time_plan`) unless it is already timed so
+    (the planner times its steps time-optimally at :data:`~natmo.world.pacing.DEFAULT_COMFORT`)."""
+    options = pace_options(timing, comfort)
+    if options == PaceOptions():
+        return plan
+    return time_plan(plan, robot, options=options)
+
+
 def plan_figures(plan, robot) -> dict[str, Any]:
     """The planning figures and motion-quality metrics of a planned run: :class:`ResultRow` fields."""
+    rungs = rungs_climbed(plan)
     return {
         "success": bool(plan.stats.success),
         "samples": plan.stats.samples,
@@ -115,8 +130,29 @@ def plan_figures(plan, robot) -> dict[str, Any]:
         "nodes": sum(s.stats.nodes for s in plan.steps),
         "steps": len(plan.steps),
         "steps_without_primitive": int(plan.stats.steps_without_primitive),
+        "duration_s": plan.duration,
+        "rungs_per_minute": 60.0 * rungs / plan.duration if rungs and plan.duration > 0 else float("nan"),
         **plan_metrics(plan, robot),
     }
+
+
+def rungs_climbed(plan) -> int:
+    """The rungs both feet climb in the Plan: the lower foot's last rung, counted from the ground (0:
+    none, or not a ladder)."""
+    if plan.terrain.get("type") != "ladder":
+        return 0
+    level = {}
+    for step in plan.steps:
+        ch = step.change
+        if ch.kind == "add" and ch.name.endswith("_foot"):
+            target = str(ch.target)
+            level[ch.name] = int(target.split()[1]) + 1 if target.startswith("rung ") else 0
+    return min(level.values()) if len(level) == 2 else 0
+
+
+def executed_duration(report, steps: int) -> float:
+    """The executed duration [s] of a Plan's ``steps`` steps (the validator's final hold left out)."""
+    return float(sum(s.duration for s in report.steps if s.index < steps))
 
 
 def validation_figures(plan, robot, *, video: Path | None, out: Path) -> dict[str, Any]:
@@ -125,7 +161,9 @@ def validation_figures(plan, robot, *, video: Path | None, out: Path) -> dict[st
 
     t0 = time.perf_counter()
     report = validate(plan, robot=robot, video=video, print_report=False)
+    rungs, took = rungs_climbed(plan), executed_duration(report, len(plan.steps))
     figures = dict(
+        rungs_per_minute_executed=60.0 * rungs / took if rungs and took > 0 and report.success else float("nan"),
         validated=bool(report.success),
         base_rise=report.base_rise,
         foot_slip=report.foot_slip,
@@ -171,6 +209,8 @@ def run_suite(
     address: str | None = None,
     library: str | Path | None = None,
     progress: bool = True,
+    timing: str = TOPPRA,
+    comfort: float | None = None,
 ) -> list[ResultRow]:
     """Run every task of a suite and write the results folder; returns the rows.
 
@@ -182,13 +222,16 @@ def run_suite(
         address: Ray cluster address (``backend="ray"``).
         library: Primitive-library folder for the prior (None: the planner's interpolated nominal path).
         progress: Show a progress bar.
+        timing: How the Plans are timed (:data:`natmo.world.pacing.TIMINGS`).
+        comfort: The fraction of the time-optimal speed (None: the default).
     """
 
     _check_suite_args(suite, out, workers=workers, backend=backend, library=library)
+    pace_options(timing, comfort)  # a bad choice is refused before any run
     out = Path(out)
     with checks.output_dir(out):  # removed again if nothing gets written (an interrupt, a refusal)
         lib = None if library is None else str(library)
-        tasks = [replace(t, out=str(out), library=lib) for t in suite.tasks()]
+        tasks = [replace(t, out=str(out), library=lib, timing=timing, comfort=comfort) for t in suite.tasks()]
         rows = run_rows(
             tasks, workers=workers, backend=backend, address=address, progress=progress, desc=f"suite {suite.name}"
         )

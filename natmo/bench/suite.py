@@ -85,6 +85,9 @@ class BenchTask:
         name: The file stem of its Plan, log and video (``""``: ``<suite>_<sampler>_<seed>``).
         step_log: Write the OMPL step log.
         video: Record a video of the validation (where rendering works).
+        timing: How the Plan's steps are timed (:data:`natmo.world.pacing.TIMINGS`; the planner
+            times them time-optimally at the default comfort, another choice re-times the Plan).
+        comfort: The fraction of the time-optimal speed (None: the default).
     """
 
     suite: str
@@ -101,6 +104,8 @@ class BenchTask:
     name: str = ""
     step_log: bool = True
     video: bool = False
+    timing: str = "toppra"
+    comfort: float | None = None
 
 
 @dataclass(frozen=True)

@@ -31,6 +31,15 @@ The measures (:data:`MEASURES`), over a list of Motions (a Plan's steps; an epis
 ``grasp_load_peak``
     Largest ``max_i |w_i| / bound_i`` of a grasp's wrench against its bounds (the robot YAML's
     grasp bounds, grasp frame) [-]; 0 without grasps, NaN where unknown.
+``torque_per_metre``
+    ``torque_integral / d`` [N² m s]: ``d`` the distance walked or climbed, the straight-line
+    displacement of the base from the first sample of the first Motion to the last sample of the
+    last one [m] (NaN under :data:`MIN_DISTANCE`).
+``cost_of_transport``
+    The positive mechanical work of the joints, ``Σ_j ∫ max(τ_j q̇_j, 0) dt`` [J] (trapezoid rule),
+    over ``m g d`` [-] (NaN under :data:`MIN_DISTANCE` or where a torque is unknown).
+``pace``
+    ``d`` over the total duration [m/s].
 
 Travel depends on the sampling of a noisy signal: executed motions are recorded at
 :data:`EXECUTED_RATE` (the environments' control rate), not at the physics rate.
@@ -60,6 +69,7 @@ __all__ = [
     "MEASURES",
     "LIMB_GROUPS",
     "EXECUTED_RATE",
+    "MIN_DISTANCE",
     "executed",
     "Motion",
     "MotionRecorder",
@@ -76,6 +86,7 @@ __all__ = [
     "still_limb_travel",
     "base_tilt_deg",
     "grasp_load",
+    "positive_work",
 ]
 
 #: Limb -> the robot description's joint groups it sums (grippers and head are left out).
@@ -87,6 +98,8 @@ LIMB_GROUPS: dict[str, tuple[str, ...]] = {
 
 #: Samples per second of an executed motion (MuJoCo at 500 Hz is recorded every 10th step: 50 Hz).
 EXECUTED_RATE = 50.0
+#: The shortest displacement [m] the per-distance measures divide by (NaN below: a motion in place).
+MIN_DISTANCE = 0.05
 
 _STILL_GROUPS = ("left_arm", "right_arm", "left_leg", "right_leg")
 _TRAVEL_KEYS = tuple(f"joint_travel_{limb}" for limb in LIMB_GROUPS)
@@ -198,6 +211,18 @@ def grasp_load(robot: Robot, wrenches: dict[str, np.ndarray]) -> float:
     return out
 
 
+def positive_work(times, tau, v_joints) -> float:
+    """``Σ_j ∫ max(τ_j q̇_j, 0) dt`` [J]: the joints' positive mechanical work (trapezoid rule; NaN
+    where a torque is unknown)."""
+    tau, vj = np.asarray(tau, dtype=float), np.asarray(v_joints, dtype=float)
+    if len(tau) < 2:
+        return 0.0
+    power = np.maximum(tau * vj, 0.0).sum(axis=1)
+    if not np.all(np.isfinite(power)):
+        return math.nan
+    return float(np.trapezoid(power, np.asarray(times, dtype=float)))
+
+
 def _partial(robot: Robot, m: Motion) -> dict[str, float]:
     """One motion's sums and peaks (combined over motions by :func:`measure`)."""
     m.check(robot)
@@ -205,6 +230,7 @@ def _partial(robot: Robot, m: Motion) -> dict[str, float]:
     peak, l_int, duration = ang_mom_stats(m.times, angular_momentum(robot, m.q, v))
     loads = np.asarray(m.grasp_load, dtype=float) if m.grasp_load is not None else np.full(1, math.nan)
     return {
+        "_work": positive_work(m.times, m.tau, v[:, 6:]) if m.tau is not None else math.nan,
         **group_travel(robot, m.q),
         "torque_integral": torque_integral(m.times, m.tau) if m.tau is not None else math.nan,
         "ang_mom_peak": peak,
@@ -234,6 +260,13 @@ def measure(robot: Robot, motions: Motion | Sequence[Motion]) -> dict[str, float
     out["ang_mom_mean"] = (
         sum(p["_L_integral"] for p in parts) / duration if duration > 0 else float(out["ang_mom_peak"])
     )
+    moved = [m for m in motions if len(m.times)]
+    d = float(np.linalg.norm(np.asarray(moved[-1].q)[-1, :3] - np.asarray(moved[0].q)[0, :3]))
+    far = d >= MIN_DISTANCE
+    work = sum(p["_work"] for p in parts)
+    out["torque_per_metre"] = out["torque_integral"] / d if far else math.nan
+    out["cost_of_transport"] = work / (robot.mass * 9.81 * d) if far else math.nan
+    out["pace"] = d / duration if duration > 0 else math.nan
     return {k: out[k] for k in MEASURES}
 
 
@@ -242,14 +275,15 @@ def path_derivatives(robot: Robot, path, times) -> tuple[np.ndarray, np.ndarray]
     """Velocities and accelerations (nv each per sample) of a time-stamped configuration path.
 
     Central differences on the manifold (``pin.difference``); zero at the path's ends, where the
-    Plan's steps start and stop at rest.
+    Plan's steps start and stop at rest, and beside a repeated configuration (a hold: at rest).
     """
     path, times = np.asarray(path), np.asarray(times)
     n = len(path)
     v = np.zeros((n, robot.nv))
     for k in range(1, n - 1):
         dt = times[k + 1] - times[k - 1]
-        if dt > 0:
+        held = np.array_equal(path[k], path[k - 1]) or np.array_equal(path[k], path[k + 1])
+        if dt > 0 and not held:
             v[k] = pin.difference(robot.model, path[k - 1], path[k + 1]) / dt
     a = np.zeros_like(v)
     for k in range(1, n - 1):

@@ -34,30 +34,20 @@ from __future__ import annotations
 
 import math
 from collections import defaultdict
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
 
 from natmo.errors import ConfigError, InfeasibleError
-from natmo.robot.configuration import x_from_q
-from natmo.robot.contacts import FootContact, HandGrasp, Stance
+from natmo.world.pace_polygons import PointLP, StanceRows, halfplanes, holds_rest, polygon, shrink_sole
 
 if TYPE_CHECKING:
+    from natmo.robot.contacts import Stance
     from natmo.robot.model import Robot
 
-__all__ = [
-    "PaceLimits",
-    "PathTiming",
-    "check_comfort",
-    "time_optimal",
-    "quasi_static_times",
-    "shrink_sole",
-]
-
-_INF = 1e30
-_COMPONENTS = ("force x", "force y", "force z", "moment x", "moment y", "moment z")
+__all__ = ["PaceLimits", "PathTiming", "check_comfort", "time_optimal", "shrink_sole"]
 
 
 def check_comfort(comfort, where: str = "comfort") -> float:
@@ -134,283 +124,6 @@ class PathTiming:
         return ", ".join(f"{name} {100 * share:.0f} %" for name, share in self.binding[:top])
 
 
-def shrink_sole(contact, margin: float):
-    """A sole whose corners are ``margin`` [m] closer to its centre (a line contact keeps its zero width)."""
-    if not isinstance(contact, FootContact) or margin <= 0:
-        return contact
-    corners = np.asarray(contact.corners, float)
-    centre = 0.5 * (corners.max(axis=0) + corners.min(axis=0))
-    half = 0.5 * (corners.max(axis=0) - corners.min(axis=0))
-    shrink = np.where(half > 2 * margin, margin, 0.0)
-    d = corners - centre
-    return replace(contact, corners=centre + np.sign(d) * np.maximum(np.abs(d) - shrink, 0.0))
-
-
-# ---------------------------------------------------------------------------------------- the LPs
-class _StanceRows:
-    """The constant rows of a stance's contact forces (in units of the robot's weight) and their names."""
-
-    def __init__(self, robot: Robot, stance: Stance, limits: PaceLimits, margin: float):
-        self.stance = Stance([shrink_sole(c, margin) for c in stance.contacts])
-        w = robot.mass * 9.81
-        self.g = self.stance.wrench_map()
-        c, lo, hi = self.stance.force_rows()
-        bounded = np.isfinite(lo) & np.isfinite(hi)
-        self.c = c
-        self.lo = np.where(bounded, lo * limits.grasp_scale, lo) / w
-        self.hi = np.where(bounded, hi * limits.grasp_scale, np.minimum(hi, _INF)) / w
-        self.lo = np.maximum(self.lo, -_INF)
-        self.names: list[tuple[str, str, int]] = []  # (kind, contact, corner or component) per row
-        self.normal_col: list[int] = []  # a foot row's corner normal-force column (-1: a grasp)
-        col = 0
-        for ct in self.stance.contacts:
-            if isinstance(ct, HandGrasp):
-                self.names += [("grasp", ct.name, k) for k in range(6)]
-                self.normal_col += [-1] * 6
-            else:
-                for k in range(len(ct.corners)):
-                    self.names += [("foot", ct.name, k)] * 4
-                    self.normal_col += [col + 3 * k + 2] * 4
-            col += ct.n_force
-
-
-class _PointLP:
-    """The LP rows of one path point: variables ``(û, x̂, φ)`` with ``u = û u_cap``, ``x = x̂ x_cap`` and
-    ``φ`` the contact forces in units of the robot's weight."""
-
-    def __init__(self, robot: Robot, rows: _StanceRows, q, dx, ddx, caps, tau_max):
-        self._joint_names = tuple(robot.joint_names)
-        model, data = robot.model, robot.data
-        nv = robot.nv
-        z = np.zeros(nv)
-        gq = pin.rnea(model, data, q, z, z).copy()
-        a = pin.rnea(model, data, q, z, dx) - gq  # M x'
-        b = pin.rnea(model, data, q, dx, ddx) - gq  # M x'' + C(q, x') x'
-        jg = rows.stance.frame_jacobians(robot.work_configuration(q)).T @ rows.g  # (nv, n_force)
-        w = robot.mass * 9.81
-        u_cap, x_cap = caps
-        nf = rows.stance.n_force
-        nj = robot.n_joints
-        n = 2 + nf
-        self.u_cap, self.x_cap = u_cap, x_cap
-        self.n_eq = 6
-        A = np.zeros((6 + nj + len(rows.c) + 2, n))
-        lo, hi = np.empty(A.shape[0]), np.empty(A.shape[0])
-        A[:6, 0], A[:6, 1], A[:6, 2:] = a[:6] * u_cap / w, b[:6] * x_cap / w, -jg[:6]
-        lo[:6] = hi[:6] = -gq[:6] / w
-        r = slice(6, 6 + nj)
-        A[r, 0] = a[6:] * u_cap / tau_max
-        A[r, 1] = b[6:] * x_cap / tau_max
-        A[r, 2:] = -jg[6:] * w / tau_max[:, None]
-        lo[r] = (-tau_max - gq[6:]) / tau_max
-        hi[r] = (tau_max - gq[6:]) / tau_max
-        r0 = 6 + nj
-        A[r0 : r0 + len(rows.c), 2:] = rows.c
-        lo[r0 : r0 + len(rows.c)], hi[r0 : r0 + len(rows.c)] = rows.lo, rows.hi
-        r1 = r0 + len(rows.c)
-        A[r1, 0], lo[r1], hi[r1] = 1.0, -1.0, 1.0
-        A[r1 + 1, 1], lo[r1 + 1], hi[r1 + 1] = 1.0, 0.0, 1.0
-        self.A, self.lo, self.hi = A, lo, hi
-        self.rows, self.nj, self.r0, self.r1 = rows, nj, r0, r1
-        self.sense = np.zeros(A.shape[0], dtype=np.int32)
-        self.sense[:6] = 5
-
-    def support(self, d) -> np.ndarray | None:
-        """The point ``(û, x̂)`` of the polygon farthest along ``d`` (None: the polygon is empty)."""
-        import daqp
-
-        f = np.zeros(self.A.shape[1])
-        f[:2] = -np.asarray(d, float)
-        x, _, flag, _ = daqp.solve(np.zeros((len(f), len(f))), f, self.A, self.hi, self.lo, self.sense)
-        if flag < 1 or not np.all(np.isfinite(x)):
-            return None
-        return np.asarray(x[:2], float)
-
-    def blocking(self, p, d) -> list[tuple[float, tuple[str, str]]]:
-        """The limits that block a move from ``p = (û, x̂)`` along ``d``: ``(dual, (kind, where))``, largest first."""
-        import daqp
-
-        A = np.hstack([self.A, np.zeros((self.A.shape[0], 1))])
-        extra = np.zeros((2, A.shape[1]))
-        extra[0, 0], extra[1, 1] = 1.0, 1.0
-        extra[:, -1] = -np.asarray(d, float)
-        A = np.vstack([A, extra])
-        lo = np.concatenate([self.lo, p])
-        hi = np.concatenate([self.hi, p])
-        sense = np.concatenate([self.sense, [5, 5]]).astype(np.int32)
-        A = np.vstack([A, np.eye(1, A.shape[1], A.shape[1] - 1)])  # t in [-1, 1]: bounded
-        lo, hi = np.append(lo, -1.0), np.append(hi, 1.0)
-        sense = np.append(sense, 0).astype(np.int32)
-        f = np.zeros(A.shape[1])
-        f[-1] = -1.0
-        x, _, flag, info = daqp.solve(np.zeros((len(f), len(f))), f, A, hi, lo, sense)
-        if flag < 1:
-            return []
-        return self._named(np.abs(info["lam"][: self.A.shape[0]]), x)
-
-    def relaxation(self, *, at_rest: bool = False) -> list[tuple[float, tuple[str, str]]]:
-        """The limits a uniform relaxation of every inequality must lift to make the point feasible
-        (``at_rest``: held at rest, path speed and acceleration 0)."""
-        import daqp
-
-        m, n = self.A.shape
-        A = np.hstack([self.A, np.zeros((m, 1))])
-        lo, hi = self.lo.copy(), self.hi.copy()
-        if at_rest:
-            lo[self.r1 : self.r1 + 2] = hi[self.r1 : self.r1 + 2] = 0.0
-        ineq = np.arange(self.n_eq, self.r1)
-        scale = np.maximum(1.0, np.abs(self.A[ineq]).max(axis=1))
-        # l - s <= a z and a z - s <= h: two one-sided rows per bounded side
-        rows_a, rows_lo, rows_hi, origin = [A[: self.n_eq]], [lo[: self.n_eq]], [hi[: self.n_eq]], []
-        for k, r in enumerate(ineq):
-            for side in (1.0, -1.0):
-                bound = hi[r] if side > 0 else -lo[r]
-                if bound >= _INF / 2:
-                    continue
-                row = np.zeros(n + 1)
-                row[:n] = side * self.A[r]
-                row[-1] = -scale[k]
-                rows_a.append(row[None])
-                rows_lo.append([-_INF])
-                rows_hi.append([bound])
-                origin.append(r)
-        for r in (self.r1, self.r1 + 1):
-            rows_a.append(A[r][None])
-            rows_lo.append([lo[r]])
-            rows_hi.append([hi[r]])
-        box = np.zeros((1, n + 1))
-        box[0, -1] = 1.0
-        rows_a.append(box)
-        rows_lo.append([0.0])
-        rows_hi.append([1e6])
-        A2, lo2, hi2 = np.vstack(rows_a), np.concatenate(rows_lo), np.concatenate(rows_hi)
-        sense = np.zeros(len(A2), dtype=np.int32)
-        sense[: self.n_eq] = 5
-        f = np.zeros(n + 1)
-        f[-1] = 1.0
-        x, _, flag, info = daqp.solve(np.zeros((n + 1, n + 1)), f, A2, hi2, lo2, sense)
-        if flag < 1:
-            return []
-        lam = np.abs(info["lam"][self.n_eq : self.n_eq + len(origin)])
-        dual = np.zeros(m)
-        for value, r in zip(lam, origin, strict=True):
-            dual[r] += value
-        return self._named(dual, x)
-
-    def _named(self, dual: np.ndarray, x: np.ndarray) -> list[tuple[float, tuple[str, str]]]:
-        """Per (kind, where): the summed multipliers of its rows, largest first (rows with none left out)."""
-        out: dict[tuple[str, str], float] = defaultdict(float)
-        names = self._joint_names
-        for r in np.flatnonzero(dual > 1e-9):
-            if r < self.n_eq:
-                continue
-            if r < self.r0:
-                out[("torque", names[r - self.n_eq])] += dual[r]
-            elif r < self.r1:
-                kind, contact, k = self.rows.names[r - self.r0]
-                if kind == "grasp":
-                    out[("grasp", f"{contact} ({_COMPONENTS[k]})")] += dual[r]
-                else:
-                    col = self.rows.normal_col[r - self.r0]
-                    unloaded = x[2 + col] < 1e-6
-                    out[("CoP" if unloaded else "friction", contact)] += dual[r]
-            elif r == self.r1:
-                out[("acceleration", "cap")] += dual[r]
-            else:
-                out[("velocity", "cap")] += dual[r]
-        return sorted(((v, k) for k, v in out.items()), reverse=True)
-
-
-
-def _hull(points: list[np.ndarray], tol: float) -> np.ndarray:
-    """The 2-D convex hull of points, counter-clockwise (Andrew's monotone chain), near-duplicates merged."""
-    snapped = []
-    for p in points:  # the LP's points are exact to its tolerance: rest is x = 0, the speed cap x = 1
-        p = np.array(p, float)
-        p[1] = 0.0 if p[1] < 1e-7 else 1.0 if p[1] > 1 - 1e-7 else p[1]
-        snapped.append(p)
-    pts = sorted({(round(p[0] / tol), round(p[1] / tol)): p for p in snapped}.values(), key=tuple)
-    if len(pts) <= 2:
-        return np.array(pts)
-
-    def cross(o, a, b):
-        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-
-    lower, upper = [], []
-    for p in pts:
-        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 1e-7:
-            lower.pop()
-        lower.append(p)
-    for p in reversed(pts):
-        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 1e-7:
-            upper.pop()
-        upper.append(p)
-    return np.array(lower[:-1] + upper[:-1])
-
-
-def _polygon(lp: _PointLP, tol: float) -> np.ndarray | None:
-    """The vertices (CCW, ``(û, x̂)``) of the point's feasible polygon, to ``tol`` (None: empty)."""
-    angles = np.linspace(0.0, 2 * np.pi, 8, endpoint=False)
-    pts = []
-    for a in angles:
-        p = lp.support((math.cos(a), math.sin(a)))
-        if p is None:
-            return None
-        pts.append(p)
-    hull = _hull(pts, 1e-7)
-    for _ in range(6):
-        if len(hull) < 3:
-            break
-        new = []
-        for k in range(len(hull)):
-            p, q = hull[k], hull[(k + 1) % len(hull)]
-            e = q - p
-            length = float(np.hypot(*e))
-            if length < tol:
-                continue
-            n = np.array([e[1], -e[0]]) / length
-            h = lp.support(n)
-            if h is not None and float(n @ (h - p)) > tol:
-                new.append(h)
-        if not new:
-            break
-        hull = _hull(list(hull) + new, 1e-7)
-    return hull
-
-
-def _holds_rest(hull: np.ndarray) -> bool:
-    """Whether the polygon holds ``(0, 0)``: the robot at rest, neither moving nor accelerating."""
-    if len(hull) < 3:
-        return bool(np.any(np.linalg.norm(hull, axis=1) < 1e-6))
-    f, g = _halfplanes(hull)
-    return bool(np.all(g >= -1e-6))
-
-
-def _halfplanes(hull: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``F p <= g`` of a CCW polygon (a point or a segment as a degenerate one)."""
-    if len(hull) == 1:
-        p = hull[0]
-        f = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
-        return f, f @ p
-    if len(hull) == 2:
-        p, q = hull
-        e = (q - p) / max(float(np.hypot(*(q - p))), 1e-12)
-        n = np.array([e[1], -e[0]])
-        f = np.array([n, -n, e, -e])
-        return f, np.array([n @ p, -n @ p, e @ q, -e @ p])
-    f, g = [], []
-    for k in range(len(hull)):
-        p, q = hull[k], hull[(k + 1) % len(hull)]
-        e = q - p
-        length = float(np.hypot(*e))
-        if length < 1e-12:
-            continue
-        n = np.array([e[1], -e[0]]) / length
-        f.append(n)
-        g.append(n @ p)
-    return np.array(f), np.array(g)
-
-
 _POLYGONS: list = []
 
 
@@ -435,7 +148,7 @@ def _polygons(F: np.ndarray, g: np.ndarray):
     return _POLYGONS[0](F, g)
 
 
-def _labels(names: list[tuple[float, tuple[str, str]]], velocity_joint: str) -> str | None:
+def _label(names: list[tuple[float, tuple[str, str]]], velocity_joint: str) -> str | None:
     """The text of the largest blocking limit (``"torque of RLEG_JOINT3"``), None without one."""
     if not names:
         return None
@@ -451,8 +164,74 @@ def _labels(names: list[tuple[float, tuple[str, str]]], velocity_joint: str) -> 
     return f"{kind} at {where}"
 
 
-def _chord(xs: np.ndarray) -> np.ndarray:
-    return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(xs, axis=0), axis=1))])
+@dataclass
+class _Grid:
+    """The path as TOPP-RA sees it: the spline over chord length, its points, and each point's LP."""
+
+    spline: object
+    s_way: np.ndarray  # chord length of each configuration
+    grid: np.ndarray  # the points checked
+    lps: list = None
+    F: np.ndarray = None
+    G: np.ndarray = None
+    x_vel: list = None  # each point's x at the velocity limit
+    vel_joint: list = None  # ... and the joint whose limit it is
+
+
+def _grid(robot: Robot, path: np.ndarray, limits: PaceLimits) -> _Grid | None:
+    """The spline through the path's tangent displacements and its points (None: the path does not move)."""
+    import toppra
+
+    q0 = path[0]
+    xs = np.array([pin.difference(robot.model, q0, q) for q in path])
+    s_way = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(xs, axis=0), axis=1))])
+    if len(path) < 2 or s_way[-1] < 1e-9:
+        return None
+    keep = np.concatenate([[True], np.diff(s_way) > 1e-9])  # coincident configurations share a stamp
+    ss = s_way[keep]
+    grid = [ss[0]]
+    for a, b in zip(ss[:-1], ss[1:], strict=True):
+        m = max(1, int(math.ceil((b - a) / limits.grid_step)))
+        grid += list(a + (b - a) * np.arange(1, m + 1) / m)
+    grid = np.array(grid)
+    grid[-1] = ss[-1]
+    return _Grid(toppra.SplineInterpolator(ss, xs[keep]), s_way, grid)
+
+
+def _polygons_of(robot, g: _Grid, q0, stance_of, limits: PaceLimits, where: str, times) -> None:
+    """Every point's polygon (soles shrunk by the CoP margin where that still holds the robot at rest)."""
+    dx, ddx = g.spline(g.grid, 1), g.spline(g.grid, 2)
+    vmax = robot.velocity_limit * limits.velocity_scale
+    tau_max = robot.torque_limit * limits.torque_scale
+    follows = np.clip(np.searchsorted(g.s_way, g.grid, side="right") - 1, 0, len(g.s_way) - 1)
+    cache: dict = {}
+    g.lps, F, G, g.x_vel, g.vel_joint = [], [], [], [], []
+    for i, s in enumerate(g.grid):
+        q = pin.integrate(robot.model, q0, g.spline(np.array([s]))[0])
+        speed = np.abs(dx[i, 6:]) / vmax
+        j = int(np.argmax(speed))
+        caps = (limits.accel_cap / max(float(np.max(np.abs(dx[i]))), 1e-9), min(1e4, 1.0 / max(speed[j], 1e-12) ** 2))
+        st = stance_of(int(follows[i]))
+        hull = lp = None
+        for margin in dict.fromkeys((limits.cop_margin, 0.0)):
+            if (id(st), margin) not in cache:
+                cache[(id(st), margin)] = (StanceRows(robot, st, limits, margin), st)
+            lp = PointLP(robot, cache[(id(st), margin)][0], q, dx[i], ddx[i], caps, tau_max)
+            hull = polygon(lp, limits.tolerance)
+            if hull is not None and holds_rest(hull):
+                break
+        if hull is None:
+            raise InfeasibleError(_no_timing(where, i, g, times, lp.relaxation(), "at any speed"))
+        f, h = halfplanes(hull)
+        F.append(f / np.array(caps))
+        G.append(h)
+        g.lps.append(lp)
+        g.x_vel.append(caps[1])
+        g.vel_joint.append(robot.joint_names[j])
+    width = max(len(h) for h in G)
+    g.F, g.G = np.zeros((len(g.grid), width, 2)), np.ones((len(g.grid), width))
+    for i, (f, h) in enumerate(zip(F, G, strict=True)):
+        g.F[i, : len(h)], g.G[i, : len(h)] = f, h
 
 
 def time_optimal(
@@ -487,6 +266,8 @@ def time_optimal(
         InfeasibleError: No timing makes the path feasible: names the path point, its time in
             ``times`` and the limit that cannot be met.
     """
+    import logging
+
     import toppra
 
     comfort = check_comfort(comfort)
@@ -494,179 +275,77 @@ def time_optimal(
     path = np.asarray(path, float)
     if path.ndim != 2 or path.shape[1] != robot.nq or len(path) < 1 or not np.all(np.isfinite(path)):
         raise ConfigError(f"{where}: path must be a finite (N, {robot.nq}) array, got shape {path.shape}")
-    n_pts = len(path)
-    if stances is not None and len(stances) != n_pts:
-        raise ConfigError(f"{where}: {len(stances)} stances for {n_pts} configurations")
-    q0 = path[0]
-    xs = np.array([pin.difference(robot.model, q0, q) for q in path])
-    s_way = _chord(xs)
-    if n_pts < 2 or s_way[-1] < 1e-9:
-        return PathTiming(np.arange(n_pts) * 1e-3, 0.0, comfort)
-    keep = np.concatenate([[True], np.diff(s_way) > 1e-9])  # coincident configurations share a stamp
-    ss, xk = s_way[keep], xs[keep]
-    spline = toppra.SplineInterpolator(ss, xk)
-    grid = [ss[0]]
-    for a, b in zip(ss[:-1], ss[1:], strict=True):
-        m = max(1, int(math.ceil((b - a) / limits.grid_step)))
-        grid += list(a + (b - a) * np.arange(1, m + 1) / m)
-    grid = np.array(grid)
-    grid[-1] = ss[-1]
-    dx, ddx = spline(grid, 1), spline(grid, 2)
-    vmax = np.full(robot.nv, np.inf)
-    vmax[6:] = robot.velocity_limit * limits.velocity_scale
-    tau_max = robot.torque_limit * limits.torque_scale
-    way_index = np.searchsorted(s_way, grid, side="right") - 1  # the configuration each point follows
-    way_index = np.clip(way_index, 0, n_pts - 1)
-    cache: dict = {}
-
-    def rows_of(k: int, margin: float) -> _StanceRows:
-        st = stance if stances is None else stances[k]
-        key = (id(st), margin)
-        if key not in cache:
-            cache[key] = (_StanceRows(robot, st, limits, margin), st)
-        return cache[key][0]
-
-    lps, F, G, x_vel, vel_joint = [], [], [], [], []
-    for i, s in enumerate(grid):
-        q = pin.integrate(robot.model, q0, spline(np.array([s]))[0])
-        speed = np.abs(dx[i, 6:]) / vmax[6:]
-        j = int(np.argmax(speed))
-        x_cap = min(1e4, 1.0 / max(float(speed[j]), 1e-12) ** 2)
-        u_cap = limits.accel_cap / max(float(np.max(np.abs(dx[i]))), 1e-9)
-        k = int(way_index[i])
-        hull, lp = None, None
-        for margin in dict.fromkeys((limits.cop_margin, 0.0)):
-            lp = _PointLP(robot, rows_of(k, margin), q, dx[i], ddx[i], (u_cap, x_cap), tau_max)
-            hull = _polygon(lp, limits.tolerance)
-            if hull is not None and _holds_rest(hull):
-                break
-        if hull is None:
-            raise InfeasibleError(_no_timing(where, i, grid, s_way, times, lp.relaxation(), "at any speed"))
-        f, g = _halfplanes(hull)
-        F.append(f / np.array([u_cap, x_cap]))
-        G.append(g)
-        lps.append(lp)
-        x_vel.append(x_cap)
-        vel_joint.append(robot.joint_names[j])
-    width = max(len(g) for g in G)
-    Fp = np.zeros((len(grid), width, 2))
-    Gp = np.ones((len(grid), width))
-    for i, (f, g) in enumerate(zip(F, G, strict=True)):
-        Fp[i, : len(g)], Gp[i, : len(g)] = f, g
-    vlim = np.stack([-vmax, vmax], axis=1)
-    vlim[:6] = [-1e6, 1e6]
-    constraints = [toppra.constraint.JointVelocityConstraint(vlim), _polygons(Fp, Gp)]
-    import logging
-
+    if stances is not None and len(stances) != len(path):
+        raise ConfigError(f"{where}: {len(stances)} stances for {len(path)} configurations")
+    g = _grid(robot, path, limits)
+    if g is None:
+        return PathTiming(np.arange(len(path)) * 1e-3, 0.0, comfort)
+    _polygons_of(
+        robot, g, path[0], (lambda k: stance) if stances is None else stances.__getitem__, limits, where, times
+    )
+    vel = robot.velocity_limit * limits.velocity_scale
+    vlim = np.full((robot.nv, 2), [-1e6, 1e6])  # the base: no limit of its own
+    vlim[6:] = np.stack([-vel, vel], axis=1)
     logging.getLogger("toppra").setLevel(logging.ERROR)
-    algo = toppra.algorithm.TOPPRA(constraints, spline, gridpoints=grid, solver_wrapper="seidel")
+    constraints = [toppra.constraint.JointVelocityConstraint(vlim), _polygons(g.F, g.G)]
+    algo = toppra.algorithm.TOPPRA(constraints, g.spline, gridpoints=g.grid, solver_wrapper="seidel")
     sdd, sd, _, K = algo.compute_parameterization(0.0, 0.0, return_data=True)
     if sd is None or not np.all(np.isfinite(sd)):
-        bad = _first_uncontrollable(K, lps)
-        raise InfeasibleError(
-            _no_timing(where, bad, grid, s_way, times, lps[bad].relaxation(at_rest=True), "and come to rest")
-        )
+        bad = _first_uncontrollable(K, len(g.grid))
+        raise InfeasibleError(_no_timing(where, bad, g, times, g.lps[bad].relaxation(at_rest=True), "and come to rest"))
     sd = np.maximum(sd, 0.0)
-    dt = 2.0 * np.diff(grid) / np.maximum(sd[:-1] + sd[1:], 1e-12)
-    t_grid = np.concatenate([[0.0], np.cumsum(dt)])
-    binding = _binding(lps, grid, sdd, sd, Fp, Gp, x_vel, vel_joint, dt)
-    t_way = np.interp(s_way, grid, t_grid)
-    for k in range(1, n_pts):  # coincident configurations: strictly increasing stamps
+    dt = 2.0 * np.diff(g.grid) / np.maximum(sd[:-1] + sd[1:], 1e-12)
+    t_way = np.interp(g.s_way, g.grid, np.concatenate([[0.0], np.cumsum(dt)]))
+    for k in range(1, len(path)):  # coincident configurations: strictly increasing stamps
         t_way[k] = max(t_way[k], t_way[k - 1] + 1e-4)
-    return PathTiming(t_way / comfort, float(t_way[-1]), comfort, binding)
+    return PathTiming(t_way / comfort, float(t_way[-1]), comfort, _binding(g, sdd, sd, dt))
 
 
-def _first_uncontrollable(K, lps) -> int:
-    """The path point that no timing brings to rest from: the first whose controllable set is empty,
-    or the last point whose polygon excludes rest."""
+def _first_uncontrollable(K, n: int) -> int:
+    """The path point no timing brings to rest from: the last one whose controllable set is empty."""
     if K is not None:
         bad = np.flatnonzero(~np.isfinite(np.asarray(K)).all(axis=1))
         if bad.size:
-            return int(min(bad.max(), len(lps) - 1))
-    return len(lps) - 1
+            return int(min(bad.max(), n - 1))
+    return n - 1
 
 
-def _no_timing(where, i, grid, s_way, times, names, how) -> str:
-    frac = grid[i] / grid[-1] if grid[-1] > 0 else 0.0
-    k = int(np.clip(np.searchsorted(s_way, grid[i], side="right") - 1, 0, len(s_way) - 1))
-    at = f"path point {i} of {len(grid)} ({100 * frac:.0f} % of its length, after configuration {k}"
-    if times is not None and len(times) == len(s_way):
-        t = float(np.interp(grid[i], s_way, np.asarray(times, float)))
-        at += f", t = {t:.2f} s of its current timing"
-    limit = _labels(names, "a joint") or "equation of motion with the held contacts"
+def _no_timing(where: str, i: int, g: _Grid, times, names, how: str) -> str:
+    """The message of a path that no timing makes feasible, naming the point, the instant and the limit."""
+    frac = g.grid[i] / g.grid[-1] if g.grid[-1] > 0 else 0.0
+    k = int(np.clip(np.searchsorted(g.s_way, g.grid[i], side="right") - 1, 0, len(g.s_way) - 1))
+    at = f"path point {i} of {len(g.grid)} ({100 * frac:.0f} % of its length, after configuration {k}"
+    if times is not None and len(times) == len(g.s_way):
+        at += f", t = {float(np.interp(g.grid[i], g.s_way, np.asarray(times, float))):.2f} s of its current timing"
+    limit = _label(names, "a joint") or "equation of motion with the held contacts"
     return f"{where}: no timing makes the path feasible: at {at}) the {limit} cannot be met {how}"
 
 
-def _binding(lps, grid, sdd, sd, F, G, x_vel, vel_joint, dt) -> tuple[tuple[str, float], ...]:
+def _binding(g: _Grid, sdd, sd, dt) -> tuple[tuple[str, float], ...]:
     """What binds over each interval of the time-optimal profile, as shares of its duration."""
     total = float(np.sum(dt))
     if total <= 0:
         return ()
     labels: list[str | None] = []
     for i in range(len(dt)):
-        lp = lps[i]
-        x = float(sd[i] ** 2)
-        if x >= (1 - 1e-3) * x_vel[i] and x > 0:
-            labels.append(f"velocity of {vel_joint[i]}")
+        lp, x = g.lps[i], float(sd[i] ** 2)
+        if x > 0 and x >= (1 - 1e-3) * g.x_vel[i]:
+            labels.append(f"velocity of {g.vel_joint[i]}")
             continue
-        p = np.array([sdd[i] / lp.u_cap, x / lp.x_cap])
-        slack = G[i] - (F[i] @ np.array([sdd[i], x]))
-        active = np.flatnonzero(slack <= 1e-3 * max(1.0, float(np.abs(G[i]).max())))
+        slack = g.G[i] - g.F[i] @ np.array([sdd[i], x])
+        active = np.flatnonzero(slack <= 1e-3 * max(1.0, float(np.abs(g.G[i]).max())))
         if active.size == 0:
             labels.append(None)
             continue
-        normal = F[i][active[int(np.argmin(slack[active]))]] * np.array([lp.u_cap, lp.x_cap])
+        normal = g.F[i][active[int(np.argmin(slack[active]))]] * np.array([lp.u_cap, lp.x_cap])
         normal /= max(float(np.linalg.norm(normal)), 1e-12)
-        labels.append(_labels(lp.blocking(p, normal), vel_joint[i]))
+        point = np.array([sdd[i] / lp.u_cap, x / lp.x_cap])
+        labels.append(_label(lp.blocking(point, normal), g.vel_joint[i]))
     nxt = None
-    for i in range(len(labels) - 1, -1, -1):  # an unconstrained interval is braking for what comes next
-        if labels[i] is None:
-            labels[i] = nxt
-        nxt = labels[i]
+    for i in range(len(labels) - 1, -1, -1):  # an unconstrained interval brakes for what comes next
+        labels[i] = nxt = labels[i] if labels[i] is not None else nxt
     shares: dict[str, float] = defaultdict(float)
     for label, d in zip(labels, dt, strict=True):
         if label is not None:
             shares[label] += float(d) / total
     return tuple(sorted(shares.items(), key=lambda kv: -kv[1]))
-
-
-def quasi_static_times(
-    robot: Robot,
-    path,
-    *,
-    speed: float = 0.3,
-    base_speed: float = 0.2,
-    base_rate: float = 0.5,
-    min_dt: float = 0.02,
-    min_duration: float = 0.5,
-) -> np.ndarray:
-    """Quasi-static time stamps [s] of a path of Pinocchio configurations ``(N, nq)`` (the old law).
-
-    Each segment is given the time ``max(|dtheta_j| / (speed * v_max_j), |dp| / base_speed,
-    |dr| / base_rate, min_dt)`` (every joint within ``speed`` of its velocity limit, the base
-    within ``base_speed`` [m/s] and ``base_rate`` [rad/s]); the path is then traversed with a
-    minimum-jerk profile over that normalized length (zero velocity and acceleration at both ends,
-    peak speed 1.875x the mean, so the total is stretched by 1.875 to stay within the limits) and
-    lasts at least ``min_duration`` [s].
-    """
-    path = np.asarray(path, float)
-    seg = [0.0]
-    vmax = speed * robot.velocity_limit
-    for qa, qb in zip(path[:-1], path[1:], strict=True):
-        xa, xb = x_from_q(qa), x_from_q(qb)
-        seg.append(
-            max(
-                float(np.max(np.abs(xb[6:] - xa[6:]) / vmax)),
-                float(np.linalg.norm(xb[:3] - xa[:3])) / base_speed,
-                float(np.linalg.norm(xb[3:6] - xa[3:6])) / base_rate,
-                min_dt,
-            )
-        )
-    u = np.cumsum(seg)
-    total = max(1.875 * u[-1], min_duration)
-    tau = np.linspace(0.0, 1.0, 2001)
-    s_of_tau = 10 * tau**3 - 15 * tau**4 + 6 * tau**5  # minimum-jerk progress
-    times = total * np.interp(u / u[-1], s_of_tau, tau) if u[-1] > 0 else np.linspace(0.0, total, len(u))
-    for i in range(1, len(times)):  # strictly increasing where the profile is flat at the ends
-        times[i] = max(times[i], times[i - 1] + 1e-3)
-    return times

@@ -30,7 +30,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from natmo.errors import ConfigError
-from natmo.world.pace import PaceLimits, check_comfort, quasi_static_times, time_optimal
+from natmo.robot.configuration import x_from_q
+from natmo.world.pace import PaceLimits, check_comfort, time_optimal
 
 if TYPE_CHECKING:
     from natmo.robot.contacts import Stance
@@ -49,6 +50,7 @@ __all__ = [
     "time_plan",
     "strip_hold",
     "pace_options",
+    "quasi_static_times",
 ]
 
 TOPPRA = "toppra"
@@ -176,9 +178,7 @@ def pace_path(
     if options.timing == QUASI_STATIC:
         t = quasi_static_times(robot, path)
         return StepPace(path, t, QUASI_STATIC, math.nan, math.nan, "", 0.0)
-    timed = time_optimal(
-        robot, path, stance, comfort=options.comfort, limits=options.limits, times=times, where=where
-    )
+    timed = time_optimal(robot, path, stance, comfort=options.comfort, limits=options.limits, times=times, where=where)
     t = timed.times
     hold = float(options.hold)
     if hold > 0:
@@ -213,3 +213,45 @@ def time_plan(plan: Plan, robot: Robot, *, options: PaceOptions | None = None) -
         stats = replace(paced.stats(step.stats), retime_factor=1.0)
         steps.append(replace(step, path=paced.path, times=paced.times, stats=stats))
     return replace(plan, steps=steps)
+
+
+def quasi_static_times(
+    robot: Robot,
+    path,
+    *,
+    speed: float = 0.3,
+    base_speed: float = 0.2,
+    base_rate: float = 0.5,
+    min_dt: float = 0.02,
+    min_duration: float = 0.5,
+) -> np.ndarray:
+    """Quasi-static time stamps [s] of a path of Pinocchio configurations ``(N, nq)`` (the old law).
+
+    Each segment is given the time ``max(|dtheta_j| / (speed * v_max_j), |dp| / base_speed,
+    |dr| / base_rate, min_dt)`` (every joint within ``speed`` of its velocity limit, the base
+    within ``base_speed`` [m/s] and ``base_rate`` [rad/s]); the path is then traversed with a
+    minimum-jerk profile over that normalized length (zero velocity and acceleration at both ends,
+    peak speed 1.875x the mean, so the total is stretched by 1.875 to stay within the limits) and
+    lasts at least ``min_duration`` [s].
+    """
+    path = np.asarray(path, float)
+    seg = [0.0]
+    vmax = speed * robot.velocity_limit
+    for qa, qb in zip(path[:-1], path[1:], strict=True):
+        xa, xb = x_from_q(qa), x_from_q(qb)
+        seg.append(
+            max(
+                float(np.max(np.abs(xb[6:] - xa[6:]) / vmax)),
+                float(np.linalg.norm(xb[:3] - xa[:3])) / base_speed,
+                float(np.linalg.norm(xb[3:6] - xa[3:6])) / base_rate,
+                min_dt,
+            )
+        )
+    u = np.cumsum(seg)
+    total = max(1.875 * u[-1], min_duration)
+    tau = np.linspace(0.0, 1.0, 2001)
+    s_of_tau = 10 * tau**3 - 15 * tau**4 + 6 * tau**5  # minimum-jerk progress
+    times = total * np.interp(u / u[-1], s_of_tau, tau) if u[-1] > 0 else np.linspace(0.0, total, len(u))
+    for i in range(1, len(times)):  # strictly increasing where the profile is flat at the ends
+        times[i] = max(times[i], times[i - 1] + 1e-3)
+    return times
