@@ -289,14 +289,11 @@ def solve_step(
         keep_nominal: Keep a nominal path that is valid as it is (no shortcutting).
         repair: Seed the trees with the nominal path's valid ends and sample mostly between them
             (False: trees from the two ends only, samples around the whole path).
-        pacing: How the path is timed (:class:`~natmo.world.pacing.PaceOptions`; default:
-            time-optimal under the stance's limits at :data:`~natmo.world.pacing.DEFAULT_COMFORT`,
-            then a hold for the contact change). A path that no timing makes feasible fails the step.
+        pacing: How the path is timed (:class:`~natmo.world.pacing.PaceOptions`; default: time-optimal).
 
     Returns:
-        ``(outcome, path, times)``: the planner's outcome, the post-processed path ``(N, nq)`` (its
-        last configuration repeated for the hold) and its time stamps [s] (both None on failure);
-        the outcome's statistics record the timing and what binds.
+        ``(outcome, path, times)``: the outcome (its statistics say what binds; a path no timing makes
+        feasible fails), the path ``(N, nq)`` ending with its hold, its stamps [s] (None on failure).
     """
     space = StanceSpace(robot, stance, base_box=base_box)
     try:
@@ -330,20 +327,25 @@ def solve_step(
         pts = outcome.waypoints
         if sampler == Sampler.UNIFORM or not (keep_nominal and outcome.stats.nominal_as_is):
             pts = shortcut(space, pts, rng=rng, attempts=shortcut_attempts)
-        pts = densify(space, validity, pts)
-        path = np.array([q_from_x(x) for x in pts])
+        path = np.array([q_from_x(x) for x in densify(space, validity, pts)])
         path[0], path[-1] = q_start, q_goal
         if sampler != Sampler.UNIFORM:
             outcome.stats.nominal_distance = nominal_distance(path, waypoints)
-        try:
-            paced = pace_path(robot, path, stance, options=pacing, where="the step's path")
-        except InfeasibleError as exc:  # a path the robot cannot follow at any speed is no step
-            outcome.success, outcome.reason = False, str(exc)
-            return outcome, None, None
-        outcome.stats = paced.stats(outcome.stats)
-        return outcome, paced.path, paced.times
+        return _timed(robot, stance, outcome, path, pacing)
     finally:
         space.clear()
+
+
+def _timed(robot: Robot, stance: Stance, outcome: StepOutcome, path: np.ndarray, pacing: PaceOptions | None):
+    """The outcome, path and stamps of a planned path timed for its stance (:func:`~natmo.world.pacing.pace_path`);
+    a path the robot cannot follow at any speed fails the step, saying where and what binds."""
+    try:
+        paced = pace_path(robot, path, stance, options=pacing, where="the step's path")
+    except InfeasibleError as exc:
+        outcome.success, outcome.reason = False, str(exc)
+        return outcome, None, None
+    outcome.stats = paced.stats(outcome.stats)
+    return outcome, paced.path, paced.times
 
 
 def nominal_distance(path: np.ndarray, nominal: np.ndarray) -> float:

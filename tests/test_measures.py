@@ -150,7 +150,29 @@ def test_a_motion_cut_into_steps_measures_as_the_whole(robot, q_half):
     rec.cut("left_foot")
     whole = measure(robot, Motion(0.1 * np.arange(n), q, v, tau, "left_foot", np.zeros(n)))
     assert [len(m.times) for m in rec.motions] == [5, 5]
-    assert measure(robot, rec.motions) == pytest.approx(whole, rel=1e-12)
+    assert measure(robot, rec.motions) == pytest.approx(whole, rel=1e-12, nan_ok=True)  # in place: no per-metre
+
+
+def test_the_measures_per_distance_walked(robot, q_half):
+    """The base 2 m further in 2 s; one joint at 1 rad/s under 10 N m (10 W), another braking (-5 W: not
+    positive work): torque per metre, cost of transport and pace by hand."""
+    times = np.array([0.0, 1.0, 2.0])
+    q = np.repeat(q_half[None, :], 3, axis=0)
+    q[:, 0] += [0.0, 1.0, 2.0]
+    v, tau = np.zeros((3, robot.nv)), np.zeros((3, robot.n_joints))
+    v[:, 6], tau[:, 0] = 1.0, 10.0
+    v[:, 7], tau[:, 1] = 1.0, -5.0
+    m = measure(robot, Motion(times, q, v, tau, "left_foot", np.zeros(3)))
+    assert m["torque_integral"] == pytest.approx(125.0 * 2.0)
+    assert m["torque_per_metre"] == pytest.approx(125.0)
+    assert m["cost_of_transport"] == pytest.approx(20.0 / (robot.mass * 9.81 * 2.0))
+    assert m["pace"] == pytest.approx(1.0)
+    # cut in two steps: the distance is the whole motion's, first sample to last
+    halves = [Motion(times[:2], q[:2], v[:2], tau[:2]), Motion(times[1:], q[1:], v[1:], tau[1:])]
+    cut = measure(robot, halves)
+    assert [cut[k] for k in ("torque_per_metre", "cost_of_transport", "pace")] == pytest.approx(
+        [125.0, m["cost_of_transport"], 1.0]
+    )
 
 
 def test_a_malformed_motion_is_refused(robot, q_half):
@@ -169,7 +191,8 @@ def test_the_validator_measures_the_executed_motion_beside_the_planned_one(robot
     rep = validate(plan, robot=robot, settle=0.5, print_report=False)
     assert rep.success, rep.failures
     planned, done = rep.planned_measures, rep.measures
-    assert planned == pytest.approx(plan_measures(plan, robot))
+    assert planned == pytest.approx(plan_measures(plan, robot), nan_ok=True)  # standing: nothing per metre
+    assert math.isnan(planned["torque_per_metre"]) and math.isnan(done["cost_of_transport"]) and done["pace"] < 0.01
     assert done["torque_integral"] == pytest.approx(planned["torque_integral"], rel=0.05)  # the settle is not counted
     assert done["joint_travel_legs"] < 0.05 and done["still_limb_travel"] < 0.05 and done["base_tilt_max"] < 1.0
     assert done["ang_mom_peak"] < 0.2 and done["grasp_load_peak"] == 0.0

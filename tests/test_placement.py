@@ -1,4 +1,5 @@
-"""Placements as x y z qx qy qz qw (Pinocchio's XYZQUAT): the Plan file format is unchanged."""
+"""Placements as x y z qx qy qz qw (Pinocchio's XYZQUAT): the placements' numbers are unchanged since;
+a version-1 file (quasi-static timing, before issue 32) is refused."""
 
 import json
 from pathlib import Path
@@ -20,11 +21,22 @@ def _old_style(v) -> pin.SE3:
     return pin.SE3(pin.Quaternion(v[6], v[3], v[4], v[5]).normalized().toRotationMatrix(), np.asarray(v[:3]))
 
 
+def test_a_version_1_plan_is_refused():
+    from natmo.errors import LibraryError
+
+    with pytest.raises(LibraryError, match="natmo-plan version 1, this natmo reads version 2"):
+        Plan.load(SAVED)
+
+
 def test_saved_plan_loads_and_saves_its_numbers_as_before(tmp_path):
     """The old reader and writer's numbers exactly (a load-save round trip moves quaternions by an
-    ulp, with the old code as with the new: RESAVED is the old code's round trip)."""
-    plan = Plan.load(SAVED)
+    ulp, with the old code as with the new: RESAVED is the old code's round trip); the file's version
+    set to 2 by hand, its statistics read with the timing fields at their defaults."""
     doc = json.loads(SAVED.read_text())
+    bumped = tmp_path / "v2.json"
+    bumped.write_text(json.dumps(doc | {"version": 2}))
+    plan = Plan.load(bumped)
+    assert plan.steps[0].stats.timing == "" and plan.steps[0].stats.hold == 0.0
     step, stored = plan.steps[0], doc["steps"][0]
     for name, v in stored["contacts"].items():
         assert np.array_equal(step.contacts[name].homogeneous, _old_style(v).homogeneous)

@@ -172,9 +172,9 @@ def test_the_verdict_is_reproduced_when_the_prior_is_lower_on_every_target_row(t
     runs += [(s, "uniform", s == 0, False, {}) for s in range(4)]  # uniform plans seed 0, equal there
     rows = read_rows(_results(tmp_path, runs))
     result, lines = section_verdict(all_pairs(rows))
-    assert lines[0] == "- prior vs interpolated: lower on 8 of the 8 target rows."
+    assert lines[0] == "- prior vs interpolated: lower on 10 of the 10 target rows."  # 5 measures, planned and executed
     assert result == "not reproduced" and lines[1].startswith(
-        "- prior vs uniform: lower on 0 of the 4 target rows (4 more without pairs, not judged); not: torque_integral "
+        "- prior vs uniform: lower on 0 of the 5 target rows (5 more without pairs, not judged); not: torque_integral "
     )
     runs = [r for r in runs if r[1] != "uniform"] + [(s, "uniform", False, False, {}) for s in range(4)]
     assert section_verdict(all_pairs(read_rows(_results(tmp_path, runs))))[0] == "reproduced"
@@ -217,9 +217,9 @@ def test_the_pairs_split_by_whether_both_samplers_took_the_same_contact_sequence
     line = sequence_split(rows, sequences, "interpolated")
     assert line == (
         "- contact sequences, prior vs interpolated: the same on 2 of the 4 seeds both planned; there the prior "
-        "is lower on torque_integral 2/2, ang_mom_peak 2/2, still_limb_travel 1/1, joint_travel_arms 0/2; on the "
-        "2 others on torque_integral 1/2, ang_mom_peak 0/2, still_limb_travel 2/2, joint_travel_arms 0/2 (planned "
-        "values; the verdict is on every pair)."
+        "is lower on torque_integral 2/2, ang_mom_peak 2/2, still_limb_travel 1/1, joint_travel_arms 0/2, "
+        "torque_per_metre 0/2; on the 2 others on torque_integral 1/2, ang_mom_peak 0/2, still_limb_travel 2/2, "
+        "joint_travel_arms 0/2, torque_per_metre 0/2 (planned values; the verdict is on every pair)."
     )
     assert sequence_split(rows, {}, "interpolated") is None  # no Plan read: no line
 

@@ -74,7 +74,7 @@ def test_the_row_has_the_benchmark_columns_in_file_order():
             + ("error", "plan", "video", "video_message")
         )
     )
-    assert len(BENCH_COLUMNS) == 38
+    assert len(BENCH_COLUMNS) == 47
     assert measures.MEASURES is MEASURES and measures.executed is executed
     assert set(RESULT_COLUMNS) <= set(RL_EPISODE_COLUMNS)
     assert [ResultRow(seed=0).value(c) for c in RL_EPISODE_COLUMNS]  # every column has a field

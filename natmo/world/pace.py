@@ -223,8 +223,10 @@ def _polygons_of(robot, g: _Grid, q0, stance_of, limits: PaceLimits, where: str,
         if hull is None:
             raise InfeasibleError(_no_timing(where, i, g, times, lp.relaxation(), "at any speed"))
         f, h = halfplanes(hull)
-        F.append(f / np.array(caps))
-        G.append(h)
+        f = f / np.array(caps)  # in (u, x): rows of unit norm, for toppra's solver
+        norm = np.maximum(np.linalg.norm(f, axis=1), 1e-300)
+        F.append(f / norm[:, None])
+        G.append(h / norm)
         g.lps.append(lp)
         g.x_vel.append(caps[1])
         g.vel_joint.append(robot.joint_names[j])
@@ -333,7 +335,8 @@ def _binding(g: _Grid, sdd, sd, dt) -> tuple[tuple[str, float], ...]:
             labels.append(f"velocity of {g.vel_joint[i]}")
             continue
         slack = g.G[i] - g.F[i] @ np.array([sdd[i], x])
-        active = np.flatnonzero(slack <= 1e-3 * max(1.0, float(np.abs(g.G[i]).max())))
+        rest = g.F[i][:, 1] < -0.999  # the edge x >= 0 is rest, not a limit
+        active = np.flatnonzero((slack <= 1e-3 * max(1.0, float(np.abs(g.G[i]).max()))) & ~rest)
         if active.size == 0:
             labels.append(None)
             continue

@@ -215,8 +215,9 @@ class PointLP:
                     unloaded = x[2 + col] < 1e-6
                     out[("CoP" if unloaded else "friction", contact)] += dual[r]
             elif r == self.r1:
-                out[("acceleration", "cap")] += dual[r]
-            else:
+                if abs(x[0]) > 0.5:  # at the cap, not at rest
+                    out[("acceleration", "cap")] += dual[r]
+            elif x[1] > 0.5:  # x at the speed cap (x = 0 is rest, not a limit)
                 out[("velocity", "cap")] += dual[r]
         return sorted(((v, k) for k, v in out.items()), reverse=True)
 
