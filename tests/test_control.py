@@ -202,15 +202,18 @@ def test_a_plan_too_fast_for_the_controller_completes_once_retimed(robot, flat, 
 
     fast = plans.foot_step_plan(robot, flat, duration=0.18)  # a 10 cm step in 0.18 s
     assert not validate(fast, robot=robot, print_report=False).success
-    slow, verdicts = retime(fast, robot)
+    slow, verdicts = retime(fast, robot, timing="plan")  # the Plan's stamps, only stretched
     assert all(v.feasible and v.factor > 1 for v in verdicts)
     assert [s.stats.retime_factor for s in slow.steps] == [v.factor for v in verdicts]  # stored in the Plan
     assert slow.duration == pytest.approx(sum(v.duration for v in verdicts))
     assert validate(slow, robot=robot, print_report=False).success
+    paced, again = retime(fast, robot)  # timed anew, time-optimally at 80 %: feasible as it is
+    assert all(v.feasible and v.factor == 1.0 for v in again) and paced.steps[0].stats.timing == "toppra"
+    assert validate(paced, robot=robot, print_report=False).success
     from natmo.cli import main
 
     path = fast.save(tmp_path / "fast.json")
-    assert main(["retime", str(path), "--out", str(tmp_path / "slow.json")]) == 0
+    assert main(["retime", str(path), "--timing", "plan", "--out", str(tmp_path / "slow.json")]) == 0
     assert Plan.load(tmp_path / "slow.json").steps[0].stats.retime_factor == verdicts[0].factor
 
 
