@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -50,7 +50,7 @@ from natmo.planner.samplers import (
 from natmo.errors import ConfigError, InfeasibleError
 from natmo.robot.configuration import q_from_x, x_from_q
 from natmo.world.pace import time_optimal
-from natmo.world.pacing import DEFAULT_COMFORT, PaceOptions, pace_path, quasi_static_times
+from natmo.world.pacing import DEFAULT_COMFORT, QUASI_STATIC, PaceOptions, pace_path, quasi_static_times
 from natmo.world.plan import StepStats
 
 if TYPE_CHECKING:
@@ -292,8 +292,8 @@ def solve_step(
         pacing: How the path is timed (:class:`~natmo.world.pacing.PaceOptions`; default: time-optimal).
 
     Returns:
-        ``(outcome, path, times)``: the outcome (its statistics say what binds; a path no timing makes
-        feasible fails), the path ``(N, nq)`` ending with its hold, its stamps [s] (None on failure).
+        ``(outcome, path, times)``: the outcome (its statistics say how it is timed, what binds), the
+        path ``(N, nq)`` ending with its hold and its stamps [s] (both None on failure).
     """
     space = StanceSpace(robot, stance, base_box=base_box)
     try:
@@ -337,13 +337,17 @@ def solve_step(
 
 
 def _timed(robot: Robot, stance: Stance, outcome: StepOutcome, path: np.ndarray, pacing: PaceOptions | None):
-    """The outcome, path and stamps of a planned path timed for its stance (:func:`~natmo.world.pacing.pace_path`);
-    a path the robot cannot follow at any speed fails the step, saying where and what binds."""
+    """The outcome, path and stamps of a planned path timed for its stance (:func:`~natmo.world.pacing.pace_path`).
+
+    A path whose time-optimal timing does not exist (a point between the checked configurations that
+    the stance cannot hold, on a marginal stance) keeps the quasi-static law, and its statistics say
+    why (``binding``): the search's outcome does not depend on the timing.
+    """
     try:
         paced = pace_path(robot, path, stance, options=pacing, where="the step's path")
     except InfeasibleError as exc:
-        outcome.success, outcome.reason = False, str(exc)
-        return outcome, None, None
+        paced = pace_path(robot, path, stance, options=PaceOptions(timing=QUASI_STATIC))
+        paced = replace(paced, binding=f"no time-optimal timing ({exc})")
     outcome.stats = paced.stats(outcome.stats)
     return outcome, paced.path, paced.times
 

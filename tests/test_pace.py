@@ -158,3 +158,17 @@ def test_a_plan_timed_anew_records_its_timing_and_what_binds(robot):
     assert old.steps[0].stats.timing == "quasi-static" and math.isnan(old.steps[0].stats.comfort)
     with pytest.raises(ConfigError, match="comfort applies to a new timing"):
         retime(plan, robot, timing="plan", comfort=0.5)
+
+
+def test_the_exact_passes_agree_with_toppra_where_its_solver_gives_up(robot, standing, monkeypatch):
+    """natmo's own reachability passes on the polygons (used where toppra's 2-D solver fails on a thin
+    polygon) give the friction-bound translation its hand-computed time too."""
+    import toppra
+
+    q, stance = standing
+    slippery = Stance([replace(c, friction=0.1) for c in stance.contacts])
+    path = np.repeat(q[None], 51, axis=0)
+    path[:, 0] += np.linspace(0.0, 0.1, 51)
+    monkeypatch.setattr(toppra.algorithm.TOPPRA, "compute_parameterization", lambda *a, **k: (None,) * 4)
+    timed = time_optimal(robot, path, slippery, limits=PaceLimits(grid_step=0.002))
+    assert timed.duration == pytest.approx(2.0 * math.sqrt(0.1 / (9.81 * 0.1 / math.sqrt(2.0))), rel=0.01)

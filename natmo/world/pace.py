@@ -222,6 +222,7 @@ def _polygons_of(robot, g: _Grid, q0, stance_of, limits: PaceLimits, where: str,
                 break
         if hull is None:
             raise InfeasibleError(_no_timing(where, i, g, times, lp.relaxation(), "at any speed"))
+        lp.hull = hull
         f, h = halfplanes(hull)
         f = f / np.array(caps)  # in (u, x): rows of unit norm, for toppra's solver
         norm = np.maximum(np.linalg.norm(f, axis=1), 1e-300)
@@ -291,10 +292,12 @@ def time_optimal(
     logging.getLogger("toppra").setLevel(logging.ERROR)
     constraints = [toppra.constraint.JointVelocityConstraint(vlim), _polygons(g.F, g.G)]
     algo = toppra.algorithm.TOPPRA(constraints, g.spline, gridpoints=g.grid, solver_wrapper="seidel")
-    sdd, sd, _, K = algo.compute_parameterization(0.0, 0.0, return_data=True)
-    if sd is None or not np.all(np.isfinite(sd)):
-        bad = _first_uncontrollable(K, len(g.grid))
-        raise InfeasibleError(_no_timing(where, bad, g, times, g.lps[bad].relaxation(at_rest=True), "and come to rest"))
+    sdd, sd, _, _ = algo.compute_parameterization(0.0, 0.0, return_data=True)
+    if sd is None or not np.all(np.isfinite(sd)):  # toppra's solver gives up on thin polygons: the exact passes
+        sdd, sd, bad = _reachability(g)
+        if bad is not None:
+            how = "at rest, and no speed carries the path past it"
+            raise InfeasibleError(_no_timing(where, bad, g, times, g.lps[bad].relaxation(at_rest=True), how))
     sd = np.maximum(sd, 0.0)
     dt = 2.0 * np.diff(g.grid) / np.maximum(sd[:-1] + sd[1:], 1e-12)
     t_way = np.interp(g.s_way, g.grid, np.concatenate([[0.0], np.cumsum(dt)]))
@@ -303,13 +306,47 @@ def time_optimal(
     return PathTiming(t_way / comfort, float(t_way[-1]), comfort, _binding(g, sdd, sd, dt))
 
 
-def _first_uncontrollable(K, n: int) -> int:
-    """The path point no timing brings to rest from: the last one whose controllable set is empty."""
-    if K is not None:
-        bad = np.flatnonzero(~np.isfinite(np.asarray(K)).all(axis=1))
-        if bad.size:
-            return int(min(bad.max(), n - 1))
-    return n - 1
+def _clip(poly: np.ndarray, a: np.ndarray, b: float) -> np.ndarray:
+    """The convex polygon (vertices ``(u, x)``, in order; a segment or a point too) cut to ``a . p <= b``."""
+    out = []
+    n = len(poly)
+    for k in range(n):
+        p, q = poly[k], poly[(k + 1) % n]
+        fp, fq = float(a @ p - b), float(a @ q - b)
+        if fp <= 0:
+            out.append(p)
+        if (fp < 0 < fq or fq < 0 < fp) and n > 1:
+            out.append(p + (q - p) * (fp / (fp - fq)))
+    return np.array(out).reshape(-1, 2)
+
+
+def _reachability(g: _Grid):
+    """TOPP-RA's two passes done exactly on the polygons (their vertices clipped by the reachability
+    strips): ``(sdd, sd, None)``, or ``(None, None, i)`` with ``i`` the last point that cannot reach rest."""
+    polys = [g.lps[i].hull * np.array([g.lps[i].u_cap, g.lps[i].x_cap]) for i in range(len(g.grid))]
+    delta = np.diff(g.grid)
+    n, eps = len(g.grid), 1e-9
+    K = np.zeros((n, 2))
+    bottom = _clip(polys[-1], np.array([0.0, 1.0]), eps)  # at rest at the end
+    if len(bottom) == 0:
+        return None, None, n - 1
+    for i in range(n - 2, -1, -1):
+        lo, hi = K[i + 1]
+        cut = _clip(_clip(polys[i], np.array([2 * delta[i], 1.0]), hi + eps), -np.array([2 * delta[i], 1.0]), eps - lo)
+        if len(cut) == 0:
+            return None, None, i
+        K[i] = max(0.0, float(cut[:, 1].min())), max(0.0, float(cut[:, 1].max()))
+    if K[0, 0] > eps:
+        return None, None, 0
+    x, sdd = np.zeros(n), np.zeros(n - 1)
+    for i in range(n - 1):
+        lo, hi = K[i + 1]
+        row = _clip(_clip(polys[i], np.array([0.0, 1.0]), x[i] + eps), np.array([0.0, -1.0]), eps - x[i])
+        u_hi = float(row[:, 0].max()) if len(row) else 0.0
+        u = min(u_hi, (hi - x[i]) / (2 * delta[i]))
+        sdd[i] = u
+        x[i + 1] = min(max(x[i] + 2 * delta[i] * u, lo), hi)
+    return sdd, np.sqrt(np.maximum(x, 0.0)), None
 
 
 def _no_timing(where: str, i: int, g: _Grid, times, names, how: str) -> str:

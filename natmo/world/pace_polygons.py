@@ -258,8 +258,8 @@ def polygon(lp: PointLP, tol: float) -> np.ndarray | None:
             return None
         pts.append(p)
     hull = hull_of(pts, 1e-7)
-    for _ in range(6):
-        if len(hull) < 3:
+    for _ in range(8):
+        if len(hull) < 2:  # a point (a segment is refined along both of its normals)
             break
         new = []
         for k in range(len(hull)):
