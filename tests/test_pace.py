@@ -61,6 +61,9 @@ def test_a_one_joint_path_under_its_velocity_limit_lasts_its_length_over_the_lim
     assert shares["acceleration cap"] == pytest.approx(0.2 / 0.6, abs=0.03)
     # the stamps are the configurations' own, from rest, strictly increasing
     assert capped.times[0] == 0.0 and np.all(np.diff(capped.times) > 0) and len(capped.times) == len(path)
+    # two configurations 0.01 rad apart: bang-bang at the cap, 2 sqrt(length / a) (not a step at rest forever)
+    short = time_optimal(robot, _head_turn(robot, q, 0.01, n=2), stance, limits=PaceLimits(accel_cap=40.0))
+    assert short.duration == pytest.approx(2.0 * math.sqrt(0.01 / 40.0), rel=0.02)
 
 
 def test_a_path_whose_friction_binds_takes_the_hand_computed_time(robot, standing):

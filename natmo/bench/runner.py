@@ -139,7 +139,7 @@ def plan_figures(plan, robot) -> dict[str, Any]:
 def rungs_climbed(plan) -> int:
     """The rungs both feet climb in the Plan: the lower foot's last rung, counted from the ground (0:
     none, or not a ladder)."""
-    if plan.terrain.get("type") != "ladder":
+    if plan.terrain_object().kind != "ladder":
         return 0
     level = {}
     for step in plan.steps:

@@ -47,7 +47,10 @@ if TYPE_CHECKING:
     from natmo.robot.contacts import Stance
     from natmo.robot.model import Robot
 
-__all__ = ["PaceLimits", "PathTiming", "check_comfort", "time_optimal", "shrink_sole"]
+__all__ = ["PaceLimits", "PathTiming", "check_comfort", "time_optimal", "shrink_sole", "MIN_INTERVALS"]
+
+#: The fewest intervals a path is cut into: a rest-to-rest profile speeds up over the first ones.
+MIN_INTERVALS = 16
 
 
 def check_comfort(comfort, where: str = "comfort") -> float:
@@ -71,8 +74,11 @@ class PaceLimits:
         cop_margin: Soles shrunk by this much on every side [m] (the controller's own CoP margin),
             at every path point where the shrunk soles still hold the robot at rest; elsewhere the
             soles as they are (the planner's model).
-        accel_cap: Largest acceleration of any path coordinate [rad/s², m/s²]: bounds the polygons
-            where nothing physical does (a coordinate that barely moves).
+        accel_cap: Largest acceleration of any path coordinate [rad/s², m/s²]: the joints'
+            acceleration limit (the robot file states none). It bounds the polygons where nothing
+            else does, and it is what keeps the whole-body controller tracking a ladder's limb moves:
+            measured at 40 rad/s² (comfort 0.8), seeds 4 and 9 of ``natmo bench ladder-priors`` fell
+            or overloaded a grasp; at 20 both climbed, 8 % slower.
         grid_step: Largest spacing of the path points TOPP-RA checks [ambient units: m, rad].
         tolerance: Relative tolerance of the polygons' projection [-].
     """
@@ -81,7 +87,7 @@ class PaceLimits:
     torque_scale: float = 0.8
     grasp_scale: float = 0.8
     cop_margin: float = 0.015
-    accel_cap: float = 40.0
+    accel_cap: float = 20.0
     grid_step: float = 0.025
     tolerance: float = 1e-3
 
@@ -189,9 +195,10 @@ def _grid(robot: Robot, path: np.ndarray, limits: PaceLimits) -> _Grid | None:
         return None
     keep = np.concatenate([[True], np.diff(s_way) > 1e-9])  # coincident configurations share a stamp
     ss = s_way[keep]
+    step = min(limits.grid_step, ss[-1] / MIN_INTERVALS)  # rest to rest needs intervals to speed up in
     grid = [ss[0]]
     for a, b in zip(ss[:-1], ss[1:], strict=True):
-        m = max(1, int(math.ceil((b - a) / limits.grid_step)))
+        m = max(1, int(math.ceil((b - a) / step - 1e-9)))
         grid += list(a + (b - a) * np.arange(1, m + 1) / m)
     grid = np.array(grid)
     grid[-1] = ss[-1]
@@ -300,6 +307,11 @@ def time_optimal(
             raise InfeasibleError(_no_timing(where, bad, g, times, g.lps[bad].relaxation(at_rest=True), how))
     sd = np.maximum(sd, 0.0)
     dt = 2.0 * np.diff(g.grid) / np.maximum(sd[:-1] + sd[1:], 1e-12)
+    stuck = np.flatnonzero(sd[:-1] + sd[1:] < 1e-9)
+    if stuck.size:  # two points in a row at rest: the path stops there for good
+        i = int(stuck[0]) + 1
+        how = "at any speed but rest, and the path cannot pass it at rest"
+        raise InfeasibleError(_no_timing(where, i, g, times, g.lps[i].relaxation(), how))
     t_way = np.interp(g.s_way, g.grid, np.concatenate([[0.0], np.cumsum(dt)]))
     for k in range(1, len(path)):  # coincident configurations: strictly increasing stamps
         t_way[k] = max(t_way[k], t_way[k - 1] + 1e-4)
