@@ -32,9 +32,10 @@ convex combination of the time-optimal point and the static one.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections import defaultdict
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -47,10 +48,13 @@ if TYPE_CHECKING:
     from natmo.robot.contacts import Stance
     from natmo.robot.model import Robot
 
-__all__ = ["PaceLimits", "PathTiming", "check_comfort", "time_optimal", "shrink_sole", "MIN_INTERVALS"]
+__all__ = ["PaceLimits", "PathTiming", "check_comfort", "time_optimal", "shrink_sole", "MIN_INTERVALS", "ACCEL_CAP_MAX"]
 
 #: The fewest intervals a path is cut into: a rest-to-rest profile speeds up over the first ones.
 MIN_INTERVALS = 16
+#: The highest the acceleration cap is raised (doubling from :attr:`PaceLimits.accel_cap`) for a path
+#: that cannot be timed under it [rad/s²] (a point the stance holds only while the path accelerates).
+ACCEL_CAP_MAX = 160.0
 
 
 def check_comfort(comfort, where: str = "comfort") -> float:
@@ -78,7 +82,9 @@ class PaceLimits:
             acceleration limit (the robot file states none). It bounds the polygons where nothing
             else does, and it is what keeps the whole-body controller tracking a ladder's limb moves:
             measured at 40 rad/s² (comfort 0.8), seeds 4 and 9 of ``natmo bench ladder-priors`` fell
-            or overloaded a grasp; at 20 both climbed, 8 % slower.
+            or overloaded a grasp; at 20 both climbed, 8 % slower. A path that cannot be timed under
+            it (a posture held only while the path accelerates) gets it doubled, up to
+            :data:`ACCEL_CAP_MAX`, and says so in its binding.
         grid_step: Largest spacing of the path points TOPP-RA checks [ambient units: m, rad].
         tolerance: Relative tolerance of the polygons' projection [-].
     """
@@ -114,12 +120,14 @@ class PathTiming:
         comfort: The fraction of the time-optimal speed the stamps are at.
         binding: ``(limit, share)`` pairs: what binds, as text (``"torque of RLEG_JOINT3"``), and
             the share of the time-optimal duration it binds, largest first (shares sum to <= 1).
+        note: What else the timing needed (``"acceleration cap raised to 40"``), or ``""``.
     """
 
     times: np.ndarray
     optimal_duration: float
     comfort: float
     binding: tuple[tuple[str, float], ...] = ()
+    note: str = ""
 
     @property
     def duration(self) -> float:
@@ -127,7 +135,8 @@ class PathTiming:
 
     def summary(self, top: int = 3) -> str:
         """``"torque of RLEG_JOINT3 52 %, CoP at left_foot 31 %"`` (the ``top`` largest shares)."""
-        return ", ".join(f"{name} {100 * share:.0f} %" for name, share in self.binding[:top])
+        text = ", ".join(f"{name} {100 * share:.0f} %" for name, share in self.binding[:top])
+        return f"{text}; {self.note}" if self.note else text
 
 
 _POLYGONS: list = []
@@ -276,10 +285,6 @@ def time_optimal(
         InfeasibleError: No timing makes the path feasible: names the path point, its time in
             ``times`` and the limit that cannot be met.
     """
-    import logging
-
-    import toppra
-
     comfort = check_comfort(comfort)
     limits = limits if limits is not None else PaceLimits()
     path = np.asarray(path, float)
@@ -287,12 +292,30 @@ def time_optimal(
         raise ConfigError(f"{where}: path must be a finite (N, {robot.nq}) array, got shape {path.shape}")
     if stances is not None and len(stances) != len(path):
         raise ConfigError(f"{where}: {len(stances)} stances for {len(path)} configurations")
+    stance_of = (lambda k: stance) if stances is None else stances.__getitem__
+    cap = limits.accel_cap
+    while True:  # the acceleration cap is raised where the path needs more (the physical limits never are)
+        try:
+            timed = _time_optimal(robot, path, stance_of, replace(limits, accel_cap=cap), times, where)
+        except InfeasibleError:
+            if cap * 2 > ACCEL_CAP_MAX:
+                raise
+            cap *= 2
+            continue
+        note = f"acceleration cap raised to {cap:g}" if cap > limits.accel_cap else ""
+        return dataclasses.replace(timed, times=timed.times / comfort, comfort=comfort, note=note)
+
+
+def _time_optimal(robot: Robot, path: np.ndarray, stance_of, limits: PaceLimits, times, where: str) -> PathTiming:
+    """:func:`time_optimal` at comfort 1 under one set of limits."""
+    import logging
+
+    import toppra
+
     g = _grid(robot, path, limits)
     if g is None:
-        return PathTiming(np.arange(len(path)) * 1e-3, 0.0, comfort)
-    _polygons_of(
-        robot, g, path[0], (lambda k: stance) if stances is None else stances.__getitem__, limits, where, times
-    )
+        return PathTiming(np.arange(len(path)) * 1e-3, 0.0, 1.0)
+    _polygons_of(robot, g, path[0], stance_of, limits, where, times)
     vel = robot.velocity_limit * limits.velocity_scale
     vlim = np.full((robot.nv, 2), [-1e6, 1e6])  # the base: no limit of its own
     vlim[6:] = np.stack([-vel, vel], axis=1)
@@ -315,7 +338,7 @@ def time_optimal(
     t_way = np.interp(g.s_way, g.grid, np.concatenate([[0.0], np.cumsum(dt)]))
     for k in range(1, len(path)):  # coincident configurations: strictly increasing stamps
         t_way[k] = max(t_way[k], t_way[k - 1] + 1e-4)
-    return PathTiming(t_way / comfort, float(t_way[-1]), comfort, _binding(g, sdd, sd, dt))
+    return PathTiming(t_way, float(t_way[-1]), 1.0, _binding(g, sdd, sd, dt))
 
 
 def _clip(poly: np.ndarray, a: np.ndarray, b: float) -> np.ndarray:
