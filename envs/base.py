@@ -305,8 +305,11 @@ class HumanoidEnv(EnvReward, SimulatorAPI, gym.Env, EzPickle):
             ``"motor"`` (torques; used by the Plan validator's whole-body controller).
         min_base_height: Fall criterion: lowest base height above the ground [m].
         max_tilt_deg: Fall criterion: largest tilt of the base's z axis from vertical [deg].
-        progress_weight, alive_reward, torque_cost_weight, angular_momentum_cost_weight,
-        success_reward: Reward weights (see the module docstring).
+        progress_weight: Weight of the progress term (see the module docstring).
+        alive_reward: Reward per step while not fallen.
+        torque_cost_weight: Weight of the torque cost.
+        angular_momentum_cost_weight: Weight of the angular momentum cost.
+        success_reward: Reward on success.
         progress_reward: ``"ratchet"`` (best-so-far progress, APEX) or ``"delta"`` (every change).
         stall_penalty: Cost of a step that does not raise the best-so-far progress (ratchet).
         min_progress_rate: The least rate of the best-so-far progress [m/s] that is not a stall.

@@ -27,7 +27,7 @@ HOLD_BOUND_SCALE = 0.8
 REACH_MARGIN = 0.1
 #: A foot's move is held with the body leaning toward the ladder by one of these base pitches [rad]
 #: where that costs least (the reference orientation of the hold's projections; 0: level). Measured
-#: at 61e84c2: the stand-in's cheaper foot moves lean 0.14-0.19 rad, their support knee holding
+#: before these pitches: the stand-in's cheaper foot moves lean 0.14-0.19 rad, their support knee holding
 #: 17-34 N m against the prior's 44-77 with the body level; with these pitches the prior's Plans on
 #: the 20 shipped ladders hold a median of 8 % less (planned); offered to the hand moves' holds too,
 #: two weight shifts found no admissible via point.

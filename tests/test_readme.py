@@ -1,17 +1,29 @@
-"""The README's Python examples run as written: every ```python block, a section's blocks in order in
-one fresh namespace (a later block may use an earlier one's names), in a temporary working folder.
+"""The README: its Python examples run as written, its first block is the two commands CI runs, its
+results table is the generated one, and it is short and says nothing a reader cannot follow.
 
-The examples bind their own budgets (a planning example states its sample budget), so this stays
-short; an example that renders is skipped only where no headless OpenGL backend exists.
+Every ```python block runs, a section's blocks in order in one fresh namespace (a later block may
+use an earlier one's names), in a temporary working folder. The examples bind their own budgets
+(a planning example states its sample budget), so this stays short; an example that renders is
+skipped only where no headless OpenGL backend exists. Every other block but the first (the setup
+commands, which ``.ci/run`` runs) carries a ``<!-- docs-test: ... -->`` marker, as the
+documentation's blocks do (``tests/test_docs.py``).
 """
 
 from __future__ import annotations
 
+import subprocess
 from pathlib import Path
 
 import pytest
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+from tests.test_docs import code_blocks, private_references, problems
+
+ROOT = Path(__file__).resolve().parents[1]
+README = ROOT / "README.md"
+SUMMARY = ROOT / "docs" / "results" / "summary.md"
+COMMAND_1 = "python3 -m venv .venv && .venv/bin/pip install -q -e . && .venv/bin/natmo demo"
+COMMAND_2 = "python3 -m venv .venv && .venv/bin/pip install -q -e '.[test]' && .venv/bin/python -m pytest -q"
+MAX_LINES = 300
 
 
 def python_blocks(text: str) -> dict[str, list[str]]:
@@ -33,16 +45,58 @@ def python_blocks(text: str) -> dict[str, list[str]]:
     return found
 
 
-SECTIONS = python_blocks(README.read_text(encoding="utf-8"))
+TEXT = README.read_text(encoding="utf-8")
+SECTIONS = python_blocks(TEXT)
 
 
 def test_the_extraction_finds_every_example():
-    text = README.read_text(encoding="utf-8")
-    assert sum(len(b) for b in SECTIONS.values()) == text.count("\n```python\n") >= 3
+    assert sum(len(b) for b in SECTIONS.values()) == TEXT.count("\n```python\n") >= 3
     assert python_blocks("## A\n```python\nx = 1\n```\n## B\n```python\ny = 2\n```\n```python\nz = y\n```\n") == {
         "A": ["x = 1\n"],
         "B": ["y = 2\n", "z = y\n"],
     }
+
+
+def test_the_readme_starts_with_the_two_commands_ci_runs():
+    first = code_blocks(TEXT, "README.md")[0]
+    lines = first.code.splitlines()
+    assert first.lang == "bash" and len(lines) == 4
+    assert lines[0].startswith("# 1. set up and run the main job") and lines[1] == COMMAND_1
+    assert lines[2] == "# 2. set up and run the tests" and lines[3] == COMMAND_2
+    assert TEXT.index("```bash") < TEXT.index("\n## ")  # before any section: the first thing a reader runs
+    # what .ci/run extracts, as it extracts it
+    grep = "grep -A1 '^# 2\\. set up and run the tests' README.md | tail -n 1"
+    out = subprocess.run(["bash", "-c", grep], cwd=ROOT, capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == COMMAND_2
+    assert grep in (ROOT / ".ci" / "run").read_text(encoding="utf-8")
+
+
+def test_every_other_block_runs_or_is_marked():
+    blocks = code_blocks(TEXT, "README.md")[1:]
+    assert [msg for b in blocks for msg in problems(b)] == []
+    assert all(b.lang == "python" or b.marker for b in blocks)  # the README runs no shell command itself
+
+
+def test_the_readme_is_short_and_says_nothing_a_reader_cannot_follow():
+    assert len(TEXT.splitlines()) <= MAX_LINES
+    assert private_references(TEXT) == []
+    assert max(len(line) for line in TEXT.splitlines() if not line.startswith("|")) <= 200
+
+
+def test_the_results_table_is_the_generated_one():
+    begin, end = "<!-- results:begin -->\n", "<!-- results:end -->"
+    assert TEXT.count(begin) == 1 and TEXT.count(end) == 1
+    block = TEXT.split(begin, 1)[1].split(end, 1)[0]
+    assert block == SUMMARY.read_text(encoding="utf-8"), "run docs/scripts/results.py (do not edit the table)"
+    assert block.startswith("Generated on ") and "natmo report --bench" in block and "| claim (paper) |" in block
+
+
+def test_the_readme_links_resolve():
+    import re
+
+    for target in re.findall(r"\]\(([^)#]+)(?:#[^)]*)?\)", TEXT):
+        if not target.startswith(("http://", "https://")):
+            assert (ROOT / target).exists(), target
 
 
 @pytest.mark.parametrize("title", list(SECTIONS))

@@ -154,7 +154,7 @@ class LadderReachEnv(LadderClimbEnv):
             while it is within ``arrival_radius`` [m] of the rung's axis (``info["reward_arrival"]``):
             the grasp speed rule refuses a hand that arrives fast, and this term says so. Default 0
             (off): measured at 1, PPO learns to stop the hand just outside ``arrival_radius``
-            (README, *RL baseline*).
+            (the documentation's *RL baseline* page, ``docs/rl.md``).
         arrival_radius: Where the arrival cost and the closing bonus apply [m].
         approach_speed_weight: Cost per m/s of the grasp frame's speed over the approach limit
             ``v_lim(d) = approach_speed_floor + approach_speed_gain * d``, ``d`` the distance to the
