@@ -11,6 +11,8 @@ theme:
 hooks: [docs/scripts/hooks.py]   # stages the package's sources for mkdocstrings (see the hook)
 exclude_docs: |
   scripts/
+  results/sections/
+  results/summary.md
 nav:
   - Home: index.md
   - Getting started: getting-started.md

@@ -201,6 +201,9 @@ def test_no_page_carries_a_commit_hash_or_a_private_reference():
         "reference 'issue 18'",
     ]
     found = {page: private_references(p.read_text(encoding="utf-8")) for page, p in zip(BLOCKS, PAGES, strict=True)}
+    for page in found:  # the results pages are natmo report's words, unedited: no commit there either
+        if page.startswith("docs/results/"):
+            found[page] = [r for r in found[page] if r.startswith("commit")]
     assert {page: refs for page, refs in found.items() if refs} == {}
 
 

@@ -80,7 +80,8 @@ def test_every_other_block_runs_or_is_marked():
 def test_the_readme_is_short_and_says_nothing_a_reader_cannot_follow():
     assert len(TEXT.splitlines()) <= MAX_LINES
     assert private_references(TEXT) == []
-    assert max(len(line) for line in TEXT.splitlines() if not line.startswith("|")) <= 200
+    written = TEXT.split("<!-- results:begin -->")[0] + TEXT.split("<!-- results:end -->")[1]  # not the generated block
+    assert max(len(line) for line in written.splitlines()) <= 200
 
 
 def test_the_results_table_is_the_generated_one():

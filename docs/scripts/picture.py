@@ -47,7 +47,7 @@ def main(argv: list[str] | None = None) -> None:
     image.save(args.out, optimize=True)
     size = args.out.stat().st_size
     print(
-        f"wrote {args.out} ({size / 1e3:.0f} kB): frames {list(picks)} of {len(frames)} "
+        f"wrote {args.out} ({size / 1e3:.0f} kB): frames {picks.tolist()} of {len(frames)} "
         f"(5 per second) of {args.plan.name}, {report.simulated_time:.1f} s simulated, "
         f"base rise {report.base_rise:.3f} m",
         file=sys.stderr,

@@ -6,7 +6,8 @@
 2. Writes ``docs/results/index.md`` (the whole report under a line that says where it comes from),
    its figures ``docs/results/fig_*.png``, ``docs/results/sections/<section>.md`` (each section's
    text, for the pages that include it) and ``docs/results/summary.md`` (one table: each claim, its
-   verdict and the section's own figures, under the same provenance line).
+   verdict and the section's own figures, under the same provenance line, and a line per sampler
+   of how many runs planned and executed, counted from the bench folder's ``results.csv``).
 3. Replaces the README's block between ``<!-- results:begin -->`` and ``<!-- results:end -->``
    with ``summary.md``.
 
@@ -90,12 +91,29 @@ def provenance(command: str, bench_date: str, version: str, bench_name: str) -> 
     )
 
 
-def summary_md(sections: list[tuple[str, list[str]]], line: str) -> str:
+def execution_line(bench: Path) -> str:
+    """Per sampler, how many runs planned and how many of their Plans MuJoCo executed successfully
+    (the ``success`` and ``validated`` columns of the bench folder's ``results.csv``)."""
+    from natmo.metrics import BENCH_COLUMNS, read_csv
+
+    rows = read_csv(bench / "results.csv", columns=BENCH_COLUMNS)
+    parts = []
+    for sampler in dict.fromkeys(r.sampler for r in rows):
+        mine = [r for r in rows if r.sampler == sampler]
+        planned = [r for r in mine if r.success]
+        executed = sum(bool(r.validated) for r in planned)
+        validated = any(r.validated is not None for r in planned)
+        tail = f", {executed} of them executed successfully in MuJoCo" if validated else ""
+        parts.append(f"`{sampler}` planned {len(planned)} of {len(mine)}{tail}")
+    return "In the bench run (its `results.csv`): " + "; ".join(parts) + "."
+
+
+def summary_md(sections: list[tuple[str, list[str]]], line: str, execution: str) -> str:
     rows = ["| claim (paper) | natmo | figures (from the report) |", "| --- | --- | --- |"]
     for title, body in sections:
         figures = key_figures(body).replace("\\|", "|").replace("|", "\\|")  # every bar escaped once
         rows.append(f"| {title} | {verdict_of(body)} | {figures} |")
-    return "\n".join([line, "", *rows]) + "\n"
+    return "\n".join([line, "", *rows, "", execution]) + "\n"
 
 
 def section_md(body: list[str], prefix: str) -> str:
@@ -153,7 +171,7 @@ def main(argv: list[str] | None = None) -> None:
     (RESULTS / "index.md").write_text(f"# Results\n\n{line}\n{body}", encoding="utf-8")
     for name, (_, lines) in zip(SECTIONS, sections, strict=True):
         (RESULTS / "sections" / f"{name}.md").write_text(section_md(lines, "results/"), encoding="utf-8")
-    summary = summary_md(sections, line)
+    summary = summary_md(sections, line, execution_line(bench))
     (RESULTS / "summary.md").write_text(summary, encoding="utf-8")
     write_readme(summary)
     print(f"wrote {RESULTS.relative_to(ROOT)}/ and the README's results block", file=sys.stderr)
