@@ -216,3 +216,18 @@ def test_page_examples_run_as_written(page, tmp_path, monkeypatch):
     skipped = run_blocks(BLOCKS[page], tmp_path, {"__name__": "docs_example"})
     if skipped:
         pytest.skip("; ".join(skipped))
+
+
+def test_the_api_reference_covers_every_module():
+    """Each module of the package (its command-line modules aside) has its ``:::`` entry in docs/api/."""
+    folders = {"natmo": ROOT / "natmo", "natmo.envs": ROOT / "envs", "natmo.planner": ROOT / "planner"}
+    folders["natmo.primitives"] = ROOT / "primitives"
+    modules = set()
+    for package, folder in folders.items():
+        for path in folder.rglob("*.py"):
+            rel = path.relative_to(folder).with_suffix("")
+            parts = [p for p in rel.parts if p != "__init__"]
+            if rel.name != "cli" and not (package == "natmo" and parts[:1] in (["envs"], ["planner"], ["primitives"])):
+                modules.add(".".join([package, *parts]))
+    documented = set(re.findall(r"(?m)^::: ([\w.]+)$", "".join(p.read_text() for p in (DOCS / "api").glob("*.md"))))
+    assert sorted(modules - documented) == [] and sorted(documented - modules) == []
