@@ -25,6 +25,7 @@ nav:
       - Overview: environments/index.md
       - LadderClimb-v0: environments/ladder-climb.md
       - FlatWalk-v0: environments/flat-walk.md
+      - Course-v0: environments/course.md
       - LadderReach-v0: environments/ladder-reach.md
       - RungClimbRSI-v0: environments/rung-climb-rsi.md
   - Validation and the controller: validation.md

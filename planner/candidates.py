@@ -51,8 +51,10 @@ DISTINCT = (0.05, 0.15)
 #: the shin's room (a foot set under a ladder's first rung leaves the shin against it).
 SHIN_ROOM = 0.1
 KNEE_HEIGHT = 0.5
+#: A sole keeps this far [m] from every higher solid and obstacle (a toe against a riser catches it).
+SOLE_ROOM = 0.04
 #: A body standing over the feet keeps this far [m] from obstacles (half its width, with its arms).
-BODY_RADIUS = 0.45
+BODY_RADIUS = 0.55
 #: A bar across the body at most this long [m] (a rung) centres the limbs on it.
 SHORT_BAR = 1.2
 #: A grasp keeps this far [m] from every other bar's axis (the palm's room).
@@ -133,14 +135,15 @@ def _disc_in_soles(feet, radius: float) -> bool:
 
 def _sole_fits(s: Search, patch: Patch, pose: pin.SE3, corners: np.ndarray) -> bool:
     """The sole has :attr:`PlannerOptions.sole_support` of its area on ``patch`` and clears every higher
-    solid and every obstacle (its outline grown by 2 cm)."""
+    solid and every obstacle (its outline grown by :data:`SOLE_ROOM`)."""
     world = np.array([(pose.rotation @ [x, y, 0.0] + pose.translation)[:2] for x, y in corners])
     if polygon_area(world) < 0:
         world = world[::-1]
     full = abs(polygon_area(world))
     if not patch.infinite and abs(polygon_area(polygon_clip(world, patch.footprint()))) < s.options.sole_support * full:
         return False
-    grown = world + 0.02 * (world - world.mean(axis=0)) / np.linalg.norm(world - world.mean(axis=0), axis=1)[:, None]
+    out = world - world.mean(axis=0)
+    grown = world + SOLE_ROOM * out / np.linalg.norm(out, axis=1)[:, None]
     z = pose.translation[2]
     for other in s.terrain.patches:
         if other is patch or other.infinite or other.height <= z + 0.005:

@@ -114,6 +114,11 @@ class PlannerOptions:
         climb_transition_margin: The same where a hand holds, and the stance left has one hand
             pulling against the feet's friction (measured: a climb whose weight shifts left margin
             0.02 fell when a hand let go; at 0.05 it was executed).
+        sole_margin: Every planned configuration is balanced with its soles shrunk by this much on
+            every side [m]: the centre of pressure stays that far inside each sole, room for the
+            controller's feedback (measured on ``configs/terrain/walk.yaml`` and ``stairs.yaml``:
+            with full soles, single-support postures planned at the sole's edge tipped the robot
+            over it at the time-optimal pace). Line contacts (a sole on a bar) keep their width.
         load_safety: Every planned configuration is balanced with its grasp wrenches and joint
             torques within this fraction of their bounds (:class:`~natmo.robot.balance.Equilibrium`'s
             ``bound_scale``), leaving the controller room for what dynamics adds (measured: a climb
@@ -153,6 +158,7 @@ class PlannerOptions:
     min_margin: float = 0.0
     transition_margin: float = 0.02
     climb_transition_margin: float = 0.05
+    sole_margin: float = 0.02
     load_safety: float = 0.8
     max_samples: int | None = 3000
     shortcut_attempts: int = 30

@@ -34,7 +34,7 @@ from itertools import count
 from typing import TYPE_CHECKING
 
 import numpy as np
-from natmo.planner.candidates import candidate_moves, grasp_pose, shoulder_of, yaw_of
+from natmo.planner.candidates import BODY_RADIUS, candidate_moves, grasp_pose, shoulder_of, yaw_of
 from natmo.planner.guide import Guide
 from natmo.planner.moves import FEET, HANDS, Held, PlannerOptions, Search, Target
 
@@ -242,7 +242,7 @@ def check_terrain(robot: Robot, terrain: Terrain, options: PlannerOptions | None
     """
     o = PlannerOptions() if options is None else options
     start = start_soles(robot)
-    guide = guide if guide is not None else Guide(terrain, start, step=0.45, rise=o.max_rise, body_radius=0.45)
+    guide = guide if guide is not None else Guide(terrain, start, step=0.45, rise=o.max_rise, body_radius=BODY_RADIUS)
     causes, why = [], []
     text = guide.why_unreachable(start)
     if text is not None:

@@ -65,6 +65,7 @@ def step_validity(
         swing=swing,
         max_tilt_deg=max_tilt_deg(surfaces),
         bound_scale=s.options.load_safety,
+        sole_margin=s.options.sole_margin,
     )
 
 

@@ -109,6 +109,28 @@ def test_bad_suites_fail_at_once_naming_the_culprit(changes, message):
         suite_from_dict(_raw(**changes))
 
 
+def test_every_family_draws_its_keys_where_its_kind_reads_them():
+    """Whole-number keys are integers of their range, each value drawn; a flat family's
+    ``random_obstacles`` goes to the document's top level; the stairs' keys to ``stairs``."""
+    stairs = load_suite("stairs")
+    counts = [stairs.terrain_config(seed)["stairs"]["count"] for seed in stairs.seeds]
+    assert all(isinstance(c, int) and 3 <= c <= 8 for c in counts) and len(set(counts)) >= 4
+    rails = {stairs.terrain_config(seed)["stairs"]["handrails"] for seed in stairs.seeds}
+    assert rails == {0, 1}
+    walk = load_suite("walk")
+    boxes = [walk.terrain_config(seed)["random_obstacles"] for seed in walk.seeds]
+    assert set(boxes) == {0, 1} and 5 <= sum(boxes) <= 15  # about half of the walks have a box
+    assert all(-3.0 <= walk.terrain_config(seed)["goal"]["y"] <= 3.0 for seed in walk.seeds)
+    six = load_suite("ladder-6")
+    assert {six.terrain_config(seed)["ladder"]["rungs"] for seed in six.seeds} == {6}
+
+
+def test_a_whole_number_family_range_must_hold_an_integer():
+    raw = _raw(terrain="stairs", family={"count": [3.2, 3.8]})
+    with pytest.raises(ConfigError, match=r"^suite: family.count: a whole-number parameter: the range holds no"):
+        suite_from_dict(raw)
+
+
 def test_unknown_and_malformed_suite_files(tmp_path):
     with pytest.raises(ConfigError, match="unknown suite 'huge'"):
         load_suite("huge")

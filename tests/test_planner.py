@@ -13,7 +13,7 @@ import sqlite3
 import numpy as np
 import pinocchio as pin
 import pytest
-from natmo.planner import SAMPLERS, Plan, Sampler, load_terrain, plan_sequence, verify_plan
+from natmo.planner import SAMPLERS, Plan, PlannerOptions, Sampler, load_terrain, plan_sequence, verify_plan
 from natmo.planner.constraint import StanceSpace
 from natmo.planner.samplers import InterpolatedNominalPath, PriorSampler, adapt_nominal_path
 
@@ -474,3 +474,28 @@ def test_stock_prm_with_prior_valid_state_sampler(robot, flat_plan):
     space.clear()
     again = resolve_step(problem, robot, cc, sampler="uniform", seed=0, time_limit=600.0, max_samples=50)
     assert again["step"] == problem.index and again["samples"] <= 50
+
+
+def test_the_sole_margin_keeps_the_centre_of_pressure_inside_the_soles(robot):
+    """The planner's validity balances every posture on soles shrunk by ``sole_margin`` (0.02 m by
+    default): a smaller support, a smaller margin, none where the CoM leaves the shrunk soles; a sole
+    on a bar (a line) keeps its zero width."""
+    from natmo.robot.contacts import shrink_sole
+
+    cc = CollisionChecker(robot, _ladder())
+    q = robot.posture("half_sitting")
+    surfaces = {"left_foot": "ground", "right_foot": "ground"}
+    stance = Stance.from_configuration(robot, q, ["left_foot"])  # standing on the left foot alone
+    margin = PlannerOptions().sole_margin
+    full = StepValidity(robot, cc, stance, surfaces=surfaces)
+    kept = StepValidity(robot, cc, stance, surfaces=surfaces, sole_margin=margin)
+    corners = np.abs(kept.equilibrium.stance.contacts[0].corners)
+    assert np.allclose(corners, np.abs(stance.contacts[0].corners) - margin)
+    # half sitting on the left foot alone: the CoM is over the sole's inner edge (the soles overlap
+    # in y), inside the sole but not 2 cm inside it
+    assert full.check(q).ok and not kept.check(q).ok
+    assert full.equilibrium.check(q).margin > 0.01 and kept.equilibrium.check(q).margin < -0.01
+    sole = make_contact(robot, "left_foot", pin.SE3.Identity())
+    assert np.allclose(np.abs(shrink_sole(sole, 0.02).corners), np.abs(sole.corners) - 0.02)
+    line = type(sole)(**{**sole.__dict__, "corners": np.array([[0.0, 0.07], [0.0, -0.07]])})
+    assert np.allclose(shrink_sole(line, 0.02).corners[:, 0], 0.0)  # a line keeps its zero width

@@ -7,7 +7,7 @@ the planning budgets and the metrics to report::
     name: ladder
     terrain: ladder              # shipped terrain name, or a path relative to the suite file
     seeds: 20                    # seeds 0..19, or an explicit list
-    family:                      # per seed, uniform in [lo, hi]; keys of the terrain's section
+    family:                      # per seed, uniform in [lo, hi] (whole-number keys: among the integers)
       uneven: [0.0, 0.05]
       spacing: [0.25, 0.35]
       inclination_deg: [70.0, 90.0]
@@ -27,6 +27,7 @@ time, so a bad draw is an error before any run, never a "crash" row).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -52,7 +53,7 @@ from natmo.schema import (
     fail,
     validate,
 )
-from natmo.world.terrain import load_terrain, terrain_file
+from natmo.world.terrain import FAMILY_INTEGERS, family_keys, load_terrain, terrain_file
 from natmo.world.types import SAMPLERS
 
 __all__ = ["Suite", "BenchTask", "load_suite", "builtin_suites", "RUN_METRICS", "ALL_METRICS"]
@@ -60,11 +61,6 @@ __all__ = ["Suite", "BenchTask", "load_suite", "builtin_suites", "RUN_METRICS", 
 #: Figures every run has.
 RUN_METRICS = ("success", "time_s", "samples", "validity_checks", "nodes", "steps", "validated")
 ALL_METRICS = RUN_METRICS + MOTION_METRICS + EXECUTED_METRICS
-
-_FAMILY_KEYS = {
-    "ladder": {"uneven", "spacing", "inclination_deg", "first_height", "distance", "rung_radius", "width"},
-    "flat": {"distance", "tolerance"},
-}
 
 
 @dataclass(frozen=True)
@@ -131,9 +127,13 @@ class Suite:
 
         cfg = read_yaml(terrain_file(self.terrain), what="terrain config file")
         rng = np.random.default_rng([0x5EED, seed])
-        section = "ladder" if cfg.get("type") == "ladder" else "goal"
+        where = family_keys(cfg.get("type", ""))
         for key, (lo, hi) in sorted(self.family.items()):
-            cfg.setdefault(section, {})[key] = float(rng.uniform(lo, hi))
+            if key in FAMILY_INTEGERS:  # a whole number: each of lo..hi equally likely
+                value: float | int = int(rng.integers(math.ceil(lo), math.floor(hi) + 1))
+            else:
+                value = float(rng.uniform(lo, hi))
+            (cfg if where[key] is None else cfg.setdefault(where[key], {}))[key] = value
         return cfg
 
     def tasks(self) -> list[BenchTask]:
@@ -213,10 +213,17 @@ def suite_from_dict(raw: Any, *, path: Path | None = None) -> Suite:
         terrain = str((path.parent / terrain).resolve())
     base = load_terrain(terrain)  # fails now, with its own message, if the terrain is bad
     seeds = doc["seeds"] if isinstance(doc["seeds"], list) else list(range(doc["seeds"]))
-    for key in doc["family"]:
-        if key not in _FAMILY_KEYS[base.kind]:
-            allowed = sorted(_FAMILY_KEYS[base.kind])
-            fail(where, f"family.{key}", f"not a {base.kind} parameter; choose from {allowed}", raw["family"][key])
+    allowed = family_keys(base.kind)
+    for key, (lo, hi) in doc["family"].items():
+        if key not in allowed:
+            fail(
+                where,
+                f"family.{key}",
+                f"not a {base.kind} parameter; choose from {sorted(allowed)}",
+                raw["family"][key],
+            )
+        if key in FAMILY_INTEGERS and math.floor(hi) < math.ceil(lo):
+            fail(where, f"family.{key}", "a whole-number parameter: the range holds no integer", raw["family"][key])
     time_limit = doc["time_limit"]
     suite = Suite(
         name,
@@ -237,9 +244,10 @@ def suite_from_dict(raw: Any, *, path: Path | None = None) -> Suite:
         try:
             load_terrain(suite.terrain_config(seed), seed=seed)
         except ConfigError as exc:
-            drawn = suite.terrain_config(seed)
-            section = drawn.get("ladder" if drawn.get("type") == "ladder" else "goal", {})
-            values = ", ".join(f"{k}={section.get(k)!r}" for k in sorted(suite.family))
+            drawn, keys = suite.terrain_config(seed), family_keys(base.kind)
+            values = ", ".join(
+                f"{k}={(drawn if keys[k] is None else drawn.get(keys[k], {})).get(k)!r}" for k in sorted(suite.family)
+            )
             raise ConfigError(f"{where}: seed {seed}: the family draws an invalid terrain ({values}): {exc}") from None
     return suite
 

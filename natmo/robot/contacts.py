@@ -29,7 +29,7 @@ if TYPE_CHECKING:
     from natmo.robot.configuration import Configuration
     from natmo.robot.model import Robot
 
-__all__ = ["Contact", "FootContact", "HandGrasp", "Stance", "make_contact"]
+__all__ = ["Contact", "FootContact", "HandGrasp", "Stance", "make_contact", "shrink_sole"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -294,3 +294,15 @@ class Stance:
         for i, c in enumerate(self.contacts):
             jac[6 * i : 6 * i + 6] = pin.getFrameJacobian(model, data, c.frame_id, pin.ReferenceFrame.LOCAL)
         return jac
+
+
+def shrink_sole(contact, margin: float):
+    """A sole whose corners are ``margin`` [m] closer to its centre (a line contact keeps its zero width)."""
+    if not isinstance(contact, FootContact) or margin <= 0:
+        return contact
+    corners = np.asarray(contact.corners, float)
+    centre = 0.5 * (corners.max(axis=0) + corners.min(axis=0))
+    half = 0.5 * (corners.max(axis=0) - corners.min(axis=0))
+    shrink = np.where(half > 2 * margin, margin, 0.0)
+    d = corners - centre
+    return replace(contact, corners=centre + np.sign(d) * np.maximum(np.abs(d) - shrink, 0.0))

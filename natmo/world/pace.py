@@ -75,8 +75,10 @@ class PaceLimits:
             ``load_safety``: room for what the controller's feedback adds).
         grasp_scale: Grasp wrenches stay within this fraction of their bounds (0, 1] (the
             planner's ``load_safety``).
-        cop_margin: Soles shrunk by this much on every side [m] (the controller's own CoP margin),
-            at every path point where the shrunk soles still hold the robot at rest; elsewhere the
+        cop_margin: Soles shrunk by this much on every side [m] (room for the controller's CoP
+            feedback: measured on ``configs/terrain/stairs.yaml`` seed 1, at 1.5 cm the robot
+            tipped over its sole in single support on the second tread; at 3 cm it climbed), at
+            every path point where the shrunk soles still hold the robot at rest; elsewhere the
             soles as they are (the planner's model).
         accel_cap: Largest acceleration of any path coordinate [rad/s², m/s²]: the joints'
             acceleration limit (the robot file states none). It bounds the polygons where nothing
@@ -92,7 +94,7 @@ class PaceLimits:
     velocity_scale: float = 1.0
     torque_scale: float = 0.8
     grasp_scale: float = 0.8
-    cop_margin: float = 0.015
+    cop_margin: float = 0.03
     accel_cap: float = 20.0
     grid_step: float = 0.025
     tolerance: float = 1e-3

@@ -16,13 +16,12 @@ from __future__ import annotations
 
 import math
 from collections import defaultdict
-from dataclasses import replace
 from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
 
-from natmo.robot.contacts import FootContact, HandGrasp, Stance
+from natmo.robot.contacts import HandGrasp, Stance, shrink_sole
 
 if TYPE_CHECKING:
     from natmo.robot.model import Robot
@@ -32,18 +31,6 @@ __all__ = ["StanceRows", "PointLP", "polygon", "halfplanes", "holds_rest", "shri
 
 INF = 1e30
 _COMPONENTS = ("force x", "force y", "force z", "moment x", "moment y", "moment z")
-
-
-def shrink_sole(contact, margin: float):
-    """A sole whose corners are ``margin`` [m] closer to its centre (a line contact keeps its zero width)."""
-    if not isinstance(contact, FootContact) or margin <= 0:
-        return contact
-    corners = np.asarray(contact.corners, float)
-    centre = 0.5 * (corners.max(axis=0) + corners.min(axis=0))
-    half = 0.5 * (corners.max(axis=0) - corners.min(axis=0))
-    shrink = np.where(half > 2 * margin, margin, 0.0)
-    d = corners - centre
-    return replace(contact, corners=centre + np.sign(d) * np.maximum(np.abs(d) - shrink, 0.0))
 
 
 # ---------------------------------------------------------------------------------------- the LPs

@@ -42,6 +42,9 @@ __all__ = [
     "stance_on",
     "TERRAIN_SCHEMA",
     "FAMILY_SECTIONS",
+    "FAMILY_TOP_KEYS",
+    "FAMILY_INTEGERS",
+    "family_keys",
 ]
 
 FORMAT_VERSION = 1
@@ -228,8 +231,16 @@ FAMILY_SECTIONS: dict[str, tuple[str | None, frozenset[str]]] = {
     "stones": ("stones", frozenset({"count", "lateral", "row_gap"})),
     "surfaces": (None, frozenset()),
 }
-#: Family keys outside their kind's section: (section path, key) in the document.
-FAMILY_TOP_KEYS = {"flat": {"random_obstacles"}}
+#: Family keys outside their kind's section: at the document's top level.
+FAMILY_TOP_KEYS = {"flat": frozenset({"random_obstacles"})}
+#: Family keys whose values are whole numbers: drawn uniformly among the integers of [lo, hi].
+FAMILY_INTEGERS = frozenset({"rungs", "count", "handrails", "random_obstacles"})
+
+
+def family_keys(kind: str) -> dict[str, str | None]:
+    """A kind's family keys -> the section that holds each (None: the document's top level)."""
+    section, keys = FAMILY_SECTIONS[kind]
+    return {**{k: section for k in keys}, **{k: None for k in FAMILY_TOP_KEYS.get(kind, ())}}
 
 
 @dataclass(frozen=True)

@@ -35,10 +35,10 @@ import pinocchio as pin
 from natmo.robot.balance import FRICTION, KINDS, SOLE_EDGE, Equilibrium, EquilibriumResult
 from natmo.robot.config import FootSpec
 from natmo.robot.configuration import base_tilt
+from natmo.robot.contacts import Stance, shrink_sole
 from natmo.world.types import GROUND, Failure
 
 if TYPE_CHECKING:
-    from natmo.robot.contacts import Stance
     from natmo.robot.model import Robot
     from natmo.world.terrain import Terrain
 
@@ -182,7 +182,8 @@ class Swing:
     Farther than ``near`` [m] from its start and goal sole positions, every sole corner must be at
     least ``clearance`` [m] above ``floor`` (the lower of the two ends' heights), so a swinging
     foot is lifted instead of dragged along the ground or a rung, and the foot's geometry keeps
-    ``rung_clearance`` [m] from the rungs it leaves and goes to: a toe that grazes a rung in the
+    ``rung_clearance`` [m] from every surface but the ground (the rungs it leaves and goes to, a stair's
+    nosing it passes over): a toe that grazes a rung in the
     plan catches on it in physics (measured: a foot planned 0-2 mm from a rung's top stuck there,
     12.8 cm short of its placement).
 
@@ -246,6 +247,8 @@ class StepValidity:
             planner and ``verify_plan`` use :data:`MAX_BASE_TILT_DEG` of the terrain's kind).
         bound_scale: The equilibrium's grasp bounds and torque limits as a fraction of the robot's
             (:class:`~natmo.robot.balance.Equilibrium`; the planner's ``load_safety``).
+        sole_margin: The equilibrium's soles shrunk by this much on every side [m]
+            (:func:`~natmo.robot.contacts.shrink_sole`; the planner's ``sole_margin``).
 
     Attributes:
         checks: Number of checks made.
@@ -263,12 +266,14 @@ class StepValidity:
         swing: Swing | None = None,
         max_tilt_deg: float | None = None,
         bound_scale: float = 1.0,
+        sole_margin: float = 0.0,
     ):
         self.robot = robot
         self.max_tilt_deg = max_tilt_deg
         self.collision = collision
         self.stance = stance
-        self.equilibrium = Equilibrium(robot, stance, bound_scale=bound_scale)
+        balanced = Stance([shrink_sole(c, sole_margin) for c in stance.contacts]) if sole_margin > 0 else stance
+        self.equilibrium = Equilibrium(robot, balanced, bound_scale=bound_scale)
         self.min_margin = min_margin
         self.swing = swing
         if swing is not None:
@@ -282,8 +287,8 @@ class StepValidity:
             if swing is not None
             else self.geom_data
         )
-        if swing is not None and swing.contact in surfaces:
-            collision.set_margin(self._geom_far, swing.contact, surfaces[swing.contact], swing.rung_clearance)
+        if swing is not None:  # every surface but the ground (its corners are checked), not only its two ends
+            collision.set_margin(self._geom_far, swing.contact, tuple(collision.surfaces), swing.rung_clearance)
         self._corners = [
             robot.frame_id(c)
             for n in robot.contact_names
