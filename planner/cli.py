@@ -139,7 +139,7 @@ def _checked_terrain_and_out(args: argparse.Namespace):
     terrain = load_terrain(args.terrain, seed=seed)
     if args.climb is not None:
         if terrain.ladder is None:
-            raise ConfigError(f"--climb: only for a ladder terrain; {args.terrain!r} is {terrain.kind} ground")
+            raise ConfigError(f"--climb: only for a ladder terrain; {args.terrain!r} is a {terrain.kind} terrain")
         checks.int_in("--climb", args.climb, 1, len(terrain.ladder.rungs))  # the ladder's rungs
         src = dict(terrain.source)
         src["goal"] = {**src.get("goal", {}), "climb_rungs": args.climb}

@@ -393,7 +393,7 @@ def test_plan_refuses_a_bad_explicit_library(capsys, tmp_path, robot, no_rebuild
 @pytest.mark.parametrize(
     "argv, needle",
     [
-        (["plan", "--terrain", "flat", "--climb", "99"], "--climb: only for a ladder terrain; 'flat' is flat ground"),
+        (["plan", "--terrain", "flat", "--climb", "99"], "--climb: only for a ladder terrain; 'flat' is a flat"),
         (["plan", "--terrain", "flat", "--climb", "1"], "--climb: only for a ladder terrain"),
         (["plan", "--terrain", "ladder", "--climb", "9"], "--climb: must be an integer in [1, 8], got 9"),
     ],

@@ -4,7 +4,8 @@ results table is the generated one, and it is short and says nothing a reader ca
 Every ```python block runs, a section's blocks in order in one fresh namespace (a later block may
 use an earlier one's names), in a temporary working folder. The examples bind their own budgets
 (a planning example states its sample budget), so this stays short; an example that renders is
-skipped only where no headless OpenGL backend exists. Every other block but the first (the setup
+skipped only where no headless OpenGL backend exists; a block marked ``<!-- docs-test: file NAME -->``
+is written to ``NAME`` in that folder first. Every other block but the first (the setup
 commands, which ``.ci/run`` runs) carries a ``<!-- docs-test: ... -->`` marker, as the
 documentation's blocks do (``tests/test_docs.py``).
 """
@@ -105,6 +106,9 @@ def test_readme_example_runs_as_written(title, tmp_path, monkeypatch):
     from natmo.errors import NatmoError
 
     monkeypatch.chdir(tmp_path)  # the files an example writes land here
+    for block in code_blocks(TEXT, "README.md"):  # the files the examples read (a terrain written out)
+        if block.marker and block.marker[0] == "file":
+            (tmp_path / block.marker[1]).write_text(block.code, encoding="utf-8")
     namespace: dict = {"__name__": "readme_example"}
     for k, code in enumerate(SECTIONS[title]):
         try:
