@@ -93,6 +93,7 @@ def transition_remove(s: Search, contacts, q, limb: str, target: Target) -> list
     if not rest:
         return None
     check = step_validity(s, contacts, balance=stance_of(rest))
+    check.max_tilt_deg = max_tilt_deg(rest)  # where it ends, the next steps start: their tilt bound
     climbing = holds(contacts)
     margin = s.options.climb_transition_margin if climbing else s.options.transition_margin
     check.min_margin = max(check.min_margin, margin)

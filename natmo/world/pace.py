@@ -48,6 +48,12 @@ if TYPE_CHECKING:
     from natmo.robot.contacts import Stance
     from natmo.robot.model import Robot
 
+#: The fractions of :attr:`PaceLimits.cop_margin` tried in turn at a path point, the largest whose shrunk
+#: soles hold the robot at rest there winning (measured on the ``stairs`` suite, seeds 0 and 8: with
+#: only the whole margin or none, a step-up whose planned CoM came 2-3 cm from a sole's edge was timed
+#: on the full sole, the CoP driven to its edge, and the robot fell at the first tread).
+COP_STEPS = (1.0, 2.0 / 3.0, 1.0 / 3.0)
+
 __all__ = ["PaceLimits", "PathTiming", "check_comfort", "time_optimal", "shrink_sole", "MIN_INTERVALS", "ACCEL_CAP_MAX"]
 
 #: The fewest intervals a path is cut into: a rest-to-rest profile speeds up over the first ones.
@@ -217,7 +223,8 @@ def _grid(robot: Robot, path: np.ndarray, limits: PaceLimits) -> _Grid | None:
 
 
 def _polygons_of(robot, g: _Grid, q0, stance_of, limits: PaceLimits, where: str, times) -> None:
-    """Every point's polygon (soles shrunk by the CoP margin where that still holds the robot at rest)."""
+    """Every point's polygon: soles shrunk by the largest of the CoP margin's :data:`COP_STEPS` that still
+    holds the robot at rest there, else the soles as they are."""
     dx, ddx = g.spline(g.grid, 1), g.spline(g.grid, 2)
     vmax = robot.velocity_limit * limits.velocity_scale
     tau_max = robot.torque_limit * limits.torque_scale
@@ -231,7 +238,7 @@ def _polygons_of(robot, g: _Grid, q0, stance_of, limits: PaceLimits, where: str,
         caps = (limits.accel_cap / max(float(np.max(np.abs(dx[i]))), 1e-9), min(1e4, 1.0 / max(speed[j], 1e-12) ** 2))
         st = stance_of(int(follows[i]))
         hull = lp = None
-        for margin in dict.fromkeys((limits.cop_margin, 0.0)):
+        for margin in dict.fromkeys((*(limits.cop_margin * k for k in COP_STEPS), 0.0)):
             if (id(st), margin) not in cache:
                 cache[(id(st), margin)] = (StanceRows(robot, st, limits, margin), st)
             lp = PointLP(robot, cache[(id(st), margin)][0], q, dx[i], ddx[i], caps, tau_max)
