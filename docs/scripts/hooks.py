@@ -12,6 +12,7 @@ reference is read from these copies of the sources; nothing is imported.
 from __future__ import annotations
 
 import shutil
+import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -31,6 +32,18 @@ def stage_package() -> Path:
     return STAGE
 
 
+def on_startup(**kwargs):
+    # before the configuration is read: mkdocstrings keeps only the ``paths`` that exist when its
+    # handler is configured, so on a fresh clone (no build/) staging in ``on_config`` came too late
+    stage_package()
+
+
 def on_config(config, **kwargs):
     stage_package()
+    # griffe searches mkdocstrings' ``paths`` and then ``sys.path``; under ``python -m mkdocs`` the
+    # working folder (the repository's root, whose ``natmo/`` holds no ``envs/``) is on it too, and
+    # griffe took that ``natmo`` in some runs ("natmo.envs could not be found"): only the staged copy
+    # may be found.
+    root = str(ROOT)
+    sys.path[:] = [p for p in sys.path if p not in ("", ".", root) and Path(p or ".").resolve() != ROOT]
     return config

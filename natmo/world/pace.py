@@ -49,9 +49,9 @@ if TYPE_CHECKING:
     from natmo.robot.model import Robot
 
 #: The fractions of :attr:`PaceLimits.cop_margin` tried in turn at a path point, the largest whose shrunk
-#: soles hold the robot at rest there winning (measured on the ``stairs`` suite, seeds 0 and 8: with
-#: only the whole margin or none, a step-up whose planned CoM came 2-3 cm from a sole's edge was timed
-#: on the full sole, the CoP driven to its edge, and the robot fell at the first tread).
+#: soles hold the robot at rest there winning (measured on the ``stairs`` suite's seeds 3, 6, 7 and 8,
+#: each executed with it: with only the whole margin or none, a step-up whose planned CoM came 2-3 cm
+#: from a sole's edge was timed on the full sole, the CoP driven to its edge, and the robot fell).
 COP_STEPS = (1.0, 2.0 / 3.0, 1.0 / 3.0)
 
 __all__ = ["PaceLimits", "PathTiming", "check_comfort", "time_optimal", "shrink_sole", "MIN_INTERVALS", "ACCEL_CAP_MAX"]
@@ -84,8 +84,8 @@ class PaceLimits:
         cop_margin: Soles shrunk by this much on every side [m] (room for the controller's CoP
             feedback: measured on ``configs/terrain/stairs.yaml`` seed 1, at 1.5 cm the robot
             tipped over its sole in single support on the second tread; at 3 cm it climbed), at
-            every path point where the shrunk soles still hold the robot at rest; elsewhere the
-            soles as they are (the planner's model).
+            every path point where the shrunk soles still hold the robot at rest; elsewhere by the
+            largest of its :data:`COP_STEPS` that does, or not at all (the planner's model).
         accel_cap: Largest acceleration of any path coordinate [rad/s², m/s²]: the joints'
             acceleration limit (the robot file states none). It bounds the polygons where nothing
             else does, and it is what keeps the whole-body controller tracking a ladder's limb moves:
