@@ -55,6 +55,9 @@ KNEE_HEIGHT = 0.5
 SOLE_ROOM = 0.04
 #: A body standing over the feet keeps this far [m] from obstacles (half its width, with its arms).
 BODY_RADIUS = 0.55
+#: A patch at most this long and wide [m] (a stepping stone) gets its middle as a foothold too: the
+#: whole sole on it, wherever the lattice about the other foot falls.
+SMALL_PATCH = 0.5
 #: A bar across the body at most this long [m] (a rung) centres the limbs on it.
 SHORT_BAR = 1.2
 #: A grasp keeps this far [m] from every other bar's axis (the palm's room).
@@ -190,7 +193,7 @@ def _foot_targets(s: Search, contacts: dict[str, Held], foot: str, q: np.ndarray
     sign = _sign(foot)
     here = contacts[foot].contact.pose.translation if foot in contacts else po.translation
     mid = 0.5 * (here + po.translation)
-    want = s.guide.heading(mid, current=yaw_o)
+    want = _heading(s, (here, po.translation), yaw_o)
     turn = max(-o.max_turn, min(o.max_turn, wrap_angle(want - yaw_o)))
     yaws = sorted({round(yaw_o + turn, 6), round(yaw_o + 0.5 * turn, 6), round(yaw_o, 6)})
     corners = make_contact(s.robot, foot, pin.SE3.Identity()).corners
@@ -200,17 +203,20 @@ def _foot_targets(s: Search, contacts: dict[str, Held], foot: str, q: np.ndarray
             fp = surf.footprint()
             for yaw in yaws:
                 r = rot_z(yaw)
-                for ahead in o.stride_grid:
-                    for lateral in o.lateral_grid:
-                        xy = po.translation[:2] + r[:2, :2] @ [ahead, sign * lateral]
-                        if not surf.infinite and _outside(fp, xy, 0.1):
-                            continue
-                        p = surf.point_at(xy)
-                        if abs(p[2] - po.translation[2]) > o.max_rise or abs(p[2] - here[2]) > o.max_rise:
-                            continue
-                        pose = pin.SE3(r, p)
-                        if _body_clear(s, 0.5 * (p + po.translation)) and _sole_fits(s, surf, pose, corners):
-                            out.append((Target(surf.name, pose, float(p[2])), float(np.linalg.norm(p - here))))
+                places = [po.translation[:2] + r[:2, :2] @ [a, sign * b] for a in o.stride_grid for b in o.lateral_grid]
+                middle = fp.mean(axis=0)
+                beside = sign * float((r[:2, :2].T @ (middle - po.translation[:2]))[1])
+                if not surf.infinite and np.max(np.ptp(fp, axis=0)) <= SMALL_PATCH and beside >= min(o.lateral_grid):
+                    places.append(middle)  # a stone's middle, on the foot's side of the other
+                for xy in places:
+                    if not surf.infinite and _outside(fp, xy, 0.1):
+                        continue
+                    p = surf.point_at(xy)
+                    if abs(p[2] - po.translation[2]) > o.max_rise or abs(p[2] - here[2]) > o.max_rise:
+                        continue
+                    pose = pin.SE3(r, p)
+                    if _body_clear(s, 0.5 * (p + po.translation)) and _sole_fits(s, surf, pose, corners):
+                        out.append((Target(surf.name, pose, float(p[2])), float(np.linalg.norm(p - here))))
         elif isinstance(surf, Bar) and surf.standable:
             across = surf.axis[:2]
             yaw = math.atan2(-across[0], across[1])  # the sole's x across the bar, facing the way on
@@ -224,6 +230,13 @@ def _foot_targets(s: Search, contacts: dict[str, Held], foot: str, q: np.ndarray
                 continue
             out.append((Target(surf.name, pin.SE3(rot_z(yaw), p), float(p[2])), float(np.linalg.norm(p - here))))
     return [(t, d) for t, d in out if _reachable(s, contacts, foot, t.pose.translation) and d > 0.02]
+
+
+def _heading(s: Search, feet, current: float) -> float:
+    """The way's direction from the feet [rad]: the circular mean of its direction from each sole
+    (from their midpoint, between two rows of stones, the way leaves toward one row, sideways)."""
+    yaws = [s.guide.heading(p, current=current) for p in feet]
+    return float(math.atan2(np.mean(np.sin(yaws)), np.mean(np.cos(yaws))))
 
 
 def _across_centre(bar: Bar, mid: np.ndarray) -> np.ndarray:
@@ -400,8 +413,6 @@ def candidate_moves(
         for _, est, target, after in ranked:  # support checked on the best only, until enough are kept
             if len(kept) == o.candidates:
                 break
-            if exclude is not None and exclude(limb, target):
-                continue
             if exclude is not None and exclude(limb, target):
                 continue
             if all(not _same_place(target, k[1]) for k in kept) and _supported(s, after):

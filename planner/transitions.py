@@ -98,10 +98,16 @@ def transition_remove(s: Search, contacts, q, limb: str, target: Target) -> list
     margin = s.options.climb_transition_margin if climbing else s.options.transition_margin
     check.min_margin = max(check.min_margin, margin)
     q_t = _from_hint(s, "start_configuration", rest, q, limb, target, contacts[limb].surface, stance, check)
-    if q_t is None:
+    # the plain weight shifts do not depend on the target: tried once per stance, configuration and limb
+    held = sorted((n, h.surface, *np.round(h.contact.pose.translation, 3)) for n, h in contacts.items())
+    key = ("plain removal", limb, *held, np.round(q, 6).tobytes())
+    known = s.reach.get(key)
+    if q_t is None and known is None:
         q_t = _remove_plain(s, rest, q, stance, check)
+        if q_t is None:
+            known = s.reach[key] = f"no configuration balanced without {limb} ({top_failure(s, check)})"
     if q_t is None:
-        s.failures.append(f"step {len(s.steps)}: no configuration balanced without {limb} ({top_failure(s, check)})")
+        s.failures.append(f"step {len(s.steps)}: {known}")
         return []
     if not (climbing and Sampler(s.sampler).uses_library and _no_shift(s, q, stance, check)):
         return [q_t]

@@ -167,6 +167,21 @@ def covers(moves: frozenset, ctx: StepContext) -> bool:
     return sig is not None and ("climbing", sig) in moves
 
 
+def nearest_signature(sig: tuple[str, str, str, str], available) -> tuple[str, str, str, str] | None:
+    """The signature among ``available`` whose primitive serves a move of signature ``sig``: itself,
+    else the one of the same limb, source class and relation to the other limb that goes to another
+    class of surface (a foot from a rung onto a landing gets the rung-to-rung move, whose arc rises
+    first and keeps back from the ladder: the warp moves its end), the first such in
+    ``available``'s order; None: none. A move from another class of surface is never served (its
+    start, where the weight shift before it ends, is another posture). The search still prefers the
+    moves served as they are: :func:`covers` counts those only."""
+    available = list(available)
+    if sig in available:
+        return sig
+    near = [a for a in available if (a[0], a[1], a[3]) == (sig[0], sig[1], sig[3])]
+    return near[0] if near else None
+
+
 def _signature_of(limb: str | None, parameters: dict) -> tuple[str, str, str, str] | None:
     start, to = parameters.get("start"), parameters.get("to")
     if start is None or to is None or limb is None:
@@ -221,11 +236,10 @@ def primitive_for_step(ctx: StepContext, library: PrimitiveLibrary) -> str | Non
     sig = step_signature(ctx)
     if sig is None:
         return None
-    for name in library.names():
-        prim = library.get(name)
-        if prim.kind == _STEP_KINDS[ctx.kind] and primitive_signature(prim) == sig:
-            return name
-    return None
+    kind = _STEP_KINDS[ctx.kind]
+    served = [(n, primitive_signature(p)) for n in library.names() if (p := library.get(n)).kind == kind]
+    near = nearest_signature(sig, [k for _, k in served if k is not None])
+    return next((n for n, k in served if k == near), None) if near is not None else None
 
 
 def _segment(prim: Primitive, kind: str) -> tuple[np.ndarray, np.ndarray] | None:

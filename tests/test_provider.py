@@ -10,7 +10,10 @@ from natmo.planner.sequence import StepContext
 from natmo.primitives.library import PrimitiveLibrary
 from natmo.primitives.provider import (
     CLIMB_CLEAR_AXES,
+    covers,
     library_provider,
+    move_signatures,
+    nearest_signature,
     primitive_for_step,
     step_signature,
     warp_path,
@@ -118,6 +121,32 @@ def test_signatures_and_steps_without_a_matching_primitive(robot, library):
     down = _ctx(robot, "add", "right_foot", "ground", "rung 0", {"right_hand": "rung 3"})
     assert primitive_for_step(down, library) is None
     assert provider.missing(down).startswith(f"no primitive in {library.folder} for right_foot moving from rung 0 to ")
+
+
+def test_a_move_the_library_lacks_gets_the_primitive_one_surface_class_away(robot, library):
+    """A foot from the top rung onto a landing (a patch) is served by the rung-to-rung primitive, whose
+    arc rises before it goes on (before, the interpolated stand-in swept the sole through the
+    landing's edge); the search's coverage still counts only the moves served as they are."""
+    terrain = load_terrain("ladder-landing")
+    q = robot.posture("half_sitting")
+    stance = Stance.from_configuration(robot, q, ["left_foot", "right_foot"])
+
+    def ctx(contact, other, target="landing", source="rung 3"):
+        pair = "right_foot" if contact == "left_foot" else "left_foot"
+        return StepContext(0, "add", contact, target, stance, q, q, source, {pair: other}, None, None, terrain)
+
+    left, right = ctx("left_foot", "landing"), ctx("right_foot", "rung 3")
+    assert step_signature(left) == ("left_foot", "bar", "patch", "level")
+    assert step_signature(right) == ("right_foot", "bar", "patch", "behind")
+    assert primitive_for_step(left, library) == "ladder_left_foot_up"
+    assert primitive_for_step(right, library) == "ladder_right_foot_up"
+    moves = move_signatures([library.get(n) for n in library.names()])
+    assert not covers(moves, left) and covers(moves, ctx("left_foot", "rung 3", "rung 3", "rung 2"))
+    # from another class of surface, or with the other limb elsewhere, is no match
+    assert nearest_signature(("left_hand", "rail", "bar", "level"), [("left_hand", "bar", "bar", "level")]) is None
+    assert nearest_signature(("left_hand", "bar", "rail", "level"), [("left_hand", "bar", "bar", "behind")]) is None
+    rung = ("left_hand", "bar", "bar", "level")
+    assert nearest_signature(("left_hand", "bar", "rail", "level"), [rung]) == rung
 
 
 def test_a_library_without_a_weight_shift_names_the_move_it_lacks(robot, library, tmp_path):
