@@ -22,6 +22,14 @@ import argparse
 import time
 
 import numpy as np
+import qpsolvers
+from natmo.envs import plans
+from natmo.envs.validation import Push, validate
+from natmo.envs.wbc import ContactLoad, WholeBodyController
+from natmo.planner import plan_sequence
+
+from natmo.robot import Robot
+from natmo.world.terrain import load_terrain
 
 
 def main() -> None:
@@ -34,14 +42,6 @@ def main() -> None:
     if args.robustness:
         robustness(args.robot)
         return
-
-    import qpsolvers
-    from natmo.envs import plans
-    from natmo.envs.validation import validate
-    from natmo.envs.wbc import ContactLoad, WholeBodyController
-
-    from natmo.robot import Robot
-    from natmo.world.terrain import load_terrain
 
     robot = Robot.load(args.robot)
     ladder = load_terrain("ladder", seed=0)
@@ -81,12 +81,6 @@ def main() -> None:
 
 def robustness(robot_name: str = "hrp2") -> None:
     """Largest survived pushes (bisection, 7 runs each) and link-mass errors."""
-    from natmo.envs import plans
-    from natmo.envs.validation import Push, validate
-    from natmo.planner import load_terrain, plan_sequence
-
-    from natmo.robot import Robot
-
     robot = Robot.load(robot_name)
     flat = load_terrain("flat")
     walk = plan_sequence(flat, robot=robot, sampler="primitive", seed=3)

@@ -22,7 +22,12 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import gymnasium as gym  # noqa: E402
 import natmo.envs  # noqa: E402, F401  (registers the environments)
 import numpy as np  # noqa: E402
+from natmo.envs import plans
 from natmo.envs.render import rendering_available  # noqa: E402
+from natmo.envs.validation import validate
+
+from natmo.robot import Robot
+from natmo.world.terrain import load_terrain
 
 
 def bench_env(
@@ -50,12 +55,6 @@ def bench_env(
 
 def bench_validate(robot_name: str = "hrp2") -> tuple[float, float, float]:
     """(simulated s, simulated s per wall s, per CPU s) of validating the foot-step Plan."""
-    from natmo.envs import plans
-    from natmo.envs.validation import validate
-
-    from natmo.robot import Robot
-    from natmo.world.terrain import load_terrain
-
     robot = Robot.load(robot_name)
     plan = plans.foot_step_plan(robot, load_terrain("flat"))
     t, c = time.perf_counter(), time.process_time()

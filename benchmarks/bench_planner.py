@@ -34,6 +34,7 @@ from pathlib import Path
 import numpy as np
 from natmo.planner import load_terrain, plan_sequence
 from natmo.planner.benchmark import resolve_step, step_context, step_problems, stock_step, write_benchmark_log
+from natmo.planner.verify import step_surfaces
 from natmo.primitives.library import shipped_library
 from natmo.primitives.provider import library_provider
 
@@ -49,8 +50,6 @@ def ladder(seed: int, rungs: int, climb: int):
 
 def validity_rate(robot, plan, terrain, n: int) -> dict[str, tuple[float, float]]:
     """Checks per wall second and per CPU second on the configurations of a plan, per number of contacts."""
-    from natmo.planner.verify import step_surfaces
-
     cc = CollisionChecker(robot, terrain)
     out: dict[str, tuple[float, float]] = {}
     for step, surf in zip(plan.steps, step_surfaces(plan), strict=True):

@@ -22,6 +22,7 @@ from natmo.envs.control import Trajectory
 from natmo.envs.rewards import IMITATION_TERMS, ImitationWeights, imitation_terms
 
 from natmo.errors import ConfigError, LibraryError
+from natmo.world.pacing import pace_options, time_plan
 from natmo.world.plan import Plan
 
 if TYPE_CHECKING:
@@ -70,8 +71,6 @@ class PlanReference:
     def __init__(self, plan, robot: Robot, *, timing: str = "plan", comfort: float | None = None):
         self.plan = load_plan(plan, robot)
         if timing != "plan":
-            from natmo.world.pacing import pace_options, time_plan
-
             self.plan = time_plan(self.plan, robot, options=pace_options(timing, comfort))
         elif comfort is not None:
             raise ConfigError(f"PlanReference: comfort needs timing='toppra', got timing='plan', comfort {comfort!r}")

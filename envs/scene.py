@@ -18,6 +18,7 @@ import numpy as np
 
 from natmo.errors import ConfigError
 from natmo.robot.config import GraspSpec
+from natmo.world.surfaces import Bar, Patch, polygon_area
 
 if TYPE_CHECKING:
     from natmo.robot.model import Robot
@@ -264,8 +265,6 @@ def _add_floor_and_lights(spec: mujoco.MjSpec, terrain) -> None:
 def _add_surfaces(spec: mujoco.MjSpec, robot: Robot, terrain) -> dict[str, str]:
     """The terrain's patches (boxes or convex meshes), bars (capsules in the static body ``"bars"``,
     excluded from collisions with the grasping hands) and obstacles (boxes); surface -> geom name."""
-    from natmo.world.surfaces import Bar, Patch, polygon_area
-
     out: dict[str, str] = {}
     bars = spec.worldbody.add_body()
     bars.name = LADDER_BODY

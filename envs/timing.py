@@ -24,8 +24,14 @@ from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
+from natmo.envs.control import Trajectory
+from natmo.envs.wbc import WBCSettings, shrunk_contact
 
 from natmo.errors import ConfigError, InfeasibleError
+from natmo.robot.contacts import HandGrasp, Stance
+from natmo.robot.dynamics import ContactDynamics
+from natmo.world.pacing import pace_options, time_plan
+from natmo.world.plan import plan_problems
 
 if TYPE_CHECKING:
     from natmo.robot.model import Robot
@@ -56,10 +62,6 @@ class StepTiming:
 
 
 def _controller_stance(robot: Robot, step, terrain, settings):
-    from natmo.envs.wbc import shrunk_contact
-
-    from natmo.robot.contacts import HandGrasp, Stance
-
     stance = step.stance(robot, terrain)  # soles on rungs supported along the rung's line (with_friction)
     out = []
     for c in stance.contacts:
@@ -111,12 +113,6 @@ def timing_feasibility(
         ConfigError: No factors, or a factor <= 0; a malformed plan (:func:`~natmo.world.plan.plan_problems`:
             times not increasing, a step longer than ``MAX_STEP_SECONDS``...).
     """
-    from natmo.envs.control import Trajectory
-    from natmo.envs.wbc import WBCSettings
-
-    from natmo.robot.dynamics import ContactDynamics
-    from natmo.world.plan import plan_problems
-
     factors = [float(f) for f in factors]
     if not factors or min(factors) <= 0:
         raise ConfigError(f"timing: factors must be numbers > 0, got {factors}")
@@ -162,8 +158,6 @@ def retime(
         InfeasibleError: A step whose path no timing makes feasible under the planner's limits
             (naming the step, the instant and the limit).
     """
-    from natmo.world.pacing import pace_options, time_plan
-
     if timing != "plan":
         plan = time_plan(plan, robot, options=pace_options(timing, comfort))
     elif comfort is not None:

@@ -57,25 +57,23 @@ from natmo.envs.validation_run import PlanRun
 from natmo.envs.validation_types import Push, StepReport, ValidateOptions, ValidationReport
 
 from natmo.errors import ConfigError, LibraryError
+from natmo.robot.model import Robot
+from natmo.world.pacing import pace_options, time_plan
+from natmo.world.plan import Plan, plan_problems
 
 if TYPE_CHECKING:
-    from natmo.robot.model import Robot
-    from natmo.world.plan import Plan
     from natmo.world.terrain import Terrain
 
 __all__ = ["validate", "ValidateOptions", "ValidationReport", "StepReport", "Push"]
 
 
 def _load(plan, robot: Robot | None, terrain: Terrain | None) -> tuple[Plan, Robot, Terrain]:
-    from natmo.robot.model import Robot as RobotCls
-    from natmo.world.plan import Plan
-
     if isinstance(plan, str | Path):
         plan = Plan.load(plan, robot=robot, terrain=terrain)
     elif not isinstance(plan, Plan):
         raise ConfigError(f"validate: expected a Plan or a plan file path, got {type(plan).__name__}")
     if robot is None:  # the robot the Plan names; older Plans name none: HRP-2
-        robot = plan.load_robot() if plan.robot else RobotCls.load("hrp2")
+        robot = plan.load_robot() if plan.robot else Robot.load("hrp2")
     if plan.robot_hash != robot.model_hash:
         raise LibraryError(
             f"plan made for robot model {plan.robot_hash!r}, not the loaded robot {robot.config.name!r} "
@@ -128,8 +126,6 @@ def validate(
         ConfigError: Not a plan, an empty plan, malformed trajectories or options.
         TypeError: A keyword that is no :class:`ValidateOptions` field.
     """
-    from natmo.world.plan import plan_problems
-
     opts = _options(options, overrides)
     plan, robot, terr = _load(plan, robot, terrain)
     opts.check()
@@ -138,8 +134,6 @@ def validate(
         more = f" (and {len(problems) - 1} more problems)" if len(problems) > 1 else ""
         raise ConfigError(f"validate: malformed plan: {problems[0]}{more}")
     if opts.timing != "plan":
-        from natmo.world.pacing import pace_options, time_plan
-
         plan = time_plan(plan, robot, options=pace_options(opts.timing, opts.comfort))
     run = PlanRun(plan, robot, terr, opts)
     try:

@@ -17,6 +17,7 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 from natmo.envs.control import Trajectory
+from natmo.envs.course import env_class
 from natmo.envs.rewards import RewardScore
 from natmo.envs.validation_contacts import ContactBook
 from natmo.envs.validation_types import StepReport, ValidateOptions, ValidationReport
@@ -49,8 +50,6 @@ def perturb_masses(model: mujoco.MjModel, n_robot_bodies: int, scale: float, noi
 
 def make_env(robot: Robot, terr: Terrain, opts: ValidateOptions):
     """The task's environment with torque actuators, the simulated masses perturbed as asked."""
-    from natmo.envs.course import env_class
-
     env = env_class(terr)(
         robot=robot,
         terrain=terr,

@@ -18,6 +18,7 @@ from natmo.envs.wbc import WBCSettings
 from natmo import checks
 from natmo.errors import ConfigError
 from natmo.world.measures import MEASURES
+from natmo.world.pace import check_comfort
 
 __all__ = ["Push", "StepReport", "ValidationReport", "ValidateOptions"]
 
@@ -308,8 +309,6 @@ class ValidateOptions:
         checks.nonneg_float("validate: settle", self.settle)
         checks.choice("validate: timing", self.timing, ("plan", "toppra", "quasi-static"))
         if self.comfort is not None:
-            from natmo.world.pace import check_comfort
-
             check_comfort(self.comfort, "validate: comfort")
         checks.positive_float("validate: mass_scale", self.mass_scale)
         checks.fraction("validate: mass_noise", self.mass_noise)

@@ -20,6 +20,7 @@ from natmo.errors import ConfigError
 from natmo.robot.contacts import Stance, make_contact
 from natmo.world.plan import PlanStep
 from natmo.world.prior import StepContext
+from natmo.world.surfaces import Bar
 from natmo.world.terrain import with_friction
 from natmo.world.types import Failure
 from natmo.world.validity import CollisionChecker
@@ -261,8 +262,6 @@ class Search:
         foothold (the hands' reach at most: the highest graspable point); None without bar footholds."""
         if "hand goal" in self.reach:
             return self.reach["hand goal"]
-        from natmo.world.surfaces import Bar
-
         g = self.guide
         way = g.way(self.terrain.goal.position) if g is not None else []
         bars = [z for z, srf in way if isinstance(self.terrain.surface(srf), Bar)]

@@ -40,19 +40,22 @@ from natmo.planner.transitions import (
     transition_add,
     transition_remove,
 )
+from natmo.primitives.library import PrimitiveLibrary, library_for
+from natmo.primitives.provider import covers, library_provider, move_signatures
+from natmo.primitives.spec import builtin_specs, load_spec
 
+from natmo.checks import existing_dir, nonneg_int, positive_float, positive_int
 from natmo.errors import ConfigError, InfeasibleError
 from natmo.robot.contacts import Stance
+from natmo.robot.model import Robot
 from natmo.world.plan import ContactChange, Plan, PlanStats, PlanStep
 from natmo.world.prior import StepContext
+from natmo.world.terrain import Terrain
 from natmo.world.types import ChangeKind, Failure
 from natmo.world.validity import CollisionChecker, Swing
 
 if TYPE_CHECKING:
     from collections.abc import Callable
-
-    from natmo.robot.model import Robot
-    from natmo.world.terrain import Terrain
 
 __all__ = [
     "Target",
@@ -118,8 +121,6 @@ def plan_sequence(
             :class:`~natmo.world.types.Failure` per failed step or transition, and ``err.plan`` the
             partial Plan of the stance the search got nearest the goal from.
     """
-    from natmo.robot.model import Robot
-
     seed = _check_arguments(terrain, sampler, time_limit, total_time, seed, options, library)
     robot = robot if isinstance(robot, Robot) else Robot.load("hrp2" if robot is None else robot)
     options = PlannerOptions() if options is None else options
@@ -165,9 +166,6 @@ def _no_sequence(search: Search, plan: Plan) -> InfeasibleError:
 
 def _check_arguments(terrain, sampler, time_limit, total_time, seed, options, library) -> int:
     """:func:`plan_sequence`'s argument checks (ConfigError naming the argument); the seed as an int."""
-    from natmo.checks import existing_dir, nonneg_int, positive_float, positive_int
-    from natmo.world.terrain import Terrain
-
     if sampler not in SAMPLERS:
         raise ConfigError(f"sampler: unknown sampler {sampler!r}; choose one of {list(SAMPLERS)}")
     if not isinstance(time_limit, int | float) or not math.isfinite(time_limit) or time_limit <= 0:
@@ -186,10 +184,6 @@ def _check_arguments(terrain, sampler, time_limit, total_time, seed, options, li
 def _coverage(library) -> Callable[[StepContext], bool]:
     """Whether the library serves a move: ``library``'s primitives (a PrimitiveLibrary), else the
     shipped specs' (every sampler's search prefers the moves the library optimizes alike)."""
-    from natmo.primitives.library import PrimitiveLibrary
-    from natmo.primitives.provider import covers, move_signatures
-    from natmo.primitives.spec import builtin_specs, load_spec
-
     if isinstance(library, PrimitiveLibrary):
         specs = [library.get(n) for n in library.names()]
     else:
@@ -200,9 +194,6 @@ def _coverage(library) -> Callable[[StepContext], bool]:
 
 def _library_provider(robot: Robot, library) -> Callable[[StepContext], NominalPath | None]:
     """The library prior: ``library`` (a PrimitiveLibrary, its folder, or None: the cached shipped one)."""
-    from natmo.primitives.library import PrimitiveLibrary, library_for
-    from natmo.primitives.provider import library_provider
-
     if not isinstance(library, PrimitiveLibrary):  # an explicit folder is loaded, never rebuilt
         library = library_for(robot, library)[0]
     return library_provider(library, robot=robot)

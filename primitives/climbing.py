@@ -54,6 +54,7 @@ from natmo.robot.coordinates import Joints
 from natmo.robot.roles import resolve_roles, role_joint, side_of
 from natmo.world.terrain import with_friction
 from natmo.world.types import GROUND, GROUND_LEVEL, surface_name
+from natmo.world.validity import CollisionChecker, StepValidity, Swing
 
 __all__ = [
     "collision_checker",
@@ -360,8 +361,6 @@ def _collision_free(robot: Robot, terrain, stance: Stance, rungs):
     """A test of collisions with the terrain (the contacts' geoms against their own surfaces excepted)."""
     if terrain is None:
         return lambda q: True
-    from natmo.world.validity import StepValidity
-
     surfaces = {
         n: tuple(surface_name(v) for v in lv if v is not None)
         for n, lv in rungs.items()
@@ -374,8 +373,6 @@ def _collision_free(robot: Robot, terrain, stance: Stance, rungs):
 def collision_checker(robot: Robot, terrain):
     """The robot's :class:`~natmo.world.validity.CollisionChecker` against a terrain, built once per
     (robot model, terrain fingerprint) and shared."""
-    from natmo.world.validity import CollisionChecker
-
     key = (robot.model_hash, terrain.fingerprint)
     if key not in _checkers:
         _checkers[key] = CollisionChecker(robot, terrain)
@@ -546,8 +543,6 @@ def check_clearance(
 
 def move_validity(robot: Robot, terrain, moving: Stance, limb: str, levels, q0, q1):
     """The step planner's validity test of a move, without balance (see :func:`check_clearance`)."""
-    from natmo.world.validity import StepValidity, Swing
-
     frame = robot.contact_spec(limb).frame
     swing = None
     if limb in FEET:

@@ -15,10 +15,11 @@ version, made for another robot model, or inconsistent (path shape, times).
 
 A :class:`PrimitiveLibrary` is such a folder. :func:`build_primitive` computes a primitive from a
 :class:`~natmo.primitives.spec.PrimitiveSpec`; the builder of each kind is in :data:`BUILDERS`
-(``walking`` and ``climbing`` here; :func:`register_builder` adds others, and a kind without a
-registered builder is looked up as ``natmo.primitives.<kind>.build_<kind>_primitive``, e.g. the
-reaching builder in :mod:`natmo.primitives.reaching`). :class:`Primitive`, :class:`PrimitiveStats`
-and the file format's constants are :mod:`natmo.primitives.primitive`'s, re-exported here.
+(``walking`` and ``climbing`` from :mod:`natmo.primitives.builders`, ``weight_shift`` and
+``reaching`` from their modules; :func:`register_builder` adds others). :class:`Primitive`,
+:class:`PrimitiveStats`, the file format's constants and the builders' helpers
+(:func:`stance_poses`, :func:`primitive_stats`) are :mod:`natmo.primitives.primitive`'s, and
+:func:`climbing_terrain` is :mod:`natmo.primitives.builders`', re-exported here.
 Adding a primitive computed elsewhere::
 
     lib = PrimitiveLibrary(folder, robot)
@@ -38,16 +39,22 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-import numpy as np
-from natmo.primitives.primitive import PRIMITIVE_FORMAT, PRIMITIVE_VERSION, Primitive, PrimitiveStats
+from natmo.primitives.builders import build_climbing_primitive, build_walking_primitive, climbing_terrain
+from natmo.primitives.primitive import (
+    PRIMITIVE_FORMAT,
+    PRIMITIVE_VERSION,
+    Primitive,
+    PrimitiveStats,
+    primitive_stats,
+    stance_poses,
+)
+from natmo.primitives.reaching import build_reaching_primitive
+from natmo.primitives.spec import PrimitiveSpec, builtin_specs, load_spec
+from natmo.primitives.weight_shift import build_weight_shift_primitive
 
 from natmo.errors import ConfigError, LibraryError, NatmoError
-from natmo.robot.placement import placement_to_list as _se3_to_list
-from natmo.robot.roles import resolve_roles
 
 if TYPE_CHECKING:
-    from natmo.primitives.spec import PrimitiveSpec
-
     from natmo.robot import Robot
 
 __all__ = [
@@ -205,7 +212,14 @@ class PrimitiveLibrary:
 
 
 # ---------------------------------------------------------------------------------------- builders
-BUILDERS: dict[str, Callable[[Robot, PrimitiveSpec], Primitive]] = {}
+#: The builder of each primitive kind a spec may state (``builder(robot, spec) -> Primitive``);
+#: :func:`register_builder` adds or replaces one.
+BUILDERS: dict[str, Callable[[Robot, PrimitiveSpec], Primitive]] = {
+    "walking": build_walking_primitive,
+    "climbing": build_climbing_primitive,
+    "weight_shift": build_weight_shift_primitive,
+    "reaching": build_reaching_primitive,
+}
 
 
 def register_builder(kind: str, builder: Callable[[Robot, PrimitiveSpec], Primitive]) -> None:
@@ -214,18 +228,7 @@ def register_builder(kind: str, builder: Callable[[Robot, PrimitiveSpec], Primit
 
 
 def builder_for(kind: str) -> Callable[[Robot, PrimitiveSpec], Primitive] | None:
-    """The builder of a kind: a registered one, else ``natmo.primitives.<kind>.build_<kind>_primitive``
-    (found by import and registered), else None."""
-    if kind not in BUILDERS:
-        import importlib
-
-        try:
-            module = importlib.import_module(f"natmo.primitives.{kind}")
-        except ModuleNotFoundError:
-            return None
-        fn = getattr(module, f"build_{kind}_primitive", None)
-        if fn is not None:
-            register_builder(kind, fn)
+    """The builder of a kind (:data:`BUILDERS`), or None."""
     return BUILDERS.get(kind)
 
 
@@ -240,194 +243,12 @@ def build_primitive(robot: Robot, spec: PrimitiveSpec) -> Primitive:
         ConfigError: Unknown kind (no builder) or bad parameters.
         InfeasibleError: A stance out of reach.
     """
-    if builder_for(spec.kind) is None:
+    builder = builder_for(spec.kind)
+    if builder is None:
         raise ConfigError(f"{spec.source}: no builder registered for kind {spec.kind!r} (have {sorted(BUILDERS)})")
-    prim = BUILDERS[spec.kind](robot, spec)
+    prim = builder(robot, spec)
     prim.spec_digest = build_digest(spec)
     return prim
-
-
-def stance_poses(stances) -> list[dict[str, list[float]]]:
-    """Each stance as ``{contact name: its pose as a list}`` (a primitive file's ``stances``)."""
-    return [{c.name: _se3_to_list(c.pose) for c in st.contacts} for st in stances]
-
-
-def _unique_stances(via_points) -> list:
-    out = []
-    for vp in via_points:
-        if not out or out[-1] is not vp.stance:
-            out.append(vp.stance)
-    return out
-
-
-def primitive_stats(res, method: str) -> PrimitiveStats:
-    """The :class:`PrimitiveStats` of a posture-optimization result, under a description of its method."""
-    return PrimitiveStats(
-        method=method,
-        evaluations=res.nfev,
-        wall_time_s=res.wall_time,
-        via_points=len(res.times),
-        failures=[f"{k}: {msg}" for k, msg in res.failures],
-        statuses=sorted({s.torque_status for s in res.stats} | {s.momentum_status for s in res.stats}),
-    )
-
-
-def _joints(robot: Robot, names) -> list[str]:
-    """Coordinate names with joints named by role replaced by the robot's joint names (what the file records)."""
-    return list(resolve_roles(robot, names))
-
-
-def _bounds(robot: Robot, bounds) -> dict[str, list[float]]:
-    """``(name, low, high)`` bounds as the file records them: joint name -> ``[low, high]``."""
-    return {_joints(robot, [n])[0]: [lo, hi] for n, lo, hi in bounds}
-
-
-def _build_walking(robot: Robot, spec: PrimitiveSpec) -> Primitive:
-    from natmo.primitives.walking import walking_metrics, walking_step
-
-    params = spec.walking_params()
-    side = spec.parameters.get("side", "left")
-    step = walking_step(robot, side=side, params=params)
-    res = step.result
-    ok = res.success and len(res.q) == params.via_points
-    if not ok and not res.failures:
-        res.failures.append((len(res.q), "stopped early"))
-    cost = walking_metrics(robot, step) if len(res.q) else {}
-    return Primitive(
-        name=spec.name,
-        kind="walking",
-        path=res.q if len(res.q) else np.zeros((1, robot.nq)),
-        times=res.times if len(res.q) else np.zeros(1),
-        anchor_contact=step.stance_foot,
-        anchor_pose=step.anchor_pose,
-        moving_contact=step.swing_foot,
-        robot_hash=robot.model_hash,
-        schedule=step.phases(),
-        stances=stance_poses(_unique_stances(step.via_points)),
-        coordinates={
-            "all": list(step.via_points[0].coords.names),
-            "single_support": list(next(vp.coords.names for vp in step.via_points if vp.phase == "single_support")),
-            "torque_vars": _joints(robot, params.torque_vars),
-            "momentum_vars": _joints(robot, params.momentum_vars),
-        },
-        objective={
-            "torque": "static tau^T tau per via point (eq. 10) over torque_vars",
-            "momentum": "L^T L per via point (eq. 11, backward differences) over momentum_vars",
-            "bounds": _bounds(robot, params.bounds),
-            "regularization": params.regularization,
-        },
-        parameters={
-            "side": side,
-            **{
-                k: getattr(params, k)
-                for k in (
-                    "stride",
-                    "step_height",
-                    "double_support",
-                    "single_support",
-                    "via_points",
-                    "com_shift",
-                    "foot_y",
-                    "max_change",
-                    "min_knee_deg",
-                )
-            },
-        },
-        cost=cost,
-        stats=primitive_stats(res, "instantaneous posture optimization: bounded Brent (tau) + TRF least squares (L)"),
-        success=ok,
-    )
-
-
-def climbing_terrain(spec: PrimitiveSpec):
-    """``(terrain, name)``: the ladder a climbing spec names (``parameters.terrain``, default the shipped
-    ``ladder``) with its rungs made even.
-
-    Raises:
-        ConfigError: The terrain is not a ladder.
-    """
-    from natmo.world.terrain import load_terrain
-
-    terrain_name = spec.parameters.get("terrain", "ladder")
-    try:
-        terrain = load_terrain(terrain_name, offsets=None)
-        n = len(terrain.ladder.rungs)
-        return load_terrain(terrain_name, offsets=np.zeros(n)), terrain_name
-    except (AttributeError, TypeError):
-        raise ConfigError(f"{spec.source}: parameters.terrain {terrain_name!r} is not a ladder") from None
-
-
-def _build_climbing(robot: Robot, spec: PrimitiveSpec) -> Primitive:
-    from natmo.primitives.climbing import check_feasibility, climbing_step
-
-    params = spec.climbing_params()
-    terrain, terrain_name = climbing_terrain(spec)
-    step = climbing_step(robot, terrain.ladder, limb=spec.parameters["limb"], params=params, terrain=terrain)
-    res = step.result
-    ok = res.success and len(res.q) == params.via_points
-    if not ok and not res.failures:
-        res.failures.append((len(res.q), "stopped early"))
-    cost: dict[str, float] = {}
-    if len(res.q):
-        lnorm = np.linalg.norm(res.momentum, axis=1)
-        cost = {
-            "L_peak": float(lnorm.max()),
-            "L_mean": float(lnorm.mean()),
-            "torque_integral": res.torque_integral,
-            **check_feasibility(robot, step),
-            "clearance_factor": step.clearance.get("factor", 1.0),
-            "via_points_refused_by_planner": step.clearance.get("failing_via_points", 0),
-        }
-        if cost["min_margin"] < 0 or cost["end_margin"] < 0 or cost["max_contact_error"] > 1e-6:
-            ok = False
-            res.failures.append((-1, f"feasibility check failed: {cost}"))
-        if step.clearance.get("failing_via_points"):
-            ok = False
-            res.failures.append((-1, f"clearance constraint: {step.clearance['first_failure']}"))
-    ladder, momentum = terrain.ladder, _joints(robot, params.momentum_vars)
-    return Primitive(
-        name=spec.name,
-        kind="climbing",
-        path=res.q if len(res.q) else np.zeros((1, robot.nq)),
-        times=res.times if len(res.q) else np.zeros(1),
-        anchor_contact=step.anchor_contact,
-        anchor_pose=step.anchor_pose,
-        moving_contact=step.limb,
-        robot_hash=robot.model_hash,
-        schedule=step.phases(),
-        stances=stance_poses([step.start_stance, step.via_points[0].stance, step.end_stance]),
-        coordinates={"all": list(step.via_points[0].coords.names), "momentum_vars": momentum},
-        objective={
-            "momentum": "L^T L + joint_velocity_weight |v_joints|^2 per via point (eq. 11, backward "
-            "differences) over momentum_vars, subject to static equilibrium with friction (margin >= 0)",
-            "bounds": _bounds(robot, params.bounds),
-            "regularization": params.regularization,
-            "joint_velocity_weight": params.joint_velocity_weight,
-        },
-        parameters={
-            "limb": step.limb,
-            "terrain": str(terrain_name),
-            "rung_spacing": float(ladder.spacing),
-            "rungs": {k: list(v) for k, v in step.rungs.items()},
-            "start": dict(params.start) if params.start is not None else None,
-            "to": params.to,
-            **{
-                k: getattr(params, k)
-                for k in (
-                    "foot_rung",
-                    "hand_offset",
-                    "grasp_pitch",
-                    "hand_width",
-                    "foot_width",
-                    "duration",
-                    "via_points",
-                )
-            },
-        },
-        cost=cost,
-        stats=primitive_stats(res, "instantaneous posture optimization: TRF least squares, SLSQP under equilibrium"),
-        success=ok,
-    )
 
 
 def shipped_library(robot: Robot, *, folder: str | Path | None = None, progress=None):
@@ -441,8 +262,6 @@ def shipped_library(robot: Robot, *, folder: str | Path | None = None, progress=
     Returns:
         ``(library, statuses)``: the loaded :class:`PrimitiveLibrary` and name -> build status.
     """
-    from natmo.primitives.spec import builtin_specs, load_spec
-
     lib = PrimitiveLibrary(folder if folder is not None else default_library_dir(robot), robot)
     specs = [load_spec(p, robot=robot) for p in builtin_specs()]
     statuses = lib.build(specs, progress=progress)
@@ -475,7 +294,3 @@ def library_for(robot: Robot, folder: str | Path | None = None, *, progress=None
         for name, status in statuses.items():
             progress(name, status)
     return lib, statuses
-
-
-register_builder("walking", _build_walking)
-register_builder("climbing", _build_climbing)

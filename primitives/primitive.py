@@ -18,11 +18,21 @@ from natmo.errors import LibraryError
 from natmo.io import FileRecord, read_versioned_json, write_versioned_json
 from natmo.robot.placement import placement_from_list as _se3_from_list  # x y z qx qy qz qw
 from natmo.robot.placement import placement_to_list as _se3_to_list
+from natmo.robot.roles import resolve_roles
 
 if TYPE_CHECKING:
     from natmo.robot import Robot
 
-__all__ = ["Primitive", "PrimitiveStats", "PRIMITIVE_FORMAT", "PRIMITIVE_VERSION"]
+__all__ = [
+    "Primitive",
+    "PrimitiveStats",
+    "PRIMITIVE_FORMAT",
+    "PRIMITIVE_VERSION",
+    "stance_poses",
+    "primitive_stats",
+    "recorded_joints",
+    "recorded_bounds",
+]
 
 PRIMITIVE_FORMAT = "natmo-primitive"
 PRIMITIVE_VERSION = 2  # 2: typed statistics (PrimitiveStats)
@@ -192,3 +202,31 @@ class Primitive:
         if robot is not None and prim.path.shape[1] != robot.nq:
             raise LibraryError(f"{path}: path has {prim.path.shape[1]} columns, the robot has nq = {robot.nq}")
         return prim
+
+
+# ------------------------------------------------------------- what a builder records in the file
+def stance_poses(stances) -> list[dict[str, list[float]]]:
+    """Each stance as ``{contact name: its pose as a list}`` (a primitive file's ``stances``)."""
+    return [{c.name: _se3_to_list(c.pose) for c in st.contacts} for st in stances]
+
+
+def primitive_stats(res, method: str) -> PrimitiveStats:
+    """The :class:`PrimitiveStats` of a posture-optimization result, under a description of its method."""
+    return PrimitiveStats(
+        method=method,
+        evaluations=res.nfev,
+        wall_time_s=res.wall_time,
+        via_points=len(res.times),
+        failures=[f"{k}: {msg}" for k, msg in res.failures],
+        statuses=sorted({s.torque_status for s in res.stats} | {s.momentum_status for s in res.stats}),
+    )
+
+
+def recorded_joints(robot: Robot, names) -> list[str]:
+    """Coordinate names with joints named by role replaced by the robot's joint names (what the file records)."""
+    return list(resolve_roles(robot, names))
+
+
+def recorded_bounds(robot: Robot, bounds) -> dict[str, list[float]]:
+    """``(name, low, high)`` bounds as the file records them: joint name -> ``[low, high]``."""
+    return {recorded_joints(robot, [n])[0]: [lo, hi] for n, lo, hi in bounds}

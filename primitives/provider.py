@@ -53,6 +53,9 @@ import numpy as np
 import pinocchio as pin
 
 from natmo.errors import ProjectionError
+from natmo.robot import CoM, CoordinateSet, FrameOrientation, FramePosition, project
+from natmo.robot.configuration import q_from_x, x_from_q
+from natmo.robot.holding import FEET
 from natmo.world.types import GROUND, GROUND_LEVEL, ChangeKind, surface_level
 
 if TYPE_CHECKING:
@@ -288,9 +291,6 @@ def warp_path(
     joints' blend alone, a foot coming in over rung 0 pitched 4.6° toe down, and its toe met the
     rung).
     """
-    from natmo.robot import CoM, CoordinateSet, FrameOrientation, FramePosition, project
-    from natmo.robot.configuration import q_from_x, x_from_q
-
     transform = ctx.stance[anchor].pose * anchor_pose.inverse()
     moved = []
     for q in np.asarray(path, dtype=float):
@@ -399,8 +399,6 @@ class LibraryProvider:
         seg = None if prim is None else _segment(prim, ctx.kind)
         if seg is None:
             return None
-        from natmo.robot.holding import FEET
-
         limb = ctx.contact if ctx.kind == ChangeKind.ADD else None
         path = warp_path(
             self.robot, seg[0], seg[1], anchor=prim.anchor_contact, anchor_pose=prim.anchor_pose, ctx=ctx, limb=limb,

@@ -17,6 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from natmo.primitives.primitive import Primitive, PrimitiveStats
 from natmo.primitives.trajopt import OBJECTIVES, TrajectoryOptimizer, TrajectoryProblem, TrajectoryResult
 
 from natmo.errors import ConfigError
@@ -151,8 +152,6 @@ def build_reaching_primitive(robot: Robot, spec):
     ``objective`` (one of :data:`~natmo.primitives.trajopt.OBJECTIVES`, default ``os_accel``: the
     paper's choice for reaching).
     """
-    from natmo.primitives.library import Primitive, PrimitiveStats
-
     p = dict(spec.parameters)
     objective = (spec.objective or {}).get("objective", "os_accel")
     if objective not in OBJECTIVES:

@@ -16,14 +16,18 @@ import sys
 import time
 
 import numpy as np
+from natmo.primitives.arm1dof import optimize_arm
+from natmo.primitives.reaching import compare_reaching
+from natmo.primitives.sensitivity import choose_coordinates, sensitivity_table
+
+from natmo.robot import Robot, Stance, coordinates_for
+from natmo.robot.roles import table1_columns
 
 __all__ = ["arm_report", "reaching_report", "table1_report", "main"]
 
 
 def arm_report() -> tuple[str, bool]:
     """1-DOF arm: deviation from the straight motion with and without gravity."""
-    from natmo.primitives.arm1dof import optimize_arm
-
     free, grav = optimize_arm(gravity=False), optimize_arm(gravity=True)
     dev = float(np.abs(grav.theta - free.theta).max())
     holds = free.overshoot < 1e-6 and grav.overshoot > np.radians(5)
@@ -42,10 +46,6 @@ def arm_report() -> tuple[str, bool]:
 
 def reaching_report(*, maxiter: int = 100, robot: str = "hrp2") -> tuple[str, bool]:
     """Reaching: chest twist, hand straightness and joint travel under the three objectives."""
-    from natmo.primitives.reaching import compare_reaching
-
-    from natmo.robot import Robot
-
     robot = Robot.load(robot)
     t0 = time.perf_counter()
     out = compare_reaching(robot, maxiter=maxiter, progress=lambda n: print(f"  optimizing {n} ...", flush=True))
@@ -70,11 +70,6 @@ def reaching_report(*, maxiter: int = 100, robot: str = "hrp2") -> tuple[str, bo
 
 def table1_report(robot: str = "hrp2") -> tuple[str, bool]:
     """Table I at the half-sitting posture in double support, and the automatic choice."""
-    from natmo.primitives.sensitivity import choose_coordinates, sensitivity_table
-
-    from natmo.robot import Robot, Stance, coordinates_for
-    from natmo.robot.roles import table1_columns
-
     robot = Robot.load(robot)
     q = robot.posture("half_sitting")
     stance = Stance.from_configuration(robot, q, ["left_foot", "right_foot"])

@@ -45,12 +45,18 @@ from __future__ import annotations
 import hashlib
 import json
 from dataclasses import asdict, dataclass, field
+from importlib import resources
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from natmo.primitives.climbing import DEFAULT_CLIMB_BOUNDS, ClimbingParams
+from natmo.primitives.walking import DEFAULT_BOUNDS, WalkingParams
+from natmo.primitives.weight_shift import DEFAULT_SHIFT_BOUNDS, WeightShiftParams
 
 from natmo.errors import ConfigError
+from natmo.io import read_yaml
+from natmo.robot import Stance, coordinates_for
 from natmo.schema import (
     OPTIONAL,
     AnyOf,
@@ -194,8 +200,6 @@ class PrimitiveSpec:
 
     def walking_params(self):
         """:class:`~natmo.primitives.walking.WalkingParams` of a walking spec."""
-        from natmo.primitives.walking import DEFAULT_BOUNDS, WalkingParams
-
         p = {k: v for k, v in self.parameters.items() if k != "side"}
         o = self.objective
         bounds = dict(DEFAULT_BOUNDS)
@@ -210,8 +214,6 @@ class PrimitiveSpec:
 
     def climbing_params(self):
         """:class:`~natmo.primitives.climbing.ClimbingParams` of a climbing spec."""
-        from natmo.primitives.climbing import DEFAULT_CLIMB_BOUNDS, ClimbingParams
-
         p = {k: v for k, v in self.parameters.items() if k not in ("limb", "terrain", "grasp_pitch_deg", "start")}
         if "start" in self.parameters:
             p["start"] = tuple((n, -1 if v == "ground" else v) for n, v in self.parameters["start"].items())
@@ -231,8 +233,6 @@ class PrimitiveSpec:
 
     def weight_shift_params(self):
         """:class:`~natmo.primitives.weight_shift.WeightShiftParams` of a weight-shift spec."""
-        from natmo.primitives.weight_shift import DEFAULT_SHIFT_BOUNDS, WeightShiftParams
-
         p = {k: v for k, v in self.parameters.items() if k in ("duration", "via_points")}
         o = self.objective
         bounds = dict(DEFAULT_SHIFT_BOUNDS)
@@ -276,8 +276,6 @@ def _construct(cls, where: str, kw: dict):
 
 def known_coordinates(robot: Robot) -> set[str]:
     """Every coordinate name the robot's contact modes can use (``com_z``, ``body_pitch``, joints, ``rh_x``...)."""
-    from natmo.robot import Stance, coordinates_for
-
     q = robot.posture("half_sitting")
     names: set[str] = set()
     feet = [c for c in robot.contact_names if c.endswith("foot")]
@@ -320,15 +318,11 @@ def load_spec(path: str | Path, *, robot: Robot | None = None) -> PrimitiveSpec:
     Raises:
         ConfigError: Missing, not YAML, or malformed.
     """
-    from natmo.io import read_yaml
-
     path = Path(path)
     return parse_spec(read_yaml(path, what="primitive spec"), source=str(path), robot=robot)
 
 
 def builtin_specs() -> list[Path]:
     """The spec files shipped in ``configs/primitives/``, sorted by name."""
-    from importlib import resources
-
     folder = resources.files("natmo.configs") / "primitives"
     return sorted(Path(str(p)) for p in folder.iterdir() if str(p).endswith(".yaml"))

@@ -30,12 +30,15 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
+from natmo.primitives.builders import climbing_terrain
+from natmo.primitives.climbing import anchor_for, collision_checker, move_configurations
 from natmo.primitives.posture import PostureResult, ViaPoint, optimize_postures
+from natmo.primitives.primitive import Primitive, primitive_stats, stance_poses
 
 from natmo.errors import ConfigError
 from natmo.robot import Equilibrium, Robot, Stance, coordinates_for
 from natmo.robot.roles import resolve_roles
-from natmo.world.validity import max_tilt_deg
+from natmo.world.validity import StepValidity, max_tilt_deg
 
 __all__ = [
     "DEFAULT_SHIFT_BOUNDS",
@@ -128,10 +131,6 @@ def shift_via_points(robot: Robot, stance: Stance, q_start, q_end, params: Weigh
 
 def shift_validity(robot: Robot, terrain, stance: Stance):
     """The step planner's validity test of a ``remove`` step in ``stance`` on ``terrain`` (balance included)."""
-    from natmo.primitives.climbing import collision_checker
-
-    from natmo.world.validity import StepValidity
-
     surfaces = {n: terrain.surface_at(stance[n].pose.translation) for n in stance.names}
     tilt = max_tilt_deg(stance.names)
     return StepValidity(
@@ -209,9 +208,6 @@ def build_weight_shift_primitive(robot: Robot, spec):
             start stance of the move it should precede.
         InfeasibleError: A stance out of reach or unbalanced.
     """
-    from natmo.primitives.climbing import anchor_for, move_configurations
-    from natmo.primitives.library import climbing_terrain
-
     params = spec.weight_shift_params()
     before, after = spec.move_spec("before"), spec.move_spec("after")
     terrain, name = climbing_terrain(before)
@@ -255,8 +251,6 @@ def _problems(shift: WeightShift, cost: dict) -> list[str]:
 
 def _primitive(robot: Robot, spec, shift: WeightShift, params: WeightShiftParams, parameters, cost, ok):
     """The library record of a computed shift."""
-    from natmo.primitives.library import Primitive, primitive_stats, stance_poses
-
     res, names = shift.result, list(shift.stance.names)
     return Primitive(
         name=spec.name,
@@ -292,8 +286,6 @@ def _primitive(robot: Robot, spec, shift: WeightShift, params: WeightShiftParams
 
 def _after_end(robot: Robot, spec, after, terrain, stance: Stance):
     """Where the move ``after`` ends (its end configuration), its end stance checked to be ``stance``."""
-    from natmo.primitives.climbing import move_configurations
-
     *_, st1, q1, _ = move_configurations(
         robot, terrain.ladder, limb=after.parameters["limb"], params=after.climbing_params(), terrain=terrain
     )

@@ -1,4 +1,6 @@
-"""natmo's layers: no module imports a layer above it (statically, and in a fresh interpreter)."""
+"""natmo's layers: no module imports a layer above it (statically, and in a fresh interpreter), no
+import cycle among natmo's modules (lazy imports included), and no function-local import of natmo's
+own modules outside the command-line files (``cli.py``)."""
 
 from __future__ import annotations
 
@@ -90,6 +92,145 @@ def test_the_checker_sees_lazy_and_relative_imports(tmp_path):
         "natmo",
         "natmo.envs",
     }
+
+
+def _resolve(node: ast.ImportFrom, module: str, path: Path) -> str:
+    """The absolute name of the module an ``ImportFrom`` reads from (relative imports resolved)."""
+    if not node.level:
+        return node.module or ""
+    package = module if path.name == "__init__.py" else module.rpartition(".")[0]
+    parts = package.split(".")
+    return ".".join(parts[: len(parts) - node.level + 1] + ([node.module] if node.module else []))
+
+
+def _type_checking_nodes(tree: ast.AST) -> set[int]:
+    """The ids of the nodes under ``if TYPE_CHECKING:`` (annotations only: never executed)."""
+    out: set[int] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
+            out.update(id(n) for stmt in node.body for n in ast.walk(stmt))
+    return out
+
+
+def import_edges(path: Path, module: str, modules: set[str]) -> set[str]:
+    """The natmo modules (of ``modules``) that ``path`` imports when it runs, at top level or inside a
+    function: each import names the deepest module of ``modules`` it reaches (``from natmo.world
+    import plan`` reaches ``natmo.world.plan``, ``from natmo.world import Plan`` the package
+    ``natmo.world``); imports under ``if TYPE_CHECKING:`` are left out."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    skip = _type_checking_nodes(tree)
+    names: list[str] = []
+    for node in ast.walk(tree):
+        if id(node) in skip:
+            continue
+        if isinstance(node, ast.Import):
+            names.extend(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            base = _resolve(node, module, path)
+            names.extend(f"{base}.{a.name}" if f"{base}.{a.name}" in modules else base for a in node.names)
+    out = set()
+    for name in names:
+        while name and name not in modules:
+            name = name.rpartition(".")[0]
+        if name and name != module:
+            out.add(name)
+    return out
+
+
+def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The import cycles of ``graph`` (module -> the modules it imports): its strongly connected
+    components of more than one module, and the modules that import themselves (Tarjan's algorithm)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    found: list[list[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on_stack.add(v)
+        for w in sorted(graph.get(v, ())):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1 or v in graph.get(v, ()):
+                found.append(sorted(component))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return found
+
+
+def import_graph() -> dict[str, set[str]]:
+    """Module -> the natmo modules it imports, over the whole library."""
+    mods = dict((m, p) for p, m in library_modules())
+    return {m: import_edges(p, m, set(mods)) for m, p in mods.items()}
+
+
+def test_no_import_cycle_among_modules():
+    found = cycles(import_graph())
+    assert not found, "import cycles (lazy imports included):\n" + "\n".join(" <-> ".join(c) for c in found)
+
+
+def test_the_cycle_finder_finds_a_cycle_through_a_lazy_import(tmp_path):
+    (tmp_path / "a.py").write_text("from natmo.x.b import f\n")
+    (tmp_path / "b.py").write_text("def f():\n    from natmo.x import a\n")
+    (tmp_path / "c.py").write_text("from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from natmo.x import a\n")
+    modules = {"natmo.x", "natmo.x.a", "natmo.x.b", "natmo.x.c"}
+    graph = {f"natmo.x.{n}": import_edges(tmp_path / f"{n}.py", f"natmo.x.{n}", modules) for n in "abc"}
+    assert graph == {"natmo.x.a": {"natmo.x.b"}, "natmo.x.b": {"natmo.x.a"}, "natmo.x.c": set()}
+    assert cycles(graph) == [["natmo.x.a", "natmo.x.b"]]
+    assert cycles({"p": {"q"}, "q": {"r"}, "r": set()}) == []
+
+
+def function_local_imports(path: Path, module: str) -> list[str]:
+    """``line: statement`` of every import of a natmo module inside a function of ``path``."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    out = []
+    for fn in ast.walk(tree):
+        if not isinstance(fn, ast.FunctionDef | ast.AsyncFunctionDef):
+            continue
+        for node in ast.walk(fn):
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                names = [_resolve(node, module, path)]
+            else:
+                continue
+            if any(n.split(".")[0] == "natmo" for n in names):
+                out.append(f"{node.lineno}: {ast.unparse(node)}")
+    return sorted(set(out), key=lambda s: int(s.split(":")[0]))
+
+
+def test_no_function_local_import_of_natmo_outside_the_cli_files():
+    bad = []
+    for path, module in library_modules():
+        if path.name == "cli.py":  # a command imports what it runs when it runs (a fast --help)
+            continue
+        bad.extend(f"{path.relative_to(ROOT)}:{line}" for line in function_local_imports(path, module))
+    assert not bad, "import these at the module's top (move shared code down to break a cycle):\n" + "\n".join(bad)
+
+
+def test_the_local_import_finder_sees_nested_and_relative_imports(tmp_path):
+    path = tmp_path / "mod.py"
+    path.write_text(
+        "import numpy\nfrom natmo import io\n"
+        "def f():\n    import json\n    if True:\n        from . import plan\n"
+        "class C:\n    def g(self):\n        import natmo.robot\n"
+    )
+    assert function_local_imports(path, "natmo.world.mod") == ["6: from . import plan", "9: import natmo.robot"]
 
 
 def loaded(code: str) -> set[str]:

@@ -14,6 +14,11 @@ import sys
 import tempfile
 from pathlib import Path
 
+import imageio.v3 as iio
+import numpy as np
+from natmo.envs import validate
+from PIL import Image
+
 ROOT = Path(__file__).resolve().parents[2]
 
 
@@ -26,11 +31,6 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--width", type=int, default=320)
     parser.add_argument("--height", type=int, default=400)
     args = parser.parse_args(argv)
-
-    import imageio.v3 as iio
-    import numpy as np
-    from natmo.envs import validate
-    from PIL import Image
 
     with tempfile.TemporaryDirectory() as tmp:
         video = Path(tmp) / "run.mp4"

@@ -26,6 +26,10 @@ import shutil
 import sys
 from pathlib import Path
 
+import natmo
+from natmo.bench.report import build_report
+from natmo.metrics import BENCH_COLUMNS, read_csv
+
 ROOT = Path(__file__).resolve().parents[2]
 RESULTS = ROOT / "docs" / "results"
 README = ROOT / "README.md"
@@ -94,8 +98,6 @@ def provenance(command: str, bench_date: str, version: str, bench_name: str) -> 
 def execution_line(bench: Path) -> str:
     """Per sampler, how many runs planned and how many of their Plans MuJoCo executed successfully
     (the ``success`` and ``validated`` columns of the bench folder's ``results.csv``)."""
-    from natmo.metrics import BENCH_COLUMNS, read_csv
-
     rows = read_csv(bench / "results.csv", columns=BENCH_COLUMNS)
     parts = []
     for sampler in dict.fromkeys(r.sampler for r in rows):
@@ -138,9 +140,6 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--date", help="the bench run's date (default: results.csv's, UTC)")
     parser.add_argument("--quick", action="store_true", help="natmo report --quick (smoke runs only)")
     args = parser.parse_args(argv)
-
-    import natmo
-    from natmo.bench.report import build_report
 
     bench = args.bench.resolve()
     csv = bench / "results.csv"

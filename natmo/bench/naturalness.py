@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from natmo.bench import markdown as md
-from natmo.bench.report import Section, figure_png, pyplot, read_rows
+from natmo.bench.sections import Section, figure_png, pyplot, read_rows
 from natmo.envs import render
 from natmo.envs.course import env_class
 from natmo.errors import NatmoError

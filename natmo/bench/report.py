@@ -13,20 +13,19 @@ from __future__ import annotations
 
 import base64
 import html
-import io
-import json
 import math
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from natmo import checks
 from natmo.bench import markdown as md
-from natmo.errors import ConfigError, LibraryError
+from natmo.bench.naturalness import naturalness_section
+from natmo.bench.sections import Section, figure_png, pyplot, read_rows
+from natmo.errors import ConfigError
 from natmo.io import atomic_write_bytes
-from natmo.metrics import BENCH_COLUMNS, ResultRow, read_csv
+from natmo.metrics import ResultRow
 from natmo.primitives.arm1dof import optimize_arm
 from natmo.primitives.climbing import CLIMB_ORDER, check_feasibility, climbing_step
 from natmo.primitives.reaching import compare_reaching
@@ -39,37 +38,6 @@ from natmo.world.terrain import load_terrain
 from natmo.world.types import Sampler
 
 __all__ = ["Section", "build_report", "figure_png", "pyplot", "read_rows"]
-
-
-@dataclass
-class Section:
-    """One claim of the paper and natmo's finding."""
-
-    title: str
-    claim: str
-    verdict: str  # "reproduced", "not reproduced", "not run"
-    body: list[str] = field(default_factory=list)  # Markdown lines (tables, bullet points)
-    figures: list[tuple[str, bytes]] = field(default_factory=list)  # (caption, PNG bytes)
-
-
-def figure_png(fig) -> bytes:
-    """A Matplotlib figure as PNG bytes (100 dpi), the figure closed afterwards."""
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=100)
-    import matplotlib.pyplot as plt
-
-    plt.close(fig)
-    return buf.getvalue()
-
-
-def pyplot():
-    """``matplotlib.pyplot`` on the headless Agg backend (imported on first use: Matplotlib is slow to load)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 def arm_section() -> Section:
@@ -291,32 +259,6 @@ def _planner_verdict(med: dict[str, tuple]) -> tuple[str, list[str]]:
     return ("reproduced" if ok else "not reproduced"), lines
 
 
-def read_rows(folder: Path) -> list[ResultRow]:
-    """The runs of a bench folder (``results.csv``) or a demo folder (``summary.json``'s ``runs``).
-
-    Raises:
-        LibraryError: A file with a missing or unknown column, or a value that does not parse (the
-            message names the file, the row and the column); a demo summary that is not JSON or has
-            no ``runs`` list.
-    """
-    if (folder / "results.csv").is_file():
-        return read_csv(folder / "results.csv", columns=BENCH_COLUMNS)
-    path = folder / "summary.json"
-    try:
-        runs = json.loads(path.read_bytes()).get("runs")
-    except (OSError, ValueError, AttributeError) as exc:
-        raise LibraryError(f"{path}: not a natmo demo summary ({exc})") from None
-    if not isinstance(runs, list):
-        raise LibraryError(f"{path}: no 'runs' list")
-    return [ResultRow.from_dict(r, columns=BENCH_COLUMNS, where=f"{path}: runs[{i}]") for i, r in enumerate(runs)]
-
-
-def _naturalness(folder: Path | None) -> Section:
-    from natmo.bench.naturalness import naturalness_section  # it builds on this module's Section
-
-    return naturalness_section(folder)
-
-
 def build_report(
     out: str | Path, *, bench: str | Path | None = None, quick: bool = False, only=None, robot: str = "hrp2"
 ) -> Path:
@@ -339,7 +281,7 @@ def build_report(
         "walking": lambda: walking_section(robot),
         "climbing": lambda: climbing_section(robot),
         "planner": lambda: planner_section(None if bench is None else Path(bench)),
-        "naturalness": lambda: _naturalness(None if bench is None else Path(bench)),
+        "naturalness": lambda: naturalness_section(None if bench is None else Path(bench)),
     }
 
     resolve_robot_config(robot)  # an unknown robot fails before any section runs

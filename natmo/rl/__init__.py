@@ -15,6 +15,9 @@ from __future__ import annotations
 
 from natmo.metrics import RESULT_COLUMNS
 from natmo.rl.envs import REACH_ENV_ID, register_rl_envs
+from natmo.rl.evaluation import evaluate, load_model, read_eval
+from natmo.rl.sb3 import ALGORITHMS, require_sb3
+from natmo.rl.training import train
 
 __all__ = [
     "RESULT_COLUMNS",
@@ -27,31 +30,4 @@ __all__ = [
     "require_sb3",
 ]
 
-ALGORITHMS = ("ppo", "sac")
-
 register_rl_envs()
-
-
-def require_sb3():
-    """Import and return ``stable_baselines3``, or raise ConfigError naming the extra to install."""
-    from natmo.errors import ConfigError
-
-    try:
-        import stable_baselines3
-    except ImportError as exc:
-        raise ConfigError(
-            f"the RL baseline needs stable-baselines3 and torch ({exc}): pip install torch==2.13.0 'natmo[rl]'"
-        ) from None
-    return stable_baselines3
-
-
-def __getattr__(name: str):
-    if name == "train":
-        from natmo.rl.training import train
-
-        return train
-    if name in ("evaluate", "load_model", "read_eval"):
-        import natmo.rl.evaluation as ev
-
-        return getattr(ev, name)
-    raise AttributeError(f"module 'natmo.rl' has no attribute {name!r}")

@@ -49,6 +49,7 @@ from gymnasium import spaces
 from natmo.envs.base import check_action
 from natmo.envs.ladder import LadderClimbEnv
 from natmo.errors import ConfigError
+from natmo.planner import PlannerOptions, load_terrain, plan_sequence
 from natmo.world.plan import Plan
 from natmo.world.terrain import terrain_from_dict
 
@@ -369,8 +370,6 @@ def rung_climb_plan(*, seed: int = 3, max_samples: int = 1500, library=None):
     """The planner's one-rung climb of the shipped ladder (its uneven rungs and the planner's seed
     ``seed``), with the library prior (the shipped primitives in the cache unless ``library``) and
     a sample budget (deterministic: the time limits never bind)."""
-    from natmo.planner import PlannerOptions, load_terrain, plan_sequence  # OMPL, for this helper only
-
     terrain = load_terrain("ladder", seed=seed)
     terrain = terrain_from_dict({**terrain.to_dict(), "source": {**terrain.source, "goal": {"climb_rungs": 1}}})
     options = PlannerOptions(max_samples=max_samples)

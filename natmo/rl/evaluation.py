@@ -31,8 +31,8 @@ import numpy as np
 from natmo.errors import ConfigError, LibraryError
 from natmo.io import read_versioned_json, write_versioned_json
 from natmo.metrics import RESULT_COLUMNS, RL_EPISODE_COLUMNS, ResultRow, result_row
-from natmo.rl import ALGORITHMS, require_sb3
 from natmo.rl.metrics import EpisodeRecorder
+from natmo.rl.sb3 import ALGORITHMS, require_sb3
 from natmo.rl.training import MODEL_FORMAT, MODEL_VERSION, check_env_id, sha256_file
 from natmo.world.measures import MEASURES, executed
 

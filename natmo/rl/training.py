@@ -36,7 +36,8 @@ import numpy as np
 
 from natmo.errors import ConfigError
 from natmo.io import AtomicWrite, atomic_write_bytes, write_versioned_json
-from natmo.rl import ALGORITHMS, require_sb3
+from natmo.rl.envs import register_rl_envs
+from natmo.rl.sb3 import ALGORITHMS, require_sb3
 
 __all__ = [
     "train",
@@ -79,8 +80,7 @@ class TrainResult:
 
 def check_env_id(env_id: Any) -> str:
     """Return ``env_id`` if Gymnasium knows it, else raise ConfigError listing natmo's ids."""
-    import natmo.rl  # noqa: F401  (registers natmo/LadderReach-v0)
-
+    register_rl_envs()  # natmo/LadderReach-v0 and natmo/RungClimbRSI-v0 (registered on importing natmo.rl too)
     if not isinstance(env_id, str) or env_id not in gymnasium.registry:
         known = sorted(k for k in gymnasium.registry if k.startswith("natmo/"))
         raise ConfigError(f"env: unknown environment id {env_id!r}; natmo's are {known}")

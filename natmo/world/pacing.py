@@ -32,6 +32,7 @@ import numpy as np
 from natmo.errors import ConfigError
 from natmo.robot.configuration import x_from_q
 from natmo.world.pace import PaceLimits, check_comfort, time_optimal
+from natmo.world.plan import plan_problems
 
 if TYPE_CHECKING:
     from natmo.robot.contacts import Stance
@@ -198,8 +199,6 @@ def time_plan(plan: Plan, robot: Robot, *, options: PaceOptions | None = None) -
         InfeasibleError: A step whose path no timing makes feasible: names the step, the instant
             and the binding limit.
     """
-    from natmo.world.plan import plan_problems
-
     options = options if options is not None else PaceOptions()
     problems = plan_problems(plan, robot)
     if problems:

@@ -36,6 +36,7 @@ from natmo.robot.balance import FRICTION, KINDS, SOLE_EDGE, Equilibrium, Equilib
 from natmo.robot.config import FootSpec
 from natmo.robot.configuration import base_tilt
 from natmo.robot.contacts import Stance, shrink_sole
+from natmo.world.surfaces import Bar, Patch
 from natmo.world.types import GROUND, Failure
 
 if TYPE_CHECKING:
@@ -399,8 +400,6 @@ def _terrain_objects(terrain: Terrain):
     """(name, coal geometry, placement) of the terrain's solids: the floor (a half-space, named as the
     ground), every patch's solid (a box or a convex prism), every bar (a cylinder) and every obstacle
     (a box); a surface's solid is named as the surface."""
-    from natmo.world.surfaces import Bar, Patch
-
     up = np.array([0.0, 0.0, 1.0])
     out = [(GROUND, coal.Halfspace(up, float(terrain.floor)), pin.SE3.Identity())]
     for s in terrain.surfaces:
