@@ -166,6 +166,7 @@ class TrajectoryOptimizer:
         self.robot = problem.robot
         self.traj = ViaPointTrajectory(problem.duration, problem.n_via, samples=problem.samples)
         self.dyn = ContactDynamics(problem.robot, problem.stance, solver=solver)
+        self.data = problem.robot.model.createData()  # the samples' kinematics (eta's bias, contact accelerations)
         c = problem.coords
         self.eta_start = c.value(problem.q0)
         self.idx2 = c.eta2
@@ -329,14 +330,14 @@ class TrajectoryOptimizer:
             e2d, e2dd: eta2's velocity and acceleration at the sample.
             u: ``T(q)^-1`` if already known for this q.
         """
-        robot, model, data, p = self.robot, self.robot.model, self.robot.data, self.p
+        robot, model, data, p = self.robot, self.robot.model, self.data, self.p
         coords = p.coords
         if u is None:
             u = _inverse_map(p, q)
         ed = np.zeros(coords.dim)
         ed[self.idx2] = e2d
         v = u[:, : coords.dim] @ ed
-        bias_eta = coords.bias(q, v)  # runs forward kinematics with (q, v, 0)
+        bias_eta = coords.bias(q, v, data)  # runs forward kinematics with (q, v, 0) in this optimizer's data
         local = pin.ReferenceFrame.LOCAL
         bias_c = np.concatenate(
             [pin.getFrameAcceleration(model, data, c.frame_id, local).vector for c in p.stance.contacts]

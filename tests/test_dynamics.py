@@ -36,7 +36,7 @@ def test_standing_still_the_feet_carry_the_weight(robot, q_half, double_support)
     assert w["left_foot"][2] == pytest.approx(w["right_foot"][2], rel=1e-6)  # symmetric posture
     assert res.base_residual < 1e-9 and _admissible(double_support, res.forces)
     # tau is what the joints must add: the generalized forces balance (eq. 1).
-    full = pin.rnea(robot.model, robot.data, q_half, z, z)
+    full = pin.rnea(robot.model, robot.model.createData(), q_half, z, z)
     gen = double_support.frame_jacobians(robot.configuration(q_half)).T @ double_support.wrench_map() @ res.forces
     assert np.allclose(full - gen, np.concatenate([np.zeros(6), res.tau]), atol=1e-8)
 
@@ -48,7 +48,7 @@ def test_contact_qp_keeps_forces_in_cones_where_least_norm_would_not(robot, q_ha
     a = np.zeros(robot.nv)
     a[0] = -1.3  # base acceleration [m/s^2] along -x
     a6 = (double_support.frame_jacobians(robot.configuration(q_half)).T @ double_support.wrench_map())[:6]
-    least_norm = np.linalg.lstsq(a6, pin.rnea(robot.model, robot.data, q_half, z, a)[:6], rcond=None)[0]
+    least_norm = np.linalg.lstsq(a6, pin.rnea(robot.model, robot.model.createData(), q_half, z, a)[:6], rcond=None)[0]
     assert not _admissible(double_support, least_norm)
     results = {
         s: ContactDynamics(robot, double_support, solver=s).inverse_dynamics(q_half, z, a) for s in ("osqp", "daqp")
@@ -101,7 +101,7 @@ def test_equilibrium_margin_is_the_lp_optimum(robot, q_half, double_support):
         q = project(robot, perturb(robot, q_half, rng, 0.15), double_support).q
         res = eq.check(q)
         jg = double_support.frame_jacobians(robot.configuration(q)).T @ double_support.wrench_map()
-        grav = pin.computeGeneralizedGravity(robot.model, robot.data, q)
+        grav = pin.computeGeneralizedGravity(robot.model, robot.model.createData(), q)
         n = double_support.n_force
         # variables (f, s): max s s.t. base balance, c f >= s w (lo = 0 rows), |tau| <= tl (1 - s)
         tl = robot.torque_limit

@@ -221,3 +221,36 @@ def test_no_class_or_file_of_the_library_is_over_the_size_limits():
 def test_the_size_allowlist_names_existing_files():
     gone = [rel for rel in sorted(SIZE_ALLOWLIST_FILES) if not (ROOT / rel).is_file()]
     assert not gone, f"{gone} are gone: remove them from SIZE_ALLOWLIST_FILES"
+
+
+# ------------------------------------------------------------------ the robot's scratch Pinocchio data
+def robot_data_reads(source: str) -> list[str]:
+    """``line: expression`` of every read of a robot's ``.data`` (``robot.data``, ``self.robot.data``,
+    ``problem.robot.data``: an object named ``robot`` or ending in ``.robot``)."""
+    out = []
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Attribute) and node.attr == "data":
+            owner = ast.unparse(node.value)
+            if owner == "robot" or owner.endswith(".robot"):
+                out.append((node.lineno, f"{node.lineno}: {ast.unparse(node)}"))
+    return [text for _, text in sorted(out)]
+
+
+def test_the_robot_data_check_sees_a_robots_data_only():
+    src = "a = robot.data.com\nb = self.robot.data\nc = self.data\nd = env.unwrapped.data\ne = wbc.data\n"
+    assert robot_data_reads(src) == ["1: robot.data", "2: self.robot.data"]
+
+
+def test_the_robots_scratch_data_is_read_only_in_natmo_robot():
+    """``Robot.data`` is natmo.robot's scratch: a computation elsewhere owns its Pinocchio data
+    (``robot.model.createData()``, held by the object that computes) or calls natmo.robot."""
+    paths = [p for p, _ in library_modules() if not p.is_relative_to(ROOT / "natmo" / "robot")]
+    paths += sorted((ROOT / "tests").glob("*.py")) + sorted((ROOT / "benchmarks").glob("*.py"))
+    paths += sorted((ROOT / "docs" / "scripts").glob("*.py"))
+    bad = [
+        f"{p.relative_to(ROOT)}:{r}"
+        for p in paths
+        if p.name != "test_structure.py"
+        for r in robot_data_reads(p.read_text(encoding="utf-8"))
+    ]
+    assert not bad, "\n".join(bad)

@@ -50,7 +50,8 @@ def _axes(axes: str) -> np.ndarray:
 class Coordinate:
     """One block of operational-space coordinates.
 
-    Subclasses read ``robot.data`` after :class:`CoordinateSet` ran the kinematics they need.
+    Subclasses read the Pinocchio data that :class:`CoordinateSet` ran the kinematics they need in
+    (``data``; ``robot.data``, the robot's scratch data, by default).
 
     Attributes:
         names: Names of the scalar coordinates (``com_z``, ``body_pitch``, ``RARM_JOINT3``...).
@@ -73,7 +74,9 @@ class Coordinate:
         """The block's Jacobian at q; ``data`` as in :meth:`value`."""
         raise NotImplementedError
 
-    def bias(self, robot: Robot, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    def bias(self, robot: Robot, q: np.ndarray, v: np.ndarray, data=None) -> np.ndarray:
+        """The block's ``Jdot v`` at (q, v); ``data``: a Pinocchio data holding the kinematics of
+        (q, v, 0) (default ``robot.data``)."""
         raise NotImplementedError
 
 
@@ -90,8 +93,8 @@ class CoM(Coordinate):
     def jacobian(self, robot, q, data=None):
         return (robot.data if data is None else data).Jcom[self._idx]
 
-    def bias(self, robot, q, v):
-        return robot.data.acom[0][self._idx]
+    def bias(self, robot, q, v, data=None):
+        return (robot.data if data is None else data).acom[0][self._idx]
 
 
 class FramePosition(Coordinate):
@@ -117,8 +120,9 @@ class FramePosition(Coordinate):
         data = robot.data if data is None else data
         return pin.getFrameJacobian(robot.model, data, self._fid, _LWA)[:3][self._idx]
 
-    def bias(self, robot, q, v):
-        return pin.getFrameClassicalAcceleration(robot.model, robot.data, self._fid, _LWA).linear[self._idx]
+    def bias(self, robot, q, v, data=None):
+        data = robot.data if data is None else data
+        return pin.getFrameClassicalAcceleration(robot.model, data, self._fid, _LWA).linear[self._idx]
 
 
 class FrameOrientation(Coordinate):
@@ -142,10 +146,11 @@ class FrameOrientation(Coordinate):
         j_inv = pin.rpy.computeRpyJacobianInverse(rpy, _LWA)
         return j_inv @ pin.getFrameJacobian(robot.model, data, self._fid, _LWA)[3:]
 
-    def bias(self, robot, q, v):
-        rpy = self.value(robot, q)
-        omega = pin.getFrameVelocity(robot.model, robot.data, self._fid, _LWA).angular
-        omega_dot = pin.getFrameAcceleration(robot.model, robot.data, self._fid, _LWA).angular
+    def bias(self, robot, q, v, data=None):
+        data = robot.data if data is None else data
+        rpy = self.value(robot, q, data)
+        omega = pin.getFrameVelocity(robot.model, data, self._fid, _LWA).angular
+        omega_dot = pin.getFrameAcceleration(robot.model, data, self._fid, _LWA).angular
         j_inv = pin.rpy.computeRpyJacobianInverse(rpy, _LWA)
         rpy_dot = j_inv @ omega
         j_dot = pin.rpy.computeRpyJacobianTimeDerivative(rpy, rpy_dot, _LWA)
@@ -171,7 +176,7 @@ class Joints(Coordinate):
     def jacobian(self, robot, q, data=None):
         return self._sel
 
-    def bias(self, robot, q, v):
+    def bias(self, robot, q, v, data=None):
         return np.zeros(len(self._idx))
 
 
@@ -278,14 +283,22 @@ class CoordinateSet:
         config.frames_ready()
         return config.data
 
-    def bias(self, q, v) -> np.ndarray:
-        """``Jdot(q, v) v``, so that ``eta_ddot = J a + Jdot v``."""
+    def bias(self, q, v, data=None) -> np.ndarray:
+        """``Jdot(q, v) v``, so that ``eta_ddot = J a + Jdot v``.
+
+        Args:
+            q, v: The state.
+            data: The Pinocchio data (of the robot's model) to compute in, left holding the
+                kinematics of (q, v, 0) (the contacts' accelerations of a caller); default the
+                robot's scratch data.
+        """
         robot = self.robot
         q, v = robot.check_q(q), robot.check_v(v)
+        data = robot.data if data is None else data
         zero = np.zeros(robot.nv)
-        pin.centerOfMass(robot.model, robot.data, q, v, zero)  # runs forward kinematics with (q, v, 0)
-        pin.updateFramePlacements(robot.model, robot.data)
-        return np.concatenate([it.bias(robot, q, v) for it in self.items])
+        pin.centerOfMass(robot.model, data, q, v, zero)  # runs forward kinematics with (q, v, 0)
+        pin.updateFramePlacements(robot.model, data)
+        return np.concatenate([it.bias(robot, q, v, data) for it in self.items])
 
     def __repr__(self) -> str:
         return f"CoordinateSet(dim={self.dim}, eta2={[self.names[i] for i in self.eta2]})"

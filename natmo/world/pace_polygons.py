@@ -63,11 +63,16 @@ class StanceRows:
 
 class PointLP:
     """The LP rows of one path point: variables ``(û, x̂, φ)`` with ``u = û u_cap``, ``x = x̂ x_cap`` and
-    ``φ`` the contact forces in units of the robot's weight."""
+    ``φ`` the contact forces in units of the robot's weight.
 
-    def __init__(self, robot: Robot, rows: StanceRows, q, dx, ddx, caps, tau_max):
+    ``data``: the Pinocchio data (of the robot's model) its inverse dynamics run in, the caller's
+    (the timing of a path passes one for all its points); a new one when None.
+    """
+
+    def __init__(self, robot: Robot, rows: StanceRows, q, dx, ddx, caps, tau_max, data=None):
         self._joint_names = tuple(robot.joint_names)
-        model, data = robot.model, robot.data
+        model = robot.model
+        data = model.createData() if data is None else data
         nv = robot.nv
         z = np.zeros(nv)
         gq = pin.rnea(model, data, q, z, z).copy()
