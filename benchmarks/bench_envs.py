@@ -23,6 +23,7 @@ import gymnasium as gym  # noqa: E402
 import natmo.envs  # noqa: E402, F401  (registers the environments)
 import numpy as np  # noqa: E402
 from natmo.envs import plans
+from natmo.envs.config import SimulatorConfig
 from natmo.envs.render import rendering_available  # noqa: E402
 from natmo.envs.validation import validate
 
@@ -34,7 +35,8 @@ def bench_env(
     env_id: str, seconds: float, *, render: bool, width: int, height: int, robot: str = "hrp2"
 ) -> tuple[float, float]:
     """Simulated seconds per wall second and per CPU second of ``env_id`` standing with zero action."""
-    kwargs = {"render_mode": "rgb_array", "width": width, "height": height} if render else {}
+    sim = SimulatorConfig(width=width, height=height)
+    kwargs = {"render_mode": "rgb_array", "simulator": sim} if render else {}
     env = gym.make(env_id, robot=robot, **kwargs)
     env.reset(seed=0)
     zero = np.zeros(env.action_space.shape, np.float32)

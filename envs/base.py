@@ -66,7 +66,6 @@ warns once and goes on without a window.
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import gymnasium as gym
@@ -74,6 +73,7 @@ import numpy as np
 import pinocchio as pin
 from gymnasium import spaces
 from gymnasium.utils import EzPickle
+from natmo.envs.config import SimulatorConfig
 from natmo.envs.reference import PlanReference, episode_reference, imitation_reward, phase_range
 from natmo.envs.render import EnvRendering
 from natmo.envs.rewards import ImitationWeights, Ratchet, StepOutcome, check_reward_arguments
@@ -88,14 +88,10 @@ __all__ = ["HumanoidEnv", "SimulatorAPI", "EnvReward", "check_action"]
 
 
 def _check_arguments(a: dict) -> None:
-    """Refuse bad constructor arguments (ConfigError) before anything is built."""
-    frame_skip = a["frame_skip"]
-    if not isinstance(frame_skip, int) or frame_skip < 1:
-        raise ConfigError(f"frame_skip must be an integer >= 1, got {frame_skip!r}")
-    for name in ("reset_noise_scale", "grasp_tolerance", "grasp_speed", "min_base_height"):
-        value = a[name]
-        if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
-            raise ConfigError(f"{name} must be a finite number >= 0, got {value!r}")
+    """Refuse bad constructor arguments (ConfigError) before anything is built (the simulator's
+    settings are checked when their :class:`~natmo.envs.config.SimulatorConfig` is made)."""
+    if a["simulator"] is not None and not isinstance(a["simulator"], SimulatorConfig):
+        raise ConfigError(f"simulator must be a SimulatorConfig or None, got {type(a['simulator']).__name__}")
     check_reward_arguments(a)
     phase_range(a["reference_phase"])
     if a["render_mode"] not in (None, "human", "rgb_array"):
@@ -292,20 +288,9 @@ class HumanoidEnv(EnvReward, SimulatorAPI, gym.Env, EzPickle):
         robot: Shipped robot name or robot YAML path (or a loaded :class:`~natmo.robot.Robot`).
         terrain: Terrain config (shipped name, YAML path, mapping) or a planner ``Terrain`` value
             (then fixed: its rungs are not redrawn at reset).
-        frame_skip: Physics steps per environment step.
-        gains: Joint PD gains.
-        posture: Name of the nominal posture (action 0) and the initial posture.
-        reset_noise_scale: Half-width of the uniform noise on the initial joint angles [rad].
-        grasp_tolerance: Largest distance from the grasp frame to a rung's axis at which a hand
-            attaches [m].
-        grasp_speed: Largest speed of the grasp frame relative to the rung at which a hand attaches
-            [m/s].
-        grasp_torquescale: The grasp weld's ``torquescale`` (MuJoCo): 1 holds the hand's orientation as
-            firmly as its position, 0 leaves it free (a ball joint at the grasp point).
-        actuation: Joint actuators: ``"position"`` (PD on joint targets, the action space below) or
-            ``"motor"`` (torques; used by the Plan validator's whole-body controller).
-        min_base_height: Fall criterion: lowest base height above the ground [m].
-        max_tilt_deg: Fall criterion: largest tilt of the base's z axis from vertical [deg].
+        simulator: The simulation's settings (:class:`~natmo.envs.config.SimulatorConfig`: frame
+            skip, actuation and PD gains, grasp welds, fall criteria, nominal posture and reset
+            noise, the ``rgb_array`` frame size and camera); ``SimulatorConfig()`` when None.
         progress_weight: Weight of the progress term (see the module docstring).
         alive_reward: Reward per step while not fallen.
         torque_cost_weight: Weight of the torque cost.
@@ -326,8 +311,6 @@ class HumanoidEnv(EnvReward, SimulatorAPI, gym.Env, EzPickle):
         imitation_weights: The imitation terms' weights and scales
             (:class:`~natmo.envs.rewards.ImitationWeights`).
         render_mode: ``None``, ``"rgb_array"`` or ``"human"``.
-        width, height: Frame size for ``rgb_array`` [pixels].
-        camera: Camera for ``rgb_array``: ``side``, ``oblique``, ``back`` or ``track``.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
@@ -338,16 +321,7 @@ class HumanoidEnv(EnvReward, SimulatorAPI, gym.Env, EzPickle):
         *,
         robot: str | Robot = "hrp2",
         terrain: Any = "flat",
-        frame_skip: int = 10,
-        gains: PDGains | None = None,
-        posture: str = "half_sitting",
-        reset_noise_scale: float = 0.01,
-        grasp_tolerance: float = 0.03,
-        grasp_speed: float = 0.1,
-        grasp_torquescale: float = 1.0,
-        actuation: str = "position",
-        min_base_height: float = 0.35,
-        max_tilt_deg: float = 60.0,
+        simulator: SimulatorConfig | None = None,
         progress_weight: float = 1.0,
         alive_reward: float = 0.0,
         torque_cost_weight: float = 0.1,
@@ -363,9 +337,6 @@ class HumanoidEnv(EnvReward, SimulatorAPI, gym.Env, EzPickle):
         reference_phase: float | tuple[float, float] | str = 0.0,
         imitation_weights: ImitationWeights | None = None,
         render_mode: str | None = None,
-        width: int = 640,
-        height: int = 480,
-        camera: str = "side",
     ):
         args = dict(locals())
         args.pop("self")
@@ -373,7 +344,7 @@ class HumanoidEnv(EnvReward, SimulatorAPI, gym.Env, EzPickle):
         self.record_constructor_arguments(args)
         _check_arguments(args)
         self._set_options(args)
-        self._build_scene(args)
+        self._build_scene()
         if self.camera not in self.names.cameras:  # refused now, not at the first render()
             raise ConfigError(f"camera: unknown camera {self.camera!r}; the scene has {list(self.names.cameras)}")
         self._rendering = EnvRendering(
@@ -393,31 +364,23 @@ class HumanoidEnv(EnvReward, SimulatorAPI, gym.Env, EzPickle):
         self.robot = a["robot"] if isinstance(a["robot"], Robot) else Robot.load(a["robot"])
         self.terrain_config = a["terrain"]
         self._terrain0 = self._initial_terrain(a["terrain"])
-        self.frame_skip = a["frame_skip"]
-        self.gains = a["gains"] if a["gains"] is not None else PDGains()
-        self.reset_noise_scale = float(a["reset_noise_scale"])
+        self.simulator_config = cfg = a["simulator"] if a["simulator"] is not None else SimulatorConfig()
+        self.frame_skip = cfg.frame_skip
+        self.gains = cfg.gains if cfg.gains is not None else PDGains()
+        self.reset_noise_scale = float(cfg.reset_noise_scale)
         self._set_reward_options(a)
         self.reference_phase = a["reference_phase"]
         self.reference = None if a["reference_plan"] is None else PlanReference(a["reference_plan"], self.robot)
         self.render_mode = a["render_mode"]
-        self.width, self.height, self.camera = a["width"], a["height"], a["camera"]
+        self.width, self.height, self.camera = cfg.width, cfg.height, cfg.camera
 
-    def _build_scene(self, a: dict) -> None:
+    def _build_scene(self) -> None:
         """Build the simulator and size the action and observation spaces."""
-        self.sim = Simulator(
-            self.robot,
-            self._terrain0,
-            gains=self.gains,
-            actuation=a["actuation"],
-            grasp_tolerance=a["grasp_tolerance"],
-            grasp_speed=a["grasp_speed"],
-            grasp_torquescale=a["grasp_torquescale"],
-            min_base_height=a["min_base_height"],
-            max_tilt_deg=a["max_tilt_deg"],
-        )
+        cfg = self.simulator_config
+        self.sim = Simulator(self.robot, self._terrain0, **{**cfg.simulator_arguments(), "gains": self.gains})
         self.dt = self.sim.physics_dt * self.frame_skip
         self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.dt))}
-        self.q_nominal = self.robot.posture(a["posture"])
+        self.q_nominal = self.robot.posture(cfg.posture)
         r = self.robot
         self.n_joints = r.n_joints
         self.action_space = spaces.Box(-1.0, 1.0, shape=(r.n_joints + len(self.grasps),), dtype=np.float32)

@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 import mujoco
 import numpy as np
 import pinocchio as pin
+from natmo.envs.config import SimulatorConfig
 from natmo.envs.control import Trajectory
 from natmo.envs.course import env_class
 from natmo.envs.rewards import RewardScore
@@ -53,11 +54,13 @@ def make_env(robot: Robot, terr: Terrain, opts: ValidateOptions):
     env = env_class(terr)(
         robot=robot,
         terrain=terr,
-        reset_noise_scale=0.0,
-        grasp_tolerance=opts.grasp_tolerance,
-        grasp_speed=opts.grasp_speed,
-        grasp_torquescale=opts.grasp_torquescale,
-        actuation="motor",
+        simulator=SimulatorConfig(
+            reset_noise_scale=0.0,
+            grasp_tolerance=opts.grasp_tolerance,
+            grasp_speed=opts.grasp_speed,
+            grasp_torquescale=opts.grasp_torquescale,
+            actuation="motor",
+        ),
     )
     if opts.mass_scale != 1.0 or opts.mass_noise != 0.0:
         scale, noise = float(opts.mass_scale), float(opts.mass_noise)

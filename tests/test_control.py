@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from natmo.envs import plans
+from natmo.envs.config import SimulatorConfig
 from natmo.envs.validation import Push, validate
 from natmo.envs.wbc import ContactLoad, WBCSettings, WholeBodyController
 
@@ -182,7 +183,7 @@ def test_a_hand_attaches_only_near_a_rung_and_slow(robot, ladder):
 
     plan = plans.reach_grasp_plan(robot, ladder, rung=2)
     q = plan.steps[0].path[-1]  # the grasp frame on the rung's axis
-    env = LadderClimbEnv(robot=robot, terrain=ladder, reset_noise_scale=0.0)
+    env = LadderClimbEnv(robot=robot, terrain=ladder, simulator=SimulatorConfig(reset_noise_scale=0.0))
     v = np.zeros(robot.nv)
     v[0] = 0.5  # the whole robot moving at 0.5 m/s: the hand slams onto the rung
     env.reset(seed=0, options={"q": q, "v": v})

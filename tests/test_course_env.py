@@ -6,11 +6,14 @@ import gymnasium as gym
 import natmo.envs  # noqa: F401  (registers the environments)
 import numpy as np
 import pytest
+from natmo.envs.config import SimulatorConfig
 from natmo.envs.course import CourseEnv, env_class
 from natmo.envs.flat import FlatWalkEnv
 from natmo.envs.ladder import LadderClimbEnv
 
 from natmo.world.terrain import load_terrain
+
+NO_NOISE = SimulatorConfig(reset_noise_scale=0.0)
 
 
 @pytest.mark.parametrize(
@@ -40,8 +43,8 @@ def _surfaces(goal: dict) -> dict:
 
 
 def test_success_needs_both_soles_on_the_goal_surface_inside_the_region():
-    at_start = CourseEnv(terrain=_surfaces({"x": 0.0, "y": 0.0, "tolerance": 0.2}), reset_noise_scale=0.0)
-    on_platform = CourseEnv(terrain=_surfaces({"surface": "platform", "x": 1.2, "y": 0.0}), reset_noise_scale=0.0)
+    at_start = CourseEnv(terrain=_surfaces({"x": 0.0, "y": 0.0, "tolerance": 0.2}), simulator=NO_NOISE)
+    on_platform = CourseEnv(terrain=_surfaces({"surface": "platform", "x": 1.2, "y": 0.0}), simulator=NO_NOISE)
     try:
         for env in (at_start, on_platform):
             env.reset(seed=0)

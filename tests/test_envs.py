@@ -9,6 +9,7 @@ import natmo.envs  # noqa: F401  (registers the environments)
 import numpy as np
 import pinocchio as pin
 import pytest
+from natmo.envs.config import SimulatorConfig
 from natmo.envs.render import rendering_available
 
 from natmo.errors import ConfigError, ConfigurationError
@@ -40,7 +41,8 @@ def test_gymnasium_check_env(env):
 
     check_env(env.unwrapped, skip_render_check=True)
     if rendering_available()[0]:  # and with rendering, each render mode included (human degrades to a warning)
-        rendered = gym.make(env.spec.id, render_mode="rgb_array", width=64, height=48).unwrapped
+        small = SimulatorConfig(width=64, height=48)
+        rendered = gym.make(env.spec.id, render_mode="rgb_array", simulator=small).unwrapped
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)  # human mode without a display
             check_env(rendered)
@@ -212,7 +214,8 @@ def test_rgb_array_rendering_from_the_fixed_cameras():
     ok, why = rendering_available()
     if not ok:
         pytest.skip(f"no OpenGL backend: {why}")
-    env = gym.make("natmo/LadderClimb-v0", render_mode="rgb_array", width=160, height=120, camera="oblique")
+    frames = SimulatorConfig(width=160, height=120, camera="oblique")
+    env = gym.make("natmo/LadderClimb-v0", render_mode="rgb_array", simulator=frames)
     env.reset(seed=0)
     frame = env.render()
     assert frame.shape == (120, 160, 3) and frame.dtype == np.uint8 and frame.std() > 5  # not a blank image
@@ -232,7 +235,7 @@ def test_human_mode_without_a_display_degrades_to_a_warning(monkeypatch):
 def test_envs_pickle_with_their_constructor_arguments():
     import pickle
 
-    env = gym.make("natmo/LadderClimb-v0", n_target_rungs=2, grasp_tolerance=0.02).unwrapped
+    env = gym.make("natmo/LadderClimb-v0", n_target_rungs=2, simulator=SimulatorConfig(grasp_tolerance=0.02)).unwrapped
     clone = pickle.loads(pickle.dumps(env))
     assert clone.n_targets == 2 and clone.grasp_tolerance == 0.02
     assert clone.observation_space.shape == env.observation_space.shape == (83,)
@@ -266,7 +269,7 @@ def test_the_simulators_physics_api_steps_and_measures_the_simulation():
 
 
 def test_grasp_wrenches_are_reported_while_a_hand_is_attached():
-    env = gym.make("natmo/LadderClimb-v0", reset_noise_scale=0.0).unwrapped
+    env = gym.make("natmo/LadderClimb-v0", simulator=SimulatorConfig(reset_noise_scale=0.0)).unwrapped
     q = _reach_posture(env)
     env.reset(seed=0, options={"q": q})
     assert env.sim.grasp_wrenches() == {}
@@ -281,3 +284,28 @@ def test_grasp_wrenches_are_reported_while_a_hand_is_attached():
     env.step_physics()
     assert env.sim.grasp_wrenches() == {}
     env.close()
+
+
+def test_the_env_takes_the_simulations_settings_in_one_simulator_config():
+    """As Gymnasium's MuJoCo environments: task and reward keywords, the simulation's settings in one
+    typed value (``simulator=SimulatorConfig(...)``)."""
+    env = gym.make("natmo/FlatWalk-v0", simulator=SimulatorConfig(frame_skip=5, actuation="motor")).unwrapped
+    assert env.frame_skip == 5 and env.dt == pytest.approx(0.01) and env.actuation == "motor"
+    assert env.simulator_config == SimulatorConfig(frame_skip=5, actuation="motor")
+    env.close()
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"frame_skip": 0}, "frame_skip must be an integer >= 1, got 0"),
+        ({"reset_noise_scale": -0.1}, "reset_noise_scale must be a finite number >= 0, got -0.1"),
+        ({"grasp_speed": float("nan")}, "grasp_speed must be a finite number >= 0, got nan"),
+        ({"actuation": "torque"}, "actuation must be one of"),
+    ],
+)
+def test_a_bad_simulator_setting_is_refused_when_made(kwargs, match):
+    with pytest.raises(ConfigError, match=match):
+        SimulatorConfig(**kwargs)
+    with pytest.raises(ConfigError, match="simulator must be a SimulatorConfig or None, got dict"):
+        gym.make("natmo/FlatWalk-v0", simulator=kwargs)

@@ -7,6 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 from natmo.envs import plans
+from natmo.envs.config import SimulatorConfig
 from natmo.envs.control import Trajectory
 from natmo.envs.render import rendering_available
 from natmo.envs.validation import ValidateOptions, validate
@@ -85,7 +86,7 @@ def test_the_hand_made_climb_keeps_its_legs_off_the_next_rung(robot, ladder):
     from natmo.envs.ladder import LadderClimbEnv
 
     plan = plans.climb_rung_plan(robot, ladder)
-    env = LadderClimbEnv(robot=robot, terrain=ladder, reset_noise_scale=0.0)
+    env = LadderClimbEnv(robot=robot, terrain=ladder, simulator=SimulatorConfig(reset_noise_scale=0.0))
     m, d = env.model, env.data
     worst = 0.0
     for step in plan.steps:

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from natmo.envs.config import SimulatorConfig
 
 from natmo import checks
 from natmo.cli import main
@@ -421,8 +422,9 @@ def test_env_refuses_an_unknown_camera_at_construction():
     import natmo.envs  # noqa: F401  (registers the environments)
 
     with pytest.raises(ConfigError, match=r"camera: unknown camera 'nosuchcam'; the scene has \['side', 'oblique'"):
-        gymnasium.make("natmo/LadderClimb-v0", camera="nosuchcam")  # no render() needed to find out
-    env = gymnasium.make("natmo/LadderClimb-v0", camera="track")
+        # no render() needed to find out
+        gymnasium.make("natmo/LadderClimb-v0", simulator=SimulatorConfig(camera="nosuchcam"))
+    env = gymnasium.make("natmo/LadderClimb-v0", simulator=SimulatorConfig(camera="track"))
     assert env.unwrapped.camera == "track"
     env.close()
 

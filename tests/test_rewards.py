@@ -13,6 +13,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from natmo.envs import validate
+from natmo.envs.config import SimulatorConfig
 from natmo.envs.flat import FlatWalkEnv
 from natmo.envs.ladder import LadderClimbEnv
 from natmo.envs.reference import PlanReference
@@ -100,7 +101,7 @@ def test_the_ratchet_pays_only_for_new_best_progress():
 
 
 def test_zero_action_is_a_stall_every_step_and_the_delta_form_is_still_there(robot):
-    env = FlatWalkEnv(robot=robot, reset_noise_scale=0.0)
+    env = FlatWalkEnv(robot=robot, simulator=SimulatorConfig(reset_noise_scale=0.0))
     env.reset(seed=0)
     _, r, _, _, info = env.step(np.zeros(env.action_space.shape, dtype=np.float32))
     assert info["reward_stall"] == -env.stall_penalty  # settling: less progress than the least rate

@@ -7,6 +7,7 @@ import natmo.envs  # noqa: F401  (registers the environments)
 import numpy as np
 import pytest
 from natmo.envs.base import SimulatorAPI
+from natmo.envs.config import SimulatorConfig
 from natmo.envs.simulator import Simulator, segment_distance
 
 from natmo.errors import ConfigError
@@ -35,7 +36,7 @@ def _hold(sim: Simulator, q_nom: np.ndarray, steps: int) -> list[np.ndarray]:
 
 
 def test_a_standalone_simulator_is_the_physics_of_an_environment(robot, flat):
-    env = gym.make("natmo/FlatWalk-v0", actuation="motor", reset_noise_scale=0.0).unwrapped
+    env = gym.make("natmo/FlatWalk-v0", simulator=SimulatorConfig(actuation="motor", reset_noise_scale=0.0)).unwrapped
     assert isinstance(env.sim, Simulator) and env.sim.actuation == "motor"
     q0 = env.q_nominal
     env.reset(seed=0, options={"q": q0})

@@ -24,6 +24,7 @@ import numpy as np
 from natmo.bench import markdown as md
 from natmo.bench.sections import Section, figure_png, pyplot, read_rows
 from natmo.envs import render
+from natmo.envs.config import SimulatorConfig
 from natmo.envs.course import env_class
 from natmo.errors import NatmoError
 from natmo.metrics import ResultRow
@@ -294,7 +295,7 @@ def render_configuration(plan, q: np.ndarray, *, camera: str = "track", width: i
 
     robot = plan.load_robot() if plan.robot else Robot.load("hrp2")
     terrain = plan.terrain_object()
-    env = env_class(terrain)(robot=robot, terrain=terrain, reset_noise_scale=0.0)
+    env = env_class(terrain)(robot=robot, terrain=terrain, simulator=SimulatorConfig(reset_noise_scale=0.0))
     renderer = None
     try:
         robot.to_mujoco(q, env.data)
