@@ -39,7 +39,8 @@ Observation (``float64`` Box), in this order:
 Reward (``reward="task"``) = ratchet progress - stall penalty + alive - torque cost - angular
 momentum cost - fall penalty (+ success bonus), each term in ``info`` (``reward_progress``,
 ``reward_stall``...; :mod:`natmo.envs.rewards`): ``progress_weight * d(best progress so far)/dt``
-(ladder: base height; flat: minus the distance to the goal), ``stall_penalty`` per step that does
+(ladder: base height; flat: minus the distance to the goal), ``stall_penalty`` (of ``progress_reward``, a
+:class:`~natmo.envs.rewards.ProgressReward`) per step that does
 not raise the best-so-far by ``min_progress_rate * dt``, ``alive_reward`` per step while not
 fallen (default 0), ``torque_cost_weight * mean_j (tau_j / tau_max_j)^2`` (averaged over the
 physics steps), ``angular_momentum_cost_weight * |L_G|^2`` with ``L_G`` the angular momentum about
@@ -76,7 +77,7 @@ from gymnasium.utils import EzPickle
 from natmo.envs.config import SimulatorConfig
 from natmo.envs.reference import PlanReference, episode_reference, imitation_reward, phase_range
 from natmo.envs.render import EnvRendering
-from natmo.envs.rewards import ImitationWeights, Ratchet, StepOutcome, check_reward_arguments
+from natmo.envs.rewards import ImitationWeights, ProgressReward, Ratchet, StepOutcome, check_reward_arguments
 from natmo.envs.scene import PDGains
 from natmo.envs.simulator import Simulator
 
@@ -215,9 +216,10 @@ class EnvReward:
         self.torque_cost_weight = a["torque_cost_weight"]
         self.angular_momentum_cost_weight = a["angular_momentum_cost_weight"]
         self.success_reward = a["success_reward"]
-        self.progress_reward, self.reward = a["progress_reward"], a["reward"]
-        self.stall_penalty, self.fall_penalty = float(a["stall_penalty"]), float(a["fall_penalty"])
-        self.min_progress_rate = float(a["min_progress_rate"])
+        self.progress_reward, self.reward = ProgressReward.of(a["progress_reward"]), a["reward"]
+        self.stall_penalty = float(self.progress_reward.stall_penalty)
+        self.min_progress_rate = float(self.progress_reward.min_progress_rate)
+        self.fall_penalty = float(a["fall_penalty"])
         self.success_hold = float(a["success_hold"])
         self.imitation_weights = a["imitation_weights"] or ImitationWeights()
         self.imitation_weights.check()
@@ -250,7 +252,7 @@ class EnvReward:
         ang = 0.0 if q is None else float(np.sum(self.robot.angular_momentum(q, v) ** 2))
         terms: dict[str, float] = {}
         if self.reward == "task":
-            ratchet = self.progress_reward == "ratchet"
+            ratchet = self.progress_reward.kind == "ratchet"
             stalled = ratchet and gain <= self.min_progress_rate * self.dt
             terms["reward_progress"] = self.progress_weight * (gain if ratchet else delta) / self.dt
             terms["reward_stall"] = -self.stall_penalty if stalled else 0.0
@@ -296,9 +298,10 @@ class HumanoidEnv(EnvReward, SimulatorAPI, gym.Env, EzPickle):
         torque_cost_weight: Weight of the torque cost.
         angular_momentum_cost_weight: Weight of the angular momentum cost.
         success_reward: Reward on success.
-        progress_reward: ``"ratchet"`` (best-so-far progress, APEX) or ``"delta"`` (every change).
-        stall_penalty: Cost of a step that does not raise the best-so-far progress (ratchet).
-        min_progress_rate: The least rate of the best-so-far progress [m/s] that is not a stall.
+        progress_reward: ``"ratchet"`` (best-so-far progress, APEX) or ``"delta"`` (every change),
+            or a :class:`~natmo.envs.rewards.ProgressReward` that also sets the ratchet's stall rule
+            (``stall_penalty`` 0.05 per step that does not raise the best-so-far progress by
+            ``min_progress_rate`` 0.01 m/s).
         fall_penalty: Cost of a fall (once, at the terminating step).
         success_hold: How long the goal stance must hold before it counts as success [s] (0: at
             once; a hop that touches the goal for an instant is no success with a hold).
@@ -327,9 +330,7 @@ class HumanoidEnv(EnvReward, SimulatorAPI, gym.Env, EzPickle):
         torque_cost_weight: float = 0.1,
         angular_momentum_cost_weight: float = 0.01,
         success_reward: float = 100.0,
-        progress_reward: str = "ratchet",
-        stall_penalty: float = 0.05,
-        min_progress_rate: float = 0.01,
+        progress_reward: str | ProgressReward = "ratchet",
         fall_penalty: float = 100.0,
         success_hold: float = 0.0,
         reward: str = "task",

@@ -11,7 +11,8 @@ standing). Reaching the goal pays ``success_reward`` and ends the episode. Vogel
 (quadruped ladder climbing by RL) likewise reward climbing progress and a terminal success, with
 no alive bonus that standing could collect; natmo's ``alive_reward`` stays available and defaults
 to 0. ``progress_reward="delta"`` gives the earlier form (``progress_weight * d(progress)/dt``,
-every step) without the ratchet.
+every step) without the ratchet; ``progress_reward=ProgressReward(...)`` sets the stall rule too
+(:class:`ProgressReward`: ``stall_penalty``, ``min_progress_rate``).
 
 **Imitation reward** (``reward="imitation"``), DeepMimic-style (Peng et al. 2018) against a Plan's
 reference at the episode's phase (:mod:`natmo.envs.reference`): each term is
@@ -36,6 +37,7 @@ from natmo.errors import ConfigError
 
 __all__ = [
     "Ratchet",
+    "ProgressReward",
     "ImitationWeights",
     "imitation_terms",
     "StepOutcome",
@@ -67,14 +69,48 @@ class StepOutcome(NamedTuple):
     v: np.ndarray | None
 
 
+def _check_nonnegative(name: str, value) -> None:
+    if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
+        raise ConfigError(f"{name} must be a finite number >= 0, got {value!r}")
+
+
+@dataclass(frozen=True)
+class ProgressReward:
+    """How the task reward pays for progress (a humanoid environment's ``progress_reward``; a kind's
+    name stands for its defaults: ``progress_reward="delta"`` is ``ProgressReward("delta")``).
+
+    Attributes:
+        kind: ``"ratchet"`` (the best-so-far progress, APEX) or ``"delta"`` (every change; no stall rule).
+        stall_penalty: Cost of a ratchet step that does not raise the best-so-far progress by
+            ``min_progress_rate * dt``.
+        min_progress_rate: The least rate of the best-so-far progress [m/s] that is not a stall.
+    """
+
+    kind: str = "ratchet"
+    stall_penalty: float = 0.05
+    min_progress_rate: float = 0.01
+
+    def __post_init__(self) -> None:
+        if self.kind not in PROGRESS_REWARDS:
+            raise ConfigError(f"progress_reward must be one of {list(PROGRESS_REWARDS)}, got {self.kind!r}")
+        for name in ("stall_penalty", "min_progress_rate"):
+            _check_nonnegative(name, getattr(self, name))
+
+    @classmethod
+    def of(cls, value: str | ProgressReward) -> ProgressReward:
+        """``value`` itself, or the named kind's :class:`ProgressReward` (ConfigError for anything else)."""
+        if isinstance(value, ProgressReward):
+            return value
+        if isinstance(value, str):
+            return cls(value)
+        raise ConfigError(f"progress_reward must be one of {list(PROGRESS_REWARDS)} or a ProgressReward, got {value!r}")
+
+
 def check_reward_arguments(a: dict) -> None:
     """Refuse bad reward arguments of a humanoid environment's constructor (ConfigError)."""
-    for name in ("stall_penalty", "min_progress_rate", "fall_penalty", "success_hold"):
-        value = a[name]
-        if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
-            raise ConfigError(f"{name} must be a finite number >= 0, got {value!r}")
-    if a["progress_reward"] not in PROGRESS_REWARDS:
-        raise ConfigError(f"progress_reward must be one of {list(PROGRESS_REWARDS)}, got {a['progress_reward']!r}")
+    for name in ("fall_penalty", "success_hold"):
+        _check_nonnegative(name, a[name])
+    ProgressReward.of(a["progress_reward"])
     if a["reward"] not in REWARDS:
         raise ConfigError(f"reward must be one of {list(REWARDS)}, got {a['reward']!r}")
     if a["imitation_weights"] is not None and not isinstance(a["imitation_weights"], ImitationWeights):

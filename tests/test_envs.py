@@ -287,8 +287,15 @@ def test_grasp_wrenches_are_reported_while_a_hand_is_attached():
 
 
 def test_the_env_takes_the_simulations_settings_in_one_simulator_config():
-    """As Gymnasium's MuJoCo environments: task and reward keywords, the simulation's settings in one
-    typed value (``simulator=SimulatorConfig(...)``)."""
+    """As Gymnasium's MuJoCo environments: at most 16 task and reward keywords, the simulation's
+    settings in one typed value (``simulator=SimulatorConfig(...)``)."""
+    import inspect
+
+    from natmo.envs.base import HumanoidEnv
+
+    params = inspect.signature(HumanoidEnv.__init__).parameters
+    keywords = [p for p in params.values() if p.kind == inspect.Parameter.KEYWORD_ONLY]
+    assert len(keywords) <= 16 and all(p.kind != inspect.Parameter.VAR_KEYWORD for p in params.values())
     env = gym.make("natmo/FlatWalk-v0", simulator=SimulatorConfig(frame_skip=5, actuation="motor")).unwrapped
     assert env.frame_skip == 5 and env.dt == pytest.approx(0.01) and env.actuation == "motor"
     assert env.simulator_config == SimulatorConfig(frame_skip=5, actuation="motor")

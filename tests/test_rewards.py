@@ -17,7 +17,7 @@ from natmo.envs.config import SimulatorConfig
 from natmo.envs.flat import FlatWalkEnv
 from natmo.envs.ladder import LadderClimbEnv
 from natmo.envs.reference import PlanReference
-from natmo.envs.rewards import IMITATION_TERMS, ImitationWeights, Ratchet, imitation_terms
+from natmo.envs.rewards import IMITATION_TERMS, ImitationWeights, ProgressReward, Ratchet, imitation_terms
 from natmo.planner import PlannerOptions, load_terrain, plan_sequence
 from natmo.primitives.library import PrimitiveLibrary
 from natmo.primitives.spec import builtin_specs, load_spec
@@ -107,13 +107,16 @@ def test_zero_action_is_a_stall_every_step_and_the_delta_form_is_still_there(rob
     assert info["reward_stall"] == -env.stall_penalty  # settling: less progress than the least rate
     assert 0.0 <= info["reward_progress"] <= env.progress_weight * env.min_progress_rate
     assert info["reward_alive"] == 0.0 and r < 0
-    delta = FlatWalkEnv(robot=robot, progress_reward="delta", stall_penalty=0.0, alive_reward=1.0)
+    delta = FlatWalkEnv(robot=robot, progress_reward=ProgressReward("delta", stall_penalty=0.0), alive_reward=1.0)
     delta.reset(seed=0)
     _, _, _, _, info = delta.step(np.zeros(delta.action_space.shape, dtype=np.float32))
     assert info["reward_alive"] == 1.0 and info["reward_stall"] == 0.0
-    for bad in ({"progress_reward": "best"}, {"stall_penalty": -1.0}, {"reward": "mimic"}, {"reference_phase": 2}):
+    for bad in ({"progress_reward": "best"}, {"progress_reward": 1}, {"reward": "mimic"}, {"reference_phase": 2}):
         with pytest.raises(ConfigError):
             FlatWalkEnv(robot=robot, **bad)
+    with pytest.raises(ConfigError, match="stall_penalty must be a finite number >= 0, got -1.0"):
+        ProgressReward(stall_penalty=-1.0)
+    assert ProgressReward.of("delta") == ProgressReward("delta") and delta.progress_reward.stall_penalty == 0.0
 
 
 def _joint_error(env, q_ref) -> float:

@@ -48,6 +48,7 @@ from gymnasium import spaces
 
 from natmo.envs.base import check_action
 from natmo.envs.ladder import LadderClimbEnv
+from natmo.envs.rewards import ProgressReward
 from natmo.errors import ConfigError
 from natmo.planner import PlannerOptions, load_terrain, plan_sequence
 from natmo.world.plan import Plan
@@ -74,8 +75,7 @@ _REACH_DEFAULTS = {
     "progress_weight": 2.0,
     "alive_reward": 0.05,
     "success_reward": 50.0,
-    "progress_reward": "delta",
-    "stall_penalty": 0.0,
+    "progress_reward": ProgressReward("delta", stall_penalty=0.0),
     "fall_penalty": 0.0,
 }
 # The approach shaping and target filter of the registered task (the setting its README figures were measured with).
