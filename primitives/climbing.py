@@ -41,6 +41,7 @@ posture relative to the body.
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -372,11 +373,13 @@ def _collision_free(robot: Robot, terrain, stance: Stance, rungs):
 
 def collision_checker(robot: Robot, terrain):
     """The robot's :class:`~natmo.world.validity.CollisionChecker` against a terrain, built once per
-    (robot model, terrain fingerprint) and shared."""
+    (robot model, terrain fingerprint) and shared: the :data:`CHECKERS_KEPT` last used are kept."""
     key = (robot.model_hash, terrain.fingerprint)
-    if key not in _checkers:
-        _checkers[key] = CollisionChecker(robot, terrain)
-    return _checkers[key]
+    checker = _checkers.pop(key) if key in _checkers else CollisionChecker(robot, terrain)
+    _checkers[key] = checker  # the most recently used last
+    while len(_checkers) > CHECKERS_KEPT:
+        _checkers.popitem(last=False)
+    return checker
 
 
 def limb_arc(
@@ -555,7 +558,8 @@ def move_validity(robot: Robot, terrain, moving: Stance, limb: str, levels, q0, 
     )
 
 
-_checkers: dict[tuple, object] = {}
+CHECKERS_KEPT = 8  # collision checkers kept by collision_checker (a library build uses one or two ladders)
+_checkers: OrderedDict[tuple[str, str], CollisionChecker] = OrderedDict()
 
 
 def check_feasibility(robot: Robot, step: ClimbingStep) -> dict[str, float]:

@@ -203,3 +203,22 @@ def test_builders_are_found_by_kind():
 
     assert builder_for("walking") is not None and builder_for("climbing") is not None
     assert builder_for("no_such_kind") is None
+
+
+def test_the_shared_collision_checkers_are_bounded(monkeypatch, robot):
+    """climbing.collision_checker shares one checker per (robot model, terrain) and keeps the
+    CHECKERS_KEPT most recently used, not every terrain ever seen."""
+    from types import SimpleNamespace
+
+    from natmo.primitives import climbing
+
+    monkeypatch.setattr(climbing, "_checkers", type(climbing._checkers)())
+    monkeypatch.setattr(climbing, "CollisionChecker", lambda robot, terrain: SimpleNamespace(terrain=terrain))
+    terrains = [SimpleNamespace(fingerprint=f"t{k}") for k in range(climbing.CHECKERS_KEPT + 3)]
+    first = climbing.collision_checker(robot, terrains[0])
+    assert climbing.collision_checker(robot, terrains[0]) is first
+    for t in terrains[1:]:
+        climbing.collision_checker(robot, t)
+    assert len(climbing._checkers) == climbing.CHECKERS_KEPT
+    assert climbing.collision_checker(robot, terrains[-1]).terrain is terrains[-1]
+    assert climbing.collision_checker(robot, terrains[0]) is not first  # evicted, built again
