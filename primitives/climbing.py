@@ -52,6 +52,7 @@ from natmo.primitives.posture import PostureResult, ViaPoint, optimize_postures
 from natmo.errors import ConfigError, InfeasibleError, ProjectionError
 from natmo.robot import CoM, CoordinateSet, Equilibrium, Robot, Stance, coordinates_for, make_contact, project
 from natmo.robot.coordinates import Joints
+from natmo.robot.holding import contact_error
 from natmo.robot.roles import resolve_roles, role_joint, side_of
 from natmo.world.terrain import with_friction
 from natmo.world.types import GROUND, GROUND_LEVEL, surface_name
@@ -577,16 +578,12 @@ def check_feasibility(robot: Robot, step: ClimbingStep) -> dict[str, float]:
     moving = step.via_points[0].stance
     eq = Equilibrium(robot, moving)
     margins = [eq.check(qk).margin for qk in q]
-    err = max(float(np.max(np.abs(moving.error(robot.work_configuration(qk))))) for qk in q)
+    err = max(contact_error(robot, qk, moving) for qk in q)
     lim = max(float(np.max(np.maximum(robot.lower - qk[7:], qk[7:] - robot.upper))) for qk in q)
     end = min(
         Equilibrium(robot, st).check(qk).margin for st, qk in ((step.start_stance, q[0]), (step.end_stance, q[-1]))
     )
-    err = max(
-        err,
-        float(np.max(np.abs(step.start_stance.error(robot.work_configuration(q[0]))))),
-        float(np.max(np.abs(step.end_stance.error(robot.work_configuration(q[-1]))))),
-    )
+    err = max(err, contact_error(robot, q[0], step.start_stance), contact_error(robot, q[-1], step.end_stance))
     dq = np.abs(np.diff(q[:, 7:], axis=0)) if len(q) > 1 else np.zeros((1, robot.n_joints))
     dt = np.diff(step.result.times)[:, None] if len(q) > 1 else np.ones((1, 1))
     return {

@@ -37,6 +37,7 @@ from natmo.primitives.primitive import Primitive, primitive_stats, stance_poses
 
 from natmo.errors import ConfigError
 from natmo.robot import Equilibrium, Robot, Stance, coordinates_for
+from natmo.robot.holding import contact_error
 from natmo.robot.roles import resolve_roles
 from natmo.world.validity import StepValidity, max_tilt_deg
 
@@ -185,7 +186,7 @@ def shift_figures(robot: Robot, shift: WeightShift, q_end) -> dict[str, float]:
     difference of the last configuration from ``q_end``) and ``via_points_refused_by_planner``."""
     res = shift.result
     lnorm = np.linalg.norm(res.momentum, axis=1) if len(res.q) else np.zeros(1)
-    err = max(float(np.max(np.abs(shift.stance.error(robot.work_configuration(q))))) for q in res.q)
+    err = max(contact_error(robot, q, shift.stance) for q in res.q)
     free = Equilibrium(robot, shift.stance.without(shift.limb)).check(res.q[-1]).margin
     return {
         "torque_integral": res.torque_integral,

@@ -9,7 +9,7 @@ from natmo.primitives.library import climbing_terrain
 from natmo.primitives.spec import builtin_specs, load_spec
 
 from natmo.robot import ContactDynamics, Equilibrium, Robot, Stance
-from natmo.robot.holding import lowest_torque_posture, static_torque_sq
+from natmo.robot.holding import contact_error, lowest_torque_posture, static_torque_sq
 
 
 @pytest.fixture(scope="module")
@@ -47,7 +47,7 @@ def test_a_crouch_is_raised_toward_straighter_knees_at_lower_torque(robot, crouc
     eq = Equilibrium(robot, stance)
     best, cost = lowest_torque_posture(robot, q, stance, accept=lambda c: eq.check(c).margin >= 0.0)
     assert best is not None
-    assert float(np.max(np.abs(stance.error(robot.work_configuration(best))))) < 1e-6  # in the stance
+    assert contact_error(robot, best, stance) < 1e-6  # in the stance
     assert cost == pytest.approx(static_torque_sq(robot, best, stance))
     assert cost < 0.5 * static_torque_sq(robot, q, stance)
     knee = 7 + robot.joint_index("RLEG_JOINT3")

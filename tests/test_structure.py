@@ -254,3 +254,31 @@ def test_the_robots_scratch_data_is_read_only_in_natmo_robot():
         for r in robot_data_reads(p.read_text(encoding="utf-8"))
     ]
     assert not bad, "\n".join(bad)
+
+
+# ------------------------------------------------------------- the robot's shared work configuration
+# Files outside natmo/robot that still move the robot's shared work configuration (Robot.
+# work_configuration: one Configuration reused across calls) for Jacobians; the test fails on an
+# entry that no longer does. tests/test_configuration.py guards the aliasing itself.
+WORK_CONFIGURATION_ALLOWLIST = {
+    "natmo/world/pace_polygons.py",
+    "planner/verify.py",
+    "primitives/posture.py",
+    "primitives/trajopt.py",
+    "tests/test_configuration.py",
+}
+
+
+def test_the_shared_work_configuration_is_moved_only_where_listed():
+    paths = [p for p, _ in library_modules() if not p.is_relative_to(ROOT / "natmo" / "robot")]
+    paths += sorted((ROOT / "tests").glob("*.py")) + sorted((ROOT / "benchmarks").glob("*.py"))
+    users = set()
+    for path in paths:
+        if path.name == "test_structure.py":
+            continue
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.Attribute) and node.attr == "work_configuration":
+                users.add(path.relative_to(ROOT).as_posix())
+    new = users - WORK_CONFIGURATION_ALLOWLIST
+    assert not new, f"call natmo.robot's functions (contact_error...) or own a Configuration: {new}"
+    assert WORK_CONFIGURATION_ALLOWLIST <= users, f"stale entries: {WORK_CONFIGURATION_ALLOWLIST - users}"

@@ -30,7 +30,15 @@ if TYPE_CHECKING:
     from natmo.robot.contacts import Stance
     from natmo.robot.model import Robot
 
-__all__ = ["static_torque_sq", "in_stance", "lowest_torque_posture", "kept_body", "COM_BACK", "COM_RISE"]
+__all__ = [
+    "static_torque_sq",
+    "contact_error",
+    "in_stance",
+    "lowest_torque_posture",
+    "kept_body",
+    "COM_BACK",
+    "COM_RISE",
+]
 
 #: CoM targets of the search: horizontal offsets from the feet's centre along x [m] (negative:
 #: behind them, toward the robot's back) and heights relative to the configuration's own CoM [m].
@@ -51,9 +59,15 @@ def static_torque_sq(robot: Robot, q, stance: Stance, dynamics: ContactDynamics 
     return float(tau @ tau)
 
 
+def contact_error(robot: Robot, q, stance: Stance) -> float:
+    """The largest error [m, rad] of ``q``'s contact frames from ``stance``'s placements (its SE(3)
+    errors' largest component; kinematics in the robot's work configuration)."""
+    return float(np.max(np.abs(stance.error(robot.work_configuration(q)))))
+
+
 def in_stance(robot: Robot, q, stance: Stance, tol: float = 1e-6) -> bool:
     """Whether ``q`` meets every contact of ``stance`` within ``tol`` [m, rad]."""
-    return float(np.max(np.abs(stance.error(robot.work_configuration(q))))) < tol
+    return contact_error(robot, q, stance) < tol
 
 
 def lowest_torque_posture(
