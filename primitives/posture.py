@@ -214,7 +214,7 @@ class _ViaSolver:
     def dq_dx(self, q: np.ndarray, idx: np.ndarray) -> np.ndarray:
         """Columns of T^-1 (eq. 4) for the coordinates ``idx``: tangent directions of q, shape (nv, len(idx))."""
         robot, vp = self.opt.robot, self.vp
-        t = np.vstack([vp.coords.jacobian(q), vp.stance.jacobian(robot.work_configuration(q))])
+        t = np.vstack([vp.coords.jacobian(q), vp.stance.jacobian(self.opt.config.update(q))])
         rhs = np.zeros((robot.nv, len(idx)))
         rhs[idx, np.arange(len(idx))] = 1.0
         return np.linalg.lstsq(t, rhs, rcond=None)[0]
@@ -242,6 +242,7 @@ class _Optimizer:
     def __init__(self, robot: Robot):
         self.robot = robot
         self.data = robot.model.createData()  # the centroidal map's (eq. 11's Jacobian)
+        self.config = robot.configuration()  # the contacts' Jacobians (eq. 4's T)
         self.zero = np.zeros(robot.nv)
         self._dyn: dict[int, ContactDynamics] = {}
         self._eq: dict[int, Equilibrium] = {}

@@ -167,6 +167,7 @@ class TrajectoryOptimizer:
         self.traj = ViaPointTrajectory(problem.duration, problem.n_via, samples=problem.samples)
         self.dyn = ContactDynamics(problem.robot, problem.stance, solver=solver)
         self.data = problem.robot.model.createData()  # the samples' kinematics (eta's bias, contact accelerations)
+        self.config = problem.robot.configuration()  # the contacts' Jacobians of T(q) (eq. 4)
         c = problem.coords
         self.eta_start = c.value(problem.q0)
         self.idx2 = c.eta2
@@ -298,7 +299,7 @@ class TrajectoryOptimizer:
             s.q[j] = self._project(j, eta[j], s.q[j - 1] if j else self.p.q0)
             self._q_cache[j] = s.q[j]
             if not dynamics:
-                s.dq2[j] = _inverse_map(self.p, s.q[j])[:, self.idx2]
+                s.dq2[j] = _inverse_map(self.p, s.q[j], self.config)[:, self.idx2]
                 s.v[j] = s.a[j] = s.tau[j] = np.nan
                 continue
             sample = self._sample(s.q[j], e2d[j], e2dd[j])
@@ -333,7 +334,7 @@ class TrajectoryOptimizer:
         robot, model, data, p = self.robot, self.robot.model, self.data, self.p
         coords = p.coords
         if u is None:
-            u = _inverse_map(p, q)
+            u = _inverse_map(p, q, self.config)
         ed = np.zeros(coords.dim)
         ed[self.idx2] = e2d
         v = u[:, : coords.dim] @ ed
@@ -447,9 +448,10 @@ class TrajectoryOptimizer:
 
 
 # ---------------------------------------------------------------- the optimizer's helpers
-def _inverse_map(p: TrajectoryProblem, q: np.ndarray) -> np.ndarray:
-    """``T(q)^-1`` (eq. 4: the coordinates' and the contacts' Jacobians stacked), shape (nv, nv)."""
-    t = np.vstack([p.coords.jacobian(q), p.stance.frame_jacobians(p.robot.work_configuration(q))])
+def _inverse_map(p: TrajectoryProblem, q: np.ndarray, config) -> np.ndarray:
+    """``T(q)^-1`` (eq. 4: the coordinates' and the contacts' Jacobians stacked), shape (nv, nv);
+    the contacts' Jacobians from ``config`` (the optimizer's Configuration), moved to q."""
+    t = np.vstack([p.coords.jacobian(q), p.stance.frame_jacobians(config.update(q))])
     return np.linalg.inv(t)
 
 

@@ -258,13 +258,11 @@ def test_the_robots_scratch_data_is_read_only_in_natmo_robot():
 
 # ------------------------------------------------------------- the robot's shared work configuration
 # Files outside natmo/robot that still move the robot's shared work configuration (Robot.
-# work_configuration: one Configuration reused across calls) for Jacobians; the test fails on an
-# entry that no longer does. tests/test_configuration.py guards the aliasing itself.
+# work_configuration: one Configuration reused across calls); the test fails on an entry that no
+# longer does. tests/test_configuration.py guards the aliasing itself.
 WORK_CONFIGURATION_ALLOWLIST = {
-    "natmo/world/pace_polygons.py",
     "planner/verify.py",
-    "primitives/posture.py",
-    "primitives/trajopt.py",
+    "primitives/trajopt.py",  # _with_dynamics: as after a sample's projection
     "tests/test_configuration.py",
 }
 

@@ -230,7 +230,7 @@ def _polygons_of(robot, g: _Grid, q0, stance_of, limits: PaceLimits, where: str,
     tau_max = robot.torque_limit * limits.torque_scale
     follows = np.clip(np.searchsorted(g.s_way, g.grid, side="right") - 1, 0, len(g.s_way) - 1)
     cache: dict = {}
-    data = robot.model.createData()  # the points' inverse dynamics (PointLP)
+    data, config = robot.model.createData(), robot.configuration()  # the points' dynamics (PointLP)
     g.lps, F, G, g.x_vel, g.vel_joint = [], [], [], [], []
     for i, s in enumerate(g.grid):
         q = pin.integrate(robot.model, q0, g.spline(np.array([s]))[0])
@@ -242,7 +242,7 @@ def _polygons_of(robot, g: _Grid, q0, stance_of, limits: PaceLimits, where: str,
         for margin in dict.fromkeys((*(limits.cop_margin * k for k in COP_STEPS), 0.0)):
             if (id(st), margin) not in cache:
                 cache[(id(st), margin)] = (StanceRows(robot, st, limits, margin), st)
-            lp = PointLP(robot, cache[(id(st), margin)][0], q, dx[i], ddx[i], caps, tau_max, data)
+            lp = PointLP(robot, cache[(id(st), margin)][0], q, dx[i], ddx[i], caps, tau_max, data, config)
             hull = polygon(lp, limits.tolerance)
             if hull is not None and holds_rest(hull):
                 break

@@ -65,20 +65,23 @@ class PointLP:
     """The LP rows of one path point: variables ``(û, x̂, φ)`` with ``u = û u_cap``, ``x = x̂ x_cap`` and
     ``φ`` the contact forces in units of the robot's weight.
 
-    ``data``: the Pinocchio data (of the robot's model) its inverse dynamics run in, the caller's
-    (the timing of a path passes one for all its points); a new one when None.
+    ``data``: the Pinocchio data (of the robot's model) its inverse dynamics run in, and
+    ``config``: the :class:`~natmo.robot.Configuration` its contact Jacobians are read from (moved
+    to ``q``), the caller's (the timing of a path passes the same for all its points); new ones
+    when None.
     """
 
-    def __init__(self, robot: Robot, rows: StanceRows, q, dx, ddx, caps, tau_max, data=None):
+    def __init__(self, robot: Robot, rows: StanceRows, q, dx, ddx, caps, tau_max, data=None, config=None):
         self._joint_names = tuple(robot.joint_names)
         model = robot.model
         data = model.createData() if data is None else data
+        config = robot.configuration(q) if config is None else config.update(q)
         nv = robot.nv
         z = np.zeros(nv)
         gq = pin.rnea(model, data, q, z, z).copy()
         a = pin.rnea(model, data, q, z, dx) - gq  # M x'
         b = pin.rnea(model, data, q, dx, ddx) - gq  # M x'' + C(q, x') x'
-        jg = rows.stance.frame_jacobians(robot.work_configuration(q)).T @ rows.g  # (nv, n_force)
+        jg = rows.stance.frame_jacobians(config).T @ rows.g  # (nv, n_force)
         w = robot.mass * 9.81
         u_cap, x_cap = caps
         nf = rows.stance.n_force
