@@ -22,14 +22,21 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import gymnasium as gym  # noqa: E402
 import natmo.envs  # noqa: E402, F401  (registers the environments)
 import numpy as np  # noqa: E402
+from natmo.envs import plans
+from natmo.envs.config import SimulatorConfig
 from natmo.envs.render import rendering_available  # noqa: E402
+from natmo.envs.validation import validate
+
+from natmo.robot import Robot
+from natmo.world.terrain import load_terrain
 
 
 def bench_env(
     env_id: str, seconds: float, *, render: bool, width: int, height: int, robot: str = "hrp2"
 ) -> tuple[float, float]:
     """Simulated seconds per wall second and per CPU second of ``env_id`` standing with zero action."""
-    kwargs = {"render_mode": "rgb_array", "width": width, "height": height} if render else {}
+    sim = SimulatorConfig(width=width, height=height)
+    kwargs = {"render_mode": "rgb_array", "simulator": sim} if render else {}
     env = gym.make(env_id, robot=robot, **kwargs)
     env.reset(seed=0)
     zero = np.zeros(env.action_space.shape, np.float32)
@@ -50,12 +57,6 @@ def bench_env(
 
 def bench_validate(robot_name: str = "hrp2") -> tuple[float, float, float]:
     """(simulated s, simulated s per wall s, per CPU s) of validating the foot-step Plan."""
-    from natmo.envs import plans
-    from natmo.envs.validation import validate
-
-    from natmo.robot import Robot
-    from natmo.world.terrain import load_terrain
-
     robot = Robot.load(robot_name)
     plan = plans.foot_step_plan(robot, load_terrain("flat"))
     t, c = time.perf_counter(), time.process_time()

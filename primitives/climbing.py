@@ -41,6 +41,7 @@ posture relative to the body.
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -51,9 +52,11 @@ from natmo.primitives.posture import PostureResult, ViaPoint, optimize_postures
 from natmo.errors import ConfigError, InfeasibleError, ProjectionError
 from natmo.robot import CoM, CoordinateSet, Equilibrium, Robot, Stance, coordinates_for, make_contact, project
 from natmo.robot.coordinates import Joints
+from natmo.robot.holding import contact_error
 from natmo.robot.roles import resolve_roles, role_joint, side_of
 from natmo.world.terrain import with_friction
 from natmo.world.types import GROUND, GROUND_LEVEL, surface_name
+from natmo.world.validity import CollisionChecker, StepValidity, Swing
 
 __all__ = [
     "collision_checker",
@@ -360,8 +363,6 @@ def _collision_free(robot: Robot, terrain, stance: Stance, rungs):
     """A test of collisions with the terrain (the contacts' geoms against their own surfaces excepted)."""
     if terrain is None:
         return lambda q: True
-    from natmo.world.validity import StepValidity
-
     surfaces = {
         n: tuple(surface_name(v) for v in lv if v is not None)
         for n, lv in rungs.items()
@@ -373,13 +374,13 @@ def _collision_free(robot: Robot, terrain, stance: Stance, rungs):
 
 def collision_checker(robot: Robot, terrain):
     """The robot's :class:`~natmo.world.validity.CollisionChecker` against a terrain, built once per
-    (robot model, terrain fingerprint) and shared."""
-    from natmo.world.validity import CollisionChecker
-
+    (robot model, terrain fingerprint) and shared: the :data:`CHECKERS_KEPT` last used are kept."""
     key = (robot.model_hash, terrain.fingerprint)
-    if key not in _checkers:
-        _checkers[key] = CollisionChecker(robot, terrain)
-    return _checkers[key]
+    checker = _checkers.pop(key) if key in _checkers else CollisionChecker(robot, terrain)
+    _checkers[key] = checker  # the most recently used last
+    while len(_checkers) > CHECKERS_KEPT:
+        _checkers.popitem(last=False)
+    return checker
 
 
 def limb_arc(
@@ -546,8 +547,6 @@ def check_clearance(
 
 def move_validity(robot: Robot, terrain, moving: Stance, limb: str, levels, q0, q1):
     """The step planner's validity test of a move, without balance (see :func:`check_clearance`)."""
-    from natmo.world.validity import StepValidity, Swing
-
     frame = robot.contact_spec(limb).frame
     swing = None
     if limb in FEET:
@@ -560,7 +559,8 @@ def move_validity(robot: Robot, terrain, moving: Stance, limb: str, levels, q0, 
     )
 
 
-_checkers: dict[tuple, object] = {}
+CHECKERS_KEPT = 8  # collision checkers kept by collision_checker (a library build uses one or two ladders)
+_checkers: OrderedDict[tuple[str, str], CollisionChecker] = OrderedDict()
 
 
 def check_feasibility(robot: Robot, step: ClimbingStep) -> dict[str, float]:
@@ -578,16 +578,12 @@ def check_feasibility(robot: Robot, step: ClimbingStep) -> dict[str, float]:
     moving = step.via_points[0].stance
     eq = Equilibrium(robot, moving)
     margins = [eq.check(qk).margin for qk in q]
-    err = max(float(np.max(np.abs(moving.error(robot.work_configuration(qk))))) for qk in q)
+    err = max(contact_error(robot, qk, moving) for qk in q)
     lim = max(float(np.max(np.maximum(robot.lower - qk[7:], qk[7:] - robot.upper))) for qk in q)
     end = min(
         Equilibrium(robot, st).check(qk).margin for st, qk in ((step.start_stance, q[0]), (step.end_stance, q[-1]))
     )
-    err = max(
-        err,
-        float(np.max(np.abs(step.start_stance.error(robot.work_configuration(q[0]))))),
-        float(np.max(np.abs(step.end_stance.error(robot.work_configuration(q[-1]))))),
-    )
+    err = max(err, contact_error(robot, q[0], step.start_stance), contact_error(robot, q[-1], step.end_stance))
     dq = np.abs(np.diff(q[:, 7:], axis=0)) if len(q) > 1 else np.zeros((1, robot.n_joints))
     dt = np.diff(step.result.times)[:, None] if len(q) > 1 else np.ones((1, 1))
     return {

@@ -48,7 +48,9 @@ from gymnasium import spaces
 
 from natmo.envs.base import check_action
 from natmo.envs.ladder import LadderClimbEnv
+from natmo.envs.rewards import ProgressReward
 from natmo.errors import ConfigError
+from natmo.planner import PlannerOptions, load_terrain, plan_sequence
 from natmo.world.plan import Plan
 from natmo.world.terrain import terrain_from_dict
 
@@ -73,8 +75,7 @@ _REACH_DEFAULTS = {
     "progress_weight": 2.0,
     "alive_reward": 0.05,
     "success_reward": 50.0,
-    "progress_reward": "delta",
-    "stall_penalty": 0.0,
+    "progress_reward": ProgressReward("delta", stall_penalty=0.0),
     "fall_penalty": 0.0,
 }
 # The approach shaping and target filter of the registered task (the setting its README figures were measured with).
@@ -369,8 +370,6 @@ def rung_climb_plan(*, seed: int = 3, max_samples: int = 1500, library=None):
     """The planner's one-rung climb of the shipped ladder (its uneven rungs and the planner's seed
     ``seed``), with the library prior (the shipped primitives in the cache unless ``library``) and
     a sample budget (deterministic: the time limits never bind)."""
-    from natmo.planner import PlannerOptions, load_terrain, plan_sequence  # OMPL, for this helper only
-
     terrain = load_terrain("ladder", seed=seed)
     terrain = terrain_from_dict({**terrain.to_dict(), "source": {**terrain.source, "goal": {"climb_rungs": 1}}})
     options = PlannerOptions(max_samples=max_samples)
