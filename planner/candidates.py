@@ -138,7 +138,16 @@ def _disc_in_soles(feet, radius: float) -> bool:
 
 def _sole_fits(s: Search, patch: Patch, pose: pin.SE3, corners: np.ndarray) -> bool:
     """The sole has :attr:`PlannerOptions.sole_support` of its area on ``patch`` and clears every higher
-    solid and every obstacle (its outline grown by :data:`SOLE_ROOM`)."""
+    solid and every obstacle (its outline grown by :data:`SOLE_ROOM`); cached per search (the
+    lattices of successive stances share most of their placements)."""
+    key = ("sole fits", patch.name, *np.round(pose.translation, 6), round(yaw_of(pose.rotation), 6), corners.tobytes())
+    got = s.reach.get(key)
+    if got is None:
+        got = s.reach[key] = _sole_fits_now(s, patch, pose, corners)
+    return got
+
+
+def _sole_fits_now(s: Search, patch: Patch, pose: pin.SE3, corners: np.ndarray) -> bool:
     world = np.array([(pose.rotation @ [x, y, 0.0] + pose.translation)[:2] for x, y in corners])
     if polygon_area(world) < 0:
         world = world[::-1]
@@ -147,9 +156,10 @@ def _sole_fits(s: Search, patch: Patch, pose: pin.SE3, corners: np.ndarray) -> b
         return False
     out = world - world.mean(axis=0)
     grown = world + SOLE_ROOM * out / np.linalg.norm(out, axis=1)[:, None]
+    lo, hi = grown.min(axis=0), grown.max(axis=0)
     z = pose.translation[2]
     for other in s.terrain.patches:
-        if other is patch or other.infinite or other.height <= z + 0.005:
+        if other is patch or other.infinite or other.height <= z + 0.005 or _apart(s, other, lo, hi):
             continue
         if abs(polygon_area(polygon_clip(grown, other.footprint()))) > 1e-6:
             return False
@@ -165,6 +175,16 @@ def _sole_fits(s: Search, patch: Patch, pose: pin.SE3, corners: np.ndarray) -> b
         if np.any(near):
             return False
     return True
+
+
+def _apart(s: Search, patch: Patch, lo: np.ndarray, hi: np.ndarray) -> bool:
+    """Whether the patch's box (cached per search) and the box ``lo``-``hi`` [m] are apart."""
+    key = ("box", patch.name)
+    box = s.reach.get(key)
+    if box is None:
+        fp = patch.footprint()
+        box = s.reach.setdefault(key, (fp.min(axis=0), fp.max(axis=0)))
+    return bool(np.any(box[0] > hi) or np.any(box[1] < lo))
 
 
 def _body_clear(s: Search, mid: np.ndarray) -> bool:
@@ -203,14 +223,15 @@ def _foot_targets(s: Search, contacts: dict[str, Held], foot: str, q: np.ndarray
             fp = surf.footprint()
             for yaw in yaws:
                 r = rot_z(yaw)
-                places = [po.translation[:2] + r[:2, :2] @ [a, sign * b] for a in o.stride_grid for b in o.lateral_grid]
-                middle = fp.mean(axis=0)
-                beside = sign * float((r[:2, :2].T @ (middle - po.translation[:2]))[1])
-                if not surf.infinite and np.max(np.ptp(fp, axis=0)) <= SMALL_PATCH and beside >= min(o.lateral_grid):
-                    places.append(middle)  # a stone's middle, on the foot's side of the other
+                places = po.translation[:2] + _lattice(s) @ (r[:2, :2] * [1.0, sign]).T
+                if not surf.infinite:  # the lattice's points within 10 cm of the patch's box
+                    lo, hi = fp.min(axis=0) - 0.1, fp.max(axis=0) + 0.1
+                    places = places[np.all((places >= lo) & (places <= hi), axis=1)]
+                    middle = fp.mean(axis=0)
+                    beside = sign * float((r[:2, :2].T @ (middle - po.translation[:2]))[1])
+                    if np.max(hi - lo) <= SMALL_PATCH + 0.2 and beside >= min(o.lateral_grid):
+                        places = np.vstack([places, middle])  # a stone's middle, on the foot's side of the other
                 for xy in places:
-                    if not surf.infinite and _outside(fp, xy, 0.1):
-                        continue
                     p = surf.point_at(xy)
                     if abs(p[2] - po.translation[2]) > o.max_rise or abs(p[2] - here[2]) > o.max_rise:
                         continue
@@ -239,16 +260,20 @@ def _heading(s: Search, feet, current: float) -> float:
     return float(math.atan2(np.mean(np.sin(yaws)), np.mean(np.cos(yaws))))
 
 
+def _lattice(s: Search) -> np.ndarray:
+    """The walking lattice ``(k, 2)``: (ahead, beside) of the other foot, :attr:`PlannerOptions.stride_grid`
+    by :attr:`PlannerOptions.lateral_grid` (computed once per search)."""
+    if "lattice" not in s.reach:
+        o = s.options
+        s.reach["lattice"] = np.array([(a, b) for a in o.stride_grid for b in o.lateral_grid], dtype=float)
+    return s.reach["lattice"]
+
+
 def _across_centre(bar: Bar, mid: np.ndarray) -> np.ndarray:
     """Where the body's centre line meets a bar across it: a short bar's (a rung's, at most
     :data:`SHORT_BAR` long) own middle, so that the limbs centre on it, else the point nearest the feet."""
     c = bar.center if bar.length <= SHORT_BAR else bar.closest(mid)
     return np.array([c[0], c[1], mid[2]])
-
-
-def _outside(poly: np.ndarray, xy: np.ndarray, margin: float) -> bool:
-    lo, hi = poly.min(axis=0) - margin, poly.max(axis=0) + margin
-    return bool(np.any(xy < lo) or np.any(xy > hi))
 
 
 def _lateral_ok(bar: Bar, point: np.ndarray, half_width: float) -> bool:

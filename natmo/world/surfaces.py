@@ -289,7 +289,7 @@ def polygon_clip(subject: np.ndarray, clip: np.ndarray) -> np.ndarray:
     """The intersection of the polygon ``subject`` with the convex counter-clockwise polygon
     ``clip`` (Sutherland-Hodgman), ``(k, 2)``; empty when they do not overlap."""
     out = [np.asarray(p, float) for p in subject]
-    for a, b in zip(clip, np.roll(clip, -1, axis=0), strict=True):
+    for a, b in zip(clip, np.concatenate((clip[1:], clip[:1])), strict=True):
         if not out:
             break
         e = b - a
@@ -316,7 +316,8 @@ def polygon_area(poly: np.ndarray) -> float:
     if len(poly) < 3:
         return 0.0
     x, y = poly[:, 0], poly[:, 1]
-    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
+    xn, yn = np.concatenate((x[1:], x[:1])), np.concatenate((y[1:], y[:1]))  # np.roll(-1), without its overhead
+    return 0.5 * float(np.dot(x, yn) - np.dot(y, xn))
 
 
 def _convex_ccw(poly: np.ndarray) -> bool:
