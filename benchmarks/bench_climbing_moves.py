@@ -17,11 +17,11 @@ import argparse
 from dataclasses import replace
 
 import numpy as np
+
 from natmo.planner.step_planner import time_parameterize
 from natmo.primitives.climbing import climbing_step
 from natmo.primitives.library import climbing_terrain
 from natmo.primitives.spec import builtin_specs, load_spec
-
 from natmo.robot import Robot
 from natmo.world.measures import group_travel, still_limb_travel
 

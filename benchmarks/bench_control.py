@@ -23,11 +23,11 @@ import time
 
 import numpy as np
 import qpsolvers
+
 from natmo.envs import plans
 from natmo.envs.validation import Push, validate
 from natmo.envs.wbc import ContactLoad, WholeBodyController
 from natmo.planner import plan_sequence
-
 from natmo.robot import Robot
 from natmo.world.terrain import load_terrain
 

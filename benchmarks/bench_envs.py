@@ -20,13 +20,13 @@ import time
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import gymnasium as gym  # noqa: E402
-import natmo.envs  # noqa: E402, F401  (registers the environments)
 import numpy as np  # noqa: E402
+
+import natmo.envs  # noqa: E402, F401  (registers the environments)
 from natmo.envs import plans
 from natmo.envs.config import SimulatorConfig
 from natmo.envs.render import rendering_available  # noqa: E402
 from natmo.envs.validation import validate
-
 from natmo.robot import Robot
 from natmo.world.terrain import load_terrain
 

@@ -32,12 +32,12 @@ import time
 from pathlib import Path
 
 import numpy as np
+
 from natmo.planner import load_terrain, plan_sequence
 from natmo.planner.benchmark import resolve_step, step_context, step_problems, stock_step, write_benchmark_log
 from natmo.planner.verify import step_surfaces
 from natmo.primitives.library import shipped_library
 from natmo.primitives.provider import library_provider
-
 from natmo.robot import Robot
 from natmo.world.validity import CollisionChecker, StepValidity
 

@@ -24,11 +24,11 @@ import tempfile
 import time
 
 import numpy as np
+
 from natmo.primitives.climbing import CLIMB_ORDER, check_feasibility, climbing_step
 from natmo.primitives.library import PrimitiveLibrary
 from natmo.primitives.spec import builtin_specs, load_spec
 from natmo.primitives.walking import walking_metrics, walking_step
-
 from natmo.robot import Robot
 from natmo.world.terrain import load_terrain
 

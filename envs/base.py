@@ -74,13 +74,13 @@ import numpy as np
 import pinocchio as pin
 from gymnasium import spaces
 from gymnasium.utils import EzPickle
+
 from natmo.envs.config import SimulatorConfig
 from natmo.envs.reference import PlanReference, episode_reference, imitation_reward, phase_range
 from natmo.envs.render import EnvRendering
 from natmo.envs.rewards import ImitationWeights, ProgressReward, Ratchet, StepOutcome, check_reward_arguments
 from natmo.envs.scene import PDGains
 from natmo.envs.simulator import Simulator
-
 from natmo.errors import ConfigError, ConfigurationError
 from natmo.robot.model import Robot
 from natmo.world.terrain import Terrain, load_terrain

@@ -25,9 +25,8 @@ _EXAMPLES = ("stand", "com-shift", "step", "reach-grasp", "climb-rung")
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
-    from natmo.envs.validation import validate
-
     from natmo import checks
+    from natmo.envs.validation import validate
 
     checks.existing_file("plan", args.plan)
     if args.seed is not None:
@@ -98,9 +97,8 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 
 
 def _cmd_retime(args: argparse.Namespace) -> int:
-    from natmo.envs.timing import retime
-
     from natmo import checks
+    from natmo.envs.timing import retime
 
     checks.existing_file("plan", args.plan)
     checks.writable_file("--out", args.out or args.plan)
@@ -126,9 +124,8 @@ def _cmd_retime(args: argparse.Namespace) -> int:
 
 
 def _cmd_example(args: argparse.Namespace) -> int:
-    from natmo.envs import plans
-
     from natmo import checks
+    from natmo.envs import plans
 
     checks.nonneg_int("--seed", args.seed)
     checks.writable_file("out", args.out)

@@ -18,7 +18,6 @@ from dataclasses import dataclass
 from typing import Any
 
 from natmo.envs.scene import ACTUATIONS, PDGains
-
 from natmo.errors import ConfigError
 
 __all__ = ["SimulatorConfig"]

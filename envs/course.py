@@ -15,6 +15,7 @@ from typing import Any
 import mujoco
 import numpy as np
 import pinocchio as pin
+
 from natmo.envs.base import HumanoidEnv
 from natmo.envs.flat import FlatWalkEnv
 from natmo.envs.ladder import LadderClimbEnv

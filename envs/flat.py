@@ -12,8 +12,8 @@ from typing import Any
 
 import numpy as np
 import pinocchio as pin
-from natmo.envs.base import HumanoidEnv
 
+from natmo.envs.base import HumanoidEnv
 from natmo.errors import ConfigError
 
 __all__ = ["FlatWalkEnv"]

@@ -17,8 +17,8 @@ from typing import Any
 
 import numpy as np
 import pinocchio as pin
-from natmo.envs.base import HumanoidEnv
 
+from natmo.envs.base import HumanoidEnv
 from natmo.errors import ConfigError
 from natmo.world.terrain import Terrain, load_terrain
 

@@ -18,9 +18,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
+
 from natmo.envs.control import Trajectory
 from natmo.envs.rewards import IMITATION_TERMS, ImitationWeights, imitation_terms
-
 from natmo.errors import ConfigError, LibraryError
 from natmo.world.pacing import pace_options, time_plan
 from natmo.world.plan import Plan

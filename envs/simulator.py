@@ -31,8 +31,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 import pinocchio as pin
-from natmo.envs.scene import ACTUATIONS, PDGains, SceneNames, grasp_bodies, terrain_scene
 
+from natmo.envs.scene import ACTUATIONS, PDGains, SceneNames, grasp_bodies, terrain_scene
 from natmo.errors import ConfigError
 from natmo.robot.config import FootSpec, GraspSpec
 from natmo.robot.model import Robot

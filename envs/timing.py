@@ -24,9 +24,9 @@ from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
+
 from natmo.envs.control import Trajectory
 from natmo.envs.wbc import WBCSettings, shrunk_contact
-
 from natmo.errors import ConfigError, InfeasibleError
 from natmo.robot.contacts import HandGrasp, Stance
 from natmo.robot.dynamics import ContactDynamics

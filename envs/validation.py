@@ -55,7 +55,6 @@ from typing import TYPE_CHECKING, Any
 
 from natmo.envs.validation_run import PlanRun
 from natmo.envs.validation_types import Push, StepReport, ValidateOptions, ValidationReport
-
 from natmo.errors import ConfigError, LibraryError
 from natmo.robot.model import Robot
 from natmo.world.pacing import pace_options, time_plan

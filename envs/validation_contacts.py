@@ -10,8 +10,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
-from natmo.envs.wbc import ContactLoad, SwingTarget
 
+from natmo.envs.wbc import ContactLoad, SwingTarget
 from natmo.robot.config import FootSpec, GraspSpec
 from natmo.robot.contacts import make_contact
 from natmo.world.terrain import with_friction
@@ -19,7 +19,6 @@ from natmo.world.terrain import with_friction
 if TYPE_CHECKING:
     from natmo.envs.simulator import Simulator
     from natmo.envs.validation_types import StepReport, ValidateOptions
-
     from natmo.robot.model import Robot
     from natmo.world.terrain import Terrain
 

@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 import mujoco
 import numpy as np
 import pinocchio as pin
+
 from natmo.envs.config import SimulatorConfig
 from natmo.envs.control import Trajectory
 from natmo.envs.course import env_class
@@ -24,7 +25,6 @@ from natmo.envs.validation_contacts import ContactBook
 from natmo.envs.validation_types import StepReport, ValidateOptions, ValidationReport
 from natmo.envs.validation_video import open_video
 from natmo.envs.wbc import WholeBodyController
-
 from natmo.errors import ConfigError
 from natmo.robot.balance import Equilibrium
 from natmo.robot.config import FootSpec

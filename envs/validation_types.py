@@ -12,10 +12,9 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+from natmo import checks
 from natmo.envs.scene import CAMERAS
 from natmo.envs.wbc import WBCSettings
-
-from natmo import checks
 from natmo.errors import ConfigError
 from natmo.world.measures import MEASURES
 from natmo.world.pace import check_comfort

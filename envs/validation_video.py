@@ -7,7 +7,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from natmo.envs.render import OffscreenRenderer, RenderError
-
 from natmo.io import AtomicWrite
 
 if TYPE_CHECKING:

@@ -19,7 +19,6 @@ stand-in). See :mod:`natmo.planner.samplers` for the protocol.
 from natmo.planner.samplers import SAMPLERS, InterpolatedNominalPath, Sampler, adapt_nominal_path
 from natmo.planner.sequence import PlannerOptions, check_terrain, plan_sequence
 from natmo.planner.verify import verify_plan
-
 from natmo.world import ContactChange, Ladder, NominalPath, Plan, PlanStep, Rung, StepContext, Terrain, load_terrain
 
 __all__ = [

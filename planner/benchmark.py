@@ -17,6 +17,9 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+from natmo.errors import ConfigError
+from natmo.io import atomic_write_bytes
 from natmo.planner.constraint import StanceSpace
 from natmo.planner.samplers import PriorSampler, UniformSampler, adapt_nominal_path, interpolated_nominal_path
 from natmo.planner.sequence import FEET, StepContext, base_box
@@ -28,9 +31,6 @@ from natmo.planner.step_planner import (
     stock_planner,
 )
 from natmo.planner.verify import step_surfaces
-
-from natmo.errors import ConfigError
-from natmo.io import atomic_write_bytes
 from natmo.robot.configuration import x_from_q
 from natmo.world.measures import still_limb_travel
 from natmo.world.types import ChangeKind, Sampler

@@ -27,8 +27,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
-from natmo.planner.moves import FEET, HANDS, Held, Target, stance_of
 
+from natmo.planner.moves import FEET, HANDS, Held, Target, stance_of
 from natmo.robot.contacts import Stance, make_contact
 from natmo.robot.reach import chain_length
 from natmo.robot.roles import joint_body_frame, role_joint, side_of

@@ -53,7 +53,6 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 
     from natmo.planner import PlannerOptions, plan_sequence
     from natmo.planner.benchmark import write_step_log
-
     from natmo.robot import Robot
 
     terrain, out = _checked_terrain_and_out(args)
@@ -116,10 +115,9 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 def _checked_terrain_and_out(args: argparse.Namespace):
     """Every option checked (the outputs' writability included) before planning; the terrain (with
     ``--climb`` applied) and the Plan's path."""
-    from natmo.planner import SAMPLERS, load_terrain
-
     from natmo import checks
     from natmo.errors import ConfigError
+    from natmo.planner import SAMPLERS, load_terrain
     from natmo.world.terrain import terrain_from_dict
 
     seed = checks.nonneg_int("--seed", args.seed)

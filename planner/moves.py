@@ -14,9 +14,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
-from natmo.planner.samplers import NominalPath
 
 from natmo.errors import ConfigError
+from natmo.planner.samplers import NominalPath
 from natmo.robot.contacts import Stance, make_contact
 from natmo.world.plan import PlanStep
 from natmo.world.prior import StepContext

@@ -40,7 +40,6 @@ from natmo.world.types import SAMPLERS, Sampler
 
 if TYPE_CHECKING:
     from natmo.planner.constraint import StanceSpace
-
     from natmo.robot.contacts import Stance
     from natmo.robot.model import Robot
 

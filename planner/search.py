@@ -34,11 +34,11 @@ from itertools import count
 from typing import TYPE_CHECKING
 
 import numpy as np
+
+from natmo.errors import InfeasibleError
 from natmo.planner.candidates import BODY_RADIUS, candidate_moves, grasp_pose, shoulder_of, yaw_of
 from natmo.planner.guide import Guide
 from natmo.planner.moves import FEET, HANDS, Held, PlannerOptions, Search, Target
-
-from natmo.errors import InfeasibleError
 from natmo.robot.contacts import make_contact
 from natmo.world.surfaces import Bar
 from natmo.world.terrain import with_friction

@@ -27,6 +27,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
+
+from natmo.checks import existing_dir, nonneg_int, positive_float, positive_int
+from natmo.errors import ConfigError, InfeasibleError
 from natmo.planner.moves import FEET, HANDS, Held, PlannerOptions, Search, Target, contact_on, stance_of
 from natmo.planner.samplers import SAMPLERS, NominalPath, Sampler, interpolated_nominal_path
 from natmo.planner.search import best_first, check_terrain
@@ -43,9 +46,6 @@ from natmo.planner.transitions import (
 from natmo.primitives.library import PrimitiveLibrary, library_for
 from natmo.primitives.provider import covers, library_provider, move_signatures
 from natmo.primitives.spec import builtin_specs, load_spec
-
-from natmo.checks import existing_dir, nonneg_int, positive_float, positive_int
-from natmo.errors import ConfigError, InfeasibleError
 from natmo.robot.contacts import Stance
 from natmo.robot.model import Robot
 from natmo.world.plan import ContactChange, Plan, PlanStats, PlanStep

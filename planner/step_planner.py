@@ -37,6 +37,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 import ompl.base as ob
 import ompl.geometric as og
+
+from natmo.errors import ConfigError, InfeasibleError
 from natmo.planner.constraint import StanceSpace
 from natmo.planner.samplers import (
     NominalPath,
@@ -46,8 +48,6 @@ from natmo.planner.samplers import (
     UniformSampler,
     adapt_nominal_path,
 )
-
-from natmo.errors import ConfigError, InfeasibleError
 from natmo.robot.configuration import q_from_x, x_from_q
 from natmo.world.pace import time_optimal
 from natmo.world.pacing import DEFAULT_COMFORT, QUASI_STATIC, PaceOptions, pace_path, quasi_static_times

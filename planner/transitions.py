@@ -11,11 +11,11 @@ from dataclasses import replace
 from typing import TYPE_CHECKING
 
 import numpy as np
+
+from natmo.errors import ProjectionError
 from natmo.planner.moves import FEET, HANDS, Held, Search, Target, stance_of
 from natmo.planner.samplers import Sampler
 from natmo.planner.step_planner import time_parameterize
-
-from natmo.errors import ProjectionError
 from natmo.robot.configuration import base_rotation
 from natmo.robot.contacts import Stance
 from natmo.robot.coordinates import CoM, CoordinateSet, FramePosition

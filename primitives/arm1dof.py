@@ -16,10 +16,10 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
-from natmo.primitives.viapoints import ViaPointTrajectory
 from scipy.optimize import minimize
 
 from natmo.errors import ConfigError
+from natmo.primitives.viapoints import ViaPointTrajectory
 
 __all__ = ["ArmResult", "arm_model", "optimize_arm"]
 

@@ -8,16 +8,15 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 import numpy as np
+
+from natmo.errors import ConfigError
 from natmo.primitives.climbing import check_feasibility, climbing_step
 from natmo.primitives.primitive import Primitive, primitive_stats, recorded_bounds, recorded_joints, stance_poses
 from natmo.primitives.walking import walking_metrics, walking_step
-
-from natmo.errors import ConfigError
 from natmo.world.terrain import load_terrain
 
 if TYPE_CHECKING:
     from natmo.primitives.spec import PrimitiveSpec
-
     from natmo.robot import Robot
 
 __all__ = ["build_walking_primitive", "build_climbing_primitive", "climbing_terrain"]

@@ -22,7 +22,6 @@ __all__ = ["register", "plot_primitive"]
 
 def _library(args):
     from natmo.primitives.library import PrimitiveLibrary, default_library_dir
-
     from natmo.robot import Robot
 
     robot = Robot.load(args.robot)
@@ -33,11 +32,11 @@ def _library(args):
 def _cmd_build(args: argparse.Namespace) -> int:
     import time
 
-    from natmo.primitives.spec import builtin_specs, load_spec
     from tqdm import tqdm
 
     from natmo import checks
     from natmo.errors import ConfigError
+    from natmo.primitives.spec import builtin_specs, load_spec
 
     if args.out:
         checks.writable_dir("--out", args.out)
@@ -76,6 +75,7 @@ def plot_primitive(robot, prim, path: str | Path) -> Path:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     from natmo.primitives.posture import finite_difference_velocities
 
     q, t = prim.path, prim.times

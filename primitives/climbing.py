@@ -46,10 +46,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
-from natmo.primitives.holds import cheapest_hold, kept_hold
-from natmo.primitives.posture import PostureResult, ViaPoint, optimize_postures
 
 from natmo.errors import ConfigError, InfeasibleError, ProjectionError
+from natmo.primitives.holds import cheapest_hold, kept_hold
+from natmo.primitives.posture import PostureResult, ViaPoint, optimize_postures
 from natmo.robot import CoM, CoordinateSet, Equilibrium, Robot, Stance, coordinates_for, make_contact, project
 from natmo.robot.coordinates import Joints
 from natmo.robot.holding import contact_error

@@ -39,6 +39,7 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from natmo.errors import ConfigError, LibraryError, NatmoError
 from natmo.primitives.builders import build_climbing_primitive, build_walking_primitive, climbing_terrain
 from natmo.primitives.primitive import (
     PRIMITIVE_FORMAT,
@@ -51,8 +52,6 @@ from natmo.primitives.primitive import (
 from natmo.primitives.reaching import build_reaching_primitive
 from natmo.primitives.spec import PrimitiveSpec, builtin_specs, load_spec
 from natmo.primitives.weight_shift import build_weight_shift_primitive
-
-from natmo.errors import ConfigError, LibraryError, NatmoError
 
 if TYPE_CHECKING:
     from natmo.robot import Robot

@@ -60,7 +60,6 @@ from natmo.world.types import GROUND, GROUND_LEVEL, ChangeKind, surface_level
 
 if TYPE_CHECKING:
     from natmo.primitives.library import Primitive, PrimitiveLibrary
-
     from natmo.robot import Robot
     from natmo.world.prior import StepContext
 

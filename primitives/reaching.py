@@ -17,10 +17,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from natmo.primitives.primitive import Primitive, PrimitiveStats
-from natmo.primitives.trajopt import OBJECTIVES, TrajectoryOptimizer, TrajectoryProblem, TrajectoryResult
 
 from natmo.errors import ConfigError
+from natmo.primitives.primitive import Primitive, PrimitiveStats
+from natmo.primitives.trajopt import OBJECTIVES, TrajectoryOptimizer, TrajectoryProblem, TrajectoryResult
 from natmo.robot import (
     CoM,
     CoordinateSet,

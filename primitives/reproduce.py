@@ -16,10 +16,10 @@ import sys
 import time
 
 import numpy as np
+
 from natmo.primitives.arm1dof import optimize_arm
 from natmo.primitives.reaching import compare_reaching
 from natmo.primitives.sensitivity import choose_coordinates, sensitivity_table
-
 from natmo.robot import Robot, Stance, coordinates_for
 from natmo.robot.roles import table1_columns
 

@@ -50,12 +50,12 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from natmo.primitives.climbing import DEFAULT_CLIMB_BOUNDS, ClimbingParams
-from natmo.primitives.walking import DEFAULT_BOUNDS, WalkingParams
-from natmo.primitives.weight_shift import DEFAULT_SHIFT_BOUNDS, WeightShiftParams
 
 from natmo.errors import ConfigError
 from natmo.io import read_yaml
+from natmo.primitives.climbing import DEFAULT_CLIMB_BOUNDS, ClimbingParams
+from natmo.primitives.walking import DEFAULT_BOUNDS, WalkingParams
+from natmo.primitives.weight_shift import DEFAULT_SHIFT_BOUNDS, WeightShiftParams
 from natmo.robot import Stance, coordinates_for
 from natmo.schema import (
     OPTIONAL,

@@ -34,10 +34,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
-from natmo.primitives.viapoints import ViaPointTrajectory
 from scipy.optimize import minimize
 
 from natmo.errors import ConfigError, InfeasibleError, ProjectionError
+from natmo.primitives.viapoints import ViaPointTrajectory
 from natmo.robot import ContactDynamics, project
 
 if TYPE_CHECKING:

@@ -32,9 +32,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 import pinocchio as pin
-from natmo.primitives.posture import PostureResult, ViaPoint, optimize_postures
 
 from natmo.errors import ConfigError
+from natmo.primitives.posture import PostureResult, ViaPoint, optimize_postures
 from natmo.robot import Equilibrium, Robot, Stance, coordinates_for, make_contact, project
 from natmo.robot.roles import resolve_roles, role_joint, side_of
 

@@ -30,12 +30,12 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
+
+from natmo.errors import ConfigError
 from natmo.primitives.builders import climbing_terrain
 from natmo.primitives.climbing import anchor_for, collision_checker, move_configurations
 from natmo.primitives.posture import PostureResult, ViaPoint, optimize_postures
 from natmo.primitives.primitive import Primitive, primitive_stats, stance_poses
-
-from natmo.errors import ConfigError
 from natmo.robot import Equilibrium, Robot, Stance, coordinates_for
 from natmo.robot.holding import contact_error
 from natmo.robot.roles import resolve_roles

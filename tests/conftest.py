@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-from natmo.planner import load_terrain
 
+from natmo.planner import load_terrain
 from natmo.robot import Robot, Stance
 
 

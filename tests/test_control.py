@@ -5,11 +5,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from natmo.envs import plans
 from natmo.envs.config import SimulatorConfig
 from natmo.envs.validation import Push, validate
 from natmo.envs.wbc import ContactLoad, WBCSettings, WholeBodyController
-
 from natmo.errors import ConfigError
 from natmo.robot import Stance
 from natmo.world.plan import ContactChange, Plan, PlanStep

@@ -3,14 +3,14 @@
 from __future__ import annotations
 
 import gymnasium as gym
-import natmo.envs  # noqa: F401  (registers the environments)
 import numpy as np
 import pytest
+
+import natmo.envs  # noqa: F401  (registers the environments)
 from natmo.envs.config import SimulatorConfig
 from natmo.envs.course import CourseEnv, env_class
 from natmo.envs.flat import FlatWalkEnv
 from natmo.envs.ladder import LadderClimbEnv
-
 from natmo.world.terrain import load_terrain
 
 NO_NOISE = SimulatorConfig(reset_noise_scale=0.0)

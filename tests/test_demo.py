@@ -26,9 +26,8 @@ def _tasks(tmp_path, **changes):
 
 
 def test_demo_tasks_are_the_runners_ladder_and_flat_runs(tmp_path):
-    from natmo.planner import load_terrain
-
     from natmo.io import read_yaml
+    from natmo.planner import load_terrain
     from natmo.world.terrain import builtin_terrain
 
     tasks = _tasks(tmp_path, climb=3)

@@ -10,12 +10,12 @@ from dataclasses import replace
 import numpy as np
 import pinocchio as pin
 import pytest
+
 from natmo.envs.timing import _controller_stance
 from natmo.envs.wbc import WBCSettings
+from natmo.errors import ConfigError, InfeasibleError
 from natmo.planner import check_terrain, load_terrain, plan_sequence
 from natmo.primitives.climbing import ClimbingParams, ladder_stance
-
-from natmo.errors import ConfigError, InfeasibleError
 from natmo.robot import Equilibrium, Robot, Stance, project
 from natmo.robot.contacts import FootContact, HandGrasp, make_contact
 from natmo.robot.coordinates import CoM, CoordinateSet

@@ -6,9 +6,9 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 import pytest
-from natmo.envs.scene import flat_ground_scene
 from scipy.optimize import linprog
 
+from natmo.envs.scene import flat_ground_scene
 from natmo.errors import ConfigError, ContactError, InfeasibleError, ProjectionError
 from natmo.robot import CoM, ContactDynamics, CoordinateSet, Equilibrium, Posture, Stance, make_contact, project
 from natmo.robot.configuration import base_tilt

@@ -7,10 +7,10 @@ every measure the issue names, and move by move (a foot's weight shift and swing
 from __future__ import annotations
 
 import pytest
+
 from natmo.planner import load_terrain, plan_sequence
 from natmo.primitives.library import PrimitiveLibrary
 from natmo.primitives.spec import builtin_specs, load_spec
-
 from natmo.robot import Robot
 from natmo.world.measures import plan_measures
 

@@ -15,9 +15,10 @@ import sys
 from pathlib import Path
 
 import gymnasium as gym
-import natmo.envs  # noqa: F401  (registers the environments)
 import numpy as np
 import pytest
+
+import natmo.envs  # noqa: F401  (registers the environments)
 
 DATA = Path(__file__).parent / "data" / "env_rollouts.json"
 IDS = ["natmo/LadderClimb-v0", "natmo/FlatWalk-v0"]

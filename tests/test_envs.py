@@ -5,13 +5,13 @@ from __future__ import annotations
 import warnings
 
 import gymnasium as gym
-import natmo.envs  # noqa: F401  (registers the environments)
 import numpy as np
 import pinocchio as pin
 import pytest
+
+import natmo.envs  # noqa: F401  (registers the environments)
 from natmo.envs.config import SimulatorConfig
 from natmo.envs.render import rendering_available
-
 from natmo.errors import ConfigError, ConfigurationError
 from natmo.robot import CoM, CoordinateSet, Stance, make_contact, project
 from natmo.world.terrain import load_terrain

@@ -6,13 +6,13 @@ import dataclasses
 
 import numpy as np
 import pytest
+
+from natmo.cli import main
 from natmo.envs import plans
 from natmo.envs.config import SimulatorConfig
 from natmo.envs.control import Trajectory
 from natmo.envs.render import rendering_available
 from natmo.envs.validation import ValidateOptions, validate
-
-from natmo.cli import main
 from natmo.errors import ConfigError, LibraryError
 from natmo.world.plan import Plan
 from natmo.world.terrain import load_terrain
@@ -83,6 +83,7 @@ def test_a_hand_made_one_rung_climb_completes(robot, ladder):
 def test_the_hand_made_climb_keeps_its_legs_off_the_next_rung(robot, ladder):
     """The Plan's configurations, put into the MuJoCo scene, touch the ladder with the soles only."""
     import mujoco
+
     from natmo.envs.ladder import LadderClimbEnv
 
     plan = plans.climb_rung_plan(robot, ladder)

@@ -19,10 +19,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from natmo.envs.config import SimulatorConfig
 
 from natmo import checks
 from natmo.cli import main
+from natmo.envs.config import SimulatorConfig
 from natmo.errors import ConfigError, InfeasibleError, LibraryError
 
 
@@ -196,7 +196,6 @@ def test_partial_plan_written_as_such(capsys, tmp_path, monkeypatch, robot):
     import natmo.planner
     from natmo.envs.plans import foot_step_plan
     from natmo.planner import load_terrain
-
     from natmo.world.plan import Plan
 
     done = foot_step_plan(robot, load_terrain("flat"))
@@ -253,7 +252,6 @@ def _edit(path, fn):
 
 def test_plan_times_shorter_than_path(plan_file, robot):
     from natmo.planner.verify import verify_plan
-
     from natmo.world.plan import Plan
 
     plan = Plan.load(plan_file, robot=robot)
@@ -268,7 +266,6 @@ def test_plan_times_shorter_than_path(plan_file, robot):
 def test_plan_unknown_contact(plan_file, robot):
     from natmo.envs.validation import validate
     from natmo.planner.verify import verify_plan
-
     from natmo.world.plan import Plan
 
     plan = Plan.load(plan_file, robot=robot)
@@ -363,10 +360,9 @@ def no_rebuild(monkeypatch):
 
 @pytest.mark.parametrize("damage", ["truncated", "stale"])
 def test_plan_refuses_a_bad_explicit_library(capsys, tmp_path, robot, no_rebuild, damage):
+    from natmo.io import write_versioned_json
     from natmo.planner import load_terrain, plan_sequence
     from natmo.primitives.library import PRIMITIVE_FORMAT, PRIMITIVE_VERSION
-
-    from natmo.io import write_versioned_json
 
     lib = tmp_path / "lib"
     path = lib / "walk_step_left.json"
@@ -419,6 +415,7 @@ def test_validate_seed_needs_a_terrain(capsys, plan_file, monkeypatch):
 
 def test_env_refuses_an_unknown_camera_at_construction():
     import gymnasium
+
     import natmo.envs  # noqa: F401  (registers the environments)
 
     with pytest.raises(ConfigError, match=r"camera: unknown camera 'nosuchcam'; the scene has \['side', 'oblique'"):
@@ -432,7 +429,6 @@ def test_env_refuses_an_unknown_camera_at_construction():
 def test_plan_step_too_long_refused_before_allocating(capsys, plan_file, robot):
     from natmo.envs.timing import retime
     from natmo.envs.validation import validate
-
     from natmo.world.plan import MAX_STEP_SECONDS, Plan
 
     plan = Plan.load(plan_file, robot=robot)
@@ -456,8 +452,8 @@ def test_plan_step_too_long_refused_before_allocating(capsys, plan_file, robot):
 
 def test_ladder_rungs_bounded_in_the_schema(capsys, tmp_path, no_planning):
     import yaml
-    from natmo.planner import load_terrain
 
+    from natmo.planner import load_terrain
     from natmo.world.terrain import MAX_RUNGS, builtin_terrain
 
     raw = yaml.safe_load(builtin_terrain("ladder").read_text())
@@ -601,14 +597,13 @@ def _assert_tables_well_formed(text: str, where: str) -> int:
 
 
 def test_markdown_tables_have_as_many_cells_as_their_header(tmp_path, robot):
-    from natmo.primitives.library import PrimitiveLibrary
-
     from natmo.bench.demo import _write_report
     from natmo.bench.markdown import split_row
     from natmo.bench.report import build_report
     from natmo.bench.runner import summarize
     from natmo.bench.suite import load_suite
     from natmo.metrics import ResultRow
+    from natmo.primitives.library import PrimitiveLibrary
 
     row = ResultRow(suite="ladder", seed=3, sampler="primitive", success=True, time_s=2.5, samples=26, steps=18)
     row = replace(row, joint_travel_arms=5.9, joint_travel_legs=9.1, joint_travel_torso=0.4, validated=True)

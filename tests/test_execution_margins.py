@@ -6,9 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-from natmo.planner import load_terrain
 
 from natmo.errors import ConfigError
+from natmo.planner import load_terrain
 from natmo.robot import Equilibrium, Robot
 from natmo.robot.contacts import Stance, make_contact
 from natmo.world.terrain import with_friction

@@ -5,9 +5,9 @@ from __future__ import annotations
 from collections import Counter
 
 import pytest
-from natmo.planner import PlannerOptions, load_terrain, plan_sequence, verify_plan
 
 from natmo.errors import ConfigError, InfeasibleError
+from natmo.planner import PlannerOptions, load_terrain, plan_sequence, verify_plan
 from natmo.robot import Equilibrium, Robot
 from natmo.world.terrain import terrain_from_dict
 

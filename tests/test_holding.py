@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from natmo.primitives.climbing import ClimbingParams, move_configurations
 from natmo.primitives.library import climbing_terrain
 from natmo.primitives.spec import builtin_specs, load_spec
-
 from natmo.robot import ContactDynamics, Equilibrium, Robot, Stance
 from natmo.robot.holding import contact_error, lowest_torque_posture, static_torque_sq
 
@@ -119,7 +119,6 @@ def test_a_holding_arm_does_not_turn_about_itself_from_via_point_to_via_point(ro
 
     from natmo.planner.step_planner import time_parameterize
     from natmo.primitives.climbing import climbing_step
-
     from natmo.world.measures import group_travel
 
     spec = load_spec(next(p for p in builtin_specs() if p.stem == "ladder_left_hand_grasp"), robot=robot)

@@ -7,11 +7,11 @@ import json
 import numpy as np
 import pinocchio as pin
 import pytest
-from natmo.primitives.library import PRIMITIVE_VERSION, Primitive, PrimitiveLibrary, PrimitiveStats, build_primitive
-from natmo.primitives.spec import builtin_specs, load_spec, parse_spec
 
 from natmo.cli import main
 from natmo.errors import ConfigError, InfeasibleError, LibraryError
+from natmo.primitives.library import PRIMITIVE_VERSION, Primitive, PrimitiveLibrary, PrimitiveStats, build_primitive
+from natmo.primitives.spec import builtin_specs, load_spec, parse_spec
 
 NAMES = {
     "walk_step_left",

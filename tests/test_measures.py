@@ -212,8 +212,8 @@ def test_bench_rows_carry_planned_and_executed_columns(robot, q_half, flat, tmp_
 
 def test_rl_episodes_are_measured_alike():
     import gymnasium
-    import natmo.envs  # noqa: F401  (registers the environments)
 
+    import natmo.envs  # noqa: F401  (registers the environments)
     from natmo.rl.metrics import EpisodeRecorder
 
     env = gymnasium.make("natmo/FlatWalk-v0")

@@ -144,7 +144,6 @@ def test_pace_path_ends_with_the_hold_and_the_quasi_static_law_stays_as_it_was(r
 def test_a_plan_timed_anew_records_its_timing_and_what_binds(robot):
     from natmo.envs.plans import com_shift_plan
     from natmo.envs.timing import retime
-
     from natmo.world.terrain import load_terrain
 
     plan = com_shift_plan(robot, load_terrain("flat"))

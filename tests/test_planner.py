@@ -13,11 +13,11 @@ import sqlite3
 import numpy as np
 import pinocchio as pin
 import pytest
+
+from natmo.errors import ConfigError, InfeasibleError, LibraryError
 from natmo.planner import SAMPLERS, Plan, PlannerOptions, Sampler, load_terrain, plan_sequence, verify_plan
 from natmo.planner.constraint import StanceSpace
 from natmo.planner.samplers import InterpolatedNominalPath, PriorSampler, adapt_nominal_path
-
-from natmo.errors import ConfigError, InfeasibleError, LibraryError
 from natmo.robot import Robot, Stance, make_contact
 from natmo.robot.configuration import q_from_x, tangent_map, x_from_q
 from natmo.world.validity import CollisionChecker, StepValidity
@@ -285,7 +285,6 @@ def test_ladder_weight_shift_keeps_or_moves_by_the_cheaper_estimate(robot, monke
     candidate with the lower estimated torque integral (the shift timed as the planner times a path,
     then the hold while the limb moves) comes first; the estimate is that of the static torques."""
     from natmo.planner import transitions
-
     from natmo.robot.holding import static_torque_sq
 
     calls = []
@@ -331,8 +330,9 @@ def test_ladder_fixed_valid_or_named_failure(robot):
 
 
 def test_plan_save_load_and_benchmark_log(robot, ladder_plan, tmp_path):
-    from natmo.planner.benchmark import write_step_log
     from ompl.tools import readBenchmarkLog
+
+    from natmo.planner.benchmark import write_step_log
 
     path = ladder_plan.save(tmp_path / "ladder.json")
     back = Plan.load(path, robot=robot, terrain=_ladder())
@@ -457,7 +457,6 @@ def test_stock_prm_with_prior_valid_state_sampler(robot, flat_plan):
     from natmo.planner.constraint import StanceSpace
     from natmo.planner.samplers import PriorSampler
     from natmo.planner.step_planner import NatmoValidStateSampler, set_validity_checker
-
     from natmo.robot.configuration import q_from_x, x_from_q
     from natmo.world.validity import StepValidity
 

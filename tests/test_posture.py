@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
+from natmo.errors import ConfigError, InfeasibleError
 from natmo.primitives.climbing import (
     CLIMB_ORDER,
     ClimbingParams,
@@ -18,8 +20,6 @@ from natmo.primitives.climbing import (
 )
 from natmo.primitives.posture import ViaPoint, optimize_postures
 from natmo.primitives.walking import WalkingParams, walking_metrics, walking_step, walking_via_points
-
-from natmo.errors import ConfigError, InfeasibleError
 from natmo.world.terrain import load_terrain
 
 N_VIA = 30

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
+
 from natmo.planner import PlannerOptions, load_terrain, plan_sequence
 from natmo.planner.sequence import StepContext
 from natmo.primitives.library import PrimitiveLibrary
@@ -19,7 +20,6 @@ from natmo.primitives.provider import (
     warp_path,
 )
 from natmo.primitives.spec import builtin_specs, load_spec
-
 from natmo.robot import Robot, Stance
 
 
@@ -200,7 +200,6 @@ def test_a_weight_shift_costs_less_torque_than_the_stand_in_between_the_same_end
     blend of its ends, costs 2.4 % more than the joint-space line between them (9,322 against
     9,105 N^2 m^2 s); it is held to 5 %."""
     from natmo.planner.samplers import interpolated_nominal_path
-
     from natmo.robot import ContactDynamics
     from natmo.world.measures import path_derivatives, torque_integral
     from natmo.world.terrain import load_terrain, stance_on

@@ -32,9 +32,8 @@ def _not_reached(*args, **kwargs):
 @pytest.fixture()
 def no_work(monkeypatch):
     """Planning and the demo's library build fail the test if reached (a refusal must come first)."""
-    import natmo.planner
-
     import natmo.bench.demo
+    import natmo.planner
 
     monkeypatch.setattr(natmo.planner, "plan_sequence", _not_reached)
     monkeypatch.setattr(natmo.bench.demo, "build_library", _not_reached)

@@ -248,8 +248,9 @@ def planned_bench(tmp_path_factory):
 
 
 def test_frames_of_the_same_step_from_each_plan(planned_bench):
-    from natmo.envs.render import rendering_available
     from PIL import Image
+
+    from natmo.envs.render import rendering_available
 
     section = naturalness_section(planned_bench)
     line = re.compile(

@@ -12,17 +12,17 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 import pytest
+
 from natmo.envs import validate
 from natmo.envs.config import SimulatorConfig
 from natmo.envs.flat import FlatWalkEnv
 from natmo.envs.ladder import LadderClimbEnv
 from natmo.envs.reference import PlanReference
 from natmo.envs.rewards import IMITATION_TERMS, ImitationWeights, ProgressReward, Ratchet, imitation_terms
+from natmo.errors import ConfigError
 from natmo.planner import PlannerOptions, load_terrain, plan_sequence
 from natmo.primitives.library import PrimitiveLibrary
 from natmo.primitives.spec import builtin_specs, load_spec
-
-from natmo.errors import ConfigError
 from natmo.world.terrain import terrain_from_dict
 
 

@@ -6,9 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import yaml
-from natmo.planner import Plan, load_terrain, plan_sequence, verify_plan
 
 from natmo.errors import ConfigError, LibraryError
+from natmo.planner import Plan, load_terrain, plan_sequence, verify_plan
 from natmo.robot import Robot
 
 SHORT_FLAT = {"format": 1, "type": "flat", "ground": {"friction": 0.8}, "goal": {"distance": 0.4, "tolerance": 0.1}}
@@ -83,7 +83,6 @@ def test_walking_metrics_use_the_roles(small):
         walking_step,
         with_params,
     )
-
     from natmo.robot.roles import resolve_roles
 
     assert "CHEST_JOINT0" not in DEFAULT_MOMENTUM_VARS
@@ -102,6 +101,7 @@ def test_walking_metrics_use_the_roles(small):
 
 def test_gymnasium_env_takes_the_robot(small):
     import gymnasium
+
     import natmo.envs  # noqa: F401 -- registers the environments
 
     env = gymnasium.make("natmo/FlatWalk-v0", robot="hrp2-small")
@@ -112,9 +112,8 @@ def test_gymnasium_env_takes_the_robot(small):
 
 
 def test_validate_and_retime_load_the_robot_the_plan_names(tmp_path, capsys):
-    from natmo.envs import plans
-
     from natmo.cli import main
+    from natmo.envs import plans
 
     plan = plans.stand_plan(Robot.load("hrp2-small"), load_terrain("flat"), duration=0.5)
     assert plan.robot == "hrp2-small"

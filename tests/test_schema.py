@@ -6,10 +6,10 @@ import re
 import shutil
 
 import pytest
-from natmo.primitives.spec import builtin_specs, load_spec
 
 from natmo.bench.suite import builtin_suites, load_suite
 from natmo.errors import ConfigError
+from natmo.primitives.spec import builtin_specs, load_spec
 from natmo.robot.config import RobotConfig, builtin_config_dir
 from natmo.schema import (
     OPTIONAL,

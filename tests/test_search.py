@@ -10,12 +10,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
+from natmo.errors import InfeasibleError
 from natmo.planner import PlannerOptions, load_terrain, plan_sequence, verify_plan
 from natmo.planner.candidates import stance_cost
 from natmo.planner.moves import FEET, Held, Search
 from natmo.planner.search import check_terrain, stance_search
-
-from natmo.errors import InfeasibleError
 from natmo.robot import Robot, make_contact
 from natmo.world.terrain import with_friction
 
@@ -179,6 +179,7 @@ def test_feet_on_two_rows_of_stones_head_along_the_rows(robot):
     """Between two rows of stones the way leaves the feet's midpoint toward one row, sideways; each
     sole's own way runs along its row, so the feet are turned along the course, not toward a row."""
     import pinocchio as pin
+
     from natmo.planner.candidates import candidate_moves, yaw_of
 
     terrain = load_terrain("stones", seed=2)

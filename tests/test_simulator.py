@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import gymnasium as gym
-import natmo.envs  # noqa: F401  (registers the environments)
 import numpy as np
 import pytest
+
+import natmo.envs  # noqa: F401  (registers the environments)
 from natmo.envs.base import SimulatorAPI
 from natmo.envs.config import SimulatorConfig
 from natmo.envs.simulator import Simulator, segment_distance
-
 from natmo.errors import ConfigError
 from natmo.world.terrain import load_terrain
 

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
+from natmo.errors import ConfigError
 from natmo.primitives.arm1dof import optimize_arm
 from natmo.primitives.reaching import compare_reaching, reaching_problem
 from natmo.primitives.sensitivity import choose_coordinates, sensitivity_table
 from natmo.primitives.trajopt import TrajectoryOptimizer, TrajectoryProblem
 from natmo.primitives.viapoints import ViaPointTrajectory
-
-from natmo.errors import ConfigError
 from natmo.robot import Stance, coordinates_for
 
 

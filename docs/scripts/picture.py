@@ -16,8 +16,9 @@ from pathlib import Path
 
 import imageio.v3 as iio
 import numpy as np
-from natmo.envs import validate
 from PIL import Image
+
+from natmo.envs import validate
 
 ROOT = Path(__file__).resolve().parents[2]
 
