@@ -101,13 +101,15 @@ def transition_remove(s: Search, contacts, q, limb: str, target: Target) -> list
     # the plain weight shifts do not depend on the target: tried once per stance, configuration and limb
     held = sorted((n, h.surface, *np.round(h.contact.pose.translation, 3)) for n, h in contacts.items())
     key = ("plain removal", limb, *held, np.round(q, 6).tobytes())
-    known = s.reach.get(key)
+    known = s.reach.get(key)  # (message, record) of the plain shifts' failure
     if q_t is None and known is None:
         q_t = _remove_plain(s, rest, q, stance, check)
         if q_t is None:
-            known = s.reach[key] = f"no configuration balanced without {limb} ({top_failure(s, check)})"
+            known = s.reach[key] = (f"no configuration balanced without {limb} ({top_failure(s, check)})", s.causes[-1])
+    elif q_t is None:
+        s.causes.append(replace(known[1], step=len(s.steps)))  # one record per message, as on a first try
     if q_t is None:
-        s.failures.append(f"step {len(s.steps)}: {known}")
+        s.failures.append(f"step {len(s.steps)}: {known[0]}")
         return []
     if not (climbing and Sampler(s.sampler).uses_library and _no_shift(s, q, stance, check)):
         return [q_t]
