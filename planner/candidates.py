@@ -213,7 +213,7 @@ def _foot_targets(s: Search, contacts: dict[str, Held], foot: str, q: np.ndarray
     sign = _sign(foot)
     here = contacts[foot].contact.pose.translation if foot in contacts else po.translation
     mid = 0.5 * (here + po.translation)
-    want = _heading(s, (here, po.translation), yaw_o)
+    want = s.guide.heading(mid, current=yaw_o)
     turn = max(-o.max_turn, min(o.max_turn, wrap_angle(want - yaw_o)))
     yaws = sorted({round(yaw_o + turn, 6), round(yaw_o + 0.5 * turn, 6), round(yaw_o, 6)})
     corners = make_contact(s.robot, foot, pin.SE3.Identity()).corners
@@ -251,13 +251,6 @@ def _foot_targets(s: Search, contacts: dict[str, Held], foot: str, q: np.ndarray
                 continue
             out.append((Target(surf.name, pin.SE3(rot_z(yaw), p), float(p[2])), float(np.linalg.norm(p - here))))
     return [(t, d) for t, d in out if _reachable(s, contacts, foot, t.pose.translation) and d > 0.02]
-
-
-def _heading(s: Search, feet, current: float) -> float:
-    """The way's direction from the feet [rad]: the circular mean of its direction from each sole
-    (from their midpoint, between two rows of stones, the way leaves toward one row, sideways)."""
-    yaws = [s.guide.heading(p, current=current) for p in feet]
-    return float(math.atan2(np.mean(np.sin(yaws)), np.mean(np.cos(yaws))))
 
 
 def _lattice(s: Search) -> np.ndarray:

@@ -62,14 +62,6 @@ def test_a_flat_course_planned_with_the_prior_is_more_economical_than_with_the_s
     assert plans["primitive"].stats.samples == 0 and plans["primitive"].stats.steps_without_primitive == 0
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="a known regression, measured: since a walking foot turns toward the way from each sole (not "
-    "from the feet's midpoint) this course ends with another sequence (left foot 0.15 m ahead of the right "
-    "instead of 0.2 m, then a 5 cm step of the right), and its fifth move costs the prior 19.2e3 against "
-    "the stand-in's 16.1e3 (the moves before: 15.9e3/17.8e3, 15.6e3/19.5e3, 19.1e3/24.1e3). With the "
-    "midpoint's heading the prior was lower on every move after the first.",
-)
 def test_every_stride_after_the_first_costs_less_torque_with_the_prior(robot, plans):
     """A move of a foot (its weight shift and its swing, one walking primitive) against the stand-in's
     move of the same foot to the same place. The first move pays for raising the body from half

@@ -173,26 +173,3 @@ def test_a_search_out_of_moves_keeps_its_partial_plan(robot):
     assert partial is not None and len(partial.steps) == 6 and not partial.stats.success
     base = partial.steps[-1].path[-1][:2]
     assert 0.2 < base[0] < 1.5  # three moves on from the start, short of the goal at 2 m
-
-
-def test_feet_on_two_rows_of_stones_head_along_the_rows(robot):
-    """Between two rows of stones the way leaves the feet's midpoint toward one row, sideways; each
-    sole's own way runs along its row, so the feet are turned along the course, not toward a row."""
-    import pinocchio as pin
-
-    from natmo.planner.candidates import candidate_moves, yaw_of
-
-    terrain = load_terrain("stones", seed=2)
-    s = _search(robot, terrain)
-    feet = {}
-    for foot, row in (("left_foot", "stone left 0"), ("right_foot", "stone right 0")):
-        stone = terrain.surface(row)
-        inner = np.abs(stone.footprint()[:, 1]).min()  # a sole 9 cm inside the stone's inner edge
-        pose = pin.SE3(np.eye(3), stone.point_at([stone.center[0], np.sign(stone.center[1]) * (inner + 0.09)]))
-        feet[foot] = Held(with_friction(make_contact(robot, foot, pose), terrain, row), row, float(pose.translation[2]))
-    moves = [(limb, t) for limb, t, _ in candidate_moves(s, feet) if limb in FEET]
-    assert moves
-    rows = [(limb, t) for limb, t in moves if t.surface.startswith("stone")]
-    assert rows, moves
-    for limb, t in rows:  # both rows run along +x: a foot turns by less than 3 degrees
-        assert abs(yaw_of(t.pose.rotation)) < 0.05, (limb, t.surface, yaw_of(t.pose.rotation))
