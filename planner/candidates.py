@@ -102,22 +102,25 @@ def _reachable(s: Search, contacts: dict[str, Held], limb: str, point: np.ndarra
 
 def _supported(s: Search, contacts: dict[str, Held]) -> bool:
     """Whether the stance holds a 5 cm disc of centres of mass (cached by its contacts). Two grasps
-    hold the robot's weight within their bounds; soles on patches alone hold a centre of mass over
-    their support polygon (the disc inside its hull); else the LP decides."""
+    hold the robot's weight within their bounds; soles on patches hold a centre of mass over their
+    support polygon (the disc inside its hull), with or without a grasp beside them (a grasp may
+    carry nothing); else the LP decides."""
     hands = sum(h in contacts for h in HANDS)
     if hands == 2:
         return True
-    if hands == 0 and all(isinstance(s.terrain.surface(h.surface), Patch) for h in contacts.values()):
-        return _disc_in_soles([contacts[f].contact for f in FEET if f in contacts], SUPPORT_RADIUS)
     key = tuple(
         sorted((n, h.surface, *np.round(h.contact.pose.translation, 3), round(yaw_of(h.contact.pose.rotation), 2))
                for n, h in contacts.items())
     )  # fmt: skip
     got = s.support.get(key)
-    if got is None:
-        margin = support_margin(stance_of(contacts), s.robot.mass, bound_scale=s.options.load_safety)
-        got = s.support.setdefault(key, margin >= s.options.support_margin)
-    return got
+    if got is not None:
+        return got
+    if all(isinstance(s.terrain.surface(contacts[f].surface), Patch) for f in FEET if f in contacts):
+        got = _disc_in_soles([contacts[f].contact for f in FEET if f in contacts], SUPPORT_RADIUS)
+        if hands == 0 or got:  # a grasp only adds to what the soles hold
+            return s.support.setdefault(key, got)
+    margin = support_margin(stance_of(contacts), s.robot.mass, bound_scale=s.options.load_safety)
+    return s.support.setdefault(key, margin >= s.options.support_margin)
 
 
 def _disc_in_soles(feet, radius: float) -> bool:
@@ -410,23 +413,15 @@ def candidate_moves(
     ``exclude(limb, target)``: moves struck out, passed over before the best are chosen)."""
     o = s.options
     out = []
+    stance = _stance_key(contacts) if q is None else None  # (at a known q the grasps face its shoulders)
     for limb in (*reversed(FEET), *reversed(HANDS)):  # the right limb first where costs tie
-        cands = _foot_targets(s, contacts, limb, q) if limb in FEET else _hand_targets(s, contacts, limb, q)
-        if limb in FEET and not _supported(s, {n: h for n, h in contacts.items() if n != limb}):
+        if (limb in FEET or limb in contacts) and not _supported(s, {n: h for n, h in contacts.items() if n != limb}):
             continue
-        if limb in HANDS and limb in contacts and not _supported(s, {n: h for n, h in contacts.items() if n != limb}):
-            continue
-        kind = "foot" if limb in FEET else "hand"
-        ranked = []
-        for target, travel in cands:
-            after = dict(contacts)
-            after[limb] = Held(with_friction(make_contact(s.robot, limb, target.pose), s.terrain, target.surface),
-                               target.surface, target.level)  # fmt: skip
-            est = MOVE_TIME[kind][0] + MOVE_TIME[kind][1] * travel + stance_cost(s, after, limb)
-            if s.covers is not None and not s.covers(_add_context(s, contacts, limb, target)):
-                est += o.unprimed_cost
-            ranked.append((est + o.heuristic_weight * s.cost_to_go(after), est, target, after))
-        ranked.sort(key=lambda r: r[0])
+        ranked = s.reach.get(("ranked", limb, stance)) if stance is not None else None
+        if ranked is None:
+            ranked = _ranked(s, contacts, limb, q)
+            if stance is not None:  # the stance searches after a failed move expand the same stances
+                s.reach[("ranked", limb, stance)] = ranked
         kept: list = []
         for _, est, target, after in ranked:  # support checked on the best only, until enough are kept
             if len(kept) == o.candidates:
@@ -437,6 +432,32 @@ def candidate_moves(
                 kept.append((limb, target, est))
         out += kept
     return out
+
+
+def _stance_key(contacts: dict[str, Held]) -> tuple:
+    """A stance's contacts to the micrometre: the key of its cached moves."""
+    return tuple(
+        sorted((n, h.surface, *np.round(h.contact.pose.translation, 6), round(yaw_of(h.contact.pose.rotation), 6))
+               for n, h in contacts.items())
+    )  # fmt: skip
+
+
+def _ranked(s: Search, contacts: dict[str, Held], limb: str, q) -> list:
+    """The moves of ``limb`` from a stance, ``(rank, estimated cost, target, stance after)``, best first."""
+    o = s.options
+    cands = _foot_targets(s, contacts, limb, q) if limb in FEET else _hand_targets(s, contacts, limb, q)
+    kind = "foot" if limb in FEET else "hand"
+    ranked = []
+    for target, travel in cands:
+        after = dict(contacts)
+        after[limb] = Held(with_friction(make_contact(s.robot, limb, target.pose), s.terrain, target.surface),
+                           target.surface, target.level)  # fmt: skip
+        est = MOVE_TIME[kind][0] + MOVE_TIME[kind][1] * travel + stance_cost(s, after, limb)
+        if s.covers is not None and not s.covers(_add_context(s, contacts, limb, target)):
+            est += o.unprimed_cost
+        ranked.append((est + o.heuristic_weight * s.cost_to_go(after), est, target, after))
+    ranked.sort(key=lambda r: r[0])
+    return ranked
 
 
 def _add_context(s: Search, contacts: dict[str, Held], limb: str, target: Target) -> StepContext:

@@ -32,7 +32,7 @@ from natmo.checks import existing_dir, nonneg_int, positive_float, positive_int
 from natmo.errors import ConfigError, InfeasibleError
 from natmo.planner.moves import FEET, HANDS, Held, PlannerOptions, Search, Target, contact_on, stance_of
 from natmo.planner.samplers import SAMPLERS, NominalPath, Sampler, interpolated_nominal_path
-from natmo.planner.search import best_first, check_terrain
+from natmo.planner.search import best_first, check_terrain, geometric_goal
 from natmo.planner.step_planner import solve_step
 from natmo.planner.transitions import (
     LIMIT_MARGIN,
@@ -240,20 +240,26 @@ def try_move(s: Search, contacts, q, limb: str, target: Target):
     return None, None
 
 
+def _ends_goal(s: Search, after: dict[str, Held]) -> bool:
+    """Whether a move into the stance ``after`` ends the plan where the goal asks it to stand."""
+    return s.terrain.goal.stand and all(f in after for f in FEET) and geometric_goal(s, after)
+
+
 def _try_add(s: Search, cur, q_cur, limb: str, target: Target, previous):
     """Plan the ``add`` step that sets ``limb`` on ``target``; (contacts after, final q) or (None, None)."""
     new = Held(contact_on(s, limb, target.surface, pose=target.pose), target.surface, target.level)
     moving = target.surface if previous is None else (previous, target.surface)
-    q_t = transition_add(s, cur, q_cur, limb, new, moving)
+    after = dict(cur)
+    after[limb] = new
+    # a move into a goal stance ends standing where the goal asks it (else the goal is not reached)
+    q_t = transition_add(s, cur, q_cur, limb, new, moving, stand=_ends_goal(s, after))
     if q_t is None:
         return None, None
     change = ContactChange(ChangeKind.ADD, limb, target.pose.copy(), target.surface)
     step = _plan_step(s, cur, q_cur, q_t, change, limb, moving_surface=moving)
     if step is None:
         return None, None
-    cur = dict(cur)
-    cur[limb] = new
-    return cur, step.path[-1]
+    return after, step.path[-1]
 
 
 def _most_often(causes: list[Failure]) -> str:

@@ -15,6 +15,7 @@ import numpy as np
 from natmo.errors import ProjectionError
 from natmo.planner.moves import FEET, HANDS, Held, Search, Target, stance_of
 from natmo.planner.samplers import Sampler
+from natmo.planner.search import STAND_TOLERANCE
 from natmo.planner.step_planner import time_parameterize
 from natmo.robot.configuration import base_rotation
 from natmo.robot.contacts import Stance
@@ -230,17 +231,22 @@ def _kept_hand(s: Search, q, both: Stance, check) -> np.ndarray | None:
     return kept if check.check(kept).ok else None
 
 
-def transition_add(s: Search, contacts, q, limb: str, new: Held, moving) -> np.ndarray | None:
+def transition_add(s: Search, contacts, q, limb: str, new: Held, moving, *, stand: bool = False) -> np.ndarray | None:
     """A configuration in the current stance with ``limb`` at its new contact, balanced on the current stance.
 
     Where a hand holds or moves (climbing) the robot is kept upright: the CoM is first brought as
     high above the highest foot as it is in half sitting (then 5 and 10 cm lower), so that a climb
     ends standing with its base risen by the climbed height; then plain projection and CoM (xy)
     targets. A primitive's ``end_configuration`` (where it sets the limb down) comes first; with
-    the library, before it, a hand set on its bar with the body kept where it is.
+    the library, before it, a hand set on its bar with the body kept where it is. With ``stand``
+    (the move ends in a goal stance that asks to stand) only a configuration standing on the new
+    stance (its base within :data:`~natmo.planner.search.STAND_TOLERANCE` of half sitting's height
+    above the highest foot) is taken, upright targets first.
     """
     both = Stance([h.contact for h in contacts.values()] + [new.contact])
     check = step_validity(s, contacts, balance=stance_of(contacts), extra={limb: moving})
+    if stand:
+        check.min_base_z = _standing_base_z(s.robot, both) - STAND_TOLERANCE
     source = moving[0] if isinstance(moving, tuple) else None
     q_t = None
     if limb in HANDS and Sampler(s.sampler).uses_library:
@@ -249,7 +255,7 @@ def transition_add(s: Search, contacts, q, limb: str, new: Held, moving) -> np.n
         target = Target(new.surface, new.contact.pose, new.level)
         q_t = _from_hint(s, "end_configuration", contacts, q, limb, target, source, both, check)
     if q_t is None:  # no primitive's: the plain candidates
-        q_t = _add_plain(s, contacts, q, limb, both, check)
+        q_t = _add_plain(s, contacts, q, limb, both, check, upright=stand)
     if q_t is None:
         s.failures.append(
             f"step {len(s.steps)}: no transition configuration to put {limb} on {new.surface} ({top_failure(s, check)})"
@@ -257,7 +263,7 @@ def transition_add(s: Search, contacts, q, limb: str, new: Held, moving) -> np.n
     return q_t
 
 
-def _add_plain(s: Search, contacts, q, limb: str, both: Stance, check) -> np.ndarray | None:
+def _add_plain(s: Search, contacts, q, limb: str, both: Stance, check, *, upright: bool = False) -> np.ndarray | None:
     """The plain candidates of :func:`transition_add`: the first valid."""
     robot = s.robot
     com = CoordinateSet(robot, [CoM("xy")])
@@ -277,7 +283,7 @@ def _add_plain(s: Search, contacts, q, limb: str, both: Stance, check) -> np.nda
         qs[7:] = np.clip(qs[7:], robot.lower, robot.upper)
         seeds.append(qs)
     climbing = holds(both.names)
-    targets = _upright_targets(robot, both, com_xy) if climbing else []
+    targets = _upright_targets(robot, both, com_xy) if climbing or upright else []
     targets += [(None, None), (com, com_xy)]
     if feet:
         targets.append((com, np.mean(feet, axis=0)[:2]))

@@ -97,6 +97,13 @@ def test_validity_detects_collisions_ground_and_imbalance(robot):
     sunk = q.copy()
     sunk[2] -= 0.05
     assert check.check(sunk).reason.startswith("ground")
+    # a move into a goal stance that asks to stand: a base below min_base_z fails as crouched
+    check.min_base_z = q[2] + 0.01
+    r = check.check(q)
+    assert not r.ok and r.failure.kind == "crouched" and r.failure.value == pytest.approx(-0.01)
+    check.min_base_z = q[2] - 0.01
+    assert check.check(q).ok
+    check.min_base_z = None
     lean = q.copy()
     lean[0] += 0.3  # base (and CoM) 30 cm ahead of the feet; the feet are off their stance but that is
     r = check.check(lean)  # not this checker's business: equilibrium must fail

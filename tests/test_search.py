@@ -173,3 +173,46 @@ def test_a_search_out_of_moves_keeps_its_partial_plan(robot):
     assert partial is not None and len(partial.steps) == 6 and not partial.stats.success
     base = partial.steps[-1].path[-1][:2]
     assert 0.2 < base[0] < 1.5  # three moves on from the start, short of the goal at 2 m
+
+
+def test_a_grasp_beside_soles_that_hold_the_robot_keeps_it_supported(robot):
+    """Soles on the ground that hold a 5 cm disc of centres of mass hold it with a hand on a rung
+    beside them (a grasp may carry nothing), as the support LP says."""
+    from natmo.planner.candidates import _supported
+    from natmo.planner.moves import stance_of
+    from natmo.robot.support import SUPPORT_RADIUS, support_margin
+
+    terrain = load_terrain("ladder", seed=3)
+    s = _search(robot, terrain)
+    q0 = robot.posture("half_sitting")
+    feet = {}
+    for f in FEET:
+        pose = robot.frame_placement(q0, robot.contact_spec(f).frame)
+        feet[f] = Held(with_friction(make_contact(robot, f, pose), terrain, "ground"), "ground", 0.0)
+    with_hand = {**feet, "right_hand": _on(s, "right_hand", "rung 2", -0.25)}
+    assert _supported(s, feet) and _supported(s, with_hand)
+    assert support_margin(stance_of(with_hand), robot.mass, bound_scale=s.options.load_safety) >= 0.0
+    assert SUPPORT_RADIUS > 0
+    # one sole alone does not hold the disc; a hand beside it is left to the LP, which decides
+    one = {"left_foot": feet["left_foot"], "right_hand": with_hand["right_hand"]}
+    lp = support_margin(stance_of(one), robot.mass, bound_scale=s.options.load_safety) >= s.options.support_margin
+    assert _supported(s, one) == lp
+
+
+def test_the_moves_of_a_stance_are_the_same_from_its_cache(robot):
+    """A stance's moves, ranked once per search and kept for the stance searches after a failed move,
+    are the moves computed afresh; a struck move is passed over in both."""
+    from natmo.planner.candidates import candidate_moves
+
+    terrain = load_terrain("ladder", seed=3)
+    s = _search(robot, terrain)
+    start = _climbing(s, (0, 0), (2, 2))
+    first = candidate_moves(s, start)
+    again = candidate_moves(s, start)
+    fresh = candidate_moves(_search(robot, terrain), start)
+    key = lambda moves: [(limb, t.surface, tuple(np.round(t.pose.translation, 6)), round(e, 9)) for limb, t, e in moves]  # noqa: E731
+    assert key(first) == key(again) == key(fresh)
+    struck = first[0]
+    left = candidate_moves(s, start, exclude=lambda limb, t: limb == struck[0] and t is struck[1])
+    assert all(t is not struck[1] for _, t, _ in left)
+    assert len(left) == len(first)  # the next candidate of that limb takes its place

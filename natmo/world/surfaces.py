@@ -19,6 +19,7 @@ radians.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -143,14 +144,16 @@ class Bar:
     def center(self) -> np.ndarray:
         return 0.5 * (self.a + self.b)
 
-    @property
+    @functools.cached_property
     def length(self) -> float:
         return float(np.linalg.norm(self.b - self.a))
 
-    @property
+    @functools.cached_property
     def axis(self) -> np.ndarray:
-        """Unit vector from ``a`` to ``b``."""
-        return (self.b - self.a) / max(self.length, 1e-12)
+        """Unit vector from ``a`` to ``b`` (computed once: a bar is frozen)."""
+        axis = (self.b - self.a) / max(self.length, 1e-12)
+        axis.flags.writeable = False
+        return axis
 
     @property
     def height(self) -> float:

@@ -250,6 +250,8 @@ class StepValidity:
             (:class:`~natmo.robot.balance.Equilibrium`; the planner's ``load_safety``).
         sole_margin: The equilibrium's soles shrunk by this much on every side [m]
             (:func:`~natmo.robot.contacts.shrink_sole`; the planner's ``sole_margin``).
+        min_base_z: Lowest height of the base [m] (None: unbounded; a move into a goal stance that
+            asks to stand sets it, failing ``"crouched"``).
 
     Attributes:
         checks: Number of checks made.
@@ -268,9 +270,11 @@ class StepValidity:
         max_tilt_deg: float | None = None,
         bound_scale: float = 1.0,
         sole_margin: float = 0.0,
+        min_base_z: float | None = None,
     ):
         self.robot = robot
         self.max_tilt_deg = max_tilt_deg
+        self.min_base_z = min_base_z
         self.collision = collision
         self.stance = stance
         balanced = Stance([shrink_sole(c, sole_margin) for c in stance.contacts]) if sole_margin > 0 else stance
@@ -352,6 +356,12 @@ class StepValidity:
                 False,
                 f"base tilt: {tilt:.1f} deg > {self.max_tilt_deg:g} deg",
                 failure=Failure("base tilt", "base", tilt),
+            )
+        if self.min_base_z is not None and q[2] < self.min_base_z:
+            return ValidityResult(
+                False,
+                f"crouched: the base at z = {q[2]:.3f} m < {self.min_base_z:.3f} m",
+                failure=Failure("crouched", "base", float(q[2] - self.min_base_z)),
             )
         pin.framesForwardKinematics(robot.model, self._data, q)
         low = min(self._data.oMf[f].translation[2] for f in self._corners)
