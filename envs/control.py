@@ -22,6 +22,10 @@ included). The actuators' control range must be off (the feed-forward offsets th
 a_ref(t)``: a C2 cubic spline (zero velocity at both ends) of the tangent displacements
 ``pin.difference(q_0, q_i)``, mapped back with ``pin.integrate``. A configuration repeated at the
 start or the end of a step is a hold (:mod:`natmo.world.pacing`): the reference rests there.
+Steps that one timing carries through their boundary without stopping (a step whose
+``stats.end_speed`` is > 0 flows into the next) share one spline, clamped only at the ends of the
+run of steps: :func:`step_trajectories` gives each step its :class:`StepWindow` of it, so that the
+reference's velocity and acceleration are continuous across the boundary.
 """
 
 from __future__ import annotations
@@ -40,7 +44,7 @@ if TYPE_CHECKING:
     from natmo.robot.contacts import Stance
     from natmo.robot.model import Robot
 
-__all__ = ["Reference", "Trajectory", "TrackingController"]
+__all__ = ["Reference", "Trajectory", "StepWindow", "step_trajectories", "TrackingController"]
 
 
 class Reference(NamedTuple):
@@ -115,6 +119,66 @@ class Trajectory:
             return Reference(pin.integrate(self.robot.model, self.q0, x), np.zeros(nv), np.zeros(nv))
         x = self._spline(t)
         return Reference(pin.integrate(self.robot.model, self.q0, x), self._spline(t, 1), self._spline(t, 2))
+
+
+class StepWindow:
+    """One step's part ``[start, start + duration]`` of a :class:`Trajectory` through consecutive steps,
+    on the step's own clock (from 0), as a :class:`Trajectory` of the step alone is."""
+
+    def __init__(self, traj: Trajectory, start: float, duration: float, q0: np.ndarray):
+        self._traj, self._start = traj, float(start)
+        self.robot = traj.robot
+        self.t0, self.t1 = 0.0, float(duration)
+        self.q0 = q0
+        m0, m1 = traj.motion
+        self.motion = (max(m0 - self._start, 0.0), min(m1 - self._start, self.t1))
+
+    @property
+    def duration(self) -> float:
+        return self.t1 - self.t0
+
+    def __call__(self, t: float) -> Reference:
+        return self._traj(self._start + min(max(float(t), 0.0), self.t1))
+
+
+def step_trajectories(robot: Robot, steps, *, time_scale: float = 1.0, smoothing=None) -> list:
+    """The references of a Plan's steps: a :class:`Trajectory` per step, or a :class:`StepWindow` of one
+    spline through a run of steps that flow into each other (``stats.end_speed > 0``).
+
+    Args:
+        robot: The robot.
+        steps: The Plan's steps.
+        time_scale: Their stamps multiplied by this.
+        smoothing: ``smoothing(step)``: the time filter of a step alone (:class:`Trajectory`; None: 0).
+            A run of joined steps is not filtered (its steps are time-optimal).
+    """
+    out: list = []
+    k = 0
+    while k < len(steps):
+        run = [k]
+        while run[-1] + 1 < len(steps) and float(getattr(steps[run[-1]].stats, "end_speed", 0.0) or 0.0) > 0:
+            run.append(run[-1] + 1)
+        if len(run) == 1:
+            s = steps[k]
+            sigma = 0.0 if smoothing is None else float(smoothing(s))
+            out.append(Trajectory(robot, np.asarray(s.times, float) * time_scale, s.path, smoothing=sigma))
+            k += 1
+            continue
+        times, path, starts, offset = [], [], [], 0.0
+        for j in run:
+            t = np.asarray(steps[j].times, float) * time_scale
+            p = np.asarray(steps[j].path, float)
+            first = 0 if j == run[0] else 1  # a step starts where the one before ends
+            times.append(t[first:] + offset)
+            path.append(p[first:])
+            starts.append(offset)
+            offset += float(t[-1])
+        traj = Trajectory(robot, np.concatenate(times), np.vstack(path))
+        for j, start in zip(run, starts, strict=True):
+            t = np.asarray(steps[j].times, float) * time_scale
+            out.append(StepWindow(traj, start, float(t[-1]), robot.check_q(np.asarray(steps[j].path[0], float))))
+        k = run[-1] + 1
+    return out
 
 
 class TrackingController:

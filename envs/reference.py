@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
-from natmo.envs.control import Trajectory
+from natmo.envs.control import step_trajectories
 from natmo.envs.rewards import IMITATION_TERMS, ImitationWeights, imitation_terms
 from natmo.errors import ConfigError, LibraryError
 from natmo.world.pacing import pace_options, time_plan
@@ -75,7 +75,7 @@ class PlanReference:
         elif comfort is not None:
             raise ConfigError(f"PlanReference: comfort needs timing='toppra', got timing='plan', comfort {comfort!r}")
         self.robot = robot
-        self.trajectories = [Trajectory(robot, s.times, s.path) for s in self.plan.steps]
+        self.trajectories = step_trajectories(robot, self.plan.steps)  # joined steps: one spline through them
         self.starts = np.concatenate([[0.0], np.cumsum([t.duration for t in self.trajectories])])
         self.duration = float(self.starts[-1])
         self._fids = {n: robot.frame_id(robot.contact_spec(n).frame) for n in robot.contact_names}

@@ -18,7 +18,7 @@ import numpy as np
 import pinocchio as pin
 
 from natmo.envs.config import SimulatorConfig
-from natmo.envs.control import Trajectory
+from natmo.envs.control import Trajectory, step_trajectories
 from natmo.envs.course import env_class
 from natmo.envs.rewards import RewardScore
 from natmo.envs.validation_contacts import ContactBook
@@ -94,10 +94,9 @@ class PlanRun:
     def __init__(self, plan: Plan, robot: Robot, terr: Terrain, opts: ValidateOptions):
         self.plan, self.robot, self.terr, self.opts = plan, robot, terr, opts
         self.wbc = WholeBodyController(robot, settings=opts.settings, solver=opts.solver)
-        self.trajectories = [
-            Trajectory(robot, np.asarray(s.times) * opts.time_scale, s.path, smoothing=step_smoothing(s, opts))
-            for s in plan.steps
-        ]
+        self.trajectories = step_trajectories(
+            robot, plan.steps, time_scale=opts.time_scale, smoothing=lambda s: step_smoothing(s, opts)
+        )
         self.env = env = make_env(robot, terr, opts)  # last: nothing after it can fail but the reset
         env.reset(seed=0, options={"q": self.trajectories[0].q0})
         self.sim = sim = env.sim  # the physics; the environment scores the run

@@ -54,7 +54,13 @@ if TYPE_CHECKING:
 #: from a sole's edge was timed on the full sole, the CoP driven to its edge, and the robot fell).
 COP_STEPS = (1.0, 2.0 / 3.0, 1.0 / 3.0)
 
-__all__ = ["PaceLimits", "PathTiming", "check_comfort", "time_optimal", "shrink_sole", "MIN_INTERVALS", "ACCEL_CAP_MAX"]
+__all__ = [
+    "PaceLimits",
+    "PathTiming",
+    "JoinedTiming",
+    "check_comfort",
+    "time_optimal",
+    "time_optimal_joined", "shrink_sole", "MIN_INTERVALS", "ACCEL_CAP_MAX"]
 
 #: The fewest intervals a path is cut into: a rest-to-rest profile speeds up over the first ones.
 MIN_INTERVALS = 16
@@ -316,15 +322,139 @@ def time_optimal(
         return dataclasses.replace(timed, times=timed.times / comfort, comfort=comfort, note=note)
 
 
+@dataclass(frozen=True)
+class JoinedTiming:
+    """The time-optimal timing of consecutive paths traversed as one, without stopping between them.
+
+    Attributes:
+        parts: One :class:`PathTiming` per path (its stamps from 0; ``optimal_duration`` and
+            ``binding`` over its own part of the profile).
+        speeds: The path speed at each junction [ambient units/s, at ``comfort``]: 0 where the
+            joined profile comes to rest there (a corner, a limit that allows no speed).
+        junctions: What binds at each junction (the limit of the profile's intervals beside it), as text.
+        note: What else the timing needed (``"acceleration cap raised to 40"``), or ``""``.
+    """
+
+    parts: tuple[PathTiming, ...]
+    speeds: tuple[float, ...]
+    junctions: tuple[str, ...]
+    note: str = ""
+
+
+def time_optimal_joined(
+    robot: Robot,
+    paths,
+    stances,
+    *,
+    comfort: float = 1.0,
+    limits: PaceLimits | None = None,
+    times=None,
+    where: str = "paths",
+) -> JoinedTiming:
+    """The time-optimal stamps of consecutive paths, each on its own stance, traversed as one path from
+    rest to rest (see the module docstring): where the limits allow it the profile passes a junction at
+    a nonzero path speed.
+
+    Each path's last configuration must be the next one's first. The joined path is one spline over
+    chord length through all configurations (C2 at the junctions: a corner between two paths'
+    directions is rounded over the intervals beside it, and its curvature binds the speed there
+    through the torque and contact limits). Its points are timed with the polygons of the stance
+    they are in: a path's points before the junction with its stance, the junction and after with
+    the next path's (at a weight shift's end, the foot that lifts next carries no force at the
+    junction).
+
+    Args:
+        robot: The robot.
+        paths: The paths, configurations ``(N_k, nq)`` each (without holds).
+        stances: Their stances, one per path.
+        comfort: Fraction of the time-optimal speed in (0, 1].
+        limits: The limits (default :class:`PaceLimits`).
+        times: Optionally the paths' current stamps (to name an instant in an error).
+        where: What the paths are, for errors.
+
+    Raises:
+        ConfigError: A comfort outside (0, 1], malformed paths, paths that do not meet.
+        InfeasibleError: No timing makes the joined path feasible (as :func:`time_optimal`).
+    """
+    comfort = check_comfort(comfort)
+    limits = limits if limits is not None else PaceLimits()
+    paths = [np.asarray(p, float) for p in paths]
+    if len(paths) < 1 or len(stances) != len(paths):
+        raise ConfigError(f"{where}: {len(paths)} paths and {len(stances)} stances")
+    for k, p in enumerate(paths):
+        if p.ndim != 2 or p.shape[1] != robot.nq or len(p) < 1 or not np.all(np.isfinite(p)):
+            raise ConfigError(f"{where}: path {k} must be a finite (N, {robot.nq}) array, got shape {p.shape}")
+        if k and float(np.max(np.abs(pin.difference(robot.model, paths[k - 1][-1], p[0])))) > 1e-6:
+            raise ConfigError(f"{where}: path {k} does not start where path {k - 1} ends")
+    joined = np.vstack([paths[0]] + [p[1:] for p in paths[1:]])
+    ends = np.cumsum([0] + [len(p) - 1 for p in paths])  # configuration index of each path's start/end
+    owner = np.concatenate([np.full(len(paths[0]) - 1, 0)] + [np.full(len(p) - 1, k) for k, p in enumerate(paths) if k])
+    owner = np.append(owner, len(paths) - 1)  # config i -> the path whose stance holds from it to the next
+    stance_of = lambda i: stances[int(owner[i])]  # noqa: E731
+    cur = None
+    if times is not None:
+        cur = np.concatenate([np.asarray(times[0], float)] + [np.asarray(t, float)[1:] for t in times[1:]])
+        cur = cur if len(cur) == len(joined) else None
+    cap = limits.accel_cap
+    while True:  # as time_optimal: the acceleration cap raised where the path needs more
+        try:
+            prof = _profile(robot, joined, stance_of, replace(limits, accel_cap=cap), cur, where)
+        except InfeasibleError:
+            if cap * 2 > ACCEL_CAP_MAX:
+                raise
+            cap *= 2
+            continue
+        break
+    note = f"acceleration cap raised to {cap:g}" if cap > limits.accel_cap else ""
+    if prof is None:
+        parts = tuple(PathTiming(np.arange(len(p)) * 1e-3 / comfort, 0.0, comfort, (), note) for p in paths)
+        return JoinedTiming(parts, (0.0,) * (len(paths) - 1), ("",) * (len(paths) - 1), note)
+    g = prof.g
+    at = [int(np.argmin(np.abs(g.grid - g.s_way[e]))) for e in ends]  # grid index of each path's start/end
+    parts, speeds, junctions = [], [], []
+    for k in range(len(paths)):
+        a, b = at[k], at[k + 1]
+        t = prof.t_way[ends[k] : ends[k + 1] + 1] - prof.t_way[ends[k]]
+        d = prof.dt[a:b]
+        parts.append(PathTiming(t / comfort, float(np.sum(d)), comfort, _shares(prof.labels[a:b], d), note))
+        if k + 1 < len(paths):
+            speed = float(prof.sd[b]) * comfort
+            speeds.append(speed if speed > 1e-6 else 0.0)
+            beside = [lab for lab in prof.labels[max(b - 1, 0) : b + 1] if lab is not None]
+            junctions.append(beside[0] if beside else "")
+    return JoinedTiming(tuple(parts), tuple(speeds), tuple(junctions), note)
+
+
 def _time_optimal(robot: Robot, path: np.ndarray, stance_of, limits: PaceLimits, times, where: str) -> PathTiming:
     """:func:`time_optimal` at comfort 1 under one set of limits."""
+    prof = _profile(robot, path, stance_of, limits, times, where)
+    if prof is None:
+        return PathTiming(np.arange(len(path)) * 1e-3, 0.0, 1.0)
+    return PathTiming(prof.t_way, float(prof.t_way[-1]), 1.0, _shares(prof.labels, prof.dt))
+
+
+@dataclass
+class _Profile:
+    """A path's time-optimal profile at comfort 1: its grid, the path speed and acceleration at the grid's
+    points, each interval's duration and what binds over it, and the configurations' stamps."""
+
+    g: _Grid
+    sdd: np.ndarray
+    sd: np.ndarray
+    dt: np.ndarray
+    labels: list
+    t_way: np.ndarray
+
+
+def _profile(robot: Robot, path: np.ndarray, stance_of, limits: PaceLimits, times, where: str) -> _Profile | None:
+    """The time-optimal profile of a path from rest to rest (None: the path does not move)."""
     import logging
 
     import toppra
 
     g = _grid(robot, path, limits)
     if g is None:
-        return PathTiming(np.arange(len(path)) * 1e-3, 0.0, 1.0)
+        return None
     _polygons_of(robot, g, path[0], stance_of, limits, where, times)
     vel = robot.velocity_limit * limits.velocity_scale
     vlim = np.full((robot.nv, 2), [-1e6, 1e6])  # the base: no limit of its own
@@ -348,7 +478,7 @@ def _time_optimal(robot: Robot, path: np.ndarray, stance_of, limits: PaceLimits,
     t_way = np.interp(g.s_way, g.grid, np.concatenate([[0.0], np.cumsum(dt)]))
     for k in range(1, len(path)):  # coincident configurations: strictly increasing stamps
         t_way[k] = max(t_way[k], t_way[k - 1] + 1e-4)
-    return PathTiming(t_way, float(t_way[-1]), 1.0, _binding(g, sdd, sd, dt))
+    return _Profile(g, sdd, sd, dt, _labels(g, sdd, sd), t_way)
 
 
 def _clip(poly: np.ndarray, a: np.ndarray, b: float) -> np.ndarray:
@@ -405,13 +535,10 @@ def _no_timing(where: str, i: int, g: _Grid, times, names, how: str) -> str:
     return f"{where}: no timing makes the path feasible: at {at}) the {limit} cannot be met {how}"
 
 
-def _binding(g: _Grid, sdd, sd, dt) -> tuple[tuple[str, float], ...]:
-    """What binds over each interval of the time-optimal profile, as shares of its duration."""
-    total = float(np.sum(dt))
-    if total <= 0:
-        return ()
+def _labels(g: _Grid, sdd, sd) -> list[str | None]:
+    """What binds over each interval of the time-optimal profile (an unconstrained interval: what it brakes for)."""
     labels: list[str | None] = []
-    for i in range(len(dt)):
+    for i in range(len(g.grid) - 1):
         lp, x = g.lps[i], float(sd[i] ** 2)
         if x > 0 and x >= (1 - 1e-3) * g.x_vel[i]:
             labels.append(f"velocity of {g.vel_joint[i]}")
@@ -429,6 +556,14 @@ def _binding(g: _Grid, sdd, sd, dt) -> tuple[tuple[str, float], ...]:
     nxt = None
     for i in range(len(labels) - 1, -1, -1):  # an unconstrained interval brakes for what comes next
         labels[i] = nxt = labels[i] if labels[i] is not None else nxt
+    return labels
+
+
+def _shares(labels, dt) -> tuple[tuple[str, float], ...]:
+    """The labels' shares of the intervals' total duration, largest first."""
+    total = float(np.sum(dt))
+    if total <= 0:
+        return ()
     shares: dict[str, float] = defaultdict(float)
     for label, d in zip(labels, dt, strict=True):
         if label is not None:

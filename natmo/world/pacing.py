@@ -43,6 +43,7 @@ __all__ = [
     "TOPPRA",
     "QUASI_STATIC",
     "TIMINGS",
+    "JOINS",
     "DEFAULT_COMFORT",
     "DEFAULT_HOLD",
     "PaceOptions",
@@ -57,6 +58,10 @@ __all__ = [
 TOPPRA = "toppra"
 QUASI_STATIC = "quasi-static"
 TIMINGS = (TOPPRA, QUASI_STATIC)
+#: Which step boundaries one timing may carry the robot through without stopping: ``"none"``
+#: (every step from rest to rest) or ``"swing"`` (a foot's weight shift and its swing: the corner
+#: between them blended, :mod:`natmo.world.pace_blend`).
+JOINS = ("none", "swing")
 #: The fraction of the time-optimal speed natmo plans at (measured with validation: see the module's
 #: users' docs; at 1 the controller has no margin left for its feedback).
 DEFAULT_COMFORT = 0.8
@@ -76,12 +81,16 @@ class PaceOptions:
         hold: Seconds at rest at the end of each step, for its contact change (``toppra`` only;
             the quasi-static law has none).
         limits: The limits of the time-optimal law (:class:`~natmo.world.pace.PaceLimits`).
+        join: Which consecutive steps :func:`time_plan` times as one (:data:`JOINS`; ``toppra`` only):
+            ``"swing"``: a foot's weight shift and its swing, the junction blended and passed at
+            the speed the limits allow (no hold between them); ``"none"``: rest at every boundary.
     """
 
     timing: str = TOPPRA
     comfort: float = DEFAULT_COMFORT
     hold: float = DEFAULT_HOLD
     limits: PaceLimits = field(default_factory=PaceLimits)
+    join: str = "none"
 
     def __post_init__(self):
         if self.timing not in TIMINGS:
@@ -91,6 +100,8 @@ class PaceOptions:
             raise ConfigError(f"hold must be a number of seconds in [0, 5], got {self.hold!r}")
         if not isinstance(self.limits, PaceLimits):
             raise ConfigError(f"limits must be a PaceLimits, got {type(self.limits).__name__}")
+        if self.join not in JOINS:
+            raise ConfigError(f"join must be one of {list(JOINS)}, got {self.join!r}")
 
 
 def pace_options(timing: str | None = None, comfort: float | None = None, **kwargs) -> PaceOptions:
@@ -206,14 +217,106 @@ def time_plan(plan: Plan, robot: Robot, *, options: PaceOptions | None = None) -
     if problems:
         raise ConfigError(f"timing: malformed plan: {problems[0]}")
     terrain = plan.terrain_object()
-    steps = []
-    for k, step in enumerate(plan.steps):
-        ch = step.change
-        where = f"step {k} ({ch.kind} {ch.name}" + (f" on {ch.target})" if ch.target else ")")
-        paced = pace_path(robot, step.path, step.stance(robot, terrain), options=options, times=step.times, where=where)
-        stats = replace(paced.stats(step.stats), retime_factor=1.0)
+    steps: list = []
+    pairs = _swing_pairs(plan, robot) if options.timing == TOPPRA and options.join == "swing" else set()
+    joiner = _Joiner(plan, robot, terrain) if pairs else None
+    k = 0
+    while k < len(plan.steps):
+        if k in pairs:
+            joined = joiner.join(k, options)
+            if joined is not None:
+                steps += joined
+                k += 2
+                continue
+        step = plan.steps[k]
+        paced = pace_path(robot, step.path, step.stance(robot, terrain), options=options, times=step.times, where=_where(k, step))
+        stats = replace(paced.stats(step.stats), retime_factor=1.0, end_speed=0.0)
         steps.append(replace(step, path=paced.path, times=paced.times, stats=stats))
+        k += 1
     return replace(plan, steps=steps)
+
+
+def _where(k: int, step) -> str:
+    ch = step.change
+    return f"step {k} ({ch.kind} {ch.name}" + (f" on {ch.target})" if ch.target else ")")
+
+
+def _swing_pairs(plan: Plan, robot: Robot) -> set[int]:
+    """The steps ``k`` that are a foot's weight shift whose next step is that foot's swing."""
+    from natmo.robot.config import FootSpec
+
+    out = set()
+    for k in range(len(plan.steps) - 1):
+        a, b = plan.steps[k], plan.steps[k + 1]
+        name = a.change.name
+        if a.change.kind != "remove" or b.change.kind != "add" or b.change.name != name:
+            continue
+        if not isinstance(robot.contact_spec(name), FootSpec) or set(b.contacts) != set(a.contacts) - {name}:
+            continue
+        out.add(k)
+    return out
+
+
+class _Joiner:
+    """Times a weight shift and its swing as one (see :data:`JOINS` and :mod:`natmo.world.pace_blend`)."""
+
+    def __init__(self, plan: Plan, robot: Robot, terrain):
+        from natmo.planner.verify import step_surfaces
+
+        from natmo.world.validity import CollisionChecker
+
+        self.plan, self.robot, self.terrain = plan, robot, terrain
+        self.collision = CollisionChecker(robot, terrain)
+        self.surfaces = step_surfaces(plan, terrain)
+
+    def join(self, k: int, options: PaceOptions) -> list | None:
+        """Steps ``k`` and ``k + 1`` timed as one (None: no blend is valid or the joined path stops at the
+        junction: then they are timed apart)."""
+        from natmo.planner.verify import step_swing
+
+        from natmo.errors import InfeasibleError
+        from natmo.world.pace import time_optimal_joined
+        from natmo.world.pace_blend import blend_junction
+        from natmo.world.validity import StepValidity, max_tilt_deg
+
+        robot, plan = self.robot, self.plan
+        a, b = plan.steps[k], plan.steps[k + 1]
+        pa, ta, _ = strip_hold(a.path, a.times)
+        pb, tb, _ = strip_hold(b.path, b.times)
+        surf = self.surfaces[k + 1]
+        sa = a.stance(robot, self.terrain, self.surfaces[k])
+        sb = b.stance(robot, self.terrain, surf)
+        check = StepValidity(
+            robot, self.collision, sb, surfaces=surf, swing=step_swing(robot, b), max_tilt_deg=max_tilt_deg(surf)
+        )
+        blend = blend_junction(robot, pa, pb, sb, check)
+        if blend.tail == 0:
+            return None
+        where = f"{_where(k, a)} and {_where(k + 1, b)}"
+        try:
+            timed = time_optimal_joined(
+                robot, [blend.first, blend.second], [sa, sb], comfort=options.comfort, limits=options.limits, where=where
+            )
+        except InfeasibleError:
+            return None
+        if timed.speeds[0] <= 0.0:
+            return None
+        first, second = timed.parts
+        through = (
+            f"flows into step {k + 1} at path speed {timed.speeds[0]:.2f} ({timed.junctions[0] or 'nothing'} binds there;"
+            f" {blend.tail} configurations of its end blended into the swing)"
+        )
+        out = []
+        for step, path, part, end, hold in ((a, blend.first, first, timed.speeds[0], 0.0), (b, blend.second, second, 0.0, options.hold)):
+            t = part.times
+            if hold > 0:
+                path = np.vstack([path, path[-1:]])
+                t = np.append(t, t[-1] + hold)
+            text = part.summary() + (f"; {through}" if end > 0 else "; flows in from the weight shift")
+            paced = StepPace(path, t, TOPPRA, part.comfort, part.optimal_duration, text, hold)
+            stats = replace(paced.stats(step.stats), retime_factor=1.0, end_speed=float(end))
+            out.append(replace(step, path=path, times=t, stats=stats))
+        return out
 
 
 def quasi_static_times(

@@ -110,6 +110,10 @@ class StepStats(FileRecord):
         binding: What limits its time-optimal motion, with the share of the time each limit binds
             (``"CoP at left_foot 90 %, velocity of RLEG_JOINT3 10 %"``; ``""``: not computed).
         hold: Seconds its last configuration is held at rest for its contact change [s].
+        end_speed: The path speed its motion ends with [ambient units/s, chord length of the tangent
+            displacements]: > 0 where one timing carries it into the next step without stopping
+            (:func:`natmo.world.pacing.time_plan`'s joined timing; the validator's reference is
+            then one spline across the boundary); 0: it ends at rest.
     """
 
     RECORD: ClassVar[str] = "step statistics"
@@ -135,6 +139,7 @@ class StepStats(FileRecord):
     optimal_duration: float = math.nan
     binding: str = ""
     hold: float = 0.0
+    end_speed: float = 0.0
 
 
 @dataclass

@@ -1,0 +1,147 @@
+"""The junction of a weight shift and the swing that follows, blended so that the robot need not stop there.
+
+A weight shift (a ``remove`` step of a foot, double support) ends where the swing of that foot (the
+next step, ``add`` of the same foot, single support) starts; the two paths meet there at an angle
+(measured on the ``flat`` suite's Plans: the cosine of their directions 0.2 typically, -0.5 to -0.65
+at some), and a path speed through a corner needs an infinite acceleration. So the joined timing
+(:func:`natmo.world.pacing.time_plan` with ``PaceOptions(join="swing")``) first rounds the corner:
+
+* the *tail* of the weight shift whose configurations the swing's stance already holds at rest
+  (the centre of mass over the stance foot: each one valid under the swing step's own validity
+  test, :class:`~natmo.world.validity.StepValidity`) is taken off the weight shift, which now ends
+  where that tail begins;
+* over the tail's chord length ``w_a`` and the swing's first ``w_b``, the two motions overlap:
+  in tangent coordinates about the junction, ``x(τ) = x_A(s_a + w_a h_a(τ)) + x_B(w_b h_b(τ))``
+  with ``h_a(τ) = 2τ - τ²`` (the shift's motion running out: ``h_a'(1) = 0``) and ``h_b(τ) = τ²``
+  (the foot's lift starting: ``h_b'(0) = 0``), so the blended path leaves the shortened weight
+  shift along its direction and joins the swing along the swing's: the foot lifts while the
+  centre of mass still moves;
+* every blended configuration is projected onto the swing's stance (the stance foot exactly in
+  place, :func:`natmo.robot.ik.project`) and checked by the swing step's validity test (joint
+  limits, collisions, the swinging foot's clearance, static balance on the stance foot, the base's
+  tilt) -- the checks :func:`natmo.planner.verify.verify_plan` makes; where one fails, the window is
+  halved, and with no valid window the junction stays a corner (the steps then stop there).
+
+The blended configurations replace the tail and the swing's first configurations in the swing
+step: each step keeps its stance and its contact change; the weight shift's last configuration
+is one the swing's stance holds (as ``verify_plan`` requires of a ``remove`` step's end).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pinocchio as pin
+
+from natmo.errors import NatmoError
+
+if TYPE_CHECKING:
+    from natmo.robot.model import Robot
+
+__all__ = ["Blend", "blend_junction", "BLEND_SAMPLES"]
+
+#: The most configurations a blend is sampled at.
+BLEND_SAMPLES = 24
+
+
+@dataclass(frozen=True)
+class Blend:
+    """A rounded junction.
+
+    Attributes:
+        first: The weight shift's path, its tail taken off (ends where the blend starts).
+        second: The swing's path, the blend in place of its first configurations.
+        tail: Configurations taken off the weight shift.
+        head: Configurations of the swing the blend replaced.
+        reason: Why the window is smaller than asked, or why there is none (``""``).
+    """
+
+    first: np.ndarray
+    second: np.ndarray
+    tail: int
+    head: int
+    reason: str = ""
+
+
+def _chord(robot: Robot, xs: np.ndarray) -> np.ndarray:
+    return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(xs, axis=0), axis=1))])
+
+
+def _at(xs: np.ndarray, s_way: np.ndarray, s: float) -> np.ndarray:
+    """The tangent displacement at chord length ``s`` (linear between configurations)."""
+    return np.array([np.interp(s, s_way, xs[:, j]) for j in range(xs.shape[1])])
+
+
+def blend_junction(
+    robot: Robot,
+    first,
+    second,
+    stance,
+    valid,
+    *,
+    max_fraction: float = 0.5,
+    max_length: float = 0.5,
+) -> Blend:
+    """Round the corner where path ``first`` (on its own stance) ends and ``second`` (on ``stance``) starts.
+
+    Args:
+        robot: The robot.
+        first: The weight shift's configurations ``(N_a, nq)``, without a hold.
+        second: The swing's configurations ``(N_b, nq)``, ``second[0] == first[-1]``.
+        stance: The swing's stance (the blended configurations are projected onto it).
+        valid: The swing step's validity test: ``valid(q)`` true when ``q`` is a valid
+            configuration of that step (:class:`~natmo.world.validity.StepValidity`).
+        max_fraction: The blend takes at most this fraction of either path's chord length.
+        max_length: ... and at most this chord length of either [ambient units].
+
+    Returns:
+        The :class:`Blend` (``tail == 0``: no valid blend, the paths as they were).
+    """
+    from natmo.robot.ik import project
+
+    A, B = np.asarray(first, float), np.asarray(second, float)
+    if len(A) < 3 or len(B) < 3:
+        return Blend(A, B, 0, 0, "a path of fewer than 3 configurations")
+    qj = B[0]
+    xa = np.array([pin.difference(robot.model, qj, q) for q in A])
+    xb = np.array([pin.difference(robot.model, qj, q) for q in B])
+    sa, sb = _chord(robot, xa), _chord(robot, xb)
+    # the tail the swing's stance holds: the longest run of configurations at the shift's end that pass
+    tail = 0
+    for k in range(len(A) - 2, 0, -1):
+        if sa[-1] - sa[k] > min(max_fraction * sa[-1], max_length) or not valid(A[k]):
+            break
+        tail = len(A) - 1 - k
+    if tail == 0:
+        return Blend(A, B, 0, 0, "the swing's stance does not hold the weight shift's last configurations")
+    reason = ""
+    while tail > 0:
+        start = len(A) - 1 - tail
+        w_a = sa[-1] - sa[start]
+        limit = min(max_fraction * sb[-1], max_length)
+        head = int(np.searchsorted(sb, min(w_a, limit), side="right") - 1)
+        head = max(1, min(head, len(B) - 2))
+        w_b = sb[head]
+        n = int(min(BLEND_SAMPLES, max(4, tail + head)))
+        tau = np.arange(1, n) / n
+        out, bad = [], ""
+        for t in tau:
+            x = _at(xa, sa, sa[start] + w_a * (2 * t - t * t)) + _at(xb, sb, w_b * t * t)
+            q = pin.integrate(robot.model, qj, x)
+            try:
+                q = project(robot, q, stance).q
+            except NatmoError as exc:
+                bad = f"a blended configuration does not project onto the swing's stance ({exc})"
+                break
+            if not valid(q):
+                bad = "a blended configuration is not valid"
+                break
+            out.append(q)
+        if not bad:
+            second_new = np.vstack([A[start : start + 1], np.array(out), B[head:]])
+            return Blend(A[: start + 1], second_new, tail, head, reason)
+        reason = bad
+        tail //= 2
+    return Blend(A, B, 0, 0, reason)
