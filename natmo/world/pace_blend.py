@@ -51,10 +51,12 @@ class Blend:
     """A rounded junction.
 
     Attributes:
-        first: The weight shift's path, its tail taken off (ends where the blend starts).
-        second: The swing's path, the blend in place of its first configurations.
-        tail: Configurations taken off the weight shift.
-        head: Configurations of the swing the blend replaced.
+        first: The first step's path (a weight shift: its tail taken off, it ends where the blend
+            starts; a swing: the blend in place of its last configurations).
+        second: The next step's path (a swing: the blend in place of its first configurations; a
+            weight shift: its start taken off, it starts where the blend ends).
+        tail: Configurations of the first path the blend replaced.
+        head: Configurations of the second path the blend replaced.
         reason: Why the window is smaller than asked, or why there is none (``""``).
     """
 
@@ -81,18 +83,23 @@ def blend_junction(
     stance,
     valid,
     *,
-    max_fraction: float = 0.5,
+    inside: str = "second",
+    max_fraction: float = 0.4,
     max_length: float = 0.5,
 ) -> Blend:
-    """Round the corner where path ``first`` (on its own stance) ends and ``second`` (on ``stance``) starts.
+    """Round the corner where path ``first`` ends and ``second`` starts, the blend in the single-support step.
 
     Args:
         robot: The robot.
-        first: The weight shift's configurations ``(N_a, nq)``, without a hold.
-        second: The swing's configurations ``(N_b, nq)``, ``second[0] == first[-1]``.
-        stance: The swing's stance (the blended configurations are projected onto it).
-        valid: The swing step's validity test: ``valid(q)`` true when ``q`` is a valid
-            configuration of that step (:class:`~natmo.world.validity.StepValidity`).
+        first: The first step's configurations ``(N_a, nq)``, without a hold.
+        second: The next step's configurations ``(N_b, nq)``, ``second[0] == first[-1]``.
+        stance: The stance of the step the blend goes into (its configurations are projected onto it).
+        valid: That step's validity test: ``valid(q)`` true when ``q`` is a valid configuration of it
+            (:class:`~natmo.world.validity.StepValidity`).
+        inside: ``"second"``: the blend goes into the second step (a weight shift, then the swing: the
+            shift's tail that the swing's stance holds is blended with the swing's start); ``"first"``:
+            into the first (a swing, then the next weight shift: the shift's start that the swing's
+            stance holds is blended with the swing's end, the foot landing while the body moves).
         max_fraction: The blend takes at most this fraction of either path's chord length.
         max_length: ... and at most this chord length of either [ambient units].
 
@@ -101,6 +108,8 @@ def blend_junction(
     """
     from natmo.robot.ik import project
 
+    if inside not in ("first", "second"):
+        raise ValueError(f"inside must be 'first' or 'second', got {inside!r}")
     A, B = np.asarray(first, float), np.asarray(second, float)
     if len(A) < 3 or len(B) < 3:
         return Blend(A, B, 0, 0, "a path of fewer than 3 configurations")
@@ -108,40 +117,53 @@ def blend_junction(
     xa = np.array([pin.difference(robot.model, qj, q) for q in A])
     xb = np.array([pin.difference(robot.model, qj, q) for q in B])
     sa, sb = _chord(robot, xa), _chord(robot, xb)
-    # the tail the swing's stance holds: the longest run of configurations at the shift's end that pass
-    tail = 0
-    for k in range(len(A) - 2, 0, -1):
-        if sa[-1] - sa[k] > min(max_fraction * sa[-1], max_length) or not valid(A[k]):
-            break
-        tail = len(A) - 1 - k
-    if tail == 0:
-        return Blend(A, B, 0, 0, "the swing's stance does not hold the weight shift's last configurations")
+    # the window the blended step's stance holds: the double-support step's configurations next to the junction
+    held = 0
+    if inside == "second":  # the weight shift's tail
+        for k in range(len(A) - 2, 0, -1):
+            if sa[-1] - sa[k] > min(max_fraction * sa[-1], max_length) or not valid(A[k]):
+                break
+            held = len(A) - 1 - k
+    else:  # the next weight shift's start
+        for k in range(1, len(B) - 1):
+            if sb[k] > min(max_fraction * sb[-1], max_length) or not valid(B[k]):
+                break
+            held = k
+    if held == 0:
+        return Blend(A, B, 0, 0, "the swing's stance does not hold the weight shift's configurations at the junction")
     reason = ""
-    while tail > 0:
+    while held > 0:
+        if inside == "second":
+            tail = held
+            w_a = sa[-1] - sa[len(A) - 1 - tail]
+            head = int(np.searchsorted(sb, min(w_a, min(max_fraction * sb[-1], max_length)), side="right") - 1)
+            head = max(1, min(head, len(B) - 2))
+        else:
+            head = held
+            w_b = sb[head]
+            k = int(np.searchsorted(sa, sa[-1] - min(w_b, min(max_fraction * sa[-1], max_length)), side="left"))
+            tail = max(1, min(len(A) - 1 - k, len(A) - 2))
         start = len(A) - 1 - tail
-        w_a = sa[-1] - sa[start]
-        limit = min(max_fraction * sb[-1], max_length)
-        head = int(np.searchsorted(sb, min(w_a, limit), side="right") - 1)
-        head = max(1, min(head, len(B) - 2))
-        w_b = sb[head]
+        w_a, w_b = sa[-1] - sa[start], sb[head]
         n = int(min(BLEND_SAMPLES, max(4, tail + head)))
-        tau = np.arange(1, n) / n
         out, bad = [], ""
-        for t in tau:
+        for t in np.arange(1, n) / n:
             x = _at(xa, sa, sa[start] + w_a * (2 * t - t * t)) + _at(xb, sb, w_b * t * t)
             q = pin.integrate(robot.model, qj, x)
             try:
                 q = project(robot, q, stance).q
             except NatmoError as exc:
-                bad = f"a blended configuration does not project onto the swing's stance ({exc})"
+                bad = f"a blended configuration does not project onto the stance ({exc})"
                 break
             if not valid(q):
                 bad = "a blended configuration is not valid"
                 break
             out.append(q)
         if not bad:
-            second_new = np.vstack([A[start : start + 1], np.array(out), B[head:]])
-            return Blend(A[: start + 1], second_new, tail, head, reason)
+            blend = np.array(out)
+            if inside == "second":
+                return Blend(A[: start + 1], np.vstack([A[start : start + 1], blend, B[head:]]), tail, head, reason)
+            return Blend(np.vstack([A[: start + 1], blend, B[head : head + 1]]), B[head:], tail, head, reason)
         reason = bad
-        tail //= 2
+        held //= 2
     return Blend(A, B, 0, 0, reason)

@@ -59,9 +59,10 @@ TOPPRA = "toppra"
 QUASI_STATIC = "quasi-static"
 TIMINGS = (TOPPRA, QUASI_STATIC)
 #: Which step boundaries one timing may carry the robot through without stopping: ``"none"``
-#: (every step from rest to rest) or ``"swing"`` (a foot's weight shift and its swing: the corner
-#: between them blended, :mod:`natmo.world.pace_blend`).
-JOINS = ("none", "swing")
+#: (every step from rest to rest), ``"swing"`` (a foot's weight shift and its swing: the corner
+#: between them blended, :mod:`natmo.world.pace_blend`) or ``"walk"`` (also a swing's landing and
+#: the next weight shift: a walk's feet moves one run).
+JOINS = ("none", "swing", "walk")
 #: The fraction of the time-optimal speed natmo plans at (measured with validation: see the module's
 #: users' docs; at 1 the controller has no margin left for its feedback).
 DEFAULT_COMFORT = 0.8
@@ -218,16 +219,17 @@ def time_plan(plan: Plan, robot: Robot, *, options: PaceOptions | None = None) -
         raise ConfigError(f"timing: malformed plan: {problems[0]}")
     terrain = plan.terrain_object()
     steps: list = []
-    pairs = _swing_pairs(plan, robot) if options.timing == TOPPRA and options.join == "swing" else set()
-    joiner = _Joiner(plan, robot, terrain) if pairs else None
+    junctions = _junctions(plan, robot, options.join) if options.timing == TOPPRA else {}
+    joiner = _Joiner(plan, robot, terrain, junctions, options) if junctions else None
     k = 0
     while k < len(plan.steps):
-        if k in pairs:
-            joined = joiner.join(k, options)
-            if joined is not None:
-                steps += joined
-                k += 2
-                continue
+        end = k
+        while end in junctions:
+            end += 1
+        if end > k:
+            steps += joiner.run(k, end)
+            k = end + 1
+            continue
         step = plan.steps[k]
         paced = pace_path(robot, step.path, step.stance(robot, terrain), options=options, times=step.times, where=_where(k, step))
         stats = replace(paced.stats(step.stats), retime_factor=1.0, end_speed=0.0)
@@ -241,82 +243,120 @@ def _where(k: int, step) -> str:
     return f"step {k} ({ch.kind} {ch.name}" + (f" on {ch.target})" if ch.target else ")")
 
 
-def _swing_pairs(plan: Plan, robot: Robot) -> set[int]:
-    """The steps ``k`` that are a foot's weight shift whose next step is that foot's swing."""
+def _junctions(plan: Plan, robot: Robot, join: str) -> dict[int, str]:
+    """The boundaries ``k`` (between steps ``k`` and ``k + 1``) one timing passes, and which step the blend
+    goes into (:func:`~natmo.world.pace_blend.blend_junction`'s ``inside``): ``"second"`` where a foot's
+    weight shift is followed by its swing, ``"first"`` (``join="walk"``) where a swing's landing is followed
+    by the other foot's weight shift."""
     from natmo.robot.config import FootSpec
 
-    out = set()
+    out: dict[int, str] = {}
+    if join == "none":
+        return out
     for k in range(len(plan.steps) - 1):
         a, b = plan.steps[k], plan.steps[k + 1]
-        name = a.change.name
-        if a.change.kind != "remove" or b.change.kind != "add" or b.change.name != name:
+        if a.stats.timing == QUASI_STATIC or b.stats.timing == QUASI_STATIC:
             continue
-        if not isinstance(robot.contact_spec(name), FootSpec) or set(b.contacts) != set(a.contacts) - {name}:
+        na, nb = a.change.name, b.change.name
+        feet = all(isinstance(robot.contact_spec(n), FootSpec) for n in (na, nb))
+        if not feet:
             continue
-        out.add(k)
+        if a.change.kind == "remove" and b.change.kind == "add" and nb == na and set(b.contacts) == set(a.contacts) - {na}:
+            out[k] = "second"
+        elif (
+            join == "walk"
+            and a.change.kind == "add"
+            and b.change.kind == "remove"
+            and nb != na
+            and set(b.contacts) == set(a.contacts) | {na}
+        ):
+            out[k] = "first"
     return out
 
 
 class _Joiner:
-    """Times a weight shift and its swing as one (see :data:`JOINS` and :mod:`natmo.world.pace_blend`)."""
+    """Times runs of steps as one (see :data:`JOINS` and :mod:`natmo.world.pace_blend`)."""
 
-    def __init__(self, plan: Plan, robot: Robot, terrain):
+    def __init__(self, plan: Plan, robot: Robot, terrain, junctions: dict[int, str], options: PaceOptions):
         from natmo.planner.verify import step_surfaces
-
         from natmo.world.validity import CollisionChecker
 
-        self.plan, self.robot, self.terrain = plan, robot, terrain
+        self.plan, self.robot, self.terrain, self.options = plan, robot, terrain, options
+        self.junctions = junctions
         self.collision = CollisionChecker(robot, terrain)
         self.surfaces = step_surfaces(plan, terrain)
+        self.stances = [s.stance(robot, terrain) for s in plan.steps]  # as the steps timed apart
+        self.checked = [s.stance(robot, terrain, self.surfaces[k]) for k, s in enumerate(plan.steps)]  # as verify_plan
 
-    def join(self, k: int, options: PaceOptions) -> list | None:
-        """Steps ``k`` and ``k + 1`` timed as one (None: no blend is valid or the joined path stops at the
-        junction: then they are timed apart)."""
+    def _valid(self, k: int):
         from natmo.planner.verify import step_swing
+        from natmo.world.validity import StepValidity, max_tilt_deg
 
+        surf = self.surfaces[k]
+        step = self.plan.steps[k]
+        return StepValidity(
+            self.robot, self.collision, self.checked[k], surfaces=surf, swing=step_swing(self.robot, step), max_tilt_deg=max_tilt_deg(surf)
+        )
+
+    def run(self, first: int, last: int) -> list:
+        """Steps ``first`` to ``last`` (each boundary between them in :attr:`junctions`), timed as one where
+        the limits allow it; a run that cannot be is split in two at a boundary, a pair that cannot be
+        is timed apart."""
         from natmo.errors import InfeasibleError
         from natmo.world.pace import time_optimal_joined
         from natmo.world.pace_blend import blend_junction
-        from natmo.world.validity import StepValidity, max_tilt_deg
 
-        robot, plan = self.robot, self.plan
-        a, b = plan.steps[k], plan.steps[k + 1]
-        pa, ta, _ = strip_hold(a.path, a.times)
-        pb, tb, _ = strip_hold(b.path, b.times)
-        surf = self.surfaces[k + 1]
-        sa = a.stance(robot, self.terrain, self.surfaces[k])
-        sb = b.stance(robot, self.terrain, surf)
-        check = StepValidity(
-            robot, self.collision, sb, surfaces=surf, swing=step_swing(robot, b), max_tilt_deg=max_tilt_deg(surf)
-        )
-        blend = blend_junction(robot, pa, pb, sb, check)
-        if blend.tail == 0:
-            return None
-        where = f"{_where(k, a)} and {_where(k + 1, b)}"
+        robot, plan, options = self.robot, self.plan, self.options
+        idx = list(range(first, last + 1))
+        paths = [strip_hold(plan.steps[k].path, plan.steps[k].times)[0] for k in idx]
+        notes: dict[int, str] = {}
+        for j, k in enumerate(idx[:-1]):  # each junction blended in the single-support step beside it
+            inside = self.junctions[k]
+            single = k + 1 if inside == "second" else k
+            blend = blend_junction(robot, paths[j], paths[j + 1], self.stances[single], self._valid(single), inside=inside)
+            if blend.tail == 0:  # no valid blend: the run splits here
+                return self._split(first, last, k)
+            paths[j], paths[j + 1] = blend.first, blend.second
+            notes[k] = f"{blend.tail + blend.head} configurations about it blended"
+        where = f"steps {first}-{last}"
         try:
             timed = time_optimal_joined(
-                robot, [blend.first, blend.second], [sa, sb], comfort=options.comfort, limits=options.limits, where=where
+                robot, paths, [self.stances[k] for k in idx], comfort=options.comfort, limits=options.limits, where=where
             )
         except InfeasibleError:
-            return None
-        if timed.speeds[0] <= 0.0:
-            return None
-        first, second = timed.parts
-        through = (
-            f"flows into step {k + 1} at path speed {timed.speeds[0]:.2f} ({timed.junctions[0] or 'nothing'} binds there;"
-            f" {blend.tail} configurations of its end blended into the swing)"
-        )
+            if last - first == 1:
+                return [self._apart(k) for k in idx]
+            return self._split(first, last, (first + last) // 2)
         out = []
-        for step, path, part, end, hold in ((a, blend.first, first, timed.speeds[0], 0.0), (b, blend.second, second, 0.0, options.hold)):
+        for j, k in enumerate(idx):
+            step, part, path = plan.steps[k], timed.parts[j], paths[j]
+            end = timed.speeds[j] if j < len(timed.speeds) else 0.0
+            hold = float(options.hold) if k == last else 0.0
             t = part.times
             if hold > 0:
                 path = np.vstack([path, path[-1:]])
                 t = np.append(t, t[-1] + hold)
-            text = part.summary() + (f"; {through}" if end > 0 else "; flows in from the weight shift")
+            text = part.summary()
+            if j > 0:
+                text += f"; from step {k - 1} at path speed {timed.speeds[j - 1]:.2f}"
+            if j < len(timed.speeds):
+                text += f"; into step {k + 1} at path speed {end:.2f} ({timed.junctions[j] or 'nothing'} binds there, {notes[k]})"
             paced = StepPace(path, t, TOPPRA, part.comfort, part.optimal_duration, text, hold)
             stats = replace(paced.stats(step.stats), retime_factor=1.0, end_speed=float(end))
             out.append(replace(step, path=path, times=t, stats=stats))
         return out
+
+    def _split(self, first: int, last: int, k: int) -> list:
+        """The run timed as two runs, ``first..k`` and ``k + 1..last``."""
+        return self._part(first, k) + self._part(k + 1, last)
+
+    def _part(self, first: int, last: int) -> list:
+        return self.run(first, last) if last > first else [self._apart(first)]
+
+    def _apart(self, k: int):
+        step = self.plan.steps[k]
+        paced = pace_path(self.robot, step.path, self.stances[k], options=self.options, times=step.times, where=_where(k, step))
+        return replace(step, path=paced.path, times=paced.times, stats=replace(paced.stats(step.stats), retime_factor=1.0, end_speed=0.0))
 
 
 def quasi_static_times(
