@@ -62,6 +62,12 @@ __all__ = [
     "time_optimal",
     "time_optimal_joined", "shrink_sole", "MIN_INTERVALS", "ACCEL_CAP_MAX"]
 
+#: The sharpest junction of two paths :func:`time_optimal_joined` passes without stopping [deg] (measured on
+#: the ``flat`` suite's Plans: a weight shift and its swing meet at 76-130 deg as planned, at 1-2.5 deg once
+#: blended by :mod:`natmo.world.pace_blend`. The planner's paths turn more between their own configurations,
+#: which the spline rounds without stopping: median 0.2 deg, 90th percentile 14-19 deg, up to 96-110 deg on
+#: seeds 0 and 3; those corners give the swings' largest reference accelerations, 50-95 rad/s²).
+MAX_TURN = 10.0
 #: The fewest intervals a path is cut into: a rest-to-rest profile speeds up over the first ones.
 MIN_INTERVALS = 16
 #: The highest the acceleration cap is raised (doubling from :attr:`PaceLimits.accel_cap`) for a path
@@ -350,15 +356,15 @@ def time_optimal_joined(
     limits: PaceLimits | None = None,
     times=None,
     where: str = "paths",
+    max_turn: float = MAX_TURN,
 ) -> JoinedTiming:
     """The time-optimal stamps of consecutive paths, each on its own stance, traversed as one path from
     rest to rest (see the module docstring): where the limits allow it the profile passes a junction at
     a nonzero path speed.
 
-    Each path's last configuration must be the next one's first. The joined path is one spline over
-    chord length through all configurations (C2 at the junctions: a corner between two paths'
-    directions is rounded over the intervals beside it, and its curvature binds the speed there
-    through the torque and contact limits). Its points are timed with the polygons of the stance
+    Each path's last configuration must be the next one's first. Paths whose junction turns by at most
+    ``max_turn`` are one spline over chord length through all their configurations (C2 at the
+    junction); at a sharper junction the profile stops. Its points are timed with the polygons of the stance
     they are in: a path's points before the junction with its stance, the junction and after with
     the next path's (at a weight shift's end, the foot that lifts next carries no force at the
     junction).
@@ -371,6 +377,9 @@ def time_optimal_joined(
         limits: The limits (default :class:`PaceLimits`).
         times: Optionally the paths' current stamps (to name an instant in an error).
         where: What the paths are, for errors.
+        max_turn: A junction whose two directions differ by more than this [deg] is a corner: the
+            paths are timed apart there, the profile at rest (a speed through a corner needs an
+            infinite acceleration; :mod:`natmo.world.pace_blend` rounds one first).
 
     Raises:
         ConfigError: A comfort outside (0, 1], malformed paths, paths that do not meet.
@@ -386,6 +395,34 @@ def time_optimal_joined(
             raise ConfigError(f"{where}: path {k} must be a finite (N, {robot.nq}) array, got shape {p.shape}")
         if k and float(np.max(np.abs(pin.difference(robot.model, paths[k - 1][-1], p[0])))) > 1e-6:
             raise ConfigError(f"{where}: path {k} does not start where path {k - 1} ends")
+    turns = [_turn(robot, paths[k], paths[k + 1]) for k in range(len(paths) - 1)]
+    cut = [0] + [k + 1 for k, turn in enumerate(turns) if turn > max_turn] + [len(paths)]
+    parts, speeds, junctions, notes = [], [], [], []
+    for lo, hi in zip(cut[:-1], cut[1:], strict=True):  # the paths between corners: one profile each
+        group = _joined(robot, paths[lo:hi], stances[lo:hi], comfort, limits, times[lo:hi] if times else None, where)
+        parts += group.parts
+        speeds += group.speeds
+        junctions += group.junctions
+        notes += [group.note] if group.note else []
+        if hi < len(paths):
+            speeds.append(0.0)
+            junctions.append(f"a corner of {turns[hi - 1]:.0f} deg (at rest)")
+    return JoinedTiming(tuple(parts), tuple(speeds), tuple(junctions), "; ".join(dict.fromkeys(notes)))
+
+
+def _turn(robot: Robot, a: np.ndarray, b: np.ndarray) -> float:
+    """The angle [deg] between path ``a``'s last direction and ``b``'s first (0: a path of one configuration)."""
+    if len(a) < 2 or len(b) < 2:
+        return 0.0
+    ta, tb = pin.difference(robot.model, a[-2], a[-1]), pin.difference(robot.model, b[0], b[1])
+    na, nb = float(np.linalg.norm(ta)), float(np.linalg.norm(tb))
+    if na < 1e-12 or nb < 1e-12:
+        return 0.0
+    return math.degrees(math.acos(float(np.clip(ta @ tb / (na * nb), -1.0, 1.0))))
+
+
+def _joined(robot: Robot, paths, stances, comfort: float, limits: PaceLimits, times, where: str) -> JoinedTiming:
+    """:func:`time_optimal_joined` of paths whose junctions are smooth: one profile over all of them."""
     joined = np.vstack([paths[0]] + [p[1:] for p in paths[1:]])
     ends = np.cumsum([0] + [len(p) - 1 for p in paths])  # configuration index of each path's start/end
     owner = np.concatenate([np.full(len(paths[0]) - 1, 0)] + [np.full(len(p) - 1, k) for k, p in enumerate(paths) if k])
