@@ -25,7 +25,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from natmo.envs.control import Trajectory
+from natmo.envs.control import Trajectory, step_trajectories
 from natmo.envs.wbc import WBCSettings, shrunk_contact
 from natmo.errors import ConfigError, InfeasibleError
 from natmo.robot.contacts import HandGrasp, Stance
@@ -127,8 +127,14 @@ def timing_feasibility(
         times = np.asarray(step.times, float)
         verdict = None
         sigma = 0.0 if step.stats.timing == "toppra" else smoothing
+        joined = step.stats.end_speed > 0 or (k > 0 and plan.steps[k - 1].stats.end_speed > 0)
         for f in factors:
-            traj = Trajectory(robot, times * f, step.path, smoothing=sigma)
+            if joined:  # the validator's reference: one spline through the steps it flows between
+                near = range(max(k - 1, 0), min(k + 2, len(plan.steps)))
+                run = [replace(plan.steps[j], times=times * f) if j == k else plan.steps[j] for j in near]
+                traj = step_trajectories(robot, run)[k - near.start]
+            else:
+                traj = Trajectory(robot, times * f, step.path, smoothing=sigma)
             bad = _first_infeasible(dyn, traj, samples)
             verdict = StepTiming(k, f, bad is None, bad, float(times[-1] - times[0]) * f)
             if bad is None:

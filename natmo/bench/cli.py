@@ -56,10 +56,10 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     out = checks.writable_dir("--out", args.out or f"natmo-bench-{suite.name}")
     from natmo.world.pacing import pace_options
 
-    pace_options(args.timing, args.comfort)  # refused before any run
+    pace_options(args.timing, args.comfort, **({} if args.join is None else {"join": args.join}))  # refused before any run
     rows = run_suite(
         suite, out, workers=args.workers, backend=args.backend, address=args.address, library=args.library,
-        timing=args.timing, comfort=args.comfort,
+        timing=args.timing, comfort=args.comfort, join=args.join,
     )  # fmt: skip
     ok = sum(r.success for r in rows)
     print(f"{len(rows)} runs, {ok} planned; results in {out}/ (summary.md, results.csv, ompl.db, plots)")
@@ -122,6 +122,13 @@ def register(sub) -> None:
     )
     p.add_argument(
         "--comfort", type=float, default=None, help="fraction of the time-optimal speed in (0, 1] (default 0.8)"
+    )
+    p.add_argument(
+        "--join",
+        default=None,
+        choices=("none", "swing", "walk"),
+        help="consecutive steps timed as one: none (every step from rest to rest), swing (a foot's weight "
+        "shift and its swing), walk (also a landing and the next weight shift); default: PaceOptions' join",
     )
     p.set_defaults(func=_cmd_bench)
     p = sub.add_parser("report", help="the paper's claims reproduced with numbers: Markdown and one HTML page")

@@ -95,7 +95,7 @@ def run_task(task: BenchTask) -> ResultRow:
             nominal=_provider(task, robot),
             options=_options(task),
         )
-        plan = retimed(plan, robot, timing=task.timing, comfort=task.comfort)
+        plan = retimed(plan, robot, timing=task.timing, comfort=task.comfort, join=task.join)
     except NatmoError as exc:
         return replace(_failure_row(task, ""), time_s=time.perf_counter() - t0, error=f"{type(exc).__name__}: {exc}")
     figures: dict[str, Any] = {"time_s": time.perf_counter() - t0, **plan_figures(plan, robot)}
@@ -112,11 +112,12 @@ def run_task(task: BenchTask) -> ResultRow:
     return ResultRow(suite=task.suite, seed=task.seed, sampler=task.sampler, **figures)
 
 
-def retimed(plan, robot, *, timing: str = TOPPRA, comfort: float | None = None):
+def retimed(plan, robot, *, timing: str = TOPPRA, comfort: float | None = None, join: str | None = None):
     """The Plan, re-timed (:func:`natmo.world.pacing.time_plan`) unless it is already timed so
-    (the planner times its steps time-optimally at :data:`~natmo.world.pacing.DEFAULT_COMFORT`)."""
-    options = pace_options(timing, comfort)
-    if options == PaceOptions():
+    (the planner times its steps apart, time-optimally at :data:`~natmo.world.pacing.DEFAULT_COMFORT`;
+    a ``join`` other than ``"none"`` times runs of them as one)."""
+    options = pace_options(timing, comfort, **({} if join is None else {"join": join}))
+    if options == replace(PaceOptions(), join="none"):
         return plan
     return time_plan(plan, robot, options=options)
 
@@ -245,6 +246,7 @@ def run_suite(
     progress: bool = True,
     timing: str = TOPPRA,
     comfort: float | None = None,
+    join: str | None = None,
 ) -> list[ResultRow]:
     """Run every task of a suite and write the results folder; returns the rows.
 
@@ -258,14 +260,15 @@ def run_suite(
         progress: Show a progress bar.
         timing: How the Plans are timed (:data:`natmo.world.pacing.TIMINGS`).
         comfort: The fraction of the time-optimal speed (None: the default).
+        join: Which consecutive steps are timed as one (:data:`natmo.world.pacing.JOINS`; None: the default).
     """
 
     _check_suite_args(suite, out, workers=workers, backend=backend, library=library)
-    pace_options(timing, comfort)  # a bad choice is refused before any run
+    pace_options(timing, comfort, **({} if join is None else {"join": join}))  # a bad choice is refused before any run
     out = Path(out)
     with checks.output_dir(out):  # removed again if nothing gets written (an interrupt, a refusal)
         lib = None if library is None else str(library)
-        tasks = [replace(t, out=str(out), library=lib, timing=timing, comfort=comfort) for t in suite.tasks()]
+        tasks = [replace(t, out=str(out), library=lib, timing=timing, comfort=comfort, join=join) for t in suite.tasks()]
         rows = run_rows(
             tasks, workers=workers, backend=backend, address=address, progress=progress, desc=f"suite {suite.name}"
         )

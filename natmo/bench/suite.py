@@ -84,6 +84,7 @@ class BenchTask:
         timing: How the Plan's steps are timed (:data:`natmo.world.pacing.TIMINGS`; the planner
             times them time-optimally at the default comfort, another choice re-times the Plan).
         comfort: The fraction of the time-optimal speed (None: the default).
+        join: Which consecutive steps are timed as one (:data:`natmo.world.pacing.JOINS`; None: the default).
     """
 
     suite: str
@@ -102,6 +103,7 @@ class BenchTask:
     video: bool = False
     timing: str = "toppra"
     comfort: float | None = None
+    join: str | None = None
 
 
 @dataclass(frozen=True)

@@ -1,4 +1,4 @@
-"""The junction of a weight shift and the swing that follows, blended so that the robot need not stop there.
+"""The junction of a weight shift and a swing, blended so that the robot need not stop there.
 
 A weight shift (a ``remove`` step of a foot, double support) ends where the swing of that foot (the
 next step, ``add`` of the same foot, single support) starts; the two paths meet there at an angle
@@ -25,6 +25,12 @@ at some), and a path speed through a corner needs an infinite acceleration. So t
 The blended configurations replace the tail and the swing's first configurations in the swing
 step: each step keeps its stance and its contact change; the weight shift's last configuration
 is one the swing's stance holds (as ``verify_plan`` requires of a ``remove`` step's end).
+
+A swing's landing and the next weight shift (``inside="first"``) are blended the same way, the
+other way round: the weight shift's *start* that the swing's stance holds (the centre of mass still
+over the stance foot) is blended with the swing's end, in the swing step, and the weight shift
+starts where that start ends. The foot lands along the weight shift's direction, in which it does
+not move: it touches down at rest (to first order) while the body moves on.
 """
 
 from __future__ import annotations

@@ -12,9 +12,21 @@ reference (:class:`natmo.envs.control.Trajectory`) keeps a repeated configuratio
 ``timing="quasi-static"`` is the law natmo had before (kept for comparison): joints within 30 %
 of their speed limits, the base within 0.2 m/s, a minimum-jerk profile, no hold.
 
-Consecutive steps do not flow into each other: each starts and ends at rest. At the boundary the
-two paths meet at an angle (a weight shift, then a swing), which only a blended path -- checked
-again for contacts, collisions and balance -- could take without stopping.
+With ``join="none"`` (the default) consecutive steps do not flow into each other: each starts
+and ends at rest. With ``join="swing"`` a foot's weight shift and the swing of that foot that
+follows are timed as one path, and with ``join="walk"`` also a swing's landing and the next
+weight shift (a walk's foot moves become one run of steps): the two paths meet at a corner (a
+weight shift, then a swing: 76-130 deg apart on the ``flat`` suite's Plans), so the junction is
+first blended inside the single-support step beside it (:mod:`natmo.world.pace_blend`: the
+blended configurations projected onto that step's stance and checked by its validity test, as
+:func:`natmo.planner.verify.verify_plan` checks them), then one TOPP-RA profile
+(:func:`natmo.world.pace.time_optimal_joined`) times the joined path, each point on the polygons
+of the stance it is in, and passes the junction at the speed the limits allow. No hold separates
+joined steps (the run's last step has it); each step keeps its stance and its contact change, and
+records the speed it hands on (``StepStats.end_speed``) and, in its ``binding``, what binds at
+the junction. A junction no blend makes valid, or a run no timing makes feasible, is split and
+timed apart. The validator's reference is one spline through a run of joined steps
+(:func:`natmo.envs.control.step_trajectories`).
 
 :func:`time_plan` re-times a whole Plan on its own terrain's stances and records, per step, in its
 :class:`~natmo.world.plan.StepStats`: the timing, the comfort, the time-optimal duration, the hold
