@@ -5,6 +5,7 @@ joined Plan that keeps its checks and executes."""
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from natmo.errors import ConfigError
@@ -108,7 +109,7 @@ def step_plan(robot, flat):
 
 def test_a_weight_shift_and_its_swing_timed_as_one_keep_the_plans_checks_and_execute(robot, step_plan):
     from natmo.envs import validate
-    from natmo.envs.control import StepWindow, step_trajectories
+    from natmo.envs.control import step_trajectories
     from natmo.planner.verify import verify_plan
 
     apart = time_plan(step_plan, robot, options=PaceOptions(join="none"))  # the law before: rest at each boundary
@@ -124,11 +125,14 @@ def test_a_weight_shift_and_its_swing_timed_as_one_keep_the_plans_checks_and_exe
     assert np.array_equal(shift.path[-1], swing.path[0])
     assert joined.duration < apart.duration
     assert verify_plan(joined, robot) == []  # every configuration on its stance, valid, balanced
-    # the reference: one spline across the boundary, velocity continuous and nonzero there
+    # the reference: the velocity continuous and nonzero across the boundary (each step in its own coordinates)
     refs = step_trajectories(robot, joined.steps)
-    assert all(isinstance(r, StepWindow) for r in refs)
     end, start = refs[0](refs[0].duration), refs[1](0.0)
-    assert np.allclose(end.q, start.q) and np.allclose(end.v, start.v) and np.abs(end.v).max() > 0.1
+    assert np.allclose(end.q, start.q) and np.abs(end.v).max() > 0.1
+    v_end = pin.dDifference(robot.model, shift.path[0], shift.path[-1], pin.ARG1)
+    assert np.allclose(np.linalg.solve(v_end, end.v), start.v, atol=1e-9)  # the same velocity at the boundary
+    before = refs[0](refs[0].duration - 1e-3)  # no jump: the velocity just before is the velocity there
+    assert np.abs(before.v - end.v).max() < 0.05 * np.abs(end.v).max()
     assert np.abs(refs[1](refs[1].duration).v).max() == 0.0  # at rest at the end of the run
     # the joined Plan, executed in physics
     rep = validate(joined, robot=robot, print_report=False)
