@@ -15,7 +15,11 @@ the controller by the smallest factor of a list that makes it feasible (accelera
 the square of the factor) and writes the new time stamps into the Plan, each step's factor in its
 ``stats.retime_factor`` -- a stored, visible timing, not a hidden slow-down. A step that is
 infeasible even statically keeps the largest factor and is reported (``feasible`` False): no
-timing makes it hold. ``natmo retime PLAN_FILE [--timing T] [--comfort C]`` does this on a file.
+timing makes it hold. A run of steps that flow into each other (``stats.end_speed > 0``,
+:func:`natmo.world.pacing.time_plan`'s joined timing) is checked on the references the validator
+tracks through it and stretched as one, all its steps by the factor the worst needs (stretching one
+alone would break the velocity it hands on). ``natmo retime PLAN_FILE [--timing T] [--comfort C]``
+does this on a file.
 """
 
 from __future__ import annotations
@@ -121,30 +125,42 @@ def timing_feasibility(
         raise ConfigError(f"timing: malformed plan: {problems[0]}")
     settings = settings if settings is not None else WBCSettings()
     terrain = plan.terrain_object()
-    out = []
-    for k, step in enumerate(plan.steps):
-        dyn = ContactDynamics(robot, _controller_stance(robot, step, terrain, settings), solver="daqp")
-        times = np.asarray(step.times, float)
-        verdict = None
-        sigma = 0.0 if step.stats.timing == "toppra" else smoothing
-        joined = step.stats.end_speed > 0 or (k > 0 and plan.steps[k - 1].stats.end_speed > 0)
+    out: list[StepTiming] = []
+    k = 0
+    while k < len(plan.steps):  # a run of steps that flow into each other is stretched as one
+        run = [k]
+        while run[-1] + 1 < len(plan.steps) and plan.steps[run[-1]].stats.end_speed > 0:
+            run.append(run[-1] + 1)
+        steps = [plan.steps[j] for j in run]
+        dyns = [ContactDynamics(robot, _controller_stance(robot, s, terrain, settings), solver="daqp") for s in steps]
+        verdicts = None
         for f in factors:
-            if joined:  # the validator's reference: one spline through the steps it flows between
-                near = range(max(k - 1, 0), min(k + 2, len(plan.steps)))
-                run = [replace(plan.steps[j], times=times * f) if j == k else plan.steps[j] for j in near]
-                traj = step_trajectories(robot, run)[k - near.start]
+            stretched = [replace(s, times=np.asarray(s.times, float) * f) for s in steps]
+            if len(run) > 1:  # the validator's references: each step meeting the next at the velocity through it
+                trajs = step_trajectories(robot, stretched)
             else:
-                traj = Trajectory(robot, times * f, step.path, smoothing=sigma)
-            bad = _first_infeasible(dyn, traj, samples)
-            verdict = StepTiming(k, f, bad is None, bad, float(times[-1] - times[0]) * f)
-            if bad is None:
+                sigma = 0.0 if steps[0].stats.timing == "toppra" else smoothing
+                trajs = [Trajectory(robot, stretched[0].times, steps[0].path, smoothing=sigma)]
+            bads = [_first_infeasible(dyn, traj, samples) for dyn, traj in zip(dyns, trajs, strict=True)]
+            verdicts = [
+                StepTiming(j, f, bad is None, bad, float(s.times[-1] - s.times[0]))
+                for j, s, bad in zip(run, stretched, bads, strict=True)
+            ]
+            if all(bad is None for bad in bads):
                 break
-        out.append(verdict)
+        out += verdicts
+        k = run[-1] + 1
     return out
 
 
 def retime(
-    plan: Plan, robot: Robot, *, timing: str = "toppra", comfort: float | None = None, **kwargs
+    plan: Plan,
+    robot: Robot,
+    *,
+    timing: str = "toppra",
+    comfort: float | None = None,
+    join: str | None = None,
+    **kwargs,
 ) -> tuple[Plan, list[StepTiming]]:
     """A copy of the Plan timed anew and stretched where the controller needs it (see the module docstring).
 
@@ -154,6 +170,8 @@ def retime(
         timing: ``"toppra"`` (default), ``"quasi-static"`` (:data:`natmo.world.pacing.TIMINGS`) or
             ``"plan"`` (keep the Plan's stamps: only stretch).
         comfort: The fraction of the time-optimal speed (None: the default).
+        join: Which consecutive steps the new timing joins (:data:`natmo.world.pacing.JOINS`; None:
+            the default). A run of joined steps is stretched as one, by the factor its worst step needs.
         **kwargs: :func:`timing_feasibility`'s options.
 
     Returns:
@@ -165,9 +183,11 @@ def retime(
             (naming the step, the instant and the limit).
     """
     if timing != "plan":
-        plan = time_plan(plan, robot, options=pace_options(timing, comfort))
+        plan = time_plan(plan, robot, options=pace_options(timing, comfort, **({} if join is None else {"join": join})))
     elif comfort is not None:
         raise ConfigError(f"retime: comfort applies to a new timing, not to timing='plan' (got comfort {comfort!r})")
+    elif join is not None:
+        raise ConfigError(f"retime: join applies to a new timing, not to timing='plan' (got join {join!r})")
     verdicts = timing_feasibility(plan, robot, **kwargs)
     steps = [
         replace(s, times=np.asarray(s.times, float) * v.factor, stats=replace(s.stats, retime_factor=v.factor))

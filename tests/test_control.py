@@ -208,9 +208,13 @@ def test_a_plan_too_fast_for_the_controller_completes_once_retimed(robot, flat, 
     assert [s.stats.retime_factor for s in slow.steps] == [v.factor for v in verdicts]  # stored in the Plan
     assert slow.duration == pytest.approx(sum(v.duration for v in verdicts))
     assert validate(slow, robot=robot, print_report=False).success
-    paced, again = retime(fast, robot)  # timed anew, time-optimally at 80 %: feasible as it is
+    paced, again = retime(fast, robot, join="none")  # timed anew, time-optimally at 80 %: feasible as it is
     assert all(v.feasible and v.factor == 1.0 for v in again) and paced.steps[0].stats.timing == "toppra"
     assert validate(paced, robot=robot, print_report=False).success
+    joined, run = retime(fast, robot)  # the weight shift and the swing as one run: stretched as one
+    assert joined.steps[0].stats.end_speed > 0 and all(v.feasible for v in run)
+    assert run[0].factor == run[1].factor
+    assert validate(joined, robot=robot, print_report=False).success
     from natmo.cli import main
 
     path = fast.save(tmp_path / "fast.json")

@@ -307,13 +307,27 @@ class _Joiner:
         self.checked = [s.stance(robot, terrain, self.surfaces[k]) for k, s in enumerate(plan.steps)]  # as verify_plan
 
     def _valid(self, k: int):
+        """Step ``k``'s validity test as the planner's (its balance on soles shrunk by its ``sole_margin``,
+        its bounds at its ``load_safety``: measured, on the full soles a blend kept a configuration whose
+        centre of mass the controller's 1.5 cm CoP margin did not hold, and ``retime`` found the swing
+        infeasible from its first instant)."""
+        from natmo.planner import PlannerOptions
         from natmo.planner.verify import step_swing
         from natmo.world.validity import StepValidity, max_tilt_deg
 
         surf = self.surfaces[k]
         step = self.plan.steps[k]
+        opts = PlannerOptions()
         return StepValidity(
-            self.robot, self.collision, self.checked[k], surfaces=surf, swing=step_swing(self.robot, step), max_tilt_deg=max_tilt_deg(surf)
+            self.robot,
+            self.collision,
+            self.checked[k],
+            surfaces=surf,
+            min_margin=opts.min_margin,
+            swing=step_swing(self.robot, step),
+            max_tilt_deg=max_tilt_deg(surf),
+            bound_scale=opts.load_safety,
+            sole_margin=opts.sole_margin,
         )
 
     def run(self, first: int, last: int) -> list:
