@@ -56,7 +56,9 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     out = checks.writable_dir("--out", args.out or f"natmo-bench-{suite.name}")
     from natmo.world.pacing import pace_options
 
-    pace_options(args.timing, args.comfort, **({} if args.join is None else {"join": args.join}))  # refused before any run
+    pace_options(
+        args.timing, args.comfort, **({} if args.join is None else {"join": args.join})
+    )  # refused before any run
     rows = run_suite(
         suite, out, workers=args.workers, backend=args.backend, address=args.address, library=args.library,
         timing=args.timing, comfort=args.comfort, join=args.join,

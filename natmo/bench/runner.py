@@ -268,7 +268,9 @@ def run_suite(
     out = Path(out)
     with checks.output_dir(out):  # removed again if nothing gets written (an interrupt, a refusal)
         lib = None if library is None else str(library)
-        tasks = [replace(t, out=str(out), library=lib, timing=timing, comfort=comfort, join=join) for t in suite.tasks()]
+        tasks = [
+            replace(t, out=str(out), library=lib, timing=timing, comfort=comfort, join=join) for t in suite.tasks()
+        ]
         rows = run_rows(
             tasks, workers=workers, backend=backend, address=address, progress=progress, desc=f"suite {suite.name}"
         )

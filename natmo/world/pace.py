@@ -60,7 +60,11 @@ __all__ = [
     "JoinedTiming",
     "check_comfort",
     "time_optimal",
-    "time_optimal_joined", "shrink_sole", "MIN_INTERVALS", "ACCEL_CAP_MAX"]
+    "time_optimal_joined",
+    "shrink_sole",
+    "MIN_INTERVALS",
+    "ACCEL_CAP_MAX",
+]
 
 #: The sharpest junction of two paths :func:`time_optimal_joined` passes without stopping [deg] (measured on
 #: the ``flat`` suite's Plans: a weight shift and its swing meet at 76-130 deg as planned, at 1-2.5 deg once

@@ -249,7 +249,9 @@ def time_plan(plan: Plan, robot: Robot, *, options: PaceOptions | None = None) -
             k = end + 1
             continue
         step = plan.steps[k]
-        paced = pace_path(robot, step.path, step.stance(robot, terrain), options=options, times=step.times, where=_where(k, step))
+        paced = pace_path(
+            robot, step.path, step.stance(robot, terrain), options=options, times=step.times, where=_where(k, step)
+        )
         stats = replace(paced.stats(step.stats), retime_factor=1.0, end_speed=0.0)
         steps.append(replace(step, path=paced.path, times=paced.times, stats=stats))
         k += 1
@@ -279,7 +281,12 @@ def _junctions(plan: Plan, robot: Robot, join: str) -> dict[int, str]:
         feet = all(isinstance(robot.contact_spec(n), FootSpec) for n in (na, nb))
         if not feet:
             continue
-        if a.change.kind == "remove" and b.change.kind == "add" and nb == na and set(b.contacts) == set(a.contacts) - {na}:
+        if (
+            a.change.kind == "remove"
+            and b.change.kind == "add"
+            and nb == na
+            and set(b.contacts) == set(a.contacts) - {na}
+        ):
             out[k] = "second"
         elif (
             join == "walk"
@@ -345,7 +352,9 @@ class _Joiner:
         for j, k in enumerate(idx[:-1]):  # each junction blended in the single-support step beside it
             inside = self.junctions[k]
             single = k + 1 if inside == "second" else k
-            blend = blend_junction(robot, paths[j], paths[j + 1], self.stances[single], self._valid(single), inside=inside)
+            blend = blend_junction(
+                robot, paths[j], paths[j + 1], self.stances[single], self._valid(single), inside=inside
+            )
             if blend.tail == 0:  # no valid blend: the run splits here
                 return self._split(first, last, k)
             paths[j], paths[j + 1] = blend.first, blend.second
@@ -353,7 +362,12 @@ class _Joiner:
         where = f"steps {first}-{last}"
         try:
             timed = time_optimal_joined(
-                robot, paths, [self.stances[k] for k in idx], comfort=options.comfort, limits=options.limits, where=where
+                robot,
+                paths,
+                [self.stances[k] for k in idx],
+                comfort=options.comfort,
+                limits=options.limits,
+                where=where,
             )
         except InfeasibleError:
             if last - first == 1:
@@ -372,7 +386,8 @@ class _Joiner:
             if j > 0:
                 text += f"; from step {k - 1} at path speed {timed.speeds[j - 1]:.2f}"
             if j < len(timed.speeds):
-                text += f"; into step {k + 1} at path speed {end:.2f} ({timed.junctions[j] or 'nothing'} binds there, {notes[k]})"
+                binds = timed.junctions[j] or "nothing"
+                text += f"; into step {k + 1} at path speed {end:.2f} ({binds} binds there, {notes[k]})"
             paced = StepPace(path, t, TOPPRA, part.comfort, part.optimal_duration, text, hold)
             stats = replace(paced.stats(step.stats), retime_factor=1.0, end_speed=float(end))
             out.append(replace(step, path=path, times=t, stats=stats))
@@ -387,8 +402,15 @@ class _Joiner:
 
     def _apart(self, k: int):
         step = self.plan.steps[k]
-        paced = pace_path(self.robot, step.path, self.stances[k], options=self.options, times=step.times, where=_where(k, step))
-        return replace(step, path=paced.path, times=paced.times, stats=replace(paced.stats(step.stats), retime_factor=1.0, end_speed=0.0))
+        paced = pace_path(
+            self.robot, step.path, self.stances[k], options=self.options, times=step.times, where=_where(k, step)
+        )
+        return replace(
+            step,
+            path=paced.path,
+            times=paced.times,
+            stats=replace(paced.stats(step.stats), retime_factor=1.0, end_speed=0.0),
+        )
 
 
 def quasi_static_times(
