@@ -138,3 +138,21 @@ def test_a_weight_shift_and_its_swing_timed_as_one_keep_the_plans_checks_and_exe
     rep = validate(joined, robot=robot, print_report=False)
     assert rep.success, rep.failures
     assert rep.steps[1].contact_made is True
+
+
+def test_the_planned_velocity_at_a_joined_boundary_is_the_motions_not_rest(robot, standing):
+    """A head turning at a constant 1 rad/s, cut in two steps: the finite-difference velocity at the cut is
+    1 rad/s on both sides when the motion passes it (a step at rest there: 0)."""
+    from natmo.world.measures import path_derivatives
+
+    q, _ = standing
+    j = 6 + robot.joint_index("HEAD_JOINT0")
+    path = _head(robot, q, np.linspace(0.0, 0.4, 9), np.zeros(9))
+    t = np.linspace(0.0, 0.4, 9)
+    first, second = (path[:5], t[:5]), (path[4:], t[4:] - t[4])
+    v_rest, _ = path_derivatives(robot, *first)
+    assert v_rest[-1, j] == 0.0
+    v1, a1 = path_derivatives(robot, *first, after=(second[0][1:3], first[1][-1] + second[1][1:3]))
+    v2, a2 = path_derivatives(robot, *second, before=(first[0][-3:-1], first[1][-3:-1] - first[1][-1]))
+    assert v1[-1, j] == pytest.approx(1.0) and v2[0, j] == pytest.approx(1.0) and v1[2, j] == pytest.approx(1.0)
+    assert np.allclose(a1[2:, j], 0.0, atol=1e-9) and np.allclose(a2[:-2, j], 0.0, atol=1e-9)  # no braking at the cut

@@ -271,14 +271,26 @@ def measure(robot: Robot, motions: Motion | Sequence[Motion]) -> dict[str, float
 
 
 # ---------------------------------------------------------------------------------------- planned motions
-def path_derivatives(robot: Robot, path, times) -> tuple[np.ndarray, np.ndarray]:
+def path_derivatives(robot: Robot, path, times, *, before=None, after=None) -> tuple[np.ndarray, np.ndarray]:
     """Velocities and accelerations (nv each per sample) of a time-stamped configuration path.
 
     Central differences on the manifold (``pin.difference``); zero at the path's ends, where the
-    Plan's steps start and stop at rest, and beside a repeated configuration (a hold: at rest).
+    Plan's steps start and stop at rest, and beside a repeated configuration (a hold: at rest) --
+    except at an end the motion passes without stopping (a step joined to the next,
+    :func:`natmo.world.pacing.time_plan`): ``before`` / ``after`` are then ``(configurations, times)``
+    of the samples beside that end in the step before or after (two give the acceleration there too;
+    their times on this path's clock).
     """
     path, times = np.asarray(path), np.asarray(times)
     n = len(path)
+    if before is not None or after is not None:
+        lead = (np.zeros((0, path.shape[1])), np.zeros(0)) if before is None else before
+        tail = (np.zeros((0, path.shape[1])), np.zeros(0)) if after is None else after
+        m = len(lead[1])
+        path = np.vstack([np.asarray(lead[0], float), path, np.asarray(tail[0], float)])
+        times = np.concatenate([np.asarray(lead[1], float), times, np.asarray(tail[1], float)])
+        v, a = path_derivatives(robot, path, times)
+        return v[m : m + n], a[m : m + n]
     v = np.zeros((n, robot.nv))
     for k in range(1, n - 1):
         dt = times[k + 1] - times[k - 1]
@@ -317,11 +329,19 @@ def plan_motions(plan: Plan, robot: Robot, *, solver: str = "daqp") -> list[Moti
 
     out = []
     terrain = plan.terrain_object()
-    for step in plan.steps:
+    steps = plan.steps
+    for k, step in enumerate(steps):
         path, times = np.asarray(step.path, dtype=float), np.asarray(step.times, dtype=float)
         if len(path) < 2:
             continue
-        v, a = path_derivatives(robot, path, times)
+        before = after = None  # a boundary passed without stopping: the sample beside it in the next step
+        if k > 0 and steps[k - 1].stats.end_speed > 0 and len(steps[k - 1].path) > 1:
+            prev_q, prev_t = np.asarray(steps[k - 1].path, float), np.asarray(steps[k - 1].times, float)
+            before = (prev_q[-3:-1], times[0] - (prev_t[-1] - prev_t[-3:-1]))
+        if step.stats.end_speed > 0 and k + 1 < len(steps) and len(steps[k + 1].path) > 1:
+            next_q, next_t = np.asarray(steps[k + 1].path, float), np.asarray(steps[k + 1].times, float)
+            after = (next_q[1:3], times[-1] + (next_t[1:3] - next_t[0]))
+        v, a = path_derivatives(robot, path, times, before=before, after=after)
         # the stance as the planner and the controller hold it: a sole on a rung on the rung's line
         dyn = ContactDynamics(robot, step.stance(robot, terrain), solver=solver)
         found = [_contact_id(dyn, robot, path[k], v[k], a[k]) for k in range(len(path))]
