@@ -211,7 +211,7 @@ def test_a_plan_too_fast_for_the_controller_completes_once_retimed(robot, flat, 
     paced, again = retime(fast, robot, join="none")  # timed anew, time-optimally at 80 %: feasible as it is
     assert all(v.feasible and v.factor == 1.0 for v in again) and paced.steps[0].stats.timing == "toppra"
     assert validate(paced, robot=robot, print_report=False).success
-    joined, run = retime(fast, robot)  # the weight shift and the swing as one run: stretched as one
+    joined, run = retime(fast, robot, join="swing")  # the weight shift and the swing as one run: stretched as one
     assert joined.steps[0].stats.end_speed > 0 and all(v.feasible for v in run)
     assert run[0].factor == run[1].factor
     assert validate(joined, robot=robot, print_report=False).success

@@ -97,7 +97,7 @@ def test_paths_that_do_not_meet_and_a_bad_join_are_refused(robot, standing):
         time_optimal_joined(robot, [a, b], [stance, stance])
     with pytest.raises(ConfigError, match="join must be one of"):
         PaceOptions(join="always")
-    assert PaceOptions().join == "walk"
+    assert PaceOptions().join == "none"  # rest to rest unless asked
 
 
 @pytest.fixture(scope="module")
@@ -115,7 +115,7 @@ def test_a_weight_shift_and_its_swing_timed_as_one_keep_the_plans_checks_and_exe
     apart = time_plan(step_plan, robot, options=PaceOptions(join="none"))  # the law before: rest at each boundary
     assert all(s.stats.end_speed == 0.0 and s.stats.hold > 0 for s in apart.steps)
     joined = time_plan(step_plan, robot, options=PaceOptions(join="swing"))
-    assert time_plan(step_plan, robot).duration == pytest.approx(joined.duration)  # the default joins it too
+    assert time_plan(step_plan, robot).duration == pytest.approx(apart.duration)  # the default: apart
     shift, swing = joined.steps
     assert shift.stats.end_speed > 0 and shift.stats.hold == 0.0  # no stop, no hold at the junction
     assert swing.stats.end_speed == 0.0 and swing.stats.hold == pytest.approx(apart.steps[1].stats.hold)

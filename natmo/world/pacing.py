@@ -12,11 +12,11 @@ reference (:class:`natmo.envs.control.Trajectory`) keeps a repeated configuratio
 ``timing="quasi-static"`` is the law natmo had before (kept for comparison): joints within 30 %
 of their speed limits, the base within 0.2 m/s, a minimum-jerk profile, no hold.
 
-With ``join="none"`` consecutive steps do not flow into each other: each starts and ends at rest
-(the law before; the planner still times each step so as it plans it). With ``join="swing"`` a
-foot's weight shift and the swing of that foot that follows are timed as one path, and with
-``join="walk"`` (the default) also a swing's landing and the next weight shift (a walk's foot
-moves become one run of steps): the two paths meet at a corner (a
+With ``join="none"`` (the default) consecutive steps do not flow into each other: each starts and
+ends at rest (the planner times each step so as it plans it). With ``join="swing"`` a foot's
+weight shift and the swing of that foot that follows are timed as one path, and with
+``join="walk"`` also a swing's landing and the next weight shift (a walk's foot moves become one
+run of steps): the two paths meet at a corner (a
 weight shift, then a swing: 76-130 deg apart on the ``flat`` suite's Plans), so the junction is
 first blended inside the single-support step beside it (:mod:`natmo.world.pace_blend`: the
 blended configurations projected onto that step's stance and checked by its validity test, as
@@ -96,20 +96,21 @@ class PaceOptions:
             the quasi-static law has none).
         limits: The limits of the time-optimal law (:class:`~natmo.world.pace.PaceLimits`).
         join: Which consecutive steps :func:`time_plan` times as one (:data:`JOINS`; ``toppra`` only):
-            ``"walk"`` (the default): a foot's weight shift and its swing, and a swing's landing and
-            the next weight shift, each junction blended and passed at the speed the limits allow
-            (no hold between them); ``"swing"``: the first kind only; ``"none"``: rest at every
-            boundary (the law before, for comparison). Measured with validation (commit 3d4c6b2,
-            ``flat`` suite's prior, seeds 0-9; ``ladder-priors-prior`` seeds 0-5): ``"walk"``
-            executed 10 of 10 walks at 0.075-0.085 m/s against 0.048-0.054 m/s rest to rest, and
-            6 of 6 climbs.
+            ``"walk"``: a foot's weight shift and its swing, and a swing's landing and the next
+            weight shift, each junction blended and passed at the speed the limits allow (no hold
+            between them); ``"swing"``: the first kind only; ``"none"`` (the default): rest at every
+            boundary. Measured with validation at 7f85d62 (``natmo bench configs/bench/flat.yaml
+            --join walk``): the prior's Plans executed 20 of 20 at 0.071-0.080 m/s (0.048-0.054 m/s
+            rest to rest), but the interpolated stand-in's 18 of 20 and the uniform sampler's 15 of
+            20, each of the 7 that fell executing rest to rest: not the default until it executes
+            every sampler's Plans.
     """
 
     timing: str = TOPPRA
     comfort: float = DEFAULT_COMFORT
     hold: float = DEFAULT_HOLD
     limits: PaceLimits = field(default_factory=PaceLimits)
-    join: str = "walk"
+    join: str = "none"
 
     def __post_init__(self):
         if self.timing not in TIMINGS:
