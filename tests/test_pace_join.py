@@ -1,4 +1,4 @@
-"""Consecutive steps timed as one (natmo.world.pace.time_optimal_joined, natmo.world.pace_blend,
+"""Consecutive steps timed as one (natmo.world.pace_join.time_optimal_joined, natmo.world.pace_blend,
 PaceOptions.join): known answers at a junction, a corner that stops, the blend that rounds one, and a
 joined Plan that keeps its checks and executes."""
 
@@ -10,8 +10,9 @@ import pytest
 
 from natmo.errors import ConfigError
 from natmo.robot.contacts import Stance, make_contact
-from natmo.world.pace import MAX_TURN, PaceLimits, _turn, time_optimal, time_optimal_joined
+from natmo.world.pace import PaceLimits, time_optimal
 from natmo.world.pace_blend import blend_junction
+from natmo.world.pace_join import MAX_TURN, junction_turn, time_optimal_joined
 from natmo.world.pacing import PaceOptions, time_plan
 
 LIMITS = PaceLimits(accel_cap=20.0, grid_step=0.01)
@@ -57,7 +58,7 @@ def test_a_corner_between_two_paths_stops_the_profile_there(robot, standing):
     n = 21
     first = _head(robot, q, np.linspace(0.0, 0.5, n), np.zeros(n))
     second = _head(robot, q, np.full(n, 0.5), np.linspace(0.0, 0.5, n))
-    assert _turn(robot, first, second) == pytest.approx(90.0, abs=1e-6)
+    assert junction_turn(robot, first, second) == pytest.approx(90.0, abs=1e-6)
     joined = time_optimal_joined(robot, [first, second], [stance, stance], limits=LIMITS)
     assert joined.speeds == (0.0,) and "corner of 90 deg" in joined.junctions[0]
     for part, path in zip(joined.parts, (first, second), strict=True):
@@ -79,7 +80,7 @@ def test_the_blend_rounds_the_corner_and_the_junction_is_then_passed_at_speed(ro
             assert np.array_equal(blend.first, first[: len(first) - blend.tail])
         else:  # the second path starts on its own configuration
             assert np.array_equal(blend.second, second[blend.head :])
-        assert _turn(robot, blend.first, blend.second) < MAX_TURN  # no corner left at the junction
+        assert junction_turn(robot, blend.first, blend.second) < MAX_TURN  # no corner left at the junction
         joined = time_optimal_joined(robot, [blend.first, blend.second], [stance, stance], limits=LIMITS)
         assert joined.speeds[0] > 0.5
         corner = time_optimal_joined(robot, [first, second], [stance, stance], limits=LIMITS)

@@ -42,14 +42,22 @@ import numpy as np
 import pinocchio as pin
 
 from natmo.errors import NatmoError
+from natmo.robot.config import FootSpec
+from natmo.robot.ik import project
+from natmo.world.types import ChangeKind
+from natmo.world.validity import StepValidity, Swing, max_tilt_deg
 
 if TYPE_CHECKING:
     from natmo.robot.model import Robot
 
-__all__ = ["Blend", "blend_junction", "BLEND_SAMPLES"]
+__all__ = ["Blend", "blend_junction", "step_surfaces", "step_validity", "BLEND_SAMPLES", "SOLE_MARGIN", "LOAD_SAFETY"]
 
 #: The most configurations a blend is sampled at.
 BLEND_SAMPLES = 24
+#: The soles' margin [m] and the bounds' fraction a blended configuration is balanced with: the planner's
+#: (``PlannerOptions.sole_margin`` and ``load_safety``, whose defaults they are).
+SOLE_MARGIN = 0.02
+LOAD_SAFETY = 0.8
 
 
 @dataclass(frozen=True)
@@ -112,8 +120,6 @@ def blend_junction(
     Returns:
         The :class:`Blend` (``tail == 0``: no valid blend, the paths as they were).
     """
-    from natmo.robot.ik import project
-
     if inside not in ("first", "second"):
         raise ValueError(f"inside must be 'first' or 'second', got {inside!r}")
     A, B = np.asarray(first, float), np.asarray(second, float)
@@ -123,18 +129,7 @@ def blend_junction(
     xa = np.array([pin.difference(robot.model, qj, q) for q in A])
     xb = np.array([pin.difference(robot.model, qj, q) for q in B])
     sa, sb = _chord(robot, xa), _chord(robot, xb)
-    # the window the blended step's stance holds: the double-support step's configurations next to the junction
-    held = 0
-    if inside == "second":  # the weight shift's tail
-        for k in range(len(A) - 2, 0, -1):
-            if sa[-1] - sa[k] > min(max_fraction * sa[-1], max_length) or not valid(A[k]):
-                break
-            held = len(A) - 1 - k
-    else:  # the next weight shift's start
-        for k in range(1, len(B) - 1):
-            if sb[k] > min(max_fraction * sb[-1], max_length) or not valid(B[k]):
-                break
-            held = k
+    held = _held(A, B, sa, sb, valid, inside, max_fraction, max_length)
     if held == 0:
         return Blend(A, B, 0, 0, "the swing's stance does not hold the weight shift's configurations at the junction")
     reason = ""
@@ -146,30 +141,93 @@ def blend_junction(
             head = max(1, min(head, len(B) - 2))
         else:
             head = held
-            w_b = sb[head]
-            k = int(np.searchsorted(sa, sa[-1] - min(w_b, min(max_fraction * sa[-1], max_length)), side="left"))
+            k = int(np.searchsorted(sa, sa[-1] - min(sb[head], min(max_fraction * sa[-1], max_length)), side="left"))
             tail = max(1, min(len(A) - 1 - k, len(A) - 2))
         start = len(A) - 1 - tail
-        w_a, w_b = sa[-1] - sa[start], sb[head]
-        n = int(min(BLEND_SAMPLES, max(4, tail + head)))
-        out, bad = [], ""
-        for t in np.arange(1, n) / n:
-            x = _at(xa, sa, sa[start] + w_a * (2 * t - t * t)) + _at(xb, sb, w_b * t * t)
-            q = pin.integrate(robot.model, qj, x)
-            try:
-                q = project(robot, q, stance).q
-            except NatmoError as exc:
-                bad = f"a blended configuration does not project onto the stance ({exc})"
-                break
-            if not valid(q):
-                bad = "a blended configuration is not valid"
-                break
-            out.append(q)
+        blend, bad = _blended(robot, qj, (xa, sa, start), (xb, sb, head), stance, valid, tail + head)
         if not bad:
-            blend = np.array(out)
             if inside == "second":
                 return Blend(A[: start + 1], np.vstack([A[start : start + 1], blend, B[head:]]), tail, head, reason)
             return Blend(np.vstack([A[: start + 1], blend, B[head : head + 1]]), B[head:], tail, head, reason)
         reason = bad
         held //= 2
     return Blend(A, B, 0, 0, reason)
+
+
+def _held(A, B, sa, sb, valid, inside: str, max_fraction: float, max_length: float) -> int:
+    """How many configurations of the double-support step, next to the junction, the blended step's stance
+    holds (the weight shift's tail, or the next weight shift's start)."""
+    held = 0
+    if inside == "second":
+        for k in range(len(A) - 2, 0, -1):
+            if sa[-1] - sa[k] > min(max_fraction * sa[-1], max_length) or not valid(A[k]):
+                break
+            held = len(A) - 1 - k
+    else:
+        for k in range(1, len(B) - 1):
+            if sb[k] > min(max_fraction * sb[-1], max_length) or not valid(B[k]):
+                break
+            held = k
+    return held
+
+
+def _blended(robot: Robot, qj, a, b, stance, valid, count: int) -> tuple[np.ndarray, str]:
+    """The blend's interior configurations, projected and checked, and ``""``; or why one is not valid."""
+    (xa, sa, start), (xb, sb, head) = a, b
+    w_a, w_b = sa[-1] - sa[start], sb[head]
+    n = int(min(BLEND_SAMPLES, max(4, count)))
+    out = []
+    for t in np.arange(1, n) / n:
+        x = _at(xa, sa, sa[start] + w_a * (2 * t - t * t)) + _at(xb, sb, w_b * t * t)
+        q = pin.integrate(robot.model, qj, x)
+        try:
+            q = project(robot, q, stance).q
+        except NatmoError as exc:
+            return np.zeros((0, len(qj))), f"a blended configuration does not project onto the stance ({exc})"
+        if not valid(q):
+            return np.zeros((0, len(qj))), "a blended configuration is not valid"
+        out.append(q)
+    return np.array(out), ""
+
+
+def step_surfaces(plan, terrain) -> list[dict]:
+    """Per step, the surface(s) each contact's geometry may touch (as :func:`natmo.planner.verify.step_surfaces`,
+    which a module of :mod:`natmo.world` may not import)."""
+    first = plan.steps[0].contacts if plan.steps else {}
+    on = {n: terrain.surface_at(first[n].translation) if n in first else "ground" for n in ("left_foot", "right_foot")}
+    left: dict = {}
+    out = []
+    for step in plan.steps:
+        surf = dict(on)
+        name = step.change.name
+        if step.change.kind == ChangeKind.ADD:
+            surf[name] = (left[name], step.change.target) if name in left else step.change.target
+            on[name] = step.change.target
+        else:
+            left[name] = on.pop(name)
+        out.append(surf)
+    return out
+
+
+def step_validity(robot: Robot, collision, plan, k: int, stance, surfaces) -> StepValidity:
+    """Step ``k``'s validity test as the planner's: its swinging foot's clearance, its base's tilt, its
+    balance on soles shrunk by :data:`SOLE_MARGIN` and bounds at :data:`LOAD_SAFETY` (measured: on the full
+    soles a blend kept a configuration whose centre of mass the controller's 1.5 cm CoP margin did not hold,
+    and ``retime`` found the swing infeasible from its first instant)."""
+    step = plan.steps[k]
+    swing = None
+    if step.change.kind == ChangeKind.ADD and isinstance(robot.contact_spec(step.change.name), FootSpec):
+        frame = robot.contact_spec(step.change.name).frame
+        swing = Swing(
+            step.change.name, robot.frame_placement(step.path[0], frame).translation, step.change.pose.translation
+        )
+    return StepValidity(
+        robot,
+        collision,
+        stance,
+        surfaces=surfaces,
+        swing=swing,
+        max_tilt_deg=max_tilt_deg(surfaces),
+        bound_scale=LOAD_SAFETY,
+        sole_margin=SOLE_MARGIN,
+    )

@@ -21,7 +21,7 @@ weight shift, then a swing: 76-130 deg apart on the ``flat`` suite's Plans), so 
 first blended inside the single-support step beside it (:mod:`natmo.world.pace_blend`: the
 blended configurations projected onto that step's stance and checked by its validity test, as
 :func:`natmo.planner.verify.verify_plan` checks them), then one TOPP-RA profile
-(:func:`natmo.world.pace.time_optimal_joined`) times the joined path, each point on the polygons
+(:func:`natmo.world.pace_join.time_optimal_joined`) times the joined path, each point on the polygons
 of the stance it is in, and passes the junction at the speed the limits allow. No hold separates
 joined steps (the run's last step has it); each step keeps its stance and its contact change, and
 records the speed it hands on (``StepStats.end_speed``) and, in its ``binding``, what binds at
@@ -42,10 +42,14 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from natmo.errors import ConfigError
+from natmo.errors import ConfigError, InfeasibleError
+from natmo.robot.config import FootSpec
 from natmo.robot.configuration import x_from_q
 from natmo.world.pace import PaceLimits, check_comfort, time_optimal
+from natmo.world.pace_blend import blend_junction, step_surfaces, step_validity
+from natmo.world.pace_join import time_optimal_joined
 from natmo.world.plan import plan_problems
+from natmo.world.validity import CollisionChecker
 
 if TYPE_CHECKING:
     from natmo.robot.contacts import Stance
@@ -269,8 +273,6 @@ def _junctions(plan: Plan, robot: Robot, join: str) -> dict[int, str]:
     goes into (:func:`~natmo.world.pace_blend.blend_junction`'s ``inside``): ``"second"`` where a foot's
     weight shift is followed by its swing, ``"first"`` (``join="walk"``) where a swing's landing is followed
     by the other foot's weight shift."""
-    from natmo.robot.config import FootSpec
-
     out: dict[int, str] = {}
     if join == "none":
         return out
@@ -304,9 +306,6 @@ class _Joiner:
     """Times runs of steps as one (see :data:`JOINS` and :mod:`natmo.world.pace_blend`)."""
 
     def __init__(self, plan: Plan, robot: Robot, terrain, junctions: dict[int, str], options: PaceOptions):
-        from natmo.planner.verify import step_surfaces
-        from natmo.world.validity import CollisionChecker
-
         self.plan, self.robot, self.terrain, self.options = plan, robot, terrain, options
         self.junctions = junctions
         self.collision = CollisionChecker(robot, terrain)
@@ -315,37 +314,12 @@ class _Joiner:
         self.checked = [s.stance(robot, terrain, self.surfaces[k]) for k, s in enumerate(plan.steps)]  # as verify_plan
 
     def _valid(self, k: int):
-        """Step ``k``'s validity test as the planner's (its balance on soles shrunk by its ``sole_margin``,
-        its bounds at its ``load_safety``: measured, on the full soles a blend kept a configuration whose
-        centre of mass the controller's 1.5 cm CoP margin did not hold, and ``retime`` found the swing
-        infeasible from its first instant)."""
-        from natmo.planner import PlannerOptions
-        from natmo.planner.verify import step_swing
-        from natmo.world.validity import StepValidity, max_tilt_deg
-
-        surf = self.surfaces[k]
-        step = self.plan.steps[k]
-        opts = PlannerOptions()
-        return StepValidity(
-            self.robot,
-            self.collision,
-            self.checked[k],
-            surfaces=surf,
-            min_margin=opts.min_margin,
-            swing=step_swing(self.robot, step),
-            max_tilt_deg=max_tilt_deg(surf),
-            bound_scale=opts.load_safety,
-            sole_margin=opts.sole_margin,
-        )
+        return step_validity(self.robot, self.collision, self.plan, k, self.checked[k], self.surfaces[k])
 
     def run(self, first: int, last: int) -> list:
         """Steps ``first`` to ``last`` (each boundary between them in :attr:`junctions`), timed as one where
         the limits allow it; a run that cannot be is split in two at a boundary, a pair that cannot be
         is timed apart."""
-        from natmo.errors import InfeasibleError
-        from natmo.world.pace import time_optimal_joined
-        from natmo.world.pace_blend import blend_junction
-
         robot, plan, options = self.robot, self.plan, self.options
         idx = list(range(first, last + 1))
         paths = [strip_hold(plan.steps[k].path, plan.steps[k].times)[0] for k in idx]
