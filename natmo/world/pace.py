@@ -54,7 +54,18 @@ if TYPE_CHECKING:
 #: from a sole's edge was timed on the full sole, the CoP driven to its edge, and the robot fell).
 COP_STEPS = (1.0, 2.0 / 3.0, 1.0 / 3.0)
 
-__all__ = ["PaceLimits", "PathTiming", "check_comfort", "time_optimal", "shrink_sole", "MIN_INTERVALS", "ACCEL_CAP_MAX"]
+__all__ = [
+    "PaceLimits",
+    "PathTiming",
+    "check_comfort",
+    "time_optimal",
+    "time_profile",
+    "TimeProfile",
+    "binding_shares",
+    "shrink_sole",
+    "MIN_INTERVALS",
+    "ACCEL_CAP_MAX",
+]
 
 #: The fewest intervals a path is cut into: a rest-to-rest profile speeds up over the first ones.
 MIN_INTERVALS = 16
@@ -318,13 +329,37 @@ def time_optimal(
 
 def _time_optimal(robot: Robot, path: np.ndarray, stance_of, limits: PaceLimits, times, where: str) -> PathTiming:
     """:func:`time_optimal` at comfort 1 under one set of limits."""
+    prof = time_profile(robot, path, stance_of, limits, times, where)
+    if prof is None:
+        return PathTiming(np.arange(len(path)) * 1e-3, 0.0, 1.0)
+    return PathTiming(prof.t_way, float(prof.t_way[-1]), 1.0, binding_shares(prof.labels, prof.dt))
+
+
+@dataclass
+class TimeProfile:
+    """A path's time-optimal profile at comfort 1: its grid, the path speed and acceleration at the grid's
+    points, each interval's duration and what binds over it, and the configurations' stamps."""
+
+    g: _Grid
+    sdd: np.ndarray
+    sd: np.ndarray
+    dt: np.ndarray
+    labels: list
+    t_way: np.ndarray
+
+
+def time_profile(
+    robot: Robot, path: np.ndarray, stance_of, limits: PaceLimits, times, where: str
+) -> TimeProfile | None:
+    """The time-optimal profile of a path from rest to rest at comfort 1 (None: the path does not move):
+    ``stance_of(i)`` is the stance held from configuration ``i`` to the next (see :func:`time_optimal`)."""
     import logging
 
     import toppra
 
     g = _grid(robot, path, limits)
     if g is None:
-        return PathTiming(np.arange(len(path)) * 1e-3, 0.0, 1.0)
+        return None
     _polygons_of(robot, g, path[0], stance_of, limits, where, times)
     vel = robot.velocity_limit * limits.velocity_scale
     vlim = np.full((robot.nv, 2), [-1e6, 1e6])  # the base: no limit of its own
@@ -348,7 +383,7 @@ def _time_optimal(robot: Robot, path: np.ndarray, stance_of, limits: PaceLimits,
     t_way = np.interp(g.s_way, g.grid, np.concatenate([[0.0], np.cumsum(dt)]))
     for k in range(1, len(path)):  # coincident configurations: strictly increasing stamps
         t_way[k] = max(t_way[k], t_way[k - 1] + 1e-4)
-    return PathTiming(t_way, float(t_way[-1]), 1.0, _binding(g, sdd, sd, dt))
+    return TimeProfile(g, sdd, sd, dt, _labels(g, sdd, sd), t_way)
 
 
 def _clip(poly: np.ndarray, a: np.ndarray, b: float) -> np.ndarray:
@@ -405,13 +440,10 @@ def _no_timing(where: str, i: int, g: _Grid, times, names, how: str) -> str:
     return f"{where}: no timing makes the path feasible: at {at}) the {limit} cannot be met {how}"
 
 
-def _binding(g: _Grid, sdd, sd, dt) -> tuple[tuple[str, float], ...]:
-    """What binds over each interval of the time-optimal profile, as shares of its duration."""
-    total = float(np.sum(dt))
-    if total <= 0:
-        return ()
+def _labels(g: _Grid, sdd, sd) -> list[str | None]:
+    """What binds over each interval of the time-optimal profile (an unconstrained interval: what it brakes for)."""
     labels: list[str | None] = []
-    for i in range(len(dt)):
+    for i in range(len(g.grid) - 1):
         lp, x = g.lps[i], float(sd[i] ** 2)
         if x > 0 and x >= (1 - 1e-3) * g.x_vel[i]:
             labels.append(f"velocity of {g.vel_joint[i]}")
@@ -429,6 +461,14 @@ def _binding(g: _Grid, sdd, sd, dt) -> tuple[tuple[str, float], ...]:
     nxt = None
     for i in range(len(labels) - 1, -1, -1):  # an unconstrained interval brakes for what comes next
         labels[i] = nxt = labels[i] if labels[i] is not None else nxt
+    return labels
+
+
+def binding_shares(labels, dt) -> tuple[tuple[str, float], ...]:
+    """The labels' shares of the intervals' total duration, largest first."""
+    total = float(np.sum(dt))
+    if total <= 0:
+        return ()
     shares: dict[str, float] = defaultdict(float)
     for label, d in zip(labels, dt, strict=True):
         if label is not None:
