@@ -18,7 +18,7 @@ import numpy as np
 from natmo import checks
 from natmo.errors import ConfigError
 from natmo.robot.config import FootSpec
-from natmo.world.plan import Plan, plan_problems
+from natmo.world.plan import Plan, plan_problems, step_surfaces
 from natmo.world.types import ChangeKind
 from natmo.world.validity import MAX_BASE_TILT_DEG, CollisionChecker, StepValidity, Swing
 from natmo.world.validity import max_tilt_deg as tilt_of
@@ -85,29 +85,3 @@ def step_swing(robot: Robot, step) -> Swing | None:
         return None
     frame = robot.contact_spec(step.change.name).frame
     return Swing(step.change.name, robot.frame_placement(step.path[0], frame).translation, step.change.pose.translation)
-
-
-def step_surfaces(plan: Plan, terrain=None) -> list[dict[str, str | tuple[str, ...]]]:
-    """Per step, the surface(s) each contact's geometry may touch (replayed from the contact changes).
-
-    A held contact touches its surface; the limb that moves to a new contact may touch the
-    surface it left and the one it goes to (as in the planner). The feet start on the surface
-    under them at the first step (``terrain``: the Plan's own by default).
-    """
-    terrain = plan.terrain_object() if terrain is None else terrain
-    first = plan.steps[0].contacts if plan.steps else {}
-    on: dict[str, str] = {
-        n: terrain.surface_at(first[n].translation) if n in first else "ground" for n in ("left_foot", "right_foot")
-    }
-    left: dict[str, str] = {}
-    out = []
-    for step in plan.steps:
-        surf: dict[str, str | tuple[str, ...]] = dict(on)
-        name = step.change.name
-        if step.change.kind == ChangeKind.ADD:
-            surf[name] = (left[name], step.change.target) if name in left else step.change.target
-            on[name] = step.change.target
-        else:
-            left[name] = on.pop(name)
-        out.append(surf)
-    return out

@@ -57,6 +57,7 @@ COP_STEPS = (1.0, 2.0 / 3.0, 1.0 / 3.0)
 __all__ = [
     "PaceLimits",
     "PathTiming",
+    "raising_cap",
     "check_comfort",
     "time_optimal",
     "time_profile",
@@ -314,17 +315,24 @@ def time_optimal(
     if stances is not None and len(stances) != len(path):
         raise ConfigError(f"{where}: {len(stances)} stances for {len(path)} configurations")
     stance_of = (lambda k: stance) if stances is None else stances.__getitem__
+    timed, note = raising_cap(limits, lambda lim: _time_optimal(robot, path, stance_of, lim, times, where))
+    return dataclasses.replace(timed, times=timed.times / comfort, comfort=comfort, note=note)
+
+
+def raising_cap(limits: PaceLimits, timing):
+    """``(timing(limits), note)``, the acceleration cap doubled while ``timing`` finds the path
+    infeasible under it, up to :data:`ACCEL_CAP_MAX` (the physical limits are never raised); the note
+    says where it was raised (``""``: not)."""
     cap = limits.accel_cap
-    while True:  # the acceleration cap is raised where the path needs more (the physical limits never are)
+    while True:
         try:
-            timed = _time_optimal(robot, path, stance_of, replace(limits, accel_cap=cap), times, where)
+            result = timing(replace(limits, accel_cap=cap))
         except InfeasibleError:
             if cap * 2 > ACCEL_CAP_MAX:
                 raise
             cap *= 2
             continue
-        note = f"acceleration cap raised to {cap:g}" if cap > limits.accel_cap else ""
-        return dataclasses.replace(timed, times=timed.times / comfort, comfort=comfort, note=note)
+        return result, (f"acceleration cap raised to {cap:g}" if cap > limits.accel_cap else "")
 
 
 def _time_optimal(robot: Robot, path: np.ndarray, stance_of, limits: PaceLimits, times, where: str) -> PathTiming:

@@ -50,7 +50,7 @@ from natmo.world.validity import StepValidity, Swing, max_tilt_deg
 if TYPE_CHECKING:
     from natmo.robot.model import Robot
 
-__all__ = ["Blend", "blend_junction", "step_surfaces", "step_validity", "BLEND_SAMPLES", "SOLE_MARGIN", "LOAD_SAFETY"]
+__all__ = ["Blend", "blend_junction", "step_validity", "BLEND_SAMPLES", "SOLE_MARGIN", "LOAD_SAFETY"]
 
 #: The most configurations a blend is sampled at.
 BLEND_SAMPLES = 24
@@ -188,25 +188,6 @@ def _blended(robot: Robot, qj, a, b, stance, valid, count: int) -> tuple[np.ndar
             return np.zeros((0, len(qj))), "a blended configuration is not valid"
         out.append(q)
     return np.array(out), ""
-
-
-def step_surfaces(plan, terrain) -> list[dict]:
-    """Per step, the surface(s) each contact's geometry may touch (as :func:`natmo.planner.verify.step_surfaces`,
-    which a module of :mod:`natmo.world` may not import)."""
-    first = plan.steps[0].contacts if plan.steps else {}
-    on = {n: terrain.surface_at(first[n].translation) if n in first else "ground" for n in ("left_foot", "right_foot")}
-    left: dict = {}
-    out = []
-    for step in plan.steps:
-        surf = dict(on)
-        name = step.change.name
-        if step.change.kind == ChangeKind.ADD:
-            surf[name] = (left[name], step.change.target) if name in left else step.change.target
-            on[name] = step.change.target
-        else:
-            left[name] = on.pop(name)
-        out.append(surf)
-    return out
 
 
 def step_validity(robot: Robot, collision, plan, k: int, stance, surfaces) -> StepValidity:

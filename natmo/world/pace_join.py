@@ -6,14 +6,14 @@ and stopping at a corner (:mod:`natmo.world.pace`'s law over the joined path).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
 
-from natmo.errors import ConfigError, InfeasibleError
-from natmo.world.pace import ACCEL_CAP_MAX, PaceLimits, PathTiming, binding_shares, check_comfort, time_profile
+from natmo.errors import ConfigError
+from natmo.world.pace import PaceLimits, PathTiming, binding_shares, check_comfort, raising_cap, time_profile
 
 if TYPE_CHECKING:
     from natmo.robot.model import Robot
@@ -132,17 +132,8 @@ def _joined(robot: Robot, paths, stances, comfort: float, limits: PaceLimits, ti
     if times is not None:
         cur = np.concatenate([np.asarray(times[0], float)] + [np.asarray(t, float)[1:] for t in times[1:]])
         cur = cur if len(cur) == len(joined) else None
-    cap = limits.accel_cap
-    while True:  # as time_optimal: the acceleration cap raised where the path needs more
-        try:
-            prof = time_profile(robot, joined, stance_of, replace(limits, accel_cap=cap), cur, where)
-        except InfeasibleError:
-            if cap * 2 > ACCEL_CAP_MAX:
-                raise
-            cap *= 2
-            continue
-        break
-    note = f"acceleration cap raised to {cap:g}" if cap > limits.accel_cap else ""
+    # as time_optimal: the acceleration cap raised where the path needs more
+    prof, note = raising_cap(limits, lambda lim: time_profile(robot, joined, stance_of, lim, cur, where))
     if prof is None:
         parts = tuple(PathTiming(np.arange(len(p)) * 1e-3 / comfort, 0.0, comfort, (), note) for p in paths)
         return JoinedTiming(parts, (0.0,) * (len(paths) - 1), ("",) * (len(paths) - 1), note)

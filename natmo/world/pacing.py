@@ -46,9 +46,9 @@ from natmo.errors import ConfigError, InfeasibleError
 from natmo.robot.config import FootSpec
 from natmo.robot.configuration import x_from_q
 from natmo.world.pace import PaceLimits, check_comfort, time_optimal
-from natmo.world.pace_blend import blend_junction, step_surfaces, step_validity
+from natmo.world.pace_blend import blend_junction, step_validity
 from natmo.world.pace_join import time_optimal_joined
-from natmo.world.plan import plan_problems
+from natmo.world.plan import plan_problems, step_surfaces
 from natmo.world.validity import CollisionChecker
 
 if TYPE_CHECKING:

@@ -39,6 +39,7 @@ if TYPE_CHECKING:
     from natmo.world.terrain import Terrain
 
 __all__ = [
+    "step_surfaces",
     "ContactChange",
     "PlanStep",
     "Plan",
@@ -396,3 +397,29 @@ def plan_problems(plan: Plan, robot: Robot | None = None) -> list[str]:
             if bad:
                 problems.append(f"{where}: unknown contact name(s) {bad}; the robot has {sorted(known)}")
     return problems
+
+
+def step_surfaces(plan: Plan, terrain=None) -> list[dict[str, str | tuple[str, ...]]]:
+    """Per step, the surface(s) each contact's geometry may touch (replayed from the contact changes).
+
+    A held contact touches its surface; the limb that moves to a new contact may touch the
+    surface it left and the one it goes to (as in the planner). The feet start on the surface
+    under them at the first step (``terrain``: the Plan's own by default).
+    """
+    terrain = plan.terrain_object() if terrain is None else terrain
+    first = plan.steps[0].contacts if plan.steps else {}
+    on: dict[str, str] = {
+        n: terrain.surface_at(first[n].translation) if n in first else "ground" for n in ("left_foot", "right_foot")
+    }
+    left: dict[str, str] = {}
+    out = []
+    for step in plan.steps:
+        surf: dict[str, str | tuple[str, ...]] = dict(on)
+        name = step.change.name
+        if step.change.kind == ChangeKind.ADD:
+            surf[name] = (left[name], step.change.target) if name in left else step.change.target
+            on[name] = step.change.target
+        else:
+            left[name] = on.pop(name)
+        out.append(surf)
+    return out
