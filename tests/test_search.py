@@ -180,7 +180,7 @@ def test_a_grasp_beside_soles_that_hold_the_robot_keeps_it_supported(robot):
     beside them (a grasp may carry nothing), as the support LP says."""
     from natmo.planner.candidates import _supported
     from natmo.planner.moves import stance_of
-    from natmo.robot.support import SUPPORT_RADIUS, support_margin
+    from natmo.robot.support import support_margin
 
     terrain = load_terrain("ladder", seed=3)
     s = _search(robot, terrain)
@@ -192,7 +192,6 @@ def test_a_grasp_beside_soles_that_hold_the_robot_keeps_it_supported(robot):
     with_hand = {**feet, "right_hand": _on(s, "right_hand", "rung 2", -0.25)}
     assert _supported(s, feet) and _supported(s, with_hand)
     assert support_margin(stance_of(with_hand), robot.mass, bound_scale=s.options.load_safety) >= 0.0
-    assert SUPPORT_RADIUS > 0
     # one sole alone does not hold the disc; a hand beside it is left to the LP, which decides
     one = {"left_foot": feet["left_foot"], "right_hand": with_hand["right_hand"]}
     lp = support_margin(stance_of(one), robot.mass, bound_scale=s.options.load_safety) >= s.options.support_margin
