@@ -174,3 +174,53 @@ def test_the_exact_passes_agree_with_toppra_where_its_solver_gives_up(robot, sta
     monkeypatch.setattr(toppra.algorithm.TOPPRA, "compute_parameterization", lambda *a, **k: (None,) * 4)
     timed = time_optimal(robot, path, slippery, limits=PaceLimits(grid_step=0.002))
     assert timed.duration == pytest.approx(2.0 * math.sqrt(0.1 / (9.81 * 0.1 / math.sqrt(2.0))), rel=0.01)
+
+
+def _crawl_grid():
+    """A 1-D path whose last three points have the polygons ``(u, x) = (s̈, ṡ²)`` of ``walk`` seed 8's
+    sixth step (a swing's touchdown, points 104-106 of its grid), after four points that allow
+    |s̈| <= 40 up to ṡ² = 4: TOPP-RA's forward pass runs into point 5 at the most speed point 4
+    allows, and arrives there all but at rest."""
+    from types import SimpleNamespace
+
+    import toppra
+
+    from natmo.world.pace import _Grid
+    from natmo.world.pace_polygons import halfplanes
+
+    box = [[-40.0, 0.0], [40.0, 0.0], [40.0, 4.0], [-40.0, 4.0]]
+    hulls = [box] * 4 + [
+        [[-41.5848, 0.7973], [-14.6873, 0.0], [12.144, 0.0], [6.7328, 0.6451], [-41.5848, 1.0868]],
+        [[-11.0536, 0.0], [12.4399, 0.0], [24.8391, 1.6295], [24.8391, 9.17]],
+        [[-19.5501, 0.0], [19.7905, 0.0], [49.0263, 0.8106], [49.0263, 0.9821], [25.3463, 0.6988]],
+    ]
+    grid = np.concatenate([[0.0], np.cumsum([0.02, 0.02, 0.02, 0.02, 0.0208, 0.0227])])
+    g = _Grid(toppra.SplineInterpolator(grid, grid[:, None]), grid, grid)
+    g.lps = [SimpleNamespace(hull=np.array(h), u_cap=1.0, x_cap=1.0) for h in hulls]
+    planes = [halfplanes(np.array(h)) for h in hulls]
+    width = max(len(h) for _, h in planes)
+    g.F, g.G = np.zeros((len(grid), width, 2)), np.ones((len(grid), width))
+    for i, (f, h) in enumerate(planes):
+        g.F[i, : len(h)], g.G[i, : len(h)] = f, h
+    return toppra, g, np.array([[-1e6, 1e6]])
+
+
+@pytest.mark.parametrize("exact", [False, True], ids=["toppra", "exact passes"])
+def test_a_profile_that_would_crawl_into_its_end_keeps_moving(monkeypatch, exact):
+    """Arriving at the next-to-last point all but at rest, the time-optimal profile creeps over the last
+    interval (a swing's last 2 cm timed in minutes, where the robot fell); timed again with its path
+    speed kept up between the ends, every interval is short and the path takes under a second."""
+    from natmo.world.pace import CRAWL_INTERVAL, CRAWL_SPEED, _profile, _unhalted
+
+    toppra, g, vlim = _crawl_grid()
+    if exact:
+        monkeypatch.setattr(toppra.algorithm.TOPPRA, "compute_parameterization", lambda *a, **k: (None,) * 4)
+    _, sd, dt = _profile(toppra, g, vlim, "path", None)
+    assert dt.max() > 100 * CRAWL_INTERVAL and sd[5] < 1e-3
+    _, sd, dt = _unhalted(toppra, g, vlim, "path", None)
+    assert dt.max() <= CRAWL_INTERVAL and dt.sum() < 1.0
+    assert np.all(sd[1:-1] >= CRAWL_SPEED - 1e-6) and sd[0] == sd[-1] == 0.0
+    # the re-timed profile still lies in every point's polygon
+    for i in range(len(g.grid) - 1):
+        u = (sd[i + 1] ** 2 - sd[i] ** 2) / (2 * (g.grid[i + 1] - g.grid[i]))
+        assert np.all(g.F[i] @ np.array([u, sd[i] ** 2]) <= g.G[i] + 1e-6)

@@ -73,6 +73,15 @@ MIN_INTERVALS = 16
 #: The highest the acceleration cap is raised (doubling from :attr:`PaceLimits.accel_cap`) for a path
 #: that cannot be timed under it [rad/s²] (a point the stance holds only while the path accelerates).
 ACCEL_CAP_MAX = 160.0
+#: An interval of the time-optimal profile longer than this [s] is a crawl: the profile ran at the most
+#: speed it could into a point from which it can only creep on (TOPP-RA's greedy forward pass; measured
+#: on ``walk`` seed 8, a swing's last 2 cm timed 242 s, and on ``stairs`` seed 4, 180 s: each robot
+#: fell). Such a path is timed again with its path speed kept at :data:`CRAWL_SPEED` or more between
+#: its ends, and keeps the shorter timing.
+CRAWL_INTERVAL = 1.0
+#: The path speed [ambient units/s] a re-timed crawl keeps at least at each point between its ends
+#: (or half what the point's polygon allows, where that is less).
+CRAWL_SPEED = 0.1
 
 
 def check_comfort(comfort, where: str = "comfort") -> float:
@@ -373,11 +382,38 @@ def time_profile(
     vlim = np.full((robot.nv, 2), [-1e6, 1e6])  # the base: no limit of its own
     vlim[6:] = np.stack([-vel, vel], axis=1)
     logging.getLogger("toppra").setLevel(logging.ERROR)
-    constraints = [toppra.constraint.JointVelocityConstraint(vlim), _polygons(g.F, g.G)]
+    sdd, sd, dt = _unhalted(toppra, g, vlim, where, times)
+    t_way = np.interp(g.s_way, g.grid, np.concatenate([[0.0], np.cumsum(dt)]))
+    for k in range(1, len(path)):  # coincident configurations: strictly increasing stamps
+        t_way[k] = max(t_way[k], t_way[k - 1] + 1e-4)
+    return TimeProfile(g, sdd, sd, dt, _labels(g, sdd, sd), t_way)
+
+
+def _unhalted(toppra, g: _Grid, vlim, where: str, times):
+    """``(sdd, sd, dt)``: the time-optimal profile, or where it crawls (an interval longer than
+    :data:`CRAWL_INTERVAL`), the profile kept moving (:func:`_floor`) if that one is shorter."""
+    sdd, sd, dt = _profile(toppra, g, vlim, where, times)
+    if dt.max() <= CRAWL_INTERVAL:
+        return sdd, sd, dt
+    try:
+        floored = _profile(toppra, g, vlim, where, times, _floor(g))
+    except InfeasibleError:
+        return sdd, sd, dt
+    return floored if floored[2].sum() < dt.sum() else (sdd, sd, dt)
+
+
+def _profile(toppra, g: _Grid, vlim, where: str, times, floor=None):
+    """``(sdd, sd, dt)`` of the time-optimal profile over the grid's polygons (with ``floor``: the path
+    speed² kept at or above it at each interior point)."""
+    F, G = g.F, g.G
+    if floor is not None:
+        F = np.concatenate([F, np.tile([0.0, -1.0], (len(g.grid), 1, 1))], axis=1)
+        G = np.concatenate([G, -floor[:, None]], axis=1)
+    constraints = [toppra.constraint.JointVelocityConstraint(vlim), _polygons(F, G)]
     algo = toppra.algorithm.TOPPRA(constraints, g.spline, gridpoints=g.grid, solver_wrapper="seidel")
     sdd, sd, _, _ = algo.compute_parameterization(0.0, 0.0, return_data=True)
     if sd is None or not np.all(np.isfinite(sd)):  # toppra's solver gives up on thin polygons: the exact passes
-        sdd, sd, bad = _reachability(g)
+        sdd, sd, bad = _reachability(g, floor)
         if bad is not None:
             how = "at rest, and no speed carries the path past it"
             raise InfeasibleError(_no_timing(where, bad, g, times, g.lps[bad].relaxation(at_rest=True), how))
@@ -388,10 +424,16 @@ def time_profile(
         i = int(stuck[0]) + 1
         how = "at any speed but rest, and the path cannot pass it at rest"
         raise InfeasibleError(_no_timing(where, i, g, times, g.lps[i].relaxation(), how))
-    t_way = np.interp(g.s_way, g.grid, np.concatenate([[0.0], np.cumsum(dt)]))
-    for k in range(1, len(path)):  # coincident configurations: strictly increasing stamps
-        t_way[k] = max(t_way[k], t_way[k - 1] + 1e-4)
-    return TimeProfile(g, sdd, sd, dt, _labels(g, sdd, sd), t_way)
+    return sdd, sd, dt
+
+
+def _floor(g: _Grid) -> np.ndarray:
+    """The path speed² each interior point keeps at least (:data:`CRAWL_SPEED`, or half what its polygon
+    allows); 0 at the ends, where the path is at rest."""
+    x_max = np.array([float(np.max(lp.hull[:, 1])) * lp.x_cap for lp in g.lps])
+    floor = np.minimum(CRAWL_SPEED**2, 0.5 * x_max)
+    floor[0] = floor[-1] = 0.0
+    return floor
 
 
 def _clip(poly: np.ndarray, a: np.ndarray, b: float) -> np.ndarray:
@@ -408,10 +450,13 @@ def _clip(poly: np.ndarray, a: np.ndarray, b: float) -> np.ndarray:
     return np.array(out).reshape(-1, 2)
 
 
-def _reachability(g: _Grid):
+def _reachability(g: _Grid, floor=None):
     """TOPP-RA's two passes done exactly on the polygons (their vertices clipped by the reachability
-    strips): ``(sdd, sd, None)``, or ``(None, None, i)`` with ``i`` the last point that cannot reach rest."""
+    strips, and by ``x >= floor``): ``(sdd, sd, None)``, or ``(None, None, i)`` with ``i`` the last point
+    that cannot reach rest."""
     polys = [g.lps[i].hull * np.array([g.lps[i].u_cap, g.lps[i].x_cap]) for i in range(len(g.grid))]
+    if floor is not None:
+        polys = [_clip(p, np.array([0.0, -1.0]), -f) for p, f in zip(polys, floor, strict=True)]
     delta = np.diff(g.grid)
     n, eps = len(g.grid), 1e-9
     K = np.zeros((n, 2))
