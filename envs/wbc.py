@@ -67,6 +67,12 @@ class WBCSettings:
         max_corner_force: Largest normal force of one sole corner at full load [robot weights].
         cop_margin: The controller's soles are this much smaller than the real ones on every side [m],
             so that the centre of pressure it asks for keeps off the edges (a sole on an edge rolls).
+            Well inside the plan's margins (postures on soles shrunk by 2 cm, timed on 3 cm), so
+            that where a step's planned CoP runs along its margin the controller can still push it
+            out to correct the CoM: measured with validation, at 1.5 cm ``natmo bench`` of 10
+            ``stairs`` seeds executed 7 (three tipped over in long single-support swings up a
+            tread, the CoM drifting off while the CoP sat at the controller's edge) and 10
+            ``walk`` seeds 9; at 0.5 cm 10 and 10.
         grasp_safety: The controller keeps grasp wrenches within this fraction of their bounds.
         torque_limits: Impose the joint torque limits in the QP.
         torque_weight: Weight of the joint torques' ``|tau / W|^2`` (W the robot's weight in N, so a
@@ -91,7 +97,7 @@ class WBCSettings:
     force_weight: float = 1e-3
     accel_weight: float = 1e-6
     max_corner_force: float = 1.0
-    cop_margin: float = 0.015
+    cop_margin: float = 0.005
     grasp_safety: float = 0.8
     torque_limits: bool = True
     torque_weight: float = 0.0
