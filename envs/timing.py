@@ -3,7 +3,7 @@
 A step's timing is *feasible* when, at every sampled instant of the reference the controller
 tracks (the Plan's spline, time-filtered as in :func:`natmo.envs.validate`), some contact force
 realizes the reference's acceleration within the controller's own contact model: soles shrunk by
-:attr:`~natmo.envs.wbc.WBCSettings.cop_margin`, soles on a rung supported along a line, grasp
+:meth:`~natmo.envs.wbc.WBCSettings.sole_margin`, soles on a rung supported along a line, grasp
 wrenches within :attr:`~natmo.envs.wbc.WBCSettings.grasp_safety` of their bounds
 (:class:`natmo.robot.ContactDynamics`: the base rows of the equation of motion balanced exactly),
 with every joint torque of that solution within its limit (the robot's ``torque_limit``).
@@ -76,7 +76,7 @@ def _controller_stance(robot: Robot, step, terrain, settings):
                 moment_limit=settings.grasp_safety * c.moment_limit,
             )
         else:
-            c = shrunk_contact(c, settings.cop_margin)
+            c = shrunk_contact(c, settings.sole_margin(c))
         out.append(c)
     return Stance(out)
 

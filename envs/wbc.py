@@ -73,6 +73,9 @@ class WBCSettings:
             ``stairs`` seeds executed 7 (three tipped over in long single-support swings up a
             tread, the CoM drifting off while the CoP sat at the controller's edge) and 10
             ``walk`` seeds 9; at 0.5 cm 10 and 10.
+        line_cop_margin: The same for a sole on a bar, a line contact, at each end of its line [m]
+            (measured: with the line's ends at 0.5 cm, ``ladder-6`` seeds 7 and 11 overloaded a
+            grasp's moment, 5.0 N m against its 5 N m; at 1.5 cm both climbed).
         grasp_safety: The controller keeps grasp wrenches within this fraction of their bounds.
         torque_limits: Impose the joint torque limits in the QP.
         torque_weight: Weight of the joint torques' ``|tau / W|^2`` (W the robot's weight in N, so a
@@ -98,10 +101,17 @@ class WBCSettings:
     accel_weight: float = 1e-6
     max_corner_force: float = 1.0
     cop_margin: float = 0.005
+    line_cop_margin: float = 0.015
     grasp_safety: float = 0.8
     torque_limits: bool = True
     torque_weight: float = 0.0
     grasp_bound_scaling: bool = True
+
+    def sole_margin(self, contact: Contact) -> float:
+        """How much the controller shrinks a foot contact [m]: ``line_cop_margin`` for a sole on a bar
+        (a line: zero width across it), else ``cop_margin``."""
+        half = 0.5 * np.ptp(np.asarray(contact.corners, float), axis=0)
+        return self.line_cop_margin if float(np.min(half)) < 1e-9 else self.cop_margin
 
     def __post_init__(self):
         for name in self.__dataclass_fields__:
@@ -241,7 +251,7 @@ class WholeBodyController:
         if b is None or b.contact is not contact:
             b = self._blocks[id(contact)] = _ContactBlock(
                 contact,
-                self.settings.cop_margin,
+                self.settings.sole_margin(contact) if isinstance(contact, FootContact) else 0.0,
                 weight=self.weight,
                 grasp_safety=self.settings.grasp_safety,
                 bound_scaling=self.settings.grasp_bound_scaling,

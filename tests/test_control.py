@@ -4,6 +4,7 @@ model errors, the grasp rules and bad input."""
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from natmo.envs import plans
@@ -159,7 +160,26 @@ def test_load_ramp_moves_the_weight_to_the_other_foot(robot):
     half = wbc.compute(q, z, q, z, z, [ContactLoad(st["left_foot"], 1.0), ContactLoad(st["right_foot"], 0.0)])
     assert full.ok and half.ok
     assert full.forces["right_foot"].reshape(-1, 3)[:, 2].sum() > 100.0
-    assert np.allclose(half.forces["right_foot"], 0.0, atol=1e-6)  # unloaded: no force at all
+    assert np.allclose(half.forces["right_foot"], 0.0, atol=1e-3)  # unloaded: no force (the QP's tolerance: < 1 mN)
+
+
+def test_the_controller_shrinks_a_flat_sole_by_its_margin_and_a_line_on_a_bar_by_the_line_margin(robot, ladder):
+    from natmo.envs.wbc import shrunk_contact
+    from natmo.robot.contacts import make_contact
+    from natmo.world.terrain import with_friction
+
+    s = WBCSettings(cop_margin=0.005, line_cop_margin=0.015)
+    flat_sole = make_contact(robot, "right_foot", pin.SE3.Identity())
+    rung = ladder.ladder.rungs[1]
+    top = np.asarray(rung.center, float) + [0.0, 0.0, rung.radius]
+    on_rung = with_friction(make_contact(robot, "right_foot", pin.SE3(np.eye(3), top)),
+                            ladder, "rung 1")  # fmt: skip
+    assert s.sole_margin(flat_sole) == 0.005 and s.sole_margin(on_rung) == 0.015
+    size = lambda c: np.ptp(np.asarray(c.corners, float), axis=0)  # noqa: E731
+    assert size(shrunk_contact(flat_sole, s.sole_margin(flat_sole))) == pytest.approx(size(flat_sole) - 0.01)
+    line = size(on_rung)
+    assert min(line) == 0.0  # a line: zero width across the bar
+    assert size(shrunk_contact(on_rung, s.sole_margin(on_rung))) == pytest.approx(np.where(line > 0, line - 0.03, 0.0))
 
 
 def test_unknown_solver_and_bad_settings_are_refused(robot):
