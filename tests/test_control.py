@@ -124,7 +124,7 @@ def test_the_planner_shares_the_load_as_the_controller_does(robot, ladder, climb
     from natmo.robot import ContactDynamics
 
     z = np.zeros(robot.nv)
-    wbc = WholeBodyController(robot, settings=WBCSettings(cop_margin=0.0))  # the soles as the planner has them
+    wbc = WholeBodyController(robot, settings=WBCSettings(cop_margin=0.0, line_cop_margin=0.0))  # the planner's soles
     for k in (2, 5):
         step = climb.steps[k]
         st = step.stance(robot, ladder)
