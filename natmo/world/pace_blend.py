@@ -193,7 +193,7 @@ def _blended(robot: Robot, qj, a, b, stance, valid, count: int) -> tuple[np.ndar
 def step_validity(robot: Robot, collision, plan, k: int, stance, surfaces) -> StepValidity:
     """Step ``k``'s validity test as the planner's: its swinging foot's clearance, its base's tilt, its
     balance on soles shrunk by :data:`SOLE_MARGIN` and bounds at :data:`LOAD_SAFETY` (measured: on the full
-    soles a blend kept a configuration whose centre of mass the controller's 1.5 cm CoP margin did not hold,
+    soles a blend kept a configuration whose centre of mass the controller's CoP margin (then 1.5 cm) did not hold,
     and ``retime`` found the swing infeasible from its first instant)."""
     step = plan.steps[k]
     swing = None
