@@ -78,6 +78,11 @@ def build_walking_primitive(robot: Robot, spec: PrimitiveSpec) -> Primitive:
                     "foot_y",
                     "max_change",
                     "min_knee_deg",
+                    "rise",
+                    "start_rise",
+                    "turn",
+                    "crouch",
+                    "com_reach",
                 )
             },
         },

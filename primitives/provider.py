@@ -26,7 +26,10 @@ limb) gets the ``weight_shift`` primitive of the move it prepares (``ladder_<mov
 :mod:`~natmo.primitives.weight_shift`): the planner states that move in ``StepContext.next_target``.
 
 On the ground with no hand holding, a foot's step uses the walking primitive that moves that foot
-(``walk_step_<side>`` in the shipped library). ``add`` steps get the primitive's swing;
+and whose placement is nearest the step's (:func:`walking_placement`: the swing foot's start and
+end heights and its end's yaw, in the stance foot's frame): the flat step ``walk_step_<side>``, a
+turning step, a step up a flight over the stance foot's tread, onto the next tread or up beside
+the stance foot, a step down. ``add`` steps get the primitive's swing;
 ``remove`` steps (weight shifts) the part before its swing. A step with no matching primitive
 gets None, the planner falls back to its interpolated stand-in, counts the step (its
 ``stats.nominal`` is ``"interpolated"``) and records why, naming the move
@@ -68,6 +71,8 @@ __all__ = [
     "PrimitiveNominalPath",
     "library_provider",
     "primitive_for_step",
+    "walking_placement",
+    "step_placement",
     "step_signature",
     "describe_move",
     "warp_path",
@@ -213,11 +218,60 @@ def describe_move(ctx: StepContext) -> str:
     return f"{ctx.contact} moving from {ctx.source or 'free'} to {ctx.target}{beside}"
 
 
-def primitive_for_step(ctx: StepContext, library: PrimitiveLibrary) -> str | None:
+#: Metres of height that weigh as much as a radian of yaw in :func:`placement_distance`.
+YAW_WEIGHT = 0.3
+
+
+def _relative(anchor: pin.SE3, pose: pin.SE3) -> tuple[float, float]:
+    rel = anchor.actInv(pose)
+    return float(rel.translation[2]), float(pin.rpy.matrixToRpy(rel.rotation)[2])
+
+
+def walking_placement(prim: Primitive) -> tuple[float, float, float] | None:
+    """``(start height, end height, end yaw)`` of a walking primitive's swing foot in its stance
+    foot's frame [m, m, rad] (from its first and last stances); None for other primitives."""
+    if prim.kind != "walking" or len(prim.stances) < 2:
+        return None
+    anchor = pin.XYZQUATToSE3(np.asarray(prim.stances[0][prim.anchor_contact]))
+    ends = [pin.XYZQUATToSE3(np.asarray(st[prim.moving_contact])) for st in (prim.stances[0], prim.stances[-1])]
+    (z0, _), (z1, yaw) = (_relative(anchor, e) for e in ends)
+    return z0, z1, yaw
+
+
+def step_placement(ctx: StepContext, robot: Robot) -> tuple[float, float | None, float | None] | None:
+    """The same figures for a foot's step (its ``target_pose``: the end; None where not stated), or
+    None where the other foot is not held."""
+    pair = _pair(ctx.contact)
+    if pair not in ctx.stance:
+        return None
+    anchor = ctx.stance[pair].pose
+    if ctx.contact in ctx.stance:
+        start = ctx.stance[ctx.contact].pose
+    else:
+        start = robot.frame_placement(ctx.q_start, robot.contact_spec(ctx.contact).frame)
+    z0 = _relative(anchor, start)[0]
+    if ctx.target_pose is None:
+        return z0, None, None
+    return (z0, *_relative(anchor, ctx.target_pose))
+
+
+def placement_distance(step, prim) -> float:
+    """How far a primitive's placement is from a step's (heights in metres, yaw weighted by
+    :data:`YAW_WEIGHT`; what the step does not state is left out)."""
+    weights = (1.0, 1.0, YAW_WEIGHT)
+    return sum(w * abs(a - b) for w, a, b in zip(weights, step, prim, strict=True) if a is not None)
+
+
+def _moves(prim: Primitive, kind: str, contact: str) -> bool:
+    return prim.kind == kind and prim.moving_contact == contact
+
+
+def primitive_for_step(ctx: StepContext, library: PrimitiveLibrary, robot: Robot | None = None) -> str | None:
     """The library name of the primitive that matches a step, or None.
 
     Ground steps of a foot with no hand holding: the walking primitive of ``library`` that moves
-    that foot (its swing for ``add``, its weight shift for ``remove``). Ladder ``add`` steps: the
+    that foot (its swing for ``add``, its weight shift for ``remove``) with the nearest placement
+    (:func:`placement_distance`; the first in the library's order of those as near). Ladder ``add`` steps: the
     climbing primitive of ``library`` with the step's signature; ladder ``remove`` steps: the
     weight-shift primitive of the move they prepare. Matched by what a primitive states (kind,
     moving contact, start and target levels), not by its name.
@@ -227,14 +281,17 @@ def primitive_for_step(ctx: StepContext, library: PrimitiveLibrary) -> str | Non
     on_patches = surface_class(dest, ctx.terrain) == "patch"
     source = surface_class(ctx.source, ctx.terrain)
     if ctx.contact.endswith("foot") and on_patches and source in ("free", "patch") and walking:
-        return next(
-            (
-                n
-                for n in library.names()
-                if library.get(n).kind == "walking" and library.get(n).moving_contact == ctx.contact
-            ),
-            None,
-        )
+        walks = [n for n in library.names() if _moves(library.get(n), "walking", ctx.contact)]
+        step = step_placement(ctx, robot if robot is not None else library.robot)
+        placed = [(n, walking_placement(library.get(n))) for n in walks]
+        if not placed or step is None or any(pl is None for _, pl in placed):
+            return walks[0] if walks else None
+
+        def key(item):  # the nearest (to a micrometre); of those as near, the most level (a weight
+            # shift whose coming foothold is not stated gets the flat step's)
+            return round(placement_distance(step, item[1]), 6), sum(map(abs, item[1]))
+
+        return min(placed, key=key)[0]
     sig = step_signature(ctx)
     if sig is None:
         return None
@@ -399,7 +456,7 @@ class LibraryProvider:
         self.robot = robot if robot is not None else library.robot
 
     def _primitive(self, ctx: StepContext) -> Primitive | None:
-        name = primitive_for_step(ctx, self.library)
+        name = primitive_for_step(ctx, self.library, self.robot)
         if name is None or name not in self.library:
             return None
         prim = self.library.get(name)
@@ -424,7 +481,7 @@ class LibraryProvider:
     def missing(self, ctx: StepContext) -> str | None:
         """Why no primitive serves the step, naming its move (None: one does). The planner records it
         as the step's ``stats.nominal_missing`` when it falls back to the stand-in."""
-        name = primitive_for_step(ctx, self.library)
+        name = primitive_for_step(ctx, self.library, self.robot)
         move = describe_move(ctx)
         if name is None or name not in self.library:
             sig = step_signature(ctx)

@@ -19,7 +19,8 @@ Parameters per kind (every key optional, defaults from :class:`~natmo.primitives
 and :class:`~natmo.primitives.climbing.ClimbingParams`):
 
 * walking: ``side`` (left/right: the swing foot), ``stride``, ``step_height``, ``double_support``,
-  ``single_support``, ``via_points``, ``com_shift``; objective keys ``torque_vars``,
+  ``single_support``, ``via_points``, ``com_shift``, ``foot_y``, ``max_change``, ``min_knee_deg``,
+  ``rise``, ``start_rise``, ``turn``, ``crouch``, ``com_reach``; objective keys ``torque_vars``,
   ``momentum_vars``, ``bounds``, ``regularization``.
 * climbing: ``limb`` (left_hand/right_hand/left_foot/right_foot), ``terrain`` (a shipped terrain
   name or path; its rungs are made even), ``foot_rung``, ``hand_offset``, ``grasp_pitch_deg``,
@@ -113,6 +114,11 @@ _WALKING = {
             "foot_y",
             "max_change",
             "min_knee_deg",
+            "rise",
+            "start_rise",
+            "turn",
+            "crouch",
+            "com_reach",
         ),
         _NUM,
     ),

@@ -2,22 +2,31 @@
 
 The step: the stance foot stays at its half-sitting place, the swing foot moves ``stride`` forward
 along +x (from ``stride/2`` behind to ``stride/2`` ahead of the stance foot: a periodic step, so a
-left step and a right step chain), lifting ``step_height`` on the way. Three phases with their own
+left step and a right step chain), lifting ``step_height`` on the way. A step up or down a flight
+(``rise``) ends ``rise`` above the stance foot and starts ``start_rise`` above it (by default
+``-rise``: the periodic step over the stance foot's tread); a turning step (``turn``) ends yawed
+by ``turn`` from the stance foot and starts yawed by ``-turn`` (each foot turns ``2 turn``, the
+body ``turn`` per step). Three phases with their own
 :class:`~natmo.robot.Stance`: double support (both feet where they start), single support (the
 stance foot; the swing foot's pose is a coordinate of the mode) and double support (both feet
 where they end).
 
 Prescribed coordinates (``eta1``):
 
-* CoM horizontal path: ``x_c`` a minimum-jerk (quintic) blend over the whole step from the middle
-  of the initial feet to the middle of the final feet; ``y_c`` a quintic blend from between the
+* CoM path: ``x_c`` a minimum-jerk (quintic) blend over the whole step from the middle
+  of the initial feet to the middle of the final feet; ``z_c`` the half-sitting height (less
+  ``crouch``) above the lower foot held: through the first double support, to the stance foot's
+  over the first half of single support, down to the end's over its second half where that is
+  lower (a step down), to the end's during the second double support; ``y_c`` a quintic blend from between the
   feet to over the stance foot's centre during the first double support, held there during single
   support, and back between the feet during the second double support. The CoM stays over the
   stance sole through single support: a quasi-static step, statically balanced at every via point.
-* Swing foot (single support): ``x`` a quintic from start to end, ``z`` the smooth bump
-  ``16 h s^2 (1-s)^2``, ``y`` and orientation held (sole flat).
-* Body yaw 0, torso pitch, head, grippers and the arm joints not optimized at their half-sitting
-  values.
+* Swing foot (single support): ``x``, ``y`` and its yaw quintics from start to end, ``z`` the smooth
+  bump ``16 h s^2 (1-s)^2`` on a quintic from the start's height to the end's. A step up rises over
+  the first half of the swing and moves forward after its first quarter (the toe comes over each
+  riser above it); a step down the other way round. Sole flat.
+* Body yaw half-way between the feet's, torso pitch, head, grippers and the arm joints not
+  optimized at their half-sitting values.
 
 Optimized (``eta2``), per via point by :func:`natmo.primitives.posture.optimize_postures`:
 ``torque_vars`` (default ``com_z``, eq. 10) and ``momentum_vars`` (default body roll and pitch,
@@ -59,6 +68,10 @@ DEFAULT_MOMENTUM_VARS = (
     "left_shoulder_pitch",
     "left_elbow",
 )
+#: Largest |rise| and |start_rise| of a step [m] (a stair riser is at most about 0.2 m).
+MAX_RISE = 0.3
+#: Largest |turn| of a step [rad].
+MAX_TURN = 0.8
 DEFAULT_BOUNDS = {
     "com_z": (-0.02, 0.03),  # keeps the stance knee >= ~15 deg, off the straight-leg singularity
     "body_roll": (-0.2, 0.2),
@@ -77,12 +90,28 @@ class WalkingParams:
 
     Attributes:
         stride: Distance the swing foot moves forward [m].
-        step_height: Peak lift of the swing foot [m].
+        step_height: Peak lift of the swing foot [m], above its path from start to end height.
+        rise: Height of the swing foot's end above the stance foot [m] (a step up a flight > 0,
+            down < 0).
+        start_rise: Height of its start above the stance foot [m]; None: ``-rise`` (the periodic
+            step from the tread below to the tread above; 0: a step onto the next tread from
+            beside the stance foot).
+        turn: Yaw of the swing foot's end from the stance foot's [rad] (its start at ``-turn``;
+            > 0 counter-clockwise).
         double_support: Duration of each double-support phase [s].
         single_support: Duration of the single-support phase [s].
         via_points: Number of via points (evenly spaced over the step).
         com_shift: Fraction of the way from between the feet to over the stance foot's centre
             that the CoM moves sideways.
+        crouch: The nominal CoM this much below the half-sitting height above the lower foot [m]
+            (a step from a tread below to one above: the rear foot a stride behind and a riser
+            below is out of reach of a CoM any higher); the torque solve moves it within
+            ``bounds``' ``com_z``.
+        com_reach: With a value [m], the CoM stays within it of the stance foot's centre along x
+            through single support (a long stride's, whose quintic would leave the sole): it moves
+            there during the first double support, from there to its last such point during single
+            support and on to between the end's feet during the second; None: the quintic over the
+            whole step.
         foot_y: Lateral offset of each foot from the centre line [m] (the step planner's
             ``PlannerOptions.foot_y``, so that the primitive steps where the planner puts the feet);
             None: where half sitting puts them.
@@ -106,10 +135,15 @@ class WalkingParams:
 
     stride: float = 0.25
     step_height: float = 0.05
+    rise: float = 0.0
+    start_rise: float | None = None
+    turn: float = 0.0
     double_support: float = 0.25
     single_support: float = 0.8
     via_points: int = 70
     com_shift: float = 1.0
+    crouch: float = 0.0
+    com_reach: float | None = None
     foot_y: float | None = None
     torque_vars: tuple[str, ...] = DEFAULT_TORQUE_VARS
     momentum_vars: tuple[str, ...] = DEFAULT_MOMENTUM_VARS
@@ -124,6 +158,12 @@ class WalkingParams:
                 raise ConfigError(f"walking: {name} must be > 0, got {getattr(self, name)!r}")
         if self.step_height < 0:
             raise ConfigError(f"walking: step_height must be >= 0, got {self.step_height!r}")
+        for name, most in (("rise", MAX_RISE), ("start_rise", MAX_RISE), ("turn", MAX_TURN)):
+            value = getattr(self, name)
+            if value is not None and not abs(value) <= most:
+                raise ConfigError(f"walking: {name} must be within +-{most}, got {value!r}")
+        if self.com_reach is not None and not self.com_reach >= 0:
+            raise ConfigError(f"walking: com_reach must be >= 0, got {self.com_reach!r}")
         if self.foot_y is not None and not self.foot_y > 0:
             raise ConfigError(f"walking: foot_y must be > 0, got {self.foot_y!r}")
         if not isinstance(self.via_points, int) or self.via_points < 3:
@@ -132,6 +172,11 @@ class WalkingParams:
     @property
     def duration(self) -> float:
         return 2 * self.double_support + self.single_support
+
+    @property
+    def start_height(self) -> float:
+        """Height of the swing foot's start above the stance foot [m]."""
+        return -self.rise if self.start_rise is None else self.start_rise
 
 
 @dataclass
@@ -170,6 +215,36 @@ def _quintic(s):
     return s**3 * (10 - 15 * s + 6 * s**2)
 
 
+#: The part of the swing over which a step up (down: the last part) changes the foot's height.
+RISE_PHASE = 0.5
+#: The part of a step up's swing before the foot moves forward (of a step down's after it has).
+RISE_LEAD = 0.25
+
+
+def swing_phases(s, z0: float, z1: float) -> tuple[float, float]:
+    """``(horizontal, vertical)`` blends in [0, 1] of the swing foot at swing phase ``s`` in [0, 1]:
+    a level step's one quintic; a step up rises over the first :data:`RISE_PHASE` of the swing
+    and moves forward after the first :data:`RISE_LEAD` (the toe clears the riser ahead of it), a
+    step down the other way round."""
+    s = float(np.clip(s, 0.0, 1.0))
+    if z1 > z0:
+        return float(_quintic((s - RISE_LEAD) / (1 - RISE_LEAD))), float(_quintic(s / RISE_PHASE))
+    if z1 < z0:
+        return float(_quintic(s / (1 - RISE_LEAD))), float(_quintic((s - (1 - RISE_PHASE)) / RISE_PHASE))
+    return float(_quintic(s)), 0.0
+
+
+def swing_height(s, z0: float, z1: float, lift: float) -> float:
+    """The swing foot's height at swing phase ``s`` in [0, 1]: from ``z0`` to ``z1`` (the vertical
+    blend of :func:`swing_phases`) plus the bump ``16 lift s^2 (1-s)^2``."""
+    s = float(np.clip(s, 0.0, 1.0))
+    return z0 + (z1 - z0) * swing_phases(s, z0, z1)[1] + 16.0 * lift * s**2 * (1 - s) ** 2
+
+
+def _yawed(pose: pin.SE3, yaw: float) -> pin.SE3:
+    return pin.SE3(pin.rpy.rpyToMatrix(0.0, 0.0, yaw) @ pose.rotation, pose.translation.copy())
+
+
 def walking_via_points(robot: Robot, *, side: str, params: WalkingParams) -> tuple[list[ViaPoint], np.ndarray, pin.SE3]:
     """The via points of a step (prescribed and nominal coordinates per via point).
 
@@ -202,24 +277,65 @@ def walking_via_points(robot: Robot, *, side: str, params: WalkingParams) -> tup
         support_c = make_contact(robot, support, pose)
         swing_half = swing_half.copy()
         swing_half.translation[1] = sign * p.foot_y
-    start = pin.SE3(swing_half.rotation, swing_half.translation + np.array([-p.stride / 2, 0.0, 0.0]))
-    end = pin.SE3(swing_half.rotation, swing_half.translation + np.array([p.stride / 2, 0.0, 0.0]))
+    # the swing foot's ends in the stance foot's frame: its half-sitting offset, moved stride/2 back
+    # (forward), turned -turn/2 (+turn/2) about the stance foot and yawed -turn (+turn)
+    s_pos = support_c.pose.translation
+    lateral = swing_half.translation - s_pos
+
+    def placed(ahead: float, height: float, yaw: float) -> pin.SE3:
+        offset = pin.rpy.rpyToMatrix(0.0, 0.0, yaw / 2) @ (lateral + np.array([ahead, 0.0, 0.0]))
+        return _yawed(pin.SE3(swing_half.rotation, s_pos + offset + np.array([0.0, 0.0, height])), yaw)
+
+    start = placed(-p.stride / 2, p.start_height, -p.turn)
+    end = placed(p.stride / 2, p.rise, p.turn)
     ds1 = Stance([support_c, make_contact(robot, swing, start)])
     ss = Stance([support_c])
     ds2 = Stance([support_c, make_contact(robot, swing, end)])
     sets = {id(st): coordinates_for(robot, st, arms="joints") for st in (ds1, ss, ds2)}
+    # the CoM at the half-sitting height, less the crouch, above the lower foot held (the leg of
+    # the higher one bends: a foot a tread below and half a stride behind is out of reach of a CoM
+    # any higher); the body yawed half-way between the feet
+    z0, z1 = (z_half - p.crouch + min(0.0, h) for h in (p.start_height, p.rise))
+    z_single = z_half - p.crouch
     # initial configuration: half sitting projected onto ds1 with the CoM between the feet
     c0 = sets[id(ds1)]
     mid0 = 0.5 * (support_c.pose.translation + start.translation)
     eta0 = c0.value(q_half)
-    eta0[c0.indices(["com_x", "com_y", "com_z"])] = [mid0[0], mid0[1], z_half]
-    eta0[c0.indices(["body_roll", "body_pitch", "body_yaw"])] = 0.0
+    eta0[c0.indices(["com_x", "com_y", "com_z"])] = [mid0[0], mid0[1], z0]
+    eta0[c0.indices(["body_roll", "body_pitch", "body_yaw"])] = [0.0, 0.0, -p.turn / 2]
     q0 = project(robot, q_half, ds1, coordinates=c0, targets=eta0).q
     mid1 = 0.5 * (support_c.pose.translation + end.translation)
     y_support = support_c.pose.translation[1]
     times = np.linspace(0.0, p.duration, p.via_points)
     t1, t2 = p.double_support, p.double_support + p.single_support
     short = "lf" if side == "left" else "rf"
+    rpy0 = pin.rpy.matrixToRpy(start.rotation)
+    x_start, x_end = mid0[0], mid1[0]
+
+    def com_x(t: float, reach: float | None = p.com_reach) -> float:
+        if reach is None:
+            return x_start + (x_end - x_start) * _quintic(t / p.duration)
+        near = support_c.pose.translation[0] + np.array([-reach, reach])
+        a, b = (float(np.clip(com_x(tk, None), *near)) for tk in (t1, t2))
+        if t < t1:
+            return x_start + (a - x_start) * _quintic(t / t1)
+        if t <= t2:
+            return a + (b - a) * _quintic((t - t1) / (t2 - t1))
+        return b + (x_end - b) * _quintic((t - t2) / (p.duration - t2))
+
+    z_down = min(z_single, z1)
+
+    def com_z(t: float) -> float:  # held through the first double support, to the single support's
+        # height over the first half of the swing (a step up's foot rises first), down to the end's
+        # over its second half where that is lower (a step down's foot goes down last), to the
+        # end's during the second double support
+        if t <= t1:
+            return z0
+        if t <= t2:
+            u = 2 * (t - t1) / (t2 - t1)
+            return z0 + (z_single - z0) * _quintic(u) + (z_down - z_single) * _quintic(u - 1)
+        return z_down + (z1 - z_down) * _quintic((t - t2) / (p.duration - t2))
+
     out = []
     for t in times:
         if t < t1 - 1e-9:
@@ -234,15 +350,16 @@ def walking_via_points(robot: Robot, *, side: str, params: WalkingParams) -> tup
             y = y0 + (mid1[1] - y0) * _quintic((t - t2) / (p.duration - t2))
         cs = sets[id(st)]
         eta = cs.value(q0)  # joints at their half-sitting values (q0 keeps them)
-        x = mid0[0] + (mid1[0] - mid0[0]) * _quintic(t / p.duration)
-        eta[cs.indices(["com_x", "com_y", "com_z"])] = [x, y, z_half]
-        eta[cs.indices(["body_roll", "body_pitch", "body_yaw"])] = 0.0
+        blend = _quintic(t / p.duration)
+        eta[cs.indices(["com_x", "com_y", "com_z"])] = [com_x(t), y, com_z(t)]
+        eta[cs.indices(["body_roll", "body_pitch", "body_yaw"])] = [0.0, 0.0, p.turn * (blend - 0.5)]
         if st is ss:
             s = (t - t1) / (t2 - t1)
-            pos = start.translation + (end.translation - start.translation) * _quintic(s)
-            pos = pos + np.array([0.0, 0.0, 16.0 * p.step_height * s**2 * (1 - s) ** 2])
+            w = swing_phases(s, start.translation[2], end.translation[2])[0]
+            pos = start.translation + (end.translation - start.translation) * w
+            pos[2] = swing_height(s, start.translation[2], end.translation[2], p.step_height)
             eta[cs.indices([f"{short}_x", f"{short}_y", f"{short}_z"])] = pos
-            eta[cs.indices([f"{short}_roll", f"{short}_pitch", f"{short}_yaw"])] = pin.rpy.matrixToRpy(start.rotation)
+            eta[cs.indices([f"{short}_roll", f"{short}_pitch", f"{short}_yaw"])] = rpy0 + [0.0, 0.0, 2 * p.turn * w]
         out.append(ViaPoint(float(t), st, cs, eta, phase))
     return out, q0, support_c.pose.copy()
 

@@ -8,6 +8,7 @@ tests use fewer via points than the library (30 instead of 70) to stay fast.
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from natmo.errors import ConfigError, InfeasibleError
@@ -130,3 +131,72 @@ def test_target_out_of_reach_is_reported(robot):
     assert res.failures[0][0] == 2 and "out of reach" in res.failures[0][1]
     with pytest.raises(InfeasibleError):  # a stride the legs cannot make: the start stance is unreachable
         walking_step(robot, side="left", params=WalkingParams(via_points=5, stride=2.0))
+
+
+@pytest.fixture(scope="module")
+def stair_up(robot):
+    """The shipped step up a flight (``stair_up_left``), with fewer via points."""
+    from dataclasses import replace
+
+    from natmo.primitives.spec import builtin_specs, load_spec
+
+    spec = load_spec(next(p for p in builtin_specs() if p.stem == "stair_up_left"), robot=robot)
+    params = replace(spec.walking_params(), via_points=N_VIA)
+    return params, walking_step(robot, side="left", params=params)
+
+
+def test_a_step_up_a_flight_climbs_a_riser_per_step_balanced(robot, stair_up):
+    params, step = stair_up
+    assert step.result.success, step.result.failures
+    assert walking_metrics(robot, step)["min_static_margin"] >= 0.0
+    for vp, q in zip(step.via_points, step.result.q, strict=True):
+        assert np.max(np.abs(vp.stance.error(robot.configuration(q)))) < 1e-6
+    q0, q1 = step.result.q[0], step.result.q[-1]
+    stance = step.anchor_pose.translation
+    start, end = (robot.frame_placement(q, "l_sole").translation - stance for q in (q0, q1))
+    # from a riser below and half a stride behind the stance foot to a riser above, half a stride ahead
+    np.testing.assert_allclose([start[0], start[2]], [-params.stride / 2, -params.rise], atol=1e-6)
+    np.testing.assert_allclose([end[0], end[2]], [params.stride / 2, params.rise], atol=1e-6)
+    # the CoM rises by one riser over the step (the torque solve moves it within its bounds)
+    assert robot.com(q1)[2] - robot.com(q0)[2] == pytest.approx(params.rise, abs=0.03)
+
+
+def test_a_step_up_keeps_the_sole_above_every_tread_it_passes(robot, stair_up):
+    params, step = stair_up
+    run = params.stride / 2
+    stance = step.anchor_pose.translation
+
+    def tread(x):  # the treads of a flight of run ``run``, the stance foot at the middle of its own
+        return params.rise * np.floor((x + run / 2) / run)
+
+    foot = next(c for c in step.via_points[0].stance.contacts if c.name == "left_foot")
+    lowest = np.inf
+    for vp, q in zip(step.via_points, step.result.q, strict=True):
+        if vp.phase != "single_support":
+            continue
+        sole = robot.frame_placement(q, "l_sole")
+        for x, y in foot.corners:
+            p = sole.act(np.array([x, y, 0.0])) - stance
+            lowest = min(lowest, p[2] - tread(p[0]))
+    assert lowest >= -1e-6  # no corner of the sole inside a tread (touching the start and end ones)
+
+
+def test_steps_up_down_and_turning_parameters_are_checked(robot):
+    with pytest.raises(ConfigError, match="rise must be within"):
+        WalkingParams(rise=0.5)
+    with pytest.raises(ConfigError, match="turn must be within"):
+        WalkingParams(turn=-1.0)
+    with pytest.raises(ConfigError, match="com_reach must be >= 0"):
+        WalkingParams(com_reach=-0.1)
+    assert WalkingParams(rise=0.1).start_height == -0.1
+    assert WalkingParams(rise=0.1, start_rise=0.0).start_height == 0.0
+
+
+def test_a_turning_step_turns_the_swing_foot_and_the_body(robot):
+    turn = 0.3
+    step = walking_step(robot, side="left", params=WalkingParams(via_points=12, turn=turn))
+    assert step.result.success, step.result.failures
+    yaw = [float(np.arctan2(*robot.frame_placement(q, "l_sole").rotation[[1, 0], 0])) for q in step.result.q[[0, -1]]]
+    assert yaw == pytest.approx([-turn, turn], abs=1e-6)
+    base = [float(np.arctan2(*pin.XYZQUATToSE3(q[:7]).rotation[[1, 0], 0])) for q in step.result.q[[0, -1]]]
+    assert base[1] - base[0] == pytest.approx(turn, abs=0.05)

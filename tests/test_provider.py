@@ -17,10 +17,11 @@ from natmo.primitives.provider import (
     nearest_signature,
     primitive_for_step,
     step_signature,
+    walking_placement,
     warp_path,
 )
 from natmo.primitives.spec import builtin_specs, load_spec
-from natmo.robot import Robot, Stance
+from natmo.robot import Robot, Stance, make_contact, project
 
 
 @pytest.fixture(scope="module")
@@ -382,3 +383,70 @@ def test_a_warped_foot_turns_as_on_the_primitive(robot, library):
     kept = warp_path(robot, prim.path, prim.times, keep_orientation=True, **kw)
     assert worst(kept) < 0.5
     assert worst(warp_path(robot, prim.path, prim.times, **kw)) > 2.0  # the joints' blend alone turns it
+
+
+@pytest.fixture(scope="module")
+def walking_library(robot, tmp_path_factory):
+    """The shipped walking primitives (flat, turning, up and down a flight), built into a fresh folder."""
+    lib = PrimitiveLibrary(tmp_path_factory.mktemp("walking"), robot)
+    lib.build([load_spec(p, robot=robot) for p in builtin_specs() if p.stem.startswith(("walk_", "stair_"))])
+    return lib.load()
+
+
+def _foot_step(robot, kind, start, end, *, yaw=0.0):
+    """A left foot's step beside the right foot (at the origin): from ``start`` to ``end`` (x, z in
+    the right foot's frame; ``end`` None: not stated), its end yawed by ``yaw``."""
+    q = robot.posture("half_sitting")
+    stance = Stance.from_configuration(robot, q, ["left_foot", "right_foot"])
+    right = stance["right_foot"].pose
+    y = stance["left_foot"].pose.translation[1] - right.translation[1]
+
+    def at(x, z, turn=0.0):
+        return right * pin.SE3(pin.rpy.rpyToMatrix(0, 0, turn), np.array([x, y, z]))
+
+    both = Stance([stance["right_foot"], make_contact(robot, "left_foot", at(*start))])
+    q = project(robot, q, both).q  # the left foot where it starts (where it lifts off: add)
+    held = both if kind == "remove" else Stance([stance["right_foot"]])
+    target = None if end is None else at(*end, yaw)
+    surfaces = {"right_foot": "ground"}
+    return StepContext(0, kind, "left_foot", "ground", held, q, q, "ground", surfaces, target_pose=target)
+
+
+# (start x, z), (end x, z), end yaw -> the primitive of the nearest placement
+PLACEMENTS = [
+    ((-0.2, 0.0), (0.2, 0.0), 0.0, "walk_step_left"),
+    ((-0.3, -0.14), (0.3, 0.14), 0.0, "stair_up_left"),
+    ((-0.25, -0.10), (0.25, 0.10), 0.0, "stair_up_left"),  # a lower riser: the nearest is still the step up
+    ((-0.3, -0.18), (0.3, 0.18), 0.0, "stair_up_left"),
+    ((0.0, 0.0), (0.3, 0.14), 0.0, "stair_onto_left"),
+    ((-0.3, -0.14), (0.0, 0.0), 0.0, "stair_beside_left"),
+    ((-0.3, 0.14), (0.3, -0.14), 0.0, "stair_down_left"),
+    ((-0.15, 0.0), (0.15, 0.0), 0.4, "walk_turn_ccw_left"),
+    ((-0.15, 0.0), (0.15, 0.0), -0.35, "walk_turn_cw_left"),
+    ((-0.15, 0.0), (0.15, 0.0), 0.1, "walk_step_left"),
+]
+
+
+@pytest.mark.parametrize(("start", "end", "yaw", "expected"), PLACEMENTS)
+def test_a_foot_step_gets_the_walking_primitive_nearest_its_placement(
+    robot, walking_library, start, end, yaw, expected
+):
+    ctx = _foot_step(robot, "add", start, end, yaw=yaw)
+    assert primitive_for_step(ctx, walking_library, robot) == expected
+    # the weight shift before it prepares the same step
+    shift = _foot_step(robot, "remove", start, end, yaw=yaw)
+    assert primitive_for_step(shift, walking_library, robot) == expected
+
+
+def test_a_weight_shift_whose_foothold_is_not_stated_gets_the_level_step(robot, walking_library):
+    shift = _foot_step(robot, "remove", (0.0, 0.0), None)
+    assert primitive_for_step(shift, walking_library, robot) == "walk_step_left"
+    higher = _foot_step(robot, "remove", (-0.3, -0.14), None)  # from a tread below: up beside or over
+    assert primitive_for_step(higher, walking_library, robot) in ("stair_up_left", "stair_beside_left")
+
+
+def test_walking_placements_of_the_shipped_steps(walking_library):
+    z0, z1, yaw = walking_placement(walking_library.get("stair_up_right"))
+    assert (z0, z1, yaw) == pytest.approx((-0.14, 0.14, 0.0), abs=1e-9)
+    assert walking_placement(walking_library.get("walk_turn_ccw_left"))[2] == pytest.approx(0.4, abs=1e-9)
+    assert walking_placement(walking_library.get("walk_turn_cw_right"))[2] == pytest.approx(-0.4, abs=1e-9)
