@@ -11,6 +11,7 @@ parameters:
   single_support: 0.8      # single-support phase [s]
   via_points: 70
   com_shift: 1.0           # fraction of the way the CoM moves sideways over the stance foot
+  com_reach: 0.05          # the CoM within 5 cm of the stance foot's centre along x through single support (the quintic over the step comes within 3 cm of the sole's edge: no room for the CoP when the step is timed)
   foot_y: 0.09             # each foot this far off the centre line [m]: where the planner puts them (PlannerOptions.foot_y)
   min_knee_deg: 15         # both knees bent >= 15 deg at every via point (the torque solve's admissible set): com_z rises for the torque, no leg stretched into its singularity
   max_change: 0.02         # an optimized coordinate moves <= 0.02 m or rad from one via point to the next: no IK-branch jumps, no arm flicking
