@@ -263,11 +263,53 @@ def walking_via_points(robot: Robot, *, side: str, params: WalkingParams) -> tup
     """
     if side not in ("left", "right"):
         raise ConfigError(f"walking: side must be 'left' or 'right', got {side!r}")
+    p = params
+    q_half = robot.posture("half_sitting")
+    support_c, swing, start, end = _feet(robot, side, p, q_half)
+    ds1 = Stance([support_c, make_contact(robot, swing, start)])
+    ss = Stance([support_c])
+    ds2 = Stance([support_c, make_contact(robot, swing, end)])
+    sets = {id(st): coordinates_for(robot, st, arms="joints") for st in (ds1, ss, ds2)}
+    com = _CoMPath(p, support_c.pose.translation, start.translation, end.translation, float(robot.com(q_half)[2]))
+    # initial configuration: half sitting projected onto ds1 with the CoM between the feet
+    c0 = sets[id(ds1)]
+    eta0 = c0.value(q_half)
+    eta0[c0.indices(["com_x", "com_y", "com_z"])] = com(0.0)
+    eta0[c0.indices(["body_roll", "body_pitch", "body_yaw"])] = [0.0, 0.0, -p.turn / 2]
+    q0 = project(robot, q_half, ds1, coordinates=c0, targets=eta0).q
+    t1, t2 = p.double_support, p.double_support + p.single_support
+    short = "lf" if side == "left" else "rf"
+    rpy0 = pin.rpy.matrixToRpy(start.rotation)
+    out = []
+    for t in np.linspace(0.0, p.duration, p.via_points):
+        if t < t1 - 1e-9:
+            st, phase = ds1, "double_support_1"
+        elif t <= t2 + 1e-9:
+            st, phase = ss, "single_support"
+        else:
+            st, phase = ds2, "double_support_2"
+        cs = sets[id(st)]
+        eta = cs.value(q0)  # joints at their half-sitting values (q0 keeps them)
+        eta[cs.indices(["com_x", "com_y", "com_z"])] = com(t)
+        eta[cs.indices(["body_roll", "body_pitch", "body_yaw"])] = [0.0, 0.0, p.turn * (_quintic(t / p.duration) - 0.5)]
+        if st is ss:
+            u = (t - t1) / (t2 - t1)
+            w = swing_phases(u, start.translation[2], end.translation[2])[0]
+            pos = start.translation + (end.translation - start.translation) * w
+            pos[2] = swing_height(u, start.translation[2], end.translation[2], p.step_height)
+            eta[cs.indices([f"{short}_x", f"{short}_y", f"{short}_z"])] = pos
+            eta[cs.indices([f"{short}_roll", f"{short}_pitch", f"{short}_yaw"])] = rpy0 + [0.0, 0.0, 2 * p.turn * w]
+        out.append(ViaPoint(float(t), st, cs, eta, phase))
+    return out, q0, support_c.pose.copy()
+
+
+def _feet(robot: Robot, side: str, p: WalkingParams, q_half: np.ndarray):
+    """``(stance foot's contact, swing foot's name, its start, its end)``: the swing foot's ends in
+    the stance foot's frame, its half-sitting offset moved ``stride/2`` back (forward), raised
+    ``start_height`` (``rise``), turned ``-turn/2`` (``+turn/2``) about the stance foot and yawed
+    ``-turn`` (``+turn``)."""
     other = "right" if side == "left" else "left"
     swing, support = f"{side}_foot", f"{other}_foot"
-    q_half = robot.posture("half_sitting")
-    z_half = float(robot.com(q_half)[2])
-    p = params
     support_c = make_contact(robot, support, q=q_half)
     swing_half = make_contact(robot, swing, q=q_half).pose
     if p.foot_y is not None:  # both feet at the planner's lateral offset
@@ -277,8 +319,6 @@ def walking_via_points(robot: Robot, *, side: str, params: WalkingParams) -> tup
         support_c = make_contact(robot, support, pose)
         swing_half = swing_half.copy()
         swing_half.translation[1] = sign * p.foot_y
-    # the swing foot's ends in the stance foot's frame: its half-sitting offset, moved stride/2 back
-    # (forward), turned -turn/2 (+turn/2) about the stance foot and yawed -turn (+turn)
     s_pos = support_c.pose.translation
     lateral = swing_half.translation - s_pos
 
@@ -286,82 +326,59 @@ def walking_via_points(robot: Robot, *, side: str, params: WalkingParams) -> tup
         offset = pin.rpy.rpyToMatrix(0.0, 0.0, yaw / 2) @ (lateral + np.array([ahead, 0.0, 0.0]))
         return _yawed(pin.SE3(swing_half.rotation, s_pos + offset + np.array([0.0, 0.0, height])), yaw)
 
-    start = placed(-p.stride / 2, p.start_height, -p.turn)
-    end = placed(p.stride / 2, p.rise, p.turn)
-    ds1 = Stance([support_c, make_contact(robot, swing, start)])
-    ss = Stance([support_c])
-    ds2 = Stance([support_c, make_contact(robot, swing, end)])
-    sets = {id(st): coordinates_for(robot, st, arms="joints") for st in (ds1, ss, ds2)}
-    # the CoM at the half-sitting height, less the crouch, above the lower foot held (the leg of
-    # the higher one bends: a foot a tread below and half a stride behind is out of reach of a CoM
-    # any higher); the body yawed half-way between the feet
-    z0, z1 = (z_half - p.crouch + min(0.0, h) for h in (p.start_height, p.rise))
-    z_single = z_half - p.crouch
-    # initial configuration: half sitting projected onto ds1 with the CoM between the feet
-    c0 = sets[id(ds1)]
-    mid0 = 0.5 * (support_c.pose.translation + start.translation)
-    eta0 = c0.value(q_half)
-    eta0[c0.indices(["com_x", "com_y", "com_z"])] = [mid0[0], mid0[1], z0]
-    eta0[c0.indices(["body_roll", "body_pitch", "body_yaw"])] = [0.0, 0.0, -p.turn / 2]
-    q0 = project(robot, q_half, ds1, coordinates=c0, targets=eta0).q
-    mid1 = 0.5 * (support_c.pose.translation + end.translation)
-    y_support = support_c.pose.translation[1]
-    times = np.linspace(0.0, p.duration, p.via_points)
-    t1, t2 = p.double_support, p.double_support + p.single_support
-    short = "lf" if side == "left" else "rf"
-    rpy0 = pin.rpy.matrixToRpy(start.rotation)
-    x_start, x_end = mid0[0], mid1[0]
+    return support_c, swing, placed(-p.stride / 2, p.start_height, -p.turn), placed(p.stride / 2, p.rise, p.turn)
 
-    def com_x(t: float, reach: float | None = p.com_reach) -> float:
+
+class _CoMPath:
+    """The prescribed CoM ``(x, y, z)`` at time ``t`` of a step (the module's docstring)."""
+
+    def __init__(self, p: WalkingParams, support: np.ndarray, start: np.ndarray, end: np.ndarray, z_half: float):
+        self.p, self.support = p, support
+        self.mid0, self.mid1 = 0.5 * (support + start), 0.5 * (support + end)
+        self.t1, self.t2 = p.double_support, p.double_support + p.single_support
+        # the half-sitting height, less the crouch, above the lower foot held (the leg of the higher
+        # one bends: a foot a tread below and half a stride behind is out of reach of a CoM any higher)
+        self.z0, self.z1 = (z_half - p.crouch + min(0.0, h) for h in (p.start_height, p.rise))
+        self.z_single = z_half - p.crouch
+        self.z_down = min(self.z_single, self.z1)
+
+    def __call__(self, t: float) -> list[float]:
+        return [self.x(t, self.p.com_reach), self.y(t), self.z(t)]
+
+    def x(self, t: float, reach: float | None) -> float:
+        p, t1, t2 = self.p, self.t1, self.t2
+        x0, x1 = self.mid0[0], self.mid1[0]
         if reach is None:
-            return x_start + (x_end - x_start) * _quintic(t / p.duration)
-        near = support_c.pose.translation[0] + np.array([-reach, reach])
-        a, b = (float(np.clip(com_x(tk, None), *near)) for tk in (t1, t2))
+            return x0 + (x1 - x0) * _quintic(t / p.duration)
+        near = self.support[0] + np.array([-reach, reach])
+        a, b = (float(np.clip(self.x(tk, None), *near)) for tk in (t1, t2))
         if t < t1:
-            return x_start + (a - x_start) * _quintic(t / t1)
+            return x0 + (a - x0) * _quintic(t / t1)
         if t <= t2:
             return a + (b - a) * _quintic((t - t1) / (t2 - t1))
-        return b + (x_end - b) * _quintic((t - t2) / (p.duration - t2))
+        return b + (x1 - b) * _quintic((t - t2) / (p.duration - t2))
 
-    z_down = min(z_single, z1)
+    def y(self, t: float) -> float:
+        p, t1, t2 = self.p, self.t1, self.t2
+        over = self.mid0[1] + (self.support[1] - self.mid0[1]) * p.com_shift
+        if t < t1 - 1e-9:
+            return self.mid0[1] + (over - self.mid0[1]) * _quintic(t / t1)
+        if t <= t2 + 1e-9:
+            return over
+        return over + (self.mid1[1] - over) * _quintic((t - t2) / (p.duration - t2))
 
-    def com_z(t: float) -> float:  # held through the first double support, to the single support's
-        # height over the first half of the swing (a step up's foot rises first), down to the end's
-        # over its second half where that is lower (a step down's foot goes down last), to the
-        # end's during the second double support
+    def z(self, t: float) -> float:
+        """Held through the first double support, to the single support's height over the first
+        half of the swing (a step up's foot rises first), down to the end's over its second half
+        where that is lower (a step down's foot goes down last), to the end's during the second
+        double support."""
+        t1, t2 = self.t1, self.t2
         if t <= t1:
-            return z0
+            return self.z0
         if t <= t2:
             u = 2 * (t - t1) / (t2 - t1)
-            return z0 + (z_single - z0) * _quintic(u) + (z_down - z_single) * _quintic(u - 1)
-        return z_down + (z1 - z_down) * _quintic((t - t2) / (p.duration - t2))
-
-    out = []
-    for t in times:
-        if t < t1 - 1e-9:
-            st, phase = ds1, "double_support_1"
-            y = mid0[1] + (y_support - mid0[1]) * p.com_shift * _quintic(t / t1)
-        elif t <= t2 + 1e-9:
-            st, phase = ss, "single_support"
-            y = mid0[1] + (y_support - mid0[1]) * p.com_shift
-        else:
-            st, phase = ds2, "double_support_2"
-            y0 = mid0[1] + (y_support - mid0[1]) * p.com_shift
-            y = y0 + (mid1[1] - y0) * _quintic((t - t2) / (p.duration - t2))
-        cs = sets[id(st)]
-        eta = cs.value(q0)  # joints at their half-sitting values (q0 keeps them)
-        blend = _quintic(t / p.duration)
-        eta[cs.indices(["com_x", "com_y", "com_z"])] = [com_x(t), y, com_z(t)]
-        eta[cs.indices(["body_roll", "body_pitch", "body_yaw"])] = [0.0, 0.0, p.turn * (blend - 0.5)]
-        if st is ss:
-            s = (t - t1) / (t2 - t1)
-            w = swing_phases(s, start.translation[2], end.translation[2])[0]
-            pos = start.translation + (end.translation - start.translation) * w
-            pos[2] = swing_height(s, start.translation[2], end.translation[2], p.step_height)
-            eta[cs.indices([f"{short}_x", f"{short}_y", f"{short}_z"])] = pos
-            eta[cs.indices([f"{short}_roll", f"{short}_pitch", f"{short}_yaw"])] = rpy0 + [0.0, 0.0, 2 * p.turn * w]
-        out.append(ViaPoint(float(t), st, cs, eta, phase))
-    return out, q0, support_c.pose.copy()
+            return self.z0 + (self.z_single - self.z0) * _quintic(u) + (self.z_down - self.z_single) * _quintic(u - 1)
+        return self.z_down + (self.z1 - self.z_down) * _quintic((t - t2) / (self.p.duration - t2))
 
 
 def walking_step(robot: Robot, *, side: str, params: WalkingParams | None = None, optimize: bool = True) -> WalkingStep:

@@ -24,7 +24,7 @@ def robot():
 
 @pytest.fixture(scope="module")
 def library(robot, tmp_path_factory):
-    """The two shipped walking primitives, built into a fresh folder (about 2 s)."""
+    """The shipped flat-ground walking primitives (straight and turning), built into a fresh folder (about 6 s)."""
     lib = PrimitiveLibrary(tmp_path_factory.mktemp("walk"), robot)
     lib.build([load_spec(p, robot=robot) for p in builtin_specs() if p.stem.startswith("walk_")])
     return lib.load()
@@ -45,14 +45,6 @@ def plans(robot, library):
     }
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="a known regression, measured: with the 2 cm sole margin (PlannerOptions.sole_margin) the "
-    "prior's weight shifts are repaired off their primitive and its still-limb travel is 23.8 rad against "
-    "the stand-in's 22.4 on this course (seeds 1 and 2 of the flat suite: 22.6 vs 17.2, 82.3 vs 78.7); "
-    "without the margin the torque integral is the one above the stand-in's (114e3 vs 95e3 at the "
-    "time-optimal pace). The walking primitives are optimized on full soles.",
-)
 def test_a_flat_course_planned_with_the_prior_is_more_economical_than_with_the_stand_in(robot, plans):
     """Lower torque integral, peak |L|, still-limb travel and arm travel, with no sample and a
     primitive for every step (the weight shifts included)."""

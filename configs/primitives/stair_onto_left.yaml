@@ -9,7 +9,7 @@ parameters:
   stride: 0.3              # one run of the stairs family's 0.25-0.35 m [m]
   rise: 0.14               # the end a riser above the stance foot [m]
   start_rise: 0.0          # the start level with it
-  step_height: 0.03
+  step_height: 0.05        # lift above the path from the start's height to the end's [m]: the warp onto a longer run or another riser keeps 2 cm from the treads
   com_reach: 0.03          # the CoM within 3 cm of the stance foot's centre along x through single support (room for the CoP when the step is timed)
   double_support: 0.25
   single_support: 0.8
@@ -23,4 +23,5 @@ objective:
   momentum_vars: [body_pitch, waist_yaw, right_shoulder_pitch, right_elbow, left_shoulder_pitch, left_elbow]
   bounds:
     com_z: [-0.04, 0.03]
+    body_pitch: [-0.15, 0.15]   # within the planner's 10 deg base tilt (0.2 rad: 11.5 deg, a warped step up was refused at 10.2 deg)
   regularization: 30
