@@ -181,13 +181,6 @@ def _crawl_grid():
     sixth step (a swing's touchdown, points 104-106 of its grid), after four points that allow
     |s̈| <= 40 up to ṡ² = 4: TOPP-RA's forward pass runs into point 5 at the most speed point 4
     allows, and arrives there all but at rest."""
-    from types import SimpleNamespace
-
-    import toppra
-
-    from natmo.world.pace import _Grid
-    from natmo.world.pace_polygons import halfplanes
-
     box = [[-40.0, 0.0], [40.0, 0.0], [40.0, 4.0], [-40.0, 4.0]]
     hulls = [box] * 4 + [
         [[-41.5848, 0.7973], [-14.6873, 0.0], [12.144, 0.0], [6.7328, 0.6451], [-41.5848, 1.0868]],
@@ -195,8 +188,22 @@ def _crawl_grid():
         [[-19.5501, 0.0], [19.7905, 0.0], [49.0263, 0.8106], [49.0263, 0.9821], [25.3463, 0.6988]],
     ]
     grid = np.concatenate([[0.0], np.cumsum([0.02, 0.02, 0.02, 0.02, 0.0208, 0.0227])])
+    return _polygon_grid(grid, hulls)
+
+
+def _polygon_grid(grid, hulls):
+    """``(toppra, grid, vlim)`` of a 1-D path ``s -> s`` at ``grid`` whose points have the polygons
+    ``hulls`` (vertices ``(u, x)``, in order) as their only constraints."""
+    from types import SimpleNamespace
+
+    import toppra
+
+    from natmo.world.pace import _Grid
+    from natmo.world.pace_polygons import halfplanes
+
+    grid = np.asarray(grid, dtype=float)
     g = _Grid(toppra.SplineInterpolator(grid, grid[:, None]), grid, grid)
-    g.lps = [SimpleNamespace(hull=np.array(h), u_cap=1.0, x_cap=1.0) for h in hulls]
+    g.lps = [SimpleNamespace(hull=np.array(h), u_cap=1.0, x_cap=1.0, relaxation=lambda **_: ()) for h in hulls]
     planes = [halfplanes(np.array(h)) for h in hulls]
     width = max(len(h) for _, h in planes)
     g.F, g.G = np.zeros((len(grid), width, 2)), np.ones((len(grid), width))
@@ -224,3 +231,35 @@ def test_a_profile_that_would_crawl_into_its_end_keeps_moving(monkeypatch, exact
     for i in range(len(g.grid) - 1):
         u = (sd[i + 1] ** 2 - sd[i] ** 2) / (2 * (g.grid[i + 1] - g.grid[i]))
         assert np.all(g.F[i] @ np.array([u, sd[i] ** 2]) <= g.G[i] + 1e-6)
+
+
+def _in_polygons(g, sd) -> bool:
+    for i in range(len(g.grid) - 1):
+        u = (sd[i + 1] ** 2 - sd[i] ** 2) / (2 * (g.grid[i + 1] - g.grid[i]))
+        if not np.all(g.F[i] @ np.array([u, sd[i] ** 2]) <= g.G[i] + 1e-6):
+            return False
+    return True
+
+
+def test_a_crawl_that_cannot_keep_the_full_floor_is_timed_at_a_lower_one():
+    """``stairs`` seed 11's step onto its first tread (tests/data/crawl_stairs11_step9.json: the 168
+    polygons of its path at dec3b0b): the time-optimal profile creeps into its end (a 200 s step, where
+    the robot fell), the path cannot keep the full floor's speed at every point, and a lower floor
+    times it in seconds, inside every polygon."""
+    import json
+    from pathlib import Path
+
+    from natmo.world.pace import CRAWL_INTERVAL, _floor, _profile, _unhalted
+
+    data = json.loads((Path(__file__).parent / "data" / "crawl_stairs11_step9.json").read_text())
+    toppra, g, vlim = _polygon_grid(data["grid"], data["hulls"])
+    _, _, dt = _profile(toppra, g, vlim, "path", None)
+    assert dt.max() > 100 * CRAWL_INTERVAL
+    try:
+        floored = _profile(toppra, g, vlim, "path", None, _floor(g))[2].sum()
+    except InfeasibleError:
+        floored = np.inf
+    assert floored > 100 * CRAWL_INTERVAL  # the full floor does not help
+    _, sd, dt = _unhalted(toppra, g, vlim, "path", None)
+    assert dt.sum() < 15.0 and sd[0] == sd[-1] == 0.0
+    assert _in_polygons(g, sd)

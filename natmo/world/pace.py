@@ -82,6 +82,11 @@ CRAWL_INTERVAL = 1.0
 #: The path speed [ambient units/s] a re-timed crawl keeps at least at each point between its ends
 #: (or half what the point's polygon allows, where that is less).
 CRAWL_SPEED = 0.1
+#: The floors tried, in turn, as fractions of :func:`_floor`'s, until the profile no longer crawls: a
+#: point that cannot keep the full floor makes it infeasible (measured: a step onto a tread timed
+#: 200 s, 192 s of them in its last interval, was 160 s at the full floor and at a tenth of it, and
+#: 9.3 s at a hundredth).
+CRAWL_FLOOR_SCALES = (1.0, 0.1, 0.01)
 
 
 def check_comfort(comfort, where: str = "comfort") -> float:
@@ -392,14 +397,17 @@ def time_profile(
 def _unhalted(toppra, g: _Grid, vlim, where: str, times):
     """``(sdd, sd, dt)``: the time-optimal profile, or where it crawls (an interval longer than
     :data:`CRAWL_INTERVAL`), the profile kept moving (:func:`_floor`) if that one is shorter."""
-    sdd, sd, dt = _profile(toppra, g, vlim, where, times)
-    if dt.max() <= CRAWL_INTERVAL:
-        return sdd, sd, dt
-    try:
-        floored = _profile(toppra, g, vlim, where, times, _floor(g))
-    except InfeasibleError:
-        return sdd, sd, dt
-    return floored if floored[2].sum() < dt.sum() else (sdd, sd, dt)
+    best = _profile(toppra, g, vlim, where, times)
+    for scale in CRAWL_FLOOR_SCALES:
+        if best[2].max() <= CRAWL_INTERVAL:
+            break
+        try:
+            floored = _profile(toppra, g, vlim, where, times, scale * _floor(g))
+        except InfeasibleError:  # a point that cannot keep that speed: a lower floor
+            continue
+        if floored[2].sum() < best[2].sum():
+            best = floored
+    return best
 
 
 def _profile(toppra, g: _Grid, vlim, where: str, times, floor=None):
