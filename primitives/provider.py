@@ -271,7 +271,7 @@ def primitive_for_step(ctx: StepContext, library: PrimitiveLibrary, robot: Robot
 
     Ground steps of a foot with no hand holding: the walking primitive of ``library`` that moves
     that foot (its swing for ``add``, its weight shift for ``remove``) with the nearest placement
-    (:func:`placement_distance`; the first in the library's order of those as near). Ladder ``add`` steps: the
+    (:func:`placement_distance`; of those as near, the most level). Ladder ``add`` steps: the
     climbing primitive of ``library`` with the step's signature; ladder ``remove`` steps: the
     weight-shift primitive of the move they prepare. Matched by what a primitive states (kind,
     moving contact, start and target levels), not by its name.
