@@ -219,6 +219,8 @@ def _quintic(s):
 RISE_PHASE = 0.5
 #: The part of a step up's swing before the foot moves forward (of a step down's after it has).
 RISE_LEAD = 0.25
+#: Ends within this height of each other [m] are level (rounding does not turn a flat step into a step up).
+LEVEL = 1e-9
 
 
 def swing_phases(s, z0: float, z1: float) -> tuple[float, float]:
@@ -227,9 +229,9 @@ def swing_phases(s, z0: float, z1: float) -> tuple[float, float]:
     and moves forward after the first :data:`RISE_LEAD` (the toe clears the riser ahead of it), a
     step down the other way round."""
     s = float(np.clip(s, 0.0, 1.0))
-    if z1 > z0:
+    if z1 > z0 + LEVEL:
         return float(_quintic((s - RISE_LEAD) / (1 - RISE_LEAD))), float(_quintic(s / RISE_PHASE))
-    if z1 < z0:
+    if z1 < z0 - LEVEL:
         return float(_quintic(s / (1 - RISE_LEAD))), float(_quintic((s - (1 - RISE_PHASE)) / RISE_PHASE))
     return float(_quintic(s)), 0.0
 
